@@ -22,12 +22,13 @@ class ModelError(ValueError):
     """A model field holds a value outside what is allowed; the message names field and value."""
 
 
-def _array(name: str, value, shape: tuple) -> np.ndarray:
+def _array(name: str, value, shape: tuple | None) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (any shape if None), or a ModelError naming ``name``."""
     try:
         a = np.array(value, dtype=float)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError) as e:  # also ragged nested lists
         raise ModelError(f"{name}: {value!r} is not numeric ({e})") from None
-    if a.shape != shape:
+    if shape is not None and a.shape != shape:
         raise ModelError(f"{name}: shape {a.shape} given, {shape} required")
     if not np.all(np.isfinite(a)):
         raise ModelError(f"{name}: {value!r} has non-finite entries; finite numbers required")
@@ -73,7 +74,7 @@ class CdprModel:
     reference_lengths: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self):
-        a = _array("exit_points", self.exit_points, np.shape(self.exit_points))
+        a = _array("exit_points", self.exit_points, None)
         if a.ndim != 2 or a.shape[1] != 3:
             raise ModelError(f"exit_points: shape {a.shape} given, (m, 3) required")
         m = a.shape[0]
@@ -83,7 +84,7 @@ class CdprModel:
         set_("exit_points", a)
         set_("attachment_points", _array("attachment_points", self.attachment_points, (m, 3)))
         for key in ("winch_ratios", "motor_inertia", "tension_min", "tension_max"):
-            v = np.broadcast_to(np.asarray(getattr(self, key), dtype=float), (m,)).copy() \
+            v = np.broadcast_to(_array(key, getattr(self, key), ()), (m,)).copy() \
                 if np.ndim(getattr(self, key)) == 0 else getattr(self, key)
             set_(key, _array(key, v, (m,)))
         if np.any(self.winch_ratios <= 0):
@@ -94,7 +95,10 @@ class CdprModel:
             raise ModelError(
                 f"tension_min/tension_max: [{self.tension_min.tolist()}, {self.tension_max.tolist()}]"
                 " given; 0 <= t_min <= t_max required")
-        mass = float(self.platform_mass)
+        try:
+            mass = float(self.platform_mass)
+        except (TypeError, ValueError):
+            mass = float("nan")  # reported just below, with the field's name
         if not np.isfinite(mass) or mass <= 0:
             raise ModelError(f"platform_mass: {self.platform_mass!r} given; a positive mass required")
         set_("platform_mass", mass)
@@ -105,7 +109,7 @@ class CdprModel:
                              "semi-definite tensor required")
         set_("platform_inertia", inertia)
         set_("reference_pose", _array("reference_pose", self.reference_pose, (6,)))
-        set_("gravity", float(self.gravity))
+        set_("gravity", float(_array("gravity", self.gravity, ())))
         from . import kinematics  # local: kinematics imports this module for the type only
         rank = np.linalg.matrix_rank(kinematics.jacobian(self, self.reference_pose), tol=1e-9)
         if rank < 6:
