@@ -1,0 +1,109 @@
+"""Khalil's smooth parameter projection (seed paper, eq. 19 and 31; ref. [15], Lee & Khalil 1997).
+
+The printed eq. 19 and 31 are garbled; this module implements the projection from its
+definition. For each parameter i with bounds a_i <= b_i, gain gamma_i >= 0 and boundary
+layer delta_i > 0, the adapted rate is
+
+    gamma_i phi_i                              if a_i < theta_i < b_i,
+                                               or theta_i >= b_i and phi_i <= 0,
+                                               or theta_i <= a_i and phi_i >= 0;
+    gamma_i (1 + (b_i - theta_i)/delta_i) phi_i  if theta_i >= b_i and phi_i > 0;
+    gamma_i (1 + (theta_i - a_i)/delta_i) phi_i  if theta_i <= a_i and phi_i < 0.
+
+It equals the plain gradient law inside the bounds, is continuous in theta (the factor is 1 at
+the bound), lets the estimate move inward at full gain, and scales outward motion down to
+zero at b + delta (a - delta), so [a - delta, b + delta] is invariant in continuous time.
+
+Numpy only; every argument is vectorised over the parameters. ``gamma``, ``lower``, ``upper``
+and ``delta`` may each be a scalar (shared by all parameters) or have the shape of ``theta``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _array(name: str, value, shape: tuple | None) -> np.ndarray:
+    """``value`` as a float array; with ``shape``, a scalar or exactly that shape."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: {value!r} is not numeric ({e})") from None
+    if shape is not None and a.ndim != 0 and a.shape != shape:
+        raise ValueError(f"{name}: shape {a.shape} given; a scalar or the shape of theta {shape} "
+                         "required")
+    return a
+
+
+def _raise_on_bad_values(theta, phi, gamma, lower, upper, delta) -> None:
+    """The slow, explicit checks: raise ValueError naming the first bad field."""
+    for name, a in (("theta", theta), ("phi", phi), ("gamma", gamma), ("delta", delta)):
+        if not np.isfinite(a).all():
+            raise ValueError(f"{name}: {a.tolist()} has non-finite entries; finite numbers required")
+    if (gamma < 0).any():
+        raise ValueError(f"gamma: {gamma.tolist()} given; gains >= 0 required")
+    if (delta <= 0).any():
+        raise ValueError(f"delta: {delta.tolist()} given; a boundary layer delta > 0 required")
+    if np.isnan(lower).any() or np.isnan(upper).any() or (lower > upper).any():
+        raise ValueError(f"lower/upper: [{lower.tolist()}, {upper.tolist()}] given; "
+                         "lower <= upper required for every parameter (infinite bounds allowed)")
+
+
+def _validated(theta, phi, gamma, lower, upper, delta):
+    theta = _array("theta", theta, None)
+    shape = theta.shape
+    phi = _array("phi", phi, None)
+    if phi.shape != shape:
+        raise ValueError(f"phi: shape {phi.shape} given; the shape of theta {shape} required")
+    gamma = _array("gamma", gamma, shape)
+    lower = _array("lower", lower, shape)
+    upper = _array("upper", upper, shape)
+    delta = _array("delta", delta, shape)
+    # Fast path (this runs in a 2 kHz loop): a sum is finite only if every entry is, and every
+    # comparison with NaN is False; the explicit checks run only when this test fails.
+    if not (math.isfinite(theta.sum() + phi.sum() + gamma.sum() + delta.sum())
+            and (gamma >= 0).all() and (delta > 0).all() and (lower <= upper).all()):
+        _raise_on_bad_values(theta, phi, gamma, lower, upper, delta)
+    return theta, phi, gamma, lower, upper, delta
+
+
+def projected_rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
+    """theta_dot of Khalil's smooth projection, eq. 19 (joint space) and eq. 31 (operational space).
+
+    Args:
+        theta: current estimates theta_hat.
+        phi: the unprojected adaptation direction (e.g. Y^T s), shape of ``theta``.
+        gamma: adaptation gains gamma_i >= 0.
+        lower, upper: bounds a_i <= b_i (an infinite bound leaves that side free).
+        delta: boundary-layer widths delta_i > 0.
+
+    Returns the rate, shape of ``theta``. Raises ValueError on bad input (see module docstring).
+    """
+    return _rate(*_validated(theta, phi, gamma, lower, upper, delta))
+
+
+def _rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
+    rate = gamma * phi
+    # Only outward motion beyond a bound is scaled; the factor is 1 at the bound (continuity).
+    above = (theta >= upper) & (phi > 0)
+    below = (theta <= lower) & (phi < 0)
+    scale = np.where(above, 1.0 + (upper - theta) / delta,
+                     np.where(below, 1.0 + (theta - lower) / delta, 1.0))
+    return rate * scale
+
+
+def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
+    """One explicit Euler step of eq. 19 / 31: theta + dt * projected_rate, clamped to [a - delta, b + delta].
+
+    The clamp is not in the paper: in discrete time a step taken from just inside b + delta
+    can overshoot the continuous-time invariant set by O(dt); clamping keeps the estimate in
+    [a - delta, b + delta], the set the continuous law guarantees.
+    """
+    step = _array("dt", dt, None)
+    if step.ndim != 0 or not step > 0 or not math.isfinite(step):
+        raise ValueError(f"dt: {dt!r} given; a scalar step dt > 0 required")
+    theta, phi, gamma, lower, upper, delta = _validated(theta, phi, gamma, lower, upper, delta)
+    rate = _rate(theta, phi, gamma, lower, upper, delta)
+    return np.minimum(np.maximum(theta + step * rate, lower - delta), upper + delta)
