@@ -30,6 +30,11 @@ def skew(v) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b of 3-vectors, written out: ``np.cross`` costs ~40 us a call on 3-vectors."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def inertia_from_h(h) -> np.ndarray:
     """H of eq. 22 from h = [h_xx h_yy h_zz h_xy h_xz h_yz] (products of inertia off-diagonal)."""
     return np.array([[h[0], -h[3], -h[4]], [-h[3], h[1], -h[5]], [-h[4], -h[5], h[2]]])
@@ -80,8 +85,8 @@ def coriolis_wrench(theta, twist, reference_twist=None) -> np.ndarray:
     wr = w if reference_twist is None else np.asarray(reference_twist[3:6], dtype=float)
     md = theta[1:4]
     H = inertia_from_h(theta[4:10])
-    force = -np.cross(np.cross(w, md), wr)
-    torque = 0.5 * (np.cross(w, H @ wr) - H @ np.cross(w, wr) + np.cross(wr, H @ w))
+    force = -cross3(cross3(w, md), wr)
+    torque = 0.5 * (cross3(w, H @ wr) - H @ cross3(w, wr) + cross3(wr, H @ w))
     return np.concatenate((force, torque))
 
 
@@ -127,7 +132,7 @@ def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = 
     Y[3:6, 1:4] = -skew(pdd)
     Y[3, 2] += g
     Y[4, 1] -= g
-    Y[3:6, 4:10] = _h_map(wd) + 0.5 * (sw @ _h_map(wr) - _h_map(np.cross(w, wr)) + swr @ _h_map(w))
+    Y[3:6, 4:10] = _h_map(wd) + 0.5 * (sw @ _h_map(wr) - _h_map(cross3(w, wr)) + swr @ _h_map(w))
     return Y
 
 

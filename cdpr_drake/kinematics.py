@@ -49,12 +49,12 @@ def euler_rate_matrix_derivative(o, o_dot) -> np.ndarray:
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise a_i x b_i of (m, 3) arrays (or a (3,) vector against (m, 3) rows)."""
-    a = np.broadcast_to(a, b.shape) if a.ndim == 1 else a
-    b = np.broadcast_to(b, a.shape) if b.ndim == 1 else b
-    out = np.empty(a.shape)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    a0, a1, a2 = (a[0], a[1], a[2]) if a.ndim == 1 else (a[:, 0], a[:, 1], a[:, 2])
+    b0, b1, b2 = (b[0], b[1], b[2]) if b.ndim == 1 else (b[:, 0], b[:, 1], b[:, 2])
+    out = np.empty((max(a.shape[0] if a.ndim == 2 else 0, b.shape[0] if b.ndim == 2 else 0), 3))
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
     return out
 
 
@@ -187,3 +187,63 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
     residual = float(np.sqrt(np.mean(r * r)))
     return ForwardKinematicsResult(pose, converged_step and residual <= residual_tolerance,
                                    residual, iterations)
+
+
+def euler_from_rotation(Q) -> np.ndarray:
+    """XYZ Euler angles [phi, theta, psi] of Q = Rx Ry Rz (inverse of `rotation`, |theta| < pi/2)."""
+    return np.array([
+        np.arctan2(-Q[1, 2], Q[2, 2]),
+        np.arctan2(Q[0, 2], np.hypot(Q[0, 0], Q[0, 1])),
+        np.arctan2(-Q[0, 1], Q[0, 0]),
+    ])
+
+
+def quaternion_to_rotation(quat) -> np.ndarray:
+    """Rotation matrix of the unit quaternion [w, x, y, z] (normalised here)."""
+    w, x, y, z = np.asarray(quat, dtype=float) / np.sqrt(np.dot(quat, quat))
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def rotation_to_quaternion(Q) -> np.ndarray:
+    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(Q)
+    candidates = (tr, Q[0, 0], Q[1, 1], Q[2, 2])
+    k = int(np.argmax(candidates))
+    if k == 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (Q[2, 1] - Q[1, 2]) / s, (Q[0, 2] - Q[2, 0]) / s, (Q[1, 0] - Q[0, 1]) / s])
+    else:
+        i, j, l = (k - 1, k % 3, (k + 1) % 3)
+        s = 2.0 * np.sqrt(1.0 + Q[i, i] - Q[j, j] - Q[l, l])
+        q = np.empty(4)
+        q[0] = (Q[l, j] - Q[j, l]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (Q[j, i] + Q[i, j]) / s
+        q[1 + l] = (Q[l, i] + Q[i, l]) / s
+    return q if q[0] >= 0 else -q
+
+
+def quaternion_rate(quat, omega) -> np.ndarray:
+    """d quat / dt = 1/2 [0, omega] (x) quat, omega in the base frame (singularity-free attitude)."""
+    w, x, y, z = quat
+    a, b, c = omega
+    return 0.5 * np.array([-a * x - b * y - c * z, a * w + b * z - c * y,
+                           b * w + c * x - a * z, c * w + a * y - b * x])
+
+
+def quaternion_step(quat, rotation_vector) -> np.ndarray:
+    """exp([0, phi]/2) (x) quat: rotate the attitude by the base-frame rotation vector phi."""
+    angle = np.sqrt(np.dot(rotation_vector, rotation_vector))
+    if angle < 1e-12:
+        dq = np.array([1.0, *(0.5 * np.asarray(rotation_vector))])
+    else:
+        dq = np.array([np.cos(0.5 * angle), *(np.sin(0.5 * angle) / angle * np.asarray(rotation_vector))])
+    w1, x1, y1, z1 = dq
+    w2, x2, y2, z2 = quat
+    out = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return out / np.sqrt(np.dot(out, out))

@@ -1,0 +1,1 @@
+"""Drake LeafSystems of the CDPR diagram, one concept a file."""

@@ -1,0 +1,58 @@
+"""DualSpaceFeedforward: the dual-space feedforward controller of Fig. 3 (eq. 11-13)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .. import dynamics
+from ..model import CdprModel
+from .controller import CONTROL_PERIOD, CdprController, PdGains
+
+
+@dataclasses.dataclass(frozen=True)
+class NominalDynamics:
+    """What the controller believes: platform parameters (platform frame) and winch friction.
+
+    Attributes: theta_body (10,) = `dynamics.body_parameters` of the nominal platform;
+    viscous, dry (m,) nominal F_v, F_s; mu of tanh(mu q_dot); gravity g.
+    """
+
+    theta_body: np.ndarray
+    viscous: np.ndarray
+    dry: np.ndarray
+    mu: float = 1000.0
+    gravity: float = 9.81
+
+    @classmethod
+    def of(cls, model: CdprModel, *, viscous, dry, mu: float = 1000.0, mass: float | None = None,
+           com=None, inertia=None) -> "NominalDynamics":
+        """The model's CAD platform (or the given mass/COM/inertia) with the given friction."""
+        m = model.num_cables
+        theta = dynamics.body_parameters(
+            model.platform_mass if mass is None else mass,
+            model.platform_com if com is None else com,
+            model.platform_inertia if inertia is None else inertia)
+        as_vec = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (m,)).copy()  # noqa: E731
+        return cls(theta, as_vec(viscous), as_vec(dry), float(mu), model.gravity)
+
+
+class DualSpaceFeedforward(CdprController):
+    """Fig. 3: f_ff = M(x) x_ddot_d + C(x, x_dot) x_dot_d - f_g(x) from the nominal model
+    (eq. 12), tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d) from nominal friction (eq. 11), and
+    the joint PD of eq. 12. x and x_dot come from the encoders: forward kinematics and
+    x_dot = -J^+ R q_dot (eq. 3)."""
+
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, gains: PdGains = PdGains(),
+                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
+        super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
+        self.nominal = nominal
+
+    def feedforward(self, context, sample, discrete_state):
+        n = self.nominal
+        theta = dynamics.to_base_frame(n.theta_body, sample.geometry.Q)
+        twist = sample.jacobian_pinv_r(self.model.winch_ratios) @ sample.qdot
+        f_ff = dynamics.inverse_dynamics(theta, twist, sample.accel_d, sample.twist_d, n.gravity)
+        tau_ff = dynamics.friction_torque(sample.qdot_d, n.viscous, n.dry, n.mu)
+        return f_ff, tau_ff
