@@ -41,7 +41,8 @@ def _raise_on_bad_values(theta, phi, gamma, lower, upper, delta) -> None:
     """The slow, explicit checks: raise ValueError naming the first bad field."""
     for name, a in (("theta", theta), ("phi", phi), ("gamma", gamma), ("delta", delta)):
         if not np.isfinite(a).all():
-            raise ValueError(f"{name}: {a.tolist()} has non-finite entries; finite numbers required")
+            raise ValueError(f"{name}: {a.tolist()} has non-finite entries; finite numbers "
+                             "required")
     if (gamma < 0).any():
         raise ValueError(f"gamma: {gamma.tolist()} given; gains >= 0 required")
     if (delta <= 0).any():
@@ -95,7 +96,7 @@ def _rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
 
 
 def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
-    """One explicit Euler step of eq. 19 / 31: theta + dt * projected_rate, clamped to [a - delta, b + delta].
+    """One explicit Euler step of eq. 19 / 31, clamped: clip(theta + dt * rate, a - delta, b + delta).
 
     The clamp is not in the paper: in discrete time a step taken from just inside b + delta
     can overshoot the continuous-time invariant set by O(dt); clamping keeps the estimate in

@@ -1,0 +1,162 @@
+"""The desired trajectory: waypoints, C^2 minimum-jerk joints, eq. 4 twists, Fig. 5's task."""
+
+import numpy as np
+import pytest
+
+from cdpr_drake.kinematics import euler_rate_matrix
+from cdpr_drake.trajectory import (DROP_TIME, PICK_TIME, Trajectory, Waypoint, minimum_jerk,
+                                   pick_and_place)
+
+#: A trajectory that translates and rotates, with a rest in the middle and unequal durations.
+ROTATING = Trajectory([
+    Waypoint(0.0, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+    Waypoint(2.0, [1.0, -0.5, 1.5, 0.2, -0.1, 0.3]),
+    Waypoint(3.0, [1.0, -0.5, 1.5, 0.2, -0.1, 0.3]),
+    Waypoint(4.5, [-0.5, 0.5, 2.0, -0.15, 0.2, -0.25]),
+    Waypoint(7.0, [0.0, 0.0, 1.0, 0.1, 0.0, 0.0]),
+])
+JOINTS = [w.time for w in ROTATING.waypoints]
+
+
+def test_minimum_jerk_endpoints_and_clamp():
+    assert minimum_jerk(0.0) == (0.0, 0.0, 0.0)
+    assert minimum_jerk(1.0) == (1.0, 0.0, 0.0)
+    assert minimum_jerk(-3.0) == (0.0, 0.0, 0.0)
+    assert minimum_jerk(7.0) == (1.0, 0.0, 0.0)
+    assert minimum_jerk(0.5)[0] == pytest.approx(0.5)
+    # The derivatives are those of the polynomial (central differences).
+    h = 1e-6
+    for tau in (0.1, 0.37, 0.8):
+        s_m, ds_m, _ = minimum_jerk(tau - h)
+        s_p, ds_p, _ = minimum_jerk(tau + h)
+        _, ds, dds = minimum_jerk(tau)
+        assert ds == pytest.approx((s_p - s_m) / (2 * h), rel=1e-7)
+        assert dds == pytest.approx((ds_p - ds_m) / (2 * h), rel=1e-6)
+
+
+def test_passes_through_waypoints_at_rest():
+    for w in ROTATING.waypoints:
+        pose, twist, accel = ROTATING.evaluate(w.time)
+        np.testing.assert_allclose(pose, w.pose, atol=1e-15)
+        np.testing.assert_array_equal(twist, 0.0)
+        np.testing.assert_array_equal(accel, 0.0)
+
+
+def test_holds_the_end_poses_outside_the_time_span():
+    for t, w in ((-5.0, ROTATING.waypoints[0]), (100.0, ROTATING.waypoints[-1])):
+        pose, twist, accel = ROTATING.evaluate(t)
+        np.testing.assert_array_equal(pose, w.pose)
+        np.testing.assert_array_equal(twist, 0.0)
+        np.testing.assert_array_equal(accel, 0.0)
+    assert (ROTATING.start_time, ROTATING.end_time) == (0.0, 7.0)
+
+
+def test_single_waypoint_is_a_constant_pose():
+    still = Trajectory([Waypoint(1.0, [0.5, 0, 1, 0, 0, 0])])
+    for t in (0.0, 1.0, 9.0):
+        np.testing.assert_array_equal(still.evaluate(t)[0], [0.5, 0, 1, 0, 0, 0])
+
+
+@pytest.mark.parametrize("t_joint", JOINTS)
+def test_c2_across_segment_joints(t_joint):
+    before = ROTATING.evaluate(t_joint - 1e-9)
+    after = ROTATING.evaluate(t_joint + 1e-9)
+    for a, b, tol in zip(before, after, (1e-12, 1e-12, 1e-7)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("t", np.linspace(-0.5, 7.5, 33))
+def test_twist_and_acceleration_match_finite_differences(t):
+    h = 1e-5
+    pose_m, twist_m, _ = ROTATING.evaluate(t - h)
+    pose_p, twist_p, _ = ROTATING.evaluate(t + h)
+    pose, twist, accel = ROTATING.evaluate(t)
+    rates = (pose_p - pose_m) / (2 * h)
+    np.testing.assert_allclose(twist[0:3], rates[0:3], atol=1e-8)
+    np.testing.assert_allclose(twist[3:6], euler_rate_matrix(pose[3:6]) @ rates[3:6], atol=1e-8)
+    # C^2 but not C^3: across a joint the jerk jumps, so the difference is only O(h) there.
+    at_joint = min(abs(t - j) for j in JOINTS) < h
+    tolerance = 1e2 * h if at_joint else 1e-7
+    np.testing.assert_allclose(accel, (twist_p - twist_m) / (2 * h), atol=tolerance)
+
+
+def test_accelerations_within_max_acceleration():
+    bound = ROTATING.max_acceleration()
+    h = 1e-4
+    for t in np.linspace(0.0, 7.0, 3001):
+        pose, _, accel = ROTATING.evaluate(t)
+        assert np.all(np.abs(accel[0:3]) <= bound[0:3] * (1 + 1e-12))
+        # The last entries bound the Euler-angle accelerations (second difference of the angles).
+        o_ddot = (ROTATING.evaluate(t + h)[0] - 2 * pose + ROTATING.evaluate(t - h)[0])[3:6] / h**2
+        assert np.all(np.abs(o_ddot) <= bound[3:6] + 1e-5)
+    # The bound is the peak, attained at tau = (3 - sqrt 3)/6 of the fastest x segment (3 -> 4.5 s).
+    tau = (3 - np.sqrt(3)) / 6
+    _, _, accel = ROTATING.evaluate(3.0 + 1.5 * tau)
+    assert abs(accel[0]) == pytest.approx(bound[0], rel=1e-12)
+
+
+def test_pick_and_place_of_fig5():
+    task = pick_and_place()
+    assert (task.start_time, task.end_time) == (0.0, 60.0)
+    assert task.max_acceleration()[2] <= 0.3
+    times = np.arange(0.0, 60.0, 0.01)
+    z_ddot = np.array([task.evaluate(t)[2][2] for t in times])
+    assert np.max(np.abs(z_ddot)) <= 0.3
+    expected = {"0": (0, 0, 1.0), "A": (-3.0, -1.5, 1.5), "B": (-1.5, -1.5, 1.5),
+                "C": (2.5, 1.5, 2.0), "D": (1.0, 1.5, 2.0)}
+    for name, (t0, t1) in {"0": (0.0, 2.0), "A": (8.0, 9.0), "B": (14.0, 21.0),
+                           "C": (31.0, 42.0), "D": (46.0, 47.0)}.items():
+        for t in np.linspace(t0, t1, 50):
+            pose, twist, accel = task.evaluate(t)
+            np.testing.assert_allclose(pose, [*expected[name], 0, 0, 0], atol=1e-15)
+            np.testing.assert_array_equal(twist, 0.0)
+            np.testing.assert_array_equal(accel, 0.0)
+    # Back home at the end; the pick and the drop (with their 1 s lifts) fall in the rests.
+    np.testing.assert_array_equal(task.evaluate(58.0)[0], [0, 0, 1.0, 0, 0, 0])
+    assert 14.0 <= PICK_TIME and PICK_TIME + 1.0 <= 21.0
+    assert 31.0 <= DROP_TIME and DROP_TIME + 1.0 <= 42.0
+    # The forward move A -> B is along +x only, the backward move C -> D along -x only.
+    np.testing.assert_allclose(task.evaluate(11.5)[1][1:], 0.0, atol=1e-15)
+    assert task.evaluate(11.5)[1][0] > 0
+    np.testing.assert_allclose(task.evaluate(44.0)[1][1:], 0.0, atol=1e-15)
+    assert task.evaluate(44.0)[1][0] < 0
+
+
+def test_pick_and_place_points_can_be_moved():
+    task = pick_and_place(c=(2.0, 1.0, 2.5))
+    np.testing.assert_array_equal(task.evaluate(35.0)[0][0:3], (2.0, 1.0, 2.5))
+    with pytest.raises(ValueError, match=r"c: \(2.0, 1.0\) given; a finite position \(x, y, z\)"):
+        pick_and_place(c=(2.0, 1.0))
+    with pytest.raises(ValueError, match=r"home: 'up' given"):
+        pick_and_place(home="up")
+
+
+def test_evaluate_returns_fresh_arrays():
+    pose, _, _ = ROTATING.evaluate(100.0)
+    pose[0] = 99.0
+    assert ROTATING.evaluate(100.0)[0][0] == 0.0
+    with pytest.raises(ValueError):
+        ROTATING.waypoints[0].pose[0] = 1.0
+
+
+@pytest.mark.parametrize("waypoints, match", [
+    ([], r"waypoints: none given; at least one waypoint required"),
+    ([(0.0, np.zeros(6)), (2.0, np.zeros(6)), (2.0, np.ones(6))],
+     r"waypoints\[2\].time: 2.0 given after waypoints\[1\].time = 2.0; strictly increasing"),
+    ([(1.0, np.zeros(6)), (0.5, np.zeros(6))],
+     r"waypoints\[1\].time: 0.5 given after waypoints\[0\].time = 1.0"),
+    ([(0.0, np.zeros(5))], r"waypoints\[0\]: pose: shape \(5,\) given; 6 entries"),
+    ([(0.0, np.zeros(6)), (1.0, [0, 0, np.nan, 0, 0, 0])],
+     r"waypoints\[1\]: pose: .*non-finite"),
+    ([(np.inf, np.zeros(6))], r"waypoints\[0\]: time: inf given; a finite time required"),
+    ([(0.0,)], r"waypoints\[0\]: "),
+    ([("soon", np.zeros(6))], r"waypoints\[0\]: waypoint: time 'soon' .* is not numeric"),
+])
+def test_invalid_waypoints_are_rejected(waypoints, match):
+    with pytest.raises(ValueError, match=match):
+        Trajectory(waypoints)
+
+
+def test_invalid_time_is_rejected():
+    with pytest.raises(ValueError, match=r"t: nan given; a finite time required"):
+        ROTATING.evaluate(np.nan)
