@@ -96,7 +96,7 @@ def _rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
 
 
 def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
-    """One explicit Euler step of eq. 19 / 31, clamped: clip(theta + dt * rate, a - delta, b + delta).
+    """Explicit Euler step of eq. 19 / 31, clamped: clip(theta + dt rate, a - delta, b + delta).
 
     The clamp is not in the paper: in discrete time a step taken from just inside b + delta
     can overshoot the continuous-time invariant set by O(dt); clamping keeps the estimate in

@@ -144,7 +144,7 @@ class Trajectory:
         return pose, twist, accel
 
     def max_acceleration(self) -> np.ndarray:
-        """Peak |second derivative| of each pose coordinate over the trajectory (not from the paper).
+        """Peak |second derivative| of each pose coordinate (not from the paper).
 
         Analytic for the quintic: 10/sqrt(3) |delta| / T^2 per segment. The first three entries
         bound p_ddot [m/s^2]; the last three bound the Euler-angle accelerations o_ddot
