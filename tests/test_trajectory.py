@@ -1,9 +1,11 @@
-"""The desired trajectory: waypoints, C^2 minimum-jerk joints, eq. 4 twists, Fig. 5's task."""
+"""The desired trajectory: waypoints, C^2 joints, eq. 4 twists, Fig. 5's task, TrajectorySource."""
 
 import numpy as np
 import pytest
 
+from cdpr_drake import kinematics
 from cdpr_drake.kinematics import euler_rate_matrix
+from cdpr_drake.systems.trajectory_source import TrajectorySource
 from cdpr_drake.trajectory import (DROP_TIME, PICK_TIME, Trajectory, Waypoint, minimum_jerk,
                                    pick_and_place)
 
@@ -160,3 +162,77 @@ def test_invalid_waypoints_are_rejected(waypoints, match):
 def test_invalid_time_is_rejected():
     with pytest.raises(ValueError, match=r"t: nan given; a finite time required"):
         ROTATING.evaluate(np.nan)
+
+
+# --- TrajectorySource (the LeafSystem) --------------------------------------------------------
+
+class CountingTrajectory(Trajectory):
+    """Counts evaluations, to show the source's cache computes once per time."""
+
+    calls = 0
+
+    def evaluate(self, t):
+        type(self).calls += 1
+        return super().evaluate(t)
+
+
+def _source(model, trajectory=ROTATING):
+    source = TrajectorySource(model, trajectory)
+    return source, source.CreateDefaultContext()
+
+
+def _outputs(source, context):
+    names = ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired")
+    return [source.GetOutputPort(n).Eval(context) for n in names]
+
+
+def test_source_outputs_equal_trajectory_and_kinematics(model):
+    source, context = _source(model)
+    assert source.get_name() == "trajectory"
+    for t in (-1.0, 0.7, 2.5, 3.9, 6.2, 9.0):
+        context.SetTime(t)
+        pose, twist, accel, q, qdot = _outputs(source, context)
+        expected = ROTATING.evaluate(t)
+        for got, want in zip((pose, twist, accel), expected):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_allclose(
+            q, kinematics.motor_angles(model, kinematics.cable_lengths(model, expected[0])),
+            rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            qdot, -(kinematics.jacobian(model, expected[0]) @ expected[1]) / model.winch_ratios,
+            rtol=0, atol=1e-12)
+    assert q.shape == qdot.shape == (model.num_cables,)
+
+
+def test_source_qdot_is_the_time_derivative_of_q(model):
+    source, context = _source(model)
+    q_port, qdot_port = source.GetOutputPort("q_desired"), source.GetOutputPort("qdot_desired")
+    h = 1e-6
+    for t in (0.5, 1.3, 3.6, 5.0):
+        context.SetTime(t + h)
+        q_plus = q_port.Eval(context)
+        context.SetTime(t - h)
+        q_minus = q_port.Eval(context)
+        context.SetTime(t)
+        np.testing.assert_allclose(qdot_port.Eval(context), (q_plus - q_minus) / (2 * h),
+                                   rtol=1e-6, atol=1e-6)
+
+
+def test_source_computes_once_per_time(model):
+    trajectory = CountingTrajectory([(w.time, w.pose) for w in ROTATING.waypoints])
+    source, context = _source(model, trajectory)
+    CountingTrajectory.calls = 0
+    for t in (0.5, 1.0, 1.5):
+        context.SetTime(t)
+        for _ in range(3):
+            _outputs(source, context)
+    assert CountingTrajectory.calls == 3
+    # The outputs depend on time only: no input ports, nothing else invalidates them.
+    assert source.num_input_ports() == 0
+
+
+def test_source_rejects_bad_arguments(model):
+    with pytest.raises(ValueError, match=r"trajectory: list given; a Trajectory required"):
+        TrajectorySource(model, [])
+    with pytest.raises(ValueError, match=r"model: NoneType given; a CdprModel required"):
+        TrajectorySource(None, ROTATING)
