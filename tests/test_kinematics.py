@@ -323,3 +323,58 @@ def test_forward_kinematics_does_not_modify_its_inputs(model):
     kin.forward_kinematics(model, lengths, start)
     np.testing.assert_array_equal(start, [0, 0, 2, 0, 0, 0])
     np.testing.assert_array_equal(lengths, copy)
+
+
+# --- attitude helpers (the plant's singularity-free orientation) ----------------------------
+
+def test_euler_from_rotation_inverts_rotation(rng):
+    for o in rng.uniform(-1.5, 1.5, size=(100, 3)) * np.r_[2.0, 1.0, 2.0]:
+        np.testing.assert_allclose(kin.euler_from_rotation(kin.rotation(o)), o, rtol=0, atol=1e-12)
+
+
+def random_rotations(rng):
+    """Random rotations plus near-half-turns about each axis (every branch of Shepperd's method)."""
+    out = [expm_so3(v) for v in rng.normal(size=(50, 3)) * 1.5]
+    out += [expm_so3(axis * (np.pi - 1e-3)) for axis in np.eye(3)]
+    out += [expm_so3(axis * np.pi) for axis in np.eye(3)] + [np.eye(3)]
+    return out
+
+
+def test_quaternion_round_trip(rng):
+    for Q in random_rotations(rng):
+        quat = kin.rotation_to_quaternion(Q)
+        assert quat[0] >= 0
+        assert np.dot(quat, quat) == pytest.approx(1.0, abs=1e-14)
+        np.testing.assert_allclose(kin.quaternion_to_rotation(quat), Q, rtol=0, atol=1e-14)
+        # q and -q are the same rotation; the matrix normalises its input.
+        np.testing.assert_allclose(kin.quaternion_to_rotation(-3.0 * quat), Q, rtol=0, atol=1e-14)
+    # Half a turn about z: [cos(pi/4)... ] -> [0, 0, 0, 1] up to sign.
+    np.testing.assert_allclose(np.abs(kin.rotation_to_quaternion(rz(np.pi))), [0, 0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(kin.rotation_to_quaternion(rx(0.4)), [np.cos(0.2), np.sin(0.2), 0, 0],
+                               atol=1e-15)
+
+
+def test_quaternion_step_is_a_base_frame_rotation(rng):
+    for Q in random_rotations(rng)[:20]:
+        phi = rng.normal(size=3) * 0.7
+        quat = kin.quaternion_step(kin.rotation_to_quaternion(Q), phi)
+        np.testing.assert_allclose(kin.quaternion_to_rotation(quat), expm_so3(phi) @ Q, rtol=0,
+                                   atol=1e-14)
+    quat = kin.rotation_to_quaternion(kin.rotation([0.1, 0.2, 0.3]))
+    np.testing.assert_allclose(kin.quaternion_step(quat, np.zeros(3)), quat, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(kin.quaternion_to_rotation(kin.quaternion_step(quat, [1e-13, 0, 0])),
+                               kin.rotation([0.1, 0.2, 0.3]), rtol=0, atol=1e-12)
+
+
+def test_quaternion_rate_gives_omega_in_the_base_frame(rng):
+    """d quat/dt along Q(t) = expm(t [omega]x) Q, and Q_dot Q^T = [omega]x from it."""
+    for Q in random_rotations(rng)[:20]:
+        omega = rng.normal(size=3)
+        quat = kin.rotation_to_quaternion(Q)
+        fd = (kin.quaternion_step(quat, H * omega) - kin.quaternion_step(quat, -H * omega)) / (2 * H)
+        rate = kin.quaternion_rate(quat, omega)
+        np.testing.assert_allclose(rate, fd, rtol=0, atol=1e-9)
+        assert abs(rate @ quat) < 1e-14  # keeps the norm
+        q_dot = (kin.quaternion_to_rotation(quat + H * rate)
+                 - kin.quaternion_to_rotation(quat - H * rate)) / (2 * H)
+        np.testing.assert_allclose(unskew(q_dot @ Q.T), omega, rtol=0, atol=1e-8)
