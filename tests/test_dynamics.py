@@ -381,3 +381,17 @@ def test_newton_euler_matches_drake_free_body(model, drake_free_body, rng, rando
     # Free fall without spin: p_ddot = g, omega_dot = 0.
     drake = drake_accelerations(plant, body, [0, 0, 2, 0.1, 0, 0], np.zeros(6), np.zeros(6))
     np.testing.assert_allclose(drake, [0, 0, -GRAVITY, 0, 0, 0], rtol=0, atol=1e-12)
+
+
+def test_static_equilibrium_with_design_centroid_tensions(model):
+    """W t = -f_g at (0, 0, 2, 0, 0, 0) for DESIGN's centroid tensions (printed to 0.01 N)."""
+    from cdpr_drake.kinematics import wrench_matrix
+
+    theta = cogiro_theta(model)
+    f_g = dyn.gravity_wrench(theta)
+    # m g = 893.279 N down; the COM (-0.034, -0.013) m off P gives moments -m g v, m g u.
+    np.testing.assert_allclose(f_g, [0, 0, -893.27898, 11.6126267, -30.3714853, 0], rtol=0, atol=1e-6)
+    t = np.array([368.25, 354.94, 379.59, 363.26, 344.70, 380.03, 360.08, 375.68])
+    W = wrench_matrix(model, [0, 0, 2, 0, 0, 0])
+    bound = np.abs(W).sum(axis=1) * 0.005  # what the printed digits of t can explain
+    assert np.all(np.abs(W @ t + f_g) <= bound)
