@@ -1,0 +1,148 @@
+"""The payload and when the platform carries it (seed paper, Section V-B), numpy only.
+
+The pick-and-place of Fig. 5 lifts a 110 kg pallet at t1 = 19 s and puts it down at
+t2 = 40 s. A lift takes time, and a step in the mass would make the plant's ODE
+discontinuous, so the carried fraction rises (and falls) along the same C^2 minimum-jerk
+smoothstep as the trajectory, over a transition time T.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .dynamics import body_parameters
+from .trajectory import DROP_TIME, PICK_TIME, minimum_jerk
+
+
+def _array(name: str, value, shape: tuple) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: {value!r} is not numeric ({e})") from None
+    if a.shape != shape:
+        raise ValueError(f"{name}: shape {a.shape} given; {shape} required")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: {a.tolist()} has non-finite entries; finite numbers required")
+    return a
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Payload:
+    """A rigid load held by the platform (the "possible payload" of Section II-B).
+
+    Attributes:
+        mass: [kg], >= 0.
+        com: (3,) its COM in the platform frame, from P [m].
+        inertia_at_com: (3, 3) inertia tensor at its COM, platform axes [kg m^2]; symmetric
+            positive semi-definite (off-diagonal entries are minus the products of inertia).
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia_at_com: np.ndarray
+    _theta: np.ndarray = dataclasses.field(init=False, repr=False)
+
+    def __post_init__(self):
+        mass = _array("mass", self.mass, ())
+        if mass < 0:
+            raise ValueError(f"mass: {self.mass!r} given; a mass >= 0 required")
+        com = _array("com", self.com, (3,))
+        inertia = _array("inertia_at_com", self.inertia_at_com, (3, 3))
+        scale = max(1.0, float(np.abs(inertia).max()))
+        if (not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * scale)
+                or np.linalg.eigvalsh(inertia).min() < -1e-12 * scale):
+            raise ValueError(f"inertia_at_com: {inertia.tolist()} given; a symmetric positive "
+                             "semi-definite tensor required")
+        for key, value in (("mass", float(mass)), ("com", com), ("inertia_at_com", inertia)):
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "_theta", body_parameters(self.mass, com, inertia))
+
+    def body_parameters(self) -> np.ndarray:
+        """theta of eq. 23 in the platform frame: [m, m c, h of I_P] (dynamics.body_parameters)."""
+        return self._theta.copy()
+
+
+def pallet(*, mass: float = 110.0, com=(0.0, 0.0, -0.30), size=(1.2, 0.8, 0.3)) -> Payload:
+    """The loaded pallet of Section V-B (110 kg), held by the crane fork under the platform.
+
+    The paper gives only the mass; the COM (0.3 m below P, on the platform axis) and the
+    inertia, that of a uniform box of ``size`` (x, y, z) [m] about its centre, are assumptions.
+    """
+    dims = _array("size", size, (3,))
+    if np.any(dims < 0):
+        raise ValueError(f"size: {dims.tolist()} given; box dimensions >= 0 required")
+    sq = dims * dims
+    m = float(_array("mass", mass, ()))
+    inertia = np.diag([m / 12.0 * (sq[1] + sq[2]), m / 12.0 * (sq[0] + sq[2]),
+                       m / 12.0 * (sq[0] + sq[1])])
+    return Payload(mass, com, inertia)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PayloadSchedule:
+    """When the payload is carried: picked at ``pick_time``, dropped at ``drop_time`` (Section V-B).
+
+    The carried fraction is s((t - t1)/T), from 0 to 1, then 1 - s((t - t2)/T), with s the
+    minimum-jerk smoothstep (C^2). The defaults are the paper's task: the `pallet` picked at
+    t1 = 19 s and dropped at t2 = 40 s, each over T = 1 s.
+
+    Attributes:
+        payload: the load, or None for an empty schedule (nothing is ever carried, see `empty`).
+        pick_time: t1 [s], finite.
+        drop_time: t2 [s], > t1 + T (a lift ends before the drop begins); inf: never dropped.
+        transition: T [s], > 0, the duration of the lift and of the drop.
+    """
+
+    payload: Payload | None = dataclasses.field(default_factory=pallet)
+    pick_time: float = dataclasses.field(default=PICK_TIME, kw_only=True)
+    drop_time: float = dataclasses.field(default=DROP_TIME, kw_only=True)
+    transition: float = dataclasses.field(default=1.0, kw_only=True)
+
+    @classmethod
+    def empty(cls) -> "PayloadSchedule":
+        """The schedule of a platform that carries nothing."""
+        return cls(None)
+
+    def __post_init__(self):
+        if self.payload is not None and not isinstance(self.payload, Payload):
+            raise ValueError(f"payload: {type(self.payload).__name__} given; a Payload or None "
+                             "required")
+        try:
+            t1, t2, duration = float(self.pick_time), float(self.drop_time), float(self.transition)
+        except (TypeError, ValueError):
+            raise ValueError(f"pick_time/drop_time/transition: {self.pick_time!r}, "
+                             f"{self.drop_time!r}, {self.transition!r} given; numbers "
+                             "required") from None
+        if not math.isfinite(t1):
+            raise ValueError(f"pick_time: {self.pick_time!r} given; a finite time required")
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"transition: {self.transition!r} given; a finite duration > 0 "
+                             "required")
+        if not t2 > t1 + duration:
+            raise ValueError(f"drop_time: {self.drop_time!r} given; drop_time > pick_time + "
+                             f"transition = {t1 + duration} required")
+        for key, value in (("pick_time", t1), ("drop_time", t2), ("transition", duration)):
+            object.__setattr__(self, key, value)
+
+    def fraction(self, t: float) -> float:
+        """The fraction of the payload carried at time t, in [0, 1] (not from the paper)."""
+        if not math.isfinite(t):
+            raise ValueError(f"t: {t!r} given; a finite time required")
+        if self.payload is None:
+            return 0.0
+        if t < self.drop_time:
+            return minimum_jerk((t - self.pick_time) / self.transition)[0]
+        return 1.0 - minimum_jerk((t - self.drop_time) / self.transition)[0]
+
+    def parameters(self, t: float) -> np.ndarray:
+        """theta of eq. 23 (platform frame) carried at t: fraction(t) * payload.body_parameters().
+
+        theta = [m, m c, h of I_G - m [c]x[c]x] is linear in m for a fixed COM c and a fixed
+        I_G / m, so scaling it is the payload of mass fraction * m, same COM and shape.
+        """
+        if self.payload is None:
+            return np.zeros(10)
+        return self.fraction(t) * self.payload.body_parameters()
