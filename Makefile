@@ -1,0 +1,26 @@
+# Two entry points (see README): `make demo` runs the CoGiRo comparison, `make test` the tests.
+# Each creates the virtual environment .venv when it is missing.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+RESULTS ?= results/cogiro_pick_and_place
+
+.PHONY: demo test diagrams benchmarks clean
+
+$(BIN)/cdpr-drake: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $@
+
+demo: $(BIN)/cdpr-drake
+	$(BIN)/cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out $(RESULTS)
+
+test: $(BIN)/cdpr-drake
+	$(BIN)/python -m pytest
+
+diagrams: $(BIN)/cdpr-drake
+	$(BIN)/python -m cdpr_drake.cli diagrams-update
+
+clean:
+	rm -rf $(VENV) results

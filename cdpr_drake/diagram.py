@@ -1,0 +1,169 @@
+"""make_diagram: the whole CDPR experiment as one named Drake Diagram (DESIGN's figure).
+
+    TrajectorySource --desired--> controller (discrete, 0.5 ms) --wrench_command--> TensionDistribution
+    PayloadSchedule --payload--> CdprPlant <-- motor torque tau_ff + R t <--------------'
+    CdprPlant --q, q_dot--> controller, WinchFriction --friction--> CdprPlant
+    loggers: true pose/twist, references, encoders, tensions, torques, estimates
+
+Every system and port is named; the controller is chosen by name from the scenario or replaced
+by any LeafSystem with the controller port contract (see `systems.controller`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder, MatrixGain, VectorLogSink
+
+from . import payload as payload_module
+from .model import CdprModel
+from .scenario import (DualSpaceAdaptive, DualSpaceFeedforward, JointPD, Scenario, ScenarioError,
+                       per_winch, validate_scenario)
+from .systems.adaptive import AdaptiveGains
+from .systems.adaptive import DualSpaceAdaptive as AdaptiveSystem
+from .systems.controller import JointPD as JointPDSystem
+from .systems.controller import PdGains
+from .systems.feedforward import DualSpaceFeedforward as FeedforwardSystem
+from .systems.feedforward import NominalDynamics
+from .systems.friction import WinchFriction
+from .systems.payload_schedule import PayloadSchedule
+from .systems.plant import CdprPlant
+from .systems.tension_distribution import TensionDistribution
+from .systems.trajectory_source import TrajectorySource
+from .trajectory import Trajectory, Waypoint
+
+#: Logged signals: name -> (system name, output port name).
+LOGGED_SIGNALS = {
+    "pose": ("cdpr_plant", "pose"),
+    "twist": ("cdpr_plant", "twist"),
+    "q": ("cdpr_plant", "motor_angles"),
+    "qdot": ("cdpr_plant", "motor_speeds"),
+    "tensions": ("cdpr_plant", "tensions"),
+    "slack_cables": ("cdpr_plant", "slack_cables"),
+    "pose_desired": ("trajectory", "pose_desired"),
+    "twist_desired": ("trajectory", "twist_desired"),
+    "q_desired": ("trajectory", "q_desired"),
+    "qdot_desired": ("trajectory", "qdot_desired"),
+    "payload": ("payload_schedule", "payload"),
+    "wrench_command": ("controller", "wrench_command"),
+    "pose_estimate": ("controller", "pose_estimate"),
+    "fk_failures": ("controller", "fk_failures"),
+    "td_tensions": ("tension_distribution", "tensions"),
+    "td_feasible": ("tension_distribution", "feasible"),
+    "td_failures": ("tension_distribution", "failures"),
+    "motor_torque": ("motor_torque", "y0"),
+}
+
+
+@dataclasses.dataclass
+class DiagramHandles:
+    """The built diagram, its robot model and its loggers (signal name -> VectorLogSink)."""
+
+    diagram: Diagram
+    model: CdprModel
+    controller_name: str
+    loggers: dict
+
+
+def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> LeafSystem:
+    """The controller LeafSystem for a scenario controller entry (`scenario.ControllerConfig`)."""
+    gains = PdGains(kp=config.kp, kd=config.kd)
+    if isinstance(config, JointPD):
+        return JointPDSystem(model, gains=gains, period=period, initial_pose=initial_pose)
+    m = model.num_cables
+    n = config.nominal
+    nominal = NominalDynamics.of(model, viscous=per_winch(n.viscous, m, "nominal.viscous"),
+                                 dry=per_winch(n.dry, m, "nominal.dry"), mu=n.mu, mass=n.mass)
+    if isinstance(config, DualSpaceFeedforward):
+        return FeedforwardSystem(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
+    if isinstance(config, DualSpaceAdaptive):
+        adaptation = AdaptiveGains(
+            gamma_dry=config.gamma_dry, gamma_viscous=config.gamma_viscous, gamma_x=tuple(config.gamma_x),
+            dry_bounds=tuple(config.dry_bounds), viscous_bounds=tuple(config.viscous_bounds),
+            lower_x=tuple(config.lower_x), upper_x=tuple(config.upper_x), lambda0=config.lambda0,
+            delta_q=config.delta_q, delta_x=config.delta_x, s_x_form=config.s_x_form)
+        return AdaptiveSystem(model, nominal, adaptation=adaptation, gains=gains, period=period,
+                              initial_pose=initial_pose)
+    raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
+
+
+def scenario_trajectory(scenario: Scenario) -> Trajectory:
+    """The scenario's waypoints as a Trajectory."""
+    return Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
+
+
+def scenario_payload(scenario: Scenario) -> payload_module.PayloadSchedule:
+    """The scenario's payload schedule (a box-shaped payload of uniform density)."""
+    p = scenario.payload
+    if p.mass == 0:
+        return payload_module.PayloadSchedule.empty()
+    return payload_module.PayloadSchedule(
+        payload_module.pallet(mass=p.mass, com=p.com, size=p.box), pick_time=p.pick_time,
+        drop_time=p.drop_time, transition=p.transition)
+
+
+def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = None,
+                 log: bool = True) -> DiagramHandles:
+    """Builds the experiment of ``scenario`` with the controller named ``controller``
+    (default ``scenario.controller``), or with a user's LeafSystem that has the controller
+    ports (`systems.controller`), and VectorLogSinks on `LOGGED_SIGNALS` when ``log``."""
+    model = validate_scenario(scenario)
+    m = model.num_cables
+    trajectory = scenario_trajectory(scenario)
+    initial_pose = trajectory.evaluate(0.0)[0]
+    builder = DiagramBuilder()
+    truth = scenario.plant.friction
+    plant = builder.AddNamedSystem("cdpr_plant", CdprPlant(
+        model, time_step=scenario.plant.time_step, initial_pose=initial_pose))
+    friction = builder.AddNamedSystem("winch_friction", WinchFriction(
+        m, viscous=per_winch(truth.viscous, m, "plant.friction.viscous"),
+        dry=per_winch(truth.dry, m, "plant.friction.dry"), mu=truth.mu))
+    payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
+    source = builder.AddNamedSystem("trajectory", TrajectorySource(model, trajectory))
+    if isinstance(controller, LeafSystem):
+        ctrl, name = controller, controller.get_name() or "custom"
+        builder.AddSystem(ctrl)
+        ctrl.set_name("controller")
+    else:
+        name = controller or scenario.controller
+        if name not in scenario.controllers:
+            raise ScenarioError(f"controller: {name!r}; one of {sorted(scenario.controllers)} allowed")
+        ctrl = builder.AddNamedSystem("controller", make_controller(
+            scenario.controllers[name], model, period=scenario.control_period, initial_pose=initial_pose))
+    td = builder.AddNamedSystem("tension_distribution", TensionDistribution(
+        model, method=scenario.tension_method, period=scenario.control_period))
+    winch_gain = builder.AddNamedSystem("winch_ratio", MatrixGain(np.diag(model.winch_ratios)))
+    torque = builder.AddNamedSystem("motor_torque", Adder(2, m))
+
+    connect = builder.Connect
+    connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
+    connect(friction.GetOutputPort("friction_torque"), plant.GetInputPort("friction_torque"))
+    connect(friction.GetOutputPort("friction_slope"), plant.GetInputPort("friction_slope"))
+    connect(payload.GetOutputPort("payload"), plant.GetInputPort("payload"))
+    connect(plant.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
+    connect(plant.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
+    for port in ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired"):
+        connect(source.GetOutputPort(port), ctrl.GetInputPort(port))
+    connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
+    connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
+    connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
+    connect(ctrl.GetOutputPort("joint_feedforward"), torque.get_input_port(0))
+    connect(winch_gain.get_output_port(), torque.get_input_port(1))
+    connect(torque.get_output_port(), plant.GetInputPort("motor_torque"))
+
+    loggers = {}
+    if log:
+        systems = {s.get_name(): s for s in (plant, source, payload, ctrl, td, torque)}
+        signals = dict(LOGGED_SIGNALS)
+        if ctrl.HasOutputPort("parameter_estimates"):
+            signals["parameter_estimates"] = ("controller", "parameter_estimates")
+        for signal, (system, port_name) in signals.items():
+            port = systems[system].GetOutputPort(port_name)
+            sink = builder.AddNamedSystem(f"log_{signal}", VectorLogSink(port.size(), scenario.logging_period))
+            connect(port, sink.get_input_port())
+            loggers[signal] = sink
+    diagram = builder.Build()
+    diagram.set_name(f"cdpr_{model.name}_{name}")
+    return DiagramHandles(diagram, model, name, loggers)

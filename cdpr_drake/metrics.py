@@ -1,0 +1,87 @@
+"""Table I metrics from logged signals (seed paper, Section V-B), numpy only.
+
+PTE is the position tracking error |p_d - p| of P [mm]; OTE the orientation tracking error, the
+angle of the rotation Q_d^T Q [rad]. Both from the true pose, and, separately, from the paper's
+own estimate e_x = J^+ R e_q (Section V-B; -J^+ R e_q with the winding sign of eq. 1), which is
+all the real robot could measure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kinematics
+from .model import CdprModel
+
+#: Keys of a metrics dict, in report order.
+METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",
+               "est_max_pte_mm", "est_rms_pte_mm", "est_max_ote_rad", "est_rms_ote_rad",
+               "td_failures", "first_td_failure_s", "slack_events", "first_slack_s",
+               "fk_failures", "min_tension_n", "max_tension_n", "max_abs_torque_nm")
+
+
+def rotation_angles(pose_desired: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Angle [rad] of Q(o_d)^T Q(o) for each row of two (N, 6) pose arrays."""
+    out = np.empty(len(pose))
+    for k, (od, o) in enumerate(zip(pose_desired[:, 3:6], pose[:, 3:6])):
+        c = 0.5 * (np.trace(kinematics.rotation(od).T @ kinematics.rotation(o)) - 1.0)
+        out[k] = np.arccos(min(1.0, max(-1.0, c)))
+    return out
+
+
+def max_rms(values: np.ndarray) -> tuple[float, float]:
+    """(max |v|, RMS of v) of a 1-D array of error magnitudes."""
+    values = np.asarray(values, dtype=float)
+    return float(np.max(np.abs(values))), float(np.sqrt(np.mean(values * values)))
+
+
+def estimated_errors(model: CdprModel, pose: np.ndarray, q_desired: np.ndarray, q: np.ndarray):
+    """Per-sample e_x = -J^+(x) R e_q (Section V-B): (position [m], orientation [rad]) norms."""
+    pos, ori = np.empty(len(q)), np.empty(len(q))
+    for k in range(len(q)):
+        J = kinematics.jacobian(model, pose[k])
+        e_x = np.linalg.lstsq(J, -model.winch_ratios * (q_desired[k] - q[k]), rcond=None)[0]
+        pos[k], ori[k] = np.linalg.norm(e_x[0:3]), np.linalg.norm(e_x[3:6])
+    return pos, ori
+
+
+def _first_time(times: np.ndarray, mask: np.ndarray):
+    idx = np.flatnonzero(mask)
+    return float(times[idx[0]]) if idx.size else None
+
+
+def compute_metrics(model: CdprModel, logs: dict, *, estimate_stride: int = 1) -> dict:
+    """The Table I metrics (and failure counts) of one run.
+
+    ``logs`` maps signal names (`diagram.LOGGED_SIGNALS`) to (times (N,), values (N, k)).
+    The paper's J^+ R e_q estimate is evaluated every ``estimate_stride`` samples.
+    """
+    t, pose = logs["pose"]
+    _, pose_d = logs["pose_desired"]
+    if not (np.all(np.isfinite(pose)) and len(t)):
+        raise ValueError("logs.pose: empty or non-finite; the run blew up before any valid sample")
+    pte_mm = 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1)
+    ote = rotation_angles(pose_d, pose)
+    s = slice(None, None, estimate_stride)
+    est_pos, est_ori = estimated_errors(model, pose[s], logs["q_desired"][1][s], logs["q"][1][s])
+    out = {}
+    out["max_pte_mm"], out["rms_pte_mm"] = max_rms(pte_mm)
+    out["max_ote_rad"], out["rms_ote_rad"] = max_rms(ote)
+    out["est_max_pte_mm"], out["est_rms_pte_mm"] = max_rms(1e3 * est_pos)
+    out["est_max_ote_rad"], out["est_rms_ote_rad"] = max_rms(est_ori)
+    tf, failures = logs["td_failures"]
+    out["td_failures"] = int(failures[-1, 0])
+    out["first_td_failure_s"] = _first_time(tf, failures[:, 0] > 0)
+    ts, slack = logs["slack_cables"]
+    out["slack_events"] = int(np.count_nonzero(slack[:, 0] > 0))
+    out["first_slack_s"] = _first_time(ts, slack[:, 0] > 0)
+    out["fk_failures"] = int(logs["fk_failures"][1][-1, 0])
+    tensions = logs["tensions"][1]
+    out["min_tension_n"] = float(tensions.min())
+    out["max_tension_n"] = float(tensions.max())
+    out["max_abs_torque_nm"] = float(np.abs(logs["motor_torque"][1]).max())
+    if "parameter_estimates" in logs:
+        theta = logs["parameter_estimates"][1]
+        mass_col = 2 * model.num_cables
+        out["final_mass_estimate_kg"] = float(theta[-1, mass_col])
+    return out

@@ -1,0 +1,103 @@
+"""Results folders: metrics.json, logs (.npz, CSV), resolved scenario, Table I text.
+
+Every file is written atomically (temporary file in the same folder, then rename), so an
+interrupted run never leaves a half-written result.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+#: The paper's Table I (real CoGiRo), same rows and columns as `table_i`.
+PAPER_TABLE_I = {
+    "pd": {"max_pte_mm": 37.0, "max_ote_rad": 7.8e-3, "rms_pte_mm": 20.24, "rms_ote_rad": 2.1e-3},
+    "feedforward": {"max_pte_mm": 24.0, "max_ote_rad": 4.1e-3, "rms_pte_mm": 7.02, "rms_ote_rad": 1.2e-3},
+    "adaptive": {"max_pte_mm": 19.0, "max_ote_rad": 3.9e-3, "rms_pte_mm": 0.71, "rms_ote_rad": 8.7e-5},
+}
+COLUMN_TITLES = {"pd": "no feedforward", "feedforward": "feedforward", "adaptive": "adaptive"}
+ROWS = (("maximum PTE [mm]", "max_pte_mm"), ("maximum OTE [rad]", "max_ote_rad"),
+        ("RMS PTE [mm]", "rms_pte_mm"), ("RMS OTE [rad]", "rms_ote_rad"))
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def write_json(path: Path, data: dict) -> None:
+    write_atomic(path, json.dumps(_jsonable(data), indent=2, sort_keys=False) + "\n")
+
+
+def write_logs(folder: Path, logs: dict) -> None:
+    """``logs.npz`` with every signal (``NAME_t``, ``NAME``) and ``signals.csv`` of the main ones."""
+    buffer = io.BytesIO()
+    arrays = {}
+    for name, (t, values) in logs.items():
+        arrays[f"{name}_t"], arrays[name] = t, values
+    np.savez_compressed(buffer, **arrays)
+    write_atomic(folder / "logs.npz", buffer.getvalue())
+    t, pose = logs["pose"]
+    columns = [("t", t[:, None])]
+    for name, labels in (("pose", ("x", "y", "z", "phi", "theta", "psi")),
+                         ("pose_desired", ("x_d", "y_d", "z_d", "phi_d", "theta_d", "psi_d"))):
+        columns.append((",".join(labels), logs[name][1]))
+    m = logs["tensions"][1].shape[1]
+    columns.append((",".join(f"t{i + 1}" for i in range(m)), logs["tensions"][1]))
+    columns.append((",".join(f"tau{i + 1}" for i in range(m)), logs["motor_torque"][1]))
+    n = min(len(c[1]) for c in columns)
+    header = ",".join(c[0] for c in columns)
+    body = np.hstack([c[1][:n] for c in columns])
+    text = io.StringIO()
+    np.savetxt(text, body, delimiter=",", header=header, comments="", fmt="%.9g")
+    write_atomic(folder / "signals.csv", text.getvalue())
+
+
+def _fmt(key: str, value) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.2f}" if key.endswith("_mm") else f"{value:.2e}"
+
+
+def table_i(results: dict, *, estimated: bool = False) -> str:
+    """Table I analogue: rows max/RMS PTE/OTE, columns per controller, paper value beside."""
+    names = [n for n in ("pd", "feedforward", "adaptive") if n in results] + [
+        n for n in results if n not in ("pd", "feedforward", "adaptive")]
+    prefix = "est_" if estimated else ""
+    head = f"{'error type':<20}" + "".join(f"{COLUMN_TITLES.get(n, n):>26}" for n in names)
+    lines = [head, f"{'':<20}" + "".join(f"{'sim':>13}{'paper':>13}" for _ in names)]
+    for label, key in ROWS:
+        cells = ""
+        for n in names:
+            sim = results[n].get(prefix + key)
+            paper = PAPER_TABLE_I.get(n, {}).get(key)
+            cells += f"{_fmt(key, sim):>13}{_fmt(key, paper):>13}"
+        lines.append(f"{label:<20}" + cells)
+    return "\n".join(lines)
