@@ -11,6 +11,9 @@
 import numpy as np
 import pytest
 
+from cdpr_drake.scenario import default_scenario_path, load_scenario
+from cdpr_drake.simulation import simulate
+
 from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
 from cdpr_drake.systems.controller import PdGains
 from cdpr_drake.systems.feedforward import NominalDynamics
@@ -125,3 +128,51 @@ def test_sag_off_centre_raises_the_mass_estimate(model):
         out = step(system, context)
         mass.append(out["parameter_estimates"][MASS_COLUMN])
     assert np.all(np.diff(mass) > 0)
+
+
+# --- closed loop -----------------------------------------------------------------------------
+
+#: A static hold at the home pose: no payload, no true friction, the adaptive controller's
+#: nominal mass 40 kg below the platform's 91.058 kg and its nominal friction 0.
+STATIC_HOLD = """
+trajectory:
+  - {{time: 0.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}}
+payload: {{mass: 0.0}}
+plant: {{friction: {{viscous: [0.0], dry: [0.0]}}}}
+controllers:
+  adaptive: !DualSpaceAdaptive
+    nominal: {{mass: 51.058, viscous: [0.0], dry: [0.0]}}
+    s_x_form: {s_x_form}
+controller: adaptive
+duration: 3.0
+"""
+
+
+@pytest.mark.parametrize("s_x_form", ["as_printed", "unit_consistent"])
+def test_closed_loop_hold_learns_the_mass(s_x_form):
+    """The platform sags under the 40 kg it is not told about; the mass estimate rises toward
+    91 kg and the position error falls. Measured here (3 s, Table II gains):
+    as_printed: estimate 91.06 kg at 3 s (overshoot to ~117 kg at 50 ms), max PTE ~1 mm early,
+    ~1e-4 mm at the end; unit_consistent (Gamma_x effectively / 44): 86.9 kg at 3 s, max PTE
+    ~4.8 mm at 0.1 s, ~0.08 mm at the end."""
+    scenario = load_scenario(default_scenario_path(), overrides=[STATIC_HOLD.format(s_x_form=s_x_form)])
+    result = simulate(scenario)
+    assert result.status == "complete", result.reason
+    assert result.metrics["td_failures"] == 0 and result.metrics["slack_events"] == 0
+    t_theta, theta = result.logs["parameter_estimates"]
+    mass = theta[:, MASS_COLUMN]
+    assert mass[0] == pytest.approx(TRUE_MASS - 40.0)
+    final = mass[-1]
+    # Rises toward the truth: at the end within 5 kg (printed form: 0.5 kg), and still rising or settled.
+    assert abs(final - TRUE_MASS) < (0.5 if s_x_form == "as_printed" else 5.0)
+    assert abs(mass[t_theta > 2.0] - TRUE_MASS).max() < abs(mass[0] - TRUE_MASS)
+    if s_x_form == "unit_consistent":
+        assert np.all(np.diff(mass[t_theta > 1.0]) >= -1e-9)
+    # The position error falls: the last half second's worst is a tenth of the first's.
+    t, pose = result.logs["pose"]
+    _, pose_d = result.logs["pose_desired"]
+    pte = np.linalg.norm(pose[:, 0:3] - pose_d[:, 0:3], axis=1)
+    early, late = pte[t <= 0.5].max(), pte[t >= 2.5].max()
+    assert early > 5e-4  # the sag is real (> 0.5 mm)
+    assert late < 0.1 * early
+    assert pte[-1] < 2e-4
