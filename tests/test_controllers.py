@@ -519,10 +519,13 @@ def test_bad_adaptive_vector_shapes_raise(field, value, model, nominal, gains):
         DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**{field: value}))
 
 
-@pytest.mark.parametrize("change", [dict(gamma_dry=-0.5), dict(gamma_viscous=-1.0),
-                                    dict(lambda0=0.0), dict(dry_bounds=(5.0, 0.0))])
-def test_bad_adaptive_gains_raise(change, model, nominal, gains):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize("change, named", [
+    (dict(gamma_dry=-0.5), "gamma"), (dict(gamma_viscous=-1.0), "gamma"),
+    (dict(gamma_x=(-1.0,) + (10.0,) * 9), "gamma"), (dict(lambda0=0.0), "lambda0"),
+    (dict(lambda0=-10.0), "lambda0"), (dict(dry_bounds=(5.0, 0.0)), "lower <= upper")])
+def test_bad_adaptive_gains_raise(change, named, model, nominal, gains):
+    # The message names the group ("gammas", "lambda0", "lower <= upper"), not the exact field.
+    with pytest.raises(ValueError, match=named):
         DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**change))
 
 
@@ -531,3 +534,37 @@ def test_gains_dataclasses_are_frozen():
         PdGains().kp = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
         AdaptiveGains().lambda0 = 1.0
+
+
+# --- known defects (strict xfail: they turn into failures once fixed, remove the mark then) ----
+
+@pytest.mark.xfail(strict=True, reason=(
+    "controller.py CdprController.measure (line ~126): on an FK failure the non-converged "
+    "least-squares pose is stored as the next warm start; it lies far from the workspace, so "
+    "FK keeps failing after the encoders are valid again. Fix: keep `previous` on failure "
+    "(pose = previous), or retry from model.reference_pose before giving up."))
+def test_fk_recovers_when_the_encoders_are_valid_again(model, gains):
+    system = JointPD(model, gains=gains)
+    q = np.zeros(8)
+    q[0] = 100.0
+    context = pinned(system, motor_angles=q)
+    for _ in range(3):
+        step(system, context)
+    system.GetInputPort("motor_angles").FixValue(context, np.zeros(8))
+    out = step(system, context)
+    np.testing.assert_array_equal(out["fk_failures"], [3.0])
+    np.testing.assert_allclose(out["pose_estimate"], model.reference_pose, atol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "adaptive.py AdaptiveGains.vectors (lines ~47-62) does not check delta_q, delta_x > 0, "
+    "finite gammas / lambda0 / bounds (NaN passes `< 0` and `<= 0`), nor the length of "
+    "dry_bounds / viscous_bounds (IndexError): the controller is built and the first update "
+    "raises inside the simulation. Fix: validate each field with np.isfinite and the length "
+    "check, raising ValueError naming it."))
+@pytest.mark.parametrize("field, value", [
+    ("delta_x", 0.0), ("delta_q", -1.0), ("gamma_dry", float("nan")), ("lambda0", float("nan")),
+    ("gamma_x", (float("nan"),) * 10), ("dry_bounds", (0.0,))])
+def test_bad_adaptive_settings_are_refused_at_construction(field, value, model, nominal, gains):
+    with pytest.raises(ValueError, match=field):
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**{field: value}))
