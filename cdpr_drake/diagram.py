@@ -53,7 +53,7 @@ LOGGED_SIGNALS = {
     "td_tensions": ("tension_distribution", "tensions"),
     "td_feasible": ("tension_distribution", "feasible"),
     "td_failures": ("tension_distribution", "failures"),
-    "motor_torque": ("motor_torque", "y0"),
+    "motor_torque": ("motor_torque", "sum"),
 }
 
 

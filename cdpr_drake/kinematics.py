@@ -144,13 +144,15 @@ class ForwardKinematicsResult:
 
     Attributes: pose (6,); converged: the step fell below tolerance AND the lengths are
     matched (RMS residual below ``residual_tolerance``); residual: RMS of l(pose) - lengths [m];
-    iterations: Gauss-Newton steps taken.
+    iterations: Gauss-Newton steps taken; geometry: `CableGeometry` at the last linearisation
+    point, within ``step_tolerance`` of ``pose`` when converged (reuse it: no second evaluation).
     """
 
     pose: np.ndarray
     converged: bool
     residual: float
     iterations: int
+    geometry: CableGeometry | None = None
 
 
 def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_tolerance: float = 1e-11,
@@ -159,14 +161,17 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
     """Forward kinematics: the pose whose eq. 2 lengths best match ``lengths`` (least squares).
 
     Gauss-Newton on the Euler-angle pose with d l / d pose = J blkdiag(I, S(o)) (eq. 3-4),
-    started from ``initial_pose``. From the previous 0.5 ms sample it converges in 1-3 steps
-    (quadratic convergence on a zero-residual problem). Lengths that no pose can produce
-    leave a residual above ``residual_tolerance`` and return ``converged=False`` with the
-    least-squares pose, never an exception.
+    started from ``initial_pose``. From the previous 0.5 ms sample it converges in 2-3 steps
+    (quadratic convergence on a zero-residual problem; the last step only confirms it).
+    The residual after the last step is its linear prediction r - A step, exact to
+    O(step^2). Lengths that no pose can produce leave a residual above ``residual_tolerance``
+    and return ``converged=False`` with the least-squares pose, never an exception.
     """
     lengths = np.asarray(lengths, dtype=float)
     pose = np.array(initial_pose, dtype=float)
     converged_step = False
+    residual = np.inf
+    g = None
     iterations = 0
     for iterations in range(1, max_iterations + 1):
         g = cable_geometry(model, pose)
@@ -177,16 +182,16 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
             step = np.linalg.solve(a.T @ a, a.T @ r)
         except np.linalg.LinAlgError:  # a singular pose: report, do not raise
             break
-        pose -= step
-        if not np.all(np.isfinite(pose)):
+        if not np.all(np.isfinite(step)):
             break
+        pose -= step
+        r_after = r - a @ step
+        residual = float(np.sqrt(np.mean(r_after * r_after)))
         if step @ step < step_tolerance * step_tolerance:
             converged_step = True
             break
-    r = cable_lengths(model, pose) - lengths if np.all(np.isfinite(pose)) else np.full_like(lengths, np.inf)
-    residual = float(np.sqrt(np.mean(r * r)))
     return ForwardKinematicsResult(pose, converged_step and residual <= residual_tolerance,
-                                   residual, iterations)
+                                   residual, iterations, g)
 
 
 def euler_from_rotation(Q) -> np.ndarray:

@@ -58,7 +58,6 @@ def simulate(scenario: Scenario, *, controller: str | LeafSystem | None = None,
     simulator = Simulator(handles.diagram)
     if scenario.plant.time_step == 0:
         ApplySimulatorConfig(scenario.simulator, simulator)
-    simulator.set_publish_every_time_step(False)
     status, reason = "complete", ""
     start = time.perf_counter()
     try:

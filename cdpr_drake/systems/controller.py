@@ -120,8 +120,11 @@ class CdprController(LeafSystem):
         previous = context.get_discrete_state(self._pose).get_value()
         fk = kinematics.forward_kinematics(
             self.model, kinematics.lengths_from_motor_angles(self.model, q), previous)
-        pose = fk.pose if np.all(np.isfinite(fk.pose)) else previous
-        geometry = kinematics.cable_geometry(self.model, pose)
+        if fk.converged:
+            pose, geometry = fk.pose, fk.geometry
+        else:  # keep going on the best estimate; the failure is counted by the caller
+            pose = fk.pose if np.all(np.isfinite(fk.pose)) else previous
+            geometry = kinematics.cable_geometry(self.model, pose)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
                         -geometry.jacobian.T, q_d - q, qdot_d - qdot)
         return sample, fk.converged

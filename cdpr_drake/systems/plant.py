@@ -77,7 +77,12 @@ class CdprPlant(LeafSystem):
 
         if self.time_step > 0:
             self._state_index = self.DeclareDiscreteState(x0)
-            self._tension_index = self.DeclareDiscreteState(np.zeros(m))
+            # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
+            geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
+            theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
+            t_rest = np.linalg.lstsq(-geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity),
+                                     rcond=None)[0]
+            self._tension_index = self.DeclareDiscreteState(t_rest)
             self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
             state_ticket = self.xd_ticket()
         else:
