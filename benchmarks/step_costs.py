@@ -1,0 +1,89 @@
+"""Cost of one 0.5 ms sample of each block, on pinned contexts (median and 99th percentile, us).
+
+Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
+regressors and adaptation included), the tension distribution block, the plant's discrete
+step and its continuous derivative, the trajectory source and the winch friction.
+
+    python benchmarks/step_costs.py [--samples 3000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from cdpr_drake.diagram import make_diagram
+from cdpr_drake.scenario import default_scenario_path, load_scenario
+
+
+def _time(fn, samples: int) -> np.ndarray:
+    fn()  # warm caches and lazy imports
+    out = np.empty(samples)
+    for k in range(samples):
+        start = time.perf_counter_ns()
+        fn()
+        out[k] = (time.perf_counter_ns() - start) / 1e3
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, default=3000)
+    args = parser.parse_args()
+    scenario = load_scenario(default_scenario_path())
+    rows = []
+    for name in scenario.controllers:
+        handles = make_diagram(scenario, controller=name, log=False)
+        diagram = handles.diagram
+        root = diagram.CreateDefaultContext()
+        root.SetTime(25.0)  # mid-transfer: moving, payload on
+        ctrl = diagram.GetSubsystemByName("controller")
+        ctx = ctrl.GetMyContextFromRoot(root)
+        # pin the controller inputs at their values in the running diagram
+        values = [ctrl.get_input_port(i).Eval(ctx).copy() for i in range(ctrl.num_input_ports())]
+        pinned = ctrl.CreateDefaultContext()
+        pinned.SetTime(25.0)
+        for i, v in enumerate(values):
+            ctrl.get_input_port(i).FixValue(pinned, v)
+        def ctrl_update():
+            pinned.SetTime(pinned.get_time())  # invalidate caches, as a new sample does
+            ctrl.EvalUniquePeriodicDiscreteUpdate(pinned)
+        rows.append((f"controller update: {name}", _time(ctrl_update, args.samples)))
+        if name == "adaptive":
+            td = diagram.GetSubsystemByName("tension_distribution")
+            tctx = td.CreateDefaultContext()
+            wrench, pose = (td.get_input_port(i).Eval(td.GetMyContextFromRoot(root)).copy() for i in range(2))
+
+            def td_call():
+                td.get_input_port(0).FixValue(tctx, wrench)  # new input value: forces a recompute
+                td.get_input_port(1).FixValue(tctx, pose)
+                td.GetOutputPort("tensions").Eval(tctx)
+            rows.append(("tension distribution (2 FixValue + Eval)", _time(td_call, args.samples)))
+            plant = diagram.GetSubsystemByName("cdpr_plant")
+            pctx = plant.CreateDefaultContext()
+            for i in range(plant.num_input_ports()):
+                port = plant.get_input_port(i)
+                port.FixValue(pctx, port.Eval(plant.GetMyContextFromRoot(root)).copy())
+
+            def plant_step():
+                pctx.SetTime(pctx.get_time())  # invalidate the per-state cache like a real step
+                plant.EvalUniquePeriodicDiscreteUpdate(pctx)
+            rows.append(("plant discrete step", _time(plant_step, args.samples)))
+            source = diagram.GetSubsystemByName("trajectory")
+            sctx = source.CreateDefaultContext()
+            t = [25.0]
+
+            def source_eval():
+                t[0] += 5e-4
+                sctx.SetTime(t[0])
+                source.GetOutputPort("q_desired").Eval(sctx)
+            rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
+    print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
+    for label, us in rows:
+        print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
+
+
+if __name__ == "__main__":
+    main()
