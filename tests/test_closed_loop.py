@@ -186,13 +186,16 @@ def test_feedforward_tracks_better_than_joint_pd(runs):
 
 def test_adaptive_on_the_short_run(runs):
     """Reported, with loose bounds: in 2.5 s with Table II's gains ("as_printed" s_x) the
-    adaptive controller already tracks better than the feedforward, and its mass estimate has
-    moved from the nominal 91 kg toward the carried 201 kg."""
+    adaptive controller already tracks better than the feedforward, and its mass estimate
+    follows the load: measured 196 kg at 1.0 s, 203 kg at 1.5 s (truth 91.058 + 110 = 201.06),
+    84 kg at 2.5 s after the drop (still settling back to 91)."""
     ad, ff = runs["adaptive"].metrics, runs["feedforward"].metrics
     assert ad["rms_pte_mm"] < ff["rms_pte_mm"]
     t, theta = runs["adaptive"].logs["parameter_estimates"]
     mass = theta[:, 16]
-    assert mass[(t > 1.5) & (t < 2.0)].max() > 120.0
+    loaded = mass[(t > 1.2) & (t < 2.0)]
+    assert np.all((loaded > 180.0) & (loaded < 220.0))
+    assert mass[-1] < 120.0
 
 
 # --- reproducibility -------------------------------------------------------------------------
