@@ -274,18 +274,18 @@ def _start_pair(nx, ny):
 
 def _vertex_start(nx, ny, lo, a, b):
     """Start on the crossing of the lower lines of cables a and b, along line a (strip a on
-    the left): (x, y, dx, dy, on_line=True)."""
+    the left): (x, y, dx, dy, on_line=True, a)."""
     det = nx[a] * ny[b] - ny[a] * nx[b]
     return ((lo[a] * ny[b] - ny[a] * lo[b]) / det, (nx[a] * lo[b] - lo[a] * nx[b]) / det,
-            ny[a], -nx[a], True)
+            ny[a], -nx[a], True, a)
 
 
 def _walk(rows, nx, ny, eps, start):
     """Edge walk of the feasible polygon (module docstring).
 
     ``rows``: per cable (j, n_jx, n_jy, lo_j, hi_j, lo_j - eps, hi_j + eps). ``start``:
-    (x, y, dx, dy, on_line): a point and a direction; on_line=True: a point on a bound line
-    whose strip is on the left of (dx, dy); on_line=False: a point inside the strips of two
+    (x, y, dx, dy, on_line[, a]): a point and a direction; on_line=True: a point on the lower
+    line of cable a, whose strip is on the left of (dx, dy); on_line=False: a point inside the strips of two
     non-parallel cables (a first step along (dx, dy), a ray that is no edge, lands on a line).
 
     Returns (vertices or None, steps, ok): the polygon's vertices as (x, y) tuples in
@@ -294,20 +294,24 @@ def _walk(rows, nx, ny, eps, start):
     the step bound was reached or no crossing was found (not expected; the caller then falls
     back to brute force).
 
-    Parallel lines need no tolerance: on line i, n_i . d is exactly 0.0 in floating point
-    (the same two products, negated), so the own strip never produces a crossing; a line
-    parallel to the current one up to rounding gives a crossing only where the two coincide
-    within the tolerance (then switching to it is harmless: a turn of ~0, or of ~pi on a
-    polygon reduced to a segment). The turn at an exit has the sign of n_j . d by
-    construction, so exits always turn left and the 2 pi count is exact.
+    Parallel lines: |n_j . d| <= 1e-13 max_k |n_k|_1 |d|_1 counts as parallel (no crossing);
+    this also makes a row of N that is zero up to rounding (a cable whose tension the wrench
+    fixes) a pure in/out test. On line i, n_i . d is exactly 0.0 anyway (the same two
+    products, negated). The turn at an exit has the sign of n_j . d by construction, so exits
+    always turn left and the 2 pi count is exact.
     """
     m = len(rows)
-    vx, vy, dx, dy, on_line = start
+    vx, vy, dx, dy, on_line = start[:5]
     virtual = not on_line
+    line_j = -1                # the current line: cable and upper/lower (a vertex start is on
+    line_up = False            # a lower line; see _vertex_start)
+    if on_line:
+        line_j = start[5]
     inf = math.inf
     atan2 = math.atan2
     cap = 4 * m * m + 8
     step = 0
+    par = _PARALLEL * max([abs(r[1]) + abs(r[2]) for r in rows])
     # Phase 1: into the polygon (one step when the start is in it).
     best_in = -1
     turn = 0.0
@@ -320,11 +324,13 @@ def _walk(rows, nx, ny, eps, start):
         jmin = -1
         upper = False
         n_in = 0
+        cp = par * (abs(dx) + abs(dy))
+        cn = -cp
         for j, u, v, l, h, lq, hq in rows:
             g = u * vx + v * vy
             if g < lq:                       # below strip j: its lower line is ahead if c > 0
                 c = u * dx + v * dy
-                if c > 0.0:
+                if c > cp:
                     al = (l - g) / c
                     if al < amin:
                         amin = al
@@ -332,7 +338,7 @@ def _walk(rows, nx, ny, eps, start):
                         upper = False
             elif g > hq:                     # above strip j
                 c = u * dx + v * dy
-                if c < 0.0:
+                if c < cn:
                     al = (h - g) / c
                     if al < amin:
                         amin = al
@@ -341,13 +347,13 @@ def _walk(rows, nx, ny, eps, start):
             else:                            # in strip j: the line ahead is the one we leave by
                 n_in += 1
                 c = u * dx + v * dy
-                if c > 0.0:
+                if c > cp:
                     al = (h - g) / c
                     if al < amin:
                         amin = al
                         jmin = j
                         upper = True
-                elif c < 0.0:
+                elif c < cn:
                     al = (l - g) / c
                     if al < amin:
                         amin = al
@@ -384,17 +390,19 @@ def _walk(rows, nx, ny, eps, start):
                 return None, step, True      # around the satisfied region, no new strip: empty
         dx = ex
         dy = ey
-    # Phase 2: around the polygon from its boundary point (x0, y0); every strip is
-    # satisfied, so only exits occur. Ends after one turn of 2 pi, or as soon as the line just
-    # taken passes through (x0, y0) ahead: the next vertex would be (x0, y0) itself, since a
-    # supporting line of the convex polygon through (x0, y0) ends there or at a vertex
-    # beyond it that the walk has listed already.
+        line_j = jmin
+        line_up = upper
+    # Phase 2: around the polygon from its boundary point (x0, y0) on line (line_j, line_up);
+    # every strip is satisfied, so only exits occur. Ends when the walk takes that line again
+    # after having moved: a line holds one edge of the convex polygon, so the walk is then at
+    # the start of the edge through (x0, y0), whose rest is the closing edge. A turn of 2 pi
+    # ends it too (a polygon reduced to a point, or a twin line taken instead).
     x0 = vx
     y0 = vy
     verts = [(vx, vy)]
     turn = 0.0
     fresh = True
-    tol0 = 1e-9 * (1.0 + abs(x0) + abs(y0))
+    tol0 = 1e-12 * (1.0 + abs(x0) + abs(y0))   # rounding: a sliver's vertices stay
     while True:
         if jmin < 0:
             return verts, step, False
@@ -405,40 +413,36 @@ def _walk(rows, nx, ny, eps, start):
             if fresh:
                 turn = 0.0
                 fresh = False
-        r = rows[jmin]
         if upper:
-            ex = -r[2]
-            ey = r[1]
-            bound = r[4]
+            ex = -ny[jmin]
+            ey = nx[jmin]
         else:
-            ex = r[2]
-            ey = -r[1]
-            bound = r[3]
+            ex = ny[jmin]
+            ey = -nx[jmin]
         turn += atan2(dx * ey - dy * ex, dx * ex + dy * ey)
-        if turn >= _TURN_DONE:
+        if turn >= _TURN_DONE or (jmin == line_j and upper == line_up and not fresh):
             if len(verts) > 1 and abs(vx - x0) + abs(vy - y0) <= tol0:
                 verts.pop()    # back at the first vertex
             return verts, step, True
         dx = ex
         dy = ey
-        if len(verts) > 2 and abs(r[1] * x0 + r[2] * y0 - bound) <= eps and \
-                (x0 - vx) * dx + (y0 - vy) * dy > 0.0 and abs(vx - x0) + abs(vy - y0) > tol0:
-            return verts, step, True
         if step == cap:
             return verts, step, False
         step += 1
         amin = inf
         jmin = -1
         upper = False
+        cp = par * (abs(dx) + abs(dy))
+        cn = -cp
         for j, u, v, l, h, lq, hq in rows:
             c = u * dx + v * dy
-            if c > 0.0:
+            if c > cp:
                 al = (h - u * vx - v * vy) / c
                 if al < amin:
                     amin = al
                     jmin = j
                     upper = True
-            elif c < 0.0:
+            elif c < cn:
                 al = (l - u * vx - v * vy) / c
                 if al < amin:
                     amin = al
@@ -509,7 +513,9 @@ def _brute_vertices(nx, ny, lo, hi, eps):
     ax, ay = A[0][i], A[1][i]
     bx, by = A[0][j], A[1][j]
     det = ax * by - ay * bx
-    ok = np.abs(det) > _PARALLEL * (np.abs(ax) + np.abs(ay)) * (np.abs(bx) + np.abs(by))
+    na = np.abs(ax) + np.abs(ay)
+    nb = np.abs(bx) + np.abs(by)
+    ok = np.abs(det) > _PARALLEL * na.max() * np.maximum(na, nb)   # as in the walk
     det = np.where(ok, det, 1.0)
     px = (c[i] * by - ay * c[j]) / det
     py = (ax * c[j] - c[i] * bx) / det

@@ -1,0 +1,430 @@
+"""Tests of the tension distribution (eq. 9): polygon edge walk, brute force and QP."""
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cdpr_drake import tension
+from cdpr_drake.dynamics import gravity_wrench, platform_parameters
+from cdpr_drake.kinematics import rotation, wrench_matrix
+
+G = 9.81
+T_MAX = 5000.0
+HIGH = np.array([4.0, 3.0, 3.5, 0.2, 0.2, 0.2])   # the test workspace: |x| <= 4, |y| <= 3,
+#                                                  0.5 <= z <= 3.5 m, angles <= 0.2 rad
+STATIC_CENTROID = [368.25, 354.94, 379.59, 363.26, 344.70, 380.03, 360.08, 375.68]
+
+PROPERTY = settings(max_examples=200, derandomize=True, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+def static_wrench(model, pose, payload=0.0):
+    """-f_g: the wrench the cables apply to hold the platform (91.058 kg, COM as given) plus a
+    payload [kg] at P, still."""
+    theta = platform_parameters(model.platform_mass, model.platform_com, model.platform_inertia,
+                                rotation(pose[3:6]))
+    f_g = gravity_wrench(theta, G)
+    f_g[2] -= payload * G
+    return -f_g
+
+
+poses = st.tuples(st.floats(-4, 4), st.floats(-3, 3), st.floats(0.5, 3.5),
+                  st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2)).map(np.array)
+wrench_parts = st.tuples(st.floats(0, 300),
+                         st.tuples(*[st.floats(-300, 300)] * 3, *[st.floats(-30, 30)] * 3).map(np.array))
+
+
+def cogiro_case(model, pose, payload, dynamic):
+    return wrench_matrix(model, pose), static_wrench(model, pose, payload) + dynamic
+
+
+def random_cases(model, rng, count, dynamic=(300.0, 30.0)):
+    low = -HIGH + np.array([0, 0, 4.0, 0, 0, 0])
+    out = []
+    for _ in range(count):
+        pose = rng.uniform(low, HIGH)
+        dyn = np.r_[rng.uniform(-dynamic[0], dynamic[0], 3), rng.uniform(-dynamic[1], dynamic[1], 3)]
+        out.append(cogiro_case(model, pose, rng.uniform(0, 300), dyn))
+    return out
+
+
+def assert_admissible(W, f, r, t_min=0.0, t_max=T_MAX):
+    assert r.feasible and r.status == "ok"
+    assert np.all(np.isfinite(r.tensions))
+    assert np.all(r.tensions >= np.asarray(t_min) - 1e-6)
+    assert np.all(r.tensions <= np.asarray(t_max) + 1e-6)
+    assert np.linalg.norm(W @ r.tensions - f) <= 1e-8 * np.linalg.norm(f)
+
+
+# --- the static CoGiRo check (DESIGN) -----------------------------------------------------------
+
+@pytest.mark.parametrize("method", ["polygon", "brute_force"])
+def test_static_cogiro_centroid(model, method):
+    pose = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    W = wrench_matrix(model, pose)
+    f = static_wrench(model, pose)
+    r = tension.distribute(W, f, 0.0, T_MAX, method)
+    assert_admissible(W, f, r)
+    np.testing.assert_allclose(r.tensions, STATIC_CENTROID, atol=0.05)
+    assert r.method == method and r.vertices.shape[1] == 2 and len(r.vertices) >= 3
+
+
+def test_static_centroid_closes_the_polygon(model):
+    """The shoelace sum includes the closing edge. Without it (a public implementation's bug)
+    the answer depends on the lambda origin: here, with the origin moved off the polygon, it is
+    off by newtons, while `distribute` still gives the reference."""
+    pose = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    W = wrench_matrix(model, pose)
+    f = static_wrench(model, pose)
+    tp, N = tension.particular_and_null_space(W, f)
+    shifted = tp + N @ np.array([900.0, -700.0])    # the same t, lambda' = lambda - shift
+    r = tension.distribute(W, f, 0.0, T_MAX, basis=(shifted, N))
+    np.testing.assert_allclose(r.tensions, STATIC_CENTROID, atol=0.05)
+    x, y = r.vertices[:, 0], r.vertices[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    assert cross.sum() > 0                                # counter-clockwise walk
+    open_cross = cross[:-1]                               # the closing edge forgotten
+    c_open = np.array([((x[:-1] + x[1:]) * open_cross).sum(),
+                       ((y[:-1] + y[1:]) * open_cross).sum()]) / (3 * open_cross.sum())
+    assert np.abs(shifted + N @ c_open - STATIC_CENTROID).max() > 1.0
+
+
+# --- properties over the CoGiRo workspace ------------------------------------------------------
+
+@PROPERTY
+@given(pose=poses, parts=wrench_parts)
+def test_polygon_properties(model, pose, parts):
+    payload, dynamic = parts
+    W, f = cogiro_case(model, pose, payload, dynamic)
+    r = tension.distribute(W, f, model.tension_min, model.tension_max)
+    b = tension.distribute(W, f, 0.0, T_MAX, "brute_force")
+    assert r.feasible == b.feasible
+    assert not r.used_fallback
+    if not r.feasible:                 # (no such case in this workspace; kept for safety)
+        return
+    assert_admissible(W, f, r)
+    assert_admissible(W, f, b)
+    np.testing.assert_allclose(r.tensions, b.tensions, rtol=0, atol=1e-6)
+    assert r.iterations <= 4 * 8  # a handful of passes over the cables, not an iteration
+    # independent of the null-space basis: another free pair, an SVD basis, permuted cables
+    other = tension.distribute(W, f, 0.0, T_MAX, free_cables=(1, 4))
+    np.testing.assert_allclose(other.tensions, r.tensions, rtol=0, atol=1e-6)
+    Wp = np.linalg.pinv(W)
+    N = np.linalg.svd(W)[2][6:].T
+    svd = tension.distribute(W, f, 0.0, T_MAX, basis=(Wp @ f, N))
+    np.testing.assert_allclose(svd.tensions, r.tensions, rtol=0, atol=1e-6)
+    perm = np.array([5, 2, 7, 0, 3, 6, 1, 4])
+    permuted = tension.distribute(W[:, perm], f, 0.0, T_MAX)
+    np.testing.assert_allclose(permuted.tensions[np.argsort(perm)], r.tensions, rtol=0, atol=1e-6)
+
+
+def test_polygon_matches_brute_force_on_many_cases(model):
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    feasible = 0
+    for W, f in random_cases(model, rng, 1000):
+        r = tension.distribute(W, f, 0.0, T_MAX)
+        b = tension.distribute(W, f, 0.0, T_MAX, "brute_force")
+        assert r.feasible == b.feasible and not r.used_fallback
+        if r.feasible:
+            feasible += 1
+            worst = max(worst, np.abs(r.tensions - b.tensions).max())
+        else:
+            assert r.max_violation == pytest.approx(b.max_violation, rel=1e-9)
+    assert worst < 1e-6 and feasible > 990
+
+
+def test_particular_and_null_space(model):
+    W = wrench_matrix(model, np.array([1.0, -1.0, 1.5, 0.1, -0.1, 0.05]))
+    f = static_wrench(model, np.zeros(6), 100.0)
+    for free in (None, (0, 3)):
+        tp, N = tension.particular_and_null_space(W, f, free)
+        np.testing.assert_allclose(W @ tp, f, atol=1e-9)
+        np.testing.assert_allclose(W @ N, 0.0, atol=1e-12)
+        assert np.linalg.matrix_rank(N) == 2
+
+
+# --- infeasible wrenches -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("which", ["heavy", "push"])
+def test_infeasible_wrench_is_flagged_with_a_finite_best_effort(model, which):
+    pose = np.array([0.5, -0.5, 1.5, 0.05, 0.0, -0.05])
+    W = wrench_matrix(model, pose)
+    f = static_wrench(model, pose, 3000.0) if which == "heavy" else np.array([0, 0, -5000.0, 0, 0, 0])
+    results = {m: tension.distribute(W, f, 0.0, T_MAX, m) for m in tension.METHODS}
+    for method, r in results.items():
+        assert r.feasible is False and r.status == "empty", method
+        assert np.all(np.isfinite(r.tensions))
+        assert r.max_violation > 1.0
+        # the best effort keeps W t = f and minimises the largest bound violation: the LP's
+        # optimum value is unique, so all three methods report the same one
+        np.testing.assert_allclose(W @ r.tensions, f, atol=1e-6 * np.abs(f).max())
+        viol = max(np.max(-r.tensions), np.max(r.tensions - T_MAX))
+        assert viol == pytest.approx(r.max_violation, rel=1e-9, abs=1e-9)
+    s = results["polygon"].max_violation
+    assert results["brute_force"].max_violation == pytest.approx(s, rel=1e-9)
+    assert results["qp"].max_violation == pytest.approx(s, rel=1e-4)
+
+
+def test_best_effort_beats_other_exact_solutions(model):
+    W = wrench_matrix(model, np.array([2.0, 1.0, 1.0, 0.0, 0.1, 0.0]))
+    f = static_wrench(model, np.zeros(6), 3000.0)
+    r = tension.distribute(W, f, 0.0, T_MAX)
+    tp, N = tension.particular_and_null_space(W, f)
+    rng = np.random.default_rng(3)
+    lam = np.linalg.lstsq(N, r.tensions - tp, rcond=None)[0]
+    for _ in range(200):
+        t = tp + N @ (lam + rng.normal(scale=20.0, size=2))
+        assert max(np.max(-t), np.max(t - T_MAX)) >= r.max_violation - 1e-9
+
+
+# --- degenerate polygons -------------------------------------------------------------------------
+
+@pytest.fixture
+def feasible_case(model):
+    pose = np.array([1.0, 0.5, 1.2, 0.1, -0.05, 0.1])
+    W = wrench_matrix(model, pose)
+    f = static_wrench(model, pose, 150.0)
+    r = tension.distribute(W, f, 0.0, T_MAX)
+    tp, N = tension.particular_and_null_space(W, f)
+    vertex_t = tp + r.vertices @ N.T                # (k, m) tensions at the polygon's vertices
+    return W, f, r, vertex_t
+
+
+def test_polygon_reduced_to_a_segment(feasible_case):
+    W, f, r, vertex_t = feasible_case
+    k = 2
+    tau = r.tensions[k]                              # the line t_k = tau crosses the polygon
+    t_min = np.zeros(8)
+    t_max = np.full(8, T_MAX)
+    t_min[k] = t_max[k] = tau
+    # the expected midpoint, independently: the chord of the other strips along t_k = tau
+    tp, N = tension.particular_and_null_space(W, f)
+    n_k = N[k]
+    lam0 = n_k * (tau - tp[k]) / (n_k @ n_k)
+    d = np.array([-n_k[1], n_k[0]])
+    a = N @ d
+    base = tp + N @ lam0
+    lo_s, hi_s = -np.inf, np.inf
+    for i in range(8):
+        if abs(a[i]) > 1e-12:
+            s1, s2 = sorted(((0.0 - base[i]) / a[i], (T_MAX - base[i]) / a[i]))
+            lo_s, hi_s = max(lo_s, s1), min(hi_s, s2)
+    expected = base + a * (lo_s + hi_s) / 2
+    for method in ("polygon", "brute_force"):
+        s = tension.distribute(W, f, t_min, t_max, method)
+        assert s.feasible, method
+        np.testing.assert_allclose(s.tensions, expected, atol=1e-6)
+    # a strip of tiny positive width gives the same answer
+    t_max[k] = tau + 1e-9
+    thin = tension.distribute(W, f, t_min, t_max)
+    assert thin.feasible
+    np.testing.assert_allclose(thin.tensions, expected, atol=1e-5)
+    assert tension.distribute(W, f, t_min, t_max, "qp").feasible
+
+
+def test_polygon_reduced_to_a_point(feasible_case):
+    W, f, r, vertex_t = feasible_case
+    tested = 0
+    for k in range(8):
+        low2 = np.sort(vertex_t[:, k])[:2]
+        if not (low2[0] > 1.0 and low2[1] - low2[0] > 1.0):
+            continue                                # t_k's minimum is not at a single vertex
+        tested += 1
+        i = int(np.argmin(vertex_t[:, k]))
+        t_max = np.full(8, T_MAX)
+        t_max[k] = vertex_t[i, k]                   # only that vertex stays admissible
+        for method in ("polygon", "brute_force"):
+            p = tension.distribute(W, f, 0.0, t_max, method)
+            assert p.feasible, method
+            np.testing.assert_allclose(p.tensions, vertex_t[i], atol=1e-4)
+        t_max[k] -= 1e-3                            # just below: empty
+        for method in tension.METHODS:
+            e = tension.distribute(W, f, 0.0, t_max, method)
+            assert not e.feasible and e.status == "empty", method
+            assert 0.0 < e.max_violation < 1e-3
+        t_max[k] += 2e-3                            # just above: a tiny triangle
+        for method in tension.METHODS:
+            p = tension.distribute(W, f, 0.0, t_max, method)
+            assert p.feasible, method
+            np.testing.assert_allclose(p.tensions, vertex_t[i], atol=0.05)
+    assert tested >= 2
+
+
+def test_vertex_exactly_on_a_bound(feasible_case):
+    """A bound line through a vertex: touching (the polygon unchanged) or cutting."""
+    W, f, r, vertex_t = feasible_case
+    for k in range(8):
+        i = int(np.argmax(vertex_t[:, k]))
+        t_max = np.full(8, T_MAX)
+        t_max[k] = vertex_t[i, k]                   # touches the polygon at vertex i only
+        p = tension.distribute(W, f, 0.0, t_max)
+        assert p.feasible and not p.used_fallback
+        np.testing.assert_allclose(p.tensions, r.tensions, atol=1e-6)
+        for j in range(len(vertex_t)):              # lines through each vertex, cutting or not
+            t_max[k] = vertex_t[j, k]
+            p = tension.distribute(W, f, 0.0, t_max)
+            b = tension.distribute(W, f, 0.0, t_max, "brute_force")
+            assert p.feasible and b.feasible and not p.used_fallback
+            np.testing.assert_allclose(p.tensions, b.tensions, atol=1e-6)
+            t_min = np.zeros(8)
+            t_min[k] = vertex_t[j, k]
+            p = tension.distribute(W, f, t_min, T_MAX)
+            b = tension.distribute(W, f, t_min, T_MAX, "brute_force")
+            assert p.feasible and b.feasible
+            np.testing.assert_allclose(p.tensions, b.tensions, atol=1e-6)
+
+
+def synthetic_w(N, rng):
+    """A 6 x 8 wrench matrix of rank 6 whose kernel is spanned by the columns of N."""
+    P = np.eye(8) - N @ np.linalg.pinv(N)
+    return rng.normal(size=(6, 8)) @ P
+
+
+@pytest.mark.parametrize("kind", ["parallel", "antiparallel", "coincident", "zero_row"])
+def test_parallel_constraint_lines(kind):
+    rng = np.random.default_rng(11)
+    N = rng.normal(size=(8, 2))
+    if kind == "parallel":
+        N[5] = 2.5 * N[2]
+    elif kind == "antiparallel":
+        N[5] = -0.7 * N[2]
+        N[6] = 3.0 * N[1]
+    elif kind == "coincident":
+        N[5] = N[2]
+        N[4] = N[2]
+    else:
+        N[3] = 0.0                                   # t_3 is fixed by the wrench alone
+    W = synthetic_w(N, rng)
+    agree = {True: 0, False: 0}
+    for trial in range(60):
+        t0 = rng.uniform(200.0, 1500.0, 8)
+        f = W @ t0
+        t_min = np.zeros(8)
+        t_max = np.full(8, 2000.0)
+        if trial % 3 == 1:                           # tight bounds around t0: some infeasible
+            t_min = t0 - rng.uniform(-50.0, 300.0, 8)
+            t_max = t0 + rng.uniform(-50.0, 300.0, 8)
+            t_max = np.maximum(t_max, t_min)
+        if trial % 3 == 2 and kind == "coincident":  # equal bounds too: identical strips
+            t_min[[2, 4, 5]] = t_min[2]
+            t_max[[2, 4, 5]] = t_max[2]
+        p = tension.distribute(W, f, t_min, t_max)
+        b = tension.distribute(W, f, t_min, t_max, "brute_force")
+        q = tension.distribute(W, f, t_min, t_max, "qp")
+        assert p.feasible == b.feasible == q.feasible
+        assert not p.used_fallback
+        agree[p.feasible] += 1
+        if p.feasible:
+            assert_admissible(W, f, p, t_min, t_max)
+            np.testing.assert_allclose(p.tensions, b.tensions, atol=1e-6)
+        else:
+            assert np.all(np.isfinite(p.tensions))
+            assert p.max_violation == pytest.approx(b.max_violation, rel=1e-9, abs=1e-9)
+    assert agree[True] > 10 and agree[False] > 5
+
+
+def test_rank_deficient_w_gives_a_flagged_answer(model):
+    W = wrench_matrix(model, np.array([0.0, 0.0, 2.0, 0, 0, 0]))
+    W[5] = W[4]                                      # rank 5
+    f = static_wrench(model, np.zeros(6))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for method in ("polygon", "brute_force"):
+            r = tension.distribute(W, f, 0.0, T_MAX, method)
+            assert not r.feasible and r.status == "rank_deficient"
+            assert np.all(np.isfinite(r.tensions))
+
+
+# --- the QP baseline ---------------------------------------------------------------------------
+
+def feasibility_margin_verdict(W, f, delta):
+    """The polygon's verdict with the bounds shrunk and widened by delta: (inner, outer)."""
+    inner = tension.distribute(W, f, delta, T_MAX - delta).feasible
+    outer = tension.distribute(W, f, -delta, T_MAX + delta).feasible
+    return inner, outer
+
+
+def test_qp_agrees_with_polygon_on_feasibility(model):
+    rng = np.random.default_rng(5)
+    counts = {True: 0, False: 0}
+    # large dynamic parts make a mix of feasible and infeasible wrenches
+    for W, f in random_cases(model, rng, 150, dynamic=(2500.0, 600.0)):
+        inner, outer = feasibility_margin_verdict(W, f, 0.01)
+        if inner != outer:
+            continue                                 # within 0.01 N of the boundary
+        verdicts = {m: tension.distribute(W, f, 0.0, T_MAX, m).feasible for m in tension.METHODS}
+        assert verdicts["qp"] == verdicts["polygon"] == verdicts["brute_force"] == inner
+        counts[inner] += 1
+    assert counts[True] > 20 and counts[False] > 20
+
+
+def test_qp_agrees_near_the_boundary_of_feasibility(model):
+    """Payload masses 0.1 % either side of the heaviest admissible one."""
+    rng = np.random.default_rng(9)
+    for _ in range(8):
+        pose = rng.uniform(-HIGH + np.array([0, 0, 4.0, 0, 0, 0]), HIGH)
+        W = wrench_matrix(model, pose)
+        lo, hi = 0.0, 20000.0                         # bisection on the polygon's verdict
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if tension.distribute(W, static_wrench(model, pose, mid), 0.0, T_MAX).feasible:
+                lo = mid
+            else:
+                hi = mid
+        for mass, expected in ((lo * 0.999, True), (lo * 1.001, False)):
+            f = static_wrench(model, pose, mass)
+            for method in tension.METHODS:
+                r = tension.distribute(W, f, 0.0, T_MAX, method)
+                assert r.feasible is expected, (method, mass)
+
+
+def test_qp_solution_is_admissible_and_optimal(model):
+    rng = np.random.default_rng(4)
+    qp = tension.QpTensionDistribution(8)
+    for W, f in random_cases(model, rng, 20):
+        r = qp.solve(W, f, 0.0, T_MAX)
+        assert r.feasible and r.method == "qp" and r.iterations > 0
+        assert np.all(r.tensions >= -1e-6) and np.all(r.tensions <= T_MAX + 1e-6)
+        np.testing.assert_allclose(W @ r.tensions, f, atol=1e-6 * np.abs(f).max())
+        # no admissible point of the polygon is closer to t_mid = 2500
+        p = tension.distribute(W, f, 0.0, T_MAX)
+        cost = np.sum((r.tensions - 2500.0) ** 2)
+        assert cost <= np.sum((p.tensions - 2500.0) ** 2) + 1e-3
+
+
+def test_qp_osqp_solver_and_general_m(model):
+    W8 = wrench_matrix(model, np.array([0.3, 0.2, 1.8, 0.0, 0.05, 0.0]))
+    f = static_wrench(model, np.zeros(6), 50.0)
+    a = tension.QpTensionDistribution(8, solver="osqp").solve(W8, f, 0.0, T_MAX)
+    b = tension.QpTensionDistribution(8).solve(W8, f, 0.0, T_MAX)
+    assert a.feasible and b.feasible
+    np.testing.assert_allclose(a.tensions, b.tensions, atol=0.05)
+    W10 = np.c_[W8, W8[:, :2]]                       # 10 cables: two doubled
+    r = tension.distribute(W10, f, 0.0, T_MAX, "qp")
+    assert r.feasible and r.tensions.shape == (10,)
+    np.testing.assert_allclose(W10 @ r.tensions, f, atol=1e-6 * np.abs(f).max())
+    with pytest.raises(ValueError, match="n \\+ 2"):
+        tension.distribute(W10, f, 0.0, T_MAX, "polygon")
+
+
+# --- input checks --------------------------------------------------------------------------------
+
+def test_bad_inputs_raise(model):
+    W = wrench_matrix(model, np.array([0.0, 0.0, 2.0, 0, 0, 0]))
+    f = static_wrench(model, np.zeros(6))
+    with pytest.raises(ValueError, match="method"):
+        tension.distribute(W, f, 0.0, T_MAX, "simplex")
+    with pytest.raises(ValueError, match="t_max"):
+        tension.distribute(W, f, 0.0, np.full(7, T_MAX))
+    with pytest.raises(ValueError, match="finite"):
+        tension.distribute(W, f, 0.0, np.inf)
+    with pytest.raises(ValueError, match="t_min <= t_max"):
+        tension.distribute(W, f, 6000.0, T_MAX)
+    with pytest.raises(ValueError, match="wrench"):
+        tension.distribute(W, f[:5], 0.0, T_MAX)
+    with pytest.raises(ValueError, match="free_cables"):
+        tension.distribute(W, f, 0.0, T_MAX, free_cables=(3, 3))
