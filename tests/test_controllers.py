@@ -536,13 +536,8 @@ def test_gains_dataclasses_are_frozen():
         AdaptiveGains().lambda0 = 1.0
 
 
-# --- known defects (strict xfail: they turn into failures once fixed, remove the mark then) ----
+# --- recovering from bad encoder values; refusing bad adaptive settings ----
 
-@pytest.mark.xfail(strict=True, reason=(
-    "controller.py CdprController.measure (line ~126): on an FK failure the non-converged "
-    "least-squares pose is stored as the next warm start; it lies far from the workspace, so "
-    "FK keeps failing after the encoders are valid again. Fix: keep `previous` on failure "
-    "(pose = previous), or retry from model.reference_pose before giving up."))
 def test_fk_recovers_when_the_encoders_are_valid_again(model, gains):
     system = JointPD(model, gains=gains)
     q = np.zeros(8)
@@ -556,12 +551,6 @@ def test_fk_recovers_when_the_encoders_are_valid_again(model, gains):
     np.testing.assert_allclose(out["pose_estimate"], model.reference_pose, atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "adaptive.py AdaptiveGains.vectors (lines ~47-62) does not check delta_q, delta_x > 0, "
-    "finite gammas / lambda0 / bounds (NaN passes `< 0` and `<= 0`), nor the length of "
-    "dry_bounds / viscous_bounds (IndexError): the controller is built and the first update "
-    "raises inside the simulation. Fix: validate each field with np.isfinite and the length "
-    "check, raising ValueError naming it."))
 @pytest.mark.parametrize("field, value", [
     ("delta_x", 0.0), ("delta_q", -1.0), ("gamma_dry", float("nan")), ("lambda0", float("nan")),
     ("gamma_x", (float("nan"),) * 10), ("dry_bounds", (0.0,))])

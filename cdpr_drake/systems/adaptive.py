@@ -49,9 +49,15 @@ class AdaptiveGains:
         if self.s_x_form not in S_X_FORMS:
             raise ValueError(f"s_x_form: {self.s_x_form!r} given; one of {S_X_FORMS} allowed")
         ones = np.ones(m)
-        for name in ("gamma_x", "lower_x", "upper_x"):
-            if np.shape(getattr(self, name)) != (10,):
-                raise ValueError(f"{name}: {getattr(self, name)!r} given; 10 values required")
+        for name, shape in (("gamma_x", (10,)), ("lower_x", (10,)), ("upper_x", (10,)),
+                            ("dry_bounds", (2,)), ("viscous_bounds", (2,)), ("gamma_dry", ()),
+                            ("gamma_viscous", ()), ("lambda0", ()), ("delta_q", ()), ("delta_x", ())):
+            value = getattr(self, name)
+            if np.shape(value) != shape or not np.all(np.isfinite(np.asarray(value, dtype=float))):
+                raise ValueError(f"{name}: {value!r} given; {shape[0] if shape else 1} finite value(s) required")
+        if not (self.delta_q > 0 and self.delta_x > 0):
+            raise ValueError(f"delta_q, delta_x: {self.delta_q!r}, {self.delta_x!r} given; "
+                             "positive boundary-layer widths required")
         gamma = np.concatenate((self.gamma_dry * ones, self.gamma_viscous * ones, self.gamma_x))
         lower = np.concatenate((self.dry_bounds[0] * ones, self.viscous_bounds[0] * ones, self.lower_x))
         upper = np.concatenate((self.dry_bounds[1] * ones, self.viscous_bounds[1] * ones, self.upper_x))

@@ -122,8 +122,8 @@ class CdprController(LeafSystem):
             self.model, kinematics.lengths_from_motor_angles(self.model, q), previous)
         if fk.converged:
             pose, geometry = fk.pose, fk.geometry
-        else:  # keep going on the best estimate; the failure is counted by the caller
-            pose = fk.pose if np.all(np.isfinite(fk.pose)) else previous
+        else:  # hold the last good estimate (and warm start); the caller counts the failure
+            pose = previous
             geometry = kinematics.cable_geometry(self.model, pose)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
                         -geometry.jacobian.T, q_d - q, qdot_d - qdot)
