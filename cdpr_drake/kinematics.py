@@ -144,25 +144,25 @@ class ForwardKinematicsResult:
 
     Attributes: pose (6,); converged: the step fell below tolerance AND the lengths are
     matched (RMS residual below ``residual_tolerance``); residual: RMS of l(pose) - lengths [m];
-    iterations: Gauss-Newton steps taken; geometry: `CableGeometry` at the last linearisation
-    point, within ``step_tolerance`` of ``pose`` when converged (reuse it: no second evaluation).
+    iterations: Gauss-Newton steps taken.
     """
 
     pose: np.ndarray
     converged: bool
     residual: float
     iterations: int
-    geometry: CableGeometry | None = None
 
 
-def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_tolerance: float = 1e-11,
+def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_tolerance: float = 1e-7,
                        residual_tolerance: float = 1e-6, max_iterations: int = 30
                        ) -> ForwardKinematicsResult:
     """Forward kinematics: the pose whose eq. 2 lengths best match ``lengths`` (least squares).
 
     Gauss-Newton on the Euler-angle pose with d l / d pose = J blkdiag(I, S(o)) (eq. 3-4),
-    started from ``initial_pose``. From the previous 0.5 ms sample it converges in 2-3 steps
-    (quadratic convergence on a zero-residual problem; the last step only confirms it).
+    started from ``initial_pose``. Convergence is quadratic on this zero-residual problem: after a
+    step of size s the error is O(s^2 / l) (l ~ 10 m, the cable lengths), so a step below
+    ``step_tolerance`` = 1e-7 leaves an error far below 1e-12 and the iteration stops there, with
+    no confirming step. From an extrapolation of the last two 0.5 ms samples that is one step.
     The residual after the last step is its linear prediction r - A step, exact to
     O(step^2). Lengths that no pose can produce leave a residual above ``residual_tolerance``
     and return ``converged=False`` with the least-squares pose, never an exception.
@@ -171,7 +171,6 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
     pose = np.array(initial_pose, dtype=float)
     converged_step = False
     residual = np.inf
-    g = None
     iterations = 0
     for iterations in range(1, max_iterations + 1):
         g = cable_geometry(model, pose)
@@ -191,7 +190,7 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
             converged_step = True
             break
     return ForwardKinematicsResult(pose, converged_step and residual <= residual_tolerance,
-                                   residual, iterations, g)
+                                   residual, iterations)
 
 
 def euler_from_rotation(Q) -> np.ndarray:

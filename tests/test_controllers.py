@@ -435,25 +435,31 @@ def test_pose_estimate_is_warm_started_forward_kinematics(model, gains):
     assert expected.converged
     np.testing.assert_array_equal(out["pose_estimate"], expected.pose)
     np.testing.assert_allclose(out["pose_estimate"], POSE, atol=1e-10)
-    # Following the encoders along a path, every sample's estimate is the FK of its encoders.
+    # Following the encoders along a path, every sample's estimate is the FK of its encoders,
+    # warm-started from the linear extrapolation of the last two estimates.
+    before = model.reference_pose
     for s in np.linspace(0.0, 1.0, 6):
         pose = POSE + s * np.array([0.01, 0.02, -0.01, 0.01, 0.0, -0.01])
         system.GetInputPort("motor_angles").FixValue(context, angles(model, pose))
         previous = outputs(system, context)["pose_estimate"]
         out = step(system, context)
         ref = kinematics.forward_kinematics(model, model.reference_lengths - model.winch_ratios
-                                            * angles(model, pose), previous)
+                                            * angles(model, pose), 2.0 * previous - before)
+        before = previous
         np.testing.assert_array_equal(out["pose_estimate"], ref.pose)
         np.testing.assert_allclose(out["pose_estimate"], pose, atol=1e-10)
-    # The same encoders with a previous estimate upside down (phi = pi): the warm start decides,
-    # Gauss-Newton does not find the pose from there and the failure is counted.
+    # The same encoders with the last two estimates upside down (phi = pi): the warm start
+    # decides, Gauss-Newton does not find the pose from there, the failure is counted and the
+    # last good estimate is held.
     flipped = pinned(system, motor_angles=q)
-    flipped.SetDiscreteState(2, np.array([0.0, 0.0, 1.0, np.pi, 0.0, 0.0]))
-    assert np.array_equal(outputs(system, flipped)["pose_estimate"], [0, 0, 1, np.pi, 0, 0])
+    upside_down = np.array([0.0, 0.0, 1.0, np.pi, 0.0, 0.0])
+    flipped.SetDiscreteState(2, upside_down)
+    flipped.SetDiscreteState(3, upside_down)
+    assert np.array_equal(outputs(system, flipped)["pose_estimate"], upside_down)
     out = step(system, flipped)
-    assert not kinematics.forward_kinematics(model, lengths, [0, 0, 1, np.pi, 0, 0]).converged
+    assert not kinematics.forward_kinematics(model, lengths, upside_down).converged
     np.testing.assert_array_equal(out["fk_failures"], [1.0])
-    assert np.linalg.norm(out["pose_estimate"][0:3] - POSE[0:3]) > 0.1
+    np.testing.assert_array_equal(out["pose_estimate"], upside_down)
 
 
 @pytest.mark.parametrize("kind", KINDS)

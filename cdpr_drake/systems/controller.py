@@ -96,6 +96,7 @@ class CdprController(LeafSystem):
         self._wrench = self.DeclareDiscreteState(6)
         self._tau_ff = self.DeclareDiscreteState(m)
         self._pose = self.DeclareDiscreteState(pose0)
+        self._pose_before = self.DeclareDiscreteState(pose0)  # the sample before: FK warm start
         self._fk_failures = self.DeclareDiscreteState(1)
         self.declare_extra_state()
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
@@ -112,19 +113,20 @@ class CdprController(LeafSystem):
         raise NotImplementedError
 
     def measure(self, context) -> tuple[Sample, bool]:
-        """Reads the ports and reconstructs the pose from the encoders (FK warm-started, eq. 1-2).
+        """Reads the ports and reconstructs the pose from the encoders (FK, eq. 1-2), warm-started
+        from the extrapolation of the last two estimates.
 
         Returns the sample and whether forward kinematics converged (failures are counted).
         """
         q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d = (p.Eval(context) for p in self._inputs)
         previous = context.get_discrete_state(self._pose).get_value()
+        before = context.get_discrete_state(self._pose_before).get_value()
+        # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m)
         fk = kinematics.forward_kinematics(
-            self.model, kinematics.lengths_from_motor_angles(self.model, q), previous)
-        if fk.converged:
-            pose, geometry = fk.pose, fk.geometry
-        else:  # hold the last good estimate (and warm start); the caller counts the failure
-            pose = previous
-            geometry = kinematics.cable_geometry(self.model, pose)
+            self.model, kinematics.lengths_from_motor_angles(self.model, q), 2.0 * previous - before)
+        # on failure hold the last good estimate (and warm start); the caller counts it
+        pose = fk.pose if fk.converged else previous
+        geometry = kinematics.cable_geometry(self.model, pose)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
                         -geometry.jacobian.T, q_d - q, qdot_d - qdot)
         return sample, fk.converged
@@ -139,6 +141,7 @@ class CdprController(LeafSystem):
         discrete_state.set_value(self._wrench, self.pd_wrench(sample) + f_ff)
         discrete_state.set_value(self._tau_ff, tau_ff)
         discrete_state.set_value(self._pose, sample.pose)
+        discrete_state.set_value(self._pose_before, context.get_discrete_state(self._pose).get_value())
         if not converged:
             failures = context.get_discrete_state(self._fk_failures).get_value()
             discrete_state.set_value(self._fk_failures, failures + 1.0)
