@@ -50,7 +50,8 @@ class CdprPlant(LeafSystem):
     Input ports: ``motor_torque`` (m) tau_m; ``friction_torque`` (m) tau_f; ``friction_slope``
     (m, optional: d tau_f / d q_dot, used by the discrete step; zero when unconnected);
     ``payload`` (10, optional: the payload's parameters in the platform frame,
-    `dynamics.body_parameters`; zero when unconnected).
+    `dynamics.body_parameters`; zero when unconnected); ``external_wrench`` (6, optional: a
+    disturbance [force; moment] at P in the base frame, added to the right side of eq. 6).
     Output ports: ``motor_angles``, ``motor_speeds`` (m, the encoders), ``pose``, ``twist`` (6),
     ``tensions`` (m, implied by the dynamics), ``slack_cables`` (1, count of tensions < 0).
     """
@@ -74,6 +75,7 @@ class CdprPlant(LeafSystem):
         self._friction_port = self.DeclareVectorInputPort("friction_torque", m)
         self._slope_port = self.DeclareVectorInputPort("friction_slope", m)
         self._payload_port = self.DeclareVectorInputPort("payload", 10)
+        self._external_port = self.DeclareVectorInputPort("external_wrench", 6)
 
         if self.time_step > 0:
             self._state_index = self.DeclareDiscreteState(x0)
@@ -140,12 +142,13 @@ class CdprPlant(LeafSystem):
         tau_f = self._friction_port.Eval(context)
         slope = self._slope_port.Eval(context) if self._slope_port.HasValue(context) else np.zeros(m)
         payload = self._payload_port.Eval(context) if self._payload_port.HasValue(context) else None
-        return tau, tau_f, slope, payload
+        external = self._external_port.Eval(context) if self._external_port.HasValue(context) else None
+        return tau, tau_f, slope, payload, external
 
     def _linear_system(self, context):
         """A, b of A x_ddot = b (module docstring) and the terms needed for the tensions."""
         x, geo, qdot = self._geometry(context)
-        tau, tau_f, slope, payload = self._inputs(context)
+        tau, tau_f, slope, payload, external = self._inputs(context)
         theta_body = self._theta_platform if payload is None else self._theta_platform + payload
         theta = dynamics.to_base_frame(theta_body, geo.Q)
         twist = x[7:13]
@@ -155,6 +158,8 @@ class CdprPlant(LeafSystem):
         A = dynamics.mass_matrix(theta) + JR.T @ (im[:, None] * JR)
         b = (-JR.T @ (tau - tau_f + im * self._inv_r * jdx)
              - dynamics.coriolis_wrench(theta, twist) + dynamics.gravity_wrench(theta, self.model.gravity))
+        if external is not None:
+            b = b + external
         return x, geo, JR, jdx, tau, tau_f, slope, A, b
 
     def _tensions(self, tau, tau_free, JR, jdx, acceleration):
