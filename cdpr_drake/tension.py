@@ -77,6 +77,7 @@ on this machine: about 20 us a call for "polygon" on CoGiRo, all included). What
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -92,9 +93,7 @@ _ILL_CONDITIONED = 1e8               # |N| entries above this: W1 unusable
 try:  # numpy's LAPACK gufunc without np.linalg.solve's wrapper (see module docstring)
     from numpy.linalg import _umath_linalg as _ul
 
-    def _solve(a, b):
-        return _ul.solve(a, b, signature="dd->d")
-
+    _solve = functools.partial(_ul.solve, signature="dd->d")
     _solve(np.eye(2), np.ones((2, 1)))
 except Exception:  # pragma: no cover - depends on the numpy build
     _solve = np.linalg.solve
@@ -112,9 +111,10 @@ class TensionResult:
         status: "ok"; "empty" (no admissible tensions); "rank_deficient" (rank W < n);
             "solver_failed" (qp: the solver stopped without a verdict).
         max_violation: largest bound violation of ``tensions`` [N] (<= tolerance when feasible).
-        vertices: (k, 2) feasible-polygon vertices in lambda space, in walk order
+        vertices: (k, 2) feasible-polygon vertices in lambda space (t = t_p + N lambda of
+            `particular_and_null_space`, or of the ``basis`` given), in walk order
             (counter-clockwise) for polygon, angle order for brute_force; None for qp or when
-            the polygon is empty.
+            the polygon is empty. (A property over the field ``polygon``.)
         iterations: polygon: walk steps; qp: solver iterations; brute_force: line pairs tried.
         used_fallback: polygon only: the walk hit its step bound and brute force answered.
     """
@@ -124,9 +124,15 @@ class TensionResult:
     method: str
     status: str
     max_violation: float
-    vertices: np.ndarray | None = None
+    polygon: tuple | None = dataclasses.field(default=None, repr=False)
     iterations: int | None = None
     used_fallback: bool = False
+
+    @property
+    def vertices(self) -> np.ndarray | None:
+        """(k, 2) array of the polygon's vertices (built on access from ``polygon``, the
+        vertices as a tuple of (x, y) pairs: the walk's own data, kept as it is for speed)."""
+        return None if self.polygon is None else np.array(self.polygon, dtype=float).reshape(-1, 2)
 
 
 # --- inputs -----------------------------------------------------------------------------------
@@ -150,8 +156,10 @@ def _prepare(W, wrench, t_min, t_max, tolerance):
     if W.ndim != 2 or f.shape != (W.shape[0],):
         raise ValueError(f"W {W.shape} and wrench {f.shape} given; W (n, m) and wrench (n,) required")
     m = W.shape[1]
-    lo = _bound_list("t_min", t_min, m)
-    hi = _bound_list("t_max", t_max, m)
+    lo = t_min.tolist() if type(t_min) is np.ndarray and t_min.shape == (m,) and \
+        t_min.dtype == float else _bound_list("t_min", t_min, m)
+    hi = t_max.tolist() if type(t_max) is np.ndarray and t_max.shape == (m,) and \
+        t_max.dtype == float else _bound_list("t_max", t_max, m)
     if not math.isfinite(sum(lo) + sum(hi)):
         raise ValueError("t_min/t_max: non-finite bounds given; finite bounds required")
     big = max(1.0, -min(lo), max(hi))
@@ -172,31 +180,31 @@ def _rest_columns(m: int, a: int, b: int):
         if not (0 <= a < m and 0 <= b < m and a != b):
             raise ValueError(f"free_cables: ({a}, {b}) given; two distinct cables in [0, {m}) required")
         rest = [i for i in range(m) if i != a and i != b]
-        contiguous = rest == list(range(m - 2)) and (a, b) == (m - 2, m - 1)
-        _REST[key] = rest = (np.array(rest), contiguous, rest)
+        _REST[key] = rest = (np.array(rest), rest)
     return rest
 
 
 def _partition_basis(W, f, a: int, b: int):
-    """(t_p, NX, NY, lambda_0) as Python lists from one solve, or None if W1 is unusable.
+    """(t_p, NX, NY, lambda_0, scale) as Python lists from one solve, or None if W1 is unusable.
 
-    N = [W1^-1 W2; -I] (rows a, b = -e1, -e2), t_p = [W1^-1 f; 0]; lambda_0 minimises
-    ||t_p + N lambda|| (the paper's W^+ f), from the Gram matrix of [W1^-1 f, W1^-1 W2]
-    (one 3x3 product).
+    N = [W1^-1 W2; -I] (rows a, b = -e1, -e2), t_p = [W1^-1 f; 0]. lambda_0 minimises
+    ||t_p + N lambda|| (the paper's W^+ f), from the Gram matrix of [W1^-1 f, W1^-1 W2] (one
+    3x3 product); scale = sqrt(2 trace N^T N) >= max_i |n_i|_1.
     """
     n, m = W.shape
-    idx, contiguous, rest = _rest_columns(m, a, b)
     rhs = np.empty((n, 3))
     rhs[:, 0] = f
-    if contiguous:
+    default = a == m - 2 and b == m - 1
+    if default:
         rhs[:, 1:] = W[:, n:]
         x = _solve(W[:, :n], rhs)
     else:
+        idx, rest = _rest_columns(m, a, b)
         rhs[:, 1] = W[:, a]
         rhs[:, 2] = W[:, b]
         x = _solve(W[:, idx], rhs)
     xt = x.T
-    (_, g01, g02), (_, g11, g12), (_, _, g22) = (xt @ x).tolist()
+    (_, g01, g02), (_, g11, g12), (_, _, g22) = np.dot(xt, x).tolist()
     xp, xa, xb = xt.tolist()
     g11 += 1.0                     # N^T N = X^T X + I (the two rows -e1, -e2)
     g22 += 1.0
@@ -204,11 +212,12 @@ def _partition_basis(W, f, a: int, b: int):
     if not (math.isfinite(det + g01 + g02) and g11 + g22 < _ILL_CONDITIONED and det > 0.0):
         return None
     start = ((g12 * g02 - g22 * g01) / det, (g12 * g01 - g11 * g02) / det)
-    if contiguous:
+    scale = math.sqrt(2.0 * (g11 + g22))
+    if default:
         xp += [0.0, 0.0]
         xa += [-1.0, 0.0]
         xb += [0.0, -1.0]
-        return xp, xa, xb, start
+        return xp, xa, xb, start, scale
     tp = [0.0] * m
     nx = [0.0] * m
     ny = [0.0] * m
@@ -218,7 +227,7 @@ def _partition_basis(W, f, a: int, b: int):
         ny[i] = xb[k]
     nx[a] = -1.0
     ny[b] = -1.0
-    return tp, nx, ny, start
+    return tp, nx, ny, start, scale
 
 
 def _svd_basis(W, f):
@@ -245,7 +254,7 @@ def particular_and_null_space(W, wrench, free_cables=None):
         a, b = (m - 2, m - 1) if free_cables is None else free_cables
         got = _partition_basis(W, f, int(a), int(b))
         if got is not None:
-            tp, nx, ny, _ = got
+            tp, nx, ny, _, _ = got
             return np.array(tp), np.column_stack((nx, ny))
     got = _svd_basis(W, f)
     if got is None:
@@ -280,13 +289,14 @@ def _vertex_start(nx, ny, lo, a, b):
             ny[a], -nx[a], True, a)
 
 
-def _walk(rows, nx, ny, eps, start):
+def _walk(rows, eps, scale, start):
     """Edge walk of the feasible polygon (module docstring).
 
-    ``rows``: per cable (j, n_jx, n_jy, lo_j, hi_j, lo_j - eps, hi_j + eps). ``start``:
-    (x, y, dx, dy, on_line[, a]): a point and a direction; on_line=True: a point on the lower
-    line of cable a, whose strip is on the left of (dx, dy); on_line=False: a point inside the strips of two
-    non-parallel cables (a first step along (dx, dy), a ray that is no edge, lands on a line).
+    ``rows``: per cable (j, n_jx, n_jy, lo_j, hi_j). ``scale``: max_j |n_j|_1 (or a bound of
+    it). ``start``: (x, y, dx, dy, on_line[, a]): a point and a direction; on_line=True: a
+    point on the lower line of cable a, whose strip is on the left of (dx, dy);
+    on_line=False: a point inside the strips of two non-parallel cables (a first step along
+    (dx, dy), a ray that is no edge, lands on a line).
 
     Returns (vertices or None, steps, ok): the polygon's vertices as (x, y) tuples in
     counter-clockwise order (None: empty; the first one may be a point inside an edge when the
@@ -294,28 +304,27 @@ def _walk(rows, nx, ny, eps, start):
     the step bound was reached or no crossing was found (not expected; the caller then falls
     back to brute force).
 
-    Parallel lines: |n_j . d| <= 1e-13 max_k |n_k|_1 |d|_1 counts as parallel (no crossing);
-    this also makes a row of N that is zero up to rounding (a cable whose tension the wrench
-    fixes) a pure in/out test. On line i, n_i . d is exactly 0.0 anyway (the same two
-    products, negated). The turn at an exit has the sign of n_j . d by construction, so exits
-    always turn left and the 2 pi count is exact.
+    Parallel lines: |n_j . d| <= 1e-13 scale |d|_1 counts as parallel (no crossing); this also
+    makes a row of N that is zero up to rounding (a cable whose tension the wrench fixes) a
+    pure in/out test. On line i, n_i . d is exactly 0.0 anyway (the same two products,
+    negated). The turn at an exit has the sign of n_j . d by construction, so exits always
+    turn left and the 2 pi count is exact.
     """
     m = len(rows)
     vx, vy, dx, dy, on_line = start[:5]
     virtual = not on_line
-    line_j = -1                # the current line: cable and upper/lower (a vertex start is on
-    line_up = False            # a lower line; see _vertex_start)
-    if on_line:
-        line_j = start[5]
+    line_j = start[5] if on_line else -1    # the current line: cable, upper?
+    line_up = False
     inf = math.inf
     atan2 = math.atan2
     cap = 4 * m * m + 8
     step = 0
-    par = _PARALLEL * max([abs(r[1]) + abs(r[2]) for r in rows])
+    par = _PARALLEL * scale
     # Phase 1: into the polygon (one step when the start is in it).
     best_in = -1
     turn = 0.0
     fresh = True
+    carried = True             # phase 2 starts with the event of phase 1's last step
     while True:
         if step == cap:
             return None, step, False
@@ -326,9 +335,9 @@ def _walk(rows, nx, ny, eps, start):
         n_in = 0
         cp = par * (abs(dx) + abs(dy))
         cn = -cp
-        for j, u, v, l, h, lq, hq in rows:
+        for j, u, v, l, h in rows:
             g = u * vx + v * vy
-            if g < lq:                       # below strip j: its lower line is ahead if c > 0
+            if g < l - eps:                  # below strip j: its lower line is ahead if c > 0
                 c = u * dx + v * dy
                 if c > cp:
                     al = (l - g) / c
@@ -336,7 +345,7 @@ def _walk(rows, nx, ny, eps, start):
                         amin = al
                         jmin = j
                         upper = False
-            elif g > hq:                     # above strip j
+            elif g > h + eps:                # above strip j
                 c = u * dx + v * dy
                 if c < cn:
                     al = (h - g) / c
@@ -374,24 +383,30 @@ def _walk(rows, nx, ny, eps, start):
                 turn = 0.0
                 fresh = False
         # (amin <= 0: a line through the point, left at once: zero-length step)
+        r = rows[jmin]
         if upper:
-            ex = -ny[jmin]
-            ey = nx[jmin]
+            ex = -r[2]
+            ey = r[1]
         else:
-            ex = ny[jmin]
-            ey = -nx[jmin]
+            ex = r[2]
+            ey = -r[1]
+        line_j = jmin
+        line_up = upper
         if virtual:            # the first ray is no edge: count turns from the next edge
             virtual = False
             turn = 0.0
             fresh = True
+            dx = ex
+            dy = ey
+            if n_in == m:      # it left the polygon's interior: now on its boundary
+                carried = False
+                break
         else:
             turn += atan2(dx * ey - dy * ex, dx * ex + dy * ey)
             if turn >= _TURN_DONE:
                 return None, step, True      # around the satisfied region, no new strip: empty
-        dx = ex
-        dy = ey
-        line_j = jmin
-        line_up = upper
+            dx = ex
+            dy = ey
     # Phase 2: around the polygon from its boundary point (x0, y0) on line (line_j, line_up);
     # every strip is satisfied, so only exits occur. Ends when the walk takes that line again
     # after having moved: a line holds one edge of the convex polygon, so the walk is then at
@@ -404,6 +419,31 @@ def _walk(rows, nx, ny, eps, start):
     fresh = True
     tol0 = 1e-12 * (1.0 + abs(x0) + abs(y0))   # rounding: a sliver's vertices stay
     while True:
+        if carried:
+            carried = False
+        else:
+            if step == cap:
+                return verts, step, False
+            step += 1
+            amin = inf
+            jmin = -1
+            upper = False
+            cp = par * (abs(dx) + abs(dy))
+            cn = -cp
+            for j, u, v, l, h in rows:
+                c = u * dx + v * dy
+                if c > cp:
+                    al = (h - u * vx - v * vy) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = True
+                elif c < cn:
+                    al = (l - u * vx - v * vy) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = False
         if jmin < 0:
             return verts, step, False
         if amin > 0.0:
@@ -413,12 +453,13 @@ def _walk(rows, nx, ny, eps, start):
             if fresh:
                 turn = 0.0
                 fresh = False
+        r = rows[jmin]
         if upper:
-            ex = -ny[jmin]
-            ey = nx[jmin]
+            ex = -r[2]
+            ey = r[1]
         else:
-            ex = ny[jmin]
-            ey = -nx[jmin]
+            ex = r[2]
+            ey = -r[1]
         turn += atan2(dx * ey - dy * ex, dx * ex + dy * ey)
         if turn >= _TURN_DONE or (jmin == line_j and upper == line_up and not fresh):
             if len(verts) > 1 and abs(vx - x0) + abs(vy - y0) <= tol0:
@@ -426,28 +467,6 @@ def _walk(rows, nx, ny, eps, start):
             return verts, step, True
         dx = ex
         dy = ey
-        if step == cap:
-            return verts, step, False
-        step += 1
-        amin = inf
-        jmin = -1
-        upper = False
-        cp = par * (abs(dx) + abs(dy))
-        cn = -cp
-        for j, u, v, l, h, lq, hq in rows:
-            c = u * dx + v * dy
-            if c > cp:
-                al = (h - u * vx - v * vy) / c
-                if al < amin:
-                    amin = al
-                    jmin = j
-                    upper = True
-            elif c < cn:
-                al = (l - u * vx - v * vy) / c
-                if al < amin:
-                    amin = al
-                    jmin = j
-                    upper = False
 
 
 def _centroid(verts):
@@ -499,8 +518,9 @@ _PAIRS: dict = {}
 _TRIPLES: dict = {}
 
 
-def _brute_vertices(nx, ny, lo, hi, eps):
+def _brute_vertices(rows, eps):
     """All feasible crossings of the 2m bound lines, ordered by angle around their mean."""
+    _, nx, ny, lo, hi = (list(c) for c in zip(*rows))
     m = len(nx)
     pairs = _PAIRS.get(m)
     if pairs is None:
@@ -528,11 +548,12 @@ def _brute_vertices(nx, ny, lo, hi, eps):
     return list(zip(px[order].tolist(), py[order].tolist())), len(i)
 
 
-def _min_max_violation(nx, ny, lo, hi):
+def _min_max_violation(rows):
     """lambda minimising max_i max(lo_i - n_i.lambda, n_i.lambda - hi_i): (lambda_x, lambda_y, s).
 
     An LP in (lambda, s) whose optimum is a vertex of 3 active constraints; all triples of the
     2m constraints are solved at once (used for infeasible cases only)."""
+    _, nx, ny, lo, hi = (list(c) for c in zip(*rows))
     m = len(nx)
     A = np.empty((2 * m, 3))                # rows a.(lambda, s) <= r
     A[:m, 0] = -np.asarray(nx)
@@ -596,10 +617,10 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
                                      _max_violation(t.tolist(), tmin, tmax))
     if got is None:
         tp, nx, ny = _lists_from_basis(basis, m)
+        scale = max([abs(u) + abs(v) for u, v in zip(nx, ny)])
     else:
-        tp, nx, ny, (sx, sy) = got
-    rows = [(j, u, v, x - p, y - p, x - p - eps, y - p + eps)
-            for j, u, v, x, y, p in zip(range(m), nx, ny, tmin, tmax, tp)]
+        tp, nx, ny, (sx, sy), scale = got
+    rows = [(j, u, v, x - p, y - p) for j, u, v, x, y, p in zip(range(m), nx, ny, tmin, tmax, tp)]
     fallback = False
     if method == "polygon":
         if got is None:
@@ -613,24 +634,24 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
             sx = -ra[4] if sx < -ra[4] else (-ra[3] if sx > -ra[3] else sx)
             sy = -rb[4] if sy < -rb[4] else (-rb[3] if sy > -rb[3] else sy)
             start = (sx, sy, 1.0, 0.0, False)
-        verts, its, ok = _walk(rows, nx, ny, eps, start)
+        verts, its, ok = _walk(rows, eps, scale, start)
         if not ok:
             fallback = True
-            verts, _ = _brute_vertices(nx, ny, [r[3] for r in rows], [r[4] for r in rows], eps)
+            verts, _ = _brute_vertices(rows, eps)
     else:
-        verts, its = _brute_vertices(nx, ny, [r[3] for r in rows], [r[4] for r in rows], eps)
+        verts, its = _brute_vertices(rows, eps)
     if verts is None:
         for x, y in zip(tmin, tmax):
             if not x <= y:
                 raise ValueError(f"t_min/t_max: {x} and {y} given; t_min <= t_max required")
-        lx, ly, s = _min_max_violation(nx, ny, [r[3] for r in rows], [r[4] for r in rows])
+        lx, ly, s = _min_max_violation(rows)
         if s > eps:
             t, worst = _tensions(tp, nx, ny, lx, ly, tmin, tmax)
             return TensionResult(np.array(t), False, method, "empty", worst, None, its, fallback)
         verts = [(lx, ly)]          # a point within rounding: feasible
     lx, ly = _centroid(verts)
     t, worst = _tensions(tp, nx, ny, lx, ly, tmin, tmax)
-    return TensionResult(np.array(t), True, method, "ok", worst, np.array(verts), its, fallback)
+    return TensionResult(np.array(t), True, method, "ok", worst, tuple(verts), its, fallback)
 
 
 # --- the QP baseline -------------------------------------------------------------------------
