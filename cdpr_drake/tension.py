@@ -10,30 +10,39 @@ Methods of `distribute`:
 Section 3), for m = n + 2 cables. t = t_p + N lambda with lambda in R^2; each cable i gives a
 strip ``lo_i <= n_i . lambda <= hi_i`` (lo_i = t_min,i - t_p,i, hi_i = t_max,i - t_p,i, n_i row
 i of N). The feasible polygon, their intersection, is found by walking its edges and the
-tensions are taken at its area centroid. The centroid is affine-invariant, so the answer does
-not depend on the choice of t_p and N (tested).
+tensions are taken at its area centroid (shoelace formula over every edge, the closing one
+included). The centroid is affine-invariant, so the answer does not depend on the choice of t_p
+and N (tested with other free cables, an SVD basis, a shifted t_p and permuted cables).
 
-    The walk. Start at the crossing of two non-parallel lower-bound lines. On a line the walk
-    moves so that the line's own strip lies on its left (counter-clockwise). The next vertex
-    is the nearest crossing ahead with another cable's *relevant* line: the far line of a strip
-    the point is in (leaving it), or the near line of a strip it is outside of (entering it);
-    the walk switches to that line. A zero-length step is taken when the point is already on
-    a line it is about to leave (degenerate vertex). Along the walk the number of satisfied
-    strips never decreases: leaving a strip happens only at its boundary, where the walk turns
-    left and stays in it. Between two increases the walk goes around the boundary of the
-    region of the satisfied strips, turning left, so it either enters a new strip before its
-    accumulated turn reaches 2 pi or that region misses some strip: then the feasible set is
-    empty. Once all m strips are satisfied the walk is on the polygon's boundary, and one
-    further turn of 2 pi lists its vertices. At most m increases, each within O(m) steps of
-    O(m) work: no iteration to convergence, no enumeration of line pairs. On the CoGiRo cases
-    it takes 5-12 steps (median 8).
+    The walk. On a line the walk moves so that the line's own strip lies on its left
+    (counter-clockwise). The next vertex is the nearest crossing ahead with another cable's
+    *relevant* line: the far line of a strip the point is in (leaving it), or the near line of
+    a strip it is outside of (entering it); the walk switches to that line. A zero-length step
+    is taken when the point is already on a line it is about to leave (degenerate vertex).
+    Along the walk the number of satisfied strips never decreases: a strip is left only at its
+    boundary, where the walk turns left and stays in it. Between two increases the walk goes
+    around the boundary of the region of the satisfied strips, so it either enters a new strip
+    before its accumulated turn reaches 2 pi, or that region misses some strip and the feasible
+    set is empty. Once all m strips are satisfied the walk is on the polygon's boundary and
+    goes around it once; it stops when it takes again the line it entered the boundary on (a
+    line holds one edge of a convex polygon), or after a turn of 2 pi. At most m increases,
+    each within O(m) steps of O(m) work: no iteration to convergence, no enumeration of line
+    pairs.
 
-    Degenerate cases: parallel lines never cross (skipped); a vertex on several lines is walked
-    through with zero-length steps; a polygon reduced to a segment (a strip of zero width, or
-    t_min = t_max on one cable) or to a point gives the segment's midpoint or the point
-    (when twice the area is below 1e-9 times the squared extent, the centroid of the boundary
-    is used instead of the area centroid, which is the segment's midpoint). Should the walk
-    ever exceed its step bound (never observed), the brute-force polygon is used and
+    The start: the walk starts from the min-norm solution (the paper's W^+ f, lambda_0 from a
+    2 x 2 system), kept inside the strips of the two free cables, with a first ray along
+    +lambda_1 onto the boundary. On the CoGiRo cases W^+ f is admissible 99.9 % of the time, so
+    the walk takes k + 1 passes over the cables for a k-gon (median 5, p95 6). (With an
+    explicit ``basis`` it starts at the crossing of two lower-bound lines instead.)
+
+    Degenerate cases: parallel lines never cross (|n_j . d| below 1e-13 of the scale counts
+    as parallel, which also makes a row of N that is zero up to rounding a pure in/out test);
+    a vertex on several lines is walked through with zero-length steps; a polygon reduced to a
+    segment (t_min = t_max on one cable, or a strip thinner than the tolerance) or to a point
+    gives the segment's midpoint or the point (when twice the area is below 1e-9 times the
+    squared extent, the length-weighted centroid of the boundary is used instead of the area
+    centroid: a segment's midpoint). Should the walk ever exceed its step bound (never
+    observed in the tests and the fuzzing), the brute-force polygon answers and
     ``used_fallback`` says so.
 
 ``"qp"``: any m. ``min ||t - t_mid||^2 s.t. W t = f, t_min <= t <= t_max`` (t_mid the middle of
@@ -47,31 +56,39 @@ Infeasible wrenches: ``feasible=False`` always flags the answer, and ``tensions`
 best effort that still satisfies W t = f exactly: the t minimising the largest bound violation
 ``max_i max(t_min,i - t_i, t_i - t_max,i)`` (an LP: for polygon/brute_force solved exactly in
 lambda space over the vertices of the 3-D problem; for qp a Clarabel LP). ``max_violation``
-reports that largest violation. A wrench matrix of rank < n gives ``status="rank_deficient"``
-and the least-squares tensions clipped to the bounds (W t = f cannot hold then).
+reports that largest violation (its optimal value is the same for all methods). A wrench matrix
+of rank < n gives ``status="rank_deficient"`` and the least-squares tensions clipped to the
+bounds (W t = f cannot hold then).
 
 Feasibility tolerance: a bound may be exceeded by ``tolerance`` (default 1e-9 times the largest
-bound magnitude, >= 1e-9 N); in particular a polygon with an optimal largest violation below it
+bound magnitude, >= 1e-9 N); in particular a polygon whose optimal largest violation is below it
 (a point, within rounding) is feasible.
 
-Speed (the paper's real-time requirement; measured with ``benchmarks/tension_distribution.py``
-on this machine: about 20 us a call for "polygon" on CoGiRo, all included). What it took:
+Speed. The paper's point is a TD fast enough for a 2 kHz loop. Target here: a median of at
+most 30 us a call in Python for "polygon", everything from (W, f) included; see
+``benchmarks/tension_distribution.py`` for the measured numbers (about 20-25 us on this
+machine when it is quiet). What it took (numpy on 8-vectors is call-overhead bound):
 
 * No pseudo-inverse and no SVD (30 us and 18 us alone). W = [W1 W2] with W1 the n columns of
   the non-free cables: ONE n x n solve with an n x 3 right-hand side [f, W2] gives
-  t_p = [W1^-1 f; 0] and N = [-W1^-1 W2; I]. The free cables default to the last two, which
-  keeps cond(W1) <= 21 over the CoGiRo test workspace (the worst pairs reach 7e4); any pair can
-  be chosen (``free_cables``), and a singular or badly conditioned W1 (|N| > 1e8) falls back to
-  the SVD basis.
-* The solve calls numpy's gufunc ``numpy.linalg._umath_linalg.solve`` directly (2.6 us instead
-  of 6 us for ``np.linalg.solve``, whose wrapper costs more than the LAPACK call); if that
+  t_p = [W1^-1 f; 0] and N = [W1^-1 W2; -I], a valid null-space basis. The free cables default
+  to the last two, which keeps cond(W1) <= 21 over the CoGiRo test workspace (the worst pairs
+  reach 7e4); any pair can be chosen (``free_cables``), and a singular or badly conditioned W1
+  falls back to the SVD basis.
+* The solve calls numpy's gufunc ``numpy.linalg._umath_linalg.solve`` directly (1.5 us instead
+  of 5.5 us for ``np.linalg.solve``, whose wrapper costs more than the LAPACK call); if that
   private name is missing, ``np.linalg.solve`` is used. (An exactly singular W1 then emits
-  numpy's "invalid value" RuntimeWarning before the fallback.)
-* Everything after the solve is plain Python floats (``tolist()`` once): the walk handles 2m
-  lines with ~10 scalar operations per line and step, where each numpy call on an 8-vector
-  would cost 1-2 us. The partition's last two rows of N are the identity, so the start vertex
-  is lambda = (lo_a, lo_b) for free.
-* The result's arrays are built once at the end (``np.array`` of lists).
+  numpy's "invalid value" RuntimeWarning before the fallback.) One 3 x 3 Gram product of the
+  solve's result gives the start W^+ f; the one ``tolist()`` that follows is the last numpy
+  call before the result's array.
+* Everything after the solve is plain Python floats: the walk handles each cable with ~10
+  scalar operations per pass (a pass costs ~1.7 us for 8 cables), where each numpy call on
+  an 8-vector would cost 1-2 us. Starting at W^+ f instead of a corner of the free cables'
+  box cut the passes from a mean of 7.0 (p95 11, max 21) to 5.3 (p95 6, max 9); entering the
+  polygon does not repeat the pass; the walk ends on line identity instead of walking back to
+  the first vertex.
+* The vertices are kept as the walk's tuples; ``TensionResult.vertices`` builds the array on
+  access.
 """
 
 from __future__ import annotations
