@@ -82,9 +82,11 @@ def mass_matrix(theta) -> np.ndarray:
 def coriolis_wrench(theta, twist, reference_twist=None) -> np.ndarray:
     """C(x, x_dot) x_r with the module's skew-compatible C; eq. 8 when x_r = x_dot (default)."""
     w = np.asarray(twist[3:6], dtype=float)
-    wr = w if reference_twist is None else np.asarray(reference_twist[3:6], dtype=float)
     md = theta[1:4]
     H = inertia_from_h(theta[4:10])
+    if reference_twist is None:  # eq. 8 as printed: the factorisation reduces to it
+        return np.concatenate((cross3(w, cross3(w, md)), cross3(w, H @ w)))
+    wr = np.asarray(reference_twist[3:6], dtype=float)
     force = -cross3(cross3(w, md), wr)
     torque = 0.5 * (cross3(w, H @ wr) - H @ cross3(w, wr) + cross3(wr, H @ w))
     return np.concatenate((force, torque))
