@@ -154,7 +154,7 @@ class DualSpaceAdaptive:
     delta_q: float = 0.001
     delta_x: float = 0.1
     # "as_printed" (s_x = J^+ s_q, the text) or "unit_consistent" (s_x = J^+ R s_q).
-    s_x_form: str = "as_printed"
+    s_x_form: str = "unit_consistent"
 
 
 ControllerConfig = Union[JointPD, DualSpaceFeedforward, DualSpaceAdaptive]

@@ -46,7 +46,7 @@ controllers:
     lambda0: 10.0
     delta_q: 0.001
     delta_x: 0.1
-    s_x_form: as_printed      # s_x = J^+ s_q as the text prints it; or unit_consistent
+    s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

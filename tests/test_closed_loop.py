@@ -33,6 +33,7 @@ trajectory:
   - {time: 2.5, pose: [0.1, 0.1, 1.1, 0.0, 0.0, 0.0]}
 payload: {mass: 110.0, pick_time: 0.5, drop_time: 2.0, transition: 0.5}
 duration: 2.5
+controllers: {adaptive: !DualSpaceAdaptive {s_x_form: as_printed}}
 """
 CONTROLLERS = ("pd", "feedforward", "adaptive")
 #: Metrics that measure the machine, not the run.

@@ -368,7 +368,7 @@ def test_adaptive_at_bound_uses_projection(model, gains, rng):
     nominal = NominalDynamics.of(model, viscous=0.03, dry=DRY, mass=85.0)
     inputs = moving_inputs(model, rng)
     # A large viscous gain, so the outward step crosses into the boundary layer.
-    adaptation = AdaptiveGains(gamma_viscous=20.0)
+    adaptation = AdaptiveGains(gamma_viscous=20.0, s_x_form="as_printed")
     system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation)
     context = pinned(system, **inputs)
     gamma, lower, upper, delta = table_ii_vectors()

@@ -30,6 +30,9 @@ class AdaptiveGains:
     ``s_x_form``: the text writes s_x = J^+ s_q ("as_printed"); the unit-consistent reading is
     s_x = J^+ R s_q ("unit_consistent", since e_x = J^+ R e_q, Section V-B). With the winding
     sign of eq. 1 both carry a minus sign here. They differ by 1/r ~ 44 in effective Gamma_x.
+    The default is the unit-consistent form: with Table II's gains it reproduces the paper's
+    Fig. 9-10 behaviour (the error rises at the pick while the mass estimate climbs over ~2 s),
+    whereas the printed form adapts ~44x faster and overshoots (see the README's Table I).
     """
 
     gamma_dry: float = 0.5
@@ -42,7 +45,7 @@ class AdaptiveGains:
     lambda0: float = 10.0
     delta_q: float = 0.001
     delta_x: float = 0.1
-    s_x_form: str = "as_printed"
+    s_x_form: str = "unit_consistent"
 
     def vectors(self, m: int):
         """(gamma, lower, upper, delta) as 2m + 10 vectors in the order of the estimates."""
