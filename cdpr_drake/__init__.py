@@ -1,5 +1,24 @@
-"""cdpr-drake: build, simulate and compare controllers of cable-driven parallel robots on Drake."""
+"""cdpr-drake: build, simulate and compare controllers of cable-driven parallel robots on Drake.
+
+Public API: `cogiro()`, `CdprModel`, `load_scenario()`, `make_diagram()`, `simulate()`; the
+math (`kinematics`, `dynamics`, `tension`, `projection`) and the LeafSystems (`systems`) are
+importable modules. Diagram-level names are imported lazily so that the math modules stay
+usable without building anything.
+"""
 
 from .model import CdprModel, ModelError, cogiro
 
-__all__ = ["CdprModel", "ModelError", "cogiro"]
+__all__ = ["CdprModel", "ModelError", "cogiro", "load_scenario", "make_diagram", "simulate"]
+
+
+def __getattr__(name):
+    if name == "load_scenario":
+        from .scenario import load_scenario
+        return load_scenario
+    if name == "make_diagram":
+        from .diagram import make_diagram
+        return make_diagram
+    if name == "simulate":
+        from .simulation import simulate
+        return simulate
+    raise AttributeError(f"module 'cdpr_drake' has no attribute {name!r}")
