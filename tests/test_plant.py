@@ -6,6 +6,8 @@ inertia about P) for the rigid-body part, and the Jacobian, J_dot x_dot and ener
 here with ``np.cross`` and Drake's rotation matrices, not with the package's kinematics.
 """
 
+import re
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
@@ -441,3 +443,72 @@ def test_outputs_encoders_and_pose_round_trip(model, rng, time_step):
     np.testing.assert_allclose(plant.GetOutputPort("pose").Eval(context), model.reference_pose,
                                rtol=0, atol=1e-12)
     np.testing.assert_allclose(plant.GetOutputPort("motor_angles").Eval(context), 0, rtol=0, atol=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "cdpr_drake/systems/plant.py DoCalcTimeDerivatives has no finite check: the continuous plant "
+    "integrates NaN silently with a fixed step, and an error-controlled integrator never completes "
+    "a step (Simulator.AdvanceTo hangs, measured > 8 min for 0.01 s). Fix: raise "
+    "NonFiniteStateError naming the time when the derivatives are not finite."))
+def test_nan_motor_torque_raises_in_the_continuous_plant_too(model):
+    plant = CdprPlant(model, time_step=0.0, initial_pose=HOLD_POSE)
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    plant.GetInputPort("motor_torque").FixValue(context, np.full(M_CABLES, np.nan))
+    plant.GetInputPort("friction_torque").FixValue(context, np.zeros(M_CABLES))
+    # A fixed step (an error-controlled one would never return, see the reason).
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta2", use_error_control=False,
+                                         max_step_size=5e-4), simulator)
+    with pytest.raises(NonFiniteStateError, match=r"t = 0\.0"):
+        simulator.AdvanceTo(0.01)
+
+
+class NanAfter(LeafSystem):
+    """A controller with the port contract of systems/controller.py that holds the platform with
+    the hanging wrench -f_g and no feedforward, then outputs a NaN joint feedforward after
+    ``t_nan``. Its outputs depend on time only (no feedthrough, like the held real controllers)."""
+
+    def __init__(self, model, pose, t_nan):
+        super().__init__()
+        m = model.num_cables
+        for name, size in (("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6),
+                           ("twist_desired", 6), ("accel_desired", 6), ("q_desired", m),
+                           ("qdot_desired", m)):
+            self.DeclareVectorInputPort(name, size)
+        theta = dynamics.platform_parameters(model.platform_mass, model.platform_com,
+                                             model.platform_inertia, kinematics.rotation(pose[3:6]))
+        hold = -dynamics.gravity_wrench(theta, model.gravity)
+        time_only = {self.time_ticket()}
+        self.DeclareVectorOutputPort("wrench_command", 6, lambda c, o: o.SetFromVector(hold),
+                                     prerequisites_of_calc=time_only)
+        self.DeclareVectorOutputPort(
+            "joint_feedforward", m,
+            lambda c, o: o.SetFromVector(np.full(m, np.nan) if c.get_time() > t_nan else np.zeros(m)),
+            prerequisites_of_calc=time_only)
+        self.DeclareVectorOutputPort("pose_estimate", 6, lambda c, o: o.SetFromVector(pose),
+                                     prerequisites_of_calc=time_only)
+        self.DeclareVectorOutputPort("fk_failures", 1, lambda c, o: o.SetFromVector([0.0]),
+                                     prerequisites_of_calc=time_only)
+
+
+def test_simulate_reports_a_blown_up_run_and_keeps_its_logs():
+    from cdpr_drake.scenario import default_scenario_path, load_scenario
+    from cdpr_drake.simulation import simulate
+
+    home = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    scenario = load_scenario(default_scenario_path(), overrides=[
+        "duration: 0.5\npayload: {mass: 0.0}\ntrajectory:\n"
+        f"  - {{time: 0.0, pose: {home}}}\n  - {{time: 1.0, pose: {home}}}\n"])
+    model = cogiro()
+    result = simulate(scenario, controller=NanAfter(model, np.array(home), 0.1))
+    assert result.status == "failed"
+    assert result.metrics["status"] == "failed"
+    assert "NonFiniteStateError" in result.reason
+    assert re.search(r"non-finite state at t = 0\.100\d* s", result.reason), result.reason
+    assert result.sim_time_s == pytest.approx(0.1005, abs=6e-4)
+    # The logs up to the failure are kept, and the platform hung still until then.
+    times, poses = result.logs["pose"]
+    assert 0.09 <= times[-1] <= 0.101 and len(times) >= 90
+    assert np.all(np.isfinite(poses))
+    np.testing.assert_allclose(poses, np.tile(home, (len(times), 1)), rtol=0, atol=1e-9)
+    assert result.metrics["max_pte_mm"] < 1e-6
