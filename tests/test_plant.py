@@ -445,11 +445,6 @@ def test_outputs_encoders_and_pose_round_trip(model, rng, time_step):
     np.testing.assert_allclose(plant.GetOutputPort("motor_angles").Eval(context), 0, rtol=0, atol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "cdpr_drake/systems/plant.py DoCalcTimeDerivatives has no finite check: the continuous plant "
-    "integrates NaN silently with a fixed step, and an error-controlled integrator never completes "
-    "a step (Simulator.AdvanceTo hangs, measured > 8 min for 0.01 s). Fix: raise "
-    "NonFiniteStateError naming the time when the derivatives are not finite."))
 def test_nan_motor_torque_raises_in_the_continuous_plant_too(model):
     plant = CdprPlant(model, time_step=0.0, initial_pose=HOLD_POSE)
     simulator = Simulator(plant)

@@ -175,6 +175,11 @@ class CdprPlant(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
         x, *_, A, b = self._linear_system(context)
         xdd = np.linalg.solve(A, b)
+        if not (np.all(np.isfinite(xdd)) and np.all(np.isfinite(x))):
+            # an error-controlled integrator would otherwise shrink its step forever
+            raise NonFiniteStateError(
+                f"{self.get_name()}: non-finite derivatives at t = {context.get_time():.6f} s "
+                f"(state {x.tolist()})")
         d = np.empty(NUM_STATES)
         d[0:3] = x[7:10]
         d[3:7] = kinematics.quaternion_rate(x[3:7], x[10:13])

@@ -1,0 +1,83 @@
+"""End-to-end cost of the CoGiRo pick-and-place: wall time, real-time factor, event counts,
+scaling with simulated duration and logging period, peak memory.
+
+Each measurement runs in a fresh subprocess (Python LeafSystems are never freed, and the peak
+resident memory of a run is only measurable per process). Medians over ``--repeats``.
+
+    python benchmarks/end_to_end.py                  # 60 s run per controller
+    python benchmarks/end_to_end.py --scaling        # + adaptive at 10, 30, 60, 120 s
+    python benchmarks/end_to_end.py --logging        # + adaptive 60 s at 0.5, 1, 5, 20 ms logs
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+CHILD = r"""
+import json, resource, sys, time
+from pydrake.systems.analysis import Simulator
+from cdpr_drake.diagram import make_diagram
+from cdpr_drake.scenario import default_scenario_path, load_scenario
+name, duration, logging_period = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+scenario = load_scenario(default_scenario_path(), overrides=[
+    f"{{duration: {duration}, logging_period: {logging_period}}}"])
+handles = make_diagram(scenario, controller=name)
+simulator = Simulator(handles.diagram)
+simulator.Initialize()
+start = time.perf_counter()
+simulator.AdvanceTo(duration)
+wall = time.perf_counter() - start
+print(json.dumps({"wall_s": wall, "discrete_updates": simulator.get_num_discrete_updates(),
+                  "steps": simulator.get_num_steps_taken(),
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def run(name: str, duration: float, logging_period: float, repeats: int) -> dict:
+    rows = []
+    for _ in range(repeats):
+        out = subprocess.run([sys.executable, "-c", CHILD, name, str(duration), str(logging_period)],
+                             capture_output=True, text=True, check=True).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+    wall = float(np.median([r["wall_s"] for r in rows]))
+    return {"controller": name, "duration_s": duration, "logging_s": logging_period, "wall_s": wall,
+            "rtf": duration / wall, "updates_per_sim_s": rows[0]["discrete_updates"] / duration,
+            "peak_rss_mb": max(r["peak_rss_mb"] for r in rows)}
+
+
+def show(rows: list[dict]) -> None:
+    print(f"{'controller':<12}{'sim s':>7}{'log ms':>8}{'wall s':>9}{'RTF':>7}"
+          f"{'events/sim s':>14}{'peak MB':>9}")
+    for r in rows:
+        print(f"{r['controller']:<12}{r['duration_s']:>7.0f}{1e3 * r['logging_s']:>8.1f}{r['wall_s']:>9.2f}"
+              f"{r['rtf']:>7.2f}{r['updates_per_sim_s']:>14.0f}{r['peak_rss_mb']:>9.0f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--scaling", action="store_true")
+    parser.add_argument("--logging", action="store_true")
+    args = parser.parse_args()
+    rows = [run(n, args.duration, 1e-3, args.repeats) for n in ("pd", "feedforward", "adaptive")]
+    show(rows)
+    if args.scaling:
+        scaling = [run("adaptive", d, 1e-3, args.repeats) for d in (10.0, 30.0, 60.0, 120.0)]
+        print("\nscaling with simulated duration (adaptive)")
+        show(scaling)
+        by = {r["duration_s"]: r["wall_s"] for r in scaling}
+        print(f"wall(120 s) / wall(60 s) = {by[120.0] / by[60.0]:.2f} (linear: 2.00)")
+    if args.logging:
+        logging = [run("adaptive", args.duration, p, args.repeats) for p in (5e-4, 1e-3, 5e-3, 2e-2)]
+        print("\nscaling with logging period (adaptive)")
+        show(logging)
+
+
+if __name__ == "__main__":
+    main()
