@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
+from .faults import FaultConfig, validate_faults
 from .model import CdprModel, ModelError, cogiro, cogiro_data_path
 from .trajectory import DROP_TIME, PICK_TIME, pick_and_place
 
@@ -190,6 +191,8 @@ class Scenario:
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=lambda: SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6,
                                                 max_step_size=5e-4))
+    # Faults and disturbances injected into the run (faults.FaultConfig; all off by default).
+    faults: FaultConfig = dataclasses.field(default_factory=FaultConfig)
 
 
 # --- loading -----------------------------------------------------------------------------
@@ -300,6 +303,7 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
             refuse(f"controllers.{name}.nominal.mass", nominal.mass, "a positive mass required")
         if isinstance(c, DualSpaceAdaptive) and c.s_x_form not in ("as_printed", "unit_consistent"):
             refuse(f"controllers.{name}.s_x_form", c.s_x_form, "'as_printed' or 'unit_consistent'")
+    validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     return model
 
 
