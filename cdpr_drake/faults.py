@@ -1,4 +1,4 @@
-"""Faults and disturbances injected into a scenario (all disabled by default), numpy only.
+"""Faults and disturbances injected into a scenario (all disabled by default); no Drake.
 
 `FaultConfig` is the ``faults`` field of a `scenario.Scenario`. Each enabled fault adds or
 configures one block of `diagram.make_diagram`; with every fault disabled the diagram is
@@ -13,8 +13,9 @@ exactly the fault-free one (same systems, same graph).
     friction drift              true winch friction                       WinchFriction(drift_per_s)
     external wrench pulse       plant's external_wrench input             systems.disturbance.WrenchPulse
 
-`infeasible_times` is the pre-flight check of `scenario.validate_scenario`: the tensions the
-desired trajectory needs with the true platform and payload, sampled, against the cable limits.
+A payload heavier than the robot can carry is just ``payload.mass``; `scenario.validate_scenario`
+refuses a trajectory that leaves the wrench-feasible workspace (`scenario.first_infeasible_point`)
+unless ``allow_infeasible_trajectory`` says to run it on purpose and count the TD failures.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -22,13 +23,10 @@ import dataclasses
 import math
 from typing import Callable, Optional
 
-import numpy as np
-
-from . import dynamics, kinematics, tension
 from .payload import PayloadSchedule
 from .trajectory import minimum_jerk
 
-#: The motor torque limit of CoGiRo's winches [N m] (the paper's Section V-A).
+#: The motor torque limit of CoGiRo's winches [N m] (the paper, Section V-D: "about 280 Nm").
 PAPER_TORQUE_LIMIT = 280.0
 #: Encoder resolution of a 20-bit absolute encoder [counts per turn], a typical value.
 ENCODER_20_BIT = 2 ** 20
@@ -191,40 +189,6 @@ def with_sudden_drop(schedule: PayloadSchedule, faults: FaultConfig) -> PayloadS
                       fall_duration=float(faults.payload_drop_duration))
 
 
-# --- pre-flight wrench feasibility ------------------------------------------------------------
-
-def check_times(trajectory, schedule: PayloadSchedule, duration: float, *, step: float = 0.25) -> np.ndarray:
-    """Times at which `infeasible_times` checks: every ``step`` seconds, the waypoint times and
-    the middle and end of each payload transition, within [0, duration]."""
-    times = list(np.arange(0.0, duration, step)) + [duration]
-    times += [w.time for w in trajectory.waypoints]
-    if schedule.payload is not None:
-        for start in (schedule.pick_time, schedule.drop_time):
-            times += [start + 0.5 * schedule.transition, start + schedule.transition]
-    times = np.unique(np.clip(np.asarray(times, dtype=float), 0.0, duration))
-    return times
-
-
-def infeasible_times(model, trajectory, schedule: PayloadSchedule, times) -> list[float]:
-    """The times among ``times`` at which the desired motion of the true platform with the
-    carried payload needs a wrench W t = M x_ddot + C x_dot - f_g (eq. 6) that no admissible
-    tensions t_min <= t <= t_max produce (eq. 9, polygon or QP)."""
-    theta_platform = dynamics.body_parameters(model.platform_mass, model.platform_com,
-                                              model.platform_inertia)
-    method = "polygon" if model.num_cables == 8 else "qp"
-    bad = []
-    for t in times:
-        pose, twist, accel = trajectory.evaluate(float(t))
-        geometry = kinematics.cable_geometry(model, pose)
-        theta = dynamics.to_base_frame(theta_platform + schedule.parameters(float(t)), geometry.Q)
-        wrench = dynamics.inverse_dynamics(theta, twist, accel, gravity=model.gravity)
-        result = tension.distribute(-geometry.jacobian.T, wrench, model.tension_min,
-                                    model.tension_max, method)
-        if not result.feasible:
-            bad.append(float(t))
-    return bad
-
-
 __all__ = ["FaultConfig", "WrenchPulseConfig", "PAPER_TORQUE_LIMIT", "ENCODER_20_BIT",
            "sensors_enabled", "pulse_enabled", "enabled_faults", "validate_faults", "SuddenDrop",
-           "with_sudden_drop", "check_times", "infeasible_times"]
+           "with_sudden_drop"]
