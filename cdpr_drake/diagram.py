@@ -4,6 +4,8 @@
     PayloadSchedule --payload--> CdprPlant <-- motor torque tau_ff + R t <--------------'
     CdprPlant --q, q_dot--> controller, WinchFriction --friction--> CdprPlant
     loggers: true pose/twist, references, encoders, tensions, torques, estimates
+    faults (faults.FaultConfig, only when enabled): Encoders between the plant and the
+    controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
 
 Every system and port is named; the controller is chosen by name from the scenario or replaced
 by any LeafSystem with the controller port contract (see `systems.controller`).
@@ -15,9 +17,11 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Adder, MatrixGain, VectorLogSink
+from pydrake.systems.primitives import Adder, MatrixGain, Saturation, VectorLogSink
 
+from . import kinematics
 from . import payload as payload_module
+from .faults import pulse_enabled, sensors_enabled, with_sudden_drop
 from .model import CdprModel
 from .scenario import (DualSpaceAdaptive, DualSpaceFeedforward, JointPD, Scenario, ScenarioError,
                        per_winch, validate_scenario)
@@ -25,11 +29,13 @@ from .systems.adaptive import AdaptiveGains
 from .systems.adaptive import DualSpaceAdaptive as AdaptiveSystem
 from .systems.controller import JointPD as JointPDSystem
 from .systems.controller import PdGains
+from .systems.disturbance import WrenchPulse
 from .systems.feedforward import DualSpaceFeedforward as FeedforwardSystem
 from .systems.feedforward import NominalDynamics
 from .systems.friction import WinchFriction
 from .systems.payload_schedule import PayloadSchedule
 from .systems.plant import CdprPlant
+from .systems.sensors import Encoders
 from .systems.tension_distribution import TensionDistribution
 from .systems.trajectory_source import TrajectorySource
 from .trajectory import Trajectory, Waypoint
@@ -54,6 +60,14 @@ LOGGED_SIGNALS = {
     "td_feasible": ("tension_distribution", "feasible"),
     "td_failures": ("tension_distribution", "failures"),
     "motor_torque": ("motor_torque", "sum"),
+}
+#: Logged only when the fault block exists (`faults.FaultConfig`): what the controller read,
+#: the torque the motors applied after saturation, the external wrench.
+FAULT_SIGNALS = {
+    "q_measured": ("encoders", "motor_angles"),
+    "qdot_measured": ("encoders", "motor_speeds"),
+    "motor_torque_applied": ("torque_saturation", "y0"),
+    "external_wrench": ("external_wrench", "wrench"),
 }
 
 
@@ -99,9 +113,9 @@ def scenario_payload(scenario: Scenario) -> payload_module.PayloadSchedule:
     p = scenario.payload
     if p.mass == 0:
         return payload_module.PayloadSchedule.empty()
-    return payload_module.PayloadSchedule(
+    return with_sudden_drop(payload_module.PayloadSchedule(
         payload_module.pallet(mass=p.mass, com=p.com, size=p.box), pick_time=p.pick_time,
-        drop_time=p.drop_time, transition=p.transition)
+        drop_time=p.drop_time, transition=p.transition), scenario.faults)
 
 
 def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = None,
@@ -119,7 +133,8 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         model, time_step=scenario.plant.time_step, initial_pose=initial_pose))
     friction = builder.AddNamedSystem("winch_friction", WinchFriction(
         m, viscous=per_winch(truth.viscous, m, "plant.friction.viscous"),
-        dry=per_winch(truth.dry, m, "plant.friction.dry"), mu=truth.mu))
+        dry=per_winch(truth.dry, m, "plant.friction.dry"), mu=truth.mu,
+        drift_per_s=scenario.faults.friction_drift_per_s))
     payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
     source = builder.AddNamedSystem("trajectory", TrajectorySource(model, trajectory))
     if isinstance(controller, LeafSystem):
@@ -142,8 +157,20 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
     connect(friction.GetOutputPort("friction_torque"), plant.GetInputPort("friction_torque"))
     connect(friction.GetOutputPort("friction_slope"), plant.GetInputPort("friction_slope"))
     connect(payload.GetOutputPort("payload"), plant.GetInputPort("payload"))
-    connect(plant.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
-    connect(plant.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
+    # Fault blocks (faults.FaultConfig), none when every fault is off: encoders between the
+    # plant and the controller, a torque saturation before the plant, an external wrench pulse.
+    faults, fault_blocks = scenario.faults, {}
+    sensed = plant
+    if sensors_enabled(faults):
+        sensed = fault_blocks["encoders"] = builder.AddNamedSystem("encoders", Encoders(
+            m, period=scenario.control_period, counts_per_turn=faults.encoder_counts_per_turn,
+            angle_noise_std=faults.encoder_noise_std, speed_noise_std=faults.encoder_speed_noise_std,
+            seed=faults.noise_seed, delay_samples=faults.sensor_delay_samples,
+            initial_angles=kinematics.motor_angles(model, kinematics.cable_lengths(model, initial_pose))))
+        connect(plant.GetOutputPort("motor_angles"), sensed.GetInputPort("motor_angles"))
+        connect(plant.GetOutputPort("motor_speeds"), sensed.GetInputPort("motor_speeds"))
+    connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
+    connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
     for port in ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired"):
         connect(source.GetOutputPort(port), ctrl.GetInputPort(port))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
@@ -151,12 +178,25 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
     connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
     connect(ctrl.GetOutputPort("joint_feedforward"), torque.get_input_port(0))
     connect(winch_gain.get_output_port(), torque.get_input_port(1))
-    connect(torque.get_output_port(), plant.GetInputPort("motor_torque"))
+    applied = torque
+    if faults.torque_limit is not None:
+        limit = np.full(m, float(faults.torque_limit))
+        applied = fault_blocks["torque_saturation"] = builder.AddNamedSystem(
+            "torque_saturation", Saturation(-limit, limit))
+        connect(torque.get_output_port(), applied.get_input_port())
+    connect(applied.get_output_port(), plant.GetInputPort("motor_torque"))
+    if pulse_enabled(faults):
+        pulse = faults.external_wrench
+        fault_blocks["external_wrench"] = builder.AddNamedSystem("external_wrench", WrenchPulse(
+            pulse.wrench, start=pulse.start, duration=pulse.duration))
+        connect(fault_blocks["external_wrench"].get_output_port(), plant.GetInputPort("external_wrench"))
 
     loggers = {}
     if log:
         systems = {s.get_name(): s for s in (plant, source, payload, ctrl, td, torque)}
+        systems.update(fault_blocks)
         signals = dict(LOGGED_SIGNALS)
+        signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
         if ctrl.HasOutputPort("parameter_estimates"):
             signals["parameter_estimates"] = ("controller", "parameter_estimates")
         for signal, (system, port_name) in signals.items():
