@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import sys
 import time
 from pathlib import Path
@@ -80,7 +81,8 @@ def main(argv=None):
     t0 = time.perf_counter()
     cases, drawn = make_cases(model, args.cases, args.seed)
     print(f"{len(cases)} feasible CoGiRo cases ({drawn} drawn, seed {args.seed}) "
-          f"in {time.perf_counter() - t0:.1f} s")
+          f"in {time.perf_counter() - t0:.1f} s; load average before timing "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
 
     qp_clarabel = tension.QpTensionDistribution(8, solver="clarabel")
     qp_osqp = tension.QpTensionDistribution(8, solver="osqp")
@@ -144,6 +146,7 @@ def main(argv=None):
     print(f"polygon vs brute_force: max |t difference| = {diff:.2e} N; walk steps (passes over the "
           f"8 cables) median {np.median(steps):.0f}, p95 {np.percentile(steps, 95):.0f}, "
           f"max {steps.max()}; fallbacks {sum(p.used_fallback for p in poly)}")
+    print(f"load average after timing {os.getloadavg()[0]:.2f}")
     return 0
 
 

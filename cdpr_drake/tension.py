@@ -132,7 +132,8 @@ class TensionResult:
             `particular_and_null_space`, or of the ``basis`` given), in walk order
             (counter-clockwise) for polygon, angle order for brute_force; None for qp or when
             the polygon is empty. (A property over the field ``polygon``.)
-        iterations: polygon: walk steps; qp: solver iterations; brute_force: line pairs tried.
+        iterations: polygon: walk steps (passes over the m cables); qp: solver iterations;
+            brute_force: line pairs tried.
         used_fallback: polygon only: the walk hit its step bound and brute force answered.
     """
 
