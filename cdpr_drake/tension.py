@@ -103,9 +103,9 @@ METHODS = ("polygon", "qp", "brute_force")
 
 _TWO_PI = 2.0 * math.pi
 _TURN_DONE = _TWO_PI - 1e-9          # a full turn, with room for rounding
-_PARALLEL = 1e-13                    # |n_j . d| below this times |n_j|_1 |d|_1: parallel lines
+_PARALLEL = 1e-13                    # |n_j . d| below this times max|n|_1 |d|_1: parallel lines
 _DEGENERATE_AREA = 1e-9              # 2|A| below this times extent^2: segment or point
-_ILL_CONDITIONED = 1e8               # |N| entries above this: W1 unusable
+_ILL_CONDITIONED = 1e8               # trace N^T N above this (|N| ~ 1e4): W1 unusable
 
 try:  # numpy's LAPACK gufunc without np.linalg.solve's wrapper (see module docstring)
     from numpy.linalg import _umath_linalg as _ul
