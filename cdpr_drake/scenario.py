@@ -20,6 +20,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from .faults import FaultConfig, validate_faults
 from .model import CdprModel, ModelError, cogiro, cogiro_data_path
+from .sweep import SweepConfig  # the `sweep` section, defined with the sweep runner
 from .trajectory import DROP_TIME, PICK_TIME, pick_and_place
 
 
@@ -195,6 +196,9 @@ class Scenario:
                                                 max_step_size=5e-4))
     # Faults and disturbances injected into the run (faults.FaultConfig; all off by default).
     faults: FaultConfig = dataclasses.field(default_factory=FaultConfig)
+    # Many runs of this scenario with some fields changed (`cdpr-drake sweep`; sweep.SweepConfig):
+    # grid axes and/or seeded random samples over fields named by path. None: no sweep.
+    sweep: Optional[SweepConfig] = None
 
 
 # --- loading -----------------------------------------------------------------------------
@@ -274,6 +278,13 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
             return
         if len(options) == 1:
             return _check_raw(value, options[0], path, label, current)
+        if all(_schema_fields(a) is None for a in options):  # untagged, e.g. Union[float, str]
+            for option in options:
+                try:
+                    return _check_raw(value, option, path, label, current)
+                except ScenarioError:
+                    pass
+            refuse(f"one of {', '.join(getattr(a, '__name__', str(a)) for a in options)} required")
         names = {a.__name__: a for a in options}
         tag = getattr(value, "tag", "")
         if tag and tag not in names:
