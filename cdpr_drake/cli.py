@@ -5,6 +5,7 @@ Examples:
     cdpr-drake simulate scenarios/cogiro_pick_and_place.yaml --controller pd --out results/pd
     cdpr-drake simulate SCENARIO --scenario-text '{duration: 5.0}' --out results/short
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
+    cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
 """
 
 from __future__ import annotations
@@ -153,6 +154,40 @@ def cmd_diagrams_update(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """Runs the scenario's `sweep` section (sweep.run_sweep); resumes a previous run in --out."""
+    from . import sweep
+    scenario = _load(args)
+    client = None
+    try:
+        if args.scheduler:
+            if args.workers:
+                raise sweep.SweepError("--workers is for the local process pool; with --scheduler "
+                                       "the Dask cluster's workers run the sweep")
+            executor, client = sweep.dask_executor(args.scheduler)
+        else:
+            executor = None
+        runs = len(sweep.expand(scenario))
+        where = f"Dask scheduler {args.scheduler}" if client else \
+            f"{args.workers or sweep.default_workers()} local worker processes"
+        print(f"sweep: {runs} runs on {where}; results in {args.out}", file=sys.stderr)
+        result = sweep.run_sweep(scenario, args.out, executor=executor, workers=args.workers,
+                                 isolate=client is not None, retry_failed=args.retry_failed,
+                                 progress=sys.stderr.isatty())
+    except sweep.SweepError as e:
+        print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if client is not None:
+            client.close()
+    print(sweep.format_summary(result.summary))
+    bad = [r for r in result.rows if r["status"] != "complete"]
+    print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
+          f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "
+          f"{result.wall_time_s / 60:.1f} min; results in {args.out}")
+    return 0 if not bad else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cdpr-drake",
@@ -186,6 +221,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("diagrams-update", help="regenerate the shipped graphs in diagrams/")
     p.set_defaults(func=cmd_diagrams_update)
+
+    p = sub.add_parser("sweep", help="run the scenario's sweep (grid / Monte Carlo); write runs.csv, "
+                                     "summary.csv/json, summary.png; re-run to resume")
+    common(p)
+    p.add_argument("--out", required=True, help="results folder (an existing one is resumed)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster, e.g. tcp://host:8786 (needs cdpr-drake[dask])")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="also re-run the runs recorded as failed (complete ones are always kept)")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 
