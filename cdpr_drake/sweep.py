@@ -36,8 +36,9 @@ finished runs are then skipped). The same draws are used at every grid point (pa
 controllers and grid values are compared on the same draws).
 
 `run_sweep` submits the runs to a `concurrent.futures.Executor`: by default a
-ProcessPoolExecutor (spawn; workers recycled every `max_tasks_per_child` runs, since Python
-LeafSystems are never freed), or any executor such as a Dask client's (`dask_executor`). A
+`RecyclingProcessPool` (spawned processes, each replaced after `max_tasks_per_child` runs since
+Python LeafSystems are never freed; ProcessPoolExecutor's own max_tasks_per_child deadlocks on
+CPython 3.11-3.14, see the class), or any executor such as a Dask client's (`dask_executor`). A
 worker receives the base scenario as YAML text and the override texts, never Drake objects,
 and builds its own diagram. With ``isolate=True`` (the Dask default) each run is simulated in a
 fresh Python subprocess of the worker, which frees its memory and survives a crash.
@@ -474,13 +475,102 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
+class RecyclingProcessPool(cf.Executor):
+    """``workers`` slots, each a one-process spawned ProcessPoolExecutor replaced by a fresh one
+    after ``max_tasks_per_child`` tasks: `ProcessPoolExecutor(max_tasks_per_child=...)` itself.
+
+    Why not that argument: CPython 3.11 to 3.14 deadlock with it when tasks are queued
+    (gh-115634: the idle-worker semaphore keeps a stale token, a worker exiting at its limit is
+    not replaced, and once none is left the queue waits forever; measured here on 3.11.7: a
+    sweep stopped after 2 x 4 runs). Here each slot runs one task at a time, so a slot's
+    executor never holds a backlog, and recycling is an executor replaced, not a worker
+    respawned. A worker that dies (segfault, OOM kill) breaks only its own slot: the one task
+    it was running gets BrokenProcessPool, the slot is replaced, the others go on.
+    """
+
+    def __init__(self, workers: int, *, max_tasks_per_child: int = 4, mp_context=None):
+        import multiprocessing
+        import threading
+        if workers < 1 or max_tasks_per_child < 1:
+            raise ValueError("workers and max_tasks_per_child must be >= 1")
+        self._context = mp_context or multiprocessing.get_context("spawn")
+        self._limit = max_tasks_per_child
+        self._lock = threading.Lock()
+        self._pending: list = []            # (future, fn, args, kwargs) not yet in a slot
+        self._slots = [{"executor": None, "tasks": 0, "busy": False} for _ in range(workers)]
+        self._retired: list = []            # executors replaced (joined at shutdown)
+        self._shutdown = False
+
+    def _new_executor(self):
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context)
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = cf.Future()
+        with self._lock:
+            if self._shutdown:
+                raise RuntimeError("cannot schedule new futures after shutdown")
+            self._pending.append((future, fn, args, kwargs))
+            self._dispatch()
+        return future
+
+    def _dispatch(self) -> None:
+        """Hands pending tasks to idle slots (called with the lock held)."""
+        for slot in self._slots:
+            while not slot["busy"] and self._pending:
+                future, fn, args, kwargs = self._pending.pop(0)
+                if not future.set_running_or_notify_cancel():
+                    continue  # cancelled while pending
+                if slot["executor"] is None or slot["tasks"] >= self._limit:
+                    if slot["executor"] is not None:  # recycle: its worker exits when idle
+                        slot["executor"].shutdown(wait=False)
+                        self._retired.append(slot["executor"])
+                    slot["executor"], slot["tasks"] = self._new_executor(), 0
+                slot["busy"], slot["tasks"] = True, slot["tasks"] + 1
+                try:
+                    inner = slot["executor"].submit(fn, *args, **kwargs)
+                except Exception as e:  # a broken executor: this task fails, the slot is renewed
+                    slot["busy"], slot["tasks"] = False, self._limit
+                    future.set_exception(e)
+                    continue
+                inner.add_done_callback(lambda done, s=slot, f=future: self._finished(s, f, done))
+
+    def _finished(self, slot, future, inner) -> None:
+        if inner.cancelled():
+            future.cancel()
+        elif inner.exception() is not None:
+            future.set_exception(inner.exception())
+        else:
+            future.set_result(inner.result())
+        with self._lock:
+            slot["busy"] = False
+            if isinstance(inner.exception() if not inner.cancelled() else None,
+                          cf.process.BrokenProcessPool):
+                slot["tasks"] = self._limit  # its worker died: a fresh executor next time
+            if not self._shutdown or self._pending:
+                self._dispatch()
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._shutdown = True
+            if cancel_futures:
+                for future, *_ in self._pending:
+                    future.cancel()
+                self._pending.clear()
+        if wait:
+            while True:  # the pending tasks still run (Executor.shutdown's contract)
+                with self._lock:
+                    running = [s for s in self._slots if s["busy"]] or self._pending
+                if not running:
+                    break
+                time.sleep(0.05)
+        for executor in [s["executor"] for s in self._slots if s["executor"]] + self._retired:
+            executor.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
 def process_pool(workers: int | None = None, *, max_tasks_per_child: int = 4) -> cf.Executor:
-    """A ProcessPoolExecutor of ``workers`` spawned processes (default: one per CPU), each
-    replaced after ``max_tasks_per_child`` runs."""
-    import multiprocessing
-    return cf.ProcessPoolExecutor(max_workers=workers or default_workers(),
-                                  mp_context=multiprocessing.get_context("spawn"),
-                                  max_tasks_per_child=max_tasks_per_child)
+    """A pool of ``workers`` spawned processes (default: one per CPU), each replaced after
+    ``max_tasks_per_child`` runs (a `RecyclingProcessPool`)."""
+    return RecyclingProcessPool(workers or default_workers(), max_tasks_per_child=max_tasks_per_child)
 
 
 def dask_executor(address: str):
@@ -771,7 +861,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
             spec = futures[future]
             try:
                 result = future.result()
-            except Exception as e:  # the worker died (or the executor broke): re-run on resume
+            except Exception as e:  # its worker died (or the executor broke): re-run on resume
                 result = {"status": "crashed", "reason": f"{type(e).__name__}: {e}".strip()}
             rows[spec.run_id] = row_of(spec, result)
             write_runs_csv(out / "runs.csv", list(rows.values()), paths)

@@ -214,6 +214,23 @@ class NoSubmit(cf.Executor):
         raise AssertionError("a finished run was submitted again")
 
 
+def test_recycling_pool_replaces_workers_and_isolates_a_crash():
+    """ProcessPoolExecutor(max_tasks_per_child=4) hangs here (CPython gh-115634) after 2 x 4
+    queued tasks; the sweep's pool recycles its workers, and a dying worker fails its task only."""
+    import os
+    pool = sweep.RecyclingProcessPool(2, max_tasks_per_child=4)
+    try:
+        first = [pool.submit(os.getpid) for _ in range(11)]
+        crash = pool.submit(os._exit, 3)
+        after = [pool.submit(os.getpid) for _ in range(3)]
+        pids = [f.result(timeout=60) for f in first + after]
+        assert max(pids.count(p) for p in pids) <= 4 and len(set(pids)) >= 4
+        with pytest.raises(cf.process.BrokenProcessPool):
+            crash.result(timeout=60)
+    finally:
+        pool.shutdown()
+
+
 def test_local_sweep_two_workers_failure_recorded_and_resume(tmp_path, capsys):
     scenario_file = _tiny(tmp_path, {"payload.mass": [110.0, float("nan")],
                                      "controller": ["pd", "adaptive"]})
