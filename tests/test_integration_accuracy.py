@@ -5,15 +5,17 @@ plant integrated with error control.
 A short version of the paper's scenario (3 s, the 110 kg pallet picked at 0.5 s and dropped at
 2 s, a few waypoints of motion) with the dual-space adaptive and feedforward controllers.
 
-Measured here (adaptive; discrete 5e-4 / discrete 2.5e-4 / continuous RK3 accuracy 1e-6):
-max PTE 3.4503 / 3.4439 / 3.4380 mm, RMS PTE 1.31246 / 1.31234 / 1.31159 mm,
-max OTE 9.944e-4 / 9.891e-4 / 9.841e-4 rad, RMS OTE 2.8077e-4 / 2.8040e-4 / 2.7985e-4 rad.
-Halving the step changes every metric by < 0.6 %; the step is first order (its difference to the
-continuous run halves with it: max OTE is 1.05 % off at 5e-4, 0.51 % at 2.5e-4), and the
-Richardson extrapolation 2 m(h/2) - m(h) matches the continuous run to < 0.1 %. Radau3 at the
-same accuracy agrees with RK3 to 3e-5.
+Measured at commit 17d2b35 (adaptive with s_x unit_consistent, the scenario's default;
+discrete 5e-4 / discrete 2.5e-4 / continuous RK3 accuracy 1e-6, max step 5e-4):
+max PTE 10.2921 / 10.2904 / 10.2864 mm, RMS PTE 5.5235 / 5.5205 / 5.5174 mm,
+max OTE 2.7692e-3 / 2.7634e-3 / 2.7575e-3 rad, RMS OTE 8.9705e-4 / 8.9617e-4 / 8.9514e-4 rad.
+Halving the step changes every metric by < 0.22 % (feedforward: < 0.2 %). The step is first
+order: its difference to the continuous run halves with it (max OTE +0.43 % at 5e-4, +0.21 % at
+2.5e-4), and the Richardson extrapolation 2 m(h/2) - m(h) matches the continuous run to 0.02 %.
+(With s_x as_printed, the earlier default, max OTE was 1.05 % off at 5e-4, 0.51 % at 2.5e-4;
+Radau3 at the same accuracy agreed with RK3 to 3e-5.)
 
-The continuous run costs ~18 s of wall time for 3 s (the friction's stiffness, I_m / (F_s mu)
+The continuous run costs ~18-35 s of wall time for 3 s (the friction's stiffness, I_m / (F_s mu)
 ~ 15 us, caps RK3's step near q_dot = 0; discrete: ~4.5 s), so it runs only with
 CDPR_SLOW_TESTS=1; benchmarks/integration.py measures all the alternatives.
 """
@@ -98,10 +100,9 @@ def test_discrete_plant_matches_the_continuous_plant(runs):
     fine = runs("adaptive", "discrete_2.5e-4").metrics
     continuous = runs("adaptive", "continuous_rk3_1e-6").metrics
     change = relative_change(coarse, continuous)
-    # Measured 0.36 %, 0.07 %, 1.05 %, 0.33 %: max OTE, a max over samples, is the most sensitive.
-    assert change["max_pte_mm"] < 0.01 and change["rms_pte_mm"] < 0.01 and change["rms_ote_rad"] < 0.01
-    assert change["max_ote_rad"] < 0.015, change
+    # Measured 0.06 %, 0.11 %, 0.43 %, 0.21 %: max OTE, a max over samples, is the most sensitive.
+    assert max(change.values()) < 0.01, change
     # The discrete step converges to the continuous model at first order.
     extrapolated = {k: 2.0 * fine[k] - coarse[k] for k in TRACKING}
-    assert max(relative_change(extrapolated, continuous).values()) < 0.003
+    assert max(relative_change(extrapolated, continuous).values()) < 0.002
     assert max(relative_change(fine, continuous).values()) < max(change.values())
