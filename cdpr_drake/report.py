@@ -6,10 +6,12 @@ interrupted run never leaves a half-written result.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -26,6 +28,10 @@ ROWS = (("maximum PTE [mm]", "max_pte_mm"), ("maximum OTE [rad]", "max_ote_rad")
         ("RMS PTE [mm]", "rms_pte_mm"), ("RMS OTE [rad]", "rms_ote_rad"))
 
 
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)  # read once (os.umask can only be read by setting it)
+
+
 def write_atomic(path: Path, data: bytes | str) -> None:
     """Writes ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
@@ -34,6 +40,7 @@ def write_atomic(path: Path, data: bytes | str) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp's 0600 would make results private
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -86,18 +93,84 @@ def _fmt(key: str, value) -> str:
     return f"{value:.2f}" if key.endswith("_mm") else f"{value:.2e}"
 
 
-def table_i(results: dict, *, estimated: bool = False) -> str:
-    """Table I analogue: rows max/RMS PTE/OTE, columns per controller, paper value beside."""
+def table_i(results: dict, *, estimated: bool = False, paper: bool = True) -> str:
+    """Table I analogue: rows max/RMS PTE/OTE, columns per controller, the paper's value beside
+    (``paper``: only meaningful for the CoGiRo robot)."""
     names = [n for n in ("pd", "feedforward", "adaptive") if n in results] + [
         n for n in results if n not in ("pd", "feedforward", "adaptive")]
     prefix = "est_" if estimated else ""
-    head = f"{'error type':<20}" + "".join(f"{COLUMN_TITLES.get(n, n):>26}" for n in names)
-    lines = [head, f"{'':<20}" + "".join(f"{'sim':>13}{'paper':>13}" for _ in names)]
+    width = 26 if paper else 16
+    head = f"{'error type':<20}" + "".join(f"{COLUMN_TITLES.get(n, n):>{width}}" for n in names)
+    lines = [head, f"{'':<20}" + "".join(f"{'sim':>13}{'paper':>13}" if paper else f"{'sim':>16}"
+                                         for _ in names)]
     for label, key in ROWS:
         cells = ""
         for n in names:
             sim = results[n].get(prefix + key)
-            paper = PAPER_TABLE_I.get(n, {}).get(key)
-            cells += f"{_fmt(key, sim):>13}{_fmt(key, paper):>13}"
+            if paper:
+                cells += f"{_fmt(key, sim):>13}{_fmt(key, PAPER_TABLE_I.get(n, {}).get(key)):>13}"
+            else:
+                cells += f"{_fmt(key, sim):>16}"
         lines.append(f"{label:<20}" + cells)
     return "\n".join(lines)
+
+
+# --- diagram graphs -------------------------------------------------------------------------
+
+_DOT_ID = re.compile(r"(?<![\w])(digraph _|cluster|s|_)(\d+)(?=[\s:\[{a-z_]|$)", re.MULTILINE)
+_DOT_EDGE = re.compile(r"^\S+ -> \S+.*$")
+
+
+def normalize_dot(dot_text: str) -> str:
+    """DOT of `Diagram.GetGraphvizString` made the same on every run of the same code.
+
+    Drake names nodes and clusters by system ids (``s123``, ``cluster45diagram``, ``_45_u0``),
+    which count every system created in the process, and lists edges in an order that varies
+    between runs. Ids are renumbered by first appearance (1, 2, ...) and each block of
+    consecutive edge lines is sorted. The one function used by the exporter (`graphviz_dot`,
+    ``cdpr-drake diagram``, ``diagrams-update``) and by the test of ``diagrams/``.
+    """
+    ids: dict = {}
+
+    def renumber(match):
+        number = ids.setdefault(match.group(2), str(len(ids) + 1))
+        return match.group(1) + number
+
+    lines = _DOT_ID.sub(renumber, dot_text).split("\n")
+    out, edges = [], []
+    for line in lines + [None]:
+        if line is not None and _DOT_EDGE.match(line):
+            edges.append(line)
+            continue
+        out.extend(sorted(edges))
+        edges = []
+        if line is not None:
+            out.append(line)
+    return "\n".join(out)
+
+
+def graphviz_dot(diagram) -> str:
+    """The normalised DOT of a Drake diagram (`normalize_dot` of ``GetGraphvizString()``)."""
+    return normalize_dot(diagram.GetGraphvizString())
+
+
+def dot_digest(dot_text: str) -> str:
+    """sha256 of DOT text (recorded in the SVG rendered from it)."""
+    return hashlib.sha256(dot_text.encode()).hexdigest()
+
+
+_SVG_SOURCE = re.compile(rb"<!-- cdpr-drake: rendered from DOT sha256 ([0-9a-f]{64}) -->")
+
+
+def svg_with_source(svg: bytes, dot_text: str) -> bytes:
+    """``svg`` (Graphviz's output) with a comment recording the sha256 of the DOT it was
+    rendered from, so a test can tell a stale SVG without comparing Graphviz versions' output."""
+    comment = f"<!-- cdpr-drake: rendered from DOT sha256 {dot_digest(dot_text)} -->\n".encode()
+    head, sep, rest = svg.partition(b"?>\n")  # after the XML declaration, when there is one
+    return head + sep + comment + rest if sep else comment + svg
+
+
+def svg_source_digest(svg: bytes) -> str | None:
+    """The DOT sha256 recorded by `svg_with_source`, or None."""
+    match = _SVG_SOURCE.search(svg)
+    return match.group(1).decode() if match else None
