@@ -1,0 +1,236 @@
+"""The `cdpr-drake` command line, run in-process with `cli.main([...])` on short runs (<= 0.3 s).
+
+- simulate: the results folder (metrics.json with the Table I and failure keys, logs.npz,
+  signals.csv, plots, diagram.dot/.svg, scenario.yaml); `simulate OUT/scenario.yaml`
+  reproduces the metrics exactly; the custom 8-cable QP robot runs cleanly.
+- compare: compare.json keyed pd/feedforward/adaptive with the same keys (and the adaptive
+  mass estimate), table_i.txt; no paper column for a robot that is not CoGiRo.
+- Ctrl-C (a KeyboardInterrupt raised from the progress callback): partial metrics with the
+  reason, exit code 130, and `compare` stops there.
+- Errors: a bad scenario gives exit code 2 and one line naming the field; a bad --controller
+  or graph format 2; an unexpected exception 1 with a one-line message and no traceback.
+- diagram: DOT always, SVG with Graphviz, a clear message without it; --help for newcomers;
+  the progress bar only on a terminal.
+- examples/custom_controller.py runs (0.2 s) and its controller beats the plain joint PD.
+"""
+
+import json
+import runpy
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_drake import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+STATIC_HOLD = str(ROOT / "scenarios" / "static_hold.yaml")
+PAPER = str(ROOT / "scenarios" / "cogiro_pick_and_place.yaml")
+CUBE8 = str(ROOT / "scenarios" / "cube8_qp.yaml")
+SHORT = "{duration: 0.3}"
+METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "td_failures",
+               "slack_events", "min_tension_n", "max_tension_n", "sim_time_s", "wall_time_s")
+TIMING_KEYS = ("wall_time_s", "real_time_factor")
+HAVE_DOT = shutil.which("dot") is not None
+
+
+def run(capsys, *argv):
+    """(exit code, stdout, stderr) of `cdpr-drake ARGV`."""
+    code = cli.main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def metrics_of(folder) -> dict:
+    return json.loads((Path(folder) / "metrics.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    """`cdpr-drake compare` of the pick-and-place cut to 0.3 s (shared by several tests)."""
+    out = tmp_path_factory.mktemp("compare")
+    code = cli.main(["compare", PAPER, "--scenario-text", SHORT, "--out", str(out)])
+    return code, out
+
+
+def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
+    code, out = compared
+    assert code == 0
+    results = json.loads((out / "compare.json").read_text())
+    assert list(results) == ["pd", "feedforward", "adaptive"]
+    for name, metrics in results.items():
+        for key in METRIC_KEYS:
+            assert isinstance(metrics[key], (int, float)), (name, key)
+        assert metrics["status"] == "complete" and metrics["partial"] is False
+        assert metrics["sim_time_s"] == pytest.approx(0.3)
+        assert metrics["td_failures"] == 0 and metrics["slack_events"] == 0
+        assert metrics == metrics_of(out / name)
+    assert 80.0 < results["adaptive"]["final_mass_estimate_kg"] < 100.0
+    assert "final_mass_estimate_kg" not in results["pd"]
+    table = (out / "table_i.txt").read_text()
+    assert "maximum PTE [mm]" in table and "paper" in table
+
+
+def test_results_folder_contents(compared):
+    _, out = compared
+    folder = out / "adaptive"
+    expected = {"metrics.json", "logs.npz", "signals.csv", "tracking_errors.png", "motor_torques.png",
+                "parameter_estimates.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
+    assert expected <= {p.name for p in folder.iterdir()}
+    assert "parameter_estimates.png" not in {p.name for p in (out / "pd").iterdir()}
+    for name in expected:
+        assert (folder / name).stat().st_size > 0, name
+    logs = np.load(folder / "logs.npz")
+    assert logs["pose"].shape[1] == 6 and logs["pose_t"][-1] == pytest.approx(0.3)
+    header = (folder / "signals.csv").read_text().splitlines()[0].split(",")
+    assert header[:7] == ["t", "x", "y", "z", "phi", "theta", "psi"] and "t8" in header
+    assert "name=cdpr_cogiro_adaptive" in (folder / "diagram.dot").read_text()
+    assert "controller: adaptive" in (folder / "scenario.yaml").read_text()
+    assert not list(folder.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+def test_resolved_scenario_reproduces_the_metrics(compared, capsys, tmp_path):
+    _, out = compared
+    code, stdout, _ = run(capsys, "simulate", out / "feedforward" / "scenario.yaml", "--out", tmp_path)
+    assert code == 0 and "complete" in stdout
+    again, before = metrics_of(tmp_path), metrics_of(out / "feedforward")
+    assert again["controller"] == "feedforward"  # scenario.yaml names the run's controller
+    for key in set(before) | set(again):
+        if key not in TIMING_KEYS:
+            assert again[key] == before[key], key
+
+
+def test_custom_qp_robot_simulates_cleanly(capsys, tmp_path):
+    code, stdout, _ = run(capsys, "simulate", CUBE8, "--scenario-text", "{duration: 0.2}",
+                          "--controller", "adaptive", "--out", tmp_path)
+    assert code == 0
+    metrics = metrics_of(tmp_path)
+    assert metrics["td_failures"] == 0 and metrics["fk_failures"] == 0
+    assert metrics["max_pte_mm"] < 2.0 and metrics["max_tension_n"] < 400.0
+    assert "paper" not in stdout  # CoGiRo's Table I is not shown beside another robot
+
+
+@pytest.fixture
+def interrupt_at(monkeypatch):
+    """Makes the progress callback raise KeyboardInterrupt once simulated time reaches t."""
+    def install(t):
+        def progress(self, sim_time, wall):
+            if sim_time >= t - 1e-9:
+                raise KeyboardInterrupt
+        monkeypatch.setattr(cli.Progress, "__call__", progress)
+    return install
+
+
+def test_interrupted_run_keeps_partial_metrics(interrupt_at, capsys, tmp_path):
+    interrupt_at(0.1)
+    code, stdout, _ = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", SHORT, "--out", tmp_path)
+    assert code == cli.EXIT_INTERRUPTED
+    metrics = metrics_of(tmp_path)
+    assert metrics["partial"] is True and metrics["status"] == "interrupted"
+    assert "Ctrl-C" in metrics["reason"]
+    assert metrics["sim_time_s"] == pytest.approx(0.1, abs=0.01) and metrics["duration_s"] == 0.3
+    assert np.isfinite(metrics["max_pte_mm"])  # the metrics of what was logged
+    assert (tmp_path / "logs.npz").is_file() and (tmp_path / "scenario.yaml").is_file()
+    assert "interrupted at t = 0.10 s" in stdout and "partial" in stdout
+
+
+def test_interrupted_compare_stops_and_writes_what_ran(interrupt_at, capsys, tmp_path):
+    interrupt_at(0.05)
+    code, stdout, _ = run(capsys, "compare", STATIC_HOLD, "--scenario-text", SHORT, "--out", tmp_path)
+    assert code == cli.EXIT_INTERRUPTED
+    results = json.loads((tmp_path / "compare.json").read_text())
+    assert list(results) == ["pd"] and results["pd"]["partial"] is True
+    assert "not run (interrupted): feedforward, adaptive" in stdout
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("{duraton: 1.0}", "unknown field 'duraton'"),
+    ("{payload: {mass: -1.0}}", "payload.mass = -1.0"),
+    ("{robot: {tension_min: 900.0, tension_max: 800.0}}", "robot.tension_min = 900.0"),
+    ("{duration: soon}", "duration = 'soon'"),
+])
+def test_bad_scenario_exit_code_2_and_one_line_naming_the_field(capsys, tmp_path, text, needle):
+    code, stdout, stderr = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", text, "--out", tmp_path)
+    assert code == 2
+    assert stderr.count("\n") == 1 and stderr.startswith("cdpr-drake: scenario refused:")
+    assert needle in stderr and "Traceback" not in stderr
+    assert not (tmp_path / "metrics.json").exists()  # refused before simulating
+
+
+def test_bad_scenario_file_is_named(capsys, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("robot:\n  tension_max: -5.0\n")
+    code, _, stderr = run(capsys, "diagram", path, "--out", tmp_path / "d.dot")
+    assert code == 2 and str(path) in stderr and "robot.tension_" in stderr
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", STATIC_HOLD, "--controller", "nope", "--out", "{tmp}"], "--controller 'nope'"),
+    (["diagram", STATIC_HOLD, "--out", "{tmp}/graph.jpg"], "unknown graph format '.jpg'"),
+    (["simulate", "missing.yaml", "--out", "{tmp}"], "missing.yaml: no such scenario file"),
+    (["simulate", STATIC_HOLD], "required: --out"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_usage_errors_exit_code_2(capsys, tmp_path, argv, needle):
+    code, _, stderr = run(capsys, *[a.replace("{tmp}", str(tmp_path)) for a in argv])
+    assert code == 2 and needle in stderr and "Traceback" not in stderr
+
+
+def test_unexpected_error_is_one_line_with_a_hint(capsys, monkeypatch, tmp_path):
+    def broken(*args, **kwargs):
+        raise RuntimeError("something\ninside broke")
+    monkeypatch.setattr(cli, "run_one", broken)
+    monkeypatch.delenv("CDPR_DRAKE_TRACEBACK", raising=False)
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--out", tmp_path)
+    assert code == 1 and stderr.count("\n") == 1
+    assert "internal error (RuntimeError: something inside broke)" in stderr
+    assert "CDPR_DRAKE_TRACEBACK=1" in stderr and "Traceback" not in stderr
+
+
+def test_diagram_writes_dot_and_svg(capsys, tmp_path):
+    code, stdout, _ = run(capsys, "diagram", STATIC_HOLD, "--controller", "pd", "--out", tmp_path / "pd.svg")
+    assert code == 0
+    assert (tmp_path / "pd.dot").read_text().startswith("digraph _1 {")
+    assert (tmp_path / "pd.svg").is_file() == HAVE_DOT
+    assert "wrote" in stdout
+
+
+def test_diagram_without_graphviz_says_so(capsys, monkeypatch, tmp_path):
+    monkeypatch.setattr(cli.shutil, "which", lambda name: None)
+    code, stdout, _ = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g.png")
+    assert code == 0 and (tmp_path / "g.dot").is_file() and not (tmp_path / "g.png").exists()
+    assert "needs Graphviz's `dot` program, not found" in stdout and "apt-get install graphviz" in stdout
+
+
+def test_help_explains_commands_scenarios_and_exit_codes(capsys):
+    code, stdout, _ = run(capsys, "--help")
+    assert code == 0
+    for text in ("simulate", "compare", "diagram", "--scenario-text", "scenarios/", "metrics.json",
+                 "Ctrl-C", "exit codes"):
+        assert text in stdout, text
+    code, stdout, _ = run(capsys, "simulate", "--help")
+    assert code == 0 and "--controller NAME" in stdout and "--out DIR" in stdout
+
+
+def test_progress_bar_only_on_a_terminal(capsys):
+    cli.Progress("pd", 2.0, enabled=False)(1.0, 0.5)
+    assert capsys.readouterr().err == ""
+    bar = cli.Progress("pd", 2.0, enabled=True)
+    bar(1.0, 0.5)
+    err = capsys.readouterr().err
+    assert "1.0/2.0 s simulated" in err and "x2.00 real time" in err and not err.endswith("\n")
+    bar.finish()
+    assert capsys.readouterr().err == "\n"
+
+
+def test_custom_controller_example(capsys):
+    namespace = runpy.run_path(str(ROOT / "examples" / "custom_controller.py"), run_name="example")
+    metrics = namespace["main"](["--duration", "0.2"])
+    out = capsys.readouterr().out
+    assert "gravity_pd" in out and "cdpr_cogiro_gravity_pd" in out
+    assert set(metrics) == {"pd", "gravity_pd"}
+    for m in metrics.values():
+        assert m["status"] == "complete" and m["td_failures"] == 0 and m["fk_failures"] == 0
+    # gravity compensation removes most of the joint PD's sag
+    assert metrics["gravity_pd"]["max_pte_mm"] < 0.5 * metrics["pd"]["max_pte_mm"]
