@@ -30,6 +30,7 @@ class Progress:
 
     def __init__(self, label: str, duration: float, enabled: bool):
         self.label, self.duration, self.enabled = label, duration, enabled
+        self.digits = 1 if duration >= 10 else 2  # short runs advance by hundredths
 
     def __call__(self, sim_time: float, wall: float) -> None:
         if not self.enabled:
@@ -38,7 +39,8 @@ class Progress:
         done = int(width * sim_time / self.duration)
         rtf = sim_time / wall if wall > 0 else 0.0
         sys.stderr.write(f"\r{self.label:<12} [{'#' * done}{'.' * (width - done)}] "
-                         f"{sim_time:6.1f}/{self.duration:.1f} s simulated, x{rtf:4.2f} real time")
+                         f"{sim_time:6.{self.digits}f}/{self.duration:.{self.digits}f} s simulated, "
+                         f"x{rtf:4.2f} real time")
         sys.stderr.flush()
         self.open = sim_time < self.duration
         if not self.open:

@@ -219,7 +219,7 @@ def test_progress_bar_only_on_a_terminal(capsys):
     bar = cli.Progress("pd", 2.0, enabled=True)
     bar(1.0, 0.5)
     err = capsys.readouterr().err
-    assert "1.0/2.0 s simulated" in err and "x2.00 real time" in err and not err.endswith("\n")
+    assert "1.00/2.00 s simulated" in err and "x2.00 real time" in err and not err.endswith("\n")
     bar.finish()
     assert capsys.readouterr().err == "\n"
 
