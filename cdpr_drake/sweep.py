@@ -502,7 +502,8 @@ class RecyclingProcessPool(cf.Executor):
         self._shutdown = False
 
     def _new_executor(self):
-        return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context)
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context,
+                                      initializer=_ignore_sigint)
 
     def submit(self, fn, /, *args, **kwargs):
         future = cf.Future()
@@ -549,6 +550,16 @@ class RecyclingProcessPool(cf.Executor):
             if not self._shutdown or self._pending:
                 self._dispatch()
 
+    def terminate(self) -> None:
+        """Stops at once (Ctrl-C): pending tasks cancelled, worker processes killed (the runs
+        they were simulating are lost; a resumed sweep runs them again)."""
+        with self._lock:
+            executors = [s["executor"] for s in self._slots if s["executor"]] + self._retired
+        for executor in executors:
+            for process in list((getattr(executor, "_processes", None) or {}).values()):
+                process.terminate()
+        self.shutdown(wait=False, cancel_futures=True)
+
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         with self._lock:
             self._shutdown = True
@@ -565,6 +576,12 @@ class RecyclingProcessPool(cf.Executor):
                 time.sleep(0.05)
         for executor in [s["executor"] for s in self._slots if s["executor"]] + self._retired:
             executor.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the sweep's process, which stops them (`terminate`)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def process_pool(workers: int | None = None, *, max_tasks_per_child: int = 4) -> cf.Executor:
@@ -752,7 +769,7 @@ def format_summary(summary: dict) -> str:
                     if "min_tension_n" in m else "-")
         ote = f"{m['max_ote_rad']['worst']:.2e}" if "max_ote_rad" in m else "-"
         lines.append(f"{name:<12} {e['runs']:>5} {e['failed'] + e['not_finished']:>6} "
-                     f"{pair('max_pte_mm', '.1f'):>24} {pair('rms_pte_mm', '.1f'):>24} {ote:>20} "
+                     f"{pair('max_pte_mm', '.3g'):>24} {pair('rms_pte_mm', '.3g'):>24} {ote:>20} "
                      f"{tensions:>14} {e['runs_with_td_failures']:>12} {e['runs_with_slack_cables']:>10}")
     return "\n".join(lines)
 
@@ -872,7 +889,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
         for f in futures:
             f.cancel()
         if own:
-            executor.shutdown(wait=False, cancel_futures=True)
+            executor.terminate()
         if rows:
             write_runs_csv(out / "runs.csv", list(rows.values()), paths)
         raise

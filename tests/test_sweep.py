@@ -231,6 +231,19 @@ def test_recycling_pool_replaces_workers_and_isolates_a_crash():
         pool.shutdown()
 
 
+def test_recycling_pool_terminate_stops_running_work_at_once():
+    """What Ctrl-C does to a sweep: the runs in progress are killed, not waited for."""
+    import time
+    pool = sweep.RecyclingProcessPool(1)
+    running, queued = pool.submit(time.sleep, 60), pool.submit(time.sleep, 60)
+    time.sleep(0.5)
+    start = time.perf_counter()
+    pool.terminate()
+    with pytest.raises(cf.process.BrokenProcessPool):
+        running.result(timeout=20)
+    assert queued.cancelled() and time.perf_counter() - start < 20
+
+
 def test_local_sweep_two_workers_failure_recorded_and_resume(tmp_path, capsys):
     scenario_file = _tiny(tmp_path, {"payload.mass": [110.0, float("nan")],
                                      "controller": ["pd", "adaptive"]})
