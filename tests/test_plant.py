@@ -445,17 +445,25 @@ def test_outputs_encoders_and_pose_round_trip(model, rng, time_step):
     np.testing.assert_allclose(plant.GetOutputPort("motor_angles").Eval(context), 0, rtol=0, atol=1e-12)
 
 
-def test_nan_motor_torque_raises_in_the_continuous_plant_too(model):
+@pytest.mark.parametrize("config", [
+    SimulatorConfig(integration_scheme="runge_kutta2", use_error_control=False, max_step_size=5e-4),
+    # Error-controlled: before the plant's finite check (3614ed4) this never returned (measured
+    # > 8 min for 0.01 s: the step shrank forever); a fixed step integrated NaN silently.
+    SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=5e-4),
+], ids=["fixed_step", "error_controlled"])
+def test_nan_motor_torque_raises_in_the_continuous_plant_too(model, config):
     plant = CdprPlant(model, time_step=0.0, initial_pose=HOLD_POSE)
     simulator = Simulator(plant)
     context = simulator.get_mutable_context()
-    plant.GetInputPort("motor_torque").FixValue(context, np.full(M_CABLES, np.nan))
     plant.GetInputPort("friction_torque").FixValue(context, np.zeros(M_CABLES))
-    # A fixed step (an error-controlled one would never return, see the reason).
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta2", use_error_control=False,
-                                         max_step_size=5e-4), simulator)
-    with pytest.raises(NonFiniteStateError, match=r"t = 0\.0"):
-        simulator.AdvanceTo(0.01)
+    torque = model.winch_ratios * hold_tensions(model)
+    plant.GetInputPort("motor_torque").FixValue(context, torque)
+    ApplySimulatorConfig(config, simulator)
+    simulator.AdvanceTo(0.01)
+    torque[5] = np.nan
+    plant.GetInputPort("motor_torque").FixValue(context, torque)
+    with pytest.raises(NonFiniteStateError, match=r"non-finite .* at t = 0\.010000 s"):
+        simulator.AdvanceTo(0.02)
 
 
 class NanAfter(LeafSystem):
