@@ -177,8 +177,12 @@ def test_outputs_are_state_held_until_the_next_update(kind, model, nominal, gain
     system = make(kind, model, nominal, gains)
     context = pinned(system, **moving_inputs(model, rng))
     before = outputs(system, context)
-    # Before any update: the initial state (zero commands, the initial pose estimate).
-    np.testing.assert_array_equal(before["wrench_command"], np.zeros(6))
+    # Before any update: the initial state (the platform held at rest: wrench -f_g of the CAD
+    # platform at the initial pose, no feedforward torque, the initial pose estimate).
+    theta0 = dynamics.platform_parameters(model.platform_mass, model.platform_com,
+                                          model.platform_inertia, kinematics.rotation(model.reference_pose[3:6]))
+    np.testing.assert_allclose(before["wrench_command"], -dynamics.gravity_wrench(theta0), rtol=1e-12)
+    assert before["wrench_command"][2] == pytest.approx(model.platform_mass * 9.81)
     np.testing.assert_array_equal(before["joint_feedforward"], np.zeros(8))
     np.testing.assert_array_equal(before["pose_estimate"], model.reference_pose)
     np.testing.assert_array_equal(before["fk_failures"], [0.0])

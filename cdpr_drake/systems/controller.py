@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from .. import kinematics
+from .. import dynamics, kinematics
 from ..model import CdprModel
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
@@ -93,7 +93,10 @@ class CdprController(LeafSystem):
         self._inputs = [self.DeclareVectorInputPort(n, k) for n, k in (
             ("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6), ("twist_desired", 6),
             ("accel_desired", 6), ("q_desired", m), ("qdot_desired", m))]
-        self._wrench = self.DeclareDiscreteState(6)
+        # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
+        theta0 = dynamics.to_base_frame(dynamics.body_parameters(
+            model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
+        self._wrench = self.DeclareDiscreteState(-dynamics.gravity_wrench(theta0, model.gravity))
         self._tau_ff = self.DeclareDiscreteState(m)
         self._pose = self.DeclareDiscreteState(pose0)
         self._pose_before = self.DeclareDiscreteState(pose0)  # the sample before: FK warm start

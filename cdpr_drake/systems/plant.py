@@ -230,4 +230,4 @@ class CdprPlant(LeafSystem):
 
     def _calc_slack(self, context, out):
         t = self.GetOutputPort("tensions").Eval(context)
-        out.SetAtIndex(0, float(np.count_nonzero(t < SLACK_TOLERANCE)))
+        out.SetAtIndex(0, float(np.count_nonzero(~(t >= SLACK_TOLERANCE))))  # NaN counts as slack
