@@ -26,13 +26,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from . import report
 from .model import CdprModel
 
 #: Signals `record_replay` reads (RunResult.logs names); "payload" is optional.
@@ -137,19 +136,6 @@ class _QuietDrakeLog:
 
     def __exit__(self, *exc):
         self._logger.setLevel(self._level)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _legend(tension_range, start: float, end: float, frame_rate: float) -> str:
@@ -368,7 +354,7 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     marker = "</body>"
     legend = _legend((t_lo, t_hi), float(t[0]), float(t[-1]), frame_rate)
     html = html.replace(marker, legend + marker, 1) if marker in html else html + legend
-    _write_atomic(path, html)
+    report.write_atomic(path, html)  # temp file + os.replace; mode 0666 & ~umask
     return path
 
 
