@@ -69,14 +69,15 @@ def _truth_for_plots(scenario, model, logs):
             "viscous": per_winch(friction.viscous, m, "plant.friction.viscous")}
 
 
-def run_one(scenario, name: str, out: Path, *, progress: bool) -> dict:
+def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False) -> dict:
     """Simulates one controller and writes its results folder; returns its metrics.
 
     The folder: ``metrics.json`` (with ``status``, ``reason`` and ``partial``: true when the run
     was interrupted or failed, its metrics then cover what was logged), ``logs.npz``,
     ``signals.csv``, plots, ``diagram.dot`` (and ``diagram.svg`` with Graphviz) and
     ``scenario.yaml``, the resolved scenario with ``controller`` set to this run's: giving it to
-    ``cdpr-drake simulate`` repeats the run exactly.
+    ``cdpr-drake simulate`` repeats the run exactly; with ``meshcat``, ``replay.html``
+    (`replay.record_replay`).
     """
     import dataclasses
 
@@ -106,6 +107,10 @@ def run_one(scenario, name: str, out: Path, *, progress: bool) -> dict:
             plots.parameter_estimates(run.logs, run.handles.model.num_cables,
                                       _truth_for_plots(scenario, run.handles.model, run.logs),
                                       out / "parameter_estimates.png")
+    if meshcat and have_logs:  # --meshcat: a 3-D replay that opens offline in a browser
+        from .replay import record_replay
+        record_replay(run.handles.model, run.logs, out / "replay.html",
+                      pallet_size=scenario.payload.box)
     render_graph(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")
     return metrics
 
@@ -155,7 +160,8 @@ def _status_line(m: dict, out) -> str:
 def cmd_simulate(args) -> int:
     scenario = _load(args)
     name = _controller_names(scenario, [args.controller or scenario.controller])[0]
-    metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty())
+    metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty(),
+                      meshcat=args.meshcat)
     print(report.table_i({name: metrics}, paper=_paper_column(scenario)))
     print("\n" + _status_line(metrics, args.out))
     return _exit_code([metrics["status"]])
@@ -167,7 +173,8 @@ def cmd_compare(args) -> int:
     names = _controller_names(scenario, args.controllers or list(scenario.controllers))
     results = {}
     for name in names:
-        results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty())
+        results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
+                                meshcat=args.meshcat)
         if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
             break
     report.write_json(out / "compare.json", results)
@@ -332,6 +339,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive); "
                         "default: the scenario's `controller` field")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p.add_argument("--meshcat", action="store_true",
+                   help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run every controller and print the Table I analogue",
@@ -341,6 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="a subset of the scenario's controllers (default: all)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (one subfolder per controller)")
+    p.add_argument("--meshcat", action="store_true",
+                   help="also write DIR/NAME/replay.html, a 3-D replay of each run (Meshcat; opens offline)")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("diagram", help="export the block diagram as a graph (DOT; SVG/PNG with Graphviz)",
