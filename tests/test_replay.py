@@ -1,6 +1,7 @@
 """Tests of the 3-D replay (cdpr_drake.replay) and of its headless-browser check (tools/)."""
 
 import base64
+import os
 import re
 import shutil
 import struct
@@ -211,6 +212,9 @@ def test_write_is_atomic_and_replaces_an_old_file(model, tmp_path):
     record_replay(model, synthetic_logs(model, duration=0.2), path, frame_rate=10)
     assert 'id="cdpr-legend"' in path.read_text()
     assert sorted(p.name for p in path.parent.iterdir()) == ["replay.html"]  # no temp file left
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's private 0600
 
 
 @pytest.mark.parametrize("change, message", [
@@ -314,3 +318,18 @@ def test_meshcat_keyframes_material_color_but_not_color(tmp_path, prop, expected
                              wait_ms=4000, timeout=120)
     r, g, b = image.imread(str(shot))[200, 320, :3]
     assert (b > 2 * r) if expected == "blue" else (r > 2 * b), (prop, r, g, b)
+
+
+def test_cli_meshcat_flag_writes_replay_html(tmp_path, capsys):
+    from cdpr_drake import cli
+    scenario = str(REPO / "scenarios" / "cogiro_pick_and_place.yaml")
+    short = ["--scenario-text", "{duration: 0.2}"]
+    assert cli.main(["simulate", scenario, *short, "--controller", "pd", "--meshcat",
+                     "--out", str(tmp_path / "with")]) == 0
+    assert cli.main(["simulate", scenario, *short, "--controller", "pd",
+                     "--out", str(tmp_path / "without")]) == 0
+    assert 'id="cdpr-legend"' in (tmp_path / "with" / "replay.html").read_text()
+    assert not (tmp_path / "without" / "replay.html").exists()
+    assert cli.main(["compare", scenario, *short, "--controllers", "pd", "feedforward",
+                     "--meshcat", "--out", str(tmp_path / "cmp")]) == 0
+    assert all((tmp_path / "cmp" / n / "replay.html").is_file() for n in ("pd", "feedforward"))
