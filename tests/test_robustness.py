@@ -12,6 +12,7 @@
 - The controllers' discrete update on random valid inputs: finite outputs, adaptive estimates
   within [a - delta, b + delta], and the TD of the commanded wrench, when feasible, within the
   cable limits.
+- A known bug, as a strict xfail: a non-finite wrench is called feasible by the TD.
 """
 
 import numpy as np
@@ -216,3 +217,22 @@ def test_controller_updates_on_random_valid_inputs(model, pose, error, twist, ac
             assert np.all(r.tensions <= model.tension_max + 1e-6), name
             f = out["wrench_command"]
             assert np.linalg.norm(W @ r.tensions - f) <= 1e-7 * max(1.0, np.linalg.norm(f)), name
+
+
+# --- a known bug (strict xfail: it fails loudly once fixed) ---------------------------------------
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="tension.distribute (polygon, brute_force) returns feasible=True, "
+                   "status 'ok' and NaN tensions for a non-finite wrench; the TD block then counts no "
+                   "failure (the plant's non-finite check stops the run one step later). The qp "
+                   "method aborts the process instead (tests/test_scenario_fuzz.py).")
+@pytest.mark.parametrize("method", ["polygon", "brute_force"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_non_finite_wrench_is_never_feasible(model, method, bad):
+    W = kinematics.wrench_matrix(model, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    f = static_wrench(model, np.zeros(6), 0.0, np.zeros(6))
+    f[0] = bad
+    try:
+        r = tension.distribute(W, f, 0.0, model.tension_max, method)
+    except ValueError:
+        return  # refusing it is fine too
+    assert not r.feasible and r.status != "ok"
