@@ -445,13 +445,24 @@ def run_task(base: str, overrides: list[str]) -> dict:
 
 _ROW_MARK = "CDPR_SWEEP_ROW "
 
+#: Environment of the worker processes: numpy's BLAS single-threaded (unless set otherwise).
+#: OpenBLAS's spare thread spin-waits after each of the many tiny matrix calls of a run:
+#: measured here, a 1 s run took 0.83 s of CPU with it and 0.63 s without, and 2 workers on
+#: 2 cores sped a sweep up only 1.28x as each worker kept ~1.3 cores busy.
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _worker_environment() -> dict:
+    return {**SINGLE_THREADED, **os.environ}
+
 
 def run_task_isolated(base: str, overrides: list[str]) -> dict:
     """`run_task` in a fresh Python subprocess (frees the run's memory, survives a crash)."""
     start = time.perf_counter()
     code = "from cdpr_drake.sweep import _isolated_main; _isolated_main()"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          input=json.dumps({"base": base, "overrides": overrides}))
+                          input=json.dumps({"base": base, "overrides": overrides}),
+                          env=_worker_environment())
     for line in reversed(proc.stdout.splitlines()):
         if line.startswith(_ROW_MARK):
             return json.loads(line[len(_ROW_MARK):])
@@ -494,11 +505,14 @@ class RecyclingProcessPool(cf.Executor):
         if workers < 1 or max_tasks_per_child < 1:
             raise ValueError("workers and max_tasks_per_child must be >= 1")
         self._context = mp_context or multiprocessing.get_context("spawn")
+        # Spawned workers inherit os.environ and import numpy before any initializer runs:
+        # single-threaded BLAS has to be in the environment (see SINGLE_THREADED).
+        for key, value in SINGLE_THREADED.items():
+            os.environ.setdefault(key, value)
         self._limit = max_tasks_per_child
         self._lock = threading.Lock()
         self._pending: list = []            # (future, fn, args, kwargs) not yet in a slot
         self._slots = [{"executor": None, "tasks": 0, "busy": False} for _ in range(workers)]
-        self._retired: list = []            # executors replaced (joined at shutdown)
         self._shutdown = False
 
     def _new_executor(self):
@@ -511,20 +525,23 @@ class RecyclingProcessPool(cf.Executor):
             if self._shutdown:
                 raise RuntimeError("cannot schedule new futures after shutdown")
             self._pending.append((future, fn, args, kwargs))
-            self._dispatch()
+            started = self._dispatch()
+        self._watch(started)
         return future
 
-    def _dispatch(self) -> None:
-        """Hands pending tasks to idle slots (called with the lock held)."""
+    def _dispatch(self) -> list:
+        """Hands pending tasks to idle slots (lock held); returns the (slot, future, inner
+        future) started, whose callbacks `_watch` attaches once the lock is released (a task
+        already done would run its callback at once, and that takes the lock)."""
+        started = []
         for slot in self._slots:
             while not slot["busy"] and self._pending:
                 future, fn, args, kwargs = self._pending.pop(0)
                 if not future.set_running_or_notify_cancel():
                     continue  # cancelled while pending
                 if slot["executor"] is None or slot["tasks"] >= self._limit:
-                    if slot["executor"] is not None:  # recycle: its worker exits when idle
+                    if slot["executor"] is not None:  # recycle: its idle worker exits
                         slot["executor"].shutdown(wait=False)
-                        self._retired.append(slot["executor"])
                     slot["executor"], slot["tasks"] = self._new_executor(), 0
                 slot["busy"], slot["tasks"] = True, slot["tasks"] + 1
                 try:
@@ -533,7 +550,12 @@ class RecyclingProcessPool(cf.Executor):
                     slot["busy"], slot["tasks"] = False, self._limit
                     future.set_exception(e)
                     continue
-                inner.add_done_callback(lambda done, s=slot, f=future: self._finished(s, f, done))
+                started.append((slot, future, inner))
+        return started
+
+    def _watch(self, started: list) -> None:
+        for slot, future, inner in started:
+            inner.add_done_callback(lambda done, s=slot, f=future: self._finished(s, f, done))
 
     def _finished(self, slot, future, inner) -> None:
         if inner.cancelled():
@@ -547,14 +569,14 @@ class RecyclingProcessPool(cf.Executor):
             if isinstance(inner.exception() if not inner.cancelled() else None,
                           cf.process.BrokenProcessPool):
                 slot["tasks"] = self._limit  # its worker died: a fresh executor next time
-            if not self._shutdown or self._pending:
-                self._dispatch()
+            started = self._dispatch() if not self._shutdown or self._pending else []
+        self._watch(started)
 
     def terminate(self) -> None:
         """Stops at once (Ctrl-C): pending tasks cancelled, worker processes killed (the runs
         they were simulating are lost; a resumed sweep runs them again)."""
         with self._lock:
-            executors = [s["executor"] for s in self._slots if s["executor"]] + self._retired
+            executors = [s["executor"] for s in self._slots if s["executor"]]
         for executor in executors:
             for process in list((getattr(executor, "_processes", None) or {}).values()):
                 process.terminate()
@@ -574,7 +596,7 @@ class RecyclingProcessPool(cf.Executor):
                 if not running:
                     break
                 time.sleep(0.05)
-        for executor in [s["executor"] for s in self._slots if s["executor"]] + self._retired:
+        for executor in [s["executor"] for s in self._slots if s["executor"]]:
             executor.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
@@ -715,7 +737,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     from .plots import _pyplot, _save
     from .report import COLUMN_TITLES
     plt = _pyplot()
-    fig, axes = plt.subplots(len(PLOTTED), len(params), figsize=(4.2 * len(params) + 0.6, 10),
+    fig, axes = plt.subplots(len(PLOTTED), len(params), figsize=(max(6.0, 4.2 * len(params) + 0.6), 10),
                              squeeze=False, sharex="col")
     controllers = list(dict.fromkeys(r["controller"] for r in sorted(rows, key=lambda r: r["index"])))
     for j, param in enumerate(params):
@@ -746,8 +768,10 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
                 ax.set_xlabel(param)
                 if not numeric:
                     ax.set_xticks(xs, labels, rotation=20, fontsize=7)
-        axes[0][j].legend(fontsize=8)
-    fig.suptitle(f"{len(rows)} runs: median (line) and range (band) over the other swept values")
+        if j == 0:
+            axes[0][j].legend(fontsize=8)
+    fig.suptitle(f"{len(rows)} runs; per controller the median (line) and range (band) over "
+                 "the other swept values", fontsize=10)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
