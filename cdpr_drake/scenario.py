@@ -419,7 +419,8 @@ def first_infeasible_point(scenario: Scenario, model: CdprModel, *,
                            period: float = FEASIBILITY_PERIOD) -> Optional[InfeasiblePoint]:
     """The first time at which the desired trajectory leaves the wrench-feasible workspace.
 
-    At every ``period`` seconds, every waypoint time and the end, the wrench the cables must
+    At every ``period`` seconds up to the last change (waypoint or payload transition), every
+    waypoint time and that horizon, the wrench the cables must
     apply to follow x_d exactly, W(x_d) t = M x_ddot_d + C x_dot_d - f_g (eq. 6, 9), with the
     true platform plus the payload carried then, is handed to `tension.distribute` with the
     robot's bounds. While a payload is being picked or dropped both the empty and the loaded
@@ -439,9 +440,14 @@ def first_infeasible_point(scenario: Scenario, model: CdprModel, *,
                                               model.platform_inertia)
     theta_payload = schedule.payload.body_parameters() if schedule else np.zeros(10)
     method = "polygon" if scenario.tension_method == "brute_force" else scenario.tension_method
-    times = np.union1d(np.arange(0.0, scenario.duration, period),
+    # after the last waypoint and the last payload change nothing moves: sample up to there
+    changes = [scenario.trajectory[-1].time]
+    if schedule:
+        changes += [t + p.transition for t in (p.pick_time, p.drop_time) if math.isfinite(t)]
+    horizon = min(scenario.duration, max(0.0, max(changes)))
+    times = np.union1d(np.arange(0.0, horizon, period),
                        [w.time for w in scenario.trajectory if 0.0 <= w.time <= scenario.duration]
-                       + [scenario.duration])
+                       + [horizon])
     for t in times:
         pose, twist, accel = trajectory.evaluate(float(t))
         W = kinematics.wrench_matrix(model, pose)
@@ -526,8 +532,8 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
         refuse("payload.mass", p.mass, "a mass >= 0 kg required")
     if len(p.com) != 3 or not all(math.isfinite(v) for v in p.com):
         refuse("payload.com", p.com, "3 finite coordinates [m] required")
-    if len(p.box) != 3 or not all(math.isfinite(v) and v >= 0 for v in p.box):
-        refuse("payload.box", p.box, "3 box dimensions >= 0 [m] required")
+    if len(p.box) != 3 or not all(math.isfinite(v) and 0 <= v <= 100.0 for v in p.box):
+        refuse("payload.box", p.box, "3 box dimensions in [0, 100] m required")
     if not (math.isfinite(p.transition) and p.transition > 0):
         refuse("payload.transition", p.transition, "a positive duration required")
     if p.mass > 0 and not math.isfinite(p.pick_time):

@@ -126,7 +126,8 @@ class TensionResult:
         feasible: whether ``tensions`` satisfies W t = f and the bounds (within ``tolerance``).
         method: "polygon", "qp" or "brute_force".
         status: "ok"; "empty" (no admissible tensions); "rank_deficient" (rank W < n);
-            "solver_failed" (qp: the solver stopped without a verdict).
+            "solver_failed" (qp: the solver stopped without a verdict); "non_finite" (W or
+            the wrench has a NaN or an infinity: tensions are NaN, so nothing uses them silently).
         max_violation: largest bound violation of ``tensions`` [N] (<= tolerance when feasible).
         vertices: (k, 2) feasible-polygon vertices in lambda space (t = t_p + N lambda of
             `particular_and_null_space`, or of the ``basis`` given), in walk order
@@ -795,8 +796,12 @@ def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=
         A `TensionResult`; ``feasible=False`` flags a best effort, never an exception for an
         infeasible or degenerate polygon.
     """
+    W = np.asarray(W, dtype=float)
+    if not np.isfinite(W.sum() + np.sum(wrench)):
+        # garbage in: flagged and counted, and NaN so that nothing downstream uses it silently
+        # (Drake's solvers abort the process on non-finite coefficients)
+        return TensionResult(np.full(W.shape[1], np.nan), False, method, "non_finite", math.inf)
     if method == "qp":
-        W = np.asarray(W, dtype=float)
         return _qp_for(*W.shape).solve(W, wrench, t_min, t_max, tolerance=tolerance)
     if method not in METHODS:
         raise ValueError(f"method: {method!r} given; one of {METHODS} required")

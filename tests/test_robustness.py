@@ -12,7 +12,7 @@
 - The controllers' discrete update on random valid inputs: finite outputs, adaptive estimates
   within [a - delta, b + delta], and the TD of the commanded wrench, when feasible, within the
   cable limits.
-- A known bug, as a strict xfail: a non-finite wrench is called feasible by the TD.
+- A non-finite wrench is never called feasible by the TD (a regression: it once was).
 """
 
 import numpy as np
@@ -219,12 +219,8 @@ def test_controller_updates_on_random_valid_inputs(model, pose, error, twist, ac
             assert np.linalg.norm(W @ r.tensions - f) <= 1e-7 * max(1.0, np.linalg.norm(f)), name
 
 
-# --- a known bug (strict xfail: it fails loudly once fixed) ---------------------------------------
+# --- regression: a non-finite wrench ---------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="tension.distribute (polygon, brute_force) returns feasible=True, "
-                   "status 'ok' and NaN tensions for a non-finite wrench; the TD block then counts no "
-                   "failure (the plant's non-finite check stops the run one step later). The qp "
-                   "method aborts the process instead (tests/test_scenario_fuzz.py).")
 @pytest.mark.parametrize("method", ["polygon", "brute_force"])
 @pytest.mark.parametrize("bad", [np.nan, np.inf])
 def test_a_non_finite_wrench_is_never_feasible(model, method, bad):

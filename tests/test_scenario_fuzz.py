@@ -12,11 +12,10 @@ copy), bytes that are not UTF-8. The bases: every shipped file, and the smallest
 (done) or 2 (scenario refused). The cases run in child processes (a crash of one cannot take
 the test run down with it, and is reported with the case).
 
-The fuzzing (this seed and others tried while writing it) found three bugs in code outside
-these tests (`KNOWN_BUGS`; each reproduced by a strict xfail test at the end, and tolerated in
-the fuzz loops, which say in a warning when they hit one): a huge duration crashes the
-feasibility check, a huge payload box overflows its inertia, and a huge waypoint coordinate
-makes Drake abort the process under the QP tension distribution.
+The fuzzing (this seed and others tried while writing it) found three bugs, now fixed, and
+each kept as a regression test at the end: a huge duration crashed the feasibility check, a
+huge payload box overflowed its inertia, and a huge waypoint coordinate made Drake abort the
+process under the QP tension distribution.
 """
 
 import random
@@ -192,27 +191,8 @@ def test_the_bases_load_and_the_shipped_ones_mean_the_same_without_comments(tmp_
 # --- the cases run in child processes ------------------------------------------------------------
 #
 # A file can do worse than raise: Drake aborts the process on some non-finite input (see
-# KNOWN_BUGS). The cases therefore run in a child process that reports one JSON line per case;
+# the regression tests at the end). The cases therefore run in a child process that reports one JSON line per case;
 # when it dies, the case it was on is recorded as "aborted" and a new child goes on with the rest.
-
-#: Bugs the fuzzing found, outside this test's files; each has a strict xfail test below.
-#: name -> (what, how a result shows it).
-KNOWN_BUGS = {
-    "sampled duration": (
-        "scenario.first_infeasible_point samples np.arange(0, duration, 0.1): a duration of "
-        "1e30 raises ValueError (and ~1e7 s would take hours) instead of a ScenarioError",
-        lambda r: "Maximum allowed size exceeded" in r.get("error", "") + r.get("output", "")
-        or "MemoryError" in r.get("error", "") + r.get("output", "")),
-    "box overflow": (
-        "validate_scenario checks payload.box is finite, not that its inertia m (a^2 + b^2) / 12 "
-        "is: a box of 1e308 m raises ValueError from payload.Payload",
-        lambda r: "inertia_at_com" in r.get("error", "") + r.get("output", "")),
-    "qp abort": (
-        "tension.QpTensionDistribution hands a non-finite wrench (a waypoint at 1e308 m) to Drake, "
-        "whose UpdateCoefficients DRAKE_DEMANDs finite values: the process aborts",
-        lambda r: "beq.allFinite()" in r.get("stderr", "")),
-}
-
 
 def child_main(mode: str, folder: str, ids_file: str) -> None:
     """The child: runs ``mode`` ("load", "diagram" or "simulate") on each case id of ``ids_file``."""
@@ -283,13 +263,6 @@ def run_children(mode: str, folder: Path, ids: list[str]) -> dict:
     return results
 
 
-def known_bug(result) -> str | None:
-    for name, (_, shows) in KNOWN_BUGS.items():
-        if shows(result):
-            return name
-    return None
-
-
 def described(case_id) -> str:
     case = next(c for c in CASES if c[0] == case_id)
     return f"{case_id} ({case[1]}: {case[2]})"
@@ -305,23 +278,15 @@ def case_folder(tmp_path_factory):
 
 def test_every_mutated_file_is_loaded_or_refused_naming_the_file(case_folder):
     results = run_children("load", case_folder, [c[0] for c in CASES])
-    failures, known = [], {}
+    failures = []
     for case_id, r in results.items():
         if r["outcome"] == "refused" and r["names_file"] or r["outcome"] == "loaded":
-            continue
-        bug = known_bug(r)
-        if bug:
-            known.setdefault(bug, []).append(case_id)
             continue
         failures.append(f"{described(case_id)}: {r}")
     assert not failures, "\n".join(failures)
     outcomes = {k: sum(r["outcome"] == k for r in results.values()) for k in ("loaded", "refused")}
     # the mutations are neither all harmless nor all fatal
     assert outcomes["refused"] > len(CASES) // 3 and outcomes["loaded"] > len(CASES) // 20, outcomes
-    if known:
-        import warnings
-        warnings.warn(f"known bugs hit by the fuzzing: { {k: len(v) for k, v in known.items()} } "
-                      f"({known})")
 
 
 CLI_DIAGRAM = [c[0] for c in CASES[::4]]
@@ -339,46 +304,26 @@ def test_the_command_line_never_shows_a_traceback(mode, ids, case_folder):
             ok = r["file"] in r["output"]          # the refusal names the file
         if ok and r["code"] == 0 and mode == "diagram":
             ok = r["wrote"]
-        if not ok and not known_bug(r):
+        if not ok:
             failures.append(f"{described(case_id)}: exit {r['code']}: {r.get('output', r)!s:.2000}")
     assert not failures, "\n".join(failures)
     assert any(r["code"] == 0 for r in results.values()) and any(r["code"] == 2 for r in results.values())
 
 
-# --- the known bugs, reproduced directly (strict: they fail loudly once fixed) ---------------------
+# --- regressions of the bugs the fuzzing found -------------------------------------------------
 
-class KnownBug(Exception):
-    """The symptom of a KNOWN_BUGS entry (any other failure of these tests is a real one)."""
-
-
-def _xfail(name):
-    return pytest.mark.xfail(strict=True, raises=KnownBug, reason=KNOWN_BUGS[name][0])
-
-
-@_xfail("sampled duration")
 def test_a_huge_duration_is_loaded_or_refused():
     try:
         load_scenario(default_scenario_path(), overrides=["{duration: 1.0e30}"])
     except ScenarioError:
         pass
-    except ValueError as e:
-        if "Maximum allowed size exceeded" in str(e):
-            raise KnownBug(e) from e
-        raise
 
 
-@_xfail("box overflow")
 def test_a_huge_payload_box_is_refused():
-    try:
-        with np.errstate(over="ignore"), pytest.raises(ScenarioError, match="payload.box"):
-            load_scenario(default_scenario_path(), overrides=["{payload: {box: [1.0e308, 0.8, 0.3]}}"])
-    except ValueError as e:
-        if "inertia_at_com" in str(e):
-            raise KnownBug(e) from e
-        raise
+    with np.errstate(over="ignore"), pytest.raises(ScenarioError, match="payload.box"):
+        load_scenario(default_scenario_path(), overrides=["{payload: {box: [1.0e308, 0.8, 0.3]}}"])
 
 
-@_xfail("qp abort")
 def test_a_huge_waypoint_with_the_qp_does_not_abort():
     import subprocess
     import sys
@@ -390,8 +335,6 @@ def test_a_huge_waypoint_with_the_qp_does_not_abort():
             "    pass\n")
     child = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True,
                            timeout=300)
-    if child.returncode != 0 and "beq.allFinite()" in child.stderr:
-        raise KnownBug(child.stderr[-300:])
     assert child.returncode == 0, child.stderr[-1000:]
 
 
