@@ -79,7 +79,12 @@ def compute_metrics(model: CdprModel, logs: dict, *, estimate_stride: int = 1) -
     tensions = logs["tensions"][1]
     out["min_tension_n"] = float(tensions.min())
     out["max_tension_n"] = float(tensions.max())
-    out["max_abs_torque_nm"] = float(np.abs(logs["motor_torque"][1]).max())
+    commanded = logs["motor_torque"][1]
+    out["max_abs_torque_nm"] = float(np.abs(commanded).max())
+    if "motor_torque_applied" in logs:  # a torque limit is on: what reached the motors
+        applied = logs["motor_torque_applied"][1]
+        out["max_abs_applied_torque_nm"] = float(np.abs(applied).max())
+        out["saturated_samples"] = int(np.count_nonzero(np.any(applied != commanded, axis=1)))
     if "parameter_estimates" in logs:
         theta = logs["parameter_estimates"][1]
         mass_col = 2 * model.num_cables

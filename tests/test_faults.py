@@ -284,6 +284,10 @@ def test_torque_saturation():
     applied = clipped.logs["motor_torque_applied"][1]
     assert np.max(np.abs(applied)) <= 6.0
     assert clipped.metrics["max_abs_torque_nm"] > 6.0
+    assert clipped.metrics["max_abs_applied_torque_nm"] <= 6.0
+    assert clipped.metrics["saturated_samples"] == int(np.count_nonzero(
+        np.any(applied != clipped.logs["motor_torque"][1], axis=1))) > 0
+    assert at_paper.metrics["saturated_samples"] == 0 and "saturated_samples" not in free.metrics
     assert clipped.logs["pose"][1][-1, 2] < free.logs["pose"][1][-1, 2]
 
 
