@@ -2,7 +2,10 @@
 scaling with simulated duration and logging period, peak memory.
 
 Each measurement runs in a fresh subprocess (Python LeafSystems are never freed, and the peak
-resident memory of a run is only measurable per process). Medians over ``--repeats``.
+resident memory of a run is only measurable per process). Medians over ``--repeats``. Besides
+the wall time, the CPU time of the simulating process (``cpu s``, RTF(cpu) = simulated / CPU
+seconds): on a shared machine the wall time also counts the other processes' time slices.
+The header names the machine (CPU model, cores) and its load average before the runs.
 
     python benchmarks/end_to_end.py                  # 60 s run per controller
     python benchmarks/end_to_end.py --scaling        # + adaptive at 10, 30, 60, 120 s
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 
@@ -20,6 +24,9 @@ import numpy as np
 
 CHILD = r"""
 import json, resource, sys, time
+start = time.perf_counter()
+import cdpr_drake.kinematics  # the compiled kernels: loaded from numba's cache (or compiled)
+import_s = time.perf_counter() - start
 from pydrake.systems.analysis import Simulator
 from cdpr_drake.diagram import make_diagram
 from cdpr_drake.scenario import default_scenario_path, load_scenario
@@ -29,10 +36,11 @@ scenario = load_scenario(default_scenario_path(), overrides=[
 handles = make_diagram(scenario, controller=name)
 simulator = Simulator(handles.diagram)
 simulator.Initialize()
-start = time.perf_counter()
+start, cpu_start = time.perf_counter(), time.process_time()
 simulator.AdvanceTo(duration)
-wall = time.perf_counter() - start
-print(json.dumps({"wall_s": wall, "discrete_updates": simulator.get_num_discrete_updates(),
+wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "import_s": import_s,
+                  "discrete_updates": simulator.get_num_discrete_updates(),
                   "steps": simulator.get_num_steps_taken(),
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
@@ -45,17 +53,34 @@ def run(name: str, duration: float, logging_period: float, repeats: int) -> dict
                              capture_output=True, text=True, check=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
     wall = float(np.median([r["wall_s"] for r in rows]))
+    cpu = float(np.median([r["cpu_s"] for r in rows]))
     return {"controller": name, "duration_s": duration, "logging_s": logging_period, "wall_s": wall,
-            "rtf": duration / wall, "updates_per_sim_s": rows[0]["discrete_updates"] / duration,
+            "rtf": duration / wall, "cpu_s": cpu, "rtf_cpu": duration / cpu,
+            "import_s": float(np.median([r["import_s"] for r in rows])),
+            "updates_per_sim_s": rows[0]["discrete_updates"] / duration,
             "peak_rss_mb": max(r["peak_rss_mb"] for r in rows)}
 
 
 def show(rows: list[dict]) -> None:
-    print(f"{'controller':<12}{'sim s':>7}{'log ms':>8}{'wall s':>9}{'RTF':>7}"
-          f"{'events/sim s':>14}{'peak MB':>9}")
+    print(f"{'controller':<12}{'sim s':>7}{'log ms':>8}{'wall s':>9}{'RTF':>7}{'cpu s':>8}"
+          f"{'RTF(cpu)':>9}{'import s':>9}{'events/sim s':>14}{'peak MB':>9}")
     for r in rows:
         print(f"{r['controller']:<12}{r['duration_s']:>7.0f}{1e3 * r['logging_s']:>8.1f}{r['wall_s']:>9.2f}"
-              f"{r['rtf']:>7.2f}{r['updates_per_sim_s']:>14.0f}{r['peak_rss_mb']:>9.0f}")
+              f"{r['rtf']:>7.2f}{r['cpu_s']:>8.2f}{r['rtf_cpu']:>9.2f}{r['import_s']:>9.2f}"
+              f"{r['updates_per_sim_s']:>14.0f}{r['peak_rss_mb']:>9.0f}")
+
+
+def machine() -> str:
+    """CPU model, core count and load average (other processes' work skews wall times)."""
+    model = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")),
+                         model)
+    except OSError:
+        pass
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    return f"{model}, {os.cpu_count()} logical CPUs, load average {load}"
 
 
 def main() -> None:
@@ -65,6 +90,7 @@ def main() -> None:
     parser.add_argument("--scaling", action="store_true")
     parser.add_argument("--logging", action="store_true")
     args = parser.parse_args()
+    print(machine())
     rows = [run(n, args.duration, 1e-3, args.repeats) for n in ("pd", "feedforward", "adaptive")]
     show(rows)
     if args.scaling:
@@ -72,7 +98,10 @@ def main() -> None:
         print("\nscaling with simulated duration (adaptive)")
         show(scaling)
         by = {r["duration_s"]: r["wall_s"] for r in scaling}
-        print(f"wall(120 s) / wall(60 s) = {by[120.0] / by[60.0]:.2f} (linear: 2.00)")
+        cpu = {r["duration_s"]: r["cpu_s"] for r in scaling}
+        print(f"wall(120 s) / wall(60 s) = {by[120.0] / by[60.0]:.2f}, cpu(120 s) / cpu(60 s) = "
+              f"{cpu[120.0] / cpu[60.0]:.2f} (linear: 2.00)")
+    print(f"load average after the runs: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.logging:
         logging = [run("adaptive", args.duration, p, args.repeats) for p in (5e-4, 1e-3, 5e-3, 2e-2)]
         print("\nscaling with logging period (adaptive)")

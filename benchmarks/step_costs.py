@@ -63,9 +63,11 @@ def main() -> None:
             rows.append(("tension distribution (2 FixValue + Eval)", _time(td_call, args.samples)))
             plant = diagram.GetSubsystemByName("cdpr_plant")
             pctx = plant.CreateDefaultContext()
+            proot = plant.GetMyContextFromRoot(root)
             for i in range(plant.num_input_ports()):
                 port = plant.get_input_port(i)
-                port.FixValue(pctx, port.Eval(plant.GetMyContextFromRoot(root)).copy())
+                if port.HasValue(proot):  # optional inputs (external_wrench) may be unconnected
+                    port.FixValue(pctx, port.Eval(proot).copy())
 
             def plant_step():
                 pctx.SetTime(pctx.get_time())  # invalidate the per-state cache like a real step
@@ -80,6 +82,11 @@ def main() -> None:
                 sctx.SetTime(t[0])
                 source.GetOutputPort("q_desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
+    import os  # noqa: PLC0415 (the header: where the figures come from)
+    with open("/proc/cpuinfo") as f:
+        cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "?")
+    print(f"{cpu}, {os.cpu_count()} logical CPUs, load average "
+          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
