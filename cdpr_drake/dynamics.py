@@ -13,36 +13,51 @@ C(x, x_dot) factorisation (used for the reference-velocity form of eq. 30):
 It reproduces eq. 8 (C x_dot = [m w x (w x d); w x H w]) and makes M_dot - 2C skew-symmetric,
 the property on which a Slotine-Li style adaptive law (paper's ref. [14]) rests; a factorisation
 that only reproduces C x_dot (e.g. [m[w][w]d ; [w]H]) does not have it.
+
+Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels`; the
+functions here convert their arguments and call it (numpy on 3-vectors and 6 x 10 matrices is
+call-overhead bound).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels as _k
 from .model import GRAVITY
 
 #: Names of the 10 platform parameters of eq. 23, in order.
 PLATFORM_PARAMETER_NAMES = ("m", "mu", "mv", "mw", "hxx", "hyy", "hzz", "hxy", "hxz", "hyz")
 
+_f64 = _k.as_f64  # C-contiguous float64 arguments for the kernels
+
 
 def skew(v) -> np.ndarray:
     """[v]x, the cross-product matrix: skew(v) @ w = v x w."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    S = np.empty((3, 3))
+    _k.skew_into(_f64(v), S)
+    return S
 
 
 def cross3(a, b) -> np.ndarray:
     """a x b of 3-vectors, written out: ``np.cross`` costs ~40 us a call on 3-vectors."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    out = np.empty(3)
+    _k.cross_into(_f64(a), _f64(b), out)
+    return out
 
 
 def inertia_from_h(h) -> np.ndarray:
     """H of eq. 22 from h = [h_xx h_yy h_zz h_xy h_xz h_yz] (products of inertia off-diagonal)."""
-    return np.array([[h[0], -h[3], -h[4]], [-h[3], h[1], -h[5]], [-h[4], -h[5], h[2]]])
+    H = np.empty((3, 3))
+    _k.inertia_from_h_into(_f64(h), H)
+    return H
 
 
 def h_from_inertia(H) -> np.ndarray:
     """Inverse of `inertia_from_h`."""
-    return np.array([H[0, 0], H[1, 1], H[2, 2], -H[0, 1], -H[0, 2], -H[1, 2]])
+    h = np.empty(6)
+    _k.h_from_inertia_into(_f64(H), h)
+    return h
 
 
 def body_parameters(mass: float, com, inertia_at_com) -> np.ndarray:
@@ -58,9 +73,9 @@ def body_parameters(mass: float, com, inertia_at_com) -> np.ndarray:
 
 def to_base_frame(theta_body, Q) -> np.ndarray:
     """theta_x of eq. 23 in the base frame: m d = Q (m c), H = Q I_P Q^T."""
-    theta_body = np.asarray(theta_body, dtype=float)
-    H = Q @ inertia_from_h(theta_body[4:10]) @ Q.T
-    return np.concatenate((theta_body[0:1], Q @ theta_body[1:4], h_from_inertia(H)))
+    out = np.empty(10)
+    _k.to_base_frame_into(_f64(theta_body), _f64(Q), out)
+    return out
 
 
 def platform_parameters(mass: float, com, inertia_at_com, Q=np.eye(3)) -> np.ndarray:
@@ -71,46 +86,41 @@ def platform_parameters(mass: float, com, inertia_at_com, Q=np.eye(3)) -> np.nda
 def mass_matrix(theta) -> np.ndarray:
     """M(x) of eq. 7: [[m I, -[m d]x], [[m d]x, H]]."""
     M = np.empty((6, 6))
-    M[0:3, 0:3] = theta[0] * np.eye(3)
-    smd = skew(theta[1:4])
-    M[0:3, 3:6] = -smd
-    M[3:6, 0:3] = smd
-    M[3:6, 3:6] = inertia_from_h(theta[4:10])
+    _k.mass_matrix_into(_f64(theta), M)
     return M
 
 
 def coriolis_wrench(theta, twist, reference_twist=None) -> np.ndarray:
     """C(x, x_dot) x_r with the module's skew-compatible C; eq. 8 when x_r = x_dot (default)."""
-    w = np.asarray(twist[3:6], dtype=float)
-    md = theta[1:4]
-    H = inertia_from_h(theta[4:10])
-    if reference_twist is None:  # eq. 8 as printed: the factorisation reduces to it
-        return np.concatenate((cross3(w, cross3(w, md)), cross3(w, H @ w)))
-    wr = np.asarray(reference_twist[3:6], dtype=float)
-    force = -cross3(cross3(w, md), wr)
-    torque = 0.5 * (cross3(w, H @ wr) - H @ cross3(w, wr) + cross3(wr, H @ w))
-    return np.concatenate((force, torque))
+    twist = _f64(twist)
+    # x_r = x_dot: eq. 8 as printed, [w x (w x m d); w x H w], which the factorisation gives exactly
+    reference = twist if reference_twist is None else _f64(reference_twist)
+    out = np.empty(6)
+    _k.coriolis_wrench_into(_f64(theta), twist, reference, out)
+    return out
 
 
 def gravity_wrench(theta, gravity: float = GRAVITY) -> np.ndarray:
     """f_g = m g [0 0 -1 -v u 0]^T of Section II-B (gravity wrench at P)."""
-    g = gravity
-    return np.array([0.0, 0.0, -g * theta[0], -g * theta[2], g * theta[1], 0.0])
+    out = np.empty(6)
+    _k.gravity_wrench_into(_f64(theta), float(gravity), out)
+    return out
 
 
 def inverse_dynamics(theta, twist, twist_dot, reference_twist=None, gravity: float = GRAVITY):
     """Left-hand side of eq. 6 (and eq. 30): M x_ddot + C(x, x_dot) x_r - f_g."""
-    return (mass_matrix(theta) @ np.asarray(twist_dot) + coriolis_wrench(theta, twist, reference_twist)
-            - gravity_wrench(theta, gravity))
+    twist = _f64(twist)
+    reference = twist if reference_twist is None else _f64(reference_twist)
+    out = np.empty(6)
+    _k.inverse_dynamics_into(_f64(theta), twist, _f64(twist_dot), reference, float(gravity), out)
+    return out
 
 
 def _h_map(a) -> np.ndarray:
     """L(a), 3 x 6, with H a = L(a) h for h ordered as in eq. 23 (eq. 24-25 use L(omega_dot))."""
-    return np.array([
-        [a[0], 0.0, 0.0, -a[1], -a[2], 0.0],
-        [0.0, a[1], 0.0, -a[0], 0.0, -a[2]],
-        [0.0, 0.0, a[2], 0.0, -a[0], -a[1]],
-    ])
+    L = np.empty((3, 6))
+    _k.h_map_into(_f64(a), L)
+    return L
 
 
 def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = GRAVITY) -> np.ndarray:
@@ -121,45 +131,49 @@ def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = 
     Columns as eq. 24 (acceleration), 26-28 (velocity, with A(w) = w w^T - |w|^2 I, the
     corrected eq. 27) and 29 (gravity). Pose-independent: see the module docstring.
     """
-    w = np.asarray(twist[3:6], dtype=float)
-    wr = w if reference_twist is None else np.asarray(reference_twist[3:6], dtype=float)
-    a = np.asarray(twist_dot, dtype=float)
-    pdd, wd = a[0:3], a[3:6]
-    g = gravity
-    sw, swr = skew(w), skew(wr)
-    Y = np.zeros((6, 10))
-    Y[0:3, 0] = pdd
-    Y[2, 0] += g
-    Y[0:3, 1:4] = skew(wd) + swr @ sw
-    Y[3:6, 1:4] = -skew(pdd)
-    Y[3, 2] += g
-    Y[4, 1] -= g
-    Y[3:6, 4:10] = _h_map(wd) + 0.5 * (sw @ _h_map(wr) - _h_map(cross3(w, wr)) + swr @ _h_map(w))
+    twist = _f64(twist)
+    reference = twist if reference_twist is None else _f64(reference_twist)
+    Y = np.empty((6, 10))
+    _k.platform_regressor_into(twist, _f64(twist_dot), reference, float(gravity), Y)
     return Y
 
 
 # --- Winch dynamics, eq. 10 and 15-17 -------------------------------------------------------
 
+def _per_winch(qdot, viscous, dry):
+    """qdot, viscous, dry as C-contiguous float arrays of one shape (scalars broadcast)."""
+    qdot = _f64(qdot)
+    viscous, dry = _f64(viscous), _f64(dry)
+    if viscous.shape != qdot.shape:
+        viscous = _f64(np.broadcast_to(viscous, qdot.shape))
+    if dry.shape != qdot.shape:
+        dry = _f64(np.broadcast_to(dry, qdot.shape))
+    return qdot, viscous, dry
+
+
 def friction_torque(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
     """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
-    qdot = np.asarray(qdot, dtype=float)
-    return viscous * qdot + dry * np.tanh(mu * qdot)
+    qdot, viscous, dry = _per_winch(qdot, viscous, dry)
+    out = np.empty(qdot.shape)
+    _k.friction_torque_into(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu),
+                            out.reshape(-1))
+    return out
 
 
 def friction_slope(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
     """d(friction)/d(q_dot) of eq. 10, per winch: F_v + F_s mu (1 - tanh^2(mu q_dot))."""
-    th = np.tanh(mu * np.asarray(qdot, dtype=float))
-    return viscous + dry * mu * (1.0 - th * th)
+    qdot, viscous, dry = _per_winch(qdot, viscous, dry)
+    out = np.empty(qdot.shape)
+    _k.friction_slope_into(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu),
+                           out.reshape(-1))
+    return out
 
 
 def friction_regressor(qdot, mu: float = 1000.0) -> np.ndarray:
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
-    qdot = np.asarray(qdot, dtype=float)
-    m = qdot.shape[0]
-    Y = np.zeros((m, 2 * m))
-    idx = np.arange(m)
-    Y[idx, idx] = np.tanh(mu * qdot)
-    Y[idx, m + idx] = qdot
+    qdot = _f64(qdot)
+    Y = np.empty((qdot.shape[0], 2 * qdot.shape[0]))
+    _k.friction_regressor_into(qdot, float(mu), Y)
     return Y
 
 

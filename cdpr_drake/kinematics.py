@@ -4,8 +4,10 @@ Conventions: pose x = [x y z phi theta psi] (position of P, XYZ Euler angles of 
 twist = [p_dot; omega] with omega in the base frame; l = l0 - r q (the winch winds cable in
 as q grows, so R q_dot = -J twist).
 
-Cross products over the m cables are written out by components: ``np.cross`` on (m, 3)
-arrays costs about ten times more than the arithmetic itself at this size.
+Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels` (numba);
+the functions here convert their arguments, allocate the results and call it. (numpy on
+8 x 3 arrays is call-overhead bound: the numpy version of `cable_geometry` cost ~17 us, the
+kernel ~0.3 us plus ~1.5 us of this wrapper.)
 """
 
 from __future__ import annotations
@@ -14,37 +16,31 @@ import dataclasses
 
 import numpy as np
 
+from . import _kernels as _k
 from .model import CdprModel
+
+_f64 = _k.as_f64  # C-contiguous float64 arguments for the kernels
 
 
 def rotation(o) -> np.ndarray:
     """Q(phi, theta, psi) = Rx(phi) Ry(theta) Rz(psi), the paper's XYZ rotation matrix (Section II-A)."""
-    sf, st, sp = np.sin(o[0]), np.sin(o[1]), np.sin(o[2])
-    cf, ct, cp = np.cos(o[0]), np.cos(o[1]), np.cos(o[2])
-    return np.array([
-        [ct * cp, -ct * sp, st],
-        [cf * sp + sf * st * cp, cf * cp - sf * st * sp, -sf * ct],
-        [sf * sp - cf * st * cp, sf * cp + cf * st * sp, cf * ct],
-    ])
+    Q = np.empty((3, 3))
+    _k.rotation_into(_f64(o), Q)
+    return Q
 
 
 def euler_rate_matrix(o) -> np.ndarray:
     """S(o) of eq. 4: omega = S(o) o_dot."""
-    sf, cf = np.sin(o[0]), np.cos(o[0])
-    st, ct = np.sin(o[1]), np.cos(o[1])
-    return np.array([[1.0, 0.0, st], [0.0, cf, -sf * ct], [0.0, sf, cf * ct]])
+    S = np.empty((3, 3))
+    _k.euler_rate_matrix_into(_f64(o), S)
+    return S
 
 
 def euler_rate_matrix_derivative(o, o_dot) -> np.ndarray:
     """dS/dt, for omega_dot = S_dot o_dot + S o_ddot (Section II-A, after eq. 4)."""
-    sf, cf = np.sin(o[0]), np.cos(o[0])
-    st, ct = np.sin(o[1]), np.cos(o[1])
-    fd, td = o_dot[0], o_dot[1]
-    return np.array([
-        [0.0, 0.0, ct * td],
-        [0.0, -sf * fd, -cf * fd * ct + sf * st * td],
-        [0.0, cf * fd, -sf * fd * ct - cf * st * td],
-    ])
+    S = np.empty((3, 3))
+    _k.euler_rate_matrix_derivative_into(_f64(o), _f64(o_dot), S)
+    return S
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -79,14 +75,19 @@ def cable_geometry(model: CdprModel, pose, Q: np.ndarray | None = None) -> Cable
     ``Q`` may be given instead of the Euler angles of ``pose`` (the plant integrates a
     quaternion and never forms the angles).
     """
-    Q = rotation(pose[3:6]) if Q is None else Q
-    qb = model.attachment_points @ Q.T
-    vec = qb + (np.asarray(pose[0:3]) - model.exit_points)
-    lengths = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-    unit = vec / lengths[:, None]
-    jac = np.empty((unit.shape[0], 6))
-    jac[:, 0:3] = unit
-    jac[:, 3:6] = cross_rows(qb, unit)
+    pose = _f64(pose)
+    if Q is None:
+        Q = np.empty((3, 3))
+        _k.rotation_into(pose[3:6], Q)
+    else:
+        Q = _f64(Q)
+    m = model.num_cables
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    _k.cable_geometry_into(_f64(model.attachment_points), _f64(model.exit_points), pose[0:3], Q,
+                           qb, lengths, unit, jac)
     return CableGeometry(Q, qb, lengths, unit, jac)
 
 
@@ -102,7 +103,9 @@ def jacobian(model: CdprModel, pose) -> np.ndarray:
 
 def wrench_matrix(model: CdprModel, pose) -> np.ndarray:
     """The 6 x m wrench matrix W = -J^T (Section II-B): the cable wrench at P is f = W t."""
-    return -jacobian(model, pose).T
+    W = np.empty((6, model.num_cables))
+    _k.wrench_matrix_into(_f64(model.attachment_points), _f64(model.exit_points), _f64(pose), W)
+    return W
 
 
 def jacobian_dot_twist(geometry: CableGeometry, twist) -> np.ndarray:
@@ -112,24 +115,30 @@ def jacobian_dot_twist(geometry: CableGeometry, twist) -> np.ndarray:
     (J_dot x_dot)_i = (|v_i|^2 - (u_i . v_i)^2) / l_i + u_i . (omega x (omega x Q b_i)),
     the last term expanded as (omega . Q b_i)(u_i . omega) - |omega|^2 (u_i . Q b_i).
     """
-    twist = np.asarray(twist, dtype=float)
-    omega = twist[3:6]
-    qb, u = geometry.qb, geometry.unit
-    v = qb @ np.array([[0.0, omega[2], -omega[1]], [-omega[2], 0.0, omega[0]],
-                       [omega[1], -omega[0], 0.0]]) + twist[0:3]   # omega x Q b_i, row-wise
-    uv = np.einsum("ij,ij->i", u, v)
-    return ((np.einsum("ij,ij->i", v, v) - uv * uv) / geometry.lengths
-            + (qb @ omega) * (u @ omega) - (omega @ omega) * np.einsum("ij,ij->i", u, qb))
+    out = np.empty(geometry.lengths.shape[0])
+    _k.jacobian_dot_twist_into(_f64(geometry.qb), _f64(geometry.unit), _f64(geometry.lengths),
+                               _f64(twist), out)
+    return out
 
 
 def motor_angles(model: CdprModel, lengths) -> np.ndarray:
     """Eq. 1 with the winding sign: q = (l0 - l) / r."""
-    return (model.reference_lengths - np.asarray(lengths)) / model.winch_ratios
+    lengths = _f64(lengths)
+    out = np.empty(lengths.shape)
+    m = model.num_cables
+    _k.motor_angles_rows_into(_f64(model.reference_lengths), _f64(model.winch_ratios),
+                              lengths.reshape(-1, m), out.reshape(-1, m))
+    return out
 
 
 def lengths_from_motor_angles(model: CdprModel, q) -> np.ndarray:
     """Eq. 1 with the winding sign: l = l0 - r q."""
-    return model.reference_lengths - model.winch_ratios * np.asarray(q)
+    q = _f64(q)
+    out = np.empty(q.shape)
+    m = model.num_cables
+    _k.lengths_from_motor_angles_rows_into(_f64(model.reference_lengths), _f64(model.winch_ratios),
+                                           q.reshape(-1, m), out.reshape(-1, m))
+    return out
 
 
 def twist_to_euler_rates(pose, twist) -> np.ndarray:
@@ -169,49 +178,25 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_toleranc
     O(step^2). Lengths that no pose can produce leave a residual above ``residual_tolerance``
     and return ``converged=False`` with the least-squares pose, never an exception.
     """
-    lengths = np.asarray(lengths, dtype=float)
-    pose = np.array(initial_pose, dtype=float)
-    converged_step = False
-    residual = np.inf
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):
-        g = cable_geometry(model, pose)
-        r = g.lengths - lengths
-        a = g.jacobian.copy()
-        a[:, 3:6] = a[:, 3:6] @ euler_rate_matrix(pose[3:6])
-        try:
-            step = np.linalg.solve(a.T @ a, a.T @ r)
-        except np.linalg.LinAlgError:  # a singular pose: report, do not raise
-            break
-        if not np.all(np.isfinite(step)):
-            break
-        pose -= step
-        r_after = r - a @ step
-        residual = float(np.sqrt(np.mean(r_after * r_after)))
-        if step @ step < step_tolerance * step_tolerance:
-            converged_step = True
-            break
-    return ForwardKinematicsResult(pose, converged_step and residual <= residual_tolerance,
-                                   residual, iterations)
+    pose = np.empty(6)
+    converged, residual, iterations = _k.forward_kinematics_into(
+        _f64(model.attachment_points), _f64(model.exit_points), _f64(lengths), _f64(initial_pose),
+        float(step_tolerance), float(residual_tolerance), int(max_iterations), pose)
+    return ForwardKinematicsResult(pose, bool(converged), float(residual), int(iterations))
 
 
 def euler_from_rotation(Q) -> np.ndarray:
     """XYZ Euler angles [phi, theta, psi] of Q = Rx Ry Rz (inverse of `rotation`, |theta| < pi/2)."""
-    return np.array([
-        np.arctan2(-Q[1, 2], Q[2, 2]),
-        np.arctan2(Q[0, 2], np.hypot(Q[0, 0], Q[0, 1])),
-        np.arctan2(-Q[0, 1], Q[0, 0]),
-    ])
+    out = np.empty(3)
+    _k.euler_from_rotation_into(_f64(Q), out)
+    return out
 
 
 def quaternion_to_rotation(quat) -> np.ndarray:
     """Rotation matrix of the unit quaternion [w, x, y, z] (normalised here)."""
-    w, x, y, z = np.asarray(quat, dtype=float) / np.sqrt(np.dot(quat, quat))
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    Q = np.empty((3, 3))
+    _k.quaternion_to_rotation_into(_f64(quat), Q)
+    return Q
 
 
 def rotation_to_quaternion(Q) -> np.ndarray:
@@ -235,21 +220,13 @@ def rotation_to_quaternion(Q) -> np.ndarray:
 
 def quaternion_rate(quat, omega) -> np.ndarray:
     """d quat / dt = 1/2 [0, omega] (x) quat, omega in the base frame (singularity-free attitude)."""
-    w, x, y, z = quat
-    a, b, c = omega
-    return 0.5 * np.array([-a * x - b * y - c * z, a * w + b * z - c * y,
-                           b * w + c * x - a * z, c * w + a * y - b * x])
+    out = np.empty(4)
+    _k.quaternion_rate_into(_f64(quat), _f64(omega), out)
+    return out
 
 
 def quaternion_step(quat, rotation_vector) -> np.ndarray:
     """exp([0, phi]/2) (x) quat: rotate the attitude by the base-frame rotation vector phi."""
-    angle = np.sqrt(np.dot(rotation_vector, rotation_vector))
-    if angle < 1e-12:
-        dq = np.array([1.0, *(0.5 * np.asarray(rotation_vector))])
-    else:
-        dq = np.array([np.cos(0.5 * angle), *(np.sin(0.5 * angle) / angle * np.asarray(rotation_vector))])
-    w1, x1, y1, z1 = dq
-    w2, x2, y2, z2 = quat
-    out = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-    return out / np.sqrt(np.dot(out, out))
+    out = np.empty(4)
+    _k.quaternion_step_into(_f64(quat), _f64(rotation_vector), out)
+    return out

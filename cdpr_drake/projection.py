@@ -14,7 +14,8 @@ It equals the plain gradient law inside the bounds, is continuous in theta (the 
 the bound), lets the estimate move inward at full gain, and scales outward motion down to
 zero at b + delta (a - delta), so [a - delta, b + delta] is invariant in continuous time.
 
-Numpy only; every argument is vectorised over the parameters. ``gamma``, ``lower``, ``upper``
+The arithmetic is the compiled kernel `cdpr_drake._kernels.projected_rate_into` (and
+``projected_step_into``); every argument is vectorised over the parameters. ``gamma``, ``lower``, ``upper``
 and ``delta`` may each be a scalar (shared by all parameters) or have the shape of ``theta``.
 """
 
@@ -23,6 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from . import _kernels as _k
 
 
 def _array(name: str, value, shape: tuple | None) -> np.ndarray:
@@ -85,14 +88,18 @@ def projected_rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
     return _rate(*_validated(theta, phi, gamma, lower, upper, delta))
 
 
+def _flat(theta, phi, gamma, lower, upper, delta):
+    """The six arguments as C-contiguous 1-D float arrays of theta's size (scalars broadcast)."""
+    shape = theta.shape
+    return [_k.as_f64(a if a.shape == shape else np.full(shape, a)).reshape(-1)
+            for a in (theta, phi, gamma, lower, upper, delta)]
+
+
 def _rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
-    rate = gamma * phi
     # Only outward motion beyond a bound is scaled; the factor is 1 at the bound (continuity).
-    above = (theta >= upper) & (phi > 0)
-    below = (theta <= lower) & (phi < 0)
-    scale = np.where(above, 1.0 + (upper - theta) / delta,
-                     np.where(below, 1.0 + (theta - lower) / delta, 1.0))
-    return rate * scale
+    out = np.empty(theta.shape)
+    _k.projected_rate_into(*_flat(theta, phi, gamma, lower, upper, delta), out.reshape(-1))
+    return out
 
 
 def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
@@ -106,5 +113,7 @@ def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
     if step.ndim != 0 or not step > 0 or not math.isfinite(step):
         raise ValueError(f"dt: {dt!r} given; a scalar step dt > 0 required")
     theta, phi, gamma, lower, upper, delta = _validated(theta, phi, gamma, lower, upper, delta)
-    rate = _rate(theta, phi, gamma, lower, upper, delta)
-    return np.minimum(np.maximum(theta + step * rate, lower - delta), upper + delta)
+    out = np.empty(theta.shape)
+    _k.projected_step_into(*_flat(theta, phi, gamma, lower, upper, delta), float(step),
+                           out.reshape(-1))
+    return out

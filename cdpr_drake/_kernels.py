@@ -1,0 +1,1160 @@
+"""Compiled kernels of the per-sample math (numba): the ONE implementation of each equation.
+
+`kinematics`, `dynamics` and `projection` expose the paper's equations as numpy functions; each
+of them converts its arguments and calls the kernel here that implements the equation. The
+systems (`systems.plant`, the controllers, `systems.trajectory_source`, `systems.friction`)
+call the same kernels through a few fused per-sample kernels at the end of this module, which
+only compose them: one compiled call per sample and system, no equation written twice.
+
+Why: the arrays of a CDPR sample are tiny (8 cables, 6 DOF), where a numpy call costs 1-3 us of
+overhead for nanoseconds of arithmetic; the 2 kHz loop makes ~60 of them per sample and system.
+Compiled, a cable geometry costs ~0.3 us, a forward kinematics ~1 us, the whole adaptive update
+a few us (figures in benchmarks/README.md).
+
+Conventions. Every array argument is float64 and C-contiguous (the numpy-facing wrappers
+convert); outputs are written into arrays given by the caller (``*_into``), so a system can
+write straight into its Drake state. No BLAS/LAPACK: products are written out, and the small
+linear systems (6 x 6) use `lu_solve`, Gaussian elimination with partial pivoting (LAPACK's
+dgesv algorithm, so results agree with ``np.linalg.solve`` to rounding). Floating point follows
+numpy (``error_model="numpy"``: x / 0 gives inf or nan, no exception); no fast-math, so results
+match the former numpy code to ~1e-15 relative (the order of a few sums differs).
+
+``cache=True``: compiled once per machine into ``__pycache__`` (see benchmarks/README.md for the
+first-call compile time); later processes load the machine code in milliseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, error_model="numpy")
+_F8 = np.dtype(np.float64)
+
+
+def as_f64(a) -> np.ndarray:
+    """``a`` as a writable, C-contiguous float64 array: ``a`` itself when it already is one, else
+    a copy. Every kernel is compiled for exactly these arrays (a read-only view of a Drake
+    Context, a strided slice or an int array would each compile another specialisation)."""
+    if type(a) is np.ndarray and a.dtype == _F8:
+        flags = a.flags
+        if flags.c_contiguous and flags.writeable:
+            return a
+    return np.array(a, dtype=np.float64, order="C")
+
+
+# --- small linear algebra ------------------------------------------------------------------------
+
+@_jit
+def lu_factor(A, piv):
+    """In-place LU with partial pivoting (LAPACK dgetf2): A = P L U. False if a pivot is 0."""
+    n = A.shape[0]
+    ok = True
+    for j in range(n):
+        p = j
+        big = abs(A[j, j])
+        for i in range(j + 1, n):
+            v = abs(A[i, j])
+            if v > big:
+                big = v
+                p = i
+        piv[j] = p
+        if p != j:
+            for k in range(n):
+                t = A[j, k]
+                A[j, k] = A[p, k]
+                A[p, k] = t
+        d = A[j, j]
+        if d == 0.0:
+            ok = False
+            continue
+        inv = 1.0 / d
+        for i in range(j + 1, n):
+            A[i, j] *= inv
+        for i in range(j + 1, n):
+            lij = A[i, j]
+            if lij != 0.0:
+                for k in range(j + 1, n):
+                    A[i, k] -= lij * A[j, k]
+    return ok
+
+
+@_jit
+def lu_substitute(LU, piv, B):
+    """Solves A X = B in place (B (n, k)) from `lu_factor`'s LU and pivots (LAPACK dgetrs)."""
+    n = LU.shape[0]
+    nrhs = B.shape[1]
+    for j in range(n):
+        p = piv[j]
+        if p != j:
+            for c in range(nrhs):
+                t = B[j, c]
+                B[j, c] = B[p, c]
+                B[p, c] = t
+    for c in range(nrhs):
+        for j in range(n):
+            bj = B[j, c]
+            if bj != 0.0:
+                for i in range(j + 1, n):
+                    B[i, c] -= bj * LU[i, j]
+        for j in range(n - 1, -1, -1):
+            if B[j, c] != 0.0:
+                B[j, c] /= LU[j, j]
+                bj = B[j, c]
+                for i in range(j):
+                    B[i, c] -= bj * LU[i, j]
+
+
+@_jit
+def lu_solve(A, B):
+    """X with A X = B, (n, n) and (n, k); A and B are overwritten (B holds X). False if singular."""
+    piv = np.empty(A.shape[0], dtype=np.int64)
+    if not lu_factor(A, piv):
+        return False
+    lu_substitute(A, piv, B)
+    return True
+
+
+@_jit
+def lu_solve_vector(A, b):
+    """x with A x = b (b (n,), overwritten with x; A overwritten). False if singular."""
+    return lu_solve(A, b.reshape((b.shape[0], 1)))
+
+
+@_jit
+def cross_into(a, b, out):
+    """out = a x b of 3-vectors, written out by components."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@_jit
+def mat3_vec_into(M, v, out):
+    """out = M v (3 x 3)."""
+    for i in range(3):
+        out[i] = M[i, 0] * v[0] + M[i, 1] * v[1] + M[i, 2] * v[2]
+
+
+@_jit
+def skew_into(v, S):
+    """S = [v]x, the cross-product matrix."""
+    S[0, 0] = 0.0
+    S[0, 1] = -v[2]
+    S[0, 2] = v[1]
+    S[1, 0] = v[2]
+    S[1, 1] = 0.0
+    S[1, 2] = -v[0]
+    S[2, 0] = -v[1]
+    S[2, 1] = v[0]
+    S[2, 2] = 0.0
+
+
+# --- kinematics, eq. 1-5 ---------------------------------------------------------------------------
+
+@_jit
+def rotation_into(o, Q):
+    """Q(phi, theta, psi) = Rx(phi) Ry(theta) Rz(psi) (Section II-A)."""
+    sf, st, sp = math.sin(o[0]), math.sin(o[1]), math.sin(o[2])
+    cf, ct, cp = math.cos(o[0]), math.cos(o[1]), math.cos(o[2])
+    Q[0, 0] = ct * cp
+    Q[0, 1] = -ct * sp
+    Q[0, 2] = st
+    Q[1, 0] = cf * sp + sf * st * cp
+    Q[1, 1] = cf * cp - sf * st * sp
+    Q[1, 2] = -sf * ct
+    Q[2, 0] = sf * sp - cf * st * cp
+    Q[2, 1] = sf * cp + cf * st * sp
+    Q[2, 2] = cf * ct
+
+
+@_jit
+def euler_rate_matrix_into(o, S):
+    """S(o) of eq. 4: omega = S(o) o_dot."""
+    sf, cf = math.sin(o[0]), math.cos(o[0])
+    st, ct = math.sin(o[1]), math.cos(o[1])
+    S[0, 0] = 1.0
+    S[0, 1] = 0.0
+    S[0, 2] = st
+    S[1, 0] = 0.0
+    S[1, 1] = cf
+    S[1, 2] = -sf * ct
+    S[2, 0] = 0.0
+    S[2, 1] = sf
+    S[2, 2] = cf * ct
+
+
+@_jit
+def euler_rate_matrix_derivative_into(o, o_dot, S):
+    """dS/dt (Section II-A, after eq. 4)."""
+    sf, cf = math.sin(o[0]), math.cos(o[0])
+    st, ct = math.sin(o[1]), math.cos(o[1])
+    fd, td = o_dot[0], o_dot[1]
+    S[0, 0] = 0.0
+    S[0, 1] = 0.0
+    S[0, 2] = ct * td
+    S[1, 0] = 0.0
+    S[1, 1] = -sf * fd
+    S[1, 2] = -cf * fd * ct + sf * st * td
+    S[2, 0] = 0.0
+    S[2, 1] = cf * fd
+    S[2, 2] = -sf * fd * ct - cf * st * td
+
+
+@_jit
+def cable_geometry_into(b, a, p, Q, qb, lengths, unit, jac):
+    """Eq. 2-3: qb_i = Q b_i, l_i = ||p + Q b_i - a_i||, u_i, and J (row i = [u_i, qb_i x u_i]).
+
+    ``b`` (m, 3) attachment points (platform frame), ``a`` (m, 3) exit points, ``p`` (3,)."""
+    p0, p1, p2 = p[0], p[1], p[2]
+    for i in range(b.shape[0]):
+        bx, by, bz = b[i, 0], b[i, 1], b[i, 2]
+        q0 = bx * Q[0, 0] + by * Q[0, 1] + bz * Q[0, 2]
+        q1 = bx * Q[1, 0] + by * Q[1, 1] + bz * Q[1, 2]
+        q2 = bx * Q[2, 0] + by * Q[2, 1] + bz * Q[2, 2]
+        v0 = q0 + (p0 - a[i, 0])
+        v1 = q1 + (p1 - a[i, 1])
+        v2 = q2 + (p2 - a[i, 2])
+        ln = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        u0, u1, u2 = v0 / ln, v1 / ln, v2 / ln
+        qb[i, 0] = q0
+        qb[i, 1] = q1
+        qb[i, 2] = q2
+        lengths[i] = ln
+        unit[i, 0] = u0
+        unit[i, 1] = u1
+        unit[i, 2] = u2
+        jac[i, 0] = u0
+        jac[i, 1] = u1
+        jac[i, 2] = u2
+        jac[i, 3] = q1 * u2 - q2 * u1
+        jac[i, 4] = q2 * u0 - q0 * u2
+        jac[i, 5] = q0 * u1 - q1 * u0
+
+
+@_jit
+def lengths_into(b, a, p, Q, lengths):
+    """Eq. 2 alone: l_i = ||p + Q b_i - a_i|| (the arithmetic of `cable_geometry_into`)."""
+    m = b.shape[0]
+    qb = np.empty((m, 3))
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    cable_geometry_into(b, a, p, Q, qb, lengths, unit, jac)
+
+
+@_jit
+def wrench_matrix_into(b, a, pose, W):
+    """W = -J^T (6 x m, Section II-B) at the Euler-angle pose (eq. 2-3 via `cable_geometry_into`)."""
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    rotation_into(pose[3:6], Q)
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
+    for i in range(m):
+        for k in range(6):
+            W[k, i] = -jac[i, k]
+
+
+@_jit
+def jacobian_dot_twist_into(qb, unit, lengths, twist, out):
+    """J_dot x_dot of eq. 5: (|v_i|^2 - (u_i . v_i)^2) / l_i + u_i . (omega x (omega x Q b_i)),
+    v_i = p_dot + omega x Q b_i; the last term as (omega . Q b_i)(u_i . omega) - |omega|^2 (u_i . Q b_i)."""
+    w0, w1, w2 = twist[3], twist[4], twist[5]
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    for i in range(qb.shape[0]):
+        b0, b1, b2 = qb[i, 0], qb[i, 1], qb[i, 2]
+        u0, u1, u2 = unit[i, 0], unit[i, 1], unit[i, 2]
+        v0 = (w1 * b2 - w2 * b1) + twist[0]
+        v1 = (w2 * b0 - w0 * b2) + twist[1]
+        v2 = (w0 * b1 - w1 * b0) + twist[2]
+        uv = u0 * v0 + u1 * v1 + u2 * v2
+        out[i] = ((v0 * v0 + v1 * v1 + v2 * v2 - uv * uv) / lengths[i]
+                  + (b0 * w0 + b1 * w1 + b2 * w2) * (u0 * w0 + u1 * w1 + u2 * w2)
+                  - ww * (u0 * b0 + u1 * b1 + u2 * b2))
+
+
+@_jit
+def motor_angles_into(l0, r, lengths, q):
+    """Eq. 1 with the winding sign: q = (l0 - l) / r (1-D (m,) arrays)."""
+    for i in range(lengths.shape[0]):
+        q[i] = (l0[i] - lengths[i]) / r[i]
+
+
+@_jit
+def motor_angles_rows_into(l0, r, lengths, q):
+    """`motor_angles_into` for each row of (k, m) arrays."""
+    for k in range(lengths.shape[0]):
+        motor_angles_into(l0, r, lengths[k], q[k])
+
+
+@_jit
+def lengths_from_motor_angles_into(l0, r, q, lengths):
+    """Eq. 1 with the winding sign: l = l0 - r q (1-D (m,) arrays)."""
+    for i in range(q.shape[0]):
+        lengths[i] = l0[i] - r[i] * q[i]
+
+
+@_jit
+def lengths_from_motor_angles_rows_into(l0, r, q, lengths):
+    """`lengths_from_motor_angles_into` for each row of (k, m) arrays."""
+    for k in range(q.shape[0]):
+        lengths_from_motor_angles_into(l0, r, q[k], lengths[k])
+
+
+@_jit
+def forward_kinematics_into(b, a, lengths, initial_pose, step_tolerance, residual_tolerance,
+                            max_iterations, pose):
+    """Gauss-Newton forward kinematics (see `kinematics.forward_kinematics`), pose written into
+    ``pose``. Returns (converged, residual, iterations)."""
+    m = b.shape[0]
+    for k in range(6):
+        pose[k] = initial_pose[k]
+    Q = np.empty((3, 3))
+    S = np.empty((3, 3))
+    qb = np.empty((m, 3))
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    lg = np.empty(m)
+    r = np.empty(m)
+    N = np.empty((6, 6))
+    g = np.empty(6)
+    converged_step = False
+    residual = np.inf
+    iterations = 0
+    for it in range(1, max_iterations + 1):
+        iterations = it
+        rotation_into(pose[3:6], Q)
+        cable_geometry_into(b, a, pose[0:3], Q, qb, lg, unit, jac)
+        euler_rate_matrix_into(pose[3:6], S)
+        for i in range(m):
+            r[i] = lg[i] - lengths[i]
+            j3, j4, j5 = jac[i, 3], jac[i, 4], jac[i, 5]   # d l / d pose = J blkdiag(I, S(o))
+            jac[i, 3] = j3 * S[0, 0] + j4 * S[1, 0] + j5 * S[2, 0]
+            jac[i, 4] = j3 * S[0, 1] + j4 * S[1, 1] + j5 * S[2, 1]
+            jac[i, 5] = j3 * S[0, 2] + j4 * S[1, 2] + j5 * S[2, 2]
+        for p in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += jac[i, p] * r[i]
+            g[p] = acc
+            for q in range(p, 6):
+                acc = 0.0
+                for i in range(m):
+                    acc += jac[i, p] * jac[i, q]
+                N[p, q] = acc
+                N[q, p] = acc
+        if not lu_solve_vector(N, g):   # a singular pose: report, do not raise
+            break
+        finite = True
+        for k in range(6):
+            if not math.isfinite(g[k]):
+                finite = False
+        if not finite:
+            break
+        ss = 0.0
+        for k in range(6):
+            pose[k] -= g[k]
+            ss += g[k] * g[k]
+        acc = 0.0
+        for i in range(m):
+            ra = r[i]
+            for k in range(6):
+                ra -= jac[i, k] * g[k]
+            acc += ra * ra
+        residual = math.sqrt(acc / m)
+        if ss < step_tolerance * step_tolerance:
+            converged_step = True
+            break
+    return converged_step and residual <= residual_tolerance, residual, iterations
+
+
+@_jit
+def euler_from_rotation_into(Q, out):
+    """XYZ Euler angles [phi, theta, psi] of Q = Rx Ry Rz (|theta| < pi/2)."""
+    out[0] = math.atan2(-Q[1, 2], Q[2, 2])
+    out[1] = math.atan2(Q[0, 2], math.hypot(Q[0, 0], Q[0, 1]))
+    out[2] = math.atan2(-Q[0, 1], Q[0, 0])
+
+
+@_jit
+def quaternion_to_rotation_into(quat, Q):
+    """Rotation matrix of the unit quaternion [w, x, y, z] (normalised here)."""
+    n = math.sqrt(quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3])
+    w, x, y, z = quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n
+    Q[0, 0] = 1 - 2 * (y * y + z * z)
+    Q[0, 1] = 2 * (x * y - w * z)
+    Q[0, 2] = 2 * (x * z + w * y)
+    Q[1, 0] = 2 * (x * y + w * z)
+    Q[1, 1] = 1 - 2 * (x * x + z * z)
+    Q[1, 2] = 2 * (y * z - w * x)
+    Q[2, 0] = 2 * (x * z - w * y)
+    Q[2, 1] = 2 * (y * z + w * x)
+    Q[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@_jit
+def quaternion_rate_into(quat, omega, out):
+    """d quat / dt = 1/2 [0, omega] (x) quat, omega in the base frame."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    a, b, c = omega[0], omega[1], omega[2]
+    out[0] = 0.5 * (-a * x - b * y - c * z)
+    out[1] = 0.5 * (a * w + b * z - c * y)
+    out[2] = 0.5 * (b * w + c * x - a * z)
+    out[3] = 0.5 * (c * w + a * y - b * x)
+
+
+@_jit
+def quaternion_step_into(quat, rotation_vector, out):
+    """exp([0, phi]/2) (x) quat: the attitude rotated by the base-frame rotation vector phi."""
+    r0, r1, r2 = rotation_vector[0], rotation_vector[1], rotation_vector[2]
+    angle = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    if angle < 1e-12:
+        w1, x1, y1, z1 = 1.0, 0.5 * r0, 0.5 * r1, 0.5 * r2
+    else:
+        s = math.sin(0.5 * angle) / angle
+        w1, x1, y1, z1 = math.cos(0.5 * angle), s * r0, s * r1, s * r2
+    w2, x2, y2, z2 = quat[0], quat[1], quat[2], quat[3]
+    o0 = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    o1 = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    o2 = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    o3 = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    n = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
+    out[0] = o0 / n
+    out[1] = o1 / n
+    out[2] = o2 / n
+    out[3] = o3 / n
+
+
+# --- dynamics, eq. 6-8, 10, 15-17, 21-30 ----------------------------------------------------------
+
+@_jit
+def inertia_from_h_into(h, H):
+    """H of eq. 22 from h = [h_xx h_yy h_zz h_xy h_xz h_yz] (products of inertia off-diagonal)."""
+    H[0, 0] = h[0]
+    H[0, 1] = -h[3]
+    H[0, 2] = -h[4]
+    H[1, 0] = -h[3]
+    H[1, 1] = h[1]
+    H[1, 2] = -h[5]
+    H[2, 0] = -h[4]
+    H[2, 1] = -h[5]
+    H[2, 2] = h[2]
+
+
+@_jit
+def h_from_inertia_into(H, h):
+    """Inverse of `inertia_from_h_into`: h = [H_xx, H_yy, H_zz, -H_xy, -H_xz, -H_yz]."""
+    h[0] = H[0, 0]
+    h[1] = H[1, 1]
+    h[2] = H[2, 2]
+    h[3] = -H[0, 1]
+    h[4] = -H[0, 2]
+    h[5] = -H[1, 2]
+
+
+@_jit
+def to_base_frame_into(theta_body, Q, out):
+    """theta_x of eq. 23 in the base frame: m d = Q (m c), H = Q I_P Q^T."""
+    Ip = np.empty((3, 3))
+    inertia_from_h_into(theta_body[4:10], Ip)
+    T = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = Q[i, 0] * Ip[0, j] + Q[i, 1] * Ip[1, j] + Q[i, 2] * Ip[2, j]
+    H = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            H[i, j] = T[i, 0] * Q[j, 0] + T[i, 1] * Q[j, 1] + T[i, 2] * Q[j, 2]
+    out[0] = theta_body[0]
+    mat3_vec_into(Q, theta_body[1:4], out[1:4])
+    h_from_inertia_into(H, out[4:10])
+
+
+@_jit
+def mass_matrix_into(theta, M):
+    """M(x) of eq. 7: [[m I, -[m d]x], [[m d]x, H]]."""
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = theta[0] if i == j else 0.0
+    S = np.empty((3, 3))
+    skew_into(theta[1:4], S)
+    for i in range(3):
+        for j in range(3):
+            M[i, 3 + j] = -S[i, j]
+            M[3 + i, j] = S[i, j]
+    inertia_from_h_into(theta[4:10], M[3:6, 3:6])
+
+
+@_jit
+def coriolis_wrench_into(theta, twist, reference_twist, out):
+    """C(x, x_dot) x_r (`dynamics` module docstring): force -(omega x m d) x omega_r, torque
+    (1/2)(omega x H omega_r - H (omega x omega_r) + omega_r x H omega). With x_r = x_dot it is
+    exactly eq. 8, [omega x (omega x m d); omega x H omega] (the two forms agree bitwise)."""
+    w = twist[3:6]
+    wr = reference_twist[3:6]
+    H = np.empty((3, 3))
+    inertia_from_h_into(theta[4:10], H)
+    c = np.empty(3)
+    d = np.empty(3)
+    e = np.empty(3)
+    cross_into(w, theta[1:4], c)
+    cross_into(c, wr, d)
+    out[0] = -d[0]
+    out[1] = -d[1]
+    out[2] = -d[2]
+    mat3_vec_into(H, wr, c)
+    cross_into(w, c, d)          # omega x H omega_r
+    cross_into(w, wr, c)
+    mat3_vec_into(H, c, e)       # H (omega x omega_r)
+    mat3_vec_into(H, w, c)
+    f = np.empty(3)
+    cross_into(wr, c, f)         # omega_r x H omega
+    for k in range(3):
+        out[3 + k] = 0.5 * (d[k] - e[k] + f[k])
+
+
+@_jit
+def gravity_wrench_into(theta, gravity, out):
+    """f_g = m g [0 0 -1 -v u 0]^T of Section II-B (gravity wrench at P)."""
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = -gravity * theta[0]
+    out[3] = -gravity * theta[2]
+    out[4] = gravity * theta[1]
+    out[5] = 0.0
+
+
+@_jit
+def inverse_dynamics_into(theta, twist, twist_dot, reference_twist, gravity, out):
+    """Left-hand side of eq. 6 (eq. 30 with x_r): M x_ddot + C(x, x_dot) x_r - f_g."""
+    M = np.empty((6, 6))
+    mass_matrix_into(theta, M)
+    c = np.empty(6)
+    coriolis_wrench_into(theta, twist, reference_twist, c)
+    fg = np.empty(6)
+    gravity_wrench_into(theta, gravity, fg)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M[i, j] * twist_dot[j]
+        out[i] = acc + c[i] - fg[i]
+
+
+@_jit
+def h_map_into(v, L):
+    """L(v), 3 x 6, with H v = L(v) h for h ordered as in eq. 23 (eq. 24-25)."""
+    L[0, 0] = v[0]
+    L[0, 1] = 0.0
+    L[0, 2] = 0.0
+    L[0, 3] = -v[1]
+    L[0, 4] = -v[2]
+    L[0, 5] = 0.0
+    L[1, 0] = 0.0
+    L[1, 1] = v[1]
+    L[1, 2] = 0.0
+    L[1, 3] = -v[0]
+    L[1, 4] = 0.0
+    L[1, 5] = -v[2]
+    L[2, 0] = 0.0
+    L[2, 1] = 0.0
+    L[2, 2] = v[2]
+    L[2, 3] = 0.0
+    L[2, 4] = -v[0]
+    L[2, 5] = -v[1]
+
+
+@_jit
+def platform_regressor_into(twist, twist_dot, reference_twist, gravity, Y):
+    """The 6 x 10 regressor of eq. 21-29 (see `dynamics.platform_regressor`):
+    Y theta_x = M x_ddot + C(x, x_dot) x_r - f_g. Columns: eq. 24 (acceleration), 26-28
+    (velocity, A(w) = w w^T - |w|^2 I, the corrected eq. 27) and 29 (gravity)."""
+    w = twist[3:6]
+    wr = reference_twist[3:6]
+    pdd = twist_dot[0:3]
+    wd = twist_dot[3:6]
+    sw = np.empty((3, 3))
+    swr = np.empty((3, 3))
+    skew_into(w, sw)
+    skew_into(wr, swr)
+    for i in range(6):
+        for j in range(10):
+            Y[i, j] = 0.0
+    Y[0, 0] = pdd[0]
+    Y[1, 0] = pdd[1]
+    Y[2, 0] = pdd[2] + gravity
+    swd = np.empty((3, 3))
+    skew_into(wd, swd)
+    spdd = np.empty((3, 3))
+    skew_into(pdd, spdd)
+    for i in range(3):
+        for j in range(3):
+            Y[i, 1 + j] = swd[i, j] + (swr[i, 0] * sw[0, j] + swr[i, 1] * sw[1, j] + swr[i, 2] * sw[2, j])
+            Y[3 + i, 1 + j] = -spdd[i, j]
+    Y[3, 2] += gravity
+    Y[4, 1] -= gravity
+    Lwd = np.empty((3, 6))
+    Lwr = np.empty((3, 6))
+    Lw = np.empty((3, 6))
+    Lc = np.empty((3, 6))
+    c = np.empty(3)
+    h_map_into(wd, Lwd)
+    h_map_into(wr, Lwr)
+    h_map_into(w, Lw)
+    cross_into(w, wr, c)
+    h_map_into(c, Lc)
+    for i in range(3):
+        for j in range(6):
+            a = sw[i, 0] * Lwr[0, j] + sw[i, 1] * Lwr[1, j] + sw[i, 2] * Lwr[2, j]
+            b = swr[i, 0] * Lw[0, j] + swr[i, 1] * Lw[1, j] + swr[i, 2] * Lw[2, j]
+            Y[3 + i, 4 + j] = Lwd[i, j] + 0.5 * (a - Lc[i, j] + b)
+
+
+@_jit
+def friction_torque_into(qdot, viscous, dry, mu, out):
+    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
+    for i in range(qdot.shape[0]):
+        out[i] = viscous[i] * qdot[i] + dry[i] * math.tanh(mu * qdot[i])
+
+
+@_jit
+def friction_slope_into(qdot, viscous, dry, mu, out):
+    """d(friction)/d(q_dot) of eq. 10: F_v + F_s mu (1 - tanh^2(mu q_dot))."""
+    for i in range(qdot.shape[0]):
+        th = math.tanh(mu * qdot[i])
+        out[i] = viscous[i] + dry[i] * mu * (1.0 - th * th)
+
+
+@_jit
+def friction_regressor_into(qdot, mu, Y):
+    """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
+    m = qdot.shape[0]
+    for i in range(m):
+        for j in range(2 * m):
+            Y[i, j] = 0.0
+        Y[i, i] = math.tanh(mu * qdot[i])
+        Y[i, m + i] = qdot[i]
+
+
+# --- Khalil's smooth projection, eq. 19 and 31 -----------------------------------------------------
+
+@_jit
+def projected_rate_into(theta, phi, gamma, lower, upper, delta, out):
+    """theta_dot of Khalil's smooth projection (eq. 19, 31; `projection` module docstring)."""
+    for i in range(theta.shape[0]):
+        t, f = theta[i], phi[i]
+        rate = gamma[i] * f
+        if t >= upper[i] and f > 0:
+            scale = 1.0 + (upper[i] - t) / delta[i]
+        elif t <= lower[i] and f < 0:
+            scale = 1.0 + (t - lower[i]) / delta[i]
+        else:
+            scale = 1.0
+        out[i] = rate * scale
+
+
+@_jit
+def projected_step_into(theta, phi, gamma, lower, upper, delta, dt, out):
+    """Explicit Euler step of eq. 19 / 31, clamped to [a - delta, b + delta] (`projection`)."""
+    projected_rate_into(theta, phi, gamma, lower, upper, delta, out)
+    for i in range(theta.shape[0]):
+        x = theta[i] + dt * out[i]
+        lo = lower[i] - delta[i]
+        hi = upper[i] + delta[i]
+        x = lo if x < lo else x      # np.maximum / np.minimum for the finite values used here
+        out[i] = hi if x > hi else x
+
+
+# --- fused per-sample kernels of the systems -------------------------------------------------------
+
+@_jit
+def plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
+                             JR, jdx, A, rhs):
+    """A x_ddot = rhs of `systems.plant` (eq. 6-10 with rigid cables, module docstring there):
+    A = M + JR^T I_m JR, rhs = -JR^T (tau - tau_f + I_m R^-1 J_dot x_dot) - C x_dot + f_g + f_ext,
+    JR = R^-1 J, at the state x = [p, quaternion, p_dot, omega]. Also writes JR and J_dot x_dot."""
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    quaternion_to_rotation_into(x[3:7], Q)
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    cable_geometry_into(b, a, x[0:3], Q, qb, lengths, unit, JR)
+    twist = x[7:13]
+    jacobian_dot_twist_into(qb, unit, lengths, twist, jdx)
+    theta = np.empty(10)
+    to_base_frame_into(theta_body, Q, theta)
+    mass_matrix_into(theta, A)
+    c = np.empty(6)
+    coriolis_wrench_into(theta, twist, twist, c)
+    fg = np.empty(6)
+    gravity_wrench_into(theta, gravity, fg)
+    drive = np.empty(m)
+    for i in range(m):
+        for k in range(6):
+            JR[i, k] *= inv_r[i]
+        drive[i] = tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]
+    for p in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += JR[i, p] * drive[i]
+        rhs[p] = -acc - c[p] + fg[p] + external[p]
+        for q in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += JR[i, p] * (im[i] * JR[i, q])
+            A[p, q] += acc
+
+
+@_jit
+def plant_tensions_into(inv_r, im, tau, tau_free, JR, jdx, acceleration, out):
+    """Eq. 10 solved for t: R^-1 (tau - tau_f - I_m q_ddot), q_ddot = -(JR x_ddot + R^-1 J_dot x_dot)."""
+    for i in range(JR.shape[0]):
+        acc = 0.0
+        for k in range(6):
+            acc += JR[i, k] * acceleration[k]
+        qdd = -(acc + inv_r[i] * jdx[i])
+        out[i] = inv_r[i] * (tau[i] - tau_free[i] - im[i] * qdd)
+
+
+@_jit
+def plant_acceleration_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
+                            xdd, tensions):
+    """The continuous plant: x_ddot = A^-1 rhs and the tensions it implies. False if A is singular."""
+    m = b.shape[0]
+    JR = np.empty((m, 6))
+    jdx = np.empty(m)
+    A = np.empty((6, 6))
+    plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
+                             JR, jdx, A, xdd)
+    ok = lu_solve_vector(A, xdd)
+    plant_tensions_into(inv_r, im, tau, tau_f, JR, jdx, xdd, tensions)
+    return ok
+
+
+@_jit
+def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
+    """The plant's encoder and pose outputs at state x: q (eq. 1-2), q_dot = -R^-1 J twist
+    (eq. 3), pose [p, XYZ Euler angles of the quaternion]."""
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    quaternion_to_rotation_into(x[3:7], Q)
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    cable_geometry_into(b, a, x[0:3], Q, qb, lengths, unit, jac)
+    motor_angles_into(l0, r, lengths, q)
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += jac[i, k] * x[7 + k]
+        qdot[i] = -inv_r[i] * acc
+    pose[0] = x[0]
+    pose[1] = x[1]
+    pose[2] = x[2]
+    euler_from_rotation_into(Q, pose[3:6])
+
+
+@_jit
+def plant_step_into(b, a, l0, r, inv_r, im, theta_body, tau, tau_f, slope, external, gravity, h,
+                    slack_tolerance, x, tensions, q, qdot, pose, twist, slack):
+    """One discrete plant step (`systems.plant`): implicit in velocity for the friction
+    (linearised with ``slope``), trapezoidal in position. Overwrites the state ``x`` with the new
+    state and writes the tensions of the step and the outputs at the new state (q, q_dot, pose,
+    twist, count of tensions not >= ``slack_tolerance``, NaN included). Returns False (and leaves x unchanged)
+    if the new state is not finite or the step's matrix is singular."""
+    m = b.shape[0]
+    JR = np.empty((m, 6))
+    jdx = np.empty(m)
+    A = np.empty((6, 6))
+    dv = np.empty(6)
+    plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
+                             JR, jdx, A, dv)
+    for p in range(6):
+        dv[p] *= h
+        for q_ in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += JR[i, p] * (slope[i] * JR[i, q_])
+            A[p, q_] += h * acc
+    ok = lu_solve_vector(A, dv)
+    x_new = np.empty(13)
+    mid = np.empty(6)
+    for k in range(6):
+        v = x[7 + k] + dv[k]
+        mid[k] = 0.5 * (x[7 + k] + v)
+        x_new[7 + k] = v
+    for k in range(3):
+        x_new[k] = x[k] + h * mid[k]
+        mid[3 + k] *= h
+    quaternion_step_into(x[3:7], mid[3:6], x_new[3:7])
+    for k in range(13):
+        if not math.isfinite(x_new[k]):
+            ok = False
+    if not ok:
+        return False
+    tau_free = np.empty(m)       # friction at the end of the step, as the implicit step used it
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += JR[i, k] * dv[k]
+        tau_free[i] = tau_f[i] + slope[i] * -acc
+    for k in range(6):
+        dv[k] /= h
+    plant_tensions_into(inv_r, im, tau, tau_free, JR, jdx, dv, tensions)
+    for k in range(13):
+        x[k] = x_new[k]
+    plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose)
+    for k in range(6):
+        twist[k] = x[7 + k]
+    count = 0
+    for i in range(m):
+        if not tensions[i] >= slack_tolerance:   # NaN counts as slack
+            count += 1
+    slack[0] = count
+    return True
+
+
+@_jit
+def joint_references_into(b, a, l0, r, pose, twist, accel, out):
+    """`systems.trajectory_source`: out = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] with
+    q_d = (l0 - l(x_d)) / r (eq. 1-2) and q_dot_d = -J(x_d) x_dot_d / r (eq. 3)."""
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    rotation_into(pose[3:6], Q)
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
+    for k in range(6):
+        out[k] = pose[k]
+        out[6 + k] = twist[k]
+        out[12 + k] = accel[k]
+    motor_angles_into(l0, r, lengths, out[18:18 + m])
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += jac[i, k] * twist[k]
+        out[18 + m + i] = -acc / r[i]
+
+
+# --- controllers (systems.controller, feedforward, adaptive) ---------------------------------------
+
+@_jit
+def measure_into(b, a, l0, r, q, step_tolerance, residual_tolerance, max_iterations, pose, before,
+                 Q, qb, lengths, unit, jac):
+    """The controllers' pose estimate (`CdprController.measure`): forward kinematics of the
+    encoder lengths l0 - r q (eq. 1-2) warm-started at 2 pose - before (the extrapolation of the
+    last two estimates); ``before`` <- the last estimate, ``pose`` <- the new one (kept when FK
+    does not converge), and the cable geometry at it. Returns whether FK converged."""
+    m = q.shape[0]
+    lfk = np.empty(m)
+    lengths_from_motor_angles_into(l0, r, q, lfk)
+    guess = np.empty(6)
+    for k in range(6):
+        guess[k] = 2.0 * pose[k] - before[k]
+    new = np.empty(6)
+    converged, _, _ = forward_kinematics_into(b, a, lfk, guess, step_tolerance, residual_tolerance,
+                                              max_iterations, new)
+    for k in range(6):
+        before[k] = pose[k]
+        if converged:
+            pose[k] = new[k]
+    rotation_into(pose[3:6], Q)
+    cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
+    return converged
+
+
+@_jit
+def pinv_r_into(jac, r, out):
+    """-J^+ R (6 x m), J^+ = (J^T J)^-1 J^T for a full-rank m x 6 J: e_x = -J^+ R e_q (Section
+    V-B with the winding sign of eq. 1). False if J^T J is singular."""
+    m = jac.shape[0]
+    N = np.empty((6, 6))
+    for p in range(6):
+        for q in range(p, 6):
+            acc = 0.0
+            for i in range(m):
+                acc += jac[i, p] * jac[i, q]
+            N[p, q] = acc
+            N[q, p] = acc
+        for i in range(m):
+            out[p, i] = jac[i, p] * r[i]
+    ok = lu_solve(N, out)
+    for p in range(6):
+        for i in range(m):
+            out[p, i] = -out[p, i]
+    return ok
+
+
+@_jit
+def mat_vec_into(A, v, out):
+    """out = A v (any (k, n) matrix)."""
+    for p in range(A.shape[0]):
+        acc = 0.0
+        for i in range(A.shape[1]):
+            acc += A[p, i] * v[i]
+        out[p] = acc
+
+
+@_jit
+def pd_wrench_into(jac, inv_r, kp, kd, e_q, edot_q, out):
+    """f_PD = W R^-1 (K_p e_q + K_d e_q_dot) with W = -J^T, eq. 12."""
+    m = jac.shape[0]
+    v = np.empty(m)
+    for i in range(m):
+        v[i] = inv_r[i] * (kp[i] * e_q[i] + kd[i] * edot_q[i])
+    for k in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += -jac[i, k] * v[i]
+        out[k] = acc
+
+
+@_jit
+def adaptive_law_into(to_x, r, e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta, lambda0, mu,
+                      gravity, unit_consistent, f_ff, tau_ff, phi):
+    """The dual-space adaptive feedforward and adaptation direction (Fig. 4, eq. 14-30; see
+    `systems.adaptive.DualSpaceAdaptive`): lambda = lambda0 / (1 + |e_q|), s_q = e_q_dot +
+    lambda e_q, q_dot_r = q_dot_d + lambda e_q (eq. 18), x_dot_r = x_dot_d + lambda e_x,
+    x_ddot_r = x_ddot_d + lambda e_x_dot (eq. 30) with e_x = -J^+ R e_q (``to_x`` = -J^+ R);
+    tau_ff = Y_q(q_dot_r) theta_q, f_ff = Y_x(x_dot, x_ddot_r, x_dot_r) theta_x, and
+    phi = [Y_q^T s_q; Y_x^T s_x], s_x = -J^+ R s_q (unit-consistent) or -J^+ s_q (as printed)."""
+    m = e_q.shape[0]
+    ee = 0.0
+    for i in range(m):
+        ee += e_q[i] * e_q[i]
+    lam = lambda0 / (1.0 + math.sqrt(ee))
+    s_q = np.empty(m)
+    qdot_r = np.empty(m)
+    for i in range(m):
+        s_q[i] = edot_q[i] + lam * e_q[i]
+        qdot_r[i] = qdot_d[i] + lam * e_q[i]
+    twist = np.empty(6)
+    e_x = np.empty(6)
+    edot_x = np.empty(6)
+    s_x = np.empty(6)
+    mat_vec_into(to_x, qdot, twist)
+    mat_vec_into(to_x, e_q, e_x)
+    mat_vec_into(to_x, edot_q, edot_x)
+    if unit_consistent:
+        mat_vec_into(to_x, s_q, s_x)
+    else:
+        for k in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += to_x[k, i] * (1.0 / r[i]) * s_q[i]
+            s_x[k] = acc
+    twist_r = np.empty(6)
+    accel_r = np.empty(6)
+    for k in range(6):
+        twist_r[k] = twist_d[k] + lam * e_x[k]
+        accel_r[k] = accel_d[k] + lam * edot_x[k]
+    Yq = np.empty((m, 2 * m))
+    friction_regressor_into(qdot_r, mu, Yq)
+    Yx = np.empty((6, 10))
+    platform_regressor_into(twist, accel_r, twist_r, gravity, Yx)
+    for i in range(m):
+        acc = 0.0
+        for j in range(2 * m):
+            acc += Yq[i, j] * theta[j]
+        tau_ff[i] = acc
+    for k in range(6):
+        acc = 0.0
+        for j in range(10):
+            acc += Yx[k, j] * theta[2 * m + j]
+        f_ff[k] = acc
+    for j in range(2 * m):
+        acc = 0.0
+        for i in range(m):
+            acc += Yq[i, j] * s_q[i]
+        phi[j] = acc
+    for j in range(10):
+        acc = 0.0
+        for k in range(6):
+            acc += Yx[k, j] * s_x[k]
+        phi[2 * m + j] = acc
+
+
+@_jit
+def _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q):
+    """Shared head of the fused controller updates: `measure_into`, e_q, e_q_dot, the failure count.
+
+    ``cables`` (m, 11) = [b (3), a (3), l0, r, 1/r, K_p, K_d]; ``fk`` = (step tolerance,
+    residual tolerance, max iterations)."""
+    m = q.shape[0]
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    converged = measure_into(cables[:, 0:3], cables[:, 3:6], cables[:, 6], cables[:, 7], q, fk[0],
+                             fk[1], int(fk[2]), pose, before, Q, qb, lengths, unit, jac)
+    if not converged:
+        failures[0] += 1.0
+    for i in range(m):
+        e_q[i] = q_d[i] - q[i]
+        edot_q[i] = qdot_d[i] - qdot[i]
+    return converged
+
+
+@_jit
+def joint_pd_update_into(cables, fk, q, qdot, q_d, qdot_d, wrench, tau_ff, pose, before, failures):
+    """One sample of `JointPD` (eq. 12 with f_ff = 0, tau_ff = 0), in place on its discrete state
+    (``wrench``, ``tau_ff``, ``pose``, ``before``, ``failures``, holding the current values)."""
+    m = q.shape[0]
+    Q = np.empty((3, 3))
+    jac = np.empty((m, 6))
+    e_q = np.empty(m)
+    edot_q = np.empty(m)
+    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
+    for i in range(m):
+        tau_ff[i] = 0.0
+
+
+@_jit
+def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q, qdot, twist_d,
+                            accel_d, q_d, qdot_d, wrench, tau_ff, pose, before, failures):
+    """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its discrete state:
+    f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose, x_dot = -J^+ R q_dot;
+    tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is singular."""
+    m = q.shape[0]
+    Q = np.empty((3, 3))
+    jac = np.empty((m, 6))
+    e_q = np.empty(m)
+    edot_q = np.empty(m)
+    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    theta = np.empty(10)
+    to_base_frame_into(theta_body, Q, theta)
+    to_x = np.empty((6, m))
+    ok = pinv_r_into(jac, cables[:, 7], to_x)
+    twist = np.empty(6)
+    mat_vec_into(to_x, qdot, twist)
+    f_ff = np.empty(6)
+    inverse_dynamics_into(theta, twist, accel_d, twist_d, gravity, f_ff)
+    friction_torque_into(qdot_d, viscous, dry, mu, tau_ff)
+    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
+    for k in range(6):
+        wrench[k] += f_ff[k]
+    return ok
+
+
+@_jit
+def adaptive_update_into(cables, fk, bounds, settings, q, qdot, twist_d, accel_d, q_d, qdot_d,
+                         wrench, tau_ff, pose, before, failures, theta):
+    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its discrete state:
+    `adaptive_law_into`, then theta <- `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
+
+    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
+    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (nothing written but the
+    pose estimate) when theta or phi is not finite or J^T J is singular: the caller then takes
+    the validated path, which raises."""
+    m = q.shape[0]
+    Q = np.empty((3, 3))
+    jac = np.empty((m, 6))
+    e_q = np.empty(m)
+    edot_q = np.empty(m)
+    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    to_x = np.empty((6, m))
+    if not pinv_r_into(jac, cables[:, 7], to_x):
+        return 1
+    n = theta.shape[0]
+    f_ff = np.empty(6)
+    phi = np.empty(n)
+    adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
+                      settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    for j in range(n):
+        if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
+            return 1
+    current = theta.copy()
+    projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
+    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
+    for k in range(6):
+        wrench[k] += f_ff[k]
+    return 0
+
+
+# --- compile (or load) everything at import ---------------------------------------------------------
+
+def _warm_up(m: int = 8) -> None:
+    """Calls every kernel once with the argument types the package uses (writable C-contiguous
+    float64 arrays, Python floats and ints), so that compiling (first run on a machine) or
+    loading the cached machine code happens at import, never inside a timed control loop or a
+    test with a deadline."""
+    rng = np.random.default_rng(0)
+    v3, v6, v10, vm = (rng.normal(size=k) for k in (3, 6, 10, m))
+    M3 = np.eye(3) + 0.1 * rng.normal(size=(3, 3))
+    b = 0.5 * rng.normal(size=(m, 3))
+    a = 3.0 * rng.normal(size=(m, 3))
+    pose = np.r_[0.0, 0.0, 1.0, 0.1, 0.1, 0.1]
+    x = np.r_[pose[0:3], 1.0, 0.0, 0.0, 0.0, v6]
+    ones = np.ones(m)
+    lengths, q, qd, out_m = (np.empty(m) for _ in range(4))
+    qb, unit = np.empty((m, 3)), np.empty((m, 3))
+    jac, rows = np.empty((m, 6)), np.empty((1, m))
+    o3, o4, o6, o10 = np.empty(3), np.empty(4), np.empty(6), np.empty(10)
+    S3, S6, Y, L = np.empty((3, 3)), np.empty((6, 6)), np.empty((6, 10)), np.empty((3, 6))
+    Yq = np.empty((m, 2 * m))
+    lu_solve(np.eye(6) + 0.1 * rng.normal(size=(6, 6)), np.ones((6, 3)))
+    lu_solve_vector(np.eye(6), np.ones(6))
+    cross_into(v3, v3, o3)
+    mat3_vec_into(M3, v3, o3)
+    skew_into(v3, S3)
+    rotation_into(v3, S3)
+    euler_rate_matrix_into(v3, S3)
+    euler_rate_matrix_derivative_into(v3, v3, S3)
+    cable_geometry_into(b, a, v3, M3, qb, lengths, unit, jac)
+    lengths_into(b, a, v3, M3, lengths)
+    wrench_matrix_into(b, a, pose, np.empty((6, m)))
+    jacobian_dot_twist_into(qb, unit, lengths, v6, out_m)
+    motor_angles_into(ones, ones, lengths, q)
+    motor_angles_rows_into(ones, ones, rows, rows)
+    lengths_from_motor_angles_rows_into(ones, ones, rows, rows)
+    forward_kinematics_into(b, a, lengths, pose, 1e-6, 1e-6, 30, o6)
+    euler_from_rotation_into(M3, o3)
+    quaternion_to_rotation_into(x[3:7].copy(), S3)
+    quaternion_rate_into(x[3:7].copy(), v3, o4)
+    quaternion_step_into(x[3:7].copy(), v3, o4)
+    inertia_from_h_into(v6, S3)
+    h_from_inertia_into(M3, o6)
+    to_base_frame_into(v10, M3, o10)
+    mass_matrix_into(v10, S6)
+    coriolis_wrench_into(v10, v6, v6, o6)
+    gravity_wrench_into(v10, 9.81, o6)
+    inverse_dynamics_into(v10, v6, v6, v6, 9.81, o6)
+    h_map_into(v3, L)
+    platform_regressor_into(v6, v6, v6, 9.81, Y)
+    friction_torque_into(vm, ones, ones, 1000.0, out_m)
+    friction_slope_into(vm, ones, ones, 1000.0, out_m)
+    friction_regressor_into(vm, 1000.0, Yq)
+    projected_rate_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, ones[0:10] if m >= 10 else np.ones(10), o10)
+    projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
+    plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
+    plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
+    plant_step_into(b, a, ones, ones, ones, ones, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
+                    out_m, q, qd, o6, np.empty(6), np.empty(1))
+    joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
+    cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
+    fk = np.array([1e-6, 1e-6, 30.0])
+    nt = 2 * m + 10
+    bounds = np.vstack((np.ones(nt), -np.ones(nt), np.ones(nt), np.ones(nt)))
+    settings = np.array([10.0, 1000.0, 9.81, 1.0, 5e-4])
+    measure_into(b, a, ones, ones, vm, 1e-6, 1e-6, 30, pose.copy(), pose.copy(), S3, qb, lengths,
+                 unit, jac)
+    pinv_r_into(jac, ones, np.empty((6, m)))
+    pd_wrench_into(jac, ones, ones, ones, vm, vm, o6)
+    adaptive_law_into(np.empty((6, m)), ones, vm, vm, vm, vm, v6, v6, np.zeros(nt), 10.0, 1000.0,
+                      9.81, True, o6, out_m, np.empty(nt))
+    joint_pd_update_into(cables, fk, vm, vm, vm, vm, o6, out_m, pose.copy(), pose.copy(), np.zeros(1))
+    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, vm, vm, v6, v6, vm, vm, o6,
+                            out_m, pose.copy(), pose.copy(), np.zeros(1))
+    adaptive_update_into(cables, fk, bounds, settings, vm, vm, v6, v6, vm, vm, o6, out_m,
+                         pose.copy(), pose.copy(), np.zeros(1), np.zeros(nt))
+
+
+_warm_up()
