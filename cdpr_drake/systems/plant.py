@@ -17,6 +17,12 @@ the plant is discrete: each step is implicit in velocity for the friction, which
 with the ``friction_slope`` input (d tau_f / d q_dot from WinchFriction), and trapezoidal in
 position, so it is stable at any step and exact for constant acceleration. ``time_step = 0``
 gives the continuous model (explicit friction) for error-controlled reference runs and tests.
+
+Speed (the plant runs at 2 kHz): each step is ONE compiled call (`_kernels.plant_step_into`:
+geometry, eq. 6-10, the implicit solve, the tensions and the outputs). With ``time_step > 0``
+the outputs are discrete state written by that step (functions of the integrated state, updated
+with it; `set_platform_state` keeps them consistent), so reading them is a C++ state output
+port and not a Python call: each Python output callback costs ~3 us, more than its arithmetic.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .. import dynamics, kinematics
+from .. import _kernels, dynamics, kinematics
 from ..model import CdprModel
 
 NUM_STATES = 13
@@ -65,7 +71,17 @@ class CdprPlant(LeafSystem):
         self.model = model
         self.time_step = float(time_step)
         m = model.num_cables
-        self._inv_r = 1.0 / model.winch_ratios
+        f64 = _kernels.as_f64
+        self._b = f64(model.attachment_points)
+        self._a = f64(model.exit_points)
+        self._l0 = f64(model.reference_lengths)
+        self._r = f64(model.winch_ratios)
+        self._inv_r = 1.0 / self._r
+        self._im = f64(model.motor_inertia)
+        self._gravity = float(model.gravity)
+        self._zeros_m = np.zeros(m)
+        self._zeros_6 = np.zeros(6)
+        self._zeros_10 = np.zeros(10)
         self._theta_platform = dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
@@ -85,28 +101,36 @@ class CdprPlant(LeafSystem):
             t_rest = np.linalg.lstsq(-geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity),
                                      rcond=None)[0]
             self._tension_index = self.DeclareDiscreteState(t_rest)
+            # The outputs, written by each step (module docstring): functions of the state above.
+            q0, qdot0, pose_0 = self._outputs_of(x0)
+            self._q_index = self.DeclareDiscreteState(q0)
+            self._qdot_index = self.DeclareDiscreteState(qdot0)
+            self._pose_index = self.DeclareDiscreteState(pose_0)
+            self._twist_index = self.DeclareDiscreteState(x0[7:13])
+            self._slack_index = self.DeclareDiscreteState(
+                np.array([float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))]))
             self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
-            state_ticket = self.xd_ticket()
-        else:
-            self.DeclareContinuousState(BasicVector(x0))
-            state_ticket = self.xc_ticket()
-        self._geometry_cache = self.DeclareCacheEntry(
-            "geometry", ValueProducer(allocate=Value[object](None).Clone, calc=self._calc_geometry),
+            for port_name, index in (("motor_angles", self._q_index), ("motor_speeds", self._qdot_index),
+                                     ("pose", self._pose_index), ("twist", self._twist_index),
+                                     ("tensions", self._tension_index), ("slack_cables", self._slack_index)):
+                self.DeclareStateOutputPort(port_name, index)
+            return
+        self.DeclareContinuousState(BasicVector(x0))
+        state_ticket = self.xc_ticket()
+        # [q (m), q_dot (m), pose (6)] of the state, one compiled call per state
+        self._outputs_cache = self.DeclareCacheEntry(
+            "encoder and pose outputs", ValueProducer(
+                allocate=lambda: Value[object](np.zeros(2 * m + 6)), calc=self._calc_outputs),
             prerequisites_of_calc={state_ticket})
-        geo_ticket = {self._geometry_cache.ticket()}
-
-        self.DeclareVectorOutputPort("motor_angles", m, self._calc_q, prerequisites_of_calc=geo_ticket)
-        self.DeclareVectorOutputPort("motor_speeds", m, self._calc_qdot, prerequisites_of_calc=geo_ticket)
-        self.DeclareVectorOutputPort("pose", 6, self._calc_pose, prerequisites_of_calc=geo_ticket)
+        outputs_ticket = {self._outputs_cache.ticket()}
+        for port_name, start, stop in (("motor_angles", 0, m), ("motor_speeds", m, 2 * m),
+                                       ("pose", 2 * m, 2 * m + 6)):
+            self.DeclareVectorOutputPort(port_name, stop - start, self._slice(start, stop),
+                                         prerequisites_of_calc=outputs_ticket)
         self.DeclareVectorOutputPort("twist", 6, self._calc_twist, prerequisites_of_calc={state_ticket})
-        if self.time_step > 0:
-            tension_ticket = {self.discrete_state_ticket(self._tension_index)}
-            self.DeclareVectorOutputPort("tensions", m, self._calc_tensions_discrete,
-                                         prerequisites_of_calc=tension_ticket)
-        else:
-            tension_ticket = {self.all_sources_ticket()}
-            self.DeclareVectorOutputPort("tensions", m, self._calc_tensions_continuous,
-                                         prerequisites_of_calc=tension_ticket)
+        tension_ticket = {self.all_sources_ticket()}
+        self.DeclareVectorOutputPort("tensions", m, self._calc_tensions_continuous,
+                                     prerequisites_of_calc=tension_ticket)
         self.DeclareVectorOutputPort("slack_cables", 1, self._calc_slack,
                                      prerequisites_of_calc=tension_ticket)
 
@@ -116,65 +140,56 @@ class CdprPlant(LeafSystem):
             return context.get_discrete_state(self._state_index).get_value()
         return context.get_continuous_state_vector().CopyToVector()
 
+    def _outputs_of(self, x):
+        """(q, q_dot, pose) of the state x (eq. 1-3; pose with the Euler angles of Q)."""
+        m = self.model.num_cables
+        q, qdot, pose = np.empty(m), np.empty(m), np.empty(6)
+        _kernels.plant_outputs_into(self._b, self._a, self._l0, self._r, self._inv_r,
+                                    _kernels.as_f64(x), q, qdot, pose)
+        return q, qdot, pose
+
     def set_platform_state(self, context, pose, twist=np.zeros(6)):
         """Puts the platform at ``pose`` with ``twist`` in a context of this plant."""
         x = initial_state(pose, twist)
         if self.time_step > 0:
-            context.get_mutable_discrete_state(self._state_index).SetFromVector(x)
+            state = context.get_mutable_discrete_state()
+            state.set_value(self._state_index, x)
+            q, qdot, pose_out = self._outputs_of(x)
+            state.set_value(self._q_index, q)
+            state.set_value(self._qdot_index, qdot)
+            state.set_value(self._pose_index, pose_out)
+            state.set_value(self._twist_index, x[7:13])
         else:
             context.SetContinuousState(x)
 
-    def _calc_geometry(self, context, cache):
-        x = self._state(context)
-        Q = kinematics.quaternion_to_rotation(x[3:7])
-        geo = kinematics.cable_geometry(self.model, x, Q=Q)
-        twist = x[7:13]
-        qdot = -self._inv_r * (geo.jacobian @ twist)
-        cache.set_value((x.copy(), geo, qdot))
-
-    def _geometry(self, context):
-        return self._geometry_cache.Eval(context)
-
     # --- dynamics -----------------------------------------------------------------------
     def _inputs(self, context):
-        m = self.model.num_cables
+        """(tau, tau_f, slope, theta_body, external): unconnected optional ports read as zero."""
         tau = self._tau_port.Eval(context)
         tau_f = self._friction_port.Eval(context)
-        slope = self._slope_port.Eval(context) if self._slope_port.HasValue(context) else np.zeros(m)
-        payload = self._payload_port.Eval(context) if self._payload_port.HasValue(context) else None
-        external = self._external_port.Eval(context) if self._external_port.HasValue(context) else None
-        return tau, tau_f, slope, payload, external
+        slope = self._slope_port.Eval(context) if self._slope_port.HasValue(context) else self._zeros_m
+        theta_body = (self._theta_platform + self._payload_port.Eval(context)
+                      if self._payload_port.HasValue(context) else self._theta_platform)
+        external = (self._external_port.Eval(context) if self._external_port.HasValue(context)
+                    else self._zeros_6)
+        return tau, tau_f, slope, theta_body, external
 
-    def _linear_system(self, context):
-        """A, b of A x_ddot = b (module docstring) and the terms needed for the tensions."""
-        x, geo, qdot = self._geometry(context)
-        tau, tau_f, slope, payload, external = self._inputs(context)
-        theta_body = self._theta_platform if payload is None else self._theta_platform + payload
-        theta = dynamics.to_base_frame(theta_body, geo.Q)
-        twist = x[7:13]
-        JR = geo.jacobian * self._inv_r[:, None]
-        im = self.model.motor_inertia
-        jdx = kinematics.jacobian_dot_twist(geo, twist)
-        A = dynamics.mass_matrix(theta) + JR.T @ (im[:, None] * JR)
-        b = (-JR.T @ (tau - tau_f + im * self._inv_r * jdx)
-             - dynamics.coriolis_wrench(theta, twist) + dynamics.gravity_wrench(theta, self.model.gravity))
-        if external is not None:
-            b = b + external
-        return x, geo, JR, jdx, tau, tau_f, slope, A, b
-
-    def _tensions(self, tau, tau_free, JR, jdx, acceleration):
-        """Eq. 10 solved for t: R^-1 (tau - tau_f - I_m q_ddot), q_ddot = -(JR x_ddot + R^-1 J_dot x_dot)."""
-        qdd = -(JR @ acceleration + self._inv_r * jdx)
-        return self._inv_r * (tau - tau_free - self.model.motor_inertia * qdd)
+    def _acceleration(self, context):
+        """(x, x_ddot, tensions) of the continuous model at the context's state and inputs."""
+        x = _kernels.as_f64(self._state(context))
+        tau, tau_f, _, theta_body, external = self._inputs(context)
+        xdd = np.empty(6)
+        tensions = np.empty(self.model.num_cables)
+        _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, theta_body, x, tau,
+                                         tau_f, external, self._gravity, xdd, tensions)
+        return x, xdd, tensions
 
     def platform_acceleration(self, context) -> np.ndarray:
         """x_ddot = [p_ddot; omega_dot] of the continuous model at the context's state and inputs."""
-        *_, A, b = self._linear_system(context)
-        return np.linalg.solve(A, b)
+        return self._acceleration(context)[1]
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        x, *_, A, b = self._linear_system(context)
-        xdd = np.linalg.solve(A, b)
+        x, xdd, _ = self._acceleration(context)
         if not (np.all(np.isfinite(xdd)) and np.all(np.isfinite(x))):
             # an error-controlled integrator would otherwise shrink its step forever
             raise NonFiniteStateError(
@@ -187,46 +202,41 @@ class CdprPlant(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(d)
 
     def _step(self, context, discrete_state):
-        """One step: implicit in velocity for friction (slope-linearised), trapezoidal in position."""
-        x, geo, JR, jdx, tau, tau_f, slope, A, b = self._linear_system(context)
-        h = self.time_step
-        dv = np.linalg.solve(A + h * (JR.T @ (slope[:, None] * JR)), h * b)
-        twist_new = x[7:13] + dv
-        twist_mid = 0.5 * (x[7:13] + twist_new)
-        x_new = np.empty(NUM_STATES)
-        x_new[0:3] = x[0:3] + h * twist_mid[0:3]
-        x_new[3:7] = kinematics.quaternion_step(x[3:7], h * twist_mid[3:6])
-        x_new[7:13] = twist_new
-        if not np.all(np.isfinite(x_new)):
+        """One step: implicit in velocity for friction (slope-linearised), trapezoidal in position.
+
+        ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
+        tau, tau_f, slope, theta_body, external = self._inputs(context)
+        get = discrete_state.get_mutable_value
+        x = get(self._state_index)
+        ok = _kernels.plant_step_into(
+            self._b, self._a, self._l0, self._r, self._inv_r, self._im, theta_body, tau, tau_f,
+            slope, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
+            get(self._tension_index), get(self._q_index), get(self._qdot_index),
+            get(self._pose_index), get(self._twist_index), get(self._slack_index))
+        if not ok:
             raise NonFiniteStateError(
                 f"{self.get_name()}: non-finite state at t = {context.get_time():.6f} s "
-                f"(state {x.tolist()}, motor torque {np.asarray(tau).tolist()})")
-        # friction at the end of the step, as the implicit step used it: tau_f + D dq_dot
-        tau_free = tau_f + slope * (-(JR @ dv))
-        discrete_state.set_value(self._state_index, x_new)
-        discrete_state.set_value(self._tension_index, self._tensions(tau, tau_free, JR, jdx, dv / h))
+                f"(state {self._state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
 
-    # --- outputs ------------------------------------------------------------------------
-    def _calc_q(self, context, out):
-        _, geo, _ = self._geometry(context)
-        out.SetFromVector(kinematics.motor_angles(self.model, geo.lengths))
+    # --- outputs of the continuous plant -----------------------------------------------------
+    def _calc_outputs(self, context, cache):
+        q, qdot, pose = self._outputs_of(self._state(context))
+        out = cache.get_mutable_value()
+        m = self.model.num_cables
+        out[0:m] = q
+        out[m:2 * m] = qdot
+        out[2 * m:] = pose
 
-    def _calc_qdot(self, context, out):
-        out.SetFromVector(self._geometry(context)[2])
-
-    def _calc_pose(self, context, out):
-        x, geo, _ = self._geometry(context)
-        out.SetFromVector(np.concatenate((x[0:3], kinematics.euler_from_rotation(geo.Q))))
+    def _slice(self, start: int, stop: int):
+        def calc(context, output):
+            output.SetFromVector(self._outputs_cache.Eval(context)[start:stop])
+        return calc
 
     def _calc_twist(self, context, out):
         out.SetFromVector(self._state(context)[7:13])
 
-    def _calc_tensions_discrete(self, context, out):
-        out.SetFromVector(context.get_discrete_state(self._tension_index).get_value())
-
     def _calc_tensions_continuous(self, context, out):
-        x, geo, JR, jdx, tau, tau_f, slope, A, b = self._linear_system(context)
-        out.SetFromVector(self._tensions(tau, tau_f, JR, jdx, np.linalg.solve(A, b)))
+        out.SetFromVector(self._acceleration(context)[2])
 
     def _calc_slack(self, context, out):
         t = self.GetOutputPort("tensions").Eval(context)
