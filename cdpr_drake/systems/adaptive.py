@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .. import dynamics, kinematics, projection
+from .. import _kernels, dynamics, kinematics, projection
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
@@ -104,23 +104,42 @@ class DualSpaceAdaptive(CdprController):
         self._theta = self.DeclareDiscreteState(self._theta0)
 
     def feedforward(self, context, sample, discrete_state):
+        """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
+        x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
+        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`)."""
         m = self.model.num_cables
-        r = self.model.winch_ratios
+        f64 = _kernels.as_f64
         theta = context.get_discrete_state(self._theta).get_value()
-        lam = self.adaptation.lambda0 / (1.0 + np.sqrt(sample.e_q @ sample.e_q))
-        s_q = sample.edot_q + lam * sample.e_q
-        qdot_r = sample.qdot_d + lam * sample.e_q
-        to_x = sample.jacobian_pinv_r(r)                      # -J^+ R
-        twist = to_x @ sample.qdot
-        e_x, edot_x = to_x @ sample.e_q, to_x @ sample.edot_q
-        twist_r = sample.twist_d + lam * e_x
-        accel_r = sample.accel_d + lam * edot_x
-        s_x = to_x @ s_q if self.adaptation.s_x_form == "unit_consistent" else (to_x * (1.0 / r)) @ s_q
-        Y_q = dynamics.friction_regressor(qdot_r, self.nominal.mu)
-        Y_x = dynamics.platform_regressor(twist, accel_r, twist_r, self.nominal.gravity)
-        tau_ff = Y_q @ theta[0:2 * m]
-        f_ff = Y_x @ theta[2 * m:]
-        phi = np.concatenate((Y_q.T @ s_q, Y_x.T @ s_x))
+        to_x = sample.jacobian_pinv_r(self.model.winch_ratios)                      # -J^+ R
+        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.empty(theta.shape[0])
+        _kernels.adaptive_law_into(
+            to_x, f64(self.model.winch_ratios), f64(sample.e_q), f64(sample.edot_q), f64(sample.qdot),
+            f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
+            float(self.adaptation.lambda0), float(self.nominal.mu), float(self.nominal.gravity),
+            self.adaptation.s_x_form == "unit_consistent", f_ff, tau_ff, phi)
         discrete_state.set_value(self._theta, projection.projected_step(
             theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period))
         return f_ff, tau_ff
+
+    def _fused_update(self):
+        if type(self).feedforward is not DualSpaceAdaptive.feedforward:
+            return None
+        self._bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper,
+                                                       self._delta)), dtype=np.float64)
+        self._settings = np.array([self.adaptation.lambda0, self.nominal.mu, self.nominal.gravity,
+                                   1.0 if self.adaptation.s_x_form == "unit_consistent" else 0.0,
+                                   self.period], dtype=np.float64)
+        return self._update_fused
+
+    def _update_fused(self, context, discrete_state):
+        """`feedforward`, the projected step and the PD wrench in one compiled call
+        (`_kernels.adaptive_update_into`); the generic path when it reports bad values (it
+        raises the validated error)."""
+        p = self._inputs
+        get = discrete_state.get_mutable_value
+        if _kernels.adaptive_update_into(
+                self._cables, self._fk, self._bounds, self._settings, p[0].Eval(context),
+                p[1].Eval(context), p[3].Eval(context), p[4].Eval(context), p[5].Eval(context),
+                p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
+                get(self._pose_before), get(self._fk_failures), get(self._theta)) != 0:
+            self._update(context, discrete_state)

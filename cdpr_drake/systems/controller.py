@@ -14,6 +14,13 @@ Output ports:
     ``pose_estimate`` (6)       forward kinematics of the encoders, where W is evaluated
     ``fk_failures`` (1)         samples whose forward kinematics did not converge
 A user's own controller with these ports can replace any of them in `diagram.make_diagram`.
+
+Speed: a subclass implements `feedforward` on a `Sample` (the generic path, any controller).
+The three shipped controllers also have a fused update, used unless a subclass overrides their
+`feedforward`: ONE compiled call per sample (`_kernels.joint_pd_update_into` and the like:
+FK, geometry, J^+, the feedforward or adaptive law, the PD wrench) writing straight into the
+discrete state, which Drake hands to the update holding the current values. It computes what
+the generic path computes, with the same kernels (tests compare the two).
 """
 
 from __future__ import annotations
@@ -23,10 +30,12 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from .. import dynamics, kinematics
+from .. import _kernels, dynamics, kinematics
 from ..model import CdprModel
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
+#: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`.
+_FK = kinematics.forward_kinematics.__kwdefaults__
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +67,10 @@ class Sample:
         """-J^+ R (6 x m): maps joint errors to operational errors, e_x = -J^+ R e_q (Section V-B
         with the winding sign of eq. 1); J^+ = (J^T J)^-1 J^T for a full-rank m x 6 J."""
         J = self.geometry.jacobian
-        return -np.linalg.solve(J.T @ J, J.T * r)
+        out = np.empty((6, J.shape[0]))
+        if not _kernels.pinv_r_into(J, _kernels.as_f64(np.broadcast_to(r, J.shape[0:1])), out):
+            raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")
+        return out
 
 
 def _per_motor(name: str, value, m: int) -> np.ndarray:
@@ -89,6 +101,12 @@ class CdprController(LeafSystem):
         self.kd = _per_motor("gains.kd", gains.kd, m)
         self._inv_r = 1.0 / model.winch_ratios
         pose0 = np.array(model.reference_pose if initial_pose is None else initial_pose, dtype=float)
+        # constants of the compiled updates: [b (3), a (3), l0, r, 1/r, K_p, K_d] per cable
+        self._cables = np.ascontiguousarray(np.column_stack((
+            model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
+            self._inv_r, self.kp, self.kd)), dtype=np.float64)
+        self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
+                            dtype=np.float64)
 
         self._inputs = [self.DeclareVectorInputPort(n, k) for n, k in (
             ("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6), ("twist_desired", 6),
@@ -102,7 +120,8 @@ class CdprController(LeafSystem):
         self._pose_before = self.DeclareDiscreteState(pose0)  # the sample before: FK warm start
         self._fk_failures = self.DeclareDiscreteState(1)
         self.declare_extra_state()
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        fused = self._fused_update()
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update if fused is None else fused)
         self.DeclareStateOutputPort("wrench_command", self._wrench)
         self.DeclareStateOutputPort("joint_feedforward", self._tau_ff)
         self.DeclareStateOutputPort("pose_estimate", self._pose)
@@ -115,6 +134,11 @@ class CdprController(LeafSystem):
         """(f_ff, tau_ff) for this sample; may write the subclass's own discrete state."""
         raise NotImplementedError
 
+    def _fused_update(self):
+        """The compiled update of a shipped controller (module docstring), or None: the generic
+        `_update` (measure, feedforward, pd_wrench)."""
+        return None
+
     def measure(self, context) -> tuple[Sample, bool]:
         """Reads the ports and reconstructs the pose from the encoders (FK, eq. 1-2), warm-started
         from the extrapolation of the last two estimates.
@@ -122,21 +146,31 @@ class CdprController(LeafSystem):
         Returns the sample and whether forward kinematics converged (failures are counted).
         """
         q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d = (p.Eval(context) for p in self._inputs)
-        previous = context.get_discrete_state(self._pose).get_value()
-        before = context.get_discrete_state(self._pose_before).get_value()
-        # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m)
-        fk = kinematics.forward_kinematics(
-            self.model, kinematics.lengths_from_motor_angles(self.model, q), 2.0 * previous - before)
-        # on failure hold the last good estimate (and warm start); the caller counts it
-        pose = fk.pose if fk.converged else previous
-        geometry = kinematics.cable_geometry(self.model, pose)
+        # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m); on
+        # failure hold the last good estimate (and warm start); the caller counts it
+        pose = context.get_discrete_state(self._pose).get_value().copy()
+        before = context.get_discrete_state(self._pose_before).get_value().copy()
+        m = self.model.num_cables
+        Q, qb, lengths, unit, jac = (np.empty((3, 3)), np.empty((m, 3)), np.empty(m),
+                                     np.empty((m, 3)), np.empty((m, 6)))
+        c = self._cables
+        converged = _kernels.measure_into(
+            np.ascontiguousarray(c[:, 0:3]), np.ascontiguousarray(c[:, 3:6]), c[:, 6].copy(),
+            c[:, 7].copy(), _kernels.as_f64(q), self._fk[0], self._fk[1], int(self._fk[2]), pose,
+            before, Q, qb, lengths, unit, jac)
+        geometry = kinematics.CableGeometry(Q, qb, lengths, unit, jac)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
                         -geometry.jacobian.T, q_d - q, qdot_d - qdot)
-        return sample, fk.converged
+        return sample, bool(converged)
 
     def pd_wrench(self, sample: Sample) -> np.ndarray:
         """f_PD = W R^-1 (K_p e_q + K_d e_q_dot), eq. 12."""
-        return sample.wrench_matrix @ (self._inv_r * (self.kp * sample.e_q + self.kd * sample.edot_q))
+        out = np.empty(6)
+        f64 = _kernels.as_f64
+        _kernels.pd_wrench_into(f64(sample.geometry.jacobian), self._cables[:, 8].copy(),
+                                self._cables[:, 9].copy(), self._cables[:, 10].copy(),
+                                f64(sample.e_q), f64(sample.edot_q), out)
+        return out
 
     def _update(self, context, discrete_state):
         sample, converged = self.measure(context)
@@ -160,3 +194,14 @@ class JointPD(CdprController):
 
     def feedforward(self, context, sample, discrete_state):
         return np.zeros(6), self._zero_tau
+
+    def _fused_update(self):
+        return self._update_fused if type(self).feedforward is JointPD.feedforward else None
+
+    def _update_fused(self, context, discrete_state):
+        p = self._inputs
+        get = discrete_state.get_mutable_value
+        _kernels.joint_pd_update_into(
+            self._cables, self._fk, p[0].Eval(context), p[1].Eval(context), p[5].Eval(context),
+            p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
+            get(self._pose_before), get(self._fk_failures))

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .. import dynamics
+from .. import _kernels, dynamics
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 
@@ -46,8 +46,8 @@ class DualSpaceFeedforward(CdprController):
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, gains: PdGains = PdGains(),
                  period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
+        self.nominal = nominal  # before the base's __init__, which builds the fused update from it
         super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
-        self.nominal = nominal
 
     def feedforward(self, context, sample, discrete_state):
         n = self.nominal
@@ -56,3 +56,24 @@ class DualSpaceFeedforward(CdprController):
         f_ff = dynamics.inverse_dynamics(theta, twist, sample.accel_d, sample.twist_d, n.gravity)
         tau_ff = dynamics.friction_torque(sample.qdot_d, n.viscous, n.dry, n.mu)
         return f_ff, tau_ff
+
+    def _fused_update(self):
+        if type(self).feedforward is not DualSpaceFeedforward.feedforward:
+            return None
+        f64 = _kernels.as_f64
+        n = self.nominal
+        self._fused_constants = (f64(n.theta_body), f64(n.viscous), f64(n.dry), float(n.mu),
+                                 float(n.gravity))
+        return self._update_fused
+
+    def _update_fused(self, context, discrete_state):
+        """`feedforward` and the PD wrench in one compiled call (`_kernels.feedforward_update_into`)."""
+        p = self._inputs
+        get = discrete_state.get_mutable_value
+        theta_body, viscous, dry, mu, gravity = self._fused_constants
+        if not _kernels.feedforward_update_into(
+                self._cables, self._fk, theta_body, viscous, dry, mu, gravity, p[0].Eval(context),
+                p[1].Eval(context), p[3].Eval(context), p[4].Eval(context), p[5].Eval(context),
+                p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
+                get(self._pose_before), get(self._fk_failures)):
+            raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")
