@@ -117,7 +117,8 @@ def table_i(results: dict, *, estimated: bool = False, paper: bool = True) -> st
 
 # --- diagram graphs -------------------------------------------------------------------------
 
-_DOT_ID = re.compile(r"(?<![\w])(digraph _|cluster|s|_)(\d+)(?=[\s:\[{a-z_]|$)", re.MULTILINE)
+# (``clusters123in``/``out``: the port clusters of a nested Diagram, e.g. TrajectorySource)
+_DOT_ID = re.compile(r"(?<![\w])(digraph _|clusters|cluster|s|_)(\d+)(?=[\s:\[{a-z_]|$)", re.MULTILINE)
 _DOT_EDGE = re.compile(r"^\S+ -> \S+.*$")
 
 

@@ -3,23 +3,50 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
 
-from .. import kinematics
+from .. import _kernels
 from ..model import CdprModel
 from ..trajectory import Trajectory
 
+#: The output ports, in the order of the stacked vector [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d].
+PORTS = ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired")
 
-class TrajectorySource(LeafSystem):
+
+class _StackedTrajectory(LeafSystem):
+    """One output ``desired`` (18 + 2m): [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] at the time."""
+
+    def __init__(self, model: CdprModel, trajectory: Trajectory):
+        super().__init__()
+        self.set_name("desired")
+        self._trajectory = trajectory
+        f64 = _kernels.as_f64
+        self._b, self._a = f64(model.attachment_points), f64(model.exit_points)
+        self._l0, self._r = f64(model.reference_lengths), f64(model.winch_ratios)
+        m = model.num_cables
+        self.DeclareVectorOutputPort("desired", 18 + 2 * m, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        pose, twist, accel = self._trajectory.evaluate(context.get_time())
+        _kernels.joint_references_into(self._b, self._a, self._l0, self._r, _kernels.as_f64(pose),
+                                       _kernels.as_f64(twist), _kernels.as_f64(accel),
+                                       output.get_mutable_value())
+
+
+class TrajectorySource(Diagram):
     """Desired platform motion and the matching motor motion, as functions of time.
 
     Output ports: ``pose_desired`` (6) x_d; ``twist_desired`` (6) [p_dot; omega];
     ``accel_desired`` (6) [p_ddot; omega_dot]; ``q_desired`` (m) q_d = (l0 - l(x_d)) / r
     (eq. 1-2); ``qdot_desired`` (m) q_dot_d = -J(x_d) twist_d / r (eq. 3).
 
-    All five are computed together in one cache entry that depends on time only, so one
-    evaluation per time serves every port and every reader.
+    All five are computed together, in ONE Python output port of a leaf system that depends on
+    time only (one trajectory evaluation and one compiled call, `_kernels.joint_references_into`,
+    per time), split into the five ports by Drake's C++ Demultiplexer: a Python output
+    callback costs ~3 us a port, the split almost nothing. One evaluation per time serves every
+    port and every reader.
     """
 
     def __init__(self, model: CdprModel, trajectory: Trajectory, *, name: str = "trajectory"):
@@ -29,39 +56,18 @@ class TrajectorySource(LeafSystem):
         if not isinstance(trajectory, Trajectory):
             raise ValueError(f"trajectory: {type(trajectory).__name__} given; a Trajectory "
                              "required")
-        self.set_name(name)
         self._model = model
         self._trajectory = trajectory
         m = model.num_cables
-        # Layout of the cached vector: pose, twist, accel (6 each), then q_d and q_dot_d (m each).
-        size = 18 + 2 * m
-        self._desired = self.DeclareCacheEntry(
-            "desired trajectory in both spaces",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(size)), calc=self._calc),
-            prerequisites_of_calc={self.time_ticket()})
-        tickets = {self._desired.ticket()}
-        for port_name, start, stop in (("pose_desired", 0, 6), ("twist_desired", 6, 12),
-                                       ("accel_desired", 12, 18), ("q_desired", 18, 18 + m),
-                                       ("qdot_desired", 18 + m, size)):
-            self.DeclareVectorOutputPort(port_name, stop - start, self._slice(start, stop),
-                                         prerequisites_of_calc=tickets)
+        builder = DiagramBuilder()
+        stacked = builder.AddSystem(_StackedTrajectory(model, trajectory))
+        split = builder.AddNamedSystem("split", Demultiplexer([6, 6, 6, m, m]))
+        builder.Connect(stacked.get_output_port(), split.get_input_port())
+        for i, port_name in enumerate(PORTS):
+            builder.ExportOutput(split.get_output_port(i), port_name)
+        builder.BuildInto(self)
+        self.set_name(name)
 
     @property
     def trajectory(self) -> Trajectory:
         return self._trajectory
-
-    def _calc(self, context, value):
-        pose, twist, accel = self._trajectory.evaluate(context.get_time())
-        geometry = kinematics.cable_geometry(self._model, pose)
-        m = self._model.num_cables
-        out = value.get_mutable_value()
-        out[0:6] = pose
-        out[6:12] = twist
-        out[12:18] = accel
-        out[18:18 + m] = kinematics.motor_angles(self._model, geometry.lengths)
-        out[18 + m:] = -(geometry.jacobian @ twist) / self._model.winch_ratios
-
-    def _slice(self, start: int, stop: int):
-        def calc(context, output):
-            output.SetFromVector(self._desired.Eval(context)[start:stop])
-        return calc
