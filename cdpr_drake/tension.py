@@ -62,7 +62,8 @@ bounds (W t = f cannot hold then).
 
 Feasibility tolerance: a bound may be exceeded by ``tolerance`` (default 1e-9 times the largest
 bound magnitude, >= 1e-9 N); in particular a polygon whose optimal largest violation is below it
-(a point, within rounding) is feasible.
+(a point, within rounding) is feasible. The tensions of a feasible polygon/brute_force result are
+then put on their bounds (a change below the tolerance), so feasible means t_min <= t <= t_max.
 
 Speed. The paper's point is a TD fast enough for a 2 kHz loop. Target here: a median of at
 most 30 us a call in Python for "polygon", everything from (W, f) included; see
@@ -670,6 +671,9 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
         verts = [(lx, ly)]          # a point within rounding: feasible
     lx, ly = _centroid(verts)
     t, worst = _tensions(tp, nx, ny, lx, ly, tmin, tmax)
+    if worst > 0.0:   # feasible, so within the tolerance (rounding): put t on its bounds
+        t = [a if x < a else (b if x > b else x) for x, a, b in zip(t, tmin, tmax)]
+        worst = 0.0
     return TensionResult(np.array(t), True, method, "ok", worst, tuple(verts), its, fallback)
 
 
