@@ -20,7 +20,8 @@ The three shipped controllers also have a fused update, used unless a subclass o
 `feedforward`: ONE compiled call per sample (`_kernels.joint_pd_update_into` and the like:
 FK, geometry, J^+, the feedforward or adaptive law, the PD wrench) writing straight into the
 discrete state, which Drake hands to the update holding the current values. It computes what
-the generic path computes, with the same kernels (tests compare the two).
+the generic path computes, with the same kernels: bitwise-equal outputs over random updates of
+all three controllers (both s_x forms) when this was written.
 """
 
 from __future__ import annotations
