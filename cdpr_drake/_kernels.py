@@ -844,6 +844,36 @@ def joint_references_into(b, a, l0, r, pose, twist, accel, out):
         out[18 + m + i] = -acc / r[i]
 
 
+# --- tension distribution (tension._partition_basis) ---------------------------------------------
+
+@_jit
+def partition_solve_into(W, f, cols, a, b, xt, gram):
+    """The partition basis of the polygon TD (`tension._partition_basis`): X = W1^-1 [f, W_a, W_b]
+    with W1 the columns ``cols`` of W (one n x n solve, three right-hand sides); writes
+    xt = X^T (3, n) and gram = X^T X (3, 3). False if W1 is singular."""
+    n = W.shape[0]
+    A = np.empty((n, n))
+    B = np.empty((n, 3))
+    for i in range(n):
+        for k in range(n):
+            A[i, k] = W[i, cols[k]]
+        B[i, 0] = f[i]
+        B[i, 1] = W[i, a]
+        B[i, 2] = W[i, b]
+    if not lu_solve(A, B):
+        return False
+    for c in range(3):
+        for i in range(n):
+            xt[c, i] = B[i, c]
+    for p in range(3):
+        for q in range(3):
+            acc = 0.0
+            for i in range(n):
+                acc += B[i, p] * B[i, q]
+            gram[p, q] = acc
+    return True
+
+
 # --- controllers (systems.controller, feedforward, adaptive) ---------------------------------------
 
 @_jit
@@ -1139,6 +1169,7 @@ def _warm_up(m: int = 8) -> None:
     plant_step_into(b, a, ones, ones, ones, ones, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
                     out_m, q, qd, o6, np.empty(6), np.empty(1))
     joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
+    partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])
     nt = 2 * m + 10

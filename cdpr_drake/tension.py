@@ -76,12 +76,11 @@ machine when it is quiet). What it took (numpy on 8-vectors is call-overhead bou
   to the last two, which keeps cond(W1) <= 21 over the CoGiRo test workspace (the worst pairs
   reach 7e4); any pair can be chosen (``free_cables``), and a singular or badly conditioned W1
   falls back to the SVD basis.
-* The solve calls numpy's gufunc ``numpy.linalg._umath_linalg.solve`` directly (1.5 us instead
-  of 5.5 us for ``np.linalg.solve``, whose wrapper costs more than the LAPACK call); if that
-  private name is missing, ``np.linalg.solve`` is used. (An exactly singular W1 then emits
-  numpy's "invalid value" RuntimeWarning before the fallback.) One 3 x 3 Gram product of the
-  solve's result gives the start W^+ f; the one ``tolist()`` that follows is the last numpy
-  call before the result's array.
+* The solve and the 3 x 3 Gram product of its result (which gives the start W^+ f) are one
+  compiled call, `_kernels.partition_solve_into` (LU with partial pivoting; ~1 us, where numpy's
+  gufunc solve and dot cost ~8 us of call overhead); an exactly singular W1 makes it report
+  failure and the SVD basis answers. The ``tolist()`` that follows is the last numpy call
+  before the result's array.
 * Everything after the solve is plain Python floats: the walk handles each cable with ~10
   scalar operations per pass (a pass costs ~1.7 us for 8 cables), where each numpy call on
   an 8-vector would cost 1-2 us. Starting at W^+ f instead of a corner of the free cables'
@@ -95,10 +94,11 @@ machine when it is quiet). What it took (numpy on 8-vectors is call-overhead bou
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 
 import numpy as np
+
+from . import _kernels
 
 METHODS = ("polygon", "qp", "brute_force")
 
@@ -107,15 +107,6 @@ _TURN_DONE = _TWO_PI - 1e-9          # a full turn, with room for rounding
 _PARALLEL = 1e-13                    # |n_j . d| below this times max|n|_1 |d|_1: parallel lines
 _DEGENERATE_AREA = 1e-9              # 2|A| below this times extent^2: segment or point
 _ILL_CONDITIONED = 1e8               # trace N^T N above this (|N| ~ 1e4): W1 unusable
-
-try:  # numpy's LAPACK gufunc without np.linalg.solve's wrapper (see module docstring)
-    from numpy.linalg import _umath_linalg as _ul
-
-    _solve = functools.partial(_ul.solve, signature="dd->d")
-    _solve(np.eye(2), np.ones((2, 1)))
-except Exception:  # pragma: no cover - depends on the numpy build
-    _solve = np.linalg.solve
-
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TensionResult:
@@ -212,19 +203,15 @@ def _partition_basis(W, f, a: int, b: int):
     3x3 product); scale = sqrt(2 trace N^T N) >= max_i |n_i|_1.
     """
     n, m = W.shape
-    rhs = np.empty((n, 3))
-    rhs[:, 0] = f
     default = a == m - 2 and b == m - 1
-    if default:
-        rhs[:, 1:] = W[:, n:]
-        x = _solve(W[:, :n], rhs)
-    else:
-        idx, rest = _rest_columns(m, a, b)
-        rhs[:, 1] = W[:, a]
-        rhs[:, 2] = W[:, b]
-        x = _solve(W[:, idx], rhs)
-    xt = x.T
-    (_, g01, g02), (_, g11, g12), (_, _, g22) = np.dot(xt, x).tolist()
+    idx, rest = _rest_columns(m, a, b)
+    # one compiled call: the n x n solve with [f, W_a, W_b] and the 3 x 3 Gram product (numpy's
+    # solve and dot on these sizes cost ~8 us of call overhead, the kernel ~1 us)
+    xt = np.empty((3, n))
+    gram = np.empty((3, 3))
+    if not _kernels.partition_solve_into(_kernels.as_f64(W), _kernels.as_f64(f), idx, a, b, xt, gram):
+        return None                # W1 singular
+    (_, g01, g02), (_, g11, g12), (_, _, g22) = gram.tolist()
     xp, xa, xb = xt.tolist()
     g11 += 1.0                     # N^T N = X^T X + I (the two rows -e1, -e2)
     g22 += 1.0
