@@ -31,7 +31,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .. import _kernels, dynamics, kinematics
+from .. import _kernels, dynamics, kinematics, tension
 from ..model import CdprModel
 
 NUM_STATES = 13
@@ -98,8 +98,11 @@ class CdprPlant(LeafSystem):
             # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
             geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
             theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
-            t_rest = np.linalg.lstsq(-geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity),
-                                     rcond=None)[0]
+            # (the tension distribution's answer: a least-squares one can be negative on a fully
+            # constrained robot, a slack cable that never was)
+            t_rest = tension.distribute(
+                -geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity), model.tension_min,
+                model.tension_max, "polygon" if model.num_cables == 8 else "qp").tensions
             self._tension_index = self.DeclareDiscreteState(t_rest)
             # The outputs, written by each step (module docstring): functions of the state above.
             q0, qdot0, pose_0 = self._outputs_of(x0)
