@@ -1,6 +1,6 @@
 """Sweep throughput (runs per minute) with 1 and 2 local worker processes, in one invocation.
 
-    .venv/bin/python benchmarks/sweep_throughput.py [--runs 12] [--duration 2.0] [--once]
+    .venv/bin/python benchmarks/sweep_throughput.py [--runs 16] [--duration 5.0] [--once]
 
 The same small sweep (the shipped payload sweep's robot and controllers, `--duration` s per run,
 `--runs` runs over payload mass x controller) runs through `sweep.run_sweep` with the default
@@ -12,8 +12,9 @@ after the last run (about 1.5 s whatever the number of workers) are reported apa
 
 Other processes share the machine: for each phase the script reports the load average and the
 CPU the rest of the machine used meanwhile (busy time in /proc/stat minus this process tree's),
-in cores; a speed-up below 2 with the other processes using a core says more about them than
-about the sweep.
+in cores (a speed-up below 2 with the other processes using a core says more about them than
+about the sweep), and the CPU seconds per run, which do not depend on that load: equal with 1
+and 2 workers means the workers do not slow each other down.
 """
 
 import argparse
@@ -31,7 +32,7 @@ from cdpr_drake import sweep  # noqa: E402
 from cdpr_drake.scenario import load_scenario  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_payload_sweep.yaml"
-MASSES = [0.0, 50.0, 110.0, 200.0, 300.0, 25.0, 75.0, 150.0, 250.0, 10.0]
+MASSES = [0.0, 50.0, 110.0, 200.0, 300.0, 25.0, 75.0, 150.0]
 
 
 def machine_busy_s() -> float:
@@ -71,17 +72,21 @@ def measure(scenario, workers: int) -> dict:
             "runs_per_min": 60.0 * len(result.rows) / wall, "summary_s": total - wall,
             "mean_run_wall_s": sum(r["wall_time_s"] for r in result.rows) / len(result.rows),
             "own_cores": own / total, "other_cores": max(0.0, busy - own) / total,
+            "cpu_per_run_s": own / len(result.rows),
             "load_before": load_before, "load_after": os.getloadavg()[0]}
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=12, help="runs per measurement (even, <= 20)")
-    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds per run")
+    parser.add_argument("--runs", type=int, default=16,
+                        help="runs per measurement, a multiple of 8 up to 16: with workers replaced "
+                             "every 4 runs, 1 and 2 workers then start equally many processes per run")
+    parser.add_argument("--duration", type=float, default=5.0,
+                        help="simulated seconds per run (5: the shipped payload sweep's runs)")
     parser.add_argument("--once", action="store_true", help="measure 1 then 2 workers (not ABBA)")
     args = parser.parse_args(argv)
-    if not (2 <= args.runs <= 2 * len(MASSES) and args.runs % 2 == 0):
-        parser.error(f"--runs: an even number from 2 to {2 * len(MASSES)}")
+    if not (args.runs in (8, 16)):
+        parser.error("--runs: 8 or 16")
     base = load_scenario(SCENARIO)
     scenario = dataclasses.replace(base, duration=args.duration, sweep=sweep.SweepConfig(
         grid={"payload.mass": MASSES[:args.runs // 2], "controller": ["pd", "adaptive"]}))
@@ -94,7 +99,7 @@ def main(argv=None) -> int:
         results.append(r)
         print(f"  {workers} worker{'s' if workers > 1 else ' '}: {r['runs_per_min']:6.1f} runs/min "
               f"({r['runs']} runs in {r['wall_s']:5.1f} s, {r['mean_run_wall_s']:.2f} s per run, "
-              f"then {r['summary_s']:.1f} s summary); "
+              f"then {r['summary_s']:.1f} s summary); {r['cpu_per_run_s']:.2f} CPU s per run; "
               f"this sweep used {r['own_cores']:.2f} cores, other processes {r['other_cores']:.2f} "
               f"cores; load average {r['load_before']:.2f} -> {r['load_after']:.2f}")
 
@@ -105,7 +110,9 @@ def main(argv=None) -> int:
     others = max(mean(1, "other_cores"), mean(2, "other_cores"))
     verdict = "met" if ratio >= 1.8 else "NOT met"
     print(f"  speed-up with 2 workers: {ratio:.2f}x (target >= 1.8x: {verdict}; other processes "
-          f"used up to {others:.2f} of the {os.cpu_count()} cores meanwhile)")
+          f"used up to {others:.2f} of the {os.cpu_count()} cores meanwhile); CPU per run with 2 "
+          f"workers / with 1: {mean(2, 'cpu_per_run_s') / mean(1, 'cpu_per_run_s'):.2f} "
+          "(1.00: the workers do not slow each other)")
     return 0
 
 
