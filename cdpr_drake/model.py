@@ -22,14 +22,15 @@ class ModelError(ValueError):
     """A model field holds a value outside what is allowed; the message names field and value."""
 
 
-def _array(name: str, value, shape: tuple | None) -> np.ndarray:
-    """``value`` as a float array of ``shape`` (any shape if None), or a ModelError naming ``name``."""
+def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (any shape if None), or a ModelError (a
+    ValueError) naming ``name``, the value and what is required."""
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError) as e:  # also ragged nested lists
         raise ModelError(f"{name}: {value!r} is not numeric ({e})") from None
     if shape is not None and a.shape != shape:
-        raise ModelError(f"{name}: shape {a.shape} given, {shape} required")
+        raise ModelError(f"{name}: shape {a.shape} given; {shape} required")
     if not np.all(np.isfinite(a)):
         raise ModelError(f"{name}: {value!r} has non-finite entries; finite numbers required")
     return a
@@ -74,7 +75,7 @@ class CdprModel:
     reference_lengths: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self):
-        a = _array("exit_points", self.exit_points, None)
+        a = checked_array("exit_points", self.exit_points, None)
         if a.ndim != 2 or a.shape[1] != 3:
             raise ModelError(f"exit_points: shape {a.shape} given, (m, 3) required")
         m = a.shape[0]
@@ -82,11 +83,11 @@ class CdprModel:
             raise ModelError(f"exit_points: {m} cables given, at least 6 required for 6 DOF")
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         set_("exit_points", a)
-        set_("attachment_points", _array("attachment_points", self.attachment_points, (m, 3)))
+        set_("attachment_points", checked_array("attachment_points", self.attachment_points, (m, 3)))
         for key in ("winch_ratios", "motor_inertia", "tension_min", "tension_max"):
-            v = np.broadcast_to(_array(key, getattr(self, key), ()), (m,)).copy() \
+            v = np.broadcast_to(checked_array(key, getattr(self, key), ()), (m,)).copy() \
                 if np.ndim(getattr(self, key)) == 0 else getattr(self, key)
-            set_(key, _array(key, v, (m,)))
+            set_(key, checked_array(key, v, (m,)))
         if np.any(self.winch_ratios <= 0):
             raise ModelError(f"winch_ratios: {self.winch_ratios.tolist()} given; each r_i > 0 required")
         if np.any(self.motor_inertia < 0):
@@ -102,14 +103,14 @@ class CdprModel:
         if not np.isfinite(mass) or mass <= 0:
             raise ModelError(f"platform_mass: {self.platform_mass!r} given; a positive mass required")
         set_("platform_mass", mass)
-        set_("platform_com", _array("platform_com", self.platform_com, (3,)))
-        inertia = _array("platform_inertia", self.platform_inertia, (3, 3))
+        set_("platform_com", checked_array("platform_com", self.platform_com, (3,)))
+        inertia = checked_array("platform_inertia", self.platform_inertia, (3, 3))
         if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() < 0:
             raise ModelError(f"platform_inertia: {inertia.tolist()} given; a symmetric positive "
                              "semi-definite tensor required")
         set_("platform_inertia", inertia)
-        set_("reference_pose", _array("reference_pose", self.reference_pose, (6,)))
-        set_("gravity", float(_array("gravity", self.gravity, ())))
+        set_("reference_pose", checked_array("reference_pose", self.reference_pose, (6,)))
+        set_("gravity", float(checked_array("gravity", self.gravity, ())))
         from . import kinematics  # local: kinematics imports this module for the type only
         rank = np.linalg.matrix_rank(kinematics.jacobian(self, self.reference_pose), tol=1e-9)
         if rank < 6:

@@ -14,19 +14,8 @@ import math
 import numpy as np
 
 from .dynamics import body_parameters
+from .model import checked_array
 from .trajectory import DROP_TIME, PICK_TIME, minimum_jerk
-
-
-def _array(name: str, value, shape: tuple) -> np.ndarray:
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: {value!r} is not numeric ({e})") from None
-    if a.shape != shape:
-        raise ValueError(f"{name}: shape {a.shape} given; {shape} required")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: {a.tolist()} has non-finite entries; finite numbers required")
-    return a
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -46,11 +35,11 @@ class Payload:
     _theta: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self):
-        mass = _array("mass", self.mass, ())
+        mass = checked_array("mass", self.mass, ())
         if mass < 0:
             raise ValueError(f"mass: {self.mass!r} given; a mass >= 0 required")
-        com = _array("com", self.com, (3,))
-        inertia = _array("inertia_at_com", self.inertia_at_com, (3, 3))
+        com = checked_array("com", self.com, (3,))
+        inertia = checked_array("inertia_at_com", self.inertia_at_com, (3, 3))
         scale = max(1.0, float(np.abs(inertia).max()))
         if (not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * scale)
                 or np.linalg.eigvalsh(inertia).min() < -1e-12 * scale):
@@ -71,11 +60,11 @@ def pallet(*, mass: float = 110.0, com=(0.0, 0.0, -0.30), size=(1.2, 0.8, 0.3)) 
     The paper gives only the mass; the COM (0.3 m below P, on the platform axis) and the
     inertia, that of a uniform box of ``size`` (x, y, z) [m] about its centre, are assumptions.
     """
-    dims = _array("size", size, (3,))
+    dims = checked_array("size", size, (3,))
     if np.any(dims < 0):
         raise ValueError(f"size: {dims.tolist()} given; box dimensions >= 0 required")
     sq = dims * dims
-    m = float(_array("mass", mass, ()))
+    m = float(checked_array("mass", mass, ()))
     inertia = np.diag([m / 12.0 * (sq[1] + sq[2]), m / 12.0 * (sq[0] + sq[2]),
                        m / 12.0 * (sq[0] + sq[1])])
     return Payload(mass, com, inertia)
