@@ -567,3 +567,33 @@ def test_fk_recovers_when_the_encoders_are_valid_again(model, gains):
 def test_bad_adaptive_settings_are_refused_at_construction(field, value, model, nominal, gains):
     with pytest.raises(ValueError, match=field):
         DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**{field: value}))
+
+
+# --- the fused (compiled) update of the shipped controllers equals the generic path -----------
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_fused_update_equals_the_generic_path(kind, model, nominal, gains, rng):
+    """A subclass that overrides `feedforward` (here: by calling the parent's) takes the generic
+    path, `CdprController._update` with `Sample`; the shipped class takes its fused kernel. Over
+    a sequence of changing inputs both must give the same outputs and state."""
+    base = {"pd": JointPD, "feedforward": DualSpaceFeedforward, "adaptive": DualSpaceAdaptive}[kind]
+
+    class Generic(base):
+        def feedforward(self, context, sample, discrete_state):
+            return super().feedforward(context, sample, discrete_state)
+
+    args = (model,) if kind == "pd" else (model, nominal)
+    fused, generic = base(*args, gains=gains), Generic(*args, gains=gains)
+    assert fused._fused_update() is not None and generic._fused_update() is None
+    inputs = moving_inputs(model, rng)
+    cf, cg = pinned(fused, **inputs), pinned(generic, **inputs)
+    for k in range(5):
+        if k:  # new encoder readings and references every sample
+            for name in ("motor_speeds", "q_desired", "qdot_desired"):
+                value = inputs[name] + rng.uniform(-0.01, 0.01, 8)
+                fused.GetInputPort(name).FixValue(cf, value)
+                generic.GetInputPort(name).FixValue(cg, value)
+        out_f, out_g = step(fused, cf), step(generic, cg)
+        for name in out_f:
+            np.testing.assert_allclose(out_f[name], out_g[name], rtol=1e-12, atol=1e-12,
+                                       err_msg=f"{name} after update {k + 1}")
