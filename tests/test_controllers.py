@@ -27,6 +27,7 @@ from cdpr_drake.projection import projected_step
 from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
 from cdpr_drake.systems.controller import CONTROL_PERIOD, CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
+from reference_math import skew
 
 INPUTS = ("motor_angles", "motor_speeds", "pose_desired", "twist_desired", "accel_desired",
           "q_desired", "qdot_desired")
@@ -65,10 +66,6 @@ def angles(model, pose):
     """q = (l0 - l(pose)) / r (eq. 1-2 with the winding sign)."""
     vec = pose[0:3] + model.attachment_points @ rot(pose[3:6]).T - model.exit_points
     return (model.reference_lengths - np.linalg.norm(vec, axis=1)) / model.winch_ratios
-
-
-def skew(v):
-    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
 
 def nominal_base_frame(model, mass, pose):

@@ -10,20 +10,9 @@ import pytest
 from cdpr_drake import dynamics as dyn
 from cdpr_drake.kinematics import rotation
 from cdpr_drake.model import GRAVITY
+from reference_math import expm_so3, skew
 
 H = 1e-6  # central-difference step [s]
-
-
-def skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def expm_so3(phi):
-    angle = np.linalg.norm(phi)
-    if angle < 1e-300:
-        return np.eye(3)
-    k = skew(phi / angle)
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
 
 
 def paper_h(h):

@@ -12,12 +12,9 @@ import pytest
 
 from cdpr_drake import kinematics as kin
 from cdpr_drake.model import CdprModel
+from reference_math import expm_so3, skew
 
 H = 1e-5  # central-difference step [s]: truncation ~1e-10, round-off ~1e-10 on 10 m cables
-
-
-def skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def unskew(m):
@@ -37,15 +34,6 @@ def ry(a):
 def rz(a):
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def expm_so3(phi):
-    """expm([phi]x) by Rodrigues' formula."""
-    angle = np.linalg.norm(phi)
-    if angle < 1e-300:
-        return np.eye(3)
-    k = skew(phi / angle)
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
 
 
 def euler_xyz(Q):
