@@ -235,6 +235,18 @@ def cable_geometry_into(b, a, p, Q, qb, lengths, unit, jac):
 
 
 @_jit
+def cable_geometry(b, a, p, Q):
+    """`cable_geometry_into` into fresh arrays: (qb, lengths, unit, jac)."""
+    m = b.shape[0]
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    cable_geometry_into(b, a, p, Q, qb, lengths, unit, jac)
+    return qb, lengths, unit, jac
+
+
+@_jit
 def lengths_into(b, a, p, Q, lengths):
     """Eq. 2 alone: l_i = ||p + Q b_i - a_i|| (the arithmetic of `cable_geometry_into`)."""
     m = b.shape[0]
@@ -250,11 +262,7 @@ def wrench_matrix_into(b, a, pose, W):
     m = b.shape[0]
     Q = np.empty((3, 3))
     rotation_into(pose[3:6], Q)
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    jac = np.empty((m, 6))
-    cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
+    jac = cable_geometry(b, a, pose[0:3], Q)[3]
     for i in range(m):
         for k in range(6):
             W[k, i] = -jac[i, k]
@@ -743,11 +751,7 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
     m = b.shape[0]
     Q = np.empty((3, 3))
     quaternion_to_rotation_into(x[3:7], Q)
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    jac = np.empty((m, 6))
-    cable_geometry_into(b, a, x[0:3], Q, qb, lengths, unit, jac)
+    _, lengths, _, jac = cable_geometry(b, a, x[0:3], Q)
     motor_angles_into(l0, r, lengths, q)
     for i in range(m):
         acc = 0.0
@@ -827,11 +831,7 @@ def joint_references_into(b, a, l0, r, pose, twist, accel, out):
     m = b.shape[0]
     Q = np.empty((3, 3))
     rotation_into(pose[3:6], Q)
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    jac = np.empty((m, 6))
-    cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
+    _, lengths, _, jac = cable_geometry(b, a, pose[0:3], Q)
     for k in range(6):
         out[k] = pose[k]
         out[6 + k] = twist[k]

@@ -81,14 +81,8 @@ def cable_geometry(model: CdprModel, pose, Q: np.ndarray | None = None) -> Cable
         _k.rotation_into(pose[3:6], Q)
     else:
         Q = _f64(Q)
-    m = model.num_cables
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    jac = np.empty((m, 6))
-    _k.cable_geometry_into(_f64(model.attachment_points), _f64(model.exit_points), pose[0:3], Q,
-                           qb, lengths, unit, jac)
-    return CableGeometry(Q, qb, lengths, unit, jac)
+    return CableGeometry(Q, *_k.cable_geometry(_f64(model.attachment_points), _f64(model.exit_points),
+                                               pose[0:3], Q))
 
 
 def cable_lengths(model: CdprModel, pose) -> np.ndarray:
