@@ -29,16 +29,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from cdpr_drake.scenario import default_scenario_path, load_scenario  # noqa: E402
 from cdpr_drake.simulation import simulate  # noqa: E402
 
-SHORT_SCENARIO = """
-duration: 3.0
-payload: {pick_time: 0.5, drop_time: 2.0, transition: 0.5}
-trajectory:
-  - {time: 0.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
-  - {time: 0.2, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
-  - {time: 1.4, pose: [0.2, -0.15, 1.1, 0.0, 0.0, 0.03]}
-  - {time: 2.4, pose: [-0.1, 0.1, 1.05, 0.02, -0.01, 0.0]}
-  - {time: 3.0, pose: [-0.1, 0.1, 1.05, 0.02, -0.01, 0.0]}
-"""
+#: The short scenario of tests/test_integration_accuracy.py (an override of the paper's).
+SHORT_SCENARIO = (Path(__file__).resolve().parent.parent / "tests" / "data"
+                  / "short_pick_and_place.yaml").read_text()
 
 VARIANTS = {
     "discrete 5e-4": ["plant: {time_step: 0.0005}"],

@@ -22,22 +22,15 @@ CDPR_SLOW_TESTS=1; benchmarks/integration.py measures all the alternatives.
 
 import os
 
+from pathlib import Path
+
 import pytest
 
 from cdpr_drake.scenario import default_scenario_path, load_scenario
 from cdpr_drake.simulation import simulate
 
-#: The short scenario (the same text as in benchmarks/integration.py).
-SHORT_SCENARIO = """
-duration: 3.0
-payload: {pick_time: 0.5, drop_time: 2.0, transition: 0.5}
-trajectory:
-  - {time: 0.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
-  - {time: 0.2, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
-  - {time: 1.4, pose: [0.2, -0.15, 1.1, 0.0, 0.0, 0.03]}
-  - {time: 2.4, pose: [-0.1, 0.1, 1.05, 0.02, -0.01, 0.0]}
-  - {time: 3.0, pose: [-0.1, 0.1, 1.05, 0.02, -0.01, 0.0]}
-"""
+#: The short scenario, an override of the paper's (shared with benchmarks/integration.py).
+SHORT_SCENARIO = (Path(__file__).parent / "data" / "short_pick_and_place.yaml").read_text()
 DISCRETE = {"discrete_5e-4": ["plant: {time_step: 0.0005}"],
             "discrete_2.5e-4": ["plant: {time_step: 0.00025}"]}
 CONTINUOUS = {"continuous_rk3_1e-6": [
