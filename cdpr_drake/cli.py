@@ -57,14 +57,12 @@ class Progress:
 
 def _truth_for_plots(scenario, model, logs):
     """True mass, COM (platform frame) and friction over the log's times, for Fig. 10."""
-    from .diagram import scenario_payload
     from .scenario import per_winch
-    t, payload = logs["payload"]
+    _, payload = logs["payload"]
     mass = model.platform_mass + payload[:, 0]
     com = (model.platform_mass * model.platform_com + payload[:, 1:4]) / mass[:, None]
     m = model.num_cables
     friction = scenario.plant.friction
-    del scenario_payload
     return {"mass": mass, "com": com, "dry": per_winch(friction.dry, m, "plant.friction.dry"),
             "viscous": per_winch(friction.viscous, m, "plant.friction.viscous")}
 
