@@ -3,7 +3,8 @@
     TrajectorySource --desired--> controller (discrete, 0.5 ms) --wrench_command--> TensionDistribution
     PayloadSchedule --payload--> CdprPlant <-- motor torque tau_ff + R t <--------------'
     CdprPlant --q, q_dot--> controller, WinchFriction --friction--> CdprPlant
-    loggers: true pose/twist, references, encoders, tensions, torques, estimates
+    one logger (a Multiplexer into a VectorLogSink): true pose/twist, references, encoders,
+    tensions, torques, estimates
     faults (faults.FaultConfig, only when enabled): Encoders between the plant and the
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
 
@@ -17,7 +18,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Adder, MatrixGain, Saturation, VectorLogSink
+from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation, VectorLogSink
 
 from . import kinematics
 from . import payload as payload_module
@@ -73,12 +74,28 @@ FAULT_SIGNALS = {
 
 @dataclasses.dataclass
 class DiagramHandles:
-    """The built diagram, its robot model and its loggers (signal name -> VectorLogSink)."""
+    """The built diagram, its robot model and its logger.
+
+    ``logger`` is ONE VectorLogSink behind a Multiplexer of every logged signal (None when
+    built without logs): one C++ publish event per logging period instead of one per signal
+    (19 sinks cost ~9 us per 0.5 ms sample at 1 ms, one ~1 us). ``signals`` maps each signal
+    name to its rows in that stacked log; `logs` splits it.
+    """
 
     diagram: Diagram
     model: CdprModel
     controller_name: str
-    loggers: dict
+    logger: VectorLogSink | None
+    signals: dict
+
+    def logs(self, root_context) -> dict:
+        """signal name -> (times (N,), values (N, k)) logged so far in ``root_context``."""
+        if self.logger is None:
+            return {}
+        log = self.logger.FindLog(root_context)
+        times = np.array(log.sample_times())
+        data = log.data()
+        return {name: (times, np.array(data[rows].T)) for name, rows in self.signals.items()}
 
 
 def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> LeafSystem:
@@ -191,7 +208,7 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
             pulse.wrench, start=pulse.start, duration=pulse.duration))
         connect(fault_blocks["external_wrench"].get_output_port(), plant.GetInputPort("external_wrench"))
 
-    loggers = {}
+    logger, rows = None, {}
     if log:
         systems = {s.get_name(): s for s in (plant, source, payload, ctrl, td, torque)}
         systems.update(fault_blocks)
@@ -199,11 +216,16 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
         if ctrl.HasOutputPort("parameter_estimates"):
             signals["parameter_estimates"] = ("controller", "parameter_estimates")
-        for signal, (system, port_name) in signals.items():
-            port = systems[system].GetOutputPort(port_name)
-            sink = builder.AddNamedSystem(f"log_{signal}", VectorLogSink(port.size(), scenario.logging_period))
-            connect(port, sink.get_input_port())
-            loggers[signal] = sink
+        ports = [systems[system].GetOutputPort(port_name) for system, port_name in signals.values()]
+        sizes = [port.size() for port in ports]
+        mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
+        start = 0
+        for i, (signal, port) in enumerate(zip(signals, ports)):
+            connect(port, mux.get_input_port(i))
+            rows[signal] = slice(start, start + sizes[i])
+            start += sizes[i]
+        logger = builder.AddNamedSystem("log", VectorLogSink(start, scenario.logging_period))
+        connect(mux.get_output_port(), logger.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"cdpr_{model.name}_{name}")
-    return DiagramHandles(diagram, model, name, loggers)
+    return DiagramHandles(diagram, model, name, logger, rows)

@@ -11,7 +11,6 @@ import math
 import time
 from typing import Callable, Optional
 
-import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import LeafSystem
 
@@ -36,15 +35,6 @@ class RunResult:
     sim_time_s: float
     wall_time_s: float
     handles: Optional[DiagramHandles] = None
-
-
-def collect_logs(handles: DiagramHandles, root_context) -> dict:
-    """(times, values) of every logger of a built diagram."""
-    logs = {}
-    for name, sink in handles.loggers.items():
-        log = sink.FindLog(root_context)
-        logs[name] = (np.array(log.sample_times()), np.array(log.data()).T)
-    return logs
 
 
 def simulate(scenario: Scenario, *, controller: str | LeafSystem | None = None,
@@ -75,7 +65,7 @@ def simulate(scenario: Scenario, *, controller: str | LeafSystem | None = None,
     wall = time.perf_counter() - start
     context = simulator.get_context()
     sim_time = context.get_time()
-    logs = collect_logs(handles, context)
+    logs = handles.logs(context)
     try:
         metrics = compute_metrics(handles.model, logs)
     except ValueError as e:

@@ -103,7 +103,7 @@ def test_make_diagram_with_each_shipped_controller(name, system_type, scenario):
     for system in ("cdpr_plant", "winch_friction", "payload_schedule", "trajectory",
                    "tension_distribution", "motor_torque"):
         diagram.GetSubsystemByName(system)
-    assert ("parameter_estimates" in handles.loggers) == (name == "adaptive")
+    assert ("parameter_estimates" in handles.signals) == (name == "adaptive")
     # Every controller input is wired (a context can be made and evaluated without FixValue).
     context = diagram.CreateDefaultContext()
     controller_context = controller.GetMyContextFromRoot(context)

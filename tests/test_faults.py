@@ -119,7 +119,7 @@ def test_no_fault_by_default_and_no_fault_block():
     handles = make_diagram(scenario, controller="adaptive")
     names = {s.get_name() for s in handles.diagram.GetSystems()}
     assert not names & FAULT_BLOCKS
-    assert set(handles.loggers) == set(LOGGED_SIGNALS) | {"parameter_estimates"}
+    assert set(handles.signals) == set(LOGGED_SIGNALS) | {"parameter_estimates"}
     plant = handles.diagram.GetSubsystemByName("cdpr_plant")
     context = plant.GetMyContextFromRoot(handles.diagram.CreateDefaultContext())
     assert not plant.GetInputPort("external_wrench").HasValue(context)
@@ -139,7 +139,7 @@ def test_each_fault_adds_its_block_and_its_logs(text, blocks, signals):
     handles = make_diagram(load_scenario(default_scenario_path(), overrides=[text]), controller="pd")
     systems = handles.diagram.GetSystems()
     assert {s.get_name() for s in systems} & FAULT_BLOCKS == blocks
-    assert set(handles.loggers) == set(LOGGED_SIGNALS) | signals
+    assert set(handles.signals) == set(LOGGED_SIGNALS) | signals
 
 
 @pytest.mark.parametrize("field, value", [
