@@ -24,7 +24,6 @@ import math
 from typing import Callable, Optional
 
 from .payload import PayloadSchedule
-from .trajectory import minimum_jerk
 
 #: The motor torque limit of CoGiRo's winches [N m] (the paper, Section V-D: "about 280 Nm").
 PAPER_TORQUE_LIMIT = 280.0
@@ -173,11 +172,9 @@ class SuddenDrop(PayloadSchedule):
     fall_time: float = dataclasses.field(default=math.inf, kw_only=True)
     fall_duration: float = dataclasses.field(default=1e-3, kw_only=True)
 
-    def fraction(self, t: float) -> float:
-        base = super().fraction(t)
-        if t <= self.fall_time:
-            return base
-        return base * (1.0 - minimum_jerk((t - self.fall_time) / self.fall_duration)[0])
+    def ramps(self) -> tuple:
+        """The schedule's ramps and the fall: (fall_time, fall_duration, falling)."""
+        return super().ramps() + ((self.fall_time, self.fall_duration, False),)
 
 
 def with_sudden_drop(schedule: PayloadSchedule, faults: FaultConfig) -> PayloadSchedule:

@@ -12,6 +12,8 @@ import dataclasses
 import math
 
 import numpy as np
+from pydrake.polynomial import Polynomial
+from pydrake.trajectories import PiecewisePolynomial
 
 from .dynamics import body_parameters
 from .model import checked_array
@@ -116,15 +118,56 @@ class PayloadSchedule:
         for key, value in (("pick_time", t1), ("drop_time", t2), ("transition", duration)):
             object.__setattr__(self, key, value)
 
+    def ramps(self) -> tuple:
+        """The factors of the carried fraction: ``(start, duration, rising)`` minimum-jerk ramps.
+
+        fraction(t) is their product, each factor s((t - start) / duration) if rising, else
+        1 - s(...): the pick (rising at t1) and the drop (falling at t2); one factor holds 1
+        while the other moves, because t2 > t1 + T. Subclasses add factors (`faults.SuddenDrop`).
+        """
+        if self.payload is None:
+            return ()
+        return ((self.pick_time, self.transition, True), (self.drop_time, self.transition, False))
+
     def fraction(self, t: float) -> float:
         """The fraction of the payload carried at time t, in [0, 1] (not from the paper)."""
         if not math.isfinite(t):
             raise ValueError(f"t: {t!r} given; a finite time required")
-        if self.payload is None:
-            return 0.0
-        if t < self.drop_time:
-            return minimum_jerk((t - self.pick_time) / self.transition)[0]
-        return 1.0 - minimum_jerk((t - self.drop_time) / self.transition)[0]
+        ramps = self.ramps()
+        carried = 1.0 if ramps else 0.0
+        for start, duration, rising in ramps:
+            s = minimum_jerk((t - start) / duration)[0]
+            carried *= s if rising else 1.0 - s
+        return carried
+
+    def fraction_trajectory(self) -> PiecewisePolynomial:
+        """`fraction` as a Drake PiecewisePolynomial, exact up to rounding, for Drake's C++
+        TrajectorySource (no Python call per time step).
+
+        Between consecutive ramp ends every factor of `ramps` is a constant or the quintic
+        s(tau) with tau affine in t, so the product is a polynomial there (degree <= 5 per
+        moving factor); before the first and after the last end it is constant, which is how
+        PiecewisePolynomial extends its first and last pieces.
+        """
+        ramps = [r for r in self.ramps() if math.isfinite(r[0])]
+        breaks = sorted({t for start, duration, _ in ramps for t in (start, start + duration)})
+        if len(breaks) < 2:
+            return PiecewisePolynomial(np.full((1, 1), self.fraction(0.0)))
+        quintic = np.polynomial.Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+        pieces = []
+        for ta, tb in zip(breaks, breaks[1:]):
+            piece = np.polynomial.Polynomial([1.0])      # in the local time t - ta
+            for start, duration, rising in self.ramps():
+                if tb <= start:
+                    factor = np.polynomial.Polynomial([0.0 if rising else 1.0])
+                elif ta >= start + duration:
+                    factor = np.polynomial.Polynomial([1.0 if rising else 0.0])
+                else:
+                    s = quintic(np.polynomial.Polynomial([(ta - start) / duration, 1.0 / duration]))
+                    factor = s if rising else 1.0 - s
+                piece = piece * factor
+            pieces.append(Polynomial(piece.coef))
+        return PiecewisePolynomial(pieces, breaks)
 
     def parameters(self, t: float) -> np.ndarray:
         """theta of eq. 23 (platform frame) carried at t: fraction(t) * payload.body_parameters().

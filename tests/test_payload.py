@@ -126,7 +126,32 @@ def test_invalid_time_is_rejected():
         SCHEDULE.parameters(np.nan)
 
 
-# --- PayloadSchedule (the LeafSystem) ---------------------------------------------------------
+def _schedules():
+    from cdpr_drake.faults import SuddenDrop
+    return {
+        "paper": SCHEDULE,
+        "never dropped": PayloadSchedule(PALLET, pick_time=5.0, drop_time=np.inf, transition=2.0),
+        "empty": PayloadSchedule.empty(),
+        # the fall overlaps the lift: a product of two moving quintics (degree 10)
+        "fall during the lift": SuddenDrop(PALLET, fall_time=19.4, fall_duration=0.3),
+        "fall while carried": SuddenDrop(PALLET, fall_time=30.0, fall_duration=1e-3),
+    }
+
+
+@pytest.mark.parametrize("name", list(_schedules()))
+def test_fraction_trajectory_is_the_fraction(name):
+    schedule = _schedules()[name]
+    trajectory = schedule.fraction_trajectory()
+    times = np.concatenate((np.linspace(-5.0, 70.0, 30001), [19.0, 19.4, 19.7, 20.0, 40.0, 41.0]))
+    expected = np.array([schedule.fraction(t) for t in times])
+    got = np.array([trajectory.value(t)[0, 0] for t in times])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13)
+    if name == "fall during the lift":          # the product: both ramps matter there
+        assert 0.0 < schedule.fraction(19.5) < SCHEDULE.fraction(19.5)
+        assert schedule.fraction(19.8) == 0.0
+
+
+# --- PayloadSchedule (the system) -------------------------------------------------------------
 
 def test_system_output_equals_the_schedule():
     system = PayloadScheduleSystem(SCHEDULE)
@@ -136,7 +161,10 @@ def test_system_output_equals_the_schedule():
     port = system.GetOutputPort("payload")
     for t in (0.0, 19.0, 19.25, 19.7, 30.0, 40.4, 41.0, 55.0):
         context.SetTime(t)
-        np.testing.assert_array_equal(port.Eval(context), SCHEDULE.parameters(t))
+        # a polynomial evaluated by Drake instead of the smoothstep's Horner form: rounding
+        np.testing.assert_allclose(port.Eval(context), SCHEDULE.parameters(t), rtol=1e-13, atol=1e-12)
+    context.SetTime(30.0)
+    np.testing.assert_array_equal(port.Eval(context), PALLET.body_parameters())
 
 
 def test_system_rejects_other_schedules():

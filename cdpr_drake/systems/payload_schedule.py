@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
-from pydrake.systems.framework import LeafSystem
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain, TrajectorySource
 
 from .. import payload
 
 
-class PayloadSchedule(LeafSystem):
+class PayloadSchedule(Diagram):
     """The parameters of the payload carried at each time, for the plant to add to its own.
 
     ``schedule`` is the data of the same name, `cdpr_drake.payload.PayloadSchedule`.
 
     Output port ``payload`` (10): theta = [m, m c, h of I_P] in the platform frame (eq. 23,
-    as dynamics.body_parameters), ``schedule.parameters(t)``; it depends on time only.
+    as dynamics.body_parameters), ``schedule.parameters(t)`` = fraction(t) theta_payload; it
+    depends on time only. Built from Drake's C++ blocks, since it is read every 0.5 ms: a
+    TrajectorySource of the carried fraction (`payload.PayloadSchedule.fraction_trajectory`,
+    piecewise polynomial) times theta_payload (a MatrixGain).
     """
 
     def __init__(self, schedule: payload.PayloadSchedule, *, name: str = "payload_schedule"):
@@ -21,14 +26,17 @@ class PayloadSchedule(LeafSystem):
         if not isinstance(schedule, payload.PayloadSchedule):
             raise ValueError(f"schedule: {type(schedule).__name__} given; a "
                              "cdpr_drake.payload.PayloadSchedule required")
-        self.set_name(name)
         self._schedule = schedule
-        self.DeclareVectorOutputPort("payload", 10, self._calc,
-                                     prerequisites_of_calc={self.time_ticket()})
+        theta = (np.zeros(10) if schedule.payload is None
+                 else schedule.payload.body_parameters())
+        builder = DiagramBuilder()
+        fraction = builder.AddNamedSystem("fraction", TrajectorySource(schedule.fraction_trajectory()))
+        scale = builder.AddNamedSystem("parameters", MatrixGain(theta.reshape(10, 1)))
+        builder.Connect(fraction.get_output_port(), scale.get_input_port())
+        builder.ExportOutput(scale.get_output_port(), "payload")
+        builder.BuildInto(self)
+        self.set_name(name)
 
     @property
     def schedule(self) -> payload.PayloadSchedule:
         return self._schedule
-
-    def _calc(self, context, output):
-        output.SetFromVector(self._schedule.parameters(context.get_time()))
