@@ -825,6 +825,75 @@ def plant_step_into(b, a, l0, r, inv_r, im, theta_body, tau, tau_f, slope, exter
 
 
 @_jit
+def minimum_jerk(tau):
+    """s, ds/dtau, d2s/dtau2 of s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 (`trajectory.minimum_jerk`),
+    tau clamped to [0, 1]."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    t2 = tau * tau
+    return (t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
+            t2 * (30.0 + tau * (-60.0 + 30.0 * tau)),
+            tau * (60.0 + tau * (-180.0 + 120.0 * tau)))
+
+
+@_jit
+def trajectory_into(times, starts, deltas, rotates, t, pose, twist, accel):
+    """x_d, twist_d, twist_dot_d at t of `trajectory.Trajectory` (eq. 4): the quintic segment k
+    with times[k] <= t < times[k + 1] (the end poses held outside), omega = S(o) o_dot and
+    omega_dot = S_dot o_dot + S o_ddot. ``starts`` has one row more than ``deltas``: the last
+    waypoint's pose. Segment search by bisection, as `bisect.bisect_right`."""
+    n = deltas.shape[0]
+    lo, hi = 0, n + 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if t < times[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    k = lo - 1
+    if k < 0 or k >= n:
+        row = 0 if k < 0 else n
+        for i in range(6):
+            pose[i] = starts[row, i]
+            twist[i] = 0.0
+            accel[i] = 0.0
+        return
+    duration = times[k + 1] - times[k]
+    s, ds, dds = minimum_jerk((t - times[k]) / duration)
+    v = ds / duration
+    w = dds / (duration * duration)
+    for i in range(6):
+        d = deltas[k, i]
+        pose[i] = starts[k, i] + s * d
+        twist[i] = v * d
+        accel[i] = w * d
+    if rotates[k]:
+        S = np.empty((3, 3))
+        Sd = np.empty((3, 3))
+        o_dot = twist[3:6].copy()
+        o_ddot = accel[3:6].copy()
+        euler_rate_matrix_into(pose[3:6], S)
+        euler_rate_matrix_derivative_into(pose[3:6], o_dot, Sd)
+        for i in range(3):
+            twist[3 + i] = S[i, 0] * o_dot[0] + S[i, 1] * o_dot[1] + S[i, 2] * o_dot[2]
+            accel[3 + i] = (Sd[i, 0] * o_dot[0] + Sd[i, 1] * o_dot[1] + Sd[i, 2] * o_dot[2]) + \
+                (S[i, 0] * o_ddot[0] + S[i, 1] * o_ddot[1] + S[i, 2] * o_ddot[2])
+
+
+@_jit
+def desired_into(times, starts, deltas, rotates, t, b, a, l0, r, out):
+    """`systems.trajectory_source`: out = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] at t
+    (`trajectory_into`, then `joint_references_into`)."""
+    pose = np.empty(6)
+    twist = np.empty(6)
+    accel = np.empty(6)
+    trajectory_into(times, starts, deltas, rotates, t, pose, twist, accel)
+    joint_references_into(b, a, l0, r, pose, twist, accel, out)
+
+
+@_jit
 def joint_references_into(b, a, l0, r, pose, twist, accel, out):
     """`systems.trajectory_source`: out = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] with
     q_d = (l0 - l(x_d)) / r (eq. 1-2) and q_dot_d = -J(x_d) x_dot_d / r (eq. 3)."""
@@ -1169,6 +1238,10 @@ def _warm_up(m: int = 8) -> None:
     plant_step_into(b, a, ones, ones, ones, ones, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
                     out_m, q, qd, o6, np.empty(6), np.empty(1))
     joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
+    minimum_jerk(0.5)
+    times, starts, deltas = np.array([0.0, 1.0]), np.array([pose, pose + 0.1]), np.full((1, 6), 0.1)
+    trajectory_into(times, starts, deltas, np.array([True]), 0.5, o6, np.empty(6), np.empty(6))
+    desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, np.empty(18 + 2 * m))
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])

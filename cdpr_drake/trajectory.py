@@ -1,4 +1,4 @@
-"""The desired platform trajectory x_d(t) (seed paper, Section V-B and Fig. 5), numpy only.
+"""The desired platform trajectory x_d(t) (seed paper, Section V-B and Fig. 5).
 
 A `Trajectory` joins consecutive `Waypoint`s by quintic minimum-jerk segments, each with zero
 velocity and acceleration at both ends: the whole is C^2, and two equal consecutive poses give
@@ -9,17 +9,19 @@ omega_dot = S_dot o_dot + S o_ddot (eq. 4).
 `pick_and_place()` is the task of Fig. 5: 0 -> A -> B (pick at t1 = 19 s) -> C (drop at
 t2 = 40 s) -> D -> 0. The paper draws the path but prints no coordinates or timing; those
 here are chosen to fit CoGiRo's workspace and the events of Section V-B.
+
+The evaluation is the compiled kernel `_kernels.trajectory_into` (the trajectory source reads
+it at 2 kHz); `Trajectory.segments` hands its arrays to other kernels.
 """
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 
 import numpy as np
 
-from .kinematics import euler_rate_matrix, euler_rate_matrix_derivative
+from . import _kernels
 from .model import COGIRO_HOME_POSE
 
 #: max |d^2 s / d tau^2| of the minimum-jerk quintic, reached at tau = (3 -+ sqrt 3) / 6.
@@ -30,15 +32,9 @@ def minimum_jerk(tau: float) -> tuple[float, float, float]:
     """s, ds/dtau, d2s/dtau2 of s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 (not from the paper).
 
     ``tau`` outside [0, 1] is clamped: s holds at 0 before and at 1 after, with zero rates.
+    (The kernel `_kernels.minimum_jerk`.)
     """
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0, 0.0
-    t2 = tau * tau
-    return (t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
-            t2 * (30.0 + tau * (-60.0 + 30.0 * tau)),
-            tau * (60.0 + tau * (-180.0 + 120.0 * tau)))
+    return _kernels.minimum_jerk(float(tau))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -96,14 +92,13 @@ class Trajectory:
                     f"waypoints[{i}].time: {points[i].time} given after waypoints[{i - 1}].time = "
                     f"{points[i - 1].time}; strictly increasing times required")
         self._waypoints = tuple(points)
-        # Per segment k: start time, duration, start pose and pose change (Python floats and
-        # small arrays, read at 2 kHz).
-        self._times = [w.time for w in points]
-        self._durations = [b.time - a.time for a, b in zip(points, points[1:])]
-        self._starts = [a.pose for a in points[:-1]]
-        self._deltas = [b.pose - a.pose for a, b in zip(points, points[1:])]
-        # Skips S(o) on segments that keep the orientation (omega = 0 there).
-        self._rotates = [bool(np.any(d[3:6] != 0.0)) for d in self._deltas]
+        # The kernel's arrays: waypoint times and poses, per segment the pose change and
+        # whether it rotates (S(o) is skipped where omega = 0).
+        self._times = np.array([w.time for w in points])
+        self._starts = np.array([w.pose for w in points])
+        self._deltas = np.diff(self._starts, axis=0).reshape(-1, 6)
+        self._durations = np.diff(self._times)
+        self._rotates = np.any(self._deltas[:, 3:6] != 0.0, axis=1)
 
     @property
     def waypoints(self) -> tuple[Waypoint, ...]:
@@ -111,11 +106,15 @@ class Trajectory:
 
     @property
     def start_time(self) -> float:
-        return self._times[0]
+        return float(self._times[0])
 
     @property
     def end_time(self) -> float:
-        return self._times[-1]
+        return float(self._times[-1])
+
+    def segments(self) -> tuple:
+        """(times, poses, deltas, rotates): the arrays of `_kernels.trajectory_into`."""
+        return self._times, self._starts, self._deltas, self._rotates
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pose x_d, twist [p_dot; omega], acceleration [p_ddot; omega_dot]) at time t (eq. 4).
@@ -126,21 +125,9 @@ class Trajectory:
         t = float(t)
         if not math.isfinite(t):
             raise ValueError(f"t: {t!r} given; a finite time required")
-        k = bisect.bisect_right(self._times, t) - 1
-        if k < 0 or k >= len(self._durations):
-            held = self._waypoints[0 if k < 0 else -1].pose
-            return held.copy(), np.zeros(6), np.zeros(6)
-        duration = self._durations[k]
-        s, ds, dds = minimum_jerk((t - self._times[k]) / duration)
-        delta = self._deltas[k]
-        pose = self._starts[k] + s * delta
-        twist = (ds / duration) * delta
-        accel = (dds / (duration * duration)) * delta
-        if self._rotates[k]:
-            o, o_dot, o_ddot = pose[3:6], twist[3:6], accel[3:6]
-            S = euler_rate_matrix(o)
-            accel[3:6] = euler_rate_matrix_derivative(o, o_dot) @ o_dot + S @ o_ddot
-            twist[3:6] = S @ o_dot
+        pose, twist, accel = np.empty(6), np.empty(6), np.empty(6)
+        _kernels.trajectory_into(self._times, self._starts, self._deltas, self._rotates, t, pose,
+                                 twist, accel)
         return pose, twist, accel
 
     def max_acceleration(self) -> np.ndarray:

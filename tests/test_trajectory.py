@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cdpr_drake import kinematics
+from cdpr_drake import _kernels, kinematics
 from cdpr_drake.kinematics import euler_rate_matrix
 from cdpr_drake.systems.trajectory_source import TrajectorySource
 from cdpr_drake.trajectory import (DROP_TIME, PICK_TIME, Trajectory, Waypoint, minimum_jerk,
@@ -166,16 +166,6 @@ def test_invalid_time_is_rejected():
 
 # --- TrajectorySource (the LeafSystem) --------------------------------------------------------
 
-class CountingTrajectory(Trajectory):
-    """Counts evaluations, to show the source's cache computes once per time."""
-
-    calls = 0
-
-    def evaluate(self, t):
-        type(self).calls += 1
-        return super().evaluate(t)
-
-
 def _source(model, trajectory=ROTATING):
     source = TrajectorySource(model, trajectory)
     return source, source.CreateDefaultContext()
@@ -218,15 +208,21 @@ def test_source_qdot_is_the_time_derivative_of_q(model):
                                    rtol=1e-6, atol=1e-6)
 
 
-def test_source_computes_once_per_time(model):
-    trajectory = CountingTrajectory([(w.time, w.pose) for w in ROTATING.waypoints])
-    source, context = _source(model, trajectory)
-    CountingTrajectory.calls = 0
+def test_source_computes_once_per_time(model, monkeypatch):
+    source, context = _source(model, ROTATING)
+    calls = []
+    kernel = _kernels.desired_into
+
+    def counting(*args):
+        calls.append(args[4])
+        kernel(*args)
+
+    monkeypatch.setattr(_kernels, "desired_into", counting)     # what the source's port calls
     for t in (0.5, 1.0, 1.5):
         context.SetTime(t)
         for _ in range(3):
             _outputs(source, context)
-    assert CountingTrajectory.calls == 3
+    assert calls == [0.5, 1.0, 1.5]
     # The outputs depend on time only: no input ports, nothing else invalidates them.
     assert source.num_input_ports() == 0
 

@@ -20,7 +20,7 @@ class _StackedTrajectory(LeafSystem):
     def __init__(self, model: CdprModel, trajectory: Trajectory):
         super().__init__()
         self.set_name("desired")
-        self._trajectory = trajectory
+        self._segments = trajectory.segments()
         f64 = _kernels.as_f64
         self._b, self._a = f64(model.attachment_points), f64(model.exit_points)
         self._l0, self._r = f64(model.reference_lengths), f64(model.winch_ratios)
@@ -29,10 +29,9 @@ class _StackedTrajectory(LeafSystem):
                                      prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output):
-        pose, twist, accel = self._trajectory.evaluate(context.get_time())
-        _kernels.joint_references_into(self._b, self._a, self._l0, self._r, _kernels.as_f64(pose),
-                                       _kernels.as_f64(twist), _kernels.as_f64(accel),
-                                       output.get_mutable_value())
+        times, poses, deltas, rotates = self._segments
+        _kernels.desired_into(times, poses, deltas, rotates, context.get_time(), self._b, self._a,
+                              self._l0, self._r, output.get_mutable_value())
 
 
 class TrajectorySource(Diagram):
@@ -43,8 +42,8 @@ class TrajectorySource(Diagram):
     (eq. 1-2); ``qdot_desired`` (m) q_dot_d = -J(x_d) twist_d / r (eq. 3).
 
     All five are computed together, in ONE Python output port of a leaf system that depends on
-    time only (one trajectory evaluation and one compiled call, `_kernels.joint_references_into`,
-    per time), split into the five ports by Drake's C++ Demultiplexer: a Python output
+    time only (one compiled call per time, `_kernels.desired_into`: the trajectory's segment
+    and the joint references), split into the five ports by Drake's C++ Demultiplexer: a Python output
     callback costs ~3 us a port, the split almost nothing. One evaluation per time serves every
     port and every reader.
     """
