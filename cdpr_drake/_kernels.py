@@ -638,6 +638,17 @@ def friction_slope_into(qdot, viscous, dry, mu, out):
 
 
 @_jit
+def friction_into(qdot, viscous, dry, mu, out):
+    """[tau_f; d tau_f / d q_dot] (2m) of eq. 10: `friction_torque_into` and
+    `friction_slope_into` with one tanh per winch (`systems.friction`)."""
+    m = qdot.shape[0]
+    for i in range(m):
+        th = math.tanh(mu * qdot[i])
+        out[i] = viscous[i] * qdot[i] + dry[i] * th
+        out[m + i] = viscous[i] + dry[i] * mu * (1.0 - th * th)
+
+
+@_jit
 def friction_regressor_into(qdot, mu, Y):
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
     m = qdot.shape[0]
@@ -765,14 +776,18 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
 
 
 @_jit
-def plant_step_into(b, a, l0, r, inv_r, im, theta_body, tau, tau_f, slope, external, gravity, h,
-                    slack_tolerance, x, tensions, q, qdot, pose, twist, slack):
-    """One discrete plant step (`systems.plant`): implicit in velocity for the friction
-    (linearised with ``slope``), trapezoidal in position. Overwrites the state ``x`` with the new
+def plant_step_into(b, a, l0, r, inv_r, im, theta_platform, payload, tau, tau_f, slope, external,
+                    gravity, h, slack_tolerance, x, tensions, q, qdot, pose, twist, slack):
+    """One discrete plant step (`systems.plant`) of the platform with parameters theta_platform
+    + payload (eq. 23, body frame): implicit in velocity for the friction (linearised with
+    ``slope``), trapezoidal in position. Overwrites the state ``x`` with the new
     state and writes the tensions of the step and the outputs at the new state (q, q_dot, pose,
     twist, count of tensions not >= ``slack_tolerance``, NaN included). Returns False (and leaves x unchanged)
     if the new state is not finite or the step's matrix is singular."""
     m = b.shape[0]
+    theta_body = np.empty(10)
+    for k in range(10):
+        theta_body[k] = theta_platform[k] + payload[k]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
     A = np.empty((6, 6))
@@ -1230,12 +1245,13 @@ def _warm_up(m: int = 8) -> None:
     platform_regressor_into(v6, v6, v6, 9.81, Y)
     friction_torque_into(vm, ones, ones, 1000.0, out_m)
     friction_slope_into(vm, ones, ones, 1000.0, out_m)
+    friction_into(vm, ones, ones, 1000.0, np.empty(2 * m))
     friction_regressor_into(vm, 1000.0, Yq)
     projected_rate_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, ones[0:10] if m >= 10 else np.ones(10), o10)
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
     plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
     plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
-    plant_step_into(b, a, ones, ones, ones, ones, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
+    plant_step_into(b, a, ones, ones, ones, ones, v10, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
                     out_m, q, qd, o6, np.empty(6), np.empty(1))
     joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
     minimum_jerk(0.5)

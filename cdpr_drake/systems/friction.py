@@ -36,9 +36,7 @@ class _StackedFriction(LeafSystem):
         o = self._owner
         qdot = self._port.Eval(context)
         out = output.get_mutable_value()
-        m = qdot.shape[0]
-        _kernels.friction_torque_into(qdot, o._viscous, o._dry, o.mu, out[0:m])
-        _kernels.friction_slope_into(qdot, o._viscous, o._dry, o.mu, out[m:])
+        _kernels.friction_into(qdot, o._viscous, o._dry, o.mu, out)
         if o.drift_per_s:
             out *= o.scale(context.get_time())
 
@@ -53,8 +51,8 @@ class WinchFriction(Diagram):
     ``drift_per_s`` (a fault, `faults.FaultConfig.friction_drift_per_s`): both coefficients
     scale as max(0, 1 + drift_per_s t); the outputs then also depend on time. 0: constant.
 
-    Both are computed in ONE Python output port (the compiled kernels of `dynamics.friction_torque`
-    and `dynamics.friction_slope`) and split by Drake's C++ Demultiplexer: a Python output
+    Both are computed in ONE Python output port (one compiled call, `_kernels.friction_into`:
+    `dynamics.friction_torque` and `dynamics.friction_slope` with one tanh each) and split by Drake's C++ Demultiplexer: a Python output
     callback costs ~3 us, more than the arithmetic.
     """
 

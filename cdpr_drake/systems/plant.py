@@ -167,20 +167,21 @@ class CdprPlant(LeafSystem):
 
     # --- dynamics -----------------------------------------------------------------------
     def _inputs(self, context):
-        """(tau, tau_f, slope, theta_body, external): unconnected optional ports read as zero."""
+        """(tau, tau_f, slope, payload, external): unconnected optional ports read as zero."""
         tau = self._tau_port.Eval(context)
         tau_f = self._friction_port.Eval(context)
         slope = self._slope_port.Eval(context) if self._slope_port.HasValue(context) else self._zeros_m
-        theta_body = (self._theta_platform + self._payload_port.Eval(context)
-                      if self._payload_port.HasValue(context) else self._theta_platform)
+        payload = (self._payload_port.Eval(context) if self._payload_port.HasValue(context)
+                   else self._zeros_10)
         external = (self._external_port.Eval(context) if self._external_port.HasValue(context)
                     else self._zeros_6)
-        return tau, tau_f, slope, theta_body, external
+        return tau, tau_f, slope, payload, external
 
     def _acceleration(self, context):
         """(x, x_ddot, tensions) of the continuous model at the context's state and inputs."""
         x = _kernels.as_f64(self._state(context))
-        tau, tau_f, _, theta_body, external = self._inputs(context)
+        tau, tau_f, _, payload, external = self._inputs(context)
+        theta_body = self._theta_platform + payload
         xdd = np.empty(6)
         tensions = np.empty(self.model.num_cables)
         _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, theta_body, x, tau,
@@ -208,12 +209,12 @@ class CdprPlant(LeafSystem):
         """One step: implicit in velocity for friction (slope-linearised), trapezoidal in position.
 
         ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
-        tau, tau_f, slope, theta_body, external = self._inputs(context)
+        tau, tau_f, slope, payload, external = self._inputs(context)
         get = discrete_state.get_mutable_value
         x = get(self._state_index)
         ok = _kernels.plant_step_into(
-            self._b, self._a, self._l0, self._r, self._inv_r, self._im, theta_body, tau, tau_f,
-            slope, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
+            self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._theta_platform,
+            payload, tau, tau_f, slope, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
             get(self._tension_index), get(self._q_index), get(self._qdot_index),
             get(self._pose_index), get(self._twist_index), get(self._slack_index))
         if not ok:
