@@ -1,5 +1,7 @@
 """Tests of the tension distribution (eq. 9): polygon edge walk, brute force and QP."""
 
+import math
+import sys
 import warnings
 
 import numpy as np
@@ -7,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cdpr_drake import tension
+from cdpr_drake import _polygon, tension
 from cdpr_drake.dynamics import gravity_wrench, platform_parameters
 from cdpr_drake.kinematics import rotation, wrench_matrix
 
@@ -428,3 +430,15 @@ def test_bad_inputs_raise(model):
         tension.distribute(W, f[:5], 0.0, T_MAX)
     with pytest.raises(ValueError, match="free_cables"):
         tension.distribute(W, f, 0.0, T_MAX, free_cables=(3, 3))
+
+
+# --- the compiled polygon ----------------------------------------------------------------------
+
+@pytest.mark.skipif(sys.version_info[:2] != (3, 11), reason="ports CPython 3.11's math.hypot")
+def test_segment_midpoint_hypot_is_python_s():
+    """The segment centroid's edge lengths: the port of math.hypot gives its very bits."""
+    rng = np.random.default_rng(29)
+    x = rng.normal(size=4000) * 10.0 ** rng.uniform(-300, 300, 4000)
+    y = np.r_[x[:1000] * (1 + 1e-9 * rng.normal(size=1000)), rng.normal(size=3000) * 1e-310]
+    for a, b in zip(x.tolist(), y.tolist()):
+        assert _polygon._hypot(a, b) == math.hypot(a, b)

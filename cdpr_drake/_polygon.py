@@ -1,0 +1,551 @@
+"""Compiled kernels of the polygon tension distribution (`tension`, eq. 9 by the method of the
+paper's ref. [7]): the partition basis, the edge walk, the centroid and the tensions.
+
+`tension` holds the method's description (its module docstring: the walk, the start, the
+degenerate cases) and the numpy reference paths (brute force, the min-max violation LP); this
+module is the one implementation of the common path, called by `tension.distribute` and, as one
+compiled call per sample, by `tension.PolygonDistribution.into`.
+
+Layout. Per cable j, ``work[j] = (n_jx, n_jy, lo_j, hi_j, t_p,j)``: N's row, the strip
+``lo_j <= n_j . lambda <= hi_j`` in lambda space and the particular solution.
+``cols = (the n cables of W1 in order, a, b)``, a and b the free cables (rows -e1, -e2 of N).
+``bounds = (t_min, t_max)`` as a (2, m) array. The walk writes its vertices into ``verts``, a
+(`vertex_capacity`, 2) buffer.
+
+Floating point. The operations are those of the former pure-Python code, in the same order
+(no fast-math, ``error_model="numpy"``, no fused multiply-add: LLVM contracts nothing without
+fast-math flags), so the results are bitwise those of that code; `_hypot` is CPython 3.11's
+``math.hypot`` (not libm's), which the segment midpoint used.
+
+Caching. numba's ``cache=True`` checks a function's machine code against its own source file
+only, and `partition_into` (so `polygon_into` too) compiles in `_kernels.partition_solve_into`
+and its LU: the content hash of ``_kernels.py`` is a closure constant of these two, which numba
+makes part of their cache key, so an edit there recompiles them as an edit here would.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import _kernels
+from ._kernels import _jit, partition_solve_into
+
+# status codes of polygon_into
+OK = 0            # feasible: out holds the tensions, verts[:k] the polygon
+EMPTY = 1         # the walk found no polygon (the caller solves the min-max violation LP)
+WALK_FAILED = 2   # the walk hit its step bound (the caller falls back to brute force)
+UNUSABLE = 3      # W1 singular or ill-conditioned (the caller uses the SVD basis)
+SCREENED = 4      # W or the wrench non-finite, or so large that the caller's finiteness test
+#                   might overflow where this one did not: the caller decides
+SHAPE = 5         # arrays of inconsistent shapes: nothing computed
+
+_TWO_PI = 2.0 * math.pi
+_TURN_DONE = _TWO_PI - 1e-9          # a full turn, with room for rounding
+_PARALLEL = 1e-13                    # |n_j . d| below this times max|n|_1 |d|_1: parallel lines
+_DEGENERATE_AREA = 1e-9              # 2|A| below this times extent^2: segment or point
+_ILL_CONDITIONED = 1e8               # trace N^T N above this (|N| ~ 1e4): W1 unusable
+_SCREEN = 1e300                      # sum |W| + sum |f| below this: no sum of them overflows
+_T27 = 134217729.0                   # 2^27 + 1, Veltkamp's splitting constant
+
+
+def _source_stamp(*paths) -> str:
+    digest = hashlib.sha256()
+    for path in paths:
+        try:
+            digest.update(Path(path).read_bytes())
+        except OSError:          # no source (a frozen or zipped install): nothing to track
+            pass
+    return digest.hexdigest()
+
+
+# the content hash of _kernels.py, a closure constant of the kernels that call into it (module
+# docstring, "Caching")
+_KERNELS_STAMP = _source_stamp(_kernels.__file__)
+
+
+def vertex_capacity(m: int) -> int:
+    """Rows of the vertex buffer: the walk's step bound 4 m^2 + 8, plus its first vertex."""
+    return 4 * m * m + 9
+
+
+@_jit
+def _hypot(x, y):
+    """CPython 3.11's ``math.hypot(x, y)`` (Modules/mathmodule.c, vector_norm: power-of-two
+    scaling, Veltkamp-Dekker squaring, compensated sum, a corrected square root), operation for
+    operation, so that the segment midpoint of `centroid` is bitwise the former Python one."""
+    x = abs(x)
+    y = abs(y)
+    big = 0.0
+    if x > big:
+        big = x
+    if y > big:
+        big = y
+    if math.isinf(big):
+        return big
+    if math.isnan(x) or math.isnan(y):
+        return math.nan
+    if big == 0.0:
+        return big
+    csum = 1.0
+    frac1 = 0.0
+    frac2 = 0.0
+    frac3 = 0.0
+    max_e = math.frexp(big)[1]
+    if max_e < -1023:                # subnormal: divide by the largest instead of scaling
+        for v in (x, y):
+            v /= big
+            v = v * v
+            old = csum
+            csum += v
+            frac1 += (old - csum) + v
+        return big * math.sqrt(csum - 1.0 + frac1)
+    scale = math.ldexp(1.0, -max_e)
+    for v in (x, y):
+        v *= scale
+        t = v * _T27
+        hi = t - (t - v)
+        lo = v - hi
+        v = hi * hi
+        old = csum
+        csum += v
+        frac1 += (old - csum) + v
+        v = 2.0 * hi * lo
+        old = csum
+        csum += v
+        frac2 += (old - csum) + v
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    v = h
+    t = v * _T27
+    hi = t - (t - v)
+    lo = v - hi
+    v = -hi * hi
+    old = csum
+    csum += v
+    frac1 += (old - csum) + v
+    v = -2.0 * hi * lo
+    old = csum
+    csum += v
+    frac2 += (old - csum) + v
+    v = -lo * lo
+    old = csum
+    csum += v
+    frac3 += (old - csum) + v
+    v = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + v / (2.0 * h)) / scale
+
+
+# --- the null-space parametrisation t = t_p + N lambda ----------------------------------------
+
+def _partition_into(stamp: str):
+    def partition_into(W, f, cols, bounds, work):
+        """Eq. 9's t = t_p + N lambda by the partition basis (ref. [7] Section 3;
+        `tension.particular_and_null_space`), and the strips of the bounds.
+
+        W = [W1 W2] with W1 the columns cols[:n] and W2 those of the free cables a = cols[n],
+        b = cols[n + 1]: ONE n x n solve X = W1^-1 [f, W_a, W_b]
+        (`_kernels.partition_solve_into`) gives t_p = [W1^-1 f; 0] and N = [W1^-1 W2; -I]
+        (rows a, b = -e1, -e2). Writes ``work`` (the module docstring's layout; lo, hi from
+        ``bounds``). Returns (usable, x0, y0, scale): lambda_0 minimising ||t_p + N lambda||
+        (the paper's W^+ f) from the Gram matrix X^T X (N^T N = X^T X + I), and
+        scale = sqrt(2 trace N^T N) >= max_i |n_i|_1; usable is False when W1 is singular or
+        N's entries exceed ~1e4 (trace N^T N >= 1e8), and ``work`` is then not written.
+        """
+        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
+        n = W.shape[0]
+        m = n + 2
+        a = cols[n]
+        b = cols[n + 1]
+        xt = np.empty((3, n))
+        gram = np.empty((3, 3))
+        if not partition_solve_into(W, f, cols, a, b, xt, gram):
+            return False, 0.0, 0.0, 0.0
+        g01 = gram[0, 1]
+        g02 = gram[0, 2]
+        g11 = gram[1, 1] + 1.0             # N^T N = X^T X + I (the two rows -e1, -e2)
+        g12 = gram[1, 2]
+        g22 = gram[2, 2] + 1.0
+        det = g11 * g22 - g12 * g12
+        if not (math.isfinite(det + g01 + g02) and g11 + g22 < _ILL_CONDITIONED and det > 0.0):
+            return False, 0.0, 0.0, 0.0
+        x0 = (g12 * g02 - g22 * g01) / det
+        y0 = (g12 * g01 - g11 * g02) / det
+        scale = math.sqrt(2.0 * (g11 + g22))
+        for k in range(n):
+            i = cols[k]
+            work[i, 0] = xt[1, k]
+            work[i, 1] = xt[2, k]
+            work[i, 4] = xt[0, k]
+        work[a, 0] = -1.0
+        work[a, 1] = 0.0
+        work[a, 4] = 0.0
+        work[b, 0] = 0.0
+        work[b, 1] = -1.0
+        work[b, 4] = 0.0
+        for j in range(m):
+            work[j, 2] = bounds[0, j] - work[j, 4]
+            work[j, 3] = bounds[1, j] - work[j, 4]
+        return True, x0, y0, scale
+
+    return partition_into
+
+
+partition_into = _jit(_partition_into(_KERNELS_STAMP))
+
+
+# --- the polygon -----------------------------------------------------------------------------
+
+@_jit
+def walk_into(work, eps, scale, vx, vy, dx, dy, on_line, line, verts):
+    """Edge walk of the feasible polygon of eq. 9 in lambda space (ref. [7] Section 3; the
+    `tension` module docstring, "The walk").
+
+    ``work``: the strips, rows (n_jx, n_jy, lo_j, hi_j, ...). ``scale``: max_j |n_j|_1 (or a
+    bound of it). Start: the point (vx, vy) and the direction (dx, dy); on_line=True: a point on
+    the lower line of cable ``line``, whose strip is on the left of (dx, dy); on_line=False: a
+    point inside the strips of two non-parallel cables (a first step along (dx, dy), a ray that
+    is no edge, lands on a line).
+
+    Writes the polygon's vertices, counter-clockwise, into verts[:k] (the first one may be a
+    point inside an edge when the start is inside the polygon) and returns (k, steps, ok):
+    k = 0 for an empty polygon, steps the passes over the m cables, ok False if the step bound
+    was reached or no crossing was found (not expected; the caller then falls back to brute
+    force, and k means nothing).
+
+    Parallel lines: |n_j . d| <= 1e-13 scale |d|_1 counts as parallel (no crossing); this also
+    makes a row of N that is zero up to rounding (a cable whose tension the wrench fixes) a
+    pure in/out test. On line i, n_i . d is exactly 0.0 anyway (the same two products,
+    negated). The turn at an exit has the sign of n_j . d by construction, so exits always
+    turn left and the 2 pi count is exact.
+    """
+    m = work.shape[0]
+    virtual = not on_line
+    line_j = line if on_line else -1    # the current line: cable, upper?
+    line_up = False
+    cap = 4 * m * m + 8
+    step = 0
+    par = _PARALLEL * scale
+    amin = math.inf
+    jmin = -1
+    upper = False
+    # Phase 1: into the polygon (one step when the start is in it).
+    best_in = -1
+    turn = 0.0
+    fresh = True
+    carried = True             # phase 2 starts with the event of phase 1's last step
+    while True:
+        if step == cap:
+            return 0, step, False
+        step += 1
+        amin = math.inf
+        jmin = -1
+        upper = False
+        n_in = 0
+        cp = par * (abs(dx) + abs(dy))
+        cn = -cp
+        for j in range(m):
+            u = work[j, 0]
+            v = work[j, 1]
+            lo = work[j, 2]
+            hi = work[j, 3]
+            g = u * vx + v * vy
+            if g < lo - eps:                 # below strip j: its lower line is ahead if c > 0
+                c = u * dx + v * dy
+                if c > cp:
+                    al = (lo - g) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = False
+            elif g > hi + eps:               # above strip j
+                c = u * dx + v * dy
+                if c < cn:
+                    al = (hi - g) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = True
+            else:                            # in strip j: the line ahead is the one we leave by
+                n_in += 1
+                c = u * dx + v * dy
+                if c > cp:
+                    al = (hi - g) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = True
+                elif c < cn:
+                    al = (lo - g) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = False
+        if n_in == m and not virtual:
+            break                            # on the polygon's boundary: this event is an exit
+        if n_in > best_in:
+            best_in = n_in
+            turn = 0.0
+            fresh = True
+        if jmin < 0:
+            return 0, step, False
+        if amin > 0.0:
+            vx += amin * dx
+            vy += amin * dy
+            if fresh:          # count the turns from the first edge walked: a loop is 2 pi
+                turn = 0.0
+                fresh = False
+        # (amin <= 0: a line through the point, left at once: zero-length step)
+        if upper:
+            ex = -work[jmin, 1]
+            ey = work[jmin, 0]
+        else:
+            ex = work[jmin, 1]
+            ey = -work[jmin, 0]
+        line_j = jmin
+        line_up = upper
+        if virtual:            # the first ray is no edge: count turns from the next edge
+            virtual = False
+            turn = 0.0
+            fresh = True
+            dx = ex
+            dy = ey
+            if n_in == m:      # it left the polygon's interior: now on its boundary
+                carried = False
+                break
+        else:
+            turn += math.atan2(dx * ey - dy * ex, dx * ex + dy * ey)
+            if turn >= _TURN_DONE:
+                return 0, step, True         # around the satisfied region, no new strip: empty
+            dx = ex
+            dy = ey
+    # Phase 2: around the polygon from its boundary point (x0, y0) on line (line_j, line_up);
+    # every strip is satisfied, so only exits occur. Ends when the walk takes that line again
+    # after having moved: a line holds one edge of the convex polygon, so the walk is then at
+    # the start of the edge through (x0, y0), whose rest is the closing edge. A turn of 2 pi
+    # ends it too (a polygon reduced to a point, or a twin line taken instead).
+    x0 = vx
+    y0 = vy
+    verts[0, 0] = vx
+    verts[0, 1] = vy
+    k = 1
+    turn = 0.0
+    fresh = True
+    tol0 = 1e-12 * (1.0 + abs(x0) + abs(y0))   # rounding: a sliver's vertices stay
+    while True:
+        if carried:
+            carried = False
+        else:
+            if step == cap:
+                return k, step, False
+            step += 1
+            amin = math.inf
+            jmin = -1
+            upper = False
+            cp = par * (abs(dx) + abs(dy))
+            cn = -cp
+            for j in range(m):
+                u = work[j, 0]
+                v = work[j, 1]
+                c = u * dx + v * dy
+                if c > cp:
+                    al = (work[j, 3] - u * vx - v * vy) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = True
+                elif c < cn:
+                    al = (work[j, 2] - u * vx - v * vy) / c
+                    if al < amin:
+                        amin = al
+                        jmin = j
+                        upper = False
+        if jmin < 0:
+            return k, step, False
+        if amin > 0.0:
+            vx += amin * dx
+            vy += amin * dy
+            verts[k, 0] = vx
+            verts[k, 1] = vy
+            k += 1
+            if fresh:
+                turn = 0.0
+                fresh = False
+        if upper:
+            ex = -work[jmin, 1]
+            ey = work[jmin, 0]
+        else:
+            ex = work[jmin, 1]
+            ey = -work[jmin, 0]
+        turn += math.atan2(dx * ey - dy * ex, dx * ex + dy * ey)
+        if turn >= _TURN_DONE or (jmin == line_j and upper == line_up and not fresh):
+            if k > 1 and abs(vx - x0) + abs(vy - y0) <= tol0:
+                k -= 1         # back at the first vertex
+            return k, step, True
+        dx = ex
+        dy = ey
+
+
+@_jit
+def centroid(verts, k):
+    """The tensions' point of ref. [7] (Section 3): the area centroid of the closed polygon
+    verts[:k] (shoelace over every edge, the closing one included), relative to its first
+    vertex for accuracy; the boundary's centroid when twice the area is below 1e-9 times the
+    squared extent (a segment gives its midpoint), the vertex for a single point. Returns
+    (lambda_x, lambda_y)."""
+    x0 = verts[0, 0]
+    y0 = verts[0, 1]
+    if k == 1:
+        return x0, y0
+    a2 = 0.0
+    cx = 0.0
+    cy = 0.0
+    ext = 0.0
+    px = verts[k - 1, 0] - x0      # closing edge: last vertex -> first vertex
+    py = verts[k - 1, 1] - y0
+    for i in range(k):
+        x = verts[i, 0] - x0
+        y = verts[i, 1] - y0
+        cr = px * y - x * py
+        a2 += cr
+        cx += (px + x) * cr
+        cy += (py + y) * cr
+        e = abs(x) + abs(y)
+        if e > ext:
+            ext = e
+        px = x
+        py = y
+    if abs(a2) > _DEGENERATE_AREA * ext * ext:
+        a2 *= 3.0
+        return x0 + cx / a2, y0 + cy / a2
+    # segment or point: length-weighted edge midpoints
+    sl = 0.0
+    sx = 0.0
+    sy = 0.0
+    px = verts[k - 1, 0]
+    py = verts[k - 1, 1]
+    for i in range(k):
+        x = verts[i, 0]
+        y = verts[i, 1]
+        ln = _hypot(x - px, y - py)
+        sl += ln
+        sx += ln * (x + px)
+        sy += ln * (y + py)
+        px = x
+        py = y
+    if sl <= 0.0:
+        return x0, y0
+    return 0.5 * sx / sl, 0.5 * sy / sl
+
+
+@_jit
+def tensions_into(work, bounds, lx, ly, out):
+    """Eq. 9's t = t_p + N lambda into ``out``; returns its largest bound violation (>= 0)."""
+    worst = 0.0
+    for j in range(work.shape[0]):
+        x = work[j, 4] + work[j, 0] * lx + work[j, 1] * ly
+        out[j] = x
+        a = bounds[0, j]
+        b = bounds[1, j]
+        if a - x > worst:
+            worst = a - x
+        elif x - b > worst:
+            worst = x - b
+    return worst
+
+
+@_jit
+def finish_into(work, bounds, verts, k, out):
+    """Eq. 9's tensions for a feasible polygon verts[:k]: t at its centroid (`centroid`), put on the
+    bounds where it exceeds them by rounding (feasible means t_min <= t <= t_max)."""
+    lx, ly = centroid(verts, k)
+    if tensions_into(work, bounds, lx, ly, out) > 0.0:
+        for j in range(out.shape[0]):
+            x = out[j]
+            if x < bounds[0, j]:
+                out[j] = bounds[0, j]
+            elif x > bounds[1, j]:
+                out[j] = bounds[1, j]
+
+
+# --- the whole common path in one call ---------------------------------------------------------
+
+def _polygon_into(stamp: str):
+    def polygon_into(W, f, cols, bounds, eps, screen, work, verts, out):
+        """Eq. 9 by the polygon method along the partition basis, from (W, f) to the tensions.
+
+        W (n, m), m = n + 2, and f (n,); cols, bounds, work, verts: the module docstring's;
+        eps: the feasibility tolerance; screen: first test W and f for non-finite (or huge)
+        entries. Does `partition_into`, keeps the min-norm start inside the strips of the free
+        cables, `walk_into` from it (first ray along +lambda_1), `finish_into`. Returns (status,
+        steps, k); status OK: ``out`` holds the tensions (feasible) and verts[:k] the polygon;
+        EMPTY / WALK_FAILED: ``work`` holds the strips for the caller's reference paths;
+        UNUSABLE / SCREENED / SHAPE: nothing usable is written.
+        """
+        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
+        n = W.shape[0]
+        m = W.shape[1]
+        if (m != n + 2 or f.shape[0] != n or cols.shape[0] != m or bounds.shape[0] != 2
+                or bounds.shape[1] != m or work.shape[0] != m or work.shape[1] != 5
+                or verts.shape[0] < 4 * m * m + 9 or verts.shape[1] != 2 or out.shape[0] != m):
+            return SHAPE, 0, 0
+        if screen:
+            # not s < 1e300 for a NaN or an infinity, and below it no order of summation
+            # overflows: passing it, distribute's test of W.sum() + sum(f) passes too
+            s = 0.0
+            for i in range(n):
+                s += abs(f[i])
+                for j in range(m):
+                    s += abs(W[i, j])
+            if not s < _SCREEN:
+                return SCREENED, 0, 0
+        usable, x0, y0, scale = partition_into(W, f, cols, bounds, work)
+        if not usable:
+            return UNUSABLE, 0, 0
+        # the min-norm point W^+ f, kept inside the strips of the free cables (whose rows are
+        # -e1, -e2), so that two non-parallel strips are satisfied from the start
+        a = cols[n]
+        b = cols[n + 1]
+        lo = -work[a, 3]
+        hi = -work[a, 2]
+        x0 = lo if x0 < lo else (hi if x0 > hi else x0)
+        lo = -work[b, 3]
+        hi = -work[b, 2]
+        y0 = lo if y0 < lo else (hi if y0 > hi else y0)
+        k, steps, ok = walk_into(work, eps, scale, x0, y0, 1.0, 0.0, False, -1, verts)
+        if not ok:
+            return WALK_FAILED, steps, k
+        if k == 0:
+            return EMPTY, steps, 0
+        finish_into(work, bounds, verts, k, out)
+        return OK, steps, k
+
+    return polygon_into
+
+
+polygon_into = _jit(_polygon_into(_KERNELS_STAMP))
+
+
+def _warm_up(m: int = 8) -> None:
+    """Calls every kernel once with the argument types `tension` uses (C-contiguous float64
+    arrays, an int64 ``cols``, Python floats, ints and bools), so that compiling (first run on a
+    machine) or loading the cached machine code happens at import, not in a control loop."""
+    n = m - 2
+    W = np.eye(n, m) + 0.1
+    f = np.ones(n)
+    cols = np.arange(m)
+    bounds = np.vstack((np.zeros(m), np.full(m, 10.0)))
+    work = np.empty((m, 5))
+    verts = np.empty((vertex_capacity(m), 2))
+    out = np.empty(m)
+    polygon_into(W, f, cols, bounds, 1e-9, True, work, verts, out)
+    partition_into(W, f, cols, bounds, work)
+    k, _, _ = walk_into(work, 1e-9, 4.0, 0.0, 0.0, 1.0, 0.0, False, -1, verts)
+    finish_into(work, bounds, verts, max(k, 1), out)
+    tensions_into(work, bounds, 0.0, 0.0, out)
+
+
+_warm_up()
