@@ -49,6 +49,9 @@ and N (tested with other free cables, an SVD basis, a shifted t_p and permuted c
 the bounds) with a solver shipped with Drake (Clarabel by default, or OSQP), in a program built
 once (`QpTensionDistribution`) whose coefficients are updated per call.
 
+For a control loop, `PolygonDistribution` (fixed bounds) gives bitwise the tensions and the
+verdict of ``distribute(..., "polygon")`` in one compiled call per sample, written into an array.
+
 ``"brute_force"``: m = n + 2; all crossings of the 2m bound lines in lambda space, the feasible
 ones ordered by angle around their mean, then the same centroid. The reference of the tests.
 
@@ -65,12 +68,14 @@ bound magnitude, >= 1e-9 N); in particular a polygon whose optimal largest viola
 (a point, within rounding) is feasible. The tensions of a feasible polygon/brute_force result are
 then put on their bounds (a change below the tolerance), so feasible means t_min <= t <= t_max.
 
-Speed. The paper's point is a TD fast enough for a 2 kHz loop. `distribute` runs the whole
-common path (the partition solve, the start, the walk, the centroid, the tensions and their
-bounds) in ONE compiled call, `_polygon.polygon_into` (~1.6 us: ~1 us the partition solve,
-~0.5 us the walk, centroid and tensions), inside its argument handling and the `TensionResult`:
-a median of ~12 us a call from (W, f), where the former pure-Python walk took ~24 us. Measured
-numbers: ``benchmarks/tension_distribution.py``. What it took:
+Speed. The paper's point is a TD fast enough for a 2 kHz loop. `PolygonDistribution.into`, the
+control loop's entry point (fixed bounds, reused buffers), runs the whole common path (the
+finiteness test, the partition solve, the start, the walk, the centroid, the tensions and their
+bounds) in ONE compiled call, `_polygon.polygon_into`: a median of ~2 us a call from (W, f),
+~1.6 us of it in the kernel (~1 us the partition solve, ~0.5 us the walk, centroid and
+tensions). `distribute` runs the same kernel, plus its argument handling and the `TensionResult`
+(~12 us; the former pure-Python walk took ~24 us). Measured numbers:
+``benchmarks/tension_distribution.py``. What it took:
 
 * No pseudo-inverse and no SVD (30 us and 18 us alone in numpy). W = [W1 W2] with W1 the n
   columns of the non-free cables: ONE n x n solve with an n x 3 right-hand side [f, W2] gives
@@ -88,14 +93,16 @@ numbers: ``benchmarks/tension_distribution.py``. What it took:
 * Starting at W^+ f instead of a corner of the free cables' box cut the passes from a mean of
   7.0 (p95 11, max 21) to 5.3 (p95 6, max 9); entering the polygon does not repeat the pass;
   the walk ends on line identity instead of walking back to the first vertex.
-* The rare outcomes stay numpy here: the min-max violation LP of an infeasible wrench, the
-  brute-force fallback, the SVD basis.
+* The rare outcomes stay numpy here and are `distribute`'s even when `into` is called: the
+  min-max violation LP of an infeasible wrench, the brute-force fallback, the SVD basis.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import operator
 
 import numpy as np
 
@@ -535,3 +542,135 @@ def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=
     W, f, tmin, tmax, eps = _prepare(W, wrench, t_min, t_max, tolerance)
     return _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis)
 
+
+# --- the control-loop entry point ---------------------------------------------------------------
+
+def _bound_argument(name: str, value):
+    """A bound of `PolygonDistribution`: a float, or a float array of one per cable; finite."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {value!r} given; a number or an array of one number per "
+                         "cable required") from None
+    if a.ndim > 1:
+        raise ValueError(f"{name}: shape {a.shape} given; a scalar or (m,) required")
+    if not np.isfinite(a).all():
+        raise ValueError(f"{name}: {value!r} given; finite bounds required")
+    if a.ndim == 0:
+        return float(a)
+    if a.shape[0] < 3:
+        raise ValueError(f"{name}: {a.shape[0]} cables given; m = n + 2 >= 3 required")
+    return a
+
+
+class PolygonDistribution:
+    """Eq. 9 by the polygon method for fixed bounds; reusable buffers, for a control loop.
+
+    ``into(W, wrench, out)`` gives bitwise the tensions (and the ``feasible``) of
+    ``distribute(W, wrench, t_min, t_max, "polygon", free_cables=..., tolerance=...)``: its
+    common path (a finite wrench, a usable partition basis, a non-empty polygon) is one compiled
+    call, `_polygon.polygon_into`, which `distribute` runs too; the rare outcomes (infeasible,
+    walk fallback, SVD basis, rank deficient, non-finite input) are `distribute` itself.
+
+    The arguments are checked here, not per call: ``into`` expects W as an (n, m) and the
+    wrench as an (n,) C-contiguous float64 array (other array types work but compile another
+    specialisation of the kernel at first use), m = n + 2, and writes into ``out``, (m,)
+    float64. Scalar bounds fit any m (the buffers are sized at the first call). One instance
+    per loop or thread: the buffers are shared between its calls.
+
+    Args:
+        t_min, t_max: finite bounds [N], scalars or one per cable, t_min <= t_max.
+        free_cables: the two cables whose tensions are lambda (default the last two), as in
+            `distribute`.
+        tolerance: admissible bound excess [N] >= 0 (default 1e-9 times the largest bound,
+            >= 1e-9), as in `distribute`.
+    """
+
+    def __init__(self, t_min, t_max, *, free_cables=None, tolerance=None):
+        lo = _bound_argument("t_min", t_min)
+        hi = _bound_argument("t_max", t_max)
+        sizes = {len(a) for a in (lo, hi) if isinstance(a, np.ndarray)}
+        if len(sizes) > 1:
+            raise ValueError(f"t_min/t_max: {len(lo)} and {len(hi)} cables given; one bound per "
+                             "cable for both (or scalars) required")
+        m = sizes.pop() if sizes else None
+        below = np.broadcast_to(lo, (m or 1,)) > np.broadcast_to(hi, (m or 1,))
+        if below.any():
+            j = int(np.argmax(below))
+            raise ValueError(f"t_min/t_max: {np.broadcast_to(lo, below.shape)[j]} and "
+                             f"{np.broadcast_to(hi, below.shape)[j]} given (cable {j}); "
+                             "t_min <= t_max required")
+        if free_cables is not None:
+            try:
+                a, b = (operator.index(c) for c in free_cables)
+            except (TypeError, ValueError):
+                raise ValueError(f"free_cables: {free_cables!r} given; a pair of cable indices "
+                                 "or None required") from None
+            if a == b or min(a, b) < 0 or (m is not None and max(a, b) >= m):
+                raise ValueError(f"free_cables: ({a}, {b}) given; two distinct cables in "
+                                 f"[0, {m if m is not None else 'm'}) required")
+            free_cables = (a, b)
+        if tolerance is not None:
+            if isinstance(tolerance, bool) or not isinstance(tolerance, numbers.Real) or \
+                    not (math.isfinite(tolerance) and tolerance >= 0.0):
+                raise ValueError(f"tolerance: {tolerance!r} given; a finite number >= 0 [N] or "
+                                 "None required")
+            tolerance = float(tolerance)
+        self._t_min = lo
+        self._t_max = hi
+        self._free_cables = free_cables
+        self._tolerance = tolerance
+        self._fixed_m = m
+        self._setup(0 if m is None else m)
+
+    def _setup(self, m: int) -> None:
+        """The kernel's arguments for m cables (m = 0: none yet, the kernel answers SHAPE)."""
+        if m == 0:
+            self._bounds = np.zeros((2, 0))
+            self._eps = 0.0
+            self._cols = np.zeros(0, dtype=np.int64)
+        else:
+            if self._free_cables is not None and max(self._free_cables) >= m:
+                raise ValueError(f"free_cables: {self._free_cables} given; two distinct cables "
+                                 f"in [0, {m}) required")
+            lo, hi, self._eps = _bounds(self._t_min, self._t_max, m, self._tolerance)
+            self._bounds = np.array((lo, hi))
+            self._cols = _cable_order(m, self._free_cables)
+        self._m = m
+        self._work = np.empty((m, 5))
+        self._verts = np.empty((_polygon.vertex_capacity(m), 2))
+
+    def into(self, W, wrench, out) -> bool:
+        """Writes the tensions of distribute(W, wrench, t_min, t_max, "polygon", free_cables=...,
+        tolerance=...) into out ((m,) float64) and returns its `feasible`. Bitwise the same
+        tensions as distribute."""
+        status, _, _ = _polygon.polygon_into(W, wrench, self._cols, self._bounds, self._eps, True,
+                                             self._work, self._verts, out)
+        if status == 0:        # _polygon.OK, feasible (a literal: one global lookup less)
+            return True
+        return self._rare(status, W, wrench, out)
+
+    def _rare(self, status, W, wrench, out) -> bool:
+        if status == _polygon.SHAPE:
+            W = np.asarray(W)
+            n, m = W.shape if W.ndim == 2 else (-1, -1)
+            if m != n + 2:
+                raise ValueError(f"W: shape {W.shape} given; (n, m) with m = n + 2 required")
+            if np.shape(wrench) != (n,) or np.shape(out) != (m,):
+                raise ValueError(f"wrench {np.shape(wrench)} and out {np.shape(out)} given; "
+                                 f"({n},) and ({m},) required for W {W.shape}")
+            if self._fixed_m is not None and m != self._fixed_m:
+                raise ValueError(f"W: {m} cables given; {self._fixed_m} (the bounds') required")
+            if m == self._m:
+                raise ValueError("W, wrench, out: (n, m), (n,) and (m,) arrays required")
+            self._setup(m)
+            return self.into(W, wrench, out)
+        r = self.result(W, wrench)
+        out[:] = r.tensions
+        return r.feasible
+
+    def result(self, W, wrench) -> TensionResult:
+        """distribute(W, wrench, t_min, t_max, "polygon", free_cables=..., tolerance=...): the
+        whole `TensionResult`, fresh arrays (not the control-loop path)."""
+        return distribute(W, wrench, self._t_min, self._t_max, "polygon",
+                          free_cables=self._free_cables, tolerance=self._tolerance)

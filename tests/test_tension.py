@@ -19,6 +19,8 @@ HIGH = np.array([4.0, 3.0, 3.5, 0.2, 0.2, 0.2])   # the test workspace: |x| <= 4
 #                                                  0.5 <= z <= 3.5 m, angles <= 0.2 rad
 STATIC_CENTROID = [368.25, 354.94, 379.59, 363.26, 344.70, 380.03, 360.08, 375.68]
 
+LOOP_TD = tension.PolygonDistribution(0.0, T_MAX)      # one instance, reused across tests
+
 PROPERTY = settings(max_examples=200, derandomize=True, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
@@ -105,6 +107,9 @@ def test_polygon_properties(model, pose, parts):
     b = tension.distribute(W, f, 0.0, T_MAX, "brute_force")
     assert r.feasible == b.feasible
     assert not r.used_fallback
+    out = np.empty(8)                  # the control loop's entry point: bitwise the same
+    assert LOOP_TD.into(W, f, out) is r.feasible
+    assert out.tobytes() == r.tensions.tobytes()
     if not r.feasible:                 # (no such case in this workspace; kept for safety)
         return
     assert_admissible(W, f, r)
@@ -430,6 +435,162 @@ def test_bad_inputs_raise(model):
         tension.distribute(W, f[:5], 0.0, T_MAX)
     with pytest.raises(ValueError, match="free_cables"):
         tension.distribute(W, f, 0.0, T_MAX, free_cables=(3, 3))
+
+
+# --- PolygonDistribution: the control loop's entry point --------------------------------------
+
+def assert_into_is_distribute(td, W, f, t_min, t_max, **kw):
+    """td.into gives bitwise the tensions and the verdict of distribute; returns the verdict."""
+    r = tension.distribute(W, f, t_min, t_max, "polygon", **kw)
+    out = np.full(W.shape[1], -123.0)               # garbage: every entry must be written
+    feasible = td.into(W, f, out)
+    assert feasible is r.feasible
+    assert out.tobytes() == r.tensions.tobytes()
+    whole = td.result(W, f)
+    assert (whole.status, whole.iterations, whole.used_fallback) == \
+        (r.status, r.iterations, r.used_fallback)
+    assert whole.tensions.tobytes() == r.tensions.tobytes()
+    return feasible
+
+
+def degenerate_bounds(W, f, rng):
+    """Bounds that make the polygon of (W, f) a segment, a thin strip, a point, or put a
+    bound line through a vertex (or just past it)."""
+    r = tension.distribute(W, f, 0.0, T_MAX)
+    if not r.feasible:
+        return []
+    tp, N = tension.particular_and_null_space(W, f)
+    vt = tp + r.vertices @ N.T
+    k = int(rng.integers(8))
+    out = []
+    tau = rng.uniform(vt[:, k].min(), vt[:, k].max())
+    t_min, t_max = np.zeros(8), np.full(8, T_MAX)
+    t_min[k] = t_max[k] = tau                       # a segment
+    out.append((t_min.copy(), t_max.copy()))
+    t_max[k] = tau + 10.0 ** rng.uniform(-12, -6)   # a thin strip
+    out.append((t_min.copy(), t_max.copy()))
+    i = int(np.argmin(vt[:, k]))
+    for shift in (0.0, 1e-9, 1e-3, -1e-3):          # a point, a tiny triangle, empty
+        t_max = np.full(8, T_MAX)
+        t_max[k] = vt[i, k] + shift
+        out.append((0.0, t_max))
+    j = int(rng.integers(len(vt)))
+    t_max = np.full(8, T_MAX)
+    t_max[k] = vt[j, k]                             # a line through a vertex
+    out.append((0.0, t_max))
+    # (a vertex at t_k = 0 may lie 1e-14 below it: PolygonDistribution requires t_min <= t_max)
+    return [(lo, hi) for lo, hi in out if np.all(lo <= hi)]
+
+
+def test_polygon_distribution_into_is_distribute_bitwise(model):
+    rng = np.random.default_rng(17)
+    verdicts = {True: 0, False: 0}
+    td = tension.PolygonDistribution(model.tension_min, model.tension_max)
+    free = tension.PolygonDistribution(0.0, T_MAX, free_cables=(1, 4))
+    for W, f in random_cases(model, rng, 300) + random_cases(model, rng, 300, (2500.0, 600.0)):
+        verdicts[assert_into_is_distribute(td, W, f, model.tension_min, model.tension_max)] += 1
+        assert_into_is_distribute(free, W, f, 0.0, T_MAX, free_cables=(1, 4))
+        for t_min, t_max in degenerate_bounds(W, f, rng):
+            feasible = assert_into_is_distribute(tension.PolygonDistribution(t_min, t_max),
+                                                 W, f, t_min, t_max)
+            verdicts[feasible] += 1
+    tol = tension.PolygonDistribution(0.0, T_MAX, tolerance=1e-3)
+    for W, f in random_cases(model, rng, 50):
+        assert_into_is_distribute(tol, W, f, 0.0, T_MAX, tolerance=1e-3)
+    assert verdicts[True] > 1500 and verdicts[False] > 300
+
+
+@pytest.mark.parametrize("kind", ["parallel", "coincident", "zero_row"])
+def test_polygon_distribution_on_parallel_lines_and_zero_rows(kind):
+    rng = np.random.default_rng(23)
+    N = rng.normal(size=(8, 2))
+    if kind == "parallel":
+        N[5] = -0.7 * N[2]
+    elif kind == "coincident":
+        N[5] = N[4] = N[2]
+    else:
+        N[3] = 0.0
+    W = synthetic_w(N, rng)
+    verdicts = {True: 0, False: 0}
+    for _ in range(100):
+        t0 = rng.uniform(200.0, 1500.0, 8)
+        f = W @ t0
+        t_min = t0 - rng.uniform(-50.0, 300.0, 8)
+        t_max = np.maximum(t0 + rng.uniform(-50.0, 300.0, 8), t_min)
+        a, b = (int(c) for c in rng.choice(8, 2, replace=False))
+        td = tension.PolygonDistribution(t_min, t_max, free_cables=(a, b))
+        verdicts[assert_into_is_distribute(td, W, f, t_min, t_max, free_cables=(a, b))] += 1
+    assert verdicts[True] > 10 and verdicts[False] > 10
+
+
+def test_polygon_distribution_rare_outcomes(model):
+    """Non-finite input gives NaN tensions and False; a rank-deficient W and a singular W1
+    (the SVD basis) are distribute's answers; the instance stays usable after each."""
+    pose = np.array([0.5, -0.3, 1.8, 0.05, -0.02, 0.1])
+    W = wrench_matrix(model, pose)
+    f = static_wrench(model, pose)
+    td = tension.PolygonDistribution(0.0, T_MAX)
+    out = np.empty(8)
+    for bad in (np.nan, np.inf, -np.inf):
+        Wn = W.copy()
+        Wn[2, 5] = bad
+        assert td.into(Wn, f, out) is False and np.isnan(out).all()
+        fn = f.copy()
+        fn[4] = bad
+        assert td.into(W, fn, out) is False and np.isnan(out).all()
+        assert td.into(W, f, out) is True and np.isfinite(out).all()
+    assert td.into(W * 1e299, f, out) is \
+        tension.distribute(W * 1e299, f, 0.0, T_MAX).feasible       # finite, if absurd
+    rank5 = W.copy()
+    rank5[5] = rank5[4]
+    singular_w1 = W.copy()
+    singular_w1[:, 0] = 0.0                         # W1 singular: the SVD basis answers
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert not assert_into_is_distribute(td, rank5, f, 0.0, T_MAX)
+        assert tension.distribute(rank5, f, 0.0, T_MAX).status == "rank_deficient"
+    assert_into_is_distribute(td, singular_w1, f, 0.0, T_MAX)
+    push = np.array([0.0, 0.0, -5000.0, 0.0, 0.0, 0.0])
+    assert not assert_into_is_distribute(td, W, push, 0.0, T_MAX)
+    assert np.isfinite(out).all()
+
+
+def test_polygon_distribution_sizes_scalar_bounds_at_first_call(model):
+    W = wrench_matrix(model, np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0]))
+    f = static_wrench(model, np.zeros(6))
+    out = np.empty(8)
+    assert tension.PolygonDistribution(0, 5000).into(W, f, out)
+    np.testing.assert_allclose(out, STATIC_CENTROID, atol=0.05)
+    with pytest.raises(ValueError, match="m = n \\+ 2"):
+        tension.PolygonDistribution(0.0, T_MAX).into(W[:, :7], f, out[:7])
+    with pytest.raises(ValueError, match="8 cables given; 7"):
+        tension.PolygonDistribution(0.0, np.full(7, T_MAX)).into(W, f, out)
+    with pytest.raises(ValueError, match="out"):
+        tension.PolygonDistribution(0.0, T_MAX).into(W, f, np.empty(7))
+    with pytest.raises(ValueError, match="free_cables"):
+        tension.PolygonDistribution(0.0, T_MAX, free_cables=(2, 8)).into(W, f, out)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(t_min=np.zeros(8), t_max=np.full(7, T_MAX)), "t_min/t_max: 8 and 7 cables"),
+    (dict(t_min=np.zeros(8), t_max=np.full((2, 8), T_MAX)), "t_max: shape \\(2, 8\\)"),
+    (dict(t_min=0.0, t_max=np.inf), "t_max: .*finite"),
+    (dict(t_min=np.r_[0.0, np.nan, np.zeros(6)], t_max=T_MAX), "t_min: .*finite"),
+    (dict(t_min="low", t_max=T_MAX), "t_min: 'low' given"),
+    (dict(t_min=[0.0, 0.0], t_max=T_MAX), "t_min: 2 cables"),
+    (dict(t_min=6000.0, t_max=T_MAX), "6000.0 and 5000.0 given \\(cable 0\\); t_min <= t_max"),
+    (dict(t_min=0.0, t_max=T_MAX, free_cables=(3, 3)), "free_cables: \\(3, 3\\) given"),
+    (dict(t_min=np.zeros(8), t_max=T_MAX, free_cables=(0, 8)), "free_cables: .*\\[0, 8\\)"),
+    (dict(t_min=0.0, t_max=T_MAX, free_cables=(1.5, 2)), "free_cables: \\(1.5, 2\\) given"),
+    (dict(t_min=0.0, t_max=T_MAX, free_cables=3), "free_cables: 3 given"),
+    (dict(t_min=0.0, t_max=T_MAX, tolerance=-1e-6), "tolerance: -1e-06 given"),
+    (dict(t_min=0.0, t_max=T_MAX, tolerance=float("nan")), "tolerance: nan given"),
+    (dict(t_min=0.0, t_max=T_MAX, tolerance="1e-6"), "tolerance: '1e-6' given"),
+])
+def test_polygon_distribution_rejects_bad_arguments(kwargs, match):
+    t_min, t_max = kwargs.pop("t_min"), kwargs.pop("t_max")
+    with pytest.raises(ValueError, match=match):
+        tension.PolygonDistribution(t_min, t_max, **kwargs)
 
 
 # --- the compiled polygon ----------------------------------------------------------------------
