@@ -6,9 +6,13 @@ its COM) with a 0-300 kg payload at P, plus a random dynamic part (+-300 N, +-30
 axis). Cases are drawn (seeded) until N feasible ones are found (brute force decides).
 
 Each call is timed with time.perf_counter_ns from (W, f) to the result, everything included
-(W itself is computed beforehand, as the controller hands it over). The methods run one after
-the other over all cases, in one run, garbage collection off; ``--interleave`` times them case
-by case instead (each call then follows the others' work: colder caches, slower numbers).
+(W itself is computed beforehand, as the controller hands it over). ``PolygonDistribution.into``
+is the control loop's entry point (fixed bounds, reused buffers, the tensions written into an
+array and ``feasible`` returned); "polygon" is ``tension.distribute``, which builds a
+`TensionResult`; their tensions are checked to be bitwise equal afterwards (untimed). The
+methods run one after the other over all cases, in one run, garbage collection off;
+``--interleave`` times them case by case instead (each call then follows the others' work:
+colder caches, slower numbers).
 
     .venv/bin/python benchmarks/tension_distribution.py [--cases 10000] [--seed 2013] [--interleave]
 """
@@ -86,7 +90,10 @@ def main(argv=None):
 
     qp_clarabel = tension.QpTensionDistribution(8, solver="clarabel")
     qp_osqp = tension.QpTensionDistribution(8, solver="osqp")
+    loop_td = tension.PolygonDistribution(t_min, t_max)
+    buffer = np.empty(8)
     methods = {
+        "PolygonDistribution.into": lambda W, f: loop_td.into(W, f, buffer),
         "polygon": lambda W, f: tension.distribute(W, f, t_min, t_max),
         "brute_force": lambda W, f: tension.distribute(W, f, t_min, t_max, "brute_force"),
         "qp (Clarabel, reused program)": lambda W, f: qp_clarabel.solve(W, f, t_min, t_max),
@@ -124,8 +131,15 @@ def main(argv=None):
     brute = outputs["brute_force"]
     diff = max(np.abs(p.tensions - b.tensions).max() for p, b in zip(poly, brute))
     steps = np.array([p.iterations for p in poly])
-    not_ok = {name: sum(not (o[1] if isinstance(o, tuple) else o.feasible) for o in outs)
-              for name, outs in outputs.items()}
+    into_equal = 0                                   # untimed: into's tensions vs distribute's
+    for (W, f), p in zip(cases, poly):
+        feasible = loop_td.into(W, f, buffer)
+        into_equal += feasible == p.feasible and buffer.tobytes() == p.tensions.tobytes()
+
+    def feasible_of(o):          # into: a bool; qp rebuilt: (t, success); else a TensionResult
+        return o if isinstance(o, bool) else (o[1] if isinstance(o, tuple) else o.feasible)
+
+    not_ok = {name: sum(not feasible_of(o) for o in outs) for name, outs in outputs.items()}
 
     us = {name: t / 1e3 for name, t in times.items()}
     width = max(len(n) for n in methods)
@@ -137,7 +151,11 @@ def main(argv=None):
               f"{u.mean():8.1f}  {not_ok[name]:10d}")
     med = {name: np.median(u) for name, u in us.items()}
     print()
-    print(f"ratio of medians  polygon / qp (Clarabel, reused)  = "
+    print(f"ratio of medians  into / polygon (distribute)      = "
+          f"{med['PolygonDistribution.into'] / med['polygon']:.3f}")
+    print(f"                  into / qp (Clarabel, reused)     = "
+          f"{med['PolygonDistribution.into'] / med['qp (Clarabel, reused program)']:.4f}")
+    print(f"                  polygon / qp (Clarabel, reused)  = "
           f"{med['polygon'] / med['qp (Clarabel, reused program)']:.3f}")
     print(f"                  polygon / qp (OSQP, reused)      = "
           f"{med['polygon'] / med['qp (OSQP, reused program)']:.3f}")
@@ -146,6 +164,8 @@ def main(argv=None):
     print(f"polygon vs brute_force: max |t difference| = {diff:.2e} N; walk steps (passes over the "
           f"8 cables) median {np.median(steps):.0f}, p95 {np.percentile(steps, 95):.0f}, "
           f"max {steps.max()}; fallbacks {sum(p.used_fallback for p in poly)}")
+    print(f"PolygonDistribution.into vs distribute: tensions and feasible bitwise equal in "
+          f"{into_equal} of {len(cases)} cases")
     print(f"load average after timing {os.getloadavg()[0]:.2f}")
     return 0
 
