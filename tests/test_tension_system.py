@@ -1,4 +1,4 @@
-"""Tests of the TensionDistribution LeafSystem: ports, caching, failure count in the Context."""
+"""Tests of the TensionDistribution block: ports, caching, failure count in the Context."""
 
 import numpy as np
 import pytest
@@ -66,13 +66,13 @@ def test_outputs_match_distribute(model, method):
 def test_computed_once_per_input_change(model):
     system = TensionDistribution(model)
     calls = []
-    inner = system.distribute
+    inner = system.distribute_into
 
-    def counting(wrench, pose):
+    def counting(wrench, pose, out):
         calls.append(1)
-        return inner(wrench, pose)
+        return inner(wrench, pose, out)
 
-    system.distribute = counting                     # what the cache entry's calc calls
+    system.distribute_into = counting                # what the block's one Python port calls
     context = fixed_context(system, hold_wrench(model, POSE), POSE)
     tensions = system.GetOutputPort("tensions")
     feasible = system.GetOutputPort("feasible")
@@ -82,7 +82,7 @@ def test_computed_once_per_input_change(model):
         feasible.Eval(context)
     assert len(calls) == 1
     context.SetTime(0.37)                            # time is no prerequisite
-    context.get_mutable_discrete_state_vector().SetAtIndex(0, 41.0)   # nor the state
+    context.get_mutable_discrete_state_vector().SetAtIndex(0, 41.0)   # nor the count (state)
     tensions.Eval(context)
     assert system.GetOutputPort("failures").Eval(context)[0] == 41.0
     assert len(calls) == 1

@@ -8,32 +8,59 @@ Output ports:
     ``feasible`` (1)   1.0 if t is admissible, else 0.0
     ``failures`` (1)   running count of control periods whose result was infeasible
 
-The result is computed in ONE cache entry whose prerequisites are the two input ports, and the
-``tensions`` / ``feasible`` ports depend on that entry only: the distribution is computed once
-per change of its inputs (once per control period behind the discrete controller), not at
-every integrator stage, and changing time or state does not recompute it. The failure count is
-discrete state (in the Context, so reset/replay/parallel runs are clean), updated by a periodic
-discrete event that adds 1 when the cached result is infeasible (the paper's "TD failure").
+Inside (the block runs at 2 kHz, and each Python callback Drake makes costs ~3 us, more than
+the polygon method itself): ONE Python output port of a leaf system computes [t; feasible]
+from the two inputs, and only from them (its prerequisites), so the distribution is computed
+once per change of its inputs (once per control period behind the discrete controller), not
+at every integrator stage, nor when time or state change. Drake's C++ Demultiplexer splits it
+into ``tensions`` and ``feasible``; the failure count (the paper's "TD failure") is the
+discrete state of a C++ AffineSystem, n_{k+1} = n_k + 1 - feasible_k, updated every
+``period``: in the Context, so reset/replay/parallel runs are clean.
 """
 
 from __future__ import annotations
 
-from pydrake.common.value import Value
-from pydrake.systems.framework import LeafSystem, ValueProducer
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import AffineSystem, Demultiplexer
 
-from .. import kinematics, tension
+from .. import _kernels, tension
 from ..model import CdprModel
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
 
 
-class TensionDistribution(LeafSystem):
-    """Eq. 9 as a LeafSystem: t = distribute(W(pose), wrench, t_min, t_max, method).
+class _Distribute(LeafSystem):
+    """One output ``distribution`` (m + 1): [t; feasible] of the inputs ``wrench`` and ``pose``."""
+
+    def __init__(self, owner: "TensionDistribution", num_cables: int):
+        super().__init__()
+        self.set_name("distribute")
+        self._owner = owner
+        self._wrench_port = self.DeclareVectorInputPort("wrench", 6)
+        self._pose_port = self.DeclareVectorInputPort("pose", 6)
+        self._m = num_cables
+        self.DeclareVectorOutputPort(
+            "distribution", num_cables + 1, self._calc,
+            prerequisites_of_calc={self._wrench_port.ticket(), self._pose_port.ticket()})
+
+    def inputs(self, context):
+        return self._wrench_port.Eval(context), self._pose_port.Eval(context)
+
+    def _calc(self, context, output):
+        out = output.get_mutable_value()
+        m = self._m
+        out[m] = 1.0 if self._owner.distribute_into(self._wrench_port.Eval(context),
+                                                    self._pose_port.Eval(context), out[:m]) else 0.0
+
+
+class TensionDistribution(Diagram):
+    """Eq. 9 as a block: t = distribute(W(pose), wrench, t_min, t_max, method).
 
     Args:
         model: the robot (its tension limits are the bounds).
         method: "polygon" (the paper's ref. [7], m = 8 for 6 DOF), "qp" or "brute_force".
-        period: period [s] of the failure-counting update (default 0.5 ms, the paper's 2 kHz).
+        period: period [s] of the failure count's update (default 0.5 ms, the paper's 2 kHz).
         name: the system's name.
         free_cables: see `tension.distribute` (polygon/brute_force).
     """
@@ -49,56 +76,61 @@ class TensionDistribution(LeafSystem):
                              "use 'qp'")
         if not period > 0:
             raise ValueError(f"period: {period!r} given; a positive period [s] required")
-        self.set_name(name)
         self.model = model
         self.method = method
         self.period = float(period)
         self._free_cables = free_cables
         self._t_min = model.tension_min.copy()
         self._t_max = model.tension_max.copy()
-        # a solver workspace (no state): the prebuilt QP program, reused between calls
+        self._b = _kernels.as_f64(model.attachment_points)
+        self._a = _kernels.as_f64(model.exit_points)
+        self._W = np.empty((6, m))
+        # solver workspaces (no state): the polygon's buffers, or the prebuilt QP program
+        self._polygon = (tension.PolygonDistribution(self._t_min, self._t_max, free_cables=free_cables)
+                         if method == "polygon" else None)
         self._qp = tension.QpTensionDistribution(m, 6) if method == "qp" else None
 
-        self._wrench_port = self.DeclareVectorInputPort("wrench", 6)
-        self._pose_port = self.DeclareVectorInputPort("pose", 6)
-        self._result = self.DeclareCacheEntry(
-            "tension distribution result",
-            ValueProducer(allocate=Value[object](None).Clone, calc=self._calc_result),
-            prerequisites_of_calc={self.input_port_ticket(self._wrench_port.get_index()),
-                                   self.input_port_ticket(self._pose_port.get_index())})
-        result_ticket = {self._result.ticket()}
-        self.DeclareVectorOutputPort("tensions", m, self._calc_tensions,
-                                     prerequisites_of_calc=result_ticket)
-        self.DeclareVectorOutputPort("feasible", 1, self._calc_feasible,
-                                     prerequisites_of_calc=result_ticket)
-        self._failures = self.DeclareDiscreteState(1)
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._count_failure)
-        self.DeclareStateOutputPort("failures", self._failures)
+        builder = DiagramBuilder()
+        self._leaf = leaf = builder.AddSystem(_Distribute(self, m))
+        split = builder.AddNamedSystem("split", Demultiplexer([m, 1]))
+        # n_{k+1} = n_k + 1 - feasible_k, output n_k: no feedthrough from the inputs
+        counter = builder.AddNamedSystem("failure_count", AffineSystem(
+            A=np.ones((1, 1)), B=-np.ones((1, 1)), f0=np.ones(1), C=np.ones((1, 1)),
+            D=np.zeros((1, 1)), y0=np.zeros(1), time_period=self.period))
+        builder.Connect(leaf.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(1), counter.get_input_port())
+        builder.ExportInput(leaf.GetInputPort("wrench"), "wrench")
+        builder.ExportInput(leaf.GetInputPort("pose"), "pose")
+        builder.ExportOutput(split.get_output_port(0), "tensions")
+        builder.ExportOutput(split.get_output_port(1), "feasible")
+        builder.ExportOutput(counter.get_output_port(), "failures")
+        builder.BuildInto(self)
+        self.set_name(name)
+
+    def wrench_matrix(self, pose) -> np.ndarray:
+        """W = -J^T at ``pose`` (eq. 9), in the block's buffer."""
+        _kernels.wrench_matrix_into(self._b, self._a, _kernels.as_f64(pose), self._W)
+        return self._W
 
     def distribute(self, wrench, pose) -> tension.TensionResult:
-        """The computation of the cache entry, callable without a Context."""
-        W = kinematics.wrench_matrix(self.model, pose)
+        """The block's computation as a `tension.TensionResult`, callable without a Context."""
+        W = self.wrench_matrix(pose)
         if self._qp is not None:
             return self._qp.solve(W, wrench, self._t_min, self._t_max)
+        if self._polygon is not None:
+            return self._polygon.result(W, wrench)
         return tension.distribute(W, wrench, self._t_min, self._t_max, self.method,
                                   free_cables=self._free_cables)
 
-    def _calc_result(self, context, value):
-        value.set_value(self.distribute(self._wrench_port.Eval(context),
-                                        self._pose_port.Eval(context)))
+    def distribute_into(self, wrench, pose, out) -> bool:
+        """What the block computes: the tensions of `distribute` written into ``out``, and
+        their feasibility (for the polygon, one compiled call: `tension.PolygonDistribution`)."""
+        if self._polygon is not None:
+            return self._polygon.into(self.wrench_matrix(pose), _kernels.as_f64(wrench), out)
+        result = self.distribute(wrench, pose)
+        out[:] = result.tensions
+        return result.feasible
 
     def result(self, context) -> tension.TensionResult:
-        """The cached `tension.TensionResult` for the inputs in ``context``."""
-        return self._result.Eval(context)
-
-    def _calc_tensions(self, context, output):
-        output.SetFromVector(self._result.Eval(context).tensions)
-
-    def _calc_feasible(self, context, output):
-        output.SetAtIndex(0, 1.0 if self._result.Eval(context).feasible else 0.0)
-
-    def _count_failure(self, context, discrete_state):
-        count = context.get_discrete_state(self._failures).GetAtIndex(0)
-        if not self._result.Eval(context).feasible:
-            count += 1.0
-        discrete_state.get_mutable_vector(self._failures).SetAtIndex(0, count)
+        """The `tension.TensionResult` for the inputs in ``context`` (a context of this block)."""
+        return self.distribute(*self._leaf.inputs(self.GetSubsystemContext(self._leaf, context)))
