@@ -776,15 +776,17 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
 
 
 @_jit
-def plant_step_into(b, a, l0, r, inv_r, im, theta_platform, payload, tau, tau_f, slope, external,
+def plant_step_into(b, a, l0, r, inv_r, im, theta_platform, payload, tau, friction, external,
                     gravity, h, slack_tolerance, x, tensions, q, qdot, pose, twist, slack):
     """One discrete plant step (`systems.plant`) of the platform with parameters theta_platform
-    + payload (eq. 23, body frame): implicit in velocity for the friction (linearised with
-    ``slope``), trapezoidal in position. Overwrites the state ``x`` with the new
+    + payload (eq. 23, body frame): implicit in velocity for the friction ``friction`` = [tau_f;
+    slope] (2m, linearised with the slope), trapezoidal in position. Overwrites the state ``x`` with the new
     state and writes the tensions of the step and the outputs at the new state (q, q_dot, pose,
     twist, count of tensions not >= ``slack_tolerance``, NaN included). Returns False (and leaves x unchanged)
     if the new state is not finite or the step's matrix is singular."""
     m = b.shape[0]
+    tau_f = friction[:m]
+    slope = friction[m:]
     theta_body = np.empty(10)
     for k in range(10):
         theta_body[k] = theta_platform[k] + payload[k]
@@ -1251,7 +1253,7 @@ def _warm_up(m: int = 8) -> None:
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
     plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
     plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
-    plant_step_into(b, a, ones, ones, ones, ones, v10, v10, vm, vm, ones, v6, 9.81, 5e-4, 0.0, x.copy(),
+    plant_step_into(b, a, ones, ones, ones, ones, v10, v10, vm, np.ones(2 * m), v6, 9.81, 5e-4, 0.0, x.copy(),
                     out_m, q, qd, o6, np.empty(6), np.empty(1))
     joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
     minimum_jerk(0.5)

@@ -171,8 +171,7 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
 
     connect = builder.Connect
     connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
-    connect(friction.GetOutputPort("friction_torque"), plant.GetInputPort("friction_torque"))
-    connect(friction.GetOutputPort("friction_slope"), plant.GetInputPort("friction_slope"))
+    connect(friction.GetOutputPort("friction"), plant.GetInputPort("friction"))
     connect(payload.GetOutputPort("payload"), plant.GetInputPort("payload"))
     # Fault blocks (faults.FaultConfig), none when every fault is off: encoders between the
     # plant and the controller, a torque saturation before the plant, an external wrench pulse.

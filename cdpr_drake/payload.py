@@ -140,19 +140,20 @@ class PayloadSchedule:
             carried *= s if rising else 1.0 - s
         return carried
 
-    def fraction_trajectory(self) -> PiecewisePolynomial:
-        """`fraction` as a Drake PiecewisePolynomial, exact up to rounding, for Drake's C++
-        TrajectorySource (no Python call per time step).
+    def parameters_trajectory(self) -> PiecewisePolynomial:
+        """`parameters` (10 x 1) as a Drake PiecewisePolynomial, exact up to rounding, for
+        Drake's C++ TrajectorySource (no Python call per time step).
 
         Between consecutive ramp ends every factor of `ramps` is a constant or the quintic
-        s(tau) with tau affine in t, so the product is a polynomial there (degree <= 5 per
-        moving factor); before the first and after the last end it is constant, which is how
-        PiecewisePolynomial extends its first and last pieces.
+        s(tau) with tau affine in t, so the fraction is a polynomial there (degree <= 5 per
+        moving factor), times theta_payload; before the first and after the last end it is
+        constant, which is how PiecewisePolynomial extends its first and last pieces.
         """
+        theta = np.zeros(10) if self.payload is None else self.payload.body_parameters()
         ramps = [r for r in self.ramps() if math.isfinite(r[0])]
         breaks = sorted({t for start, duration, _ in ramps for t in (start, start + duration)})
         if len(breaks) < 2:
-            return PiecewisePolynomial(np.full((1, 1), self.fraction(0.0)))
+            return PiecewisePolynomial(self.parameters(0.0).reshape(10, 1))
         quintic = np.polynomial.Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
         pieces = []
         for ta, tb in zip(breaks, breaks[1:]):
@@ -166,7 +167,7 @@ class PayloadSchedule:
                     s = quintic(np.polynomial.Polynomial([(ta - start) / duration, 1.0 / duration]))
                     factor = s if rising else 1.0 - s
                 piece = piece * factor
-            pieces.append(Polynomial(piece.coef))
+            pieces.append(np.array([[Polynomial(value * piece.coef)] for value in theta]))
         return PiecewisePolynomial(pieces, breaks)
 
     def parameters(self, t: float) -> np.ndarray:

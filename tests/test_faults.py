@@ -219,8 +219,8 @@ def test_wrench_pulse_and_friction_drift_blocks():
         context = system.CreateDefaultContext()
         system.get_input_port(0).FixValue(context, qdot)
         context.SetTime(2.0)
-        out[name] = (system.GetOutputPort("friction_torque").Eval(context),
-                     system.GetOutputPort("friction_slope").Eval(context))
+        friction = system.GetOutputPort("friction").Eval(context)
+        out[name] = (friction[:8], friction[8:])
     assert np.allclose(out["drift"][0], 2.0 * out["steady"][0], rtol=1e-14)
     assert np.allclose(out["drift"][1], 2.0 * out["steady"][1], rtol=1e-14)
 

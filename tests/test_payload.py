@@ -139,13 +139,13 @@ def _schedules():
 
 
 @pytest.mark.parametrize("name", list(_schedules()))
-def test_fraction_trajectory_is_the_fraction(name):
+def test_parameters_trajectory_is_the_schedule(name):
     schedule = _schedules()[name]
-    trajectory = schedule.fraction_trajectory()
+    trajectory = schedule.parameters_trajectory()
     times = np.concatenate((np.linspace(-5.0, 70.0, 30001), [19.0, 19.4, 19.7, 20.0, 40.0, 41.0]))
-    expected = np.array([schedule.fraction(t) for t in times])
-    got = np.array([trajectory.value(t)[0, 0] for t in times])
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13)
+    expected = np.array([schedule.parameters(t) for t in times])
+    got = np.array([trajectory.value(t)[:, 0] for t in times])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * 110.0)
     if name == "fall during the lift":          # the product: both ramps matter there
         assert 0.0 < schedule.fraction(19.5) < SCHEDULE.fraction(19.5)
         assert schedule.fraction(19.8) == 0.0

@@ -143,7 +143,7 @@ def plant_context(plant, pose, twist, tau, tau_f=np.zeros(M_CABLES)):
     context = plant.CreateDefaultContext()
     plant.set_platform_state(context, pose, twist)
     plant.GetInputPort("motor_torque").FixValue(context, tau)
-    plant.GetInputPort("friction_torque").FixValue(context, tau_f)
+    plant.GetInputPort("friction").FixValue(context, np.concatenate((tau_f, np.zeros(M_CABLES))))
     return context
 
 
@@ -154,8 +154,7 @@ def plant_with_friction(model, *, time_step, pose, torque, viscous=VISCOUS, dry=
     friction = builder.AddNamedSystem("winch_friction", WinchFriction(M_CABLES, viscous=viscous, dry=dry))
     source = builder.AddNamedSystem("torque", ConstantVectorSource(np.asarray(torque, dtype=float)))
     builder.Connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
-    builder.Connect(friction.GetOutputPort("friction_torque"), plant.GetInputPort("friction_torque"))
-    builder.Connect(friction.GetOutputPort("friction_slope"), plant.GetInputPort("friction_slope"))
+    builder.Connect(friction.GetOutputPort("friction"), plant.GetInputPort("friction"))
     builder.Connect(source.get_output_port(), plant.GetInputPort("motor_torque"))
     return builder.Build(), plant
 
@@ -282,7 +281,7 @@ def free_fall_energies(model, *, time_step, scheme=None, accuracy=None, friction
         simulator = Simulator(plant)
         context = simulator.get_mutable_context()
         plant.GetInputPort("motor_torque").FixValue(context, np.zeros(M_CABLES))
-        plant.GetInputPort("friction_torque").FixValue(context, np.zeros(M_CABLES))
+        plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
     plant.set_platform_state(context, FALL_POSE, FALL_TWIST)
     if scheme is not None:
         ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, accuracy=accuracy,
@@ -409,7 +408,7 @@ def test_nan_motor_torque_raises_non_finite_state_error(model):
     simulator = Simulator(diagram)
     context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     torque = model.winch_ratios * hold_tensions(model)
-    plant.GetInputPort("friction_torque").FixValue(context, np.zeros(M_CABLES))
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
     plant.GetInputPort("motor_torque").FixValue(context, torque)
     simulator.AdvanceTo(0.01)
     torque[2] = np.nan
@@ -455,7 +454,7 @@ def test_nan_motor_torque_raises_in_the_continuous_plant_too(model, config):
     plant = CdprPlant(model, time_step=0.0, initial_pose=HOLD_POSE)
     simulator = Simulator(plant)
     context = simulator.get_mutable_context()
-    plant.GetInputPort("friction_torque").FixValue(context, np.zeros(M_CABLES))
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
     torque = model.winch_ratios * hold_tensions(model)
     plant.GetInputPort("motor_torque").FixValue(context, torque)
     ApplySimulatorConfig(config, simulator)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import MatrixGain, TrajectorySource
+from pydrake.systems.primitives import TrajectorySource
 
 from .. import payload
 
@@ -16,9 +15,8 @@ class PayloadSchedule(Diagram):
 
     Output port ``payload`` (10): theta = [m, m c, h of I_P] in the platform frame (eq. 23,
     as dynamics.body_parameters), ``schedule.parameters(t)`` = fraction(t) theta_payload; it
-    depends on time only. Built from Drake's C++ blocks, since it is read every 0.5 ms: a
-    TrajectorySource of the carried fraction (`payload.PayloadSchedule.fraction_trajectory`,
-    piecewise polynomial) times theta_payload (a MatrixGain).
+    depends on time only. Drake's C++ TrajectorySource of the piecewise polynomial
+    `payload.PayloadSchedule.parameters_trajectory`, since it is read every 0.5 ms.
     """
 
     def __init__(self, schedule: payload.PayloadSchedule, *, name: str = "payload_schedule"):
@@ -27,13 +25,9 @@ class PayloadSchedule(Diagram):
             raise ValueError(f"schedule: {type(schedule).__name__} given; a "
                              "cdpr_drake.payload.PayloadSchedule required")
         self._schedule = schedule
-        theta = (np.zeros(10) if schedule.payload is None
-                 else schedule.payload.body_parameters())
         builder = DiagramBuilder()
-        fraction = builder.AddNamedSystem("fraction", TrajectorySource(schedule.fraction_trajectory()))
-        scale = builder.AddNamedSystem("parameters", MatrixGain(theta.reshape(10, 1)))
-        builder.Connect(fraction.get_output_port(), scale.get_input_port())
-        builder.ExportOutput(scale.get_output_port(), "payload")
+        source = builder.AddNamedSystem("parameters", TrajectorySource(schedule.parameters_trajectory()))
+        builder.ExportOutput(source.get_output_port(), "payload")
         builder.BuildInto(self)
         self.set_name(name)
 

@@ -14,7 +14,7 @@ Integration (``time_step``): the dry friction F_s tanh(1000 q_dot) acting on 0.0
 inertia has a time constant of I_m / (F_s mu) ~ 10 us near q_dot = 0, so an explicit integrator
 needs steps of microseconds there. With ``time_step > 0`` (the default, like MultibodyPlant's)
 the plant is discrete: each step is implicit in velocity for the friction, which is linearised
-with the ``friction_slope`` input (d tau_f / d q_dot from WinchFriction), and trapezoidal in
+with the slope half of the ``friction`` input (d tau_f / d q_dot, from WinchFriction), and trapezoidal in
 position, so it is stable at any step and exact for constant acceleration. ``time_step = 0``
 gives the continuous model (explicit friction) for error-controlled reference runs and tests.
 
@@ -53,8 +53,8 @@ def initial_state(pose, twist=np.zeros(6)) -> np.ndarray:
 class CdprPlant(LeafSystem):
     """The CDPR plant (eq. 6-10 with rigid cables).
 
-    Input ports: ``motor_torque`` (m) tau_m; ``friction_torque`` (m) tau_f; ``friction_slope``
-    (m, optional: d tau_f / d q_dot, used by the discrete step; zero when unconnected);
+    Input ports: ``motor_torque`` (m) tau_m; ``friction`` (2m) [tau_f; d tau_f / d q_dot] (the
+    `WinchFriction` output: the slope is used by the discrete step only; zeros: no friction);
     ``payload`` (10, optional: the payload's parameters in the platform frame,
     `dynamics.body_parameters`; zero when unconnected); ``external_wrench`` (6, optional: a
     disturbance [force; moment] at P in the base frame, added to the right side of eq. 6).
@@ -79,7 +79,6 @@ class CdprPlant(LeafSystem):
         self._inv_r = 1.0 / self._r
         self._im = f64(model.motor_inertia)
         self._gravity = float(model.gravity)
-        self._zeros_m = np.zeros(m)
         self._zeros_6 = np.zeros(6)
         self._zeros_10 = np.zeros(10)
         self._theta_platform = dynamics.body_parameters(
@@ -88,8 +87,7 @@ class CdprPlant(LeafSystem):
         x0 = initial_state(pose0)
 
         self._tau_port = self.DeclareVectorInputPort("motor_torque", m)
-        self._friction_port = self.DeclareVectorInputPort("friction_torque", m)
-        self._slope_port = self.DeclareVectorInputPort("friction_slope", m)
+        self._friction_port = self.DeclareVectorInputPort("friction", 2 * m)
         self._payload_port = self.DeclareVectorInputPort("payload", 10)
         self._external_port = self.DeclareVectorInputPort("external_wrench", 6)
 
@@ -167,21 +165,21 @@ class CdprPlant(LeafSystem):
 
     # --- dynamics -----------------------------------------------------------------------
     def _inputs(self, context):
-        """(tau, tau_f, slope, payload, external): unconnected optional ports read as zero."""
+        """(tau, [tau_f; slope], payload, external): unconnected optional ports read as zero."""
         tau = self._tau_port.Eval(context)
-        tau_f = self._friction_port.Eval(context)
-        slope = self._slope_port.Eval(context) if self._slope_port.HasValue(context) else self._zeros_m
+        friction = self._friction_port.Eval(context)
         payload = (self._payload_port.Eval(context) if self._payload_port.HasValue(context)
                    else self._zeros_10)
         external = (self._external_port.Eval(context) if self._external_port.HasValue(context)
                     else self._zeros_6)
-        return tau, tau_f, slope, payload, external
+        return tau, friction, payload, external
 
     def _acceleration(self, context):
         """(x, x_ddot, tensions) of the continuous model at the context's state and inputs."""
         x = _kernels.as_f64(self._state(context))
-        tau, tau_f, _, payload, external = self._inputs(context)
+        tau, friction, payload, external = self._inputs(context)
         theta_body = self._theta_platform + payload
+        tau_f = friction[:self.model.num_cables].copy()
         xdd = np.empty(6)
         tensions = np.empty(self.model.num_cables)
         _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, theta_body, x, tau,
@@ -209,12 +207,12 @@ class CdprPlant(LeafSystem):
         """One step: implicit in velocity for friction (slope-linearised), trapezoidal in position.
 
         ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
-        tau, tau_f, slope, payload, external = self._inputs(context)
+        tau, friction, payload, external = self._inputs(context)
         get = discrete_state.get_mutable_value
         x = get(self._state_index)
         ok = _kernels.plant_step_into(
             self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._theta_platform,
-            payload, tau, tau_f, slope, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
+            payload, tau, friction, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
             get(self._tension_index), get(self._q_index), get(self._qdot_index),
             get(self._pose_index), get(self._twist_index), get(self._slack_index))
         if not ok:
