@@ -63,16 +63,16 @@ def test_outputs_match_distribute(model, method):
     assert np.all(np.isfinite(system.GetOutputPort("tensions").Eval(context)))
 
 
-def test_computed_once_per_input_change(model):
+def test_computed_once_per_input_change(model, monkeypatch):
     system = TensionDistribution(model)
     calls = []
-    inner = system.distribute_into
+    inner = tension.PolygonDistribution.into
 
-    def counting(wrench, pose, out):
+    def counting(self, W, wrench, out):
         calls.append(1)
-        return inner(wrench, pose, out)
+        return inner(self, W, wrench, out)
 
-    system.distribute_into = counting                # what the block's one Python port calls
+    monkeypatch.setattr(tension.PolygonDistribution, "into", counting)   # the block's solver
     context = fixed_context(system, hold_wrench(model, POSE), POSE)
     tensions = system.GetOutputPort("tensions")
     feasible = system.GetOutputPort("feasible")
