@@ -80,7 +80,7 @@ def main() -> None:
             def source_eval():
                 t[0] += 5e-4
                 sctx.SetTime(t[0])
-                source.GetOutputPort("q_desired").Eval(sctx)
+                source.GetOutputPort("desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
     import os  # noqa: PLC0415 (the header: where the figures come from)
     with open("/proc/cpuinfo") as f:

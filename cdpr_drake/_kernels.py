@@ -1119,10 +1119,13 @@ def _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures
 
 
 @_jit
-def joint_pd_update_into(cables, fk, q, qdot, q_d, qdot_d, wrench, tau_ff, pose, before, failures):
+def joint_pd_update_into(cables, fk, q, qdot, desired, wrench, tau_ff, pose, before, failures):
     """One sample of `JointPD` (eq. 12 with f_ff = 0, tau_ff = 0), in place on its discrete state
-    (``wrench``, ``tau_ff``, ``pose``, ``before``, ``failures``, holding the current values)."""
+    (``wrench``, ``tau_ff``, ``pose``, ``before``, ``failures``, holding the current values);
+    ``desired`` = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] (`systems.trajectory_source`)."""
     m = q.shape[0]
+    q_d = desired[18:18 + m]
+    qdot_d = desired[18 + m:18 + 2 * m]
     Q = np.empty((3, 3))
     jac = np.empty((m, 6))
     e_q = np.empty(m)
@@ -1134,12 +1137,16 @@ def joint_pd_update_into(cables, fk, q, qdot, q_d, qdot_d, wrench, tau_ff, pose,
 
 
 @_jit
-def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q, qdot, twist_d,
-                            accel_d, q_d, qdot_d, wrench, tau_ff, pose, before, failures):
+def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q, qdot, desired,
+                            wrench, tau_ff, pose, before, failures):
     """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its discrete state:
     f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose, x_dot = -J^+ R q_dot;
     tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is singular."""
     m = q.shape[0]
+    twist_d = desired[6:12]
+    accel_d = desired[12:18]
+    q_d = desired[18:18 + m]
+    qdot_d = desired[18 + m:18 + 2 * m]
     Q = np.empty((3, 3))
     jac = np.empty((m, 6))
     e_q = np.empty(m)
@@ -1161,8 +1168,8 @@ def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q
 
 
 @_jit
-def adaptive_update_into(cables, fk, bounds, settings, q, qdot, twist_d, accel_d, q_d, qdot_d,
-                         wrench, tau_ff, pose, before, failures, theta):
+def adaptive_update_into(cables, fk, bounds, settings, q, qdot, desired, wrench, tau_ff, pose,
+                         before, failures, theta):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its discrete state:
     `adaptive_law_into`, then theta <- `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
 
@@ -1171,6 +1178,10 @@ def adaptive_update_into(cables, fk, bounds, settings, q, qdot, twist_d, accel_d
     pose estimate) when theta or phi is not finite or J^T J is singular: the caller then takes
     the validated path, which raises."""
     m = q.shape[0]
+    twist_d = desired[6:12]
+    accel_d = desired[12:18]
+    q_d = desired[18:18 + m]
+    qdot_d = desired[18 + m:18 + 2 * m]
     Q = np.empty((3, 3))
     jac = np.empty((m, 6))
     e_q = np.empty(m)
@@ -1272,10 +1283,11 @@ def _warm_up(m: int = 8) -> None:
     pd_wrench_into(jac, ones, ones, ones, vm, vm, o6)
     adaptive_law_into(np.empty((6, m)), ones, vm, vm, vm, vm, v6, v6, np.zeros(nt), 10.0, 1000.0,
                       9.81, True, o6, out_m, np.empty(nt))
-    joint_pd_update_into(cables, fk, vm, vm, vm, vm, o6, out_m, pose.copy(), pose.copy(), np.zeros(1))
-    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, vm, vm, v6, v6, vm, vm, o6,
+    desired = np.zeros(18 + 2 * m)
+    joint_pd_update_into(cables, fk, vm, vm, desired, o6, out_m, pose.copy(), pose.copy(), np.zeros(1))
+    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, vm, vm, desired, o6,
                             out_m, pose.copy(), pose.copy(), np.zeros(1))
-    adaptive_update_into(cables, fk, bounds, settings, vm, vm, v6, v6, vm, vm, o6, out_m,
+    adaptive_update_into(cables, fk, bounds, settings, vm, vm, desired, o6, out_m,
                          pose.copy(), pose.copy(), np.zeros(1), np.zeros(nt))
 
 

@@ -38,10 +38,11 @@ from .systems.payload_schedule import PayloadSchedule
 from .systems.plant import CdprPlant
 from .systems.sensors import Encoders
 from .systems.tension_distribution import TensionDistribution
-from .systems.trajectory_source import TrajectorySource
+from .systems.trajectory_source import TrajectorySource, desired_slices
 from .trajectory import Trajectory, Waypoint
 
-#: Logged signals: name -> (system name, output port name).
+#: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
+#: name of `systems.trajectory_source.PARTS` (rows of the ``desired`` port).
 LOGGED_SIGNALS = {
     "pose": ("cdpr_plant", "pose"),
     "twist": ("cdpr_plant", "twist"),
@@ -49,10 +50,10 @@ LOGGED_SIGNALS = {
     "qdot": ("cdpr_plant", "motor_speeds"),
     "tensions": ("cdpr_plant", "tensions"),
     "slack_cables": ("cdpr_plant", "slack_cables"),
-    "pose_desired": ("trajectory", "pose_desired"),
-    "twist_desired": ("trajectory", "twist_desired"),
-    "q_desired": ("trajectory", "q_desired"),
-    "qdot_desired": ("trajectory", "qdot_desired"),
+    "pose_desired": ("trajectory", "desired", "pose_desired"),
+    "twist_desired": ("trajectory", "desired", "twist_desired"),
+    "q_desired": ("trajectory", "desired", "q_desired"),
+    "qdot_desired": ("trajectory", "desired", "qdot_desired"),
     "payload": ("payload_schedule", "payload"),
     "wrench_command": ("controller", "wrench_command"),
     "pose_estimate": ("controller", "pose_estimate"),
@@ -187,8 +188,7 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         connect(plant.GetOutputPort("motor_speeds"), sensed.GetInputPort("motor_speeds"))
     connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
     connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
-    for port in ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired"):
-        connect(source.GetOutputPort(port), ctrl.GetInputPort(port))
+    connect(source.GetOutputPort("desired"), ctrl.GetInputPort("desired"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
     connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
@@ -215,14 +215,22 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
         if ctrl.HasOutputPort("parameter_estimates"):
             signals["parameter_estimates"] = ("controller", "parameter_estimates")
-        ports = [systems[system].GetOutputPort(port_name) for system, port_name in signals.values()]
-        sizes = [port.size() for port in ports]
-        mux = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
-        start = 0
-        for i, (signal, port) in enumerate(zip(signals, ports)):
+        # each port once into the Multiplexer; a signal is rows of the stacked log
+        ports, starts, start = [], {}, 0
+        for system, port_name, *_ in signals.values():
+            port = systems[system].GetOutputPort(port_name)
+            if (system, port_name) not in starts:
+                starts[system, port_name] = start
+                ports.append(port)
+                start += port.size()
+        parts = desired_slices(m)
+        for signal, (system, port_name, *part) in signals.items():
+            offset = starts[system, port_name]
+            local = parts[part[0]] if part else slice(0, systems[system].GetOutputPort(port_name).size())
+            rows[signal] = slice(offset + local.start, offset + local.stop)
+        mux = builder.AddNamedSystem("logged_signals", Multiplexer([port.size() for port in ports]))
+        for i, port in enumerate(ports):
             connect(port, mux.get_input_port(i))
-            rows[signal] = slice(start, start + sizes[i])
-            start += sizes[i]
         logger = builder.AddNamedSystem("log", VectorLogSink(start, scenario.logging_period))
         connect(mux.get_output_port(), logger.get_input_port())
     diagram = builder.Build()

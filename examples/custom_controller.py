@@ -26,6 +26,7 @@ from cdpr_drake.diagram import make_diagram
 from cdpr_drake.report import table_i
 from cdpr_drake.scenario import default_scenario_path, load_scenario, validate_scenario
 from cdpr_drake.simulation import simulate
+from cdpr_drake.systems.trajectory_source import desired_slices
 
 
 class GravityCompensatedPD(LeafSystem):
@@ -38,10 +39,11 @@ class GravityCompensatedPD(LeafSystem):
         self.model, self.kp, self.kd = model, kp, kd
         self.theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com,
                                                    model.platform_inertia)
-        # inputs: what the real robot measures and plans (names and sizes are the contract)
+        # inputs: what the real robot measures and plans (names and sizes are the contract);
+        # "desired" stacks x_d, x_dot_d, x_ddot_d, q_d, q_dot_d (rows: desired_slices)
         self.inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in (
-            ("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6), ("twist_desired", 6),
-            ("accel_desired", 6), ("q_desired", m), ("qdot_desired", m))}
+            ("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))}
+        self.rows = desired_slices(m)
         # state, updated every period; the outputs are this state
         pose0 = model.reference_pose if initial_pose is None else np.asarray(initial_pose, float)
         self.wrench = self.DeclareDiscreteState(6)
@@ -62,8 +64,9 @@ class GravityCompensatedPD(LeafSystem):
         pose = fk.pose if fk.converged else previous
         W = kinematics.wrench_matrix(self.model, pose)
         theta = dynamics.to_base_frame(self.theta_body, kinematics.rotation(pose[3:6]))
-        e_q = read["q_desired"] - read["motor_angles"]
-        edot_q = read["qdot_desired"] - read["motor_speeds"]
+        desired = read["desired"]
+        e_q = desired[self.rows["q_desired"]] - read["motor_angles"]
+        edot_q = desired[self.rows["qdot_desired"]] - read["motor_speeds"]
         f_pd = W @ ((self.kp * e_q + self.kd * edot_q) / self.model.winch_ratios)
         state.set_value(self.wrench, f_pd - dynamics.gravity_wrench(theta, self.model.gravity))
         state.set_value(self.pose, pose)

@@ -22,6 +22,7 @@ from cdpr_drake.simulation import simulate
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.controller import CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward
+from controller_inputs import contract_inputs
 
 #: The paper's scenario, cut to 2.5 s: rest, a move up and sideways with a yaw, a move back,
 #: the 110 kg pallet picked at 0.5 s and dropped at 2.0 s.
@@ -75,9 +76,7 @@ class ConstantHold(LeafSystem):
     def __init__(self, model, wrench):
         super().__init__()
         m = model.num_cables
-        for name, size in (("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6),
-                           ("twist_desired", 6), ("accel_desired", 6), ("q_desired", m),
-                           ("qdot_desired", m)):
+        for name, size in contract_inputs(m):
             self.DeclareVectorInputPort(name, size)
         nothing = {self.nothing_ticket()}
         for name, value in (("wrench_command", np.asarray(wrench, dtype=float)),

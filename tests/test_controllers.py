@@ -27,10 +27,9 @@ from cdpr_drake.projection import projected_step
 from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
 from cdpr_drake.systems.controller import CONTROL_PERIOD, CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
+from controller_inputs import contract_inputs, fix_inputs
 from reference_math import skew
 
-INPUTS = ("motor_angles", "motor_speeds", "pose_desired", "twist_desired", "accel_desired",
-          "q_desired", "qdot_desired")
 OUTPUTS = ("wrench_command", "joint_feedforward", "pose_estimate", "fk_failures")
 
 #: A pose off the reference (0, 0, 1, 0, 0, 0), tilted on all three axes.
@@ -97,9 +96,7 @@ def pd_wrench(model, pose, e_q, edot_q, kp=KP, kd=KD):
 def pinned(system, **values):
     """A default context with every input port fixed (zeros unless given)."""
     context = system.CreateDefaultContext()
-    for name in INPUTS:
-        port = system.GetInputPort(name)
-        port.FixValue(context, np.asarray(values.get(name, np.zeros(port.size())), dtype=float))
+    fix_inputs(system, context, values)
     return context
 
 
@@ -153,7 +150,9 @@ def moving_inputs(model, rng):
 def test_ports_and_no_direct_feedthrough(kind, model, nominal, gains):
     system = make(kind, model, nominal, gains)
     assert isinstance(system, CdprController)
-    assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == list(INPUTS)
+    inputs = [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
+              for i in range(system.num_input_ports())]
+    assert inputs == list(contract_inputs(8))
     names = [system.get_output_port(i).get_name() for i in range(system.num_output_ports())]
     assert names[:4] == list(OUTPUTS)
     assert (names[4:] == ["parameter_estimates"]) if kind == "adaptive" else names[4:] == []
@@ -163,7 +162,7 @@ def test_ports_and_no_direct_feedthrough(kind, model, nominal, gains):
         assert system.GetOutputPort(n).size() == sizes[n]
     for i in range(system.num_input_ports()):
         for j in range(system.num_output_ports()):
-            assert not system.HasDirectFeedthrough(i, j), (INPUTS[i], names[j])
+            assert not system.HasDirectFeedthrough(i, j), (inputs[i], names[j])
     assert not system.HasAnyDirectFeedthrough()
     attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attribute.period_sec() == CONTROL_PERIOD and attribute.offset_sec() == 0.0
@@ -186,7 +185,7 @@ def test_outputs_are_state_held_until_the_next_update(kind, model, nominal, gain
     after = step(system, context)
     assert np.linalg.norm(after["wrench_command"]) > 1.0
     # Changing an input does not change the held outputs until the next update.
-    system.GetInputPort("q_desired").FixValue(context, np.zeros(8))
+    fix_inputs(system, context, {})
     again = outputs(system, context)
     for n in after:
         np.testing.assert_array_equal(again[n], after[n])
@@ -587,9 +586,9 @@ def test_fused_update_equals_the_generic_path(kind, model, nominal, gains, rng):
     for k in range(5):
         if k:  # new encoder readings and references every sample
             for name in ("motor_speeds", "q_desired", "qdot_desired"):
-                value = inputs[name] + rng.uniform(-0.01, 0.01, 8)
-                fused.GetInputPort(name).FixValue(cf, value)
-                generic.GetInputPort(name).FixValue(cg, value)
+                inputs[name] = inputs[name] + rng.uniform(-0.01, 0.01, 8)
+            fix_inputs(fused, cf, inputs)
+            fix_inputs(generic, cg, inputs)
         out_f, out_g = step(fused, cf), step(generic, cg)
         for name in out_f:
             np.testing.assert_allclose(out_f[name], out_g[name], rtol=1e-12, atol=1e-12,

@@ -22,6 +22,7 @@ from cdpr_drake import dynamics, kinematics, tension
 from cdpr_drake.model import cogiro
 from cdpr_drake.systems.friction import WinchFriction
 from cdpr_drake.systems.plant import CdprPlant, NonFiniteStateError
+from controller_inputs import contract_inputs
 
 M_CABLES = 8
 HOLD_POSE = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
@@ -473,9 +474,7 @@ class NanAfter(LeafSystem):
     def __init__(self, model, pose, t_nan):
         super().__init__()
         m = model.num_cables
-        for name, size in (("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6),
-                           ("twist_desired", 6), ("accel_desired", 6), ("q_desired", m),
-                           ("qdot_desired", m)):
+        for name, size in contract_inputs(m):
             self.DeclareVectorInputPort(name, size)
         theta = dynamics.platform_parameters(model.platform_mass, model.platform_com,
                                              model.platform_inertia, kinematics.rotation(pose[3:6]))

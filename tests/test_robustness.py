@@ -25,6 +25,7 @@ from cdpr_drake import dynamics, kinematics, tension
 from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
 from cdpr_drake.systems.controller import JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
+from controller_inputs import fix_inputs
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -161,8 +162,6 @@ def test_tension_distribution_with_a_pinned_cable_is_a_segment(model, pose, payl
 
 # --- the controllers' update ---------------------------------------------------------------------
 
-INPUTS = ("motor_angles", "motor_speeds", "pose_desired", "twist_desired", "accel_desired",
-          "q_desired", "qdot_desired")
 
 
 def make_controllers(model, initial_pose):
@@ -195,8 +194,7 @@ def test_controller_updates_on_random_valid_inputs(model, pose, error, twist, ac
               "qdot_desired": -(geometry.jacobian @ twist_d) / model.winch_ratios}
     for name, system in make_controllers(model, pose).items():
         context = system.CreateDefaultContext()
-        for port in INPUTS:
-            system.GetInputPort(port).FixValue(context, values[port])
+        fix_inputs(system, context, values)
         for _ in range(steps):
             context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
         out = {system.get_output_port(i).get_name(): system.get_output_port(i).Eval(context)

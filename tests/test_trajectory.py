@@ -5,7 +5,7 @@ import pytest
 
 from cdpr_drake import _kernels, kinematics
 from cdpr_drake.kinematics import euler_rate_matrix
-from cdpr_drake.systems.trajectory_source import TrajectorySource
+from cdpr_drake.systems.trajectory_source import PARTS, TrajectorySource, desired_slices, stack_desired
 from cdpr_drake.trajectory import (DROP_TIME, PICK_TIME, Trajectory, Waypoint, minimum_jerk,
                                    pick_and_place)
 
@@ -172,8 +172,23 @@ def _source(model, trajectory=ROTATING):
 
 
 def _outputs(source, context):
-    names = ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired")
-    return [source.GetOutputPort(n).Eval(context) for n in names]
+    """The parts of the ``desired`` output, in the order of `PARTS`."""
+    desired = source.GetOutputPort("desired").Eval(context)
+    rows = desired_slices(8)
+    return [desired[rows[name]] for name in PARTS]
+
+
+def test_desired_layout_and_stacking():
+    rows = desired_slices(8)
+    assert list(rows) == list(PARTS)
+    assert [(r.start, r.stop) for r in rows.values()] == [(0, 6), (6, 12), (12, 18), (18, 26), (26, 34)]
+    stacked = stack_desired(8, twist_desired=np.arange(6.0), qdot_desired=np.full(8, 2.0))
+    assert stacked.shape == (34,)
+    np.testing.assert_array_equal(stacked[6:12], np.arange(6.0))
+    np.testing.assert_array_equal(stacked[26:34], 2.0)
+    assert not stacked[0:6].any() and not stacked[12:26].any()
+    with pytest.raises(ValueError, match=r"pose: not a part of 'desired'; one of"):
+        stack_desired(8, pose=np.zeros(6))
 
 
 def test_source_outputs_equal_trajectory_and_kinematics(model):
@@ -196,15 +211,14 @@ def test_source_outputs_equal_trajectory_and_kinematics(model):
 
 def test_source_qdot_is_the_time_derivative_of_q(model):
     source, context = _source(model)
-    q_port, qdot_port = source.GetOutputPort("q_desired"), source.GetOutputPort("qdot_desired")
     h = 1e-6
     for t in (0.5, 1.3, 3.6, 5.0):
         context.SetTime(t + h)
-        q_plus = q_port.Eval(context)
+        q_plus = _outputs(source, context)[3].copy()
         context.SetTime(t - h)
-        q_minus = q_port.Eval(context)
+        q_minus = _outputs(source, context)[3].copy()
         context.SetTime(t)
-        np.testing.assert_allclose(qdot_port.Eval(context), (q_plus - q_minus) / (2 * h),
+        np.testing.assert_allclose(_outputs(source, context)[4], (q_plus - q_minus) / (2 * h),
                                    rtol=1e-6, atol=1e-6)
 
 

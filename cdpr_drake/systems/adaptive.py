@@ -139,7 +139,7 @@ class DualSpaceAdaptive(CdprController):
         get = discrete_state.get_mutable_value
         if _kernels.adaptive_update_into(
                 self._cables, self._fk, self._bounds, self._settings, p[0].Eval(context),
-                p[1].Eval(context), p[3].Eval(context), p[4].Eval(context), p[5].Eval(context),
-                p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
-                get(self._pose_before), get(self._fk_failures), get(self._theta)) != 0:
+                p[1].Eval(context), p[2].Eval(context), get(self._wrench), get(self._tau_ff),
+                get(self._pose), get(self._pose_before), get(self._fk_failures),
+                get(self._theta)) != 0:
             self._update(context, discrete_state)

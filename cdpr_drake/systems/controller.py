@@ -6,8 +6,9 @@ state (one zero-order hold, like the real control loop; no algebraic loop).
 
 Input ports (what the real robot measures and plans):
     ``motor_angles`` (m), ``motor_speeds`` (m)       encoder readings q, q_dot
-    ``pose_desired``, ``twist_desired``, ``accel_desired`` (6)   x_d, x_dot_d, x_ddot_d
-    ``q_desired``, ``qdot_desired`` (m)              joint references q_d, q_dot_d
+    ``desired`` (18 + 2m)                            [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d], the
+                                                     `systems.trajectory_source` vector (its
+                                                     `desired_slices` give the rows)
 Output ports:
     ``wrench_command`` (6)      f = f_PD + f_ff, handed to the tension distribution (eq. 12)
     ``joint_feedforward`` (m)   tau_ff; motor torque tau_m = tau_ff + R t_TD (eq. 11)
@@ -33,6 +34,7 @@ from pydrake.systems.framework import LeafSystem
 
 from .. import _kernels, dynamics, kinematics
 from ..model import CdprModel
+from .trajectory_source import desired_slices
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
 #: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`.
@@ -110,8 +112,8 @@ class CdprController(LeafSystem):
                             dtype=np.float64)
 
         self._inputs = [self.DeclareVectorInputPort(n, k) for n, k in (
-            ("motor_angles", m), ("motor_speeds", m), ("pose_desired", 6), ("twist_desired", 6),
-            ("accel_desired", 6), ("q_desired", m), ("qdot_desired", m))]
+            ("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))]
+        self._desired_rows = desired_slices(m)
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
@@ -146,7 +148,8 @@ class CdprController(LeafSystem):
 
         Returns the sample and whether forward kinematics converged (failures are counted).
         """
-        q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d = (p.Eval(context) for p in self._inputs)
+        q, qdot, desired = (p.Eval(context) for p in self._inputs)
+        pose_d, twist_d, accel_d, q_d, qdot_d = (desired[rows] for rows in self._desired_rows.values())
         # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m); on
         # failure hold the last good estimate (and warm start); the caller counts it
         pose = context.get_discrete_state(self._pose).get_value().copy()
@@ -203,6 +206,6 @@ class JointPD(CdprController):
         p = self._inputs
         get = discrete_state.get_mutable_value
         _kernels.joint_pd_update_into(
-            self._cables, self._fk, p[0].Eval(context), p[1].Eval(context), p[5].Eval(context),
-            p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
-            get(self._pose_before), get(self._fk_failures))
+            self._cables, self._fk, p[0].Eval(context), p[1].Eval(context), p[2].Eval(context),
+            get(self._wrench), get(self._tau_ff), get(self._pose), get(self._pose_before),
+            get(self._fk_failures))

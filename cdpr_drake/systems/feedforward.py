@@ -73,7 +73,6 @@ class DualSpaceFeedforward(CdprController):
         theta_body, viscous, dry, mu, gravity = self._fused_constants
         if not _kernels.feedforward_update_into(
                 self._cables, self._fk, theta_body, viscous, dry, mu, gravity, p[0].Eval(context),
-                p[1].Eval(context), p[3].Eval(context), p[4].Eval(context), p[5].Eval(context),
-                p[6].Eval(context), get(self._wrench), get(self._tau_ff), get(self._pose),
-                get(self._pose_before), get(self._fk_failures)):
+                p[1].Eval(context), p[2].Eval(context), get(self._wrench), get(self._tau_ff),
+                get(self._pose), get(self._pose_before), get(self._fk_failures)):
             raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")

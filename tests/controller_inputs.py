@@ -1,0 +1,22 @@
+"""The controller port contract's inputs from named values, for pinned test contexts."""
+
+import numpy as np
+
+from cdpr_drake.systems.trajectory_source import PARTS, stack_desired
+
+#: The named inputs: the two encoder ports and the parts of the ``desired`` port.
+INPUTS = ("motor_angles", "motor_speeds") + PARTS
+#: The input ports of the contract, (name, size) for m cables.
+def contract_inputs(m: int):
+    return (("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))
+
+
+def fix_inputs(system, context, values: dict) -> None:
+    """Fixes every controller input of ``context`` from ``values`` (names of `INPUTS`; zeros
+    where not given): the desired parts stacked into the ``desired`` port."""
+    m = system.GetInputPort("motor_angles").size()
+    for name in ("motor_angles", "motor_speeds"):
+        system.GetInputPort(name).FixValue(
+            context, np.asarray(values.get(name, np.zeros(m)), dtype=float))
+    system.GetInputPort("desired").FixValue(
+        context, stack_desired(m, **{k: v for k, v in values.items() if k in PARTS}))
