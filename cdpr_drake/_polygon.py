@@ -200,6 +200,15 @@ partition_into = _jit(_partition_into(_KERNELS_STAMP))
 # --- the polygon -----------------------------------------------------------------------------
 
 @_jit
+def _edge_direction(work, j, upper):
+    """The direction along line j (its upper bound if ``upper``) that keeps strip j on the
+    left: the walk's next edge (ref. [7], Section 3)."""
+    if upper:
+        return -work[j, 1], work[j, 0]
+    return work[j, 1], -work[j, 0]
+
+
+@_jit
 def walk_into(work, eps, scale, vx, vy, dx, dy, on_line, line, verts):
     """Edge walk of the feasible polygon of eq. 9 in lambda space (ref. [7] Section 3; the
     `tension` module docstring, "The walk").
@@ -299,12 +308,7 @@ def walk_into(work, eps, scale, vx, vy, dx, dy, on_line, line, verts):
                 turn = 0.0
                 fresh = False
         # (amin <= 0: a line through the point, left at once: zero-length step)
-        if upper:
-            ex = -work[jmin, 1]
-            ey = work[jmin, 0]
-        else:
-            ex = work[jmin, 1]
-            ey = -work[jmin, 0]
+        ex, ey = _edge_direction(work, jmin, upper)
         line_j = jmin
         line_up = upper
         if virtual:            # the first ray is no edge: count turns from the next edge
@@ -374,12 +378,7 @@ def walk_into(work, eps, scale, vx, vy, dx, dy, on_line, line, verts):
             if fresh:
                 turn = 0.0
                 fresh = False
-        if upper:
-            ex = -work[jmin, 1]
-            ey = work[jmin, 0]
-        else:
-            ex = work[jmin, 1]
-            ey = -work[jmin, 0]
+        ex, ey = _edge_direction(work, jmin, upper)
         turn += math.atan2(dx * ey - dy * ex, dx * ex + dy * ey)
         if turn >= _TURN_DONE or (jmin == line_j and upper == line_up and not fresh):
             if k > 1 and abs(vx - x0) + abs(vy - y0) <= tol0:
