@@ -2,7 +2,11 @@
 
 Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
 regressors and adaptation included), the tension distribution block, the plant's discrete
-step and its continuous derivative, the trajectory source and the winch friction.
+step and its continuous derivative (the ``time_step: 0`` model at the same state and inputs),
+the trajectory source and the winch friction. Inputs: those of the CoGiRo pick-and-place
+diagram's default context at t = 25 s (references of the transfer, pallet carried; the platform
+at its initial state). "FixValue + Eval" rows include fixing a new input value (which forces
+the recompute), costlier than the port reads of a running diagram.
 
     python benchmarks/step_costs.py [--samples 3000]
 """
@@ -16,6 +20,7 @@ import numpy as np
 
 from cdpr_drake.diagram import make_diagram
 from cdpr_drake.scenario import default_scenario_path, load_scenario
+from cdpr_drake.systems.plant import CdprPlant
 
 
 def _time(fn, samples: int) -> np.ndarray:
@@ -73,6 +78,28 @@ def main() -> None:
                 pctx.SetTime(pctx.get_time())  # invalidate the per-state cache like a real step
                 plant.EvalUniquePeriodicDiscreteUpdate(pctx)
             rows.append(("plant discrete step", _time(plant_step, args.samples)))
+            # the continuous model (time_step 0), same state and inputs: one derivative call
+            continuous = CdprPlant(handles.model, time_step=0.0)
+            cctx = continuous.CreateDefaultContext()
+            x = plant.GetMyContextFromRoot(root).get_discrete_state(0).get_value()
+            cctx.SetContinuousState(x)
+            for i in range(continuous.num_input_ports()):
+                port = plant.get_input_port(i)
+                if port.HasValue(proot):
+                    continuous.get_input_port(i).FixValue(cctx, port.Eval(proot).copy())
+
+            def plant_derivative():
+                cctx.SetTime(cctx.get_time())  # invalidate, as a new integrator stage does
+                continuous.EvalTimeDerivatives(cctx)
+            rows.append(("plant derivative (time_step 0)", _time(plant_derivative, args.samples)))
+            friction = diagram.GetSubsystemByName("winch_friction")
+            fctx = friction.CreateDefaultContext()
+            qdot = friction.get_input_port().Eval(friction.GetMyContextFromRoot(root)).copy()
+
+            def friction_eval():
+                friction.get_input_port().FixValue(fctx, qdot)  # new input: forces a recompute
+                friction.get_output_port().Eval(fctx)
+            rows.append(("winch friction (FixValue + Eval)", _time(friction_eval, args.samples)))
             source = diagram.GetSubsystemByName("trajectory")
             sctx = source.CreateDefaultContext()
             t = [25.0]
