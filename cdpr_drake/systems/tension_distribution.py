@@ -103,12 +103,15 @@ class TensionDistribution(Diagram):
         builder = DiagramBuilder()
         self._leaf = leaf = builder.AddSystem(_Distribute(self, m))
         split = builder.AddNamedSystem("split", Demultiplexer([m, 1]))
-        # n_{k+1} = n_k + 1 - feasible_k, output n_k: no feedthrough from the inputs
+        # n_{k+1} = n_k + 1 - feasible_k, output n_k: no feedthrough from the inputs; it reads
+        # [t; feasible] itself (B picks the flag), one Demultiplexer output less per period
+        pick = np.zeros((1, m + 1))
+        pick[0, m] = -1.0
         counter = builder.AddNamedSystem("failure_count", AffineSystem(
-            A=np.ones((1, 1)), B=-np.ones((1, 1)), f0=np.ones(1), C=np.ones((1, 1)),
-            D=np.zeros((1, 1)), y0=np.zeros(1), time_period=self.period))
+            A=np.ones((1, 1)), B=pick, f0=np.ones(1), C=np.ones((1, 1)),
+            D=np.zeros((1, m + 1)), y0=np.zeros(1), time_period=self.period))
         builder.Connect(leaf.get_output_port(), split.get_input_port())
-        builder.Connect(split.get_output_port(1), counter.get_input_port())
+        builder.Connect(leaf.get_output_port(), counter.get_input_port())
         builder.ExportInput(leaf.GetInputPort("wrench"), "wrench")
         builder.ExportInput(leaf.GetInputPort("pose"), "pose")
         builder.ExportOutput(split.get_output_port(0), "tensions")
