@@ -33,13 +33,16 @@ os.umask(_UMASK)  # read once (os.umask can only be read by setting it)
 
 
 def write_atomic(path: Path, data: bytes | str) -> None:
-    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+    """Writes ``data`` to ``path`` through a temporary file, flushed to disk, and a rename: after
+    a crash or a power cut the file is the old one or the whole new one, never a torn mix."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp's 0600 would make results private
         os.replace(tmp, path)
     except BaseException:

@@ -215,7 +215,21 @@ def _raw_yaml(label: str, text: str):
     import yaml  # PyYAML, a dependency of pydrake.common.yaml
 
     class Loader(yaml.SafeLoader):
-        pass
+        def construct_mapping(self, node, deep=False):
+            # YAML lets a repeated key silently override the first: a scenario typo that would
+            # run the wrong experiment, so it is refused (merge keys "<<" may still override)
+            first = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=deep)
+                if isinstance(key, typing.Hashable) and key in first:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"the key {key!r} is given twice (first at line "
+                        f"{first[key].line + 1}); each key once allowed", key_node.start_mark)
+                if isinstance(key, typing.Hashable):
+                    first[key] = key_node.start_mark
+            return super().construct_mapping(node, deep=deep)
 
     def tagged(loader, suffix, node):
         value = _Tagged(loader.construct_mapping(node, deep=True)

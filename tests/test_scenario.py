@@ -93,6 +93,16 @@ def test_yaml_syntax_error_is_one_line_with_its_position():
     assert "not valid YAML at line 1" in message
 
 
+def test_duplicate_key_is_refused_naming_it_and_both_lines():
+    message = refused("{duration: 5.0,\n duration: 50.0}")
+    assert "not valid YAML at line 2" in message
+    assert "the key 'duration' is given twice (first at line 1)" in message
+    nested = refused("payload:\n  mass: 110.0\n  mass: 11.0\n")
+    assert "line 3" in nested and "'mass' is given twice (first at line 2)" in nested
+    # the same key in different mappings is fine
+    load_scenario(PAPER, overrides=["{plant: {time_step: 5.0e-4}, payload: {mass: 110.0}}"])
+
+
 def test_missing_file():
     with pytest.raises(ScenarioError, match="no_such.yaml: no such scenario file"):
         load_scenario("no_such.yaml")
