@@ -184,6 +184,7 @@ def cmd_compare(args) -> int:
             + report.table_i(results, estimated=True, paper=paper) + "\n")
     extra = "\n".join(
         f"{n:<12} TD failures {r.get('td_failures')}, slack samples {r.get('slack_events')}, "
+        f"samples over t_max {r.get('overload_events')}, "
         f"tensions [{r.get('min_tension_n', float('nan')):.0f}, {r.get('max_tension_n', float('nan')):.0f}] N, "
         f"{r['status']}{' at t = %.2f s' % r['sim_time_s'] if r['status'] != 'complete' else ''}, "
         f"{r['wall_time_s']:.1f} s wall"

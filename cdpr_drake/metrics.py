@@ -17,6 +17,7 @@ from .model import CdprModel
 METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",
                "est_max_pte_mm", "est_rms_pte_mm", "est_max_ote_rad", "est_rms_ote_rad",
                "td_failures", "first_td_failure_s", "slack_events", "first_slack_s",
+               "overload_events", "first_overload_s",
                "fk_failures", "min_tension_n", "max_tension_n", "max_abs_torque_nm")
 
 
@@ -76,7 +77,12 @@ def compute_metrics(model: CdprModel, logs: dict, *, estimate_stride: int = 1) -
     out["slack_events"] = int(np.count_nonzero(slack[:, 0] > 0))
     out["first_slack_s"] = _first_time(ts, slack[:, 0] > 0)
     out["fk_failures"] = int(logs["fk_failures"][1][-1, 0])
-    tensions = logs["tensions"][1]
+    tt, tensions = logs["tensions"]
+    # the rigid-cable plant applies any tension; above t_max the real cable or winch would not
+    # hold it: samples with at least one cable over its limit (NaN counts, as for slack)
+    over = np.any(~(tensions <= model.tension_max), axis=1)
+    out["overload_events"] = int(np.count_nonzero(over))
+    out["first_overload_s"] = _first_time(tt, over)
     out["min_tension_n"] = float(tensions.min())
     out["max_tension_n"] = float(tensions.max())
     commanded = logs["motor_torque"][1]

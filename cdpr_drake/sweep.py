@@ -413,9 +413,9 @@ def resolve(base: str, overrides: list[str]):
 
 #: Metrics kept per run (runs.csv columns), in order.
 METRIC_COLUMNS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "td_failures",
-                  "slack_events", "fk_failures", "min_tension_n", "max_tension_n",
+                  "slack_events", "overload_events", "fk_failures", "min_tension_n", "max_tension_n",
                   "max_abs_torque_nm", "final_mass_estimate_kg", "sim_time_s")
-_INT_COLUMNS = ("index", "td_failures", "slack_events", "fk_failures")
+_INT_COLUMNS = ("index", "td_failures", "slack_events", "overload_events", "fk_failures")
 
 #: Statuses of a recorded run; "complete" and "failed" runs are skipped when resuming
 #: ("failed" is deterministic: the same scenario fails the same way), the others are re-run.
@@ -673,7 +673,8 @@ def read_runs_csv(path: Path) -> dict[str, dict]:
 
 #: For each summarised metric, which end is the worst case.
 WORST = {"max_pte_mm": max, "rms_pte_mm": max, "max_ote_rad": max, "rms_ote_rad": max,
-         "td_failures": max, "slack_events": max, "min_tension_n": min, "max_tension_n": max,
+         "td_failures": max, "slack_events": max, "overload_events": max, "min_tension_n": min,
+         "max_tension_n": max,
          "max_abs_torque_nm": max, "wall_time_s": max}
 
 

@@ -150,6 +150,20 @@ def test_failure_and_slack_counts_and_first_times(model):
     assert metrics["min_tension_n"] == -12.5
     assert metrics["max_tension_n"] == 4321.0
     assert metrics["max_abs_torque_nm"] == 17.25
+    assert metrics["overload_events"] == 0 and metrics["first_overload_s"] is None  # 4321 < 5000 N
+
+
+def test_tensions_over_t_max_are_counted(model):
+    pose_d = desired_poses()
+    logs = make_logs(model, pose_d, pose_d)
+    tensions = logs["tensions"][1]
+    tensions[40, 2] = model.tension_max[2] + 0.5    # over the limit
+    tensions[41, 6] = np.nan                        # garbage counts too
+    tensions[42, 1] = model.tension_max[1]          # on the limit: admissible
+    tensions[43, 0:3] = model.tension_max[0:3] + 1.0  # three cables over: one sample
+    metrics = compute_metrics(model, logs)
+    assert metrics["overload_events"] == 3
+    assert metrics["first_overload_s"] == pytest.approx(TIMES[40], abs=1e-12)
 
 
 def test_no_events_give_zero_counts_and_no_first_times(model):
