@@ -1099,12 +1099,20 @@ def adaptive_law_into(to_x, r, e_q, edot_q, qdot, qdot_d, twist_d, accel_d, thet
 
 
 @_jit
-def _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q):
-    """Shared head of the fused controller updates: `measure_into`, e_q, e_q_dot, the failure count.
+def _controller_measure(cables, fk, q, qdot, desired, pose, before, failures):
+    """Shared head of the fused controller updates: `measure_into`, e_q = q_d - q,
+    e_q_dot = q_dot_d - q_dot, the failure count. Returns (Q, J, e_q, e_q_dot) at the estimate.
 
     ``cables`` (m, 11) = [b (3), a (3), l0, r, 1/r, K_p, K_d]; ``fk`` = (step tolerance,
-    residual tolerance, max iterations)."""
+    residual tolerance, max iterations); ``desired`` = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d]
+    (`systems.trajectory_source`)."""
     m = q.shape[0]
+    q_d = desired[18:18 + m]
+    qdot_d = desired[18 + m:18 + 2 * m]
+    Q = np.empty((3, 3))
+    jac = np.empty((m, 6))
+    e_q = np.empty(m)
+    edot_q = np.empty(m)
     qb = np.empty((m, 3))
     lengths = np.empty(m)
     unit = np.empty((m, 3))
@@ -1115,7 +1123,7 @@ def _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures
     for i in range(m):
         e_q[i] = q_d[i] - q[i]
         edot_q[i] = qdot_d[i] - qdot[i]
-    return converged
+    return Q, jac, e_q, edot_q
 
 
 @_jit
@@ -1124,13 +1132,7 @@ def joint_pd_update_into(cables, fk, q, qdot, desired, wrench, tau_ff, pose, bef
     (``wrench``, ``tau_ff``, ``pose``, ``before``, ``failures``, holding the current values);
     ``desired`` = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] (`systems.trajectory_source`)."""
     m = q.shape[0]
-    q_d = desired[18:18 + m]
-    qdot_d = desired[18 + m:18 + 2 * m]
-    Q = np.empty((3, 3))
-    jac = np.empty((m, 6))
-    e_q = np.empty(m)
-    edot_q = np.empty(m)
-    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
     pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
     for i in range(m):
         tau_ff[i] = 0.0
@@ -1145,13 +1147,8 @@ def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q
     m = q.shape[0]
     twist_d = desired[6:12]
     accel_d = desired[12:18]
-    q_d = desired[18:18 + m]
     qdot_d = desired[18 + m:18 + 2 * m]
-    Q = np.empty((3, 3))
-    jac = np.empty((m, 6))
-    e_q = np.empty(m)
-    edot_q = np.empty(m)
-    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    Q, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
     theta = np.empty(10)
     to_base_frame_into(theta_body, Q, theta)
     to_x = np.empty((6, m))
@@ -1180,13 +1177,8 @@ def adaptive_update_into(cables, fk, bounds, settings, q, qdot, desired, wrench,
     m = q.shape[0]
     twist_d = desired[6:12]
     accel_d = desired[12:18]
-    q_d = desired[18:18 + m]
     qdot_d = desired[18 + m:18 + 2 * m]
-    Q = np.empty((3, 3))
-    jac = np.empty((m, 6))
-    e_q = np.empty(m)
-    edot_q = np.empty(m)
-    _controller_measure(cables, fk, q, qdot, q_d, qdot_d, pose, before, failures, Q, jac, e_q, edot_q)
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
     to_x = np.empty((6, m))
     if not pinv_r_into(jac, cables[:, 7], to_x):
         return 1
