@@ -140,7 +140,7 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
                  log: bool = True) -> DiagramHandles:
     """Builds the experiment of ``scenario`` with the controller named ``controller``
     (default ``scenario.controller``), or with a user's LeafSystem that has the controller
-    ports (`systems.controller`), and VectorLogSinks on `LOGGED_SIGNALS` when ``log``."""
+    ports (`systems.controller`), and one logger of `LOGGED_SIGNALS` when ``log``."""
     model = validate_scenario(scenario)
     m = model.num_cables
     trajectory = scenario_trajectory(scenario)
