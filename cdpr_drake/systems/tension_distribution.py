@@ -40,10 +40,6 @@ class _Distribute(LeafSystem):
         self._wrench_port = self.DeclareVectorInputPort("wrench", 6)
         self._pose_port = self.DeclareVectorInputPort("pose", 6)
         self._m = num_cables
-        # the polygon's path, inlined (the block's only per-sample work): W, then one kernel
-        self._polygon = owner._polygon
-        self._W = owner._W
-        self._b, self._a = owner._b, owner._a
         self.DeclareVectorOutputPort(
             "distribution", num_cables + 1, self._calc,
             prerequisites_of_calc={self._wrench_port.ticket(), self._pose_port.ticket()})
@@ -54,13 +50,8 @@ class _Distribute(LeafSystem):
     def _calc(self, context, output):
         out = output.get_mutable_value()
         m = self._m
-        wrench = self._wrench_port.Eval(context)
-        pose = self._pose_port.Eval(context)
-        if self._polygon is None:
-            feasible = self._owner.distribute_into(wrench, pose, out[:m])
-        else:           # `TensionDistribution.distribute_into`, without its argument checks
-            _kernels.wrench_matrix_into(self._b, self._a, pose, self._W)
-            feasible = self._polygon.into(self._W, wrench, out[:m])
+        feasible = self._owner.distribute_into(self._wrench_port.Eval(context),
+                                               self._pose_port.Eval(context), out[:m])
         out[m] = 1.0 if feasible else 0.0
 
 
