@@ -115,24 +115,24 @@ def jacobian_dot_twist(geometry: CableGeometry, twist) -> np.ndarray:
     return out
 
 
+def _winding_rows(kernel, model: CdprModel, values) -> np.ndarray:
+    """``kernel`` (a per-cable map of eq. 1) on ``values`` of shape (..., m), row by row."""
+    values = _f64(values)
+    out = np.empty(values.shape)
+    m = model.num_cables
+    kernel(_f64(model.reference_lengths), _f64(model.winch_ratios), values.reshape(-1, m),
+           out.reshape(-1, m))
+    return out
+
+
 def motor_angles(model: CdprModel, lengths) -> np.ndarray:
     """Eq. 1 with the winding sign: q = (l0 - l) / r."""
-    lengths = _f64(lengths)
-    out = np.empty(lengths.shape)
-    m = model.num_cables
-    _k.motor_angles_rows_into(_f64(model.reference_lengths), _f64(model.winch_ratios),
-                              lengths.reshape(-1, m), out.reshape(-1, m))
-    return out
+    return _winding_rows(_k.motor_angles_rows_into, model, lengths)
 
 
 def lengths_from_motor_angles(model: CdprModel, q) -> np.ndarray:
     """Eq. 1 with the winding sign: l = l0 - r q."""
-    q = _f64(q)
-    out = np.empty(q.shape)
-    m = model.num_cables
-    _k.lengths_from_motor_angles_rows_into(_f64(model.reference_lengths), _f64(model.winch_ratios),
-                                           q.reshape(-1, m), out.reshape(-1, m))
-    return out
+    return _winding_rows(_k.lengths_from_motor_angles_rows_into, model, q)
 
 
 def twist_to_euler_rates(pose, twist) -> np.ndarray:
