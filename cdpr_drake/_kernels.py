@@ -315,6 +315,31 @@ def lengths_from_motor_angles_rows_into(l0, r, q, lengths):
 
 
 @_jit
+def gram_into(J, N):
+    """N = J^T J (6 x 6, symmetric) of an m x 6 matrix J."""
+    m = J.shape[0]
+    for p in range(6):
+        for q in range(p, 6):
+            acc = 0.0
+            for i in range(m):
+                acc += J[i, p] * J[i, q]
+            N[p, q] = acc
+            N[q, p] = acc
+
+
+@_jit
+def add_weighted_gram_into(J, w, scale, A):
+    """A += scale J^T diag(w) J (6 x 6) of an m x 6 matrix J and m weights w."""
+    m = J.shape[0]
+    for p in range(6):
+        for q in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += J[i, p] * (w[i] * J[i, q])
+            A[p, q] += scale * acc
+
+
+@_jit
 def forward_kinematics_into(b, a, lengths, initial_pose, step_tolerance, residual_tolerance,
                             max_iterations, pose):
     """Gauss-Newton forward kinematics (see `kinematics.forward_kinematics`), pose written into
@@ -350,12 +375,7 @@ def forward_kinematics_into(b, a, lengths, initial_pose, step_tolerance, residua
             for i in range(m):
                 acc += jac[i, p] * r[i]
             g[p] = acc
-            for q in range(p, 6):
-                acc = 0.0
-                for i in range(m):
-                    acc += jac[i, p] * jac[i, q]
-                N[p, q] = acc
-                N[q, p] = acc
+        gram_into(jac, N)              # the normal equations J^T J step = J^T r
         if not lu_solve_vector(N, g):   # a singular pose: report, do not raise
             break
         finite = True
@@ -639,13 +659,11 @@ def friction_slope_into(qdot, viscous, dry, mu, out):
 
 @_jit
 def friction_into(qdot, viscous, dry, mu, out):
-    """[tau_f; d tau_f / d q_dot] (2m) of eq. 10: `friction_torque_into` and
-    `friction_slope_into` with one tanh per winch (`systems.friction`)."""
+    """[tau_f; d tau_f / d q_dot] (2m) of eq. 10 in one call (`systems.friction`):
+    `friction_torque_into` and `friction_slope_into`."""
     m = qdot.shape[0]
-    for i in range(m):
-        th = math.tanh(mu * qdot[i])
-        out[i] = viscous[i] * qdot[i] + dry[i] * th
-        out[m + i] = viscous[i] + dry[i] * mu * (1.0 - th * th)
+    friction_torque_into(qdot, viscous, dry, mu, out[:m])
+    friction_slope_into(qdot, viscous, dry, mu, out[m:])
 
 
 @_jit
@@ -722,11 +740,7 @@ def plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, externa
         for i in range(m):
             acc += JR[i, p] * drive[i]
         rhs[p] = -acc - c[p] + fg[p] + external[p]
-        for q in range(6):
-            acc = 0.0
-            for i in range(m):
-                acc += JR[i, p] * (im[i] * JR[i, q])
-            A[p, q] += acc
+    add_weighted_gram_into(JR, im, 1.0, A)     # the motor inertia seen by the platform
 
 
 @_jit
@@ -798,11 +812,7 @@ def plant_step_into(b, a, l0, r, inv_r, im, theta_platform, payload, tau, fricti
                              JR, jdx, A, dv)
     for p in range(6):
         dv[p] *= h
-        for q_ in range(6):
-            acc = 0.0
-            for i in range(m):
-                acc += JR[i, p] * (slope[i] * JR[i, q_])
-            A[p, q_] += h * acc
+    add_weighted_gram_into(JR, slope, h, A)    # the friction's implicit term
     ok = lu_solve_vector(A, dv)
     x_new = np.empty(13)
     mid = np.empty(6)
@@ -993,13 +1003,8 @@ def pinv_r_into(jac, r, out):
     V-B with the winding sign of eq. 1). False if J^T J is singular."""
     m = jac.shape[0]
     N = np.empty((6, 6))
+    gram_into(jac, N)
     for p in range(6):
-        for q in range(p, 6):
-            acc = 0.0
-            for i in range(m):
-                acc += jac[i, p] * jac[i, q]
-            N[p, q] = acc
-            N[q, p] = acc
         for i in range(m):
             out[p, i] = jac[i, p] * r[i]
     ok = lu_solve(N, out)
@@ -1263,6 +1268,8 @@ def _warm_up(m: int = 8) -> None:
     times, starts, deltas = np.array([0.0, 1.0]), np.array([pose, pose + 0.1]), np.full((1, 6), 0.1)
     trajectory_into(times, starts, deltas, np.array([True]), 0.5, o6, np.empty(6), np.empty(6))
     desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, np.empty(18 + 2 * m))
+    gram_into(jac, S6)
+    add_weighted_gram_into(jac, ones, 1.0, S6)
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])
