@@ -17,7 +17,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from .dynamics import body_parameters
 from .model import checked_array
-from .trajectory import DROP_TIME, PICK_TIME, minimum_jerk
+from .trajectory import DROP_TIME, MINIMUM_JERK_COEFFICIENTS, PICK_TIME, minimum_jerk
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -154,7 +154,7 @@ class PayloadSchedule:
         breaks = sorted({t for start, duration, _ in ramps for t in (start, start + duration)})
         if len(breaks) < 2:
             return PiecewisePolynomial(self.parameters(0.0).reshape(10, 1))
-        quintic = np.polynomial.Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+        quintic = np.polynomial.Polynomial(MINIMUM_JERK_COEFFICIENTS)
         pieces = []
         for ta, tb in zip(breaks, breaks[1:]):
             piece = np.polynomial.Polynomial([1.0])      # in the local time t - ta

@@ -24,6 +24,9 @@ import numpy as np
 from . import _kernels
 from .model import COGIRO_HOME_POSE
 
+#: Coefficients of the minimum-jerk quintic s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, lowest
+#: power first (what `minimum_jerk` evaluates in Horner form).
+MINIMUM_JERK_COEFFICIENTS = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
 #: max |d^2 s / d tau^2| of the minimum-jerk quintic, reached at tau = (3 -+ sqrt 3) / 6.
 MINIMUM_JERK_PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)
 

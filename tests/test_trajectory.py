@@ -6,8 +6,8 @@ import pytest
 from cdpr_drake import _kernels, kinematics
 from cdpr_drake.kinematics import euler_rate_matrix
 from cdpr_drake.systems.trajectory_source import PARTS, TrajectorySource, desired_slices, stack_desired
-from cdpr_drake.trajectory import (DROP_TIME, PICK_TIME, Trajectory, Waypoint, minimum_jerk,
-                                   pick_and_place)
+from cdpr_drake.trajectory import (DROP_TIME, MINIMUM_JERK_COEFFICIENTS, PICK_TIME, Trajectory,
+                                   Waypoint, minimum_jerk, pick_and_place)
 
 #: A trajectory that translates and rotates, with a rest in the middle and unequal durations.
 ROTATING = Trajectory([
@@ -18,6 +18,16 @@ ROTATING = Trajectory([
     Waypoint(7.0, [0.0, 0.0, 1.0, 0.1, 0.0, 0.0]),
 ])
 JOINTS = [w.time for w in ROTATING.waypoints]
+
+
+def test_minimum_jerk_coefficients_are_the_function():
+    """The coefficient form (the payload schedule's exact polynomial) and the evaluated form."""
+    s = np.polynomial.Polynomial(MINIMUM_JERK_COEFFICIENTS)
+    for tau in np.linspace(0.0, 1.0, 101):
+        value, rate, curvature = minimum_jerk(tau)
+        assert value == pytest.approx(s(tau), abs=1e-15)
+        assert rate == pytest.approx(s.deriv()(tau), abs=1e-13)
+        assert curvature == pytest.approx(s.deriv(2)(tau), abs=1e-12)
 
 
 def test_minimum_jerk_endpoints_and_clamp():
