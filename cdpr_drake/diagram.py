@@ -216,17 +216,16 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         if ctrl.HasOutputPort("parameter_estimates"):
             signals["parameter_estimates"] = ("controller", "parameter_estimates")
         # each port once into the Multiplexer; a signal is rows of the stacked log
-        ports, starts, start = [], {}, 0
-        for system, port_name, *_ in signals.values():
-            port = systems[system].GetOutputPort(port_name)
-            if (system, port_name) not in starts:
-                starts[system, port_name] = start
-                ports.append(port)
-                start += port.size()
+        ports, placed, start = [], {}, 0
         parts = desired_slices(m)
         for signal, (system, port_name, *part) in signals.items():
-            offset = starts[system, port_name]
-            local = parts[part[0]] if part else slice(0, systems[system].GetOutputPort(port_name).size())
+            if (system, port_name) not in placed:
+                port = systems[system].GetOutputPort(port_name)
+                placed[system, port_name] = (start, port.size())
+                ports.append(port)
+                start += port.size()
+            offset, size = placed[system, port_name]
+            local = parts[part[0]] if part else slice(0, size)
             rows[signal] = slice(offset + local.start, offset + local.stop)
         mux = builder.AddNamedSystem("logged_signals", Multiplexer([port.size() for port in ports]))
         for i, port in enumerate(ports):

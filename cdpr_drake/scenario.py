@@ -223,12 +223,13 @@ def _raw_yaml(label: str, text: str):
                 if key_node.tag == "tag:yaml.org,2002:merge":
                     continue
                 key = self.construct_object(key_node, deep=deep)
-                if isinstance(key, typing.Hashable) and key in first:
+                if not isinstance(key, typing.Hashable):
+                    continue            # SafeLoader's own check refuses it
+                if key in first:
                     raise yaml.constructor.ConstructorError(
                         None, None, f"the key {key!r} is given twice (first at line "
                         f"{first[key].line + 1}); each key once allowed", key_node.start_mark)
-                if isinstance(key, typing.Hashable):
-                    first[key] = key_node.start_mark
+                first[key] = key_node.start_mark
             return super().construct_mapping(node, deep=deep)
 
     def tagged(loader, suffix, node):
