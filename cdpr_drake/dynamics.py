@@ -151,22 +151,22 @@ def _per_winch(qdot, viscous, dry):
     return qdot, viscous, dry
 
 
-def friction_torque(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
-    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
+def _per_winch_kernel(kernel, qdot, viscous, dry, mu) -> np.ndarray:
+    """``kernel`` (an eq. 10 map per winch) on q_dot of any shape, coefficients broadcast."""
     qdot, viscous, dry = _per_winch(qdot, viscous, dry)
     out = np.empty(qdot.shape)
-    _k.friction_torque_into(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu),
-                            out.reshape(-1))
+    kernel(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu), out.reshape(-1))
     return out
+
+
+def friction_torque(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
+    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
+    return _per_winch_kernel(_k.friction_torque_into, qdot, viscous, dry, mu)
 
 
 def friction_slope(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
     """d(friction)/d(q_dot) of eq. 10, per winch: F_v + F_s mu (1 - tanh^2(mu q_dot))."""
-    qdot, viscous, dry = _per_winch(qdot, viscous, dry)
-    out = np.empty(qdot.shape)
-    _k.friction_slope_into(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu),
-                           out.reshape(-1))
-    return out
+    return _per_winch_kernel(_k.friction_slope_into, qdot, viscous, dry, mu)
 
 
 def friction_regressor(qdot, mu: float = 1000.0) -> np.ndarray:
