@@ -36,6 +36,16 @@ def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
     return a
 
 
+def per_cable(name: str, value, m: int) -> np.ndarray:
+    """``value`` (a scalar, broadcast, or m values) as m finite values >= 0, one per cable,
+    winch or motor, or a ValueError naming ``name``, the value and what is required."""
+    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
+        else np.asarray(value, dtype=float)
+    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; {m} finite values >= 0 required")
+    return a
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class CdprModel:
     """An m-cable, 6-DOF cable-driven parallel robot (the quantities of eq. 1-10).

@@ -33,7 +33,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from .. import _kernels, dynamics, kinematics
-from ..model import CdprModel
+from ..model import CdprModel, per_cable
 from .trajectory_source import desired_slices
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
@@ -76,14 +76,6 @@ class Sample:
         return out
 
 
-def _per_motor(name: str, value, m: int) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
-    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; {m} finite values >= 0 required")
-    return a
-
-
 class CdprController(LeafSystem):
     """Base of the joint-space controllers (Fig. 3 and 4): FK, errors, f_PD, held outputs.
 
@@ -100,8 +92,8 @@ class CdprController(LeafSystem):
         self.model = model
         self.period = float(period)
         m = model.num_cables
-        self.kp = _per_motor("gains.kp", gains.kp, m)
-        self.kd = _per_motor("gains.kd", gains.kd, m)
+        self.kp = per_cable("gains.kp", gains.kp, m)
+        self.kd = per_cable("gains.kd", gains.kd, m)
         self._inv_r = 1.0 / model.winch_ratios
         pose0 = np.array(model.reference_pose if initial_pose is None else initial_pose, dtype=float)
         # constants of the compiled updates: [b (3), a (3), l0, r, 1/r, K_p, K_d] per cable

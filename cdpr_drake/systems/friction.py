@@ -6,14 +6,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from .. import _kernels
-
-
-def _per_winch(name: str, value, m: int) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
-    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; {m} finite values >= 0 required")
-    return a
+from ..model import per_cable
 
 
 class WinchFriction(LeafSystem):
@@ -34,8 +27,8 @@ class WinchFriction(LeafSystem):
         super().__init__()
         if not (np.isfinite(mu) and mu > 0):
             raise ValueError(f"mu: {mu!r} given; a positive number required (the paper uses 1000)")
-        self.viscous = _per_winch("viscous", viscous, num_cables)
-        self.dry = _per_winch("dry", dry, num_cables)
+        self.viscous = per_cable("viscous", viscous, num_cables)
+        self.dry = per_cable("dry", dry, num_cables)
         self._viscous = _kernels.as_f64(self.viscous.copy())
         self._dry = _kernels.as_f64(self.dry.copy())
         self.mu = float(mu)
