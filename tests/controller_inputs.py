@@ -4,16 +4,16 @@ import numpy as np
 
 from cdpr_drake.systems.trajectory_source import PARTS, stack_desired
 
-#: The named inputs: the two encoder ports and the parts of the ``desired`` port.
-INPUTS = ("motor_angles", "motor_speeds") + PARTS
-#: The input ports of the contract, (name, size) for m cables.
+
 def contract_inputs(m: int):
+    """The input ports of the contract, (name, size) for m cables."""
     return (("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))
 
 
 def fix_inputs(system, context, values: dict) -> None:
-    """Fixes every controller input of ``context`` from ``values`` (names of `INPUTS`; zeros
-    where not given): the desired parts stacked into the ``desired`` port."""
+    """Fixes every controller input of ``context`` from ``values`` (``motor_angles``,
+    ``motor_speeds`` and the names of `PARTS`; zeros where not given): the desired parts stacked
+    into the ``desired`` port."""
     m = system.GetInputPort("motor_angles").size()
     for name in ("motor_angles", "motor_speeds"):
         system.GetInputPort(name).FixValue(
