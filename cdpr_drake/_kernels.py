@@ -790,15 +790,30 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
 
 
 @_jit
-def plant_step_into(b, a, l0, r, inv_r, im, theta_platform, payload, tau, friction, external,
-                    gravity, h, slack_tolerance, x, tensions, q, qdot, pose, twist, slack):
+def plant_step_into(cables, settings, payload, tau, friction, external, s):
     """One discrete plant step (`systems.plant`) of the platform with parameters theta_platform
     + payload (eq. 23, body frame): implicit in velocity for the friction ``friction`` = [tau_f;
-    slope] (2m, linearised with the slope), trapezoidal in position. Overwrites the state ``x`` with the new
-    state and writes the tensions of the step and the outputs at the new state (q, q_dot, pose,
-    twist, count of tensions not >= ``slack_tolerance``, NaN included). Returns False (and leaves x unchanged)
-    if the new state is not finite or the step's matrix is singular."""
-    m = b.shape[0]
+    slope] (2m, linearised with the slope), trapezoidal in position, on the stacked plant state
+    ``s`` = [x (13); t; q; q_dot (m each); pose (6); twist (6); slack count (1)]
+    (`systems.plant.state_layout`). Overwrites x with the new state and writes the tensions of
+    the step and the outputs at the new state (q, q_dot, pose, twist, count of tensions not >=
+    the slack tolerance, NaN included). Returns False (and leaves s unchanged) if the new state
+    is not finite or the step's matrix is singular.
+
+    ``cables`` (m, 10) = [b (3), a (3), l0, r, 1/r, I_m]; ``settings`` = [g, h, slack
+    tolerance, theta_platform (10)]."""
+    m = cables.shape[0]
+    b, a = cables[:, 0:3], cables[:, 3:6]
+    l0, r, inv_r, im = cables[:, 6], cables[:, 7], cables[:, 8], cables[:, 9]
+    gravity, h, slack_tolerance = settings[0], settings[1], settings[2]
+    theta_platform = settings[3:13]
+    x = s[0:13]
+    tensions = s[13:13 + m]
+    q = s[13 + m:13 + 2 * m]
+    qdot = s[13 + 2 * m:13 + 3 * m]
+    pose = s[13 + 3 * m:19 + 3 * m]
+    twist = s[19 + 3 * m:25 + 3 * m]
+    slack = s[25 + 3 * m:26 + 3 * m]
     tau_f = friction[:m]
     slope = friction[m:]
     theta_body = np.empty(10)
@@ -1261,8 +1276,10 @@ def _warm_up(m: int = 8) -> None:
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
     plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
     plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
-    plant_step_into(b, a, ones, ones, ones, ones, v10, v10, vm, np.ones(2 * m), v6, 9.81, 5e-4, 0.0, x.copy(),
-                    out_m, q, qd, o6, np.empty(6), np.empty(1))
+    stacked = np.zeros(26 + 3 * m)
+    stacked[0:13] = x
+    plant_step_into(np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones))),
+                    np.r_[9.81, 5e-4, 0.0, v10], v10, vm, np.ones(2 * m), v6, stacked)
     joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
     minimum_jerk(0.5)
     times, starts, deltas = np.array([0.0, 1.0]), np.array([pose, pose + 0.1]), np.full((1, 6), 0.1)

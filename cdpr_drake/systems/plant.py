@@ -21,20 +21,33 @@ gives the continuous model (explicit friction) for error-controlled reference ru
 Speed (the plant runs at 2 kHz): each step is ONE compiled call (`_kernels.plant_step_into`:
 geometry, eq. 6-10, the implicit solve, the tensions and the outputs). With ``time_step > 0``
 the outputs are discrete state written by that step (functions of the integrated state, updated
-with it; `set_platform_state` keeps them consistent), so reading them is a C++ state output
-port and not a Python call: each Python output callback costs ~3 us, more than its arithmetic.
+with it; `set_platform_state` keeps them consistent), all in ONE state group (`state_layout`)
+that Drake's C++ Demultiplexer splits into the named ports: reading them is C++, not a Python
+call (each Python output callback costs ~3-5 us, more than its arithmetic), and the step opens
+one writable view of the state (each costs ~1.5 us) instead of seven.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.primitives import Demultiplexer
 
 from .. import _kernels, dynamics, kinematics, tension
 from ..model import CdprModel
 
 NUM_STATES = 13
+
+
+def state_layout(num_cables: int) -> tuple:
+    """(name, size) of the rows of the discrete plant's one state group: the state x, then the
+    outputs written with it (the port of the same name)."""
+    m = num_cables
+    return (("state", NUM_STATES), ("tensions", m), ("motor_angles", m), ("motor_speeds", m),
+            ("pose", 6), ("twist", 6), ("slack_cables", 1))
+
+
 #: Tensions below this are counted as slack cables (the rigid-cable model is then invalid).
 SLACK_TOLERANCE = 0.0
 
@@ -50,7 +63,7 @@ def initial_state(pose, twist=np.zeros(6)) -> np.ndarray:
     return np.concatenate((pose[0:3], quat, np.asarray(twist, dtype=float)))
 
 
-class CdprPlant(LeafSystem):
+class CdprPlant(Diagram):
     """The CDPR plant (eq. 6-10 with rigid cables).
 
     Input ports: ``motor_torque`` (m) tau_m; ``friction`` (2m) [tau_f; d tau_f / d q_dot] (the
@@ -59,7 +72,13 @@ class CdprPlant(LeafSystem):
     `dynamics.body_parameters`; zero when unconnected); ``external_wrench`` (6, optional: a
     disturbance [force; moment] at P in the base frame, added to the right side of eq. 6).
     Output ports: ``motor_angles``, ``motor_speeds`` (m, the encoders), ``pose``, ``twist`` (6),
-    ``tensions`` (m, implied by the dynamics), ``slack_cables`` (1, count of tensions < 0).
+    ``tensions`` (m, implied by the dynamics), ``slack_cables`` (1, count of tensions < 0),
+    ``state`` (13, [p; quaternion [w x y z]; p_dot; omega]).
+
+    Inside: the equations are one leaf system (``dynamics``); with ``time_step > 0`` its one
+    state group (`state_layout`) goes through a C++ Demultiplexer (``outputs``) to the ports
+    (module docstring). The Diagram is the block users connect; its context's discrete state
+    group 0 (or continuous state) is the leaf's.
     """
 
     def __init__(self, model: CdprModel, *, time_step: float = 5e-4,
@@ -67,9 +86,50 @@ class CdprPlant(LeafSystem):
         super().__init__()
         if not (np.isfinite(time_step) and time_step >= 0):
             raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive period required")
-        self.set_name(name)
         self.model = model
         self.time_step = float(time_step)
+        builder = DiagramBuilder()
+        self._leaf = leaf = builder.AddNamedSystem("dynamics", _Dynamics(model, self.time_step, initial_pose))
+        for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
+            builder.ExportInput(leaf.GetInputPort(port_name), port_name)
+        if self.time_step > 0:
+            layout = state_layout(model.num_cables)
+            split = builder.AddNamedSystem("outputs", Demultiplexer([size for _, size in layout]))
+            builder.Connect(leaf.GetOutputPort("stacked"), split.get_input_port())
+            outputs = {port_name: split.get_output_port(i) for i, (port_name, _) in enumerate(layout)}
+        else:
+            outputs = {port_name: leaf.GetOutputPort(port_name) for port_name, _ in
+                       state_layout(model.num_cables)}
+        for port_name in ("motor_angles", "motor_speeds", "pose", "twist", "tensions", "slack_cables",
+                          "state"):
+            builder.ExportOutput(outputs[port_name], port_name)
+        builder.BuildInto(self)
+        self.set_name(name)
+
+    def _leaf_context(self, context):
+        return self.GetSubsystemContext(self._leaf, context)
+
+    def set_platform_state(self, context, pose, twist=np.zeros(6)):
+        """Puts the platform at ``pose`` with ``twist`` in a context of this plant."""
+        self._leaf.set_platform_state(self.GetMutableSubsystemContext(self._leaf, context), pose, twist)
+
+    def platform_state(self, context) -> np.ndarray:
+        """The state x = [p; quaternion; p_dot; omega] (13) in a context of this plant (a copy)."""
+        return self._leaf.state(self._leaf_context(context)).copy()
+
+    def platform_acceleration(self, context) -> np.ndarray:
+        """x_ddot = [p_ddot; omega_dot] of the continuous model at the context's state and inputs."""
+        return self._leaf.acceleration(self._leaf_context(context))[1]
+
+
+class _Dynamics(LeafSystem):
+    """The plant's equations: the ports of `CdprPlant`; with ``time_step > 0`` ONE output
+    ``stacked``, its whole state group (`state_layout`), instead of the named outputs."""
+
+    def __init__(self, model: CdprModel, time_step: float, initial_pose):
+        super().__init__()
+        self.model = model
+        self.time_step = time_step
         m = model.num_cables
         f64 = _kernels.as_f64
         self._b = f64(model.attachment_points)
@@ -92,7 +152,17 @@ class CdprPlant(LeafSystem):
         self._external_port = self.DeclareVectorInputPort("external_wrench", 6)
 
         if self.time_step > 0:
-            self._state_index = self.DeclareDiscreteState(x0)
+            # the constants of `_kernels.plant_step_into`, packed: one argument each
+            self._cables = np.ascontiguousarray(np.column_stack((
+                self._b, self._a, self._l0, self._r, self._inv_r, self._im)), dtype=np.float64)
+            self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform]
+            layout = state_layout(m)
+            self._rows = {}
+            start = 0
+            for port_name, size in layout:
+                self._rows[port_name] = slice(start, start + size)
+                start += size
+            stacked = np.zeros(start)
             # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
             geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
             theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
@@ -101,20 +171,12 @@ class CdprPlant(LeafSystem):
             t_rest = tension.distribute(
                 -geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity), model.tension_min,
                 model.tension_max, "polygon" if model.num_cables == 8 else "qp").tensions
-            self._tension_index = self.DeclareDiscreteState(t_rest)
-            # The outputs, written by each step (module docstring): functions of the state above.
-            q0, qdot0, pose_0 = self._outputs_of(x0)
-            self._q_index = self.DeclareDiscreteState(q0)
-            self._qdot_index = self.DeclareDiscreteState(qdot0)
-            self._pose_index = self.DeclareDiscreteState(pose_0)
-            self._twist_index = self.DeclareDiscreteState(x0[7:13])
-            self._slack_index = self.DeclareDiscreteState(
-                np.array([float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))]))
+            stacked[self._rows["tensions"]] = t_rest
+            stacked[self._rows["slack_cables"]] = float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))
+            self._write_state(stacked, x0)
+            self._state_index = self.DeclareDiscreteState(stacked)
             self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
-            for port_name, index in (("motor_angles", self._q_index), ("motor_speeds", self._qdot_index),
-                                     ("pose", self._pose_index), ("twist", self._twist_index),
-                                     ("tensions", self._tension_index), ("slack_cables", self._slack_index)):
-                self.DeclareStateOutputPort(port_name, index)
+            self.DeclareStateOutputPort("stacked", self._state_index)
             return
         self.DeclareContinuousState(BasicVector(x0))
         state_ticket = self.xc_ticket()
@@ -129,6 +191,7 @@ class CdprPlant(LeafSystem):
             self.DeclareVectorOutputPort(port_name, stop - start, self._slice(start, stop),
                                          prerequisites_of_calc=outputs_ticket)
         self.DeclareVectorOutputPort("twist", 6, self._calc_twist, prerequisites_of_calc={state_ticket})
+        self.DeclareVectorOutputPort("state", NUM_STATES, self._calc_state, prerequisites_of_calc={state_ticket})
         tension_ticket = {self.all_sources_ticket()}
         self.DeclareVectorOutputPort("tensions", m, self._calc_tensions_continuous,
                                      prerequisites_of_calc=tension_ticket)
@@ -136,9 +199,10 @@ class CdprPlant(LeafSystem):
                                      prerequisites_of_calc=tension_ticket)
 
     # --- state access -------------------------------------------------------------------
-    def _state(self, context) -> np.ndarray:
+    def state(self, context) -> np.ndarray:
+        """x of a context of this leaf (a view for the discrete plant)."""
         if self.time_step > 0:
-            return context.get_discrete_state(self._state_index).get_value()
+            return context.get_discrete_state(self._state_index).get_value()[0:NUM_STATES]
         return context.get_continuous_state_vector().CopyToVector()
 
     def _outputs_of(self, x):
@@ -149,17 +213,21 @@ class CdprPlant(LeafSystem):
                                     _kernels.as_f64(x), q, qdot, pose)
         return q, qdot, pose
 
+    def _write_state(self, stacked, x):
+        """Writes x and the outputs that are functions of it into the stacked state group."""
+        rows = self._rows
+        stacked[rows["state"]] = x
+        stacked[rows["motor_angles"]], stacked[rows["motor_speeds"]], stacked[rows["pose"]] = \
+            self._outputs_of(x)
+        stacked[rows["twist"]] = x[7:13]
+
     def set_platform_state(self, context, pose, twist=np.zeros(6)):
-        """Puts the platform at ``pose`` with ``twist`` in a context of this plant."""
+        """Puts the platform at ``pose`` with ``twist`` in a context of this leaf."""
         x = initial_state(pose, twist)
         if self.time_step > 0:
-            state = context.get_mutable_discrete_state()
-            state.set_value(self._state_index, x)
-            q, qdot, pose_out = self._outputs_of(x)
-            state.set_value(self._q_index, q)
-            state.set_value(self._qdot_index, qdot)
-            state.set_value(self._pose_index, pose_out)
-            state.set_value(self._twist_index, x[7:13])
+            stacked = context.get_discrete_state(self._state_index).get_value().copy()
+            self._write_state(stacked, x)
+            context.get_mutable_discrete_state().set_value(self._state_index, stacked)
         else:
             context.SetContinuousState(x)
 
@@ -174,9 +242,9 @@ class CdprPlant(LeafSystem):
                     else self._zeros_6)
         return tau, friction, payload, external
 
-    def _acceleration(self, context):
+    def acceleration(self, context):
         """(x, x_ddot, tensions) of the continuous model at the context's state and inputs."""
-        x = _kernels.as_f64(self._state(context))
+        x = _kernels.as_f64(self.state(context))
         tau, friction, payload, external = self._inputs(context)
         theta_body = self._theta_platform + payload
         tau_f = friction[:self.model.num_cables].copy()
@@ -186,16 +254,12 @@ class CdprPlant(LeafSystem):
                                          tau_f, external, self._gravity, xdd, tensions)
         return x, xdd, tensions
 
-    def platform_acceleration(self, context) -> np.ndarray:
-        """x_ddot = [p_ddot; omega_dot] of the continuous model at the context's state and inputs."""
-        return self._acceleration(context)[1]
-
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
-        x, xdd, _ = self._acceleration(context)
+        x, xdd, _ = self.acceleration(context)
         if not (np.all(np.isfinite(xdd)) and np.all(np.isfinite(x))):
             # an error-controlled integrator would otherwise shrink its step forever
             raise NonFiniteStateError(
-                f"{self.get_name()}: non-finite derivatives at t = {context.get_time():.6f} s "
+                f"{self.GetSystemPathname()}: non-finite derivatives at t = {context.get_time():.6f} s "
                 f"(state {x.tolist()})")
         d = np.empty(NUM_STATES)
         d[0:3] = x[7:10]
@@ -208,21 +272,15 @@ class CdprPlant(LeafSystem):
 
         ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
         tau, friction, payload, external = self._inputs(context)
-        get = discrete_state.get_mutable_value
-        x = get(self._state_index)
-        ok = _kernels.plant_step_into(
-            self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._theta_platform,
-            payload, tau, friction, external, self._gravity, self.time_step, SLACK_TOLERANCE, x,
-            get(self._tension_index), get(self._q_index), get(self._qdot_index),
-            get(self._pose_index), get(self._twist_index), get(self._slack_index))
-        if not ok:
+        if not _kernels.plant_step_into(self._cables, self._settings, payload, tau, friction, external,
+                                        discrete_state.get_mutable_value(self._state_index)):
             raise NonFiniteStateError(
-                f"{self.get_name()}: non-finite state at t = {context.get_time():.6f} s "
-                f"(state {self._state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
+                f"{self.GetSystemPathname()}: non-finite state at t = {context.get_time():.6f} s "
+                f"(state {self.state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
 
     # --- outputs of the continuous plant -----------------------------------------------------
     def _calc_outputs(self, context, cache):
-        q, qdot, pose = self._outputs_of(self._state(context))
+        q, qdot, pose = self._outputs_of(self.state(context))
         out = cache.get_mutable_value()
         m = self.model.num_cables
         out[0:m] = q
@@ -235,10 +293,13 @@ class CdprPlant(LeafSystem):
         return calc
 
     def _calc_twist(self, context, out):
-        out.SetFromVector(self._state(context)[7:13])
+        out.SetFromVector(self.state(context)[7:13])
+
+    def _calc_state(self, context, out):
+        out.SetFromVector(self.state(context))
 
     def _calc_tensions_continuous(self, context, out):
-        out.SetFromVector(self._acceleration(context)[2])
+        out.SetFromVector(self.acceleration(context)[2])
 
     def _calc_slack(self, context, out):
         t = self.GetOutputPort("tensions").Eval(context)
