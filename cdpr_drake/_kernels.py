@@ -1119,16 +1119,20 @@ def adaptive_law_into(to_x, r, e_q, edot_q, qdot, qdot_d, twist_d, accel_d, thet
 
 
 @_jit
-def _controller_measure(cables, fk, q, qdot, desired, pose, before, failures):
+def _controller_measure(cables, fk, measured, s):
     """Shared head of the fused controller updates: `measure_into`, e_q = q_d - q,
     e_q_dot = q_dot_d - q_dot, the failure count. Returns (Q, J, e_q, e_q_dot) at the estimate.
 
     ``cables`` (m, 11) = [b (3), a (3), l0, r, 1/r, K_p, K_d]; ``fk`` = (step tolerance,
-    residual tolerance, max iterations); ``desired`` = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d]
-    (`systems.trajectory_source`)."""
-    m = q.shape[0]
-    q_d = desired[18:18 + m]
-    qdot_d = desired[18 + m:18 + 2 * m]
+    residual tolerance, max iterations); ``measured`` = [q; q_dot; x_d, x_dot_d, x_ddot_d, q_d,
+    q_dot_d] (the encoders, then the `systems.trajectory_source` vector); ``s`` = the
+    controller's stacked state [f (6); tau_ff (m); pose (6); FK failures (1); pose before (6);
+    the controller's own] (`systems.controller.CdprController`), holding the current values."""
+    m = cables.shape[0]
+    q = measured[0:m]
+    qdot = measured[m:2 * m]
+    q_d = measured[2 * m + 18:3 * m + 18]
+    qdot_d = measured[3 * m + 18:4 * m + 18]
     Q = np.empty((3, 3))
     jac = np.empty((m, 6))
     e_q = np.empty(m)
@@ -1137,9 +1141,10 @@ def _controller_measure(cables, fk, q, qdot, desired, pose, before, failures):
     lengths = np.empty(m)
     unit = np.empty((m, 3))
     converged = measure_into(cables[:, 0:3], cables[:, 3:6], cables[:, 6], cables[:, 7], q, fk[0],
-                             fk[1], int(fk[2]), pose, before, Q, qb, lengths, unit, jac)
+                             fk[1], int(fk[2]), s[6 + m:12 + m], s[13 + m:19 + m], Q, qb, lengths,
+                             unit, jac)
     if not converged:
-        failures[0] += 1.0
+        s[12 + m] += 1.0
     for i in range(m):
         e_q[i] = q_d[i] - q[i]
         edot_q[i] = qdot_d[i] - qdot[i]
@@ -1147,28 +1152,37 @@ def _controller_measure(cables, fk, q, qdot, desired, pose, before, failures):
 
 
 @_jit
-def joint_pd_update_into(cables, fk, q, qdot, desired, wrench, tau_ff, pose, before, failures):
-    """One sample of `JointPD` (eq. 12 with f_ff = 0, tau_ff = 0), in place on its discrete state
-    (``wrench``, ``tau_ff``, ``pose``, ``before``, ``failures``, holding the current values);
-    ``desired`` = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] (`systems.trajectory_source`)."""
-    m = q.shape[0]
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
+def _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s):
+    """f = f_PD + f_ff (eq. 12) into the first rows of the stacked state ``s``."""
+    wrench = s[0:6]
     pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
-    for i in range(m):
-        tau_ff[i] = 0.0
+    for k in range(6):
+        wrench[k] += f_ff[k]
 
 
 @_jit
-def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q, qdot, desired,
-                            wrench, tau_ff, pose, before, failures):
-    """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its discrete state:
-    f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose, x_dot = -J^+ R q_dot;
-    tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is singular."""
-    m = q.shape[0]
-    twist_d = desired[6:12]
-    accel_d = desired[12:18]
-    qdot_d = desired[18 + m:18 + 2 * m]
-    Q, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
+def joint_pd_update_into(cables, fk, measured, s):
+    """One sample of `JointPD` (eq. 12 with f_ff = 0, tau_ff = 0), in place on its stacked
+    discrete state ``s`` (holding the current values; layout at `_controller_measure`)."""
+    m = cables.shape[0]
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
+    _add_pd_wrench(cables, jac, e_q, edot_q, np.zeros(6), s)
+    for i in range(m):
+        s[6 + i] = 0.0
+
+
+@_jit
+def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, measured, s):
+    """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its stacked
+    discrete state: f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose,
+    x_dot = -J^+ R q_dot; tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is
+    singular."""
+    m = cables.shape[0]
+    qdot = measured[m:2 * m]
+    twist_d = measured[2 * m + 6:2 * m + 12]
+    accel_d = measured[2 * m + 12:2 * m + 18]
+    qdot_d = measured[3 * m + 18:4 * m + 18]
+    Q, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
     theta = np.empty(10)
     to_base_frame_into(theta_body, Q, theta)
     to_x = np.empty((6, m))
@@ -1177,33 +1191,34 @@ def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, q
     mat_vec_into(to_x, qdot, twist)
     f_ff = np.empty(6)
     inverse_dynamics_into(theta, twist, accel_d, twist_d, gravity, f_ff)
-    friction_torque_into(qdot_d, viscous, dry, mu, tau_ff)
-    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
-    for k in range(6):
-        wrench[k] += f_ff[k]
+    friction_torque_into(qdot_d, viscous, dry, mu, s[6:6 + m])
+    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
     return ok
 
 
 @_jit
-def adaptive_update_into(cables, fk, bounds, settings, q, qdot, desired, wrench, tau_ff, pose,
-                         before, failures, theta):
-    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its discrete state:
-    `adaptive_law_into`, then theta <- `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
+def adaptive_update_into(cables, fk, bounds, settings, measured, s):
+    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
+    state (the estimates theta are its last rows): `adaptive_law_into`, then theta <-
+    `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
 
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
     unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (nothing written but the
     pose estimate) when theta or phi is not finite or J^T J is singular: the caller then takes
     the validated path, which raises."""
-    m = q.shape[0]
-    twist_d = desired[6:12]
-    accel_d = desired[12:18]
-    qdot_d = desired[18 + m:18 + 2 * m]
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, q, qdot, desired, pose, before, failures)
+    m = cables.shape[0]
+    qdot = measured[m:2 * m]
+    twist_d = measured[2 * m + 6:2 * m + 12]
+    accel_d = measured[2 * m + 12:2 * m + 18]
+    qdot_d = measured[3 * m + 18:4 * m + 18]
+    theta = s[19 + m:]
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
     to_x = np.empty((6, m))
     if not pinv_r_into(jac, cables[:, 7], to_x):
         return 1
     n = theta.shape[0]
     f_ff = np.empty(6)
+    tau_ff = np.empty(m)
     phi = np.empty(n)
     adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
                       settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
@@ -1212,9 +1227,9 @@ def adaptive_update_into(cables, fk, bounds, settings, q, qdot, desired, wrench,
             return 1
     current = theta.copy()
     projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
-    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
-    for k in range(6):
-        wrench[k] += f_ff[k]
+    for i in range(m):
+        s[6 + i] = tau_ff[i]
+    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
     return 0
 
 
@@ -1299,12 +1314,10 @@ def _warm_up(m: int = 8) -> None:
     pd_wrench_into(jac, ones, ones, ones, vm, vm, o6)
     adaptive_law_into(np.empty((6, m)), ones, vm, vm, vm, vm, v6, v6, np.zeros(nt), 10.0, 1000.0,
                       9.81, True, o6, out_m, np.empty(nt))
-    desired = np.zeros(18 + 2 * m)
-    joint_pd_update_into(cables, fk, vm, vm, desired, o6, out_m, pose.copy(), pose.copy(), np.zeros(1))
-    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, vm, vm, desired, o6,
-                            out_m, pose.copy(), pose.copy(), np.zeros(1))
-    adaptive_update_into(cables, fk, bounds, settings, vm, vm, desired, o6, out_m,
-                         pose.copy(), pose.copy(), np.zeros(1), np.zeros(nt))
-
+    measured = np.r_[vm, vm, np.zeros(18 + 2 * m)]
+    state = np.r_[np.zeros(6 + m), pose, 0.0, pose]
+    joint_pd_update_into(cables, fk, measured, state.copy())
+    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, measured, state.copy())
+    adaptive_update_into(cables, fk, bounds, settings, measured, np.r_[state, np.zeros(nt)])
 
 _warm_up()

@@ -9,7 +9,7 @@
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
 
 Every system and port is named; the controller is chosen by name from the scenario or replaced
-by any LeafSystem with the controller port contract (see `systems.controller`).
+by any System (LeafSystem or Diagram) with the controller port contract (see `systems.controller`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation, VectorLogSink
 
 from . import kinematics
@@ -99,8 +99,8 @@ class DiagramHandles:
         return {name: (times, np.array(data[rows].T)) for name, rows in self.signals.items()}
 
 
-def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> LeafSystem:
-    """The controller LeafSystem for a scenario controller entry (`scenario.ControllerConfig`)."""
+def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
+    """The controller system for a scenario controller entry (`scenario.ControllerConfig`)."""
     gains = PdGains(kp=config.kp, kd=config.kd)
     if isinstance(config, JointPD):
         return JointPDSystem(model, gains=gains, period=period, initial_pose=initial_pose)
@@ -136,10 +136,10 @@ def scenario_payload(scenario: Scenario) -> payload_module.PayloadSchedule:
         drop_time=p.drop_time, transition=p.transition), scenario.faults)
 
 
-def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = None,
+def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
                  log: bool = True) -> DiagramHandles:
     """Builds the experiment of ``scenario`` with the controller named ``controller``
-    (default ``scenario.controller``), or with a user's LeafSystem that has the controller
+    (default ``scenario.controller``), or with a user's System that has the controller
     ports (`systems.controller`), and one logger of `LOGGED_SIGNALS` when ``log``."""
     model = validate_scenario(scenario)
     m = model.num_cables
@@ -155,7 +155,7 @@ def make_diagram(scenario: Scenario, *, controller: str | LeafSystem | None = No
         drift_per_s=scenario.faults.friction_drift_per_s))
     payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
     source = builder.AddNamedSystem("trajectory", TrajectorySource(model, trajectory))
-    if isinstance(controller, LeafSystem):
+    if isinstance(controller, System):
         ctrl, name = controller, controller.get_name() or "custom"
         builder.AddSystem(ctrl)
         ctrl.set_name("controller")

@@ -12,7 +12,7 @@ import time
 from typing import Callable, Optional
 
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import System
 
 from .diagram import DiagramHandles, make_diagram
 from .metrics import compute_metrics
@@ -37,10 +37,10 @@ class RunResult:
     handles: Optional[DiagramHandles] = None
 
 
-def simulate(scenario: Scenario, *, controller: str | LeafSystem | None = None,
+def simulate(scenario: Scenario, *, controller: str | System | None = None,
              progress: Optional[Callable[[float, float], None]] = None, chunk: float = 1.0,
              keep_diagram: bool = False) -> RunResult:
-    """Simulates ``scenario`` with the named controller (or a user's LeafSystem).
+    """Simulates ``scenario`` with the named controller (or a user's System).
 
     ``progress(sim_time, wall_time)`` is called after every ``chunk`` seconds of simulated time.
     """

@@ -64,7 +64,7 @@ class GravityCompensatedPD(CdprController):
         super().__init__(model, gains=PdGains(), name=name)
         self._theta_body = dynamics.body_parameters(mass, model.platform_com, model.platform_inertia)
 
-    def feedforward(self, context, sample, discrete_state):
+    def feedforward(self, sample, state):
         theta = dynamics.to_base_frame(self._theta_body, sample.geometry.Q)
         return -dynamics.gravity_wrench(theta, self.model.gravity), np.zeros(self.model.num_cables)
 

@@ -453,8 +453,7 @@ def test_pose_estimate_is_warm_started_forward_kinematics(model, gains):
     # last good estimate is held.
     flipped = pinned(system, motor_angles=q)
     upside_down = np.array([0.0, 0.0, 1.0, np.pi, 0.0, 0.0])
-    flipped.SetDiscreteState(2, upside_down)
-    flipped.SetDiscreteState(3, upside_down)
+    system.set_pose_estimate(flipped, upside_down)
     assert np.array_equal(outputs(system, flipped)["pose_estimate"], upside_down)
     out = step(system, flipped)
     assert not kinematics.forward_kinematics(model, lengths, upside_down).converged
@@ -475,7 +474,7 @@ def test_fk_failures_count_unreachable_encoders(kind, model, nominal, gains):
             assert np.all(np.isfinite(v)), n
     # Reachable encoders again: the count stays, the estimate recovers.
     system.GetInputPort("motor_angles").FixValue(context, np.zeros(8))
-    context.SetDiscreteState(2, model.reference_pose)
+    system.set_pose_estimate(context, model.reference_pose)
     out = step(system, context)
     np.testing.assert_array_equal(out["fk_failures"], [3.0])
     np.testing.assert_allclose(out["pose_estimate"], model.reference_pose, atol=1e-10)
@@ -575,8 +574,8 @@ def test_fused_update_equals_the_generic_path(kind, model, nominal, gains, rng):
     base = {"pd": JointPD, "feedforward": DualSpaceFeedforward, "adaptive": DualSpaceAdaptive}[kind]
 
     class Generic(base):
-        def feedforward(self, context, sample, discrete_state):
-            return super().feedforward(context, sample, discrete_state)
+        def feedforward(self, sample, state):
+            return super().feedforward(sample, state)
 
     args = (model,) if kind == "pd" else (model, nominal)
     fused, generic = base(*args, gains=gains), Generic(*args, gains=gains)

@@ -98,18 +98,17 @@ class DualSpaceAdaptive(CdprController):
             raise ValueError(f"adaptation bounds: initial estimates {self._theta0[outside].tolist()} "
                              f"(indices {np.flatnonzero(outside).tolist()}) lie outside [a, b]")
         super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
-        self.DeclareStateOutputPort("parameter_estimates", self._theta)
 
-    def declare_extra_state(self):
-        self._theta = self.DeclareDiscreteState(self._theta0)
+    def extra_state(self) -> dict:
+        return {"parameter_estimates": self._theta0}
 
-    def feedforward(self, context, sample, discrete_state):
+    def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
         Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`)."""
         m = self.model.num_cables
         f64 = _kernels.as_f64
-        theta = context.get_discrete_state(self._theta).get_value()
+        theta = state["parameter_estimates"]
         to_x = sample.jacobian_pinv_r(self.model.winch_ratios)                      # -J^+ R
         f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.empty(theta.shape[0])
         _kernels.adaptive_law_into(
@@ -117,8 +116,8 @@ class DualSpaceAdaptive(CdprController):
             f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
             float(self.adaptation.lambda0), float(self.nominal.mu), float(self.nominal.gravity),
             self.adaptation.s_x_form == "unit_consistent", f_ff, tau_ff, phi)
-        discrete_state.set_value(self._theta, projection.projected_step(
-            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period))
+        theta[:] = projection.projected_step(
+            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
         return f_ff, tau_ff
 
     def _fused_update(self):
@@ -131,15 +130,10 @@ class DualSpaceAdaptive(CdprController):
                                    self.period], dtype=np.float64)
         return self._update_fused
 
-    def _update_fused(self, context, discrete_state):
+    def _update_fused(self, measured, state):
         """`feedforward`, the projected step and the PD wrench in one compiled call
         (`_kernels.adaptive_update_into`); the generic path when it reports bad values (it
         raises the validated error)."""
-        p = self._inputs
-        get = discrete_state.get_mutable_value
-        if _kernels.adaptive_update_into(
-                self._cables, self._fk, self._bounds, self._settings, p[0].Eval(context),
-                p[1].Eval(context), p[2].Eval(context), get(self._wrench), get(self._tau_ff),
-                get(self._pose), get(self._pose_before), get(self._fk_failures),
-                get(self._theta)) != 0:
-            self._update(context, discrete_state)
+        if _kernels.adaptive_update_into(self._cables, self._fk, self._bounds, self._settings,
+                                         measured, state) != 0:
+            self._update(measured, state)

@@ -16,6 +16,12 @@ Output ports:
     ``fk_failures`` (1)         samples whose forward kinematics did not converge
 A user's own controller with these ports can replace any of them in `diagram.make_diagram`.
 
+Inside, a controller is a small Diagram: a C++ Multiplexer stacks the three inputs into the
+one input of a leaf system (``control_law``), whose one discrete state group holds the outputs
+and the controller's own state (`CdprController.state_rows`), split into the output ports by a
+C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
+arithmetic behind it; this way an update reads one input and opens one writable view.
+
 Speed: a subclass implements `feedforward` on a `Sample` (the generic path, any controller).
 The three shipped controllers also have a fused update, used unless a subclass overrides their
 `feedforward`: ONE compiled call per sample (`_kernels.joint_pd_update_into` and the like:
@@ -30,7 +36,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import _kernels, dynamics, kinematics
 from ..model import CdprModel, per_cable
@@ -76,11 +83,11 @@ class Sample:
         return out
 
 
-class CdprController(LeafSystem):
+class CdprController(Diagram):
     """Base of the joint-space controllers (Fig. 3 and 4): FK, errors, f_PD, held outputs.
 
-    Subclasses implement `feedforward(context, sample, discrete_state)` returning
-    (f_ff (6), tau_ff (m)) and may declare more discrete state in `declare_extra_state`.
+    Subclasses implement `feedforward(sample, state)` returning (f_ff (6), tau_ff (m)), and may
+    keep state of their own: `extra_state` names it (each entry is also an output port).
     """
 
     def __init__(self, model: CdprModel, *, gains: PdGains = PdGains(), period: float = CONTROL_PERIOD,
@@ -88,7 +95,6 @@ class CdprController(LeafSystem):
         super().__init__()
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period: {period!r} given; a positive period in seconds required")
-        self.set_name(name)
         self.model = model
         self.period = float(period)
         m = model.num_cables
@@ -102,31 +108,51 @@ class CdprController(LeafSystem):
             self._inv_r, self.kp, self.kd)), dtype=np.float64)
         self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
                             dtype=np.float64)
-
-        self._inputs = [self.DeclareVectorInputPort(n, k) for n, k in (
-            ("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))]
         self._desired_rows = desired_slices(m)
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
-        self._wrench = self.DeclareDiscreteState(-dynamics.gravity_wrench(theta0, model.gravity))
-        self._tau_ff = self.DeclareDiscreteState(m)
-        self._pose = self.DeclareDiscreteState(pose0)
-        self._pose_before = self.DeclareDiscreteState(pose0)  # the sample before: FK warm start
-        self._fk_failures = self.DeclareDiscreteState(1)
-        self.declare_extra_state()
+        # the one state group: the outputs, the sample before's estimate (the FK warm start),
+        # then the subclass's own state (the order `_kernels._controller_measure` reads)
+        initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
+                   "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
+                   "fk_failures": np.zeros(1), "pose_before": pose0}
+        extra = {key: np.array(value, dtype=float).reshape(-1) for key, value in self.extra_state().items()}
+        clash = sorted(set(extra) & set(initial))
+        if clash:
+            raise ValueError(f"extra_state: {clash} given; names other than {sorted(initial)} required")
+        initial.update(extra)
+        self.state_rows, start = {}, 0
+        for key, value in initial.items():
+            self.state_rows[key] = slice(start, start + value.size)
+            start += value.size
+        self._extra = tuple(extra)
         fused = self._fused_update()
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update if fused is None else fused)
-        self.DeclareStateOutputPort("wrench_command", self._wrench)
-        self.DeclareStateOutputPort("joint_feedforward", self._tau_ff)
-        self.DeclareStateOutputPort("pose_estimate", self._pose)
-        self.DeclareStateOutputPort("fk_failures", self._fk_failures)
 
-    def declare_extra_state(self):
-        """Hook for subclasses' discrete state (called before the update event is declared)."""
+        builder = DiagramBuilder()
+        inputs = builder.AddNamedSystem("inputs", Multiplexer([m, m, 18 + 2 * m]))
+        self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
+            4 * m + 18, np.concatenate(list(initial.values())), self.period,
+            self._update if fused is None else fused))
+        split = builder.AddNamedSystem("outputs", Demultiplexer([v.size for v in initial.values()]))
+        builder.Connect(inputs.get_output_port(), law.get_input_port())
+        builder.Connect(law.get_output_port(), split.get_input_port())
+        for i, port_name in enumerate(("motor_angles", "motor_speeds", "desired")):
+            builder.ExportInput(inputs.get_input_port(i), port_name)
+        for i, key in enumerate(initial):
+            if key != "pose_before":
+                builder.ExportOutput(split.get_output_port(i), key)
+        builder.BuildInto(self)
+        self.set_name(name)
 
-    def feedforward(self, context, sample: Sample, discrete_state):
-        """(f_ff, tau_ff) for this sample; may write the subclass's own discrete state."""
+    def extra_state(self) -> dict:
+        """Hook: the subclass's own discrete state, name -> initial values (each also an output
+        port of that name); `feedforward` receives it, holding the current values. None here."""
+        return {}
+
+    def feedforward(self, sample: Sample, state: dict):
+        """(f_ff, tau_ff) for this sample; writes the new values of the subclass's own state
+        into the arrays of ``state`` (`extra_state`'s names, holding the current values)."""
         raise NotImplementedError
 
     def _fused_update(self):
@@ -134,19 +160,33 @@ class CdprController(LeafSystem):
         `_update` (measure, feedforward, pd_wrench)."""
         return None
 
-    def measure(self, context) -> tuple[Sample, bool]:
-        """Reads the ports and reconstructs the pose from the encoders (FK, eq. 1-2), warm-started
-        from the extrapolation of the last two estimates.
+    def state_vector(self, context) -> np.ndarray:
+        """The one discrete state group (rows: `state_rows`) in a context of this controller."""
+        return self.GetSubsystemContext(self._law, context).get_discrete_state(0).get_value()
+
+    def set_pose_estimate(self, context, pose, before=None):
+        """Sets the held pose estimate (and the one of the sample before, the FK warm start's
+        other point; default the same) in a context of this controller."""
+        law_context = self.GetMutableSubsystemContext(self._law, context)
+        state = law_context.get_discrete_state(0).get_value().copy()
+        state[self.state_rows["pose_estimate"]] = pose
+        state[self.state_rows["pose_before"]] = pose if before is None else before
+        law_context.SetDiscreteState(0, state)
+
+    def measure(self, measured, state) -> tuple[Sample, bool]:
+        """Splits the stacked inputs ``measured`` = [q; q_dot; desired] and reconstructs the pose
+        from the encoders (FK, eq. 1-2), warm-started from the extrapolation of the last two
+        estimates in ``state`` (the stacked state; not written).
 
         Returns the sample and whether forward kinematics converged (failures are counted).
         """
-        q, qdot, desired = (p.Eval(context) for p in self._inputs)
+        m = self.model.num_cables
+        q, qdot, desired = measured[0:m], measured[m:2 * m], measured[2 * m:]
         pose_d, twist_d, accel_d, q_d, qdot_d = (desired[rows] for rows in self._desired_rows.values())
         # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m); on
         # failure hold the last good estimate (and warm start); the caller counts it
-        pose = context.get_discrete_state(self._pose).get_value().copy()
-        before = context.get_discrete_state(self._pose_before).get_value().copy()
-        m = self.model.num_cables
+        pose = state[self.state_rows["pose_estimate"]].copy()
+        before = state[self.state_rows["pose_before"]].copy()
         Q, qb, lengths, unit, jac = (np.empty((3, 3)), np.empty((m, 3)), np.empty(m),
                                      np.empty((m, 3)), np.empty((m, 6)))
         c = self._cables
@@ -168,16 +208,33 @@ class CdprController(LeafSystem):
                                 f64(sample.e_q), f64(sample.edot_q), out)
         return out
 
-    def _update(self, context, discrete_state):
-        sample, converged = self.measure(context)
-        f_ff, tau_ff = self.feedforward(context, sample, discrete_state)
-        discrete_state.set_value(self._wrench, self.pd_wrench(sample) + f_ff)
-        discrete_state.set_value(self._tau_ff, tau_ff)
-        discrete_state.set_value(self._pose, sample.pose)
-        discrete_state.set_value(self._pose_before, context.get_discrete_state(self._pose).get_value())
+    def _update(self, measured, state):
+        """The generic update, in place on the stacked state ``state`` (current values on entry)."""
+        rows = self.state_rows
+        sample, converged = self.measure(measured, state)
+        f_ff, tau_ff = self.feedforward(sample, {key: state[rows[key]] for key in self._extra})
+        state[rows["wrench_command"]] = self.pd_wrench(sample) + f_ff
+        state[rows["joint_feedforward"]] = tau_ff
+        state[rows["pose_before"]] = state[rows["pose_estimate"]]
+        state[rows["pose_estimate"]] = sample.pose
         if not converged:
-            failures = context.get_discrete_state(self._fk_failures).get_value()
-            discrete_state.set_value(self._fk_failures, failures + 1.0)
+            state[rows["fk_failures"]] += 1.0
+
+
+class _ControlLaw(LeafSystem):
+    """The controller's leaf: input ``measured`` [q; q_dot; desired], ONE discrete state group
+    updated every ``period`` by ``update(measured, state)`` in place, output ``state``."""
+
+    def __init__(self, num_inputs: int, initial_state: np.ndarray, period: float, update):
+        super().__init__()
+        self._input = self.DeclareVectorInputPort("measured", num_inputs)
+        self._law = update
+        index = self.DeclareDiscreteState(initial_state)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("state", index)
+
+    def _update(self, context, discrete_state):
+        self._law(self._input.Eval(context), discrete_state.get_mutable_value(0))
 
 
 class JointPD(CdprController):
@@ -188,16 +245,11 @@ class JointPD(CdprController):
         super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
         self._zero_tau = np.zeros(model.num_cables)
 
-    def feedforward(self, context, sample, discrete_state):
+    def feedforward(self, sample, state):
         return np.zeros(6), self._zero_tau
 
     def _fused_update(self):
         return self._update_fused if type(self).feedforward is JointPD.feedforward else None
 
-    def _update_fused(self, context, discrete_state):
-        p = self._inputs
-        get = discrete_state.get_mutable_value
-        _kernels.joint_pd_update_into(
-            self._cables, self._fk, p[0].Eval(context), p[1].Eval(context), p[2].Eval(context),
-            get(self._wrench), get(self._tau_ff), get(self._pose), get(self._pose_before),
-            get(self._fk_failures))
+    def _update_fused(self, measured, state):
+        _kernels.joint_pd_update_into(self._cables, self._fk, measured, state)

@@ -49,7 +49,7 @@ class DualSpaceFeedforward(CdprController):
         self.nominal = nominal  # before the base's __init__, which builds the fused update from it
         super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
 
-    def feedforward(self, context, sample, discrete_state):
+    def feedforward(self, sample, state):
         n = self.nominal
         theta = dynamics.to_base_frame(n.theta_body, sample.geometry.Q)
         twist = sample.jacobian_pinv_r(self.model.winch_ratios) @ sample.qdot
@@ -66,13 +66,9 @@ class DualSpaceFeedforward(CdprController):
                                  float(n.gravity))
         return self._update_fused
 
-    def _update_fused(self, context, discrete_state):
+    def _update_fused(self, measured, state):
         """`feedforward` and the PD wrench in one compiled call (`_kernels.feedforward_update_into`)."""
-        p = self._inputs
-        get = discrete_state.get_mutable_value
         theta_body, viscous, dry, mu, gravity = self._fused_constants
-        if not _kernels.feedforward_update_into(
-                self._cables, self._fk, theta_body, viscous, dry, mu, gravity, p[0].Eval(context),
-                p[1].Eval(context), p[2].Eval(context), get(self._wrench), get(self._tau_ff),
-                get(self._pose), get(self._pose_before), get(self._fk_failures)):
+        if not _kernels.feedforward_update_into(self._cables, self._fk, theta_body, viscous, dry, mu,
+                                                gravity, measured, state):
             raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")
