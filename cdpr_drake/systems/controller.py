@@ -147,7 +147,8 @@ class CdprController(Diagram):
 
     def extra_state(self) -> dict:
         """Hook: the subclass's own discrete state, name -> initial values (each also an output
-        port of that name); `feedforward` receives it, holding the current values. None here."""
+        port of that name); `feedforward` receives it, holding the current values. None here.
+        Called by `CdprController.__init__`: set what it reads before calling that."""
         return {}
 
     def feedforward(self, sample: Sample, state: dict):
@@ -161,8 +162,9 @@ class CdprController(Diagram):
         return None
 
     def state_vector(self, context) -> np.ndarray:
-        """The one discrete state group (rows: `state_rows`) in a context of this controller."""
-        return self.GetSubsystemContext(self._law, context).get_discrete_state(0).get_value()
+        """A copy of the one discrete state group (rows: `state_rows`) in a context of this
+        controller."""
+        return self.GetSubsystemContext(self._law, context).get_discrete_state(0).get_value().copy()
 
     def set_pose_estimate(self, context, pose, before=None):
         """Sets the held pose estimate (and the one of the sample before, the FK warm start's

@@ -110,7 +110,9 @@ class CdprPlant(Diagram):
         return self.GetSubsystemContext(self._leaf, context)
 
     def set_platform_state(self, context, pose, twist=np.zeros(6)):
-        """Puts the platform at ``pose`` with ``twist`` in a context of this plant."""
+        """Puts the platform at ``pose`` with ``twist`` in a context of this plant (the discrete
+        plant's ``tensions`` and ``slack_cables`` stay those of its last step: they depend on
+        the inputs too)."""
         self._leaf.set_platform_state(self.GetMutableSubsystemContext(self._leaf, context), pose, twist)
 
     def platform_state(self, context) -> np.ndarray:
