@@ -22,6 +22,8 @@ import sys
 
 import numpy as np
 
+from machine import describe  # benchmarks/machine.py (this script's directory)
+
 CHILD = r"""
 import json, resource, sys, time
 start = time.perf_counter()
@@ -70,19 +72,6 @@ def show(rows: list[dict]) -> None:
               f"{r['updates_per_sim_s']:>14.0f}{r['peak_rss_mb']:>9.0f}")
 
 
-def machine() -> str:
-    """CPU model, core count and load average (other processes' work skews wall times)."""
-    model = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as f:
-            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")),
-                         model)
-    except OSError:
-        pass
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    return f"{model}, {os.cpu_count()} logical CPUs, load average {load}"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=1)
@@ -90,7 +79,7 @@ def main() -> None:
     parser.add_argument("--scaling", action="store_true")
     parser.add_argument("--logging", action="store_true")
     args = parser.parse_args()
-    print(machine())
+    print(describe())
     rows = [run(n, args.duration, 1e-3, args.repeats) for n in ("pd", "feedforward", "adaptive")]
     show(rows)
     if args.scaling:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import os
 import pstats
 import sys
 import time
@@ -21,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
+
+from machine import describe  # benchmarks/machine.py (this script's directory)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -61,10 +62,7 @@ def main() -> None:
     profile.disable()
     profiled = (time.process_time() - start) / samples * 1e6
 
-    with open("/proc/cpuinfo") as f:
-        cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "?")
-    print(f"{cpu}, {os.cpu_count()} logical CPUs, load average "
-          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(describe())
     print(f"{args.controller}, {args.start:g}-{args.start + args.duration:g} s simulated: "
           f"{np.median(plain):.1f} us of CPU per sample (median of {args.repeats}: "
           f"{', '.join(f'{x:.1f}' for x in plain)}), RTF(cpu) {PERIOD * 1e6 / np.median(plain):.2f}")

@@ -18,6 +18,8 @@ import time
 
 import numpy as np
 
+from machine import describe  # benchmarks/machine.py (this script's directory)
+
 from cdpr_drake.diagram import make_diagram
 from cdpr_drake.scenario import default_scenario_path, load_scenario
 from cdpr_drake.systems.plant import CdprPlant
@@ -81,7 +83,7 @@ def main() -> None:
             # the continuous model (time_step 0), same state and inputs: one derivative call
             continuous = CdprPlant(handles.model, time_step=0.0)
             cctx = continuous.CreateDefaultContext()
-            x = plant.GetMyContextFromRoot(root).get_discrete_state(0).get_value()
+            x = plant.platform_state(plant.GetMyContextFromRoot(root))
             cctx.SetContinuousState(x)
             for i in range(continuous.num_input_ports()):
                 port = plant.get_input_port(i)
@@ -109,11 +111,7 @@ def main() -> None:
                 sctx.SetTime(t[0])
                 source.GetOutputPort("desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
-    import os  # noqa: PLC0415 (the header: where the figures come from)
-    with open("/proc/cpuinfo") as f:
-        cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "?")
-    print(f"{cpu}, {os.cpu_count()} logical CPUs, load average "
-          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(describe())
     print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
