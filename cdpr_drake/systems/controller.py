@@ -41,6 +41,7 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import _kernels, dynamics, kinematics
 from ..model import CdprModel, per_cable
+from . import stacked_rows
 from .trajectory_source import desired_slices
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
@@ -122,10 +123,7 @@ class CdprController(Diagram):
         if clash:
             raise ValueError(f"extra_state: {clash} given; names other than {sorted(initial)} required")
         initial.update(extra)
-        self.state_rows, start = {}, 0
-        for key, value in initial.items():
-            self.state_rows[key] = slice(start, start + value.size)
-            start += value.size
+        self.state_rows = stacked_rows((key, value.size) for key, value in initial.items())
         self._extra = tuple(extra)
         fused = self._fused_update()
 
@@ -230,13 +228,13 @@ class _ControlLaw(LeafSystem):
     def __init__(self, num_inputs: int, initial_state: np.ndarray, period: float, update):
         super().__init__()
         self._input = self.DeclareVectorInputPort("measured", num_inputs)
-        self._law = update
+        self._apply = update
         index = self.DeclareDiscreteState(initial_state)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("state", index)
 
     def _update(self, context, discrete_state):
-        self._law(self._input.Eval(context), discrete_state.get_mutable_value(0))
+        self._apply(self._input.Eval(context), discrete_state.get_mutable_value(0))
 
 
 class JointPD(CdprController):

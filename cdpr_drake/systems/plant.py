@@ -36,6 +36,7 @@ from pydrake.systems.primitives import Demultiplexer
 
 from .. import _kernels, dynamics, kinematics, tension
 from ..model import CdprModel
+from . import stacked_rows
 
 NUM_STATES = 13
 
@@ -159,12 +160,8 @@ class _Dynamics(LeafSystem):
                 self._b, self._a, self._l0, self._r, self._inv_r, self._im)), dtype=np.float64)
             self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform]
             layout = state_layout(m)
-            self._rows = {}
-            start = 0
-            for port_name, size in layout:
-                self._rows[port_name] = slice(start, start + size)
-                start += size
-            stacked = np.zeros(start)
+            self._rows = stacked_rows(layout)
+            stacked = np.zeros(sum(size for _, size in layout))
             # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
             geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
             theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
