@@ -35,9 +35,10 @@ class _Discrete(LeafSystem):
 
     def __init__(self, groups: int, inputs: int, views: int):
         super().__init__()
-        self._groups = [self.DeclareDiscreteState(8) for _ in range(groups)][:views]
+        all_groups = [self.DeclareDiscreteState(8) for _ in range(groups)]
+        self._groups = all_groups[:views]
         self._inputs = [self.DeclareVectorInputPort(f"u{i}", 8) for i in range(inputs)]
-        for i, group in enumerate(self._groups):
+        for i, group in enumerate(all_groups):
             self.DeclareStateOutputPort(f"y{i}", group)
         self.DeclarePeriodicDiscreteUpdateEvent(PERIOD, 0.0, self._update)
 
@@ -95,6 +96,7 @@ def main() -> None:
         return float(np.median([_us_per_sample(**kwargs) for _ in range(args.repeats)]))
 
     print(describe())
+    _us_per_sample()  # the first simulation of a process runs slower (first-call set-up)
     base = median()
     one_view, nine_views = median(groups=9, views=1), median(groups=9, views=9)
     evals, python = median(inputs=4), median(inputs=4, through_python=4)
