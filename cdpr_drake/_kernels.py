@@ -1197,20 +1197,21 @@ def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, m
 
 
 @_jit
-def adaptive_update_into(cables, fk, bounds, settings, measured, s):
+def adaptive_update_into(cables, fk, bounds, settings, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (the estimates theta are its last rows): `adaptive_law_into`, then theta <-
     `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
 
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
-    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (nothing written but the
-    pose estimate) when theta or phi is not finite or J^T J is singular: the caller then takes
-    the validated path, which raises."""
+    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
+    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
+    on the same state, which raises."""
     m = cables.shape[0]
     qdot = measured[m:2 * m]
     twist_d = measured[2 * m + 6:2 * m + 12]
     accel_d = measured[2 * m + 12:2 * m + 18]
     qdot_d = measured[3 * m + 18:4 * m + 18]
+    s = state.copy()   # written back only on success
     theta = s[19 + m:]
     _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
     to_x = np.empty((6, m))
@@ -1230,6 +1231,7 @@ def adaptive_update_into(cables, fk, bounds, settings, measured, s):
     for i in range(m):
         s[6 + i] = tau_ff[i]
     _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
+    state[:] = s
     return 0
 
 
