@@ -189,6 +189,8 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
     connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
     connect(source.GetOutputPort("desired"), ctrl.GetInputPort("desired"))
+    if ctrl.HasInputPort("measured_tensions"):  # the tension sensors: on the rigid plant, t
+        connect(plant.GetOutputPort("tensions"), ctrl.GetInputPort("measured_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
     connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
@@ -213,8 +215,9 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         systems.update(fault_blocks)
         signals = dict(LOGGED_SIGNALS)
         signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
-        if ctrl.HasOutputPort("parameter_estimates"):
-            signals["parameter_estimates"] = ("controller", "parameter_estimates")
+        for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
+            if ctrl.HasOutputPort(port_name):
+                signals[port_name] = ("controller", port_name)
         # each port once into the Multiplexer; a signal is rows of the stacked log
         ports, placed, start = [], {}, 0
         parts = desired_slices(m)

@@ -128,14 +128,16 @@ class CdprController(Diagram):
         fused = self._fused_update()
 
         builder = DiagramBuilder()
-        inputs = builder.AddNamedSystem("inputs", Multiplexer([m, m, 18 + 2 * m]))
+        input_ports = {"motor_angles": m, "motor_speeds": m, "desired": 18 + 2 * m}
+        input_ports.update(self.extra_inputs())
+        inputs = builder.AddNamedSystem("inputs", Multiplexer(list(input_ports.values())))
         self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
-            4 * m + 18, np.concatenate(list(initial.values())), self.period,
+            sum(input_ports.values()), np.concatenate(list(initial.values())), self.period,
             self._update if fused is None else fused))
         split = builder.AddNamedSystem("outputs", Demultiplexer([v.size for v in initial.values()]))
         builder.Connect(inputs.get_output_port(), law.get_input_port())
         builder.Connect(law.get_output_port(), split.get_input_port())
-        for i, port_name in enumerate(("motor_angles", "motor_speeds", "desired")):
+        for i, port_name in enumerate(input_ports):
             builder.ExportInput(inputs.get_input_port(i), port_name)
         for i, key in enumerate(initial):
             if key != "pose_before":
@@ -147,6 +149,11 @@ class CdprController(Diagram):
         """Hook: the subclass's own discrete state, name -> initial values (each also an output
         port of that name); `feedforward` receives it, holding the current values. None here.
         Called by `CdprController.__init__`: set what it reads before calling that."""
+        return {}
+
+    def extra_inputs(self) -> dict:
+        """Hook: input ports after the contract's three, name -> size, stacked after
+        ``desired`` in the leaf's input. None here."""
         return {}
 
     def feedforward(self, sample: Sample, state: dict):

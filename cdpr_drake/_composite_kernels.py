@@ -1,0 +1,193 @@
+"""Compiled kernels of composite adaptation (`prediction_error`, `systems.composite`).
+
+The prediction error of the filtered dynamics, from the cable-tension sensors, and the fused
+per-sample update of `systems.composite.DualSpaceCompositeAdaptive`. Same conventions as
+`cdpr_drake._kernels` (float64 C-contiguous arrays, outputs written into the caller's arrays,
+no BLAS), whose kernels these compose: the regressors, the wrench matrix, the adaptive law and
+the projection are implemented there once.
+
+The prediction state ``z`` of a controller is one vector whose parts are named by
+`prediction_error.PREDICTION_FIELDS`; a kernel reads part k at row ``zrows[k]`` (an int64
+array of part starts, `prediction_error.prediction_layout`), never at a literal row.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._kernels import (_add_pd_wrench, _controller_measure, _jit, adaptive_law_into,
+                       mat_vec_into, pinv_r_into, platform_regressor_into, projected_step_into,
+                       wrench_matrix_into)
+
+# Part indices of `prediction_error.PREDICTION_FIELDS` (entry k of ``zrows``), in that order.
+(Z_STARTED, Z_TWIST_BEFORE, Z_QDOT_BEFORE, Z_WRENCH_BEFORE, Z_FEEDFORWARD_BEFORE,
+ Z_FILTERED_TWIST, Z_FILTERED_REGRESSOR, Z_FILTERED_WRENCH, Z_FILTERED_MOTOR_WRENCH,
+ Z_FILTERED_FRICTION_REGRESSOR, Z_ERROR) = range(11)
+# Entries of ``rows`` (`systems.composite`): the controller state's parts, the stacked input's
+# measured tensions.
+R_ESTIMATES, R_PREDICTION, R_TENSIONS = range(3)
+
+
+@_jit
+def low_pass(filtered, value, beta, started):
+    """One sample of H(z) = (1 - beta) / (1 - beta z^-1), the step-invariant discretisation of
+    H(s) = a / (s + a) at period T (beta = exp(-a T)): beta y + (1 - beta) u; ``value`` itself
+    on the first sample (the filter starts at rest at its first input)."""
+    if not started:
+        return value
+    return beta * filtered + (1.0 - beta) * value
+
+
+@_jit
+def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, tensions, twist,
+                         qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
+                         phi):
+    """One sample of the prediction errors of composite adaptation, in place on the prediction
+    state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon (`prediction_error` docstring).
+
+    Platform (eq. 6, 21), over the plant step that ended at this sample:
+        W(x_{k-1}) t_k = Y_x(x_dot_{k-1}, x_ddot) theta_x,  x_ddot = (x_dot_k - x_dot_{k-1}) / T;
+    filtered: H[x_ddot]_k = ``rate`` (x_dot_k - H[x_dot]_{k-1}) (``rate`` = (1 - beta) / T,
+    -> a as T -> 0: no acceleration is differentiated), Y_f = Y_acc(H[x_ddot]) + H[Y_x(x_dot,
+    0) incl. gravity], eps_x = H[W t] - Y_f theta_x.
+    Winch (eq. 10, 15-16), projected by P = W(x_{k-2}) R^-1, the W the tension distribution
+    used for the torques of that step, so P tau_m = f_{k-2} + P tau_ff,k-2 (W t_TD = f):
+        u = f_{k-2} + P (tau_ff,k-2 - I_m (q_dot_k - q_dot_{k-1}) / T) - W(x_{k-2}) t_k
+          = P Y_q(q_dot_k) theta_q,   eps_q = H[u] - H[P Y_q] theta_q.
+    ``W_platform`` = W(x_{k-1}), ``W_drive`` = W(x_{k-2}) (6 x m); ``wrench_held``,
+    ``feedforward_held``: the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next
+    sample. ``theta`` = [theta_q (2m); theta_x (10)]. Writes eps = [eps_q; eps_x] (12) into z.
+    """
+    m = tensions.shape[0]
+    started = z[zrows[Z_STARTED]] != 0.0
+    tb, qb, wb, fb = zrows[Z_TWIST_BEFORE], zrows[Z_QDOT_BEFORE], zrows[Z_WRENCH_BEFORE], zrows[Z_FEEDFORWARD_BEFORE]
+    ft, fy, fw = zrows[Z_FILTERED_TWIST], zrows[Z_FILTERED_REGRESSOR], zrows[Z_FILTERED_WRENCH]
+    fu, fp, ze = zrows[Z_FILTERED_MOTOR_WRENCH], zrows[Z_FILTERED_FRICTION_REGRESSOR], zrows[Z_ERROR]
+    if not started:  # at rest before the first sample: the last sample's values are these
+        for k in range(6):
+            z[tb + k] = twist[k]
+            z[wb + k] = wrench_held[k]
+            z[ft + k] = twist[k]
+        for i in range(m):
+            z[qb + i] = qdot[i]
+            z[fb + i] = feedforward_held[i]
+    # platform part
+    accel = np.empty(6)
+    for k in range(6):
+        accel[k] = rate * (twist[k] - z[ft + k])
+        z[ft + k] = low_pass(z[ft + k], twist[k], beta, started)
+    Y = np.empty((6, 10))
+    platform_regressor_into(z[tb:tb + 6].copy(), np.zeros(6), z[tb:tb + 6].copy(), gravity, Y)
+    Ya = np.empty((6, 10))
+    platform_regressor_into(np.zeros(6), accel, np.zeros(6), 0.0, Ya)
+    eps = z[ze:ze + 12]
+    for k in range(6):
+        wt = 0.0
+        for i in range(m):
+            wt += W_platform[k, i] * tensions[i]
+        z[fw + k] = low_pass(z[fw + k], wt, beta, started)
+        predicted = 0.0
+        for j in range(10):
+            z[fy + 10 * k + j] = low_pass(z[fy + 10 * k + j], Y[k, j], beta, started)
+            Ya[k, j] += z[fy + 10 * k + j]
+            predicted += Ya[k, j] * theta[2 * m + j]
+        eps[6 + k] = z[fw + k] - predicted
+    # winch part
+    drive = np.empty(m)
+    for i in range(m):
+        qdd = (qdot[i] - z[qb + i]) / dt
+        drive[i] = inv_r[i] * (z[fb + i] - motor_inertia[i] * qdd)
+    n = 2 * m
+    for k in range(6):
+        u = z[wb + k]
+        for i in range(m):
+            u += W_drive[k, i] * (drive[i] - tensions[i])
+        z[fu + k] = low_pass(z[fu + k], u, beta, started)
+        predicted = 0.0
+        for i in range(m):
+            p = W_drive[k, i] * inv_r[i]
+            dry = fp + n * k + i
+            viscous = dry + m
+            z[dry] = low_pass(z[dry], p * math.tanh(mu * qdot[i]), beta, started)
+            z[viscous] = low_pass(z[viscous], p * qdot[i], beta, started)
+            predicted += z[dry] * theta[i] + z[viscous] * theta[m + i]
+        eps[k] = z[fu + k] - predicted
+    # phi = Y_f^T eps, block diagonal: [H[P Y_q]^T eps_q; Y_f,x^T eps_x]
+    for j in range(n):
+        acc = 0.0
+        for k in range(6):
+            acc += z[fp + n * k + j] * eps[k]
+        phi[j] = acc
+    for j in range(10):
+        acc = 0.0
+        for k in range(6):
+            acc += Ya[k, j] * eps[6 + k]
+        phi[n + j] = acc
+    # this sample's values, the next sample's "before"
+    for k in range(6):
+        z[tb + k] = twist[k]
+        z[wb + k] = wrench_held[k]
+    for i in range(m):
+        z[qb + i] = qdot[i]
+        z[fb + i] = feedforward_held[i]
+    z[zrows[Z_STARTED]] = 1.0
+
+
+@_jit
+def composite_update_into(cables, fk, bounds, settings, composite, zrows, rows, measured, state):
+    """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state: the
+    adaptive law (`_kernels.adaptive_law_into`, phi = Y^T s), the prediction errors
+    (`prediction_step_into`, Y_f^T eps), theta <- `projected_step_into` with phi + kappa Y_f^T
+    eps, and f = f_PD + f_ff.
+
+    ``bounds``, ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta,
+    rate, then I_m (m)); ``zrows``: the prediction parts' starts within z; ``rows``: starts of
+    the estimates and of z in the state, of the measured tensions in ``measured`` (`R_*`).
+    Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J is singular:
+    the caller then takes the validated path on the same state, which raises."""
+    m = cables.shape[0]
+    qdot = measured[m:2 * m]
+    twist_d = measured[2 * m + 6:2 * m + 12]
+    accel_d = measured[2 * m + 12:2 * m + 18]
+    qdot_d = measured[3 * m + 18:4 * m + 18]
+    tensions = measured[rows[R_TENSIONS]:rows[R_TENSIONS] + m]
+    n = 2 * m + 10
+    s = state.copy()   # written back only on success
+    theta = s[rows[R_ESTIMATES]:rows[R_ESTIMATES] + n]
+    z = s[rows[R_PREDICTION]:]
+    # the held poses, before `_controller_measure` advances them: x_{k-1} and x_{k-2}
+    W_platform = np.empty((6, m))
+    W_drive = np.empty((6, m))
+    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], s[6 + m:12 + m].copy(), W_platform)
+    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], s[13 + m:19 + m].copy(), W_drive)
+    wrench_held = s[0:6].copy()
+    feedforward_held = s[6:6 + m].copy()
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
+    to_x = np.empty((6, m))
+    if not pinv_r_into(jac, cables[:, 7], to_x):
+        return 1
+    f_ff = np.empty(6)
+    tau_ff = np.empty(m)
+    phi = np.empty(n)
+    adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
+                      settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    twist = np.empty(6)
+    mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
+    phi_c = np.empty(n)
+    prediction_step_into(z, zrows, W_platform, W_drive, cables[:, 8], composite[3:3 + m],
+                         tensions.copy(), twist, qdot.copy(), wrench_held, feedforward_held, theta,
+                         settings[1], settings[2], composite[1], composite[2], settings[4], phi_c)
+    kappa = composite[0]
+    for j in range(n):
+        phi[j] += kappa * phi_c[j]
+        if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
+            return 1
+    current = theta.copy()
+    projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
+    for i in range(m):
+        s[6 + i] = tau_ff[i]
+    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
+    state[:] = s
+    return 0

@@ -1,0 +1,112 @@
+"""Prediction error of the filtered dynamics from the cable-tension sensors (composite adaptation).
+
+Composite adaptation (Slotine and Li, "Composite adaptive control of robot manipulators",
+Automatica 25(4), 1989) drives the estimates with the tracking error, as the paper's law does,
+and with the error of the model's prediction of a measured quantity. A CDPR measures every
+cable's tension, so the dynamics give two such predictions, each linear in the parameters:
+
+    platform (eq. 6, 21):   W(x) t             = M x_ddot + C x_dot - f_g = Y_x(x_dot, x_ddot) theta_x
+    winch (eq. 10, 15-16):  tau_m - R t - I_m q_ddot = F_v q_dot + F_s tanh(mu q_dot) = Y_q(q_dot) theta_q
+
+Filtering. Both sides pass through the same low-pass H(s) = a / (s + a), so no acceleration
+is ever used unfiltered. With theta_x in the base frame the acceleration columns of Y_x are
+linear in x_ddot with constant coefficients, Y_x(x_dot, x_ddot) = Y_acc(x_ddot) + Y_x(x_dot, 0),
+hence H[Y_acc(x_ddot)] = Y_acc(H[x_ddot]) and H[x_ddot] = a (x_dot - H[x_dot]) (s H(s) = a -
+a H(s)): the filtered regressor needs the filtered velocity only.
+
+Discretisation at the control period T: the step-invariant H(z) = (1 - beta) / (1 - beta
+z^-1), beta = exp(-a T), applied to signals sampled once per period. The plant step of
+`systems.plant` has a constant acceleration x_ddot = (x_dot_k - x_dot_{k-1}) / T, and for
+that backward difference the identity holds exactly in discrete time:
+
+    H[(v_k - v_{k-1}) / T] = (H[v]_k - H[v]_{k-1}) / T = c (v_k - H[v]_{k-1}),  c = (1 - beta) / T,
+
+(c -> a as T -> 0), so eps below is exactly 0 with the true parameters and exact sensors, at
+every sample, whatever the motion (the test checks it on random sequences).
+
+The torque. The controller hands a wrench f to the tension distribution, which chooses
+tensions t_TD with W t_TD = f in W's null space; the motors apply tau_m = tau_ff + R t_TD. The
+controller does not see t_TD, but it knows P tau_m = f + P tau_ff for P = W R^-1 (W where the
+distribution evaluated it) whatever the null-space choice. So the winch equation is used
+projected by P, a wrench like the platform's (6 rows, newtons and newton metres):
+
+    u = f + P (tau_ff - I_m q_ddot) - W t = P Y_q(q_dot) theta_q.
+
+It holds when the distribution was feasible (W t_TD = f; a TD failure is counted by the
+distribution block). The two directions of friction torque in P's null space are not seen by
+this error; the tracking term of the law still adapts them.
+
+Timing (`systems.controller`: the controller and the plant update at the same instants, each
+from the other's values before the update): the tensions read at sample k are those of the
+plant step from t_{k-1} to t_k, which started at the state x_{k-1} (the controller's held pose
+estimate) and applied the outputs the controller computed at sample k - 2 (its held "before"
+values: f, tau_ff and the pose the distribution used). So, at sample k,
+
+    eps_x = H[W(x_{k-1}) t_k] - (Y_acc(c (x_dot_k - H[x_dot]_{k-1})) + H[Y_x(x_dot_{k-1}, 0)]) theta_x
+    eps_q = H[f_{k-2} + P_{k-2} (tau_ff,k-2 - I_m (q_dot_k - q_dot_{k-1}) / T) - W(x_{k-2}) t_k]
+            - H[P_{k-2} Y_q(q_dot_k)] theta_q,          P_{k-2} = W(x_{k-2}) R^-1,
+
+and the adaptation direction is phi = Y^T s + kappa Y_f^T eps with Y_f = blockdiag(H[P Y_q],
+Y_f,x) (`systems.composite`). The velocities are the encoders' (x_dot = -J^+ R q_dot); on the
+rigid plant the winch friction of the step is linearised at q_dot_{k-1}, which Y_q(q_dot_k)
+matches to O(T) except where the steep tanh(mu q_dot) crosses zero.
+
+The arithmetic is the compiled kernel `cdpr_drake._composite_kernels.prediction_step_into`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _composite_kernels as _ck
+from ._kernels import as_f64
+
+#: The parts of a controller's prediction state z, in order (`_composite_kernels.Z_*`):
+#: a started flag; the last sample's x_dot, q_dot and held outputs f, tau_ff; the filters
+#: H[x_dot], H[Y_x(x_dot, 0)] (6 x 10, row-major), H[W t], H[u], H[P Y_q] (6 x 2m, row-major);
+#: the last prediction errors [eps_q (6); eps_x (6)].
+PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrench_before",
+                     "feedforward_before", "filtered_twist", "filtered_regressor",
+                     "filtered_wrench", "filtered_motor_wrench", "filtered_friction_regressor",
+                     "prediction_error")
+
+
+def prediction_layout(num_cables: int) -> tuple:
+    """(name, size) of the parts of the prediction state, in the order of `PREDICTION_FIELDS`."""
+    m = int(num_cables)
+    sizes = (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)
+    return tuple(zip(PREDICTION_FIELDS, sizes))
+
+
+def prediction_offsets(num_cables: int) -> np.ndarray:
+    """The start of each part within z (int64, the ``zrows`` of the kernels)."""
+    sizes = [size for _, size in prediction_layout(num_cables)]
+    return np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
+
+
+def filter_coefficients(bandwidth: float, period: float) -> tuple[float, float]:
+    """(beta, c) of the discretised H(s) = a / (s + a) at period T: beta = exp(-a T) and
+    c = (1 - beta) / T, the gain of H[x_ddot] = c (x_dot - H[x_dot]) (module docstring)."""
+    if not (math.isfinite(bandwidth) and bandwidth > 0):
+        raise ValueError(f"bandwidth: {bandwidth!r} given; a positive filter bandwidth a [rad/s] required")
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period: {period!r} given; a positive period [s] required")
+    beta = math.exp(-bandwidth * period)
+    return beta, (1.0 - beta) / period
+
+
+def prediction_step(z, *, W_platform, W_drive, inv_r, motor_inertia, tensions, twist, qdot,
+                    wrench_held, feedforward_held, theta, mu, gravity, bandwidth, period):
+    """One sample of eps_x, eps_q (module docstring) on the prediction state ``z`` (updated in
+    place, a float64 C-contiguous array of `prediction_layout`'s size); returns Y_f^T eps
+    (2m + 10). The errors themselves are then z's ``prediction_error`` part."""
+    m = len(tensions)
+    beta, rate = filter_coefficients(bandwidth, period)
+    phi = np.empty(2 * m + 10)
+    _ck.prediction_step_into(z, prediction_offsets(m), as_f64(W_platform), as_f64(W_drive),
+                             as_f64(inv_r), as_f64(motor_inertia), as_f64(tensions), as_f64(twist),
+                             as_f64(qdot), as_f64(wrench_held), as_f64(feedforward_held),
+                             as_f64(theta), float(mu), float(gravity), beta, rate, float(period), phi)
+    return phi
