@@ -171,6 +171,13 @@ def rotation_into(o, Q):
 
 
 @_jit
+def rotation_rows_into(angles, Q):
+    """`rotation_into` for each row of (k, 3) Euler angles into (k, 3, 3)."""
+    for k in range(angles.shape[0]):
+        rotation_into(angles[k], Q[k])
+
+
+@_jit
 def euler_rate_matrix_into(o, S):
     """S(o) of eq. 4: omega = S(o) o_dot."""
     sf, cf = math.sin(o[0]), math.cos(o[0])
@@ -337,6 +344,38 @@ def add_weighted_gram_into(J, w, scale, A):
             for i in range(m):
                 acc += J[i, p] * (w[i] * J[i, q])
             A[p, q] += scale * acc
+
+
+@_jit
+def estimated_pose_error_rows_into(b, a, r, poses, q_desired, q, out):
+    """The paper's pose error estimate e_x = -J^+(x) R e_q (Section V-B; the sign of eq. 1) for
+    each row of (k, 6) poses and (k, m) joint angles, into (k, 6).
+
+    J (m x 6, eq. 3) has full column rank wherever the platform is controllable, so
+    J^+ = (J^T J)^-1 J^T and e_x solves the normal equations J^T J e_x = -J^T R e_q (the
+    least-squares solution of J e_x = -R e_q). A row whose J^T J is singular is NaN.
+    """
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    N = np.empty((6, 6))
+    rhs = np.empty(6)
+    for k in range(poses.shape[0]):
+        rotation_into(poses[k, 3:6], Q)
+        cable_geometry_into(b, a, poses[k, 0:3], Q, qb, lengths, unit, jac)
+        gram_into(jac, N)
+        for p in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc -= jac[i, p] * (r[i] * (q_desired[k, i] - q[k, i]))
+            rhs[p] = acc
+        if lu_solve_vector(N, rhs):
+            out[k, :] = rhs
+        else:
+            out[k, :] = np.nan
 
 
 @_jit
@@ -1304,6 +1343,9 @@ def _warm_up(m: int = 8) -> None:
     desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, np.empty(18 + 2 * m))
     gram_into(jac, S6)
     add_weighted_gram_into(jac, ones, 1.0, S6)
+    poses = np.vstack((pose, pose))
+    rotation_rows_into(poses[:, 3:6].copy(), np.empty((2, 3, 3)))
+    estimated_pose_error_rows_into(b, a, ones, poses, np.ones((2, m)), np.zeros((2, m)), np.empty((2, 6)))
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])

@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -55,31 +56,23 @@ class Progress:
             self.open = False
 
 
-def _truth_for_plots(scenario, model, logs):
-    """True mass, COM (platform frame) and friction over the log's times, for Fig. 10."""
-    from .scenario import per_winch
-    _, payload = logs["payload"]
-    mass = model.platform_mass + payload[:, 0]
-    com = (model.platform_mass * model.platform_com + payload[:, 1:4]) / mass[:, None]
-    m = model.num_cables
-    friction = scenario.plant.friction
-    return {"mass": mass, "com": com, "dry": per_winch(friction.dry, m, "plant.friction.dry"),
-            "viscous": per_winch(friction.viscous, m, "plant.friction.viscous")}
-
-
-def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False) -> dict:
+def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False,
+            full_logs: bool = False, csv: bool = False) -> dict:
     """Simulates one controller and writes its results folder; returns its metrics.
 
     The folder: ``metrics.json`` (with ``status``, ``reason`` and ``partial``: true when the run
-    was interrupted or failed, its metrics then cover what was logged), ``logs.npz``,
-    ``signals.csv``, plots, ``diagram.dot`` (and ``diagram.svg`` with Graphviz) and
+    was interrupted or failed, its metrics then cover what was logged; ``wall_time_s`` the
+    simulation, ``total_wall_time_s`` from building the diagram to the last file written),
+    ``logs.npz`` (every 5 ms, `report.SAVED_PERIOD`; every logged sample with ``full_logs``),
+    with ``csv`` ``signals.csv``, plots, ``diagram.dot`` (and ``diagram.svg`` with Graphviz) and
     ``scenario.yaml``, the resolved scenario with ``controller`` set to this run's: giving it to
     ``cdpr-drake simulate`` repeats the run exactly; with ``meshcat``, ``replay.html``
-    (`replay.record_replay`).
+    (`replay.record_replay`). Metrics and plots are computed from every logged sample.
     """
     import dataclasses
 
     from .simulation import simulate
+    start = time.perf_counter()
     try:  # before simulating: a folder that cannot be written would lose the run
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -91,25 +84,34 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
                        chunk=min(1.0, scenario.duration / 50))
     finally:
         bar.finish()
+    print(f"{name}: writing results to {out} ...", file=sys.stderr, flush=True)
+    graph = GraphRender(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
     report.write_atomic(out / "scenario.yaml", dump_scenario(dataclasses.replace(scenario, controller=name)))
     metrics = dict(run.metrics, controller=name, partial=run.status != "complete",
                    duration_s=scenario.duration)
     have_logs = bool(run.logs) and len(run.logs["pose"][0]) > 0
+    written = []
     if have_logs:
-        report.write_logs(out, run.logs)
+        samples = report.write_logs(out, run.logs, logging_period=scenario.logging_period,
+                                    full=full_logs, csv=csv)
+        written.append(f"logs.npz ({samples} samples{', signals.csv' if csv else ''})")
     report.write_json(out / "metrics.json", metrics)  # before the plots: a plot error loses nothing
     if have_logs:
-        plots.tracking_errors(name, run.logs, out / "tracking_errors.png")
-        plots.motor_torques(name, run.logs, out / "motor_torques.png")
-        if "parameter_estimates" in run.logs:
-            plots.parameter_estimates(run.logs, run.handles.model.num_cables,
-                                      _truth_for_plots(scenario, run.handles.model, run.logs),
-                                      out / "parameter_estimates.png")
+        written.append(f"{len(plots.write_run_plots(scenario, run.handles.model, name, run.logs, out))} plots")
     if meshcat and have_logs:  # --meshcat: a 3-D replay that opens offline in a browser
         from .replay import record_replay
         record_replay(run.handles.model, run.logs, out / "replay.html",
                       pallet_size=scenario.payload.box)
-    render_graph(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")
+        written.append("replay.html")
+    try:
+        graph.finish()
+        written.append("diagram.svg")
+    except GraphvizMissing:
+        written.append("diagram.dot (diagram.svg needs Graphviz's `dot`: apt-get install graphviz)")
+    metrics["total_wall_time_s"] = time.perf_counter() - start
+    report.write_json(out / "metrics.json", metrics)
+    print(f"{name}: wrote metrics.json, {', '.join(written)} in "
+          f"{metrics['total_wall_time_s'] - metrics['wall_time_s']:.1f} s", file=sys.stderr, flush=True)
     return metrics
 
 
@@ -159,7 +161,7 @@ def cmd_simulate(args) -> int:
     scenario = _load(args)
     name = _controller_names(scenario, [args.controller or scenario.controller])[0]
     metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty(),
-                      meshcat=args.meshcat)
+                      meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
     print(report.table_i({name: metrics}, paper=_paper_column(scenario)))
     print("\n" + _status_line(metrics, args.out))
     return _exit_code([metrics["status"]])
@@ -172,10 +174,11 @@ def cmd_compare(args) -> int:
     results = {}
     for name in names:
         results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
-                                meshcat=args.meshcat)
+                                meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
         if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
             break
     report.write_json(out / "compare.json", results)
+    figures = compare_plots(scenario, out, [n for n in results if (out / n / "logs.npz").is_file()])
     paper = _paper_column(scenario)
     title = "Table I analogue (true pose errors" + (
         "; 'paper' = real CoGiRo, Lamaury et al. 2013)" if paper else f"; robot {scenario.robot.name})")
@@ -196,35 +199,81 @@ def cmd_compare(args) -> int:
     report.write_atomic(out / "table_i.txt", text + "\n" + extra + "\n")
     print(text)
     print(extra)
-    print(f"\nresults in {out}")
+    print(f"\nresults in {out} (figures of all controllers: {', '.join(figures)})")
     return _exit_code(r["status"] for r in results.values())
+
+
+def compare_plots(scenario, out: Path, names: list) -> list:
+    """compare_errors.png and compare_mass_estimates.png of the runs ``names`` under ``out``,
+    drawn from their logs.npz; returns the file names."""
+    from .scenario import DualSpaceFeedforward, validate_scenario
+    runs = {}
+    for name in names:
+        with np.load(out / name / "logs.npz") as data:
+            runs[name] = {key[:-2]: (data[key], data[key[:-2]]) for key in data.files if key.endswith("_t")}
+    if not runs:
+        return []
+    events = plots.payload_events(scenario)
+    plots.compare_errors(runs, out / "compare_errors.png", events)
+    model = validate_scenario(scenario)
+    nominal = {name: (c.nominal.mass if c.nominal.mass is not None else model.platform_mass)
+               for name, c in scenario.controllers.items()
+               if isinstance(c, DualSpaceFeedforward) and name in runs}
+    first = next(iter(runs.values()))
+    truth = (first["payload"][0], model.platform_mass + first["payload"][1][:, 0])
+    plots.compare_mass_estimates(runs, nominal, truth, out / "compare_mass_estimates.png", events)
+    return ["compare_errors.png", "compare_mass_estimates.png"]
 
 
 #: Graph formats `render_graph` writes (DOT always; the others through Graphviz's `dot`).
 GRAPH_FORMATS = (".dot", ".svg", ".png", ".pdf")
 
 
+class GraphRender:
+    """Writes ``out`` (.dot, .svg, .png or .pdf) and the .dot beside it. The .dot at once; the
+    other formats through Graphviz's ``dot``, started at once as a separate process (so a
+    results folder's SVG renders while the logs and plots are written) and collected by
+    `finish`. An SVG records the hash of its DOT (`report.svg_with_source`)."""
+
+    def __init__(self, dot_text: str, out: Path):
+        out = Path(out)
+        if out.suffix not in GRAPH_FORMATS:
+            raise CliError(f"--out {str(out)!r}: unknown graph format {out.suffix or '(none)'!r}; "
+                           f"one of {', '.join(GRAPH_FORMATS)}")
+        self.dot_text, self.out, self.process = dot_text, out, None
+        report.write_atomic(out.with_suffix(".dot"), dot_text)
+        self.missing = out.suffix != ".dot" and shutil.which("dot") is None
+        if out.suffix != ".dot" and not self.missing:
+            self.process = subprocess.Popen(["dot", f"-T{out.suffix[1:]}"], stdin=subprocess.PIPE,
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+    def finish(self) -> str:
+        """Waits for Graphviz and writes its output; returns what was written, for the user.
+        Raises `GraphvizMissing` when ``dot`` is needed and not installed, `CliError` when it fails."""
+        out = self.out
+        if self.missing:
+            raise GraphvizMissing(
+                f"wrote {out.with_suffix('.dot')} but not {out.name}: {out.suffix} needs Graphviz's "
+                "`dot` program, not found (Debian/Ubuntu: apt-get install graphviz; macOS: brew "
+                "install graphviz)")
+        if self.process is None:
+            return f"wrote {out}"
+        stdout, stderr = self.process.communicate(self.dot_text.encode())
+        if self.process.returncode != 0:
+            raise CliError(f"Graphviz `dot -T{out.suffix[1:]}` failed: "
+                           f"{' '.join(stderr.decode(errors='replace').split())[:300]}")
+        rendered = report.svg_with_source(stdout, self.dot_text) if out.suffix == ".svg" else stdout
+        report.write_atomic(out, rendered)
+        return f"wrote {out} and {out.with_suffix('.dot')}"
+
+
+class GraphvizMissing(Exception):
+    """A graph format other than DOT was asked for and Graphviz's ``dot`` is not installed."""
+
+
 def render_graph(dot_text: str, out: Path) -> str:
-    """Writes ``out`` (.dot, .svg, .png or .pdf) and the .dot beside it; renders with Graphviz's
-    ``dot`` when it exists (an SVG records the hash of its DOT, `report.svg_with_source`), and
-    says so when it does not. Returns what was written, for the user."""
-    out = Path(out)
-    if out.suffix not in GRAPH_FORMATS:
-        raise CliError(f"--out {str(out)!r}: unknown graph format {out.suffix or '(none)'!r}; "
-                       f"one of {', '.join(GRAPH_FORMATS)}")
-    report.write_atomic(out.with_suffix(".dot"), dot_text)
-    if out.suffix == ".dot":
-        return f"wrote {out}"
-    if shutil.which("dot") is None:
-        return (f"wrote {out.with_suffix('.dot')}; {out.suffix} needs Graphviz's `dot` program, "
-                "not found (Debian/Ubuntu: apt-get install graphviz; macOS: brew install graphviz)")
-    done = subprocess.run(["dot", f"-T{out.suffix[1:]}"], input=dot_text.encode(), capture_output=True)
-    if done.returncode != 0:
-        raise CliError(f"Graphviz `dot -T{out.suffix[1:]}` failed: "
-                       f"{' '.join(done.stderr.decode(errors='replace').split())[:300]}")
-    rendered = report.svg_with_source(done.stdout, dot_text) if out.suffix == ".svg" else done.stdout
-    report.write_atomic(out, rendered)
-    return f"wrote {out} and {out.with_suffix('.dot')}"
+    """`GraphRender` of ``dot_text`` to ``out``, waited for."""
+    return GraphRender(dot_text, out).finish()
 
 
 def diagram_dot(scenario, controller: str | None) -> str:
@@ -254,10 +303,15 @@ def shipped_diagrams() -> dict:
 
 def cmd_diagrams_update(args) -> int:
     """Regenerates diagrams/ (one DOT + SVG per shipped controller of the paper scenario)."""
+    missing = None
     for name, dot_text in shipped_diagrams().items():
-        print(render_graph(dot_text, DIAGRAMS_DIR / f"{name}.svg"))
-    if shutil.which("dot") is None:
-        print("cdpr-drake: the SVGs in diagrams/ were not updated (no Graphviz `dot`)", file=sys.stderr)
+        try:
+            print(render_graph(dot_text, DIAGRAMS_DIR / f"{name}.svg"))
+        except GraphvizMissing as e:
+            missing = e
+            print(f"wrote {DIAGRAMS_DIR / name}.dot")
+    if missing is not None:
+        print(f"cdpr-drake: the SVGs in diagrams/ were not updated: {missing}", file=sys.stderr)
         return EXIT_FAILED
     return 0
 
@@ -307,14 +361,26 @@ on top of the file, e.g. --scenario-text '{duration: 5.0}' for a 5 s run; it can
 A scenario with a mistake is refused before anything runs, with the field and what is allowed.
 
 Every run writes a results folder: metrics.json (Table I errors, failure counts, timing),
-logs.npz, signals.csv, plots (.png), diagram.dot/.svg and scenario.yaml (the resolved
-scenario: `cdpr-drake simulate OUT/scenario.yaml --out OUT2` repeats the run exactly).
+logs.npz (every 5 ms; --full-logs: every logged sample), plots (.png), diagram.dot/.svg and
+scenario.yaml (the resolved scenario: `cdpr-drake simulate OUT/scenario.yaml --out OUT2`
+repeats the run exactly); --csv adds signals.csv.
 Long runs show a progress bar on a terminal; Ctrl-C stops cleanly and keeps what was logged
 (metrics.json then says partial: true)."""
 
 EPILOG = ("examples:" + __doc__.split("Examples:")[1] + """
 exit codes: 0 done; 1 a run failed (or an unexpected error); 2 bad input (scenario or
 arguments); 130 interrupted by Ctrl-C. Run `cdpr-drake COMMAND --help` for a command's options.""")
+
+
+def output_options(p) -> None:
+    """--full-logs and --csv of the commands that write results folders."""
+    p.add_argument("--full-logs", action="store_true",
+                   help="logs.npz with every logged sample (every logging_period, 1 ms by default; "
+                        "~41 MB for a 60 s run) instead of one every 5 ms (~9 MB); metrics and "
+                        "plots always use every sample")
+    p.add_argument("--csv", action="store_true",
+                   help="also write signals.csv (time, pose, desired pose, tensions, torques) at "
+                        "the samples of logs.npz")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -331,7 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="run one controller and write its results folder",
                        description="Run one controller of SCENARIO and write its results folder "
-                                   "(metrics.json, logs.npz, signals.csv, plots, diagram, scenario.yaml); "
+                                   "(metrics.json, logs.npz, plots, diagram, scenario.yaml); "
                                    "prints the Table I metrics.")
     common(p)
     p.add_argument("--controller", metavar="NAME",
@@ -340,6 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")
+    output_options(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run every controller and print the Table I analogue",
@@ -351,6 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (one subfolder per controller)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/NAME/replay.html, a 3-D replay of each run (Meshcat; opens offline)")
+    output_options(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("diagram", help="export the block diagram as a graph (DOT; SVG/PNG with Graphviz)",
@@ -395,6 +463,9 @@ def main(argv=None) -> int:
     except CliError as e:
         print(f"cdpr-drake: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except GraphvizMissing as e:
+        print(f"cdpr-drake: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("\ncdpr-drake: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

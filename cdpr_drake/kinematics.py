@@ -29,6 +29,14 @@ def rotation(o) -> np.ndarray:
     return Q
 
 
+def rotations(angles) -> np.ndarray:
+    """Q of `rotation` for each row of (k, 3) Euler angles: (k, 3, 3), the same arithmetic."""
+    angles = _f64(angles)
+    Q = np.empty((angles.shape[0], 3, 3))
+    _k.rotation_rows_into(angles, Q)
+    return Q
+
+
 def euler_rate_matrix(o) -> np.ndarray:
     """S(o) of eq. 4: omega = S(o) o_dot."""
     S = np.empty((3, 3))

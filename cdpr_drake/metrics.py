@@ -1,4 +1,4 @@
-"""Table I metrics from logged signals (seed paper, Section V-B), numpy only.
+"""Table I metrics from logged signals (seed paper, Section V-B), vectorised over the samples.
 
 PTE is the position tracking error |p_d - p| of P [mm]; OTE the orientation tracking error, the
 angle of the rotation Q_d^T Q [rad]. Both from the true pose, and, separately, from the paper's
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels as _k
 from . import kinematics
 from .model import CdprModel
 
@@ -22,12 +23,11 @@ METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",
 
 
 def rotation_angles(pose_desired: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Angle [rad] of Q(o_d)^T Q(o) for each row of two (N, 6) pose arrays."""
-    out = np.empty(len(pose))
-    for k, (od, o) in enumerate(zip(pose_desired[:, 3:6], pose[:, 3:6])):
-        c = 0.5 * (np.trace(kinematics.rotation(od).T @ kinematics.rotation(o)) - 1.0)
-        out[k] = np.arccos(min(1.0, max(-1.0, c)))
-    return out
+    """Angle [rad] of Q(o_d)^T Q(o) for each row of two (N, 6) pose arrays:
+    arccos((tr(Q_d^T Q) - 1) / 2), with tr(Q_d^T Q) the sum of the elementwise products."""
+    Qd, Q = kinematics.rotations(pose_desired[:, 3:6]), kinematics.rotations(pose[:, 3:6])
+    c = 0.5 * (np.einsum("nki,nki->n", Qd, Q) - 1.0)
+    return np.arccos(np.clip(c, -1.0, 1.0))
 
 
 def max_rms(values: np.ndarray) -> tuple[float, float]:
@@ -37,13 +37,15 @@ def max_rms(values: np.ndarray) -> tuple[float, float]:
 
 
 def estimated_errors(model: CdprModel, pose: np.ndarray, q_desired: np.ndarray, q: np.ndarray):
-    """Per-sample e_x = -J^+(x) R e_q (Section V-B): (position [m], orientation [rad]) norms."""
-    pos, ori = np.empty(len(q)), np.empty(len(q))
-    for k in range(len(q)):
-        J = kinematics.jacobian(model, pose[k])
-        e_x = np.linalg.lstsq(J, -model.winch_ratios * (q_desired[k] - q[k]), rcond=None)[0]
-        pos[k], ori[k] = np.linalg.norm(e_x[0:3]), np.linalg.norm(e_x[3:6])
-    return pos, ori
+    """Per-sample e_x = -J^+(x) R e_q (Section V-B): (position [m], orientation [rad]) norms.
+
+    One compiled pass over the samples (`_kernels.estimated_pose_error_rows_into`, the normal
+    equations of the least-squares problem J e_x = -R e_q)."""
+    e_x = np.empty((len(q), 6))
+    _k.estimated_pose_error_rows_into(
+        _k.as_f64(model.attachment_points), _k.as_f64(model.exit_points), _k.as_f64(model.winch_ratios),
+        _k.as_f64(pose), _k.as_f64(q_desired), _k.as_f64(q), e_x)
+    return np.linalg.norm(e_x[:, 0:3], axis=1), np.linalg.norm(e_x[:, 3:6], axis=1)
 
 
 def _first_time(times: np.ndarray, mask: np.ndarray):
@@ -51,11 +53,10 @@ def _first_time(times: np.ndarray, mask: np.ndarray):
     return float(times[idx[0]]) if idx.size else None
 
 
-def compute_metrics(model: CdprModel, logs: dict, *, estimate_stride: int = 1) -> dict:
+def compute_metrics(model: CdprModel, logs: dict) -> dict:
     """The Table I metrics (and failure counts) of one run.
 
     ``logs`` maps signal names (`diagram.LOGGED_SIGNALS`) to (times (N,), values (N, k)).
-    The paper's J^+ R e_q estimate is evaluated every ``estimate_stride`` samples.
     """
     t, pose = logs["pose"]
     _, pose_d = logs["pose_desired"]
@@ -63,8 +64,7 @@ def compute_metrics(model: CdprModel, logs: dict, *, estimate_stride: int = 1) -
         raise ValueError("logs.pose: empty or non-finite; the run blew up before any valid sample")
     pte_mm = 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1)
     ote = rotation_angles(pose_d, pose)
-    s = slice(None, None, estimate_stride)
-    est_pos, est_ori = estimated_errors(model, pose[s], logs["q_desired"][1][s], logs["q"][1][s])
+    est_pos, est_ori = estimated_errors(model, pose, logs["q_desired"][1], logs["q"][1])
     out = {}
     out["max_pte_mm"], out["rms_pte_mm"] = max_rms(pte_mm)
     out["max_ote_rad"], out["rms_ote_rad"] = max_rms(ote)

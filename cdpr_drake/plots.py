@@ -1,4 +1,12 @@
-"""Figures in the manner of the seed paper's Figs. 6-10 (matplotlib, Agg backend)."""
+"""Figures in the manner of the seed paper's Figs. 6-10 (matplotlib's object API, Agg canvas).
+
+Per run: `tracking_errors` (Figs. 6, 7, 9, with the orientation errors beside the position
+errors), `motor_torques` (Fig. 8), `cable_tensions` (with t_min and t_max), and for a controller
+that estimates parameters `parameter_estimates` (Fig. 10). Per comparison: `compare_errors` and
+`compare_mass_estimates`, one curve per controller. Every time plot shades the payload's pick
+and drop (`payload_events`). Legends sit outside the axes or at a fixed corner: matplotlib's
+"best" placement searches every curve point (0.9 s for the eight torques of a 60 s run).
+"""
 
 from __future__ import annotations
 
@@ -9,95 +17,250 @@ import numpy as np
 
 from .report import COLUMN_TITLES, write_atomic
 
+DPI = 110
+EVENT_COLOR = "0.85"
 
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")  # files only: no display on CI or servers
-    import matplotlib.pyplot as plt
-    return plt
+
+def _figure(width: float, height: float):
+    from matplotlib.figure import Figure
+    return Figure(figsize=(width, height), layout="constrained")
 
 
 def _save(fig, path: Path) -> None:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
+    fig.savefig(buffer, format="png", dpi=DPI)  # a Figure without pyplot renders with Agg
     write_atomic(path, buffer.getvalue())
 
 
-def tracking_errors(name: str, logs: dict, path: Path) -> None:
-    """Figs. 6, 7, 9: position and velocity tracking errors of P per axis (true values)."""
-    plt = _pyplot()
+def _title(name: str) -> str:
+    return COLUMN_TITLES.get(name, name)
+
+
+def payload_events(scenario) -> list:
+    """(label, start [s], duration [s]) of the payload's pick, drop and, with the fault
+    ``payload_drop_time``, its fall, within the run; none without a payload."""
+    p = scenario.payload
+    if p.mass <= 0:
+        return []
+    events = [("pick", p.pick_time, p.transition), ("drop", p.drop_time, p.transition)]
+    fall = scenario.faults.payload_drop_time
+    if fall is not None:
+        events = [e for e in events if e[1] < fall] + [("falls", fall, scenario.faults.payload_drop_duration)]
+    return [e for e in events if 0.0 <= e[1] <= scenario.duration]
+
+
+def _mark_events(axes, events, *, label_top: bool = True) -> None:
+    """Shades each event's interval on every axis of ``axes``; names it above the first."""
+    for k, ax in enumerate(axes):
+        for label, start, duration in events:
+            ax.axvspan(start, start + max(duration, 0.002 * ax.get_xlim()[1]), color=EVENT_COLOR,
+                       zorder=0, lw=0)
+            if k == 0 and label_top:  # inside the axes, under the top edge: clear of titles
+                ax.annotate(label, (start, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(2, -2), textcoords="offset points", ha="left", va="top",
+                            fontsize=8, color="0.3",
+                            bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7})
+
+
+def _finish_time_axes(axes, t) -> None:
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1e-3)
+
+
+def tracking_errors(name: str, logs: dict, path: Path, events=()) -> None:
+    """Figs. 6, 7, 9: position and orientation errors (o_d - o, the Euler angles) of P on top,
+    their rates below (linear and angular velocity errors, base frame), true values."""
     t, pose = logs["pose"]
     _, pose_d = logs["pose_desired"]
     _, twist = logs["twist"]
     _, twist_d = logs["twist_desired"]
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    for k, axis in enumerate("xyz"):
-        axes[0].plot(t, 1e3 * (pose_d[:, k] - pose[:, k]), label=f"e_{axis}")
-        axes[1].plot(t, 1e3 * (twist_d[:, k] - twist[:, k]), label=f"de_{axis}")
-    axes[0].set_ylabel("position error [mm]")
-    axes[1].set_ylabel("velocity error [mm/s]")
-    axes[1].set_xlabel("time [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
+    e, de = pose_d - pose, twist_d - twist
+    fig = _figure(11, 6)
+    axes = fig.subplots(2, 2, sharex=True)
+    rows = ((axes[0, 0], 1e3 * e[:, 0:3], ("e_x", "e_y", "e_z"), "position error [mm]"),
+            (axes[0, 1], 1e3 * e[:, 3:6], ("e_phi", "e_theta", "e_psi"), "orientation error [mrad]"),
+            (axes[1, 0], 1e3 * de[:, 0:3], ("de_x", "de_y", "de_z"), "velocity error [mm/s]"),
+            (axes[1, 1], 1e3 * de[:, 3:6], ("de_wx", "de_wy", "de_wz"), "angular velocity error [mrad/s]"))
+    for ax, values, labels, ylabel in rows:
+        for k, label in enumerate(labels):
+            ax.plot(t, values[:, k], lw=0.9, label=label)
+        ax.set_ylabel(ylabel)
         ax.legend(loc="upper right", ncol=3, fontsize=8)
-    fig.suptitle(f"Tracking errors in operational space: {COLUMN_TITLES.get(name, name)}")
-    fig.tight_layout()
+    _finish_time_axes(axes.ravel(), t)
+    _mark_events(axes[0], events)
+    _mark_events(axes[1], events, label_top=False)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"Tracking errors in operational space (true pose): {_title(name)}")
     _save(fig, path)
-    plt.close(fig)
 
 
-def motor_torques(name: str, logs: dict, path: Path) -> None:
-    """Fig. 8: the control input signals tau_m."""
-    plt = _pyplot()
+def motor_torques(name: str, logs: dict, path: Path, events=()) -> None:
+    """Fig. 8: the control input signals tau_m, one curve per winch."""
     t, tau = logs["motor_torque"]
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig = _figure(9, 4)
+    ax = fig.subplots()
     for i in range(tau.shape[1]):
-        ax.plot(t, tau[:, i], lw=0.8, label=f"tau_{i + 1}")
+        ax.plot(t, tau[:, i], lw=0.8, label=f"winch {i + 1}")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("motor torque [N m]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(ncol=4, fontsize=7)
-    ax.set_title(f"Control input signals: {COLUMN_TITLES.get(name, name)}")
-    fig.tight_layout()
+    ax.set_ylabel("motor torque tau_m [N m]")
+    _finish_time_axes([ax], t)
+    _mark_events([ax], events)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax.set_title(f"Control input signals: {_title(name)}")
     _save(fig, path)
-    plt.close(fig)
 
 
-def parameter_estimates(logs: dict, num_cables: int, truth: dict, path: Path) -> None:
-    """Fig. 10: estimated mass, COM (platform frame) and friction, true values dashed.
+def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, path: Path,
+                   events=()) -> None:
+    """The cable tensions t_i (true, of the rigid-cable plant) against the limits [t_min, t_max]
+    the tension distribution keeps them in: the whole range on the left (the margins), the
+    tensions' own range on the right."""
+    t, tensions = logs["tensions"]
+    fig = _figure(11, 4.2)
+    axes = fig.subplots(1, 2, sharex=True)
+    low, high = float(np.min(t_min)), float(np.max(t_max))
+    for ax in axes:
+        for i in range(tensions.shape[1]):
+            ax.plot(t, tensions[:, i], lw=0.8, label=f"cable {i + 1}")
+    for value, text in ((low, "t_min"), (high, "t_max")):
+        axes[0].axhline(value, color="k", ls="--", lw=1.0)
+        axes[0].annotate(f"{text} = {value:g} N", (0.01, value), xycoords=("axes fraction", "data"),
+                         xytext=(0, 3 if text == "t_min" else -3), textcoords="offset points",
+                         va="bottom" if text == "t_min" else "top", fontsize=8)
+    finite = tensions[np.isfinite(tensions)]
+    span = [min(low, finite.min()), max(high, finite.max())] if finite.size else [low, high]
+    pad = 0.05 * (span[1] - span[0])
+    axes[0].set_ylim(span[0] - pad, span[1] + pad)
+    axes[0].set_title("within the limits", fontsize=10)
+    axes[1].set_title("zoomed on the tensions", fontsize=10)
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("cable tension [N]")
+    _finish_time_axes(axes, t)
+    _mark_events(axes, events)
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    fig.suptitle(f"Cable tensions: {_title(name)}")
+    _save(fig, path)
+
+
+def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
+    """delta = Q^T (m d) / m of each sample: the COM estimate from P in the platform frame, from
+    the base-frame first moment m d (rows 2m+1..2m+3 of theta, eq. 23) and the mass (row 2m)."""
+    from .kinematics import rotations
+    first_moment = theta[:, 2 * m + 1:2 * m + 4]
+    com = np.einsum("nji,nj->ni", rotations(pose[:, 3:6]), first_moment)
+    return com / np.maximum(theta[:, 2 * m], 1e-9)[:, None]
+
+
+def parameter_estimates(logs: dict, num_cables: int, truth: dict, path: Path, events=()) -> None:
+    """Fig. 10: estimated mass, COM (platform frame) and per-winch friction, true values dashed.
 
     ``truth`` holds arrays over the log's times: "mass" (N,), "com" (N, 3), "dry" (m,), "viscous" (m,).
     """
-    plt = _pyplot()
     t, theta = logs["parameter_estimates"]
     m = num_cables
-    mass = theta[:, 2 * m]
-    _, pose = logs["pose"]
-    from .kinematics import rotation
-    com = np.array([rotation(o).T @ md for o, md in zip(pose[:, 3:6], theta[:, 2 * m + 1:2 * m + 4])])
-    com /= np.maximum(mass, 1e-9)[:, None]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
-    axes[0, 0].plot(t, mass, label="estimate")
+    com = com_in_platform_frame(logs["pose"][1], theta, m)
+    fig = _figure(12, 7)
+    axes = fig.subplots(2, 2, sharex=True)
+    axes[0, 0].plot(t, theta[:, 2 * m], label="estimate")
     axes[0, 0].plot(t, truth["mass"], "k--", label="truth")
     axes[0, 0].set_ylabel("mass [kg]")
+    axes[0, 0].legend(loc="upper left", fontsize=8)
     for k, axis in enumerate("xyz"):
         line, = axes[0, 1].plot(t, com[:, k], label=f"delta_{axis}")
         axes[0, 1].plot(t, truth["com"][:, k], "--", color=line.get_color())
     axes[0, 1].set_ylabel("COM from P, platform frame [m]")
+    axes[0, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                      title="dashed: truth", title_fontsize=8)
     for i in range(m):
-        line, = axes[1, 0].plot(t, theta[:, i], lw=0.8)
+        line, = axes[1, 0].plot(t, theta[:, i], lw=0.8, label=f"winch {i + 1}")
         axes[1, 0].axhline(truth["dry"][i], ls="--", lw=0.6, color=line.get_color())
-        line, = axes[1, 1].plot(t, theta[:, m + i], lw=0.8)
+        line, = axes[1, 1].plot(t, theta[:, m + i], lw=0.8, label=f"winch {i + 1}")
         axes[1, 1].axhline(truth["viscous"][i], ls="--", lw=0.6, color=line.get_color())
     axes[1, 0].set_ylabel("dry friction F_s [N m]")
     axes[1, 1].set_ylabel("viscous friction F_v [N m s/rad]")
-    for ax in axes.ravel():
-        ax.grid(True, alpha=0.3)
+    axes[1, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                      title="dashed: truth", title_fontsize=8)
+    _finish_time_axes(axes.ravel(), t)
+    _mark_events(axes[0], events)
+    _mark_events(axes[1], events, label_top=False)
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=8)
-    axes[0, 1].legend(fontsize=8, ncol=3)
     fig.suptitle("Parameter estimations (dashed: truth)")
-    fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
+
+
+def truth_for_plots(scenario, model, logs) -> dict:
+    """True mass, COM (platform frame) and friction over the log's times, for Fig. 10."""
+    from .scenario import per_winch
+    _, payload = logs["payload"]
+    mass = model.platform_mass + payload[:, 0]
+    com = (model.platform_mass * model.platform_com + payload[:, 1:4]) / mass[:, None]
+    m = model.num_cables
+    friction = scenario.plant.friction
+    return {"mass": mass, "com": com, "dry": per_winch(friction.dry, m, "plant.friction.dry"),
+            "viscous": per_winch(friction.viscous, m, "plant.friction.viscous")}
+
+
+def write_run_plots(scenario, model, name: str, logs: dict, out: Path) -> list:
+    """The figures of one run into ``out``; returns their file names."""
+    events = payload_events(scenario)
+    tracking_errors(name, logs, out / "tracking_errors.png", events)
+    motor_torques(name, logs, out / "motor_torques.png", events)
+    cable_tensions(name, logs, model.tension_min, model.tension_max, out / "cable_tensions.png", events)
+    written = ["tracking_errors.png", "motor_torques.png", "cable_tensions.png"]
+    if "parameter_estimates" in logs:
+        parameter_estimates(logs, model.num_cables, truth_for_plots(scenario, model, logs),
+                            out / "parameter_estimates.png", events)
+        written.append("parameter_estimates.png")
+    return written
+
+
+def compare_errors(runs: dict, path: Path, events=()) -> None:
+    """The true position and orientation tracking errors (|p_d - p| [mm], the angle of Q_d^T Q
+    [mrad], as Table I) of every controller of ``runs`` ({name: logs}) over time."""
+    from .metrics import rotation_angles
+    fig = _figure(10, 6)
+    axes = fig.subplots(2, 1, sharex=True)
+    t = None
+    for name, logs in runs.items():
+        t, pose = logs["pose"]
+        pose_d = logs["pose_desired"][1]
+        axes[0].plot(t, 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1), lw=0.9,
+                     label=_title(name))
+        axes[1].plot(t, 1e3 * rotation_angles(pose_d, pose), lw=0.9, label=_title(name))
+    axes[0].set_ylabel("position error PTE [mm]")
+    axes[1].set_ylabel("orientation error OTE [mrad]")
+    axes[1].set_xlabel("time [s]")
+    if t is not None:
+        _finish_time_axes(axes, t)
+    _mark_events(axes, events)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    fig.suptitle("Tracking errors of the controllers (true pose)")
+    _save(fig, path)
+
+
+def compare_mass_estimates(runs: dict, nominal: dict, truth, path: Path, events=()) -> None:
+    """The mass each controller works with over time: the estimate of an adaptive one (row 2m of
+    its parameter estimates), the fixed nominal mass of a model-based one (``nominal``: {name:
+    kg}); ``truth`` = (times, true mass)."""
+    fig = _figure(10, 4)
+    ax = fig.subplots()
+    t = truth[0]
+    ax.plot(*truth, "k--", lw=1.2, label="truth")
+    for name, logs in runs.items():
+        if "parameter_estimates" in logs:
+            times, theta = logs["parameter_estimates"]
+            m = logs["tensions"][1].shape[1]
+            ax.plot(times, theta[:, 2 * m], lw=1.0, label=f"{_title(name)} (estimate)")
+        elif name in nominal:
+            ax.plot([t[0], t[-1]], [nominal[name]] * 2, lw=1.0, label=f"{_title(name)} (nominal, fixed)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("platform + payload mass [kg]")
+    _finish_time_axes([ax], t)
+    _mark_events([ax], events)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+    ax.set_title("Mass of the loaded platform: truth and each controller's model")
+    _save(fig, path)

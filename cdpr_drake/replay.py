@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import report
+from . import kinematics, report
 from .model import CdprModel
 
 #: Signals `record_replay` reads (RunResult.logs names); "payload" is optional.
@@ -78,17 +78,6 @@ def _at(times: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
     left = np.maximum(right - 1, 0)
     index = np.where(np.abs(times[left] - t) <= np.abs(times[right] - t), left, right)
     return values[index]
-
-
-def _rotations(angles: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) Q = Rx Ry Rz of kinematics.rotation, for n XYZ Euler angle triples."""
-    sf, st, sp = np.sin(angles.T)
-    cf, ct, cp = np.cos(angles.T)
-    return np.stack([
-        np.stack([ct * cp, -ct * sp, st], axis=-1),
-        np.stack([cf * sp + sf * st * cp, cf * cp - sf * st * sp, -sf * ct], axis=-1),
-        np.stack([sf * sp - cf * st * cp, sf * cp + cf * st * sp, cf * ct], axis=-1),
-    ], axis=1)
 
 
 def _z_to(direction: np.ndarray) -> np.ndarray:
@@ -213,7 +202,7 @@ def sample_frames(model: CdprModel, logs: dict, *, frame_rate: float = 30.0,
     t = start + np.arange(n_frames) / frame_rate
 
     x = _at(pose_t, pose, t)
-    Q = _rotations(x[:, 3:6])
+    Q = kinematics.rotations(x[:, 3:6])
     p = x[:, 0:3]
     B = p[:, None, :] + np.einsum("nij,mj->nmi", Q, model.attachment_points)
     a = model.exit_points

@@ -13,6 +13,7 @@ import math
 import os
 import re
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -66,14 +67,53 @@ def write_json(path: Path, data: dict) -> None:
     write_atomic(path, json.dumps(_jsonable(data), indent=2, sort_keys=False) + "\n")
 
 
-def write_logs(folder: Path, logs: dict) -> None:
-    """``logs.npz`` with every signal (``NAME_t``, ``NAME``) and ``signals.csv`` of the main ones."""
+#: Default spacing of the samples kept in logs.npz and signals.csv [s]: every 5 ms holds a 60 s
+#: run in ~9 MB (every logged sample, 1 ms by default: ~41 MB) and still resolves the 1 s pick
+#: and drop transients; `write_logs(full=True)` keeps every sample.
+SAVED_PERIOD = 5e-3
+#: zlib level of logs.npz: level 1 compresses these float64 logs as well as numpy's default 6
+#: (41.2 vs 41.4 MB for a 60 s run) in half the time (1.2 vs 2.3 s); benchmarks/results_io.py.
+NPZ_COMPRESSION = 1
+
+
+def saved_rows(count: int, logging_period: float, *, full: bool = False) -> np.ndarray:
+    """Indices of the logged samples written out: every k-th, k = SAVED_PERIOD / logging_period
+    rounded (1 with ``full`` or when logging is already that sparse), and always the last."""
+    step = 1 if full else max(1, int(round(SAVED_PERIOD / logging_period)))
+    rows = np.arange(0, count, step)
+    return rows if count == 0 or rows[-1] == count - 1 else np.append(rows, count - 1)
+
+
+def npz_bytes(arrays: dict, level: int = NPZ_COMPRESSION) -> bytes:
+    """An ``np.load``-able .npz of ``arrays`` (NAME.npy members), deflated at zlib ``level``."""
     buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED, compresslevel=level) as archive:
+        for name, value in arrays.items():
+            with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+    return buffer.getvalue()
+
+
+def write_logs(folder: Path, logs: dict, *, logging_period: float, full: bool = False,
+               csv: bool = False) -> int:
+    """``logs.npz`` with every signal (``NAME_t``, ``NAME``), the samples of `saved_rows`, exact
+    (float64, as logged), and with ``csv`` ``signals.csv`` of the main ones at the same samples.
+    Returns the number of samples written."""
+    count = len(logs["pose"][0])
+    rows = saved_rows(count, logging_period, full=full)
+    pick = (lambda a: a) if len(rows) == count else (lambda a: a[rows])
     arrays = {}
     for name, (t, values) in logs.items():
-        arrays[f"{name}_t"], arrays[name] = t, values
-    np.savez_compressed(buffer, **arrays)
-    write_atomic(folder / "logs.npz", buffer.getvalue())
+        arrays[f"{name}_t"], arrays[name] = pick(t), pick(values)
+    write_atomic(folder / "logs.npz", npz_bytes(arrays))
+    if csv:
+        write_atomic(folder / "signals.csv", signals_csv({name: (arrays[f"{name}_t"], arrays[name])
+                                                         for name in logs}))
+    return len(rows)
+
+
+def signals_csv(logs: dict) -> str:
+    """CSV text of time, pose, desired pose, tensions and motor torques, one row per sample."""
     t, pose = logs["pose"]
     columns = [("t", t[:, None])]
     for name, labels in (("pose", ("x", "y", "z", "phi", "theta", "psi")),
@@ -87,7 +127,7 @@ def write_logs(folder: Path, logs: dict) -> None:
     body = np.hstack([c[1][:n] for c in columns])
     text = io.StringIO()
     np.savetxt(text, body, delimiter=",", header=header, comments="", fmt="%.9g")
-    write_atomic(folder / "signals.csv", text.getvalue())
+    return text.getvalue()
 
 
 def _fmt(key: str, value) -> str:

@@ -31,7 +31,7 @@ CUBE8 = str(ROOT / "scenarios" / "cube8_qp.yaml")
 SHORT = "{duration: 0.3}"
 METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "td_failures",
                "slack_events", "min_tension_n", "max_tension_n", "sim_time_s", "wall_time_s")
-TIMING_KEYS = ("wall_time_s", "real_time_factor")
+TIMING_KEYS = ("wall_time_s", "total_wall_time_s", "real_time_factor")
 HAVE_DOT = shutil.which("dot") is not None
 
 
@@ -75,16 +75,21 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
 def test_results_folder_contents(compared):
     _, out = compared
     folder = out / "adaptive"
-    expected = {"metrics.json", "logs.npz", "signals.csv", "tracking_errors.png", "motor_torques.png",
+    expected = {"metrics.json", "logs.npz", "tracking_errors.png", "motor_torques.png", "cable_tensions.png",
                 "parameter_estimates.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
     assert expected <= {p.name for p in folder.iterdir()}
     assert "parameter_estimates.png" not in {p.name for p in (out / "pd").iterdir()}
+    assert "signals.csv" not in {p.name for p in folder.iterdir()}  # only with --csv
     for name in expected:
         assert (folder / name).stat().st_size > 0, name
+    for name in ("compare_errors.png", "compare_mass_estimates.png"):
+        assert (out / name).stat().st_size > 0, name
     logs = np.load(folder / "logs.npz")
-    assert logs["pose"].shape[1] == 6 and logs["pose_t"][-1] == pytest.approx(0.3)
-    header = (folder / "signals.csv").read_text().splitlines()[0].split(",")
-    assert header[:7] == ["t", "x", "y", "z", "phi", "theta", "psi"] and "t8" in header
+    # every 5 ms of the 1 ms log: 0, 0.005, ..., 0.3
+    np.testing.assert_allclose(logs["pose_t"], np.arange(61) * 0.005, rtol=0, atol=1e-12)
+    assert logs["pose"].shape == (61, 6)
+    metrics = metrics_of(folder)
+    assert metrics["total_wall_time_s"] > metrics["wall_time_s"] > 0
     assert "name=cdpr_cogiro_adaptive" in (folder / "diagram.dot").read_text()
     assert "controller: adaptive" in (folder / "scenario.yaml").read_text()
     assert not list(folder.glob(".*.tmp"))  # atomic writes leave no temporary files
@@ -99,6 +104,28 @@ def test_resolved_scenario_reproduces_the_metrics(compared, capsys, tmp_path):
     for key in set(before) | set(again):
         if key not in TIMING_KEYS:
             assert again[key] == before[key], key
+
+
+def test_full_logs_and_csv_keep_every_sample(capsys, tmp_path):
+    """--full-logs writes every logged sample; the default file holds exactly every 5th of them
+    (bitwise: the same float64 values, not a resampling); --csv writes signals.csv at those."""
+    argv = ("simulate", STATIC_HOLD, "--scenario-text", SHORT, "--controller", "adaptive")
+    code, _, stderr = run(capsys, *argv, "--out", tmp_path / "sparse")
+    assert code == 0 and "adaptive: writing results to" in stderr and "logs.npz (61 samples)" in stderr
+    code, _, stderr = run(capsys, *argv, "--out", tmp_path / "full", "--full-logs", "--csv")
+    assert code == 0 and "logs.npz (301 samples, signals.csv)" in stderr
+    sparse, full = np.load(tmp_path / "sparse" / "logs.npz"), np.load(tmp_path / "full" / "logs.npz")
+    assert sparse.files == full.files and full["pose"].shape == (301, 6)
+    for key in full.files:
+        assert full[key].dtype == np.float64
+        np.testing.assert_array_equal(full[key][::5], sparse[key], err_msg=key)
+    lines = (tmp_path / "full" / "signals.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:7] == ["t", "x", "y", "z", "phi", "theta", "psi"] and "t8" in header
+    assert len(lines) == 302
+    np.testing.assert_allclose(np.loadtxt(lines[1:], delimiter=",")[:, 1:7], full["pose"], rtol=1e-8, atol=1e-12)
+    assert metrics_of(tmp_path / "full") == {**metrics_of(tmp_path / "sparse"), **{
+        k: metrics_of(tmp_path / "full")[k] for k in TIMING_KEYS}}  # metrics use every sample either way
 
 
 def test_custom_qp_robot_simulates_cleanly(capsys, tmp_path):
@@ -196,11 +223,20 @@ def test_diagram_writes_dot_and_svg(capsys, tmp_path):
     assert "wrote" in stdout
 
 
-def test_diagram_without_graphviz_says_so(capsys, monkeypatch, tmp_path):
+def test_diagram_without_graphviz_fails_naming_what_to_install(capsys, monkeypatch, tmp_path):
+    """`diagram --out x.png` without Graphviz: the .dot is written, the exit code is 1 and the
+    one-line message names the program and the package; a results folder still completes."""
     monkeypatch.setattr(cli.shutil, "which", lambda name: None)
-    code, stdout, _ = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g.png")
-    assert code == 0 and (tmp_path / "g.dot").is_file() and not (tmp_path / "g.png").exists()
-    assert "needs Graphviz's `dot` program, not found" in stdout and "apt-get install graphviz" in stdout
+    code, stdout, stderr = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g.png")
+    assert code == cli.EXIT_FAILED and (tmp_path / "g.dot").is_file() and not (tmp_path / "g.png").exists()
+    assert stderr.count("\n") == 1 and "needs Graphviz's `dot` program, not found" in stderr
+    assert "apt-get install graphviz" in stderr and "brew install graphviz" in stderr
+    code, _, _ = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g2.dot")  # DOT needs nothing
+    assert code == 0 and (tmp_path / "g2.dot").is_file()
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.05}",
+                          "--out", tmp_path / "run")
+    assert code == 0 and (tmp_path / "run" / "diagram.dot").is_file()
+    assert "diagram.svg needs Graphviz's `dot`: apt-get install graphviz" in stderr
 
 
 def test_help_explains_commands_scenarios_and_exit_codes(capsys):

@@ -218,13 +218,35 @@ def test_estimated_errors_recover_a_pose_error_to_first_order(model, size):
     assert metrics["est_max_pte_mm"] < 1e3 * 0.05 * size
 
 
-def test_estimate_stride_samples_every_kth(model):
-    pose_d = desired_poses()
-    pose = pose_d.copy()
-    pose[:, 0] += np.where(np.arange(N) % 2 == 0, 0.001, 0.003)  # 1 mm on even samples, 3 on odd
-    logs = make_logs(model, pose, pose_d)
-    assert compute_metrics(model, logs)["est_max_pte_mm"] == pytest.approx(3.0, rel=0.02)
-    assert compute_metrics(model, logs, estimate_stride=2)["est_max_pte_mm"] == pytest.approx(1.0, rel=0.02)
+def test_estimated_errors_match_a_per_sample_least_squares(model, rng):
+    """The compiled pass agrees with numpy's per-sample lstsq of J e_x = -R e_q (an SVD solve) to
+    1e-12 relative, over the workspace, with joint errors of the size a run produces."""
+    low, high = np.array([-4.0, -3.0, 0.5, -0.2, -0.2, -0.2]), np.array([4.0, 3.0, 3.5, 0.2, 0.2, 0.2])
+    pose = rng.uniform(low, high, size=(400, 6))
+    q = rng.normal(size=(400, 8))
+    q_d = q + rng.normal(scale=1e-2, size=(400, 8)) * rng.uniform(0.0, 1.0, size=(400, 1))
+    pos, ori = estimated_errors(model, pose, q_d, q)
+    for k in range(len(pose)):
+        e_x = np.linalg.lstsq(kinematics.jacobian(model, pose[k]),
+                              -model.winch_ratios * (q_d[k] - q[k]), rcond=None)[0]
+        assert pos[k] == pytest.approx(np.linalg.norm(e_x[0:3]), rel=1e-12, abs=0)
+        assert ori[k] == pytest.approx(np.linalg.norm(e_x[3:6]), rel=1e-12, abs=0)
+
+
+def test_rotation_angles_are_the_per_sample_trace_formula(rng):
+    """The vectorised angles equal arccos((tr(Q_d^T Q) - 1) / 2) sample by sample (3x3 products
+    and np.trace): to 1e-12 relative above 1e-3 rad; near 0 to the rounding of arccos itself,
+    which turns a rounding of c = cos(angle) by 2 eps into up to sqrt(4 eps) = 3e-8 rad."""
+    pose_d, pose = rng.uniform(-0.5, 0.5, size=(300, 6)), rng.uniform(-0.5, 0.5, size=(300, 6))
+    pose[:100, 3:6] = pose_d[:100, 3:6] + 1e-6 * rng.normal(size=(100, 3))  # near 0: arccos at 1
+    one_by_one = np.array([np.arccos(min(1.0, max(-1.0, 0.5 * (np.trace(
+        kinematics.rotation(od).T @ kinematics.rotation(o)) - 1.0))))
+        for od, o in zip(pose_d[:, 3:6], pose[:, 3:6])])
+    angles = rotation_angles(pose_d, pose)
+    large = one_by_one > 1e-3
+    assert large.sum() == 200
+    np.testing.assert_allclose(angles[large], one_by_one[large], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(angles, one_by_one, rtol=0, atol=3e-8)
 
 
 # --- refusals --------------------------------------------------------------------------------
