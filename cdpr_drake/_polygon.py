@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels
-from ._kernels import _jit, partition_solve_into
+from ._kernels import _jit, lu_factor, lu_substitute, partition_solve_into
 
 # status codes of polygon_into
 OK = 0            # feasible: out holds the tensions, verts[:k] the polygon
@@ -42,6 +42,8 @@ UNUSABLE = 3      # W1 singular or ill-conditioned (the caller uses the SVD basi
 SCREENED = 4      # W or the wrench non-finite, or so large that the caller's finiteness test
 #                   might overflow where this one did not: the caller decides
 SHAPE = 5         # arrays of inconsistent shapes: nothing computed
+UNSOLVED = 6      # empty, and the best-effort LP gave no certificate (the caller solves it)
+BAD_BOUNDS = 7    # distribute_polygon: non-finite bounds (the caller reports them)
 
 _TWO_PI = 2.0 * math.pi
 _TURN_DONE = _TWO_PI - 1e-9          # a full turn, with room for rounding
@@ -470,6 +472,150 @@ def finish_into(work, bounds, verts, k, out):
                 out[j] = bounds[1, j]
 
 
+# --- the best effort of an empty polygon: a 3-variable LP ----------------------------------------
+
+LP_OPTIMAL = 0       # x holds an optimal vertex
+LP_INFEASIBLE = 1    # the primal has no feasible point (its dual is unbounded)
+LP_FAILED = 2        # no certificate within the pivot bound (not expected; the caller falls back)
+
+
+@_jit
+def _factor3(M, piv):
+    """In-place LU (partial pivoting) of a 3 x 3 matrix; False if singular relative to its
+    entries (a pivot below 1e-13 of the largest entry)."""
+    big = 0.0
+    for i in range(3):
+        for j in range(3):
+            v = abs(M[i, j])
+            if v > big:
+                big = v
+    if not lu_factor(M, piv):
+        return False
+    for i in range(3):
+        if not abs(M[i, i]) > 1e-13 * big:
+            return False
+    return True
+
+
+@_jit
+def lp3_into(A, r, c, basis, tol, x):
+    """max c.x s.t. A x <= r for x in R^3 (A (K, 3)) by the simplex method on the dual,
+    min r.y s.t. A^T y = c, y >= 0, from a dual-feasible ``basis`` (3 rows of A whose y =
+    B^-1 c >= 0, B = A[basis]^T; overwritten with the optimal one).
+
+    Each pivot works from the basis alone (fresh 3 x 3 LU factors, no updated inverse): x
+    solves a_k . x = r_k on the basis rows, and the reduced cost of row k is its primal slack
+    r_k - a_k . x. Optimal when every slack is >= -tol (then x is feasible and, with y >= 0,
+    complementary: optimal by LP duality). Otherwise the most violated row enters (Dantzig;
+    Bland's smallest index after a degenerate pivot, against cycling) and the ratio test on
+    y keeps the dual feasible; no ratio means the dual is unbounded and the primal infeasible.
+    Returns (status, pivots); x is the final vertex (optimal when LP_OPTIMAL)."""
+    K = A.shape[0]
+    Bt = np.empty((3, 3))        # rows a_k of the basis (B^T)
+    Bm = np.empty((3, 3))        # B
+    pt = np.empty(3, dtype=np.int64)
+    pb = np.empty(3, dtype=np.int64)
+    rhs = np.empty((3, 1))
+    y = np.empty((3, 1))
+    d = np.empty((3, 1))
+    bland = False
+    for it in range(8 * K + 16):
+        for i in range(3):
+            for j in range(3):
+                Bt[i, j] = A[basis[i], j]
+                Bm[j, i] = A[basis[i], j]
+        if not (_factor3(Bt, pt) and _factor3(Bm, pb)):
+            return LP_FAILED, it
+        for i in range(3):
+            rhs[i, 0] = r[basis[i]]
+            y[i, 0] = c[i]
+        lu_substitute(Bt, pt, rhs)
+        lu_substitute(Bm, pb, y)
+        x[0] = rhs[0, 0]
+        x[1] = rhs[1, 0]
+        x[2] = rhs[2, 0]
+        enter = -1
+        worst = -tol
+        for k in range(K):
+            slack = r[k] - (A[k, 0] * x[0] + A[k, 1] * x[1] + A[k, 2] * x[2])
+            if slack < worst:
+                enter = k
+                if bland:
+                    break
+                worst = slack
+        if enter < 0:
+            return LP_OPTIMAL, it
+        for j in range(3):
+            d[j, 0] = A[enter, j]
+        lu_substitute(Bm, pb, d)
+        dmax = max(abs(d[0, 0]), abs(d[1, 0]), abs(d[2, 0]))
+        leave = -1
+        ratio = math.inf
+        for i in range(3):
+            if d[i, 0] > 1e-12 * dmax:
+                q = max(y[i, 0], 0.0) / d[i, 0]
+                if q < ratio or (q == ratio and basis[i] < basis[leave]):
+                    ratio = q
+                    leave = i
+        if leave < 0:
+            return LP_INFEASIBLE, it
+        bland = ratio <= 0.0
+        basis[leave] = enter
+    return LP_FAILED, 8 * K + 16
+
+
+@_jit
+def _strip_rows(work, A, r):
+    """The rows of the min-max violation LP in (lambda, s): cable j's lower line as row 2j,
+    -n_j . lambda - s <= -lo_j, its upper line as row 2j + 1, n_j . lambda - s <= hi_j."""
+    for j in range(work.shape[0]):
+        u = work[j, 0]
+        v = work[j, 1]
+        A[2 * j, 0] = -u
+        A[2 * j, 1] = -v
+        A[2 * j, 2] = -1.0
+        r[2 * j] = -work[j, 2]
+        A[2 * j + 1, 0] = u
+        A[2 * j + 1, 1] = v
+        A[2 * j + 1, 2] = -1.0
+        r[2 * j + 1] = work[j, 3]
+
+
+@_jit
+def min_max_violation(work, bounds):
+    """The best effort of an empty polygon (`tension` module docstring): lambda minimising the
+    largest bound violation s = max_j max(lo_j - n_j . lambda, n_j . lambda - hi_j), an LP in
+    (lambda, s) solved by `lp3_into`. Its dual starts feasible at y = 1/2 on the two lines of
+    the largest row j of N (their gradients (-n_j, -1) and (n_j, -1) sum to (0, 0, -2)), with
+    the upper line of the row most perpendicular to it as the third, zero, basic row.
+    Returns (ok, lambda_x, lambda_y, s)."""
+    m = work.shape[0]
+    A = np.empty((2 * m, 3))
+    r = np.empty(2 * m)
+    _strip_rows(work, A, r)
+    ja = 0
+    best = -1.0
+    for j in range(m):
+        e = abs(work[j, 0]) + abs(work[j, 1])
+        if e > best:
+            best = e
+            ja = j
+    jb = 0
+    best = -1.0
+    for j in range(m):
+        e = abs(work[ja, 0] * work[j, 1] - work[ja, 1] * work[j, 0])
+        if e > best:
+            best = e
+            jb = j
+    basis = np.array([2 * ja, 2 * ja + 1, 2 * jb + 1])
+    scale = 1.0
+    for j in range(m):
+        scale = max(scale, abs(bounds[0, j]), abs(bounds[1, j]))
+    x = np.empty(3)
+    status, _ = lp3_into(A, r, np.array([0.0, 0.0, -1.0]), basis, 1e-12 * scale, x)
+    return status == LP_OPTIMAL, x[0], x[1], x[2]
+
+
 # --- the whole common path in one call ---------------------------------------------------------
 
 def _polygon_into(stamp: str):
@@ -479,9 +625,12 @@ def _polygon_into(stamp: str):
         W (n, m), m = n + 2, and f (n,); cols, bounds, work, verts: the module docstring's;
         eps: the feasibility tolerance; screen: first test W and f for non-finite (or huge)
         entries. Does `partition_into`, keeps the min-norm start inside the strips of the free
-        cables, `walk_into` from it (first ray along +lambda_1), `finish_into`. Returns (status,
-        steps, k); status OK: ``out`` holds the tensions (feasible) and verts[:k] the polygon;
-        EMPTY / WALK_FAILED: ``work`` holds the strips for the caller's reference paths;
+        cables, `walk_into` from it (first ray along +lambda_1), `finish_into`; an empty
+        polygon gets the best effort of `min_max_violation` (feasible, a one-vertex polygon,
+        when its largest violation is <= eps). Returns (status, steps, k, worst); status OK:
+        ``out`` holds the tensions (feasible) and verts[:k] the polygon; EMPTY: ``out`` holds
+        the best effort, ``worst`` its largest bound violation, ``work`` the strips;
+        WALK_FAILED / UNSOLVED: ``work`` holds the strips for the caller's reference paths;
         UNUSABLE / SCREENED / SHAPE: nothing usable is written.
         """
         stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
@@ -490,7 +639,7 @@ def _polygon_into(stamp: str):
         if (m != n + 2 or f.shape[0] != n or cols.shape[0] != m or bounds.shape[0] != 2
                 or bounds.shape[1] != m or work.shape[0] != m or work.shape[1] != 5
                 or verts.shape[0] < 4 * m * m + 9 or verts.shape[1] != 2 or out.shape[0] != m):
-            return SHAPE, 0, 0
+            return SHAPE, 0, 0, math.inf
         if screen:
             # not s < 1e300 for a NaN or an infinity, and below it no order of summation
             # overflows: passing it, distribute's test of W.sum() + sum(f) passes too
@@ -500,10 +649,10 @@ def _polygon_into(stamp: str):
                 for j in range(m):
                     s += abs(W[i, j])
             if not s < _SCREEN:
-                return SCREENED, 0, 0
+                return SCREENED, 0, 0, math.inf
         usable, x0, y0, scale = partition_into(W, f, cols, bounds, work)
         if not usable:
-            return UNUSABLE, 0, 0
+            return UNUSABLE, 0, 0, math.inf
         # the min-norm point W^+ f, kept inside the strips of the free cables (whose rows are
         # -e1, -e2), so that two non-parallel strips are satisfied from the start
         a = cols[n]
@@ -516,16 +665,91 @@ def _polygon_into(stamp: str):
         y0 = lo if y0 < lo else (hi if y0 > hi else y0)
         k, steps, ok = walk_into(work, eps, scale, x0, y0, 1.0, 0.0, False, -1, verts)
         if not ok:
-            return WALK_FAILED, steps, k
+            return WALK_FAILED, steps, k, math.inf
         if k == 0:
-            return EMPTY, steps, 0
+            ok, lx, ly, s = min_max_violation(work, bounds)
+            if not ok:
+                return UNSOLVED, steps, 0, math.inf
+            if s > eps:
+                return EMPTY, steps, 0, tensions_into(work, bounds, lx, ly, out)
+            verts[0, 0] = lx           # a point within rounding: feasible
+            verts[0, 1] = ly
+            k = 1
         finish_into(work, bounds, verts, k, out)
-        return OK, steps, k
+        return OK, steps, k, 0.0
 
     return polygon_into
 
 
 polygon_into = _jit(_polygon_into(_KERNELS_STAMP))
+
+
+def _distribute_polygon(stamp: str):
+    def distribute_polygon(W, f, cols, t_min, t_max, tolerance):
+        """`tension.distribute(W, f, t_min, t_max, "polygon")` along the partition basis in one
+        call: the bounds' finiteness and the tolerance (1e-9 max(1, -min t_min, max t_max) when
+        ``tolerance`` < 0), fresh arrays, `polygon_into` with the finiteness screen. Returns
+        (status, steps, worst, t, polygon): `polygon_into`'s status and worst, the tensions
+        (m,) and the polygon's vertices (k, 2), both fresh; BAD_BOUNDS for non-finite bounds, or
+        an empty polygon with t_min > t_max somewhere.
+        """
+        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
+        m = W.shape[1]
+        out = np.empty(m)
+        if t_min.shape[0] != m or t_max.shape[0] != m:
+            return SHAPE, 0, math.inf, out, np.empty((0, 2))
+        bounds = np.empty((2, m))
+        big = 1.0
+        ordered = True
+        for j in range(m):
+            a = t_min[j]
+            b = t_max[j]
+            if not (math.isfinite(a) and math.isfinite(b)):
+                return BAD_BOUNDS, 0, math.inf, out, np.empty((0, 2))
+            big = max(big, -a, b)
+            ordered = ordered and a <= b
+            bounds[0, j] = a
+            bounds[1, j] = b
+        eps = 1e-9 * big if tolerance < 0.0 else tolerance
+        work = np.empty((m, 5))
+        verts = np.empty((4 * m * m + 9, 2))
+        status, steps, k, worst = polygon_into(W, f, cols, bounds, eps, True, work, verts, out)
+        if status == EMPTY and not ordered:     # the caller refuses t_min > t_max
+            return BAD_BOUNDS, steps, worst, out, np.empty((0, 2))
+        return status, steps, worst, out, verts[:k].copy()
+
+    return distribute_polygon
+
+
+distribute_polygon = _jit(_distribute_polygon(_KERNELS_STAMP))
+
+
+def _distribute_many_into(stamp: str):
+    def distribute_many_into(W, F, cols, bounds, eps, out, worst, status):
+        """`polygon_into` (with the finiteness screen) for each case i of a stack: W (N or 1,
+        n, m), F (N or 1, n) (a stack of one is broadcast); writes the tensions out[i], the
+        largest violation worst[i] (0 when feasible) and the status[i]. Returns the number of
+        cases neither OK nor EMPTY (the caller answers those)."""
+        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
+        count = out.shape[0]
+        m = out.shape[1]
+        work = np.empty((m, 5))
+        verts = np.empty((4 * m * m + 9, 2))
+        rare = 0
+        for i in range(count):
+            Wi = W[i if W.shape[0] > 1 else 0]
+            fi = F[i if F.shape[0] > 1 else 0]
+            st, _, _, w = polygon_into(Wi, fi, cols, bounds, eps, True, work, verts, out[i])
+            status[i] = st
+            worst[i] = w
+            if st != OK and st != EMPTY:
+                rare += 1
+        return rare
+
+    return distribute_many_into
+
+
+distribute_many_into = _jit(_distribute_many_into(_KERNELS_STAMP))
 
 
 def _warm_up(m: int = 8) -> None:
@@ -541,6 +765,10 @@ def _warm_up(m: int = 8) -> None:
     verts = np.empty((vertex_capacity(m), 2))
     out = np.empty(m)
     polygon_into(W, f, cols, bounds, 1e-9, True, work, verts, out)
+    distribute_polygon(W, f, cols, bounds[0].copy(), bounds[1].copy(), -1.0)
+    distribute_many_into(W[None], f[None], cols, bounds, 1e-9, out[None].copy(), np.empty(1),
+                         np.empty(1, dtype=np.int64))
+    polygon_into(W, -10.0 * f, cols, bounds, 1e-9, True, work, verts, out)   # the LP
     partition_into(W, f, cols, bounds, work)
     k, _, _ = walk_into(work, 1e-9, 4.0, 0.0, 0.0, 1.0, 0.0, False, -1, verts)
     finish_into(work, bounds, verts, max(k, 1), out)

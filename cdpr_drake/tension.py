@@ -57,9 +57,14 @@ ones ordered by angle around their mean, then the same centroid. The reference o
 
 Infeasible wrenches: ``feasible=False`` always flags the answer, and ``tensions`` is then a
 best effort that still satisfies W t = f exactly: the t minimising the largest bound violation
-``max_i max(t_min,i - t_i, t_i - t_max,i)`` (an LP: for polygon/brute_force solved exactly in
-lambda space over the vertices of the 3-D problem; for qp a Clarabel LP). ``max_violation``
-reports that largest violation (its optimal value is the same for all methods). A wrench matrix
+``max_i max(t_min,i - t_i, t_i - t_max,i)``, an LP in (lambda, s): min s subject to
+``lo_i - s <= n_i . lambda <= hi_i + s``. For polygon it is solved in the same compiled call as
+the walk (`_polygon.min_max_violation`: the simplex method on its dual, 2m columns and 3 rows,
+started at y = 1/2 on the two lines of one cable, a certificate of optimality at the end: a
+handful of pivots, ~2 us); for brute_force by today's reference, all vertices of the 3-D
+problem in numpy (every triple of the 2m constraints, ~0.3 ms); for qp a Clarabel LP. (The
+same LP gives the workspace's capacity margin, `workspace`.) ``max_violation`` reports that
+largest violation (its optimal value is the same for all methods). A wrench matrix
 of rank < n gives ``status="rank_deficient"`` and the least-squares tensions clipped to the
 bounds (W t = f cannot hold then).
 
@@ -73,8 +78,12 @@ control loop's entry point (fixed bounds, reused buffers), runs the whole common
 finiteness test, the partition solve, the start, the walk, the centroid, the tensions and their
 bounds) in ONE compiled call, `_polygon.polygon_into`: a median of ~2 us a call from (W, f),
 ~1.6 us of it in the kernel (~1 us the partition solve, ~0.5 us the walk, centroid and
-tensions). `distribute` runs the same kernel, plus its argument handling and the `TensionResult`
-(~12 us; the former pure-Python walk took ~24 us). Measured numbers:
+tensions). `distribute` runs the same kernel inside `_polygon.distribute_polygon`, which also
+checks the bounds, computes the tolerance and allocates the results (~5 us with the
+`TensionResult`, 15-18x faster than Drake's OSQP on a reused program; it was ~12 us with
+those steps in numpy). An infeasible wrench costs ~4 us in ``into`` and ~8-12 us in
+`distribute` (0.4-0.7 ms when the LP was numpy). `distribute_many` runs the kernel in one
+compiled loop over a stack (~1.2 us a feasible case). Measured numbers:
 ``benchmarks/tension_distribution.py``. What it took:
 
 * No pseudo-inverse and no SVD (30 us and 18 us alone in numpy). W = [W1 W2] with W1 the n
@@ -94,7 +103,8 @@ tensions). `distribute` runs the same kernel, plus its argument handling and the
   7.0 (p95 11, max 21) to 5.3 (p95 6, max 9); entering the polygon does not repeat the pass;
   the walk ends on line identity instead of walking back to the first vertex.
 * The rare outcomes stay numpy here and are `distribute`'s even when `into` is called: the
-  min-max violation LP of an infeasible wrench, the brute-force fallback, the SVD basis.
+  brute-force fallback, the SVD basis, and the numpy LP should the compiled one ever end
+  without a certificate (``used_fallback`` then says so; never observed in the tests).
 """
 
 from __future__ import annotations
@@ -103,6 +113,7 @@ import dataclasses
 import math
 import numbers
 import operator
+import typing
 
 import numpy as np
 
@@ -131,7 +142,8 @@ class TensionResult:
             the polygon is empty. (A property over the field ``polygon``, the same array.)
         iterations: polygon: walk steps (passes over the m cables); qp: solver iterations;
             brute_force: line pairs tried.
-        used_fallback: polygon only: the walk hit its step bound and brute force answered.
+        used_fallback: polygon only: the walk hit its step bound and brute force answered, or
+            the compiled best-effort LP ended without a certificate and the numpy one answered.
     """
 
     tensions: np.ndarray
@@ -312,7 +324,8 @@ def _min_max_violation(work):
     """lambda minimising max_i max(lo_i - n_i.lambda, n_i.lambda - hi_i): (lambda_x, lambda_y, s).
 
     An LP in (lambda, s) whose optimum is a vertex of 3 active constraints; all triples of the
-    2m constraints are solved at once (used for infeasible cases only)."""
+    2m constraints are solved at once: the reference of brute_force and the tests, and the
+    fallback of the compiled LP."""
     nx, ny, lo, hi = work[:, 0], work[:, 1], work[:, 2], work[:, 3]
     m = len(nx)
     A = np.empty((2 * m, 3))                # rows a.(lambda, s) <= r
@@ -365,10 +378,13 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
         fc = _kernels.as_f64(f)
         if method == "polygon":
             t = np.empty(m)
-            status, its, k = _polygon.polygon_into(Wc, fc, cols, bounds, eps, False, work, verts, t)
+            status, its, k, worst = _polygon.polygon_into(Wc, fc, cols, bounds, eps, False, work,
+                                                          verts, t)
             if status == _polygon.OK:
                 return TensionResult(t, True, method, "ok", 0.0, verts[:k].copy(), its)
-            usable = status != _polygon.UNUSABLE          # EMPTY, WALK_FAILED: work is filled
+            if status == _polygon.EMPTY:
+                return _empty(t, method, worst, tmin, tmax, its, False)
+            usable = status != _polygon.UNUSABLE   # WALK_FAILED, UNSOLVED: work is filled
         else:
             usable = _polygon.partition_into(Wc, fc, cols, bounds, work)[0]
         if not usable:
@@ -393,18 +409,31 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
     else:
         polygon = verts[:k].copy() if status == _polygon.OK else None
     if polygon is None:
-        for x, y in zip(tmin, tmax):
-            if not x <= y:
-                raise ValueError(f"t_min/t_max: {x} and {y} given; t_min <= t_max required")
-        lx, ly, s = _min_max_violation(work)
+        # the compiled LP for polygon, today's numpy enumeration for brute_force (the
+        # reference) and whenever the compiled one gives no certificate
+        ok = False
+        if method == "polygon" and status != _polygon.UNSOLVED:
+            ok, lx, ly, s = _polygon.min_max_violation(work, bounds)
+        if not ok:
+            fallback = fallback or method == "polygon"
+            lx, ly, s = _min_max_violation(work)
         t = np.empty(m)
         if s > eps:
             worst = _polygon.tensions_into(work, bounds, lx, ly, t)
-            return TensionResult(t, False, method, "empty", worst, None, its, fallback)
+            return _empty(t, method, worst, tmin, tmax, its, fallback)
         polygon = np.array([[lx, ly]])  # a point within rounding: feasible
     t = np.empty(m)
     _polygon.finish_into(work, bounds, polygon, len(polygon), t)
     return TensionResult(t, True, method, "ok", 0.0, polygon, its, fallback)
+
+
+def _empty(t, method, worst, tmin, tmax, its, fallback) -> TensionResult:
+    """The flagged best effort of an empty polygon; refuses t_min > t_max, the one input that
+    makes every polygon empty."""
+    for x, y in zip(tmin, tmax):
+        if not x <= y:
+            raise ValueError(f"t_min/t_max: {x} and {y} given; t_min <= t_max required")
+    return TensionResult(t, False, method, "empty", worst, None, its, fallback)
 
 
 # --- the QP baseline -------------------------------------------------------------------------
@@ -509,7 +538,55 @@ def _qp_for(n: int, m: int) -> QpTensionDistribution:
     return qp
 
 
-# --- public entry point -----------------------------------------------------------------------
+# --- public entry points ----------------------------------------------------------------------
+
+_FULL: dict = {}
+_F8 = np.dtype(np.float64)
+
+
+def _bound_array(value, m: int):
+    """A bound as the (m,) float64 array `_polygon.distribute_polygon` takes: the array itself,
+    or a cached one for a Python number; None for anything else (the general path handles it)."""
+    if type(value) is np.ndarray:
+        if value.dtype == _F8 and value.shape == (m,) and value.flags.c_contiguous:
+            return value
+        return None
+    if type(value) is not float and type(value) is not int:
+        return None
+    key = (value, m)
+    a = _FULL.get(key)
+    if a is None:
+        if len(_FULL) >= 64:
+            _FULL.clear()
+        _FULL[key] = a = np.full(m, float(value))
+    return a
+
+
+def _polygon_fast(W, wrench, t_min, t_max, free_cables, tolerance):
+    """`distribute(..., "polygon")` in one compiled call (`_polygon.distribute_polygon`) for
+    float arrays and Python or float64 bounds; None when the general path must answer (other
+    argument types, a bad argument to report, or a rare outcome: UNUSABLE, WALK_FAILED,
+    UNSOLVED, non-finite input, t_min > t_max)."""
+    if tolerance is not None and not (type(tolerance) is float and tolerance >= 0.0):
+        return None
+    W = _kernels.as_f64(W)
+    f = _kernels.as_f64(wrench)
+    if W.ndim != 2 or f.ndim != 1:
+        return None
+    m = W.shape[1]
+    lo = _bound_array(t_min, m)
+    hi = _bound_array(t_max, m)
+    if lo is None or hi is None or m < 3:
+        return None
+    status, its, worst, t, polygon = _polygon.distribute_polygon(
+        W, f, _cable_order(m, free_cables), lo, hi, -1.0 if tolerance is None else tolerance)
+    if status == 0:          # _polygon.OK
+        return TensionResult(t, True, "polygon", "ok", 0.0, polygon, its)
+    if status == _polygon.EMPTY:
+        return TensionResult(t, False, "polygon", "empty", worst, None, its)
+    return None
+
+
 
 def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=None, basis=None,
                tolerance: float | None = None) -> TensionResult:
@@ -530,6 +607,10 @@ def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=
         A `TensionResult`; ``feasible=False`` flags a best effort, never an exception for an
         infeasible or degenerate polygon.
     """
+    if method == "polygon" and basis is None:
+        fast = _polygon_fast(W, wrench, t_min, t_max, free_cables, tolerance)
+        if fast is not None:
+            return fast
     W = np.asarray(W, dtype=float)
     if not math.isfinite(W.sum() + np.sum(wrench)):
         # garbage in: flagged and counted, and NaN so that nothing downstream uses it silently
@@ -541,6 +622,71 @@ def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=
         raise ValueError(f"method: {method!r} given; one of {METHODS} required")
     W, f, tmin, tmax, eps = _prepare(W, wrench, t_min, t_max, tolerance)
     return _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis)
+
+
+class TensionBatch(typing.NamedTuple):
+    """Outcome of `distribute_many`: what `distribute` gives per case, stacked."""
+
+    tensions: np.ndarray        # (N, m) [N]; a flagged best effort where not feasible
+    feasible: np.ndarray        # (N,) bool
+    max_violation: np.ndarray   # (N,) [N], <= tolerance where feasible (polygon: 0)
+
+
+def _stack(name: str, value, ndim: int) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == ndim - 1:
+        a = a[None]
+    if a.ndim != ndim:
+        shape = "(N, n, m) or (n, m)" if ndim == 3 else "(N, n) or (n,)"
+        raise ValueError(f"{name}: shape {a.shape} given; {shape} required")
+    return np.ascontiguousarray(a)
+
+
+def distribute_many(W, wrenches, t_min, t_max, method: str = "polygon", *, free_cables=None,
+                    tolerance: float | None = None) -> TensionBatch:
+    """Eq. 9 for a stack of cases: ``distribute(W[i], wrenches[i], t_min, t_max, method)`` for
+    each i, as arrays.
+
+    Args:
+        W: (N, n, m) wrench matrices, or one (n, m) for every case.
+        wrenches: (N, n) wrenches, or one (n,) for every case.
+        t_min, t_max, method, free_cables, tolerance: as in `distribute` (one set of bounds).
+    Returns:
+        A `TensionBatch` (tensions (N, m), feasible (N,), max_violation (N,)). For polygon
+        (m = n + 2) the cases run in one compiled loop (`_polygon.distribute_many_into`), and
+        its tensions are bitwise those of `distribute`; the rare outcomes (module docstring)
+        are `distribute`'s own. Other methods call `distribute` case by case (qp for m != n + 2).
+    """
+    Ws = _stack("W", W, 3)
+    F = _stack("wrenches", wrenches, 2)
+    count = max(Ws.shape[0], F.shape[0])
+    _, n, m = Ws.shape
+    if F.shape[1] != n or Ws.shape[0] not in (1, count) or F.shape[0] not in (1, count):
+        raise ValueError(f"W {Ws.shape} and wrenches {F.shape} given; (N, n, m) and (N, n) with "
+                         "the same N (or one of them unstacked) required")
+    if method not in METHODS:
+        raise ValueError(f"method: {method!r} given; one of {METHODS} required")
+    tensions = np.empty((count, m))
+    worst = np.zeros(count)
+    if method == "polygon" and m == n + 2:
+        lo, hi, eps = _bounds(t_min, t_max, m, tolerance)
+        status = np.empty(count, dtype=np.int64)
+        _polygon.distribute_many_into(Ws, F, _cable_order(m, free_cables), np.array((lo, hi)),
+                                      eps, tensions, worst, status)
+        feasible = status == _polygon.OK
+        if not feasible.all():
+            _empty(None, method, 0.0, lo, hi, 0, False)      # refuses t_min > t_max
+        todo = np.flatnonzero((status != _polygon.OK) & (status != _polygon.EMPTY))
+    else:
+        feasible = np.zeros(count, dtype=bool)
+        todo = range(count)
+    for i in todo:
+        r = distribute(Ws[i if len(Ws) > 1 else 0], F[i if len(F) > 1 else 0], t_min, t_max,
+                       method, free_cables=free_cables, tolerance=tolerance)
+        tensions[i] = r.tensions
+        feasible[i] = r.feasible
+        worst[i] = r.max_violation
+    return TensionBatch(tensions, feasible, worst)
 
 
 # --- the control-loop entry point ---------------------------------------------------------------
@@ -568,9 +714,10 @@ class PolygonDistribution:
 
     ``into(W, wrench, out)`` gives bitwise the tensions (and the ``feasible``) of
     ``distribute(W, wrench, t_min, t_max, "polygon", free_cables=..., tolerance=...)``: its
-    common path (a finite wrench, a usable partition basis, a non-empty polygon) is one compiled
-    call, `_polygon.polygon_into`, which `distribute` runs too; the rare outcomes (infeasible,
-    walk fallback, SVD basis, rank deficient, non-finite input) are `distribute` itself.
+    common path (a finite wrench, a usable partition basis, a non-empty polygon or the best
+    effort of an empty one) is one compiled call, `_polygon.polygon_into`, which `distribute`
+    runs too; the rare outcomes (walk fallback, SVD basis, rank deficient, non-finite input)
+    are `distribute` itself.
 
     The arguments are checked here, not per call: ``into`` expects W as an (n, m) and the
     wrench as an (n,) C-contiguous float64 array (other array types work but compile another
@@ -644,10 +791,12 @@ class PolygonDistribution:
         """Writes the tensions of distribute(W, wrench, t_min, t_max, "polygon", free_cables=...,
         tolerance=...) into out ((m,) float64) and returns its `feasible`. Bitwise the same
         tensions as distribute."""
-        status, _, _ = _polygon.polygon_into(W, wrench, self._cols, self._bounds, self._eps, True,
-                                             self._work, self._verts, out)
-        if status == 0:        # _polygon.OK, feasible (a literal: one global lookup less)
+        status, _, _, _ = _polygon.polygon_into(W, wrench, self._cols, self._bounds, self._eps,
+                                                True, self._work, self._verts, out)
+        if status == 0:        # _polygon.OK, feasible (literals: one global lookup less)
             return True
+        if status == 1:        # _polygon.EMPTY: out holds the best effort
+            return False
         return self._rare(status, W, wrench, out)
 
     def _rare(self, status, W, wrench, out) -> bool:

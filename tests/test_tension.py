@@ -3,6 +3,7 @@
 import math
 import sys
 import warnings
+from itertools import combinations
 
 import numpy as np
 import pytest
@@ -186,6 +187,133 @@ def test_best_effort_beats_other_exact_solutions(model):
     for _ in range(200):
         t = tp + N @ (lam + rng.normal(scale=20.0, size=2))
         assert max(np.max(-t), np.max(t - T_MAX)) >= r.max_violation - 1e-9
+
+
+def todays_lp(W, f, t_min, t_max):
+    """The numpy enumeration of the min-max violation LP (all triples of bound constraints),
+    on the partition basis' strips: (s, lambda_x, lambda_y)."""
+    tp, N = tension.particular_and_null_space(W, f)
+    work = np.column_stack((N, t_min - tp, t_max - tp, tp))
+    lx, ly, s = tension._min_max_violation(work)
+    return s, lx, ly
+
+
+def infeasible_cases(model, rng, count):
+    """Random CoGiRo poses with wrenches beyond the cables (heavy payloads, large dynamic
+    parts), and synthetic ones with integer data (many ties: degenerate LP vertices)."""
+    cases = []
+    while len(cases) < count:
+        W, f = random_cases(model, rng, 1, dynamic=(4000.0, 1500.0))[0]
+        f = f + np.r_[0.0, 0.0, rng.uniform(0.0, 20000.0), 0.0, 0.0, 0.0] * (len(cases) % 2)
+        if not tension.distribute(W, f, 0.0, T_MAX, "brute_force").feasible:
+            cases.append((W, f, np.zeros(8), np.full(8, T_MAX)))
+    N = np.array([[1, 0], [0, 1], [1, 1], [1, -1], [2, 1], [-1, 2], [-1, 0], [0, -1]], float)
+    W = synthetic_w(N, np.random.default_rng(4))
+    for _ in range(count // 4):            # strips with integer widths and offsets
+        lo = rng.integers(-3, 3, 8).astype(float)
+        hi = lo + rng.integers(0, 3, 8)
+        tp = rng.integers(-4, 4, 8).astype(float)
+        f = W @ tp
+        if not tension.distribute(W, f, lo, hi, "brute_force").feasible:
+            cases.append((W, f, lo, hi))
+    return cases
+
+
+def test_infeasible_best_effort_compiled_matches_todays_lp(model):
+    """Item 1 of the best effort's move to compiled code: on random infeasible cases the
+    compiled LP (one call of the kernel, no fallback) reaches the optimum of the numpy
+    enumeration to 1e-9, keeps W t = f, and PolygonDistribution.into returns it without
+    leaving the kernel."""
+    rng = np.random.default_rng(19)
+    cases = infeasible_cases(model, rng, 400)
+    assert len(cases) > 450
+    for W, f, lo, hi in cases:
+        r = tension.distribute(W, f, lo, hi)
+        s, _, _ = todays_lp(W, f, lo, hi)
+        assert not r.feasible and r.status == "empty" and not r.used_fallback
+        assert r.max_violation == pytest.approx(s, rel=1e-9, abs=1e-9)
+        np.testing.assert_allclose(W @ r.tensions, f, atol=1e-8 * np.abs(f).max())
+        viol = max(np.max(lo - r.tensions), np.max(r.tensions - hi))
+        assert viol == pytest.approx(r.max_violation, rel=1e-12, abs=1e-12)
+        out = np.empty(8)
+        assert tension.PolygonDistribution(lo, hi).into(W, f, out) is False
+        assert out.tobytes() == r.tensions.tobytes()
+
+
+def test_lp3_certifies_its_optimum():
+    """The 3-variable LP kernel against brute force over every vertex of random polytopes
+    (max c.x s.t. A x <= r, bounded by a box), and its infeasibility verdict."""
+    rng = np.random.default_rng(2)
+    verdicts = {_polygon.LP_OPTIMAL: 0, _polygon.LP_INFEASIBLE: 0}
+    for trial in range(300):
+        K = 12
+        A = np.vstack((np.eye(3), -np.eye(3), rng.normal(size=(K - 6, 3))))
+        r = np.r_[np.ones(6) * 5.0, rng.uniform(-1.0, 3.0, K - 6)]
+        c = rng.normal(size=3)
+        if trial % 3 == 0:
+            A[6:, 2] = 0.0                  # degenerate: half the rows in one plane
+        # a dual-feasible start: c is a nonnegative combination of the box rows
+        basis = np.array([i if c[i] > 0 else i + 3 for i in range(3)])
+        x = np.empty(3)
+        status, _ = _polygon.lp3_into(A, r, c, basis, 1e-12, x)
+        best = -np.inf
+        for tri in combinations(range(K), 3):
+            M = A[list(tri)]
+            if abs(np.linalg.det(M)) < 1e-12:
+                continue
+            v = np.linalg.solve(M, r[list(tri)])
+            if np.all(A @ v <= r + 1e-9):
+                best = max(best, c @ v)
+        verdicts[status] += 1
+        if best == -np.inf:
+            assert status == _polygon.LP_INFEASIBLE
+        else:
+            assert status == _polygon.LP_OPTIMAL
+            assert np.all(A @ x <= r + 1e-9)
+            assert c @ x == pytest.approx(best, rel=1e-9, abs=1e-9)
+    assert min(verdicts.values()) > 20
+
+
+def test_distribute_many_is_distribute_case_by_case(model):
+    """The batched call: bitwise distribute's tensions and verdicts over feasible, infeasible
+    and rare cases (a rank-deficient W, a NaN wrench), broadcast W or wrench, other methods."""
+    rng = np.random.default_rng(23)
+    cases = random_cases(model, rng, 300, dynamic=(3000.0, 600.0))
+    W = np.array([c[0] for c in cases])
+    F = np.array([c[1] for c in cases])
+    W[7, 5] = W[7, 4]                                  # rank 5
+    F[11, 2] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        batch = tension.distribute_many(W, F, 0.0, T_MAX)
+        single = [tension.distribute(Wi, fi, 0.0, T_MAX) for Wi, fi in zip(W, F)]
+    assert 50 < batch.feasible.sum() < 250
+    for i, r in enumerate(single):
+        assert batch.tensions[i].tobytes() == r.tensions.tobytes()
+        assert batch.feasible[i] == r.feasible
+        assert batch.max_violation[i] == r.max_violation
+    assert not batch.feasible[7] and not batch.feasible[11]
+    one_w = tension.distribute_many(W[3], F[:20], 0.0, T_MAX)
+    one_f = tension.distribute_many(W[:20], F[3], 0.0, T_MAX)
+    for i in range(20):
+        assert one_w.tensions[i].tobytes() == tension.distribute(W[3], F[i], 0.0, T_MAX).tensions.tobytes()
+        assert one_f.tensions[i].tobytes() == tension.distribute(W[i], F[3], 0.0, T_MAX).tensions.tobytes()
+    brute = tension.distribute_many(W[:30], F[:30], 0.0, T_MAX, "brute_force")
+    assert (brute.feasible == batch.feasible[:30]).all()
+    # other m: the QP, case by case
+    W9 = rng.normal(size=(5, 6, 9))
+    F9 = np.einsum("kij,kj->ki", W9, rng.uniform(100.0, 900.0, (5, 9)))
+    qp = tension.distribute_many(W9, F9, 0.0, 1000.0, "qp")
+    assert qp.feasible.all()
+    for i in range(5):
+        np.testing.assert_allclose(qp.tensions[i], tension.distribute(W9[i], F9[i], 0.0, 1000.0,
+                                                                      "qp").tensions)
+    with pytest.raises(ValueError, match="wrenches"):
+        tension.distribute_many(W[:5], F[:4], 0.0, T_MAX)
+    with pytest.raises(ValueError, match=r"W: shape \(8,\)"):
+        tension.distribute_many(np.ones(8), F[0], 0.0, T_MAX)
+    with pytest.raises(ValueError, match="t_min <= t_max"):
+        tension.distribute_many(W[:5], F[:5], 6000.0, T_MAX)
 
 
 # --- degenerate polygons -------------------------------------------------------------------------
