@@ -30,6 +30,13 @@ import math
 import numba
 import numpy as np
 
+from . import layouts
+from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
+                      CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
+                      MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
+                      MEASURED_TWIST_D, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK,
+                      PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
+
 _jit = numba.njit(cache=True, error_model="numpy")
 _F8 = np.dtype(np.float64)
 
@@ -709,6 +716,14 @@ def projected_step_into(theta, phi, gamma, lower, upper, delta, dt, out):
 # --- fused per-sample kernels of the systems -------------------------------------------------------
 
 @_jit
+def _part(v, rows, field, size):
+    """The ``size`` rows of part ``field`` of the stacked vector ``v`` (a view): ``rows`` holds
+    the first row of each part (`layouts.Layout.offsets`)."""
+    start = rows[field]
+    return v[start:start + size]
+
+
+@_jit
 def plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
                              JR, jdx, A, rhs):
     """A x_ddot = rhs of `systems.plant` (eq. 6-10 with rigid cables, module docstring there):
@@ -790,12 +805,13 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
 
 
 @_jit
-def plant_step_into(cables, settings, payload, tau, friction, external, s):
+def plant_step_into(cables, settings, rows, payload, tau, friction, external, s):
     """One discrete plant step (`systems.plant`) of the platform with parameters theta_platform
     + payload (eq. 23, body frame): implicit in velocity for the friction ``friction`` = [tau_f;
     slope] (2m, linearised with the slope), trapezoidal in position, on the stacked plant state
-    ``s`` = [x (13); t; q; q_dot (m each); pose (6); twist (6); slack count (1)]
-    (`systems.plant.state_layout`). Overwrites x with the new state and writes the tensions of
+    ``s`` with parts x (13), t, q, q_dot (m each), pose (6), twist (6), slack count (1) starting
+    at the rows ``rows`` (`layouts.plant_layout(m).offsets(layouts.PLANT_FIELDS)`). Overwrites
+    x with the new state and writes the tensions of
     the step and the outputs at the new state (q, q_dot, pose, twist, count of tensions not >=
     the slack tolerance, NaN included). Returns False (and leaves s unchanged) if the new state
     is not finite or the step's matrix is singular.
@@ -807,13 +823,13 @@ def plant_step_into(cables, settings, payload, tau, friction, external, s):
     l0, r, inv_r, im = cables[:, 6], cables[:, 7], cables[:, 8], cables[:, 9]
     gravity, h, slack_tolerance = settings[0], settings[1], settings[2]
     theta_platform = settings[3:13]
-    x = s[0:13]
-    tensions = s[13:13 + m]
-    q = s[13 + m:13 + 2 * m]
-    qdot = s[13 + 2 * m:13 + 3 * m]
-    pose = s[13 + 3 * m:19 + 3 * m]
-    twist = s[19 + 3 * m:25 + 3 * m]
-    slack = s[25 + 3 * m:26 + 3 * m]
+    x = _part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
+    tensions = _part(s, rows, PLANT_TENSIONS, m)
+    q = _part(s, rows, PLANT_MOTOR_ANGLES, m)
+    qdot = _part(s, rows, PLANT_MOTOR_SPEEDS, m)
+    pose = _part(s, rows, PLANT_POSE, 6)
+    twist = _part(s, rows, PLANT_TWIST, 6)
+    slack = _part(s, rows, PLANT_SLACK, 1)
     tau_f = friction[:m]
     slope = friction[m:]
     theta_body = np.empty(10)
@@ -925,34 +941,39 @@ def trajectory_into(times, starts, deltas, rotates, t, pose, twist, accel):
 
 
 @_jit
-def desired_into(times, starts, deltas, rotates, t, b, a, l0, r, out):
+def desired_into(times, starts, deltas, rotates, t, b, a, l0, r, rows, out):
     """`systems.trajectory_source`: out = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] at t
-    (`trajectory_into`, then `joint_references_into`)."""
+    (`trajectory_into`, then `joint_references_into`; parts at ``rows``)."""
     pose = np.empty(6)
     twist = np.empty(6)
     accel = np.empty(6)
     trajectory_into(times, starts, deltas, rotates, t, pose, twist, accel)
-    joint_references_into(b, a, l0, r, pose, twist, accel, out)
+    joint_references_into(b, a, l0, r, pose, twist, accel, rows, out)
 
 
 @_jit
-def joint_references_into(b, a, l0, r, pose, twist, accel, out):
+def joint_references_into(b, a, l0, r, pose, twist, accel, rows, out):
     """`systems.trajectory_source`: out = [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d] with
-    q_d = (l0 - l(x_d)) / r (eq. 1-2) and q_dot_d = -J(x_d) x_dot_d / r (eq. 3)."""
+    q_d = (l0 - l(x_d)) / r (eq. 1-2) and q_dot_d = -J(x_d) x_dot_d / r (eq. 3); the parts
+    start at ``rows`` (`layouts.desired_layout(m).offsets(layouts.DESIRED_FIELDS)`)."""
     m = b.shape[0]
     Q = np.empty((3, 3))
     rotation_into(pose[3:6], Q)
     _, lengths, _, jac = cable_geometry(b, a, pose[0:3], Q)
+    pose_d = _part(out, rows, DESIRED_POSE, 6)
+    twist_d = _part(out, rows, DESIRED_TWIST, 6)
+    accel_d = _part(out, rows, DESIRED_ACCEL, 6)
+    qdot_d = _part(out, rows, DESIRED_QDOT, m)
     for k in range(6):
-        out[k] = pose[k]
-        out[6 + k] = twist[k]
-        out[12 + k] = accel[k]
-    motor_angles_into(l0, r, lengths, out[18:18 + m])
+        pose_d[k] = pose[k]
+        twist_d[k] = twist[k]
+        accel_d[k] = accel[k]
+    motor_angles_into(l0, r, lengths, _part(out, rows, DESIRED_Q, m))
     for i in range(m):
         acc = 0.0
         for k in range(6):
             acc += jac[i, k] * twist[k]
-        out[18 + m + i] = -acc / r[i]
+        qdot_d[i] = -acc / r[i]
 
 
 # --- tension distribution (tension._partition_basis) ---------------------------------------------
@@ -1119,20 +1140,21 @@ def adaptive_law_into(to_x, r, e_q, edot_q, qdot, qdot_d, twist_d, accel_d, thet
 
 
 @_jit
-def _controller_measure(cables, fk, measured, s):
+def _controller_measure(cables, fk, inputs, rows, measured, s):
     """Shared head of the fused controller updates: `measure_into`, e_q = q_d - q,
     e_q_dot = q_dot_d - q_dot, the failure count. Returns (Q, J, e_q, e_q_dot) at the estimate.
 
     ``cables`` (m, 11) = [b (3), a (3), l0, r, 1/r, K_p, K_d]; ``fk`` = (step tolerance,
-    residual tolerance, max iterations); ``measured`` = [q; q_dot; x_d, x_dot_d, x_ddot_d, q_d,
-    q_dot_d] (the encoders, then the `systems.trajectory_source` vector); ``s`` = the
-    controller's stacked state [f (6); tau_ff (m); pose (6); FK failures (1); pose before (6);
-    the controller's own] (`systems.controller.CdprController`), holding the current values."""
+    residual tolerance, max iterations); ``measured`` = the stacked input (the encoders, then
+    the `systems.trajectory_source` vector), its parts at ``inputs``
+    (`layouts.measured_layout(m).offsets(layouts.MEASURED_FIELDS)`); ``s`` = the controller's
+    stacked state (`layouts.controller_layout`), holding the current values, its parts at
+    ``rows`` (offsets of `layouts.CONTROLLER_FIELDS`, or of `layouts.ADAPTIVE_FIELDS`)."""
     m = cables.shape[0]
-    q = measured[0:m]
-    qdot = measured[m:2 * m]
-    q_d = measured[2 * m + 18:3 * m + 18]
-    qdot_d = measured[3 * m + 18:4 * m + 18]
+    q = _part(measured, inputs, MEASURED_Q, m)
+    qdot = _part(measured, inputs, MEASURED_QDOT, m)
+    q_d = _part(measured, inputs, MEASURED_Q_D, m)
+    qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
     Q = np.empty((3, 3))
     jac = np.empty((m, 6))
     e_q = np.empty(m)
@@ -1141,10 +1163,10 @@ def _controller_measure(cables, fk, measured, s):
     lengths = np.empty(m)
     unit = np.empty((m, 3))
     converged = measure_into(cables[:, 0:3], cables[:, 3:6], cables[:, 6], cables[:, 7], q, fk[0],
-                             fk[1], int(fk[2]), s[6 + m:12 + m], s[13 + m:19 + m], Q, qb, lengths,
-                             unit, jac)
+                             fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
+                             _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac)
     if not converged:
-        s[12 + m] += 1.0
+        s[rows[CTRL_FK_FAILURES]] += 1.0
     for i in range(m):
         e_q[i] = q_d[i] - q[i]
         edot_q[i] = qdot_d[i] - qdot[i]
@@ -1152,37 +1174,39 @@ def _controller_measure(cables, fk, measured, s):
 
 
 @_jit
-def _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s):
-    """f = f_PD + f_ff (eq. 12) into the first rows of the stacked state ``s``."""
-    wrench = s[0:6]
+def _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s):
+    """f = f_PD + f_ff (eq. 12) into the wrench rows of the stacked state ``s``."""
+    wrench = _part(s, rows, CTRL_WRENCH, 6)
     pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
     for k in range(6):
         wrench[k] += f_ff[k]
 
 
 @_jit
-def joint_pd_update_into(cables, fk, measured, s):
+def joint_pd_update_into(cables, fk, inputs, rows, measured, s):
     """One sample of `JointPD` (eq. 12 with f_ff = 0, tau_ff = 0), in place on its stacked
-    discrete state ``s`` (holding the current values; layout at `_controller_measure`)."""
+    discrete state ``s`` (holding the current values; layouts at `_controller_measure`)."""
     m = cables.shape[0]
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
-    _add_pd_wrench(cables, jac, e_q, edot_q, np.zeros(6), s)
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
+    _add_pd_wrench(cables, jac, e_q, edot_q, np.zeros(6), rows, s)
+    tau_ff = _part(s, rows, CTRL_FEEDFORWARD, m)
     for i in range(m):
-        s[6 + i] = 0.0
+        tau_ff[i] = 0.0
 
 
 @_jit
-def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, measured, s):
+def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, mu, gravity,
+                            measured, s):
     """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its stacked
     discrete state: f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose,
     x_dot = -J^+ R q_dot; tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is
-    singular."""
+    singular (layouts at `_controller_measure`)."""
     m = cables.shape[0]
-    qdot = measured[m:2 * m]
-    twist_d = measured[2 * m + 6:2 * m + 12]
-    accel_d = measured[2 * m + 12:2 * m + 18]
-    qdot_d = measured[3 * m + 18:4 * m + 18]
-    Q, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
+    qdot = _part(measured, inputs, MEASURED_QDOT, m)
+    twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
+    accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
+    qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
+    Q, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     theta = np.empty(10)
     to_base_frame_into(theta_body, Q, theta)
     to_x = np.empty((6, m))
@@ -1191,15 +1215,16 @@ def feedforward_update_into(cables, fk, theta_body, viscous, dry, mu, gravity, m
     mat_vec_into(to_x, qdot, twist)
     f_ff = np.empty(6)
     inverse_dynamics_into(theta, twist, accel_d, twist_d, gravity, f_ff)
-    friction_torque_into(qdot_d, viscous, dry, mu, s[6:6 + m])
-    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
+    friction_torque_into(qdot_d, viscous, dry, mu, _part(s, rows, CTRL_FEEDFORWARD, m))
+    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s)
     return ok
 
 
 @_jit
-def adaptive_update_into(cables, fk, bounds, settings, measured, state):
+def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
-    state (the estimates theta are its last rows): `adaptive_law_into`, then theta <-
+    state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
+    ``parameter_estimates`` are theta): `adaptive_law_into`, then theta <-
     `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
 
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
@@ -1207,17 +1232,17 @@ def adaptive_update_into(cables, fk, bounds, settings, measured, state):
     theta or phi is not finite or J^T J is singular: the caller then takes the validated path
     on the same state, which raises."""
     m = cables.shape[0]
-    qdot = measured[m:2 * m]
-    twist_d = measured[2 * m + 6:2 * m + 12]
-    accel_d = measured[2 * m + 12:2 * m + 18]
-    qdot_d = measured[3 * m + 18:4 * m + 18]
+    n = bounds.shape[1]
+    qdot = _part(measured, inputs, MEASURED_QDOT, m)
+    twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
+    accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
+    qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
     s = state.copy()   # written back only on success
-    theta = s[19 + m:]
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
+    theta = _part(s, rows, CTRL_ESTIMATES, n)
+    _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     to_x = np.empty((6, m))
     if not pinv_r_into(jac, cables[:, 7], to_x):
         return 1
-    n = theta.shape[0]
     f_ff = np.empty(6)
     tau_ff = np.empty(m)
     phi = np.empty(n)
@@ -1228,9 +1253,10 @@ def adaptive_update_into(cables, fk, bounds, settings, measured, state):
             return 1
     current = theta.copy()
     projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
+    held_tau_ff = _part(s, rows, CTRL_FEEDFORWARD, m)
     for i in range(m):
-        s[6 + i] = tau_ff[i]
-    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
+        held_tau_ff[i] = tau_ff[i]
+    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s)
     state[:] = s
     return 0
 
@@ -1293,15 +1319,18 @@ def _warm_up(m: int = 8) -> None:
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
     plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
     plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
-    stacked = np.zeros(26 + 3 * m)
-    stacked[0:13] = x
+    plant = layouts.plant_layout(m)
     plant_step_into(np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones))),
-                    np.r_[9.81, 5e-4, 0.0, v10], v10, vm, np.ones(2 * m), v6, stacked)
-    joint_references_into(b, a, ones, ones, pose, v6, v6, np.empty(18 + 2 * m))
+                    np.r_[9.81, 5e-4, 0.0, v10], plant.offsets(layouts.PLANT_FIELDS), v10, vm,
+                    np.ones(2 * m), v6, plant.stack(state=x))
+    desired = layouts.desired_layout(m)
+    desired_rows = desired.offsets(layouts.DESIRED_FIELDS)
+    joint_references_into(b, a, ones, ones, pose, v6, v6, desired_rows, np.empty(desired.size))
     minimum_jerk(0.5)
     times, starts, deltas = np.array([0.0, 1.0]), np.array([pose, pose + 0.1]), np.full((1, 6), 0.1)
     trajectory_into(times, starts, deltas, np.array([True]), 0.5, o6, np.empty(6), np.empty(6))
-    desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, np.empty(18 + 2 * m))
+    desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, desired_rows,
+                 np.empty(desired.size))
     gram_into(jac, S6)
     add_weighted_gram_into(jac, ones, 1.0, S6)
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
@@ -1316,10 +1345,16 @@ def _warm_up(m: int = 8) -> None:
     pd_wrench_into(jac, ones, ones, ones, vm, vm, o6)
     adaptive_law_into(np.empty((6, m)), ones, vm, vm, vm, vm, v6, v6, np.zeros(nt), 10.0, 1000.0,
                       9.81, True, o6, out_m, np.empty(nt))
-    measured = np.r_[vm, vm, np.zeros(18 + 2 * m)]
-    state = np.r_[np.zeros(6 + m), pose, 0.0, pose]
-    joint_pd_update_into(cables, fk, measured, state.copy())
-    feedforward_update_into(cables, fk, v10, ones, ones, 1000.0, 9.81, measured, state.copy())
-    adaptive_update_into(cables, fk, bounds, settings, measured, np.r_[state, np.zeros(nt)])
+    inputs = layouts.measured_layout(m)
+    measured = inputs.stack(motor_angles=vm, motor_speeds=vm)
+    inputs = inputs.offsets(layouts.MEASURED_FIELDS)
+    state = layouts.controller_layout(m)
+    rows = state.offsets(layouts.CONTROLLER_FIELDS)
+    joint_pd_update_into(cables, fk, inputs, rows, measured, state.stack(pose_estimate=pose, pose_before=pose))
+    feedforward_update_into(cables, fk, inputs, rows, v10, ones, ones, 1000.0, 9.81, measured,
+                            state.stack(pose_estimate=pose, pose_before=pose))
+    adaptive = layouts.controller_layout(m, (("parameter_estimates", nt),))
+    adaptive_update_into(cables, fk, inputs, adaptive.offsets(layouts.ADAPTIVE_FIELDS), bounds, settings,
+                         measured, adaptive.stack(pose_estimate=pose, pose_before=pose))
 
 _warm_up()

@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation, VectorLogSink
 
-from . import kinematics
+from . import kinematics, layouts
 from . import payload as payload_module
 from .faults import pulse_enabled, sensors_enabled, with_sudden_drop
 from .model import CdprModel
@@ -38,11 +38,11 @@ from .systems.payload_schedule import PayloadSchedule
 from .systems.plant import CdprPlant
 from .systems.sensors import Encoders
 from .systems.tension_distribution import TensionDistribution
-from .systems.trajectory_source import TrajectorySource, desired_slices
+from .systems.trajectory_source import TrajectorySource
 from .trajectory import Trajectory, Waypoint
 
 #: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
-#: name of `systems.trajectory_source.PARTS` (rows of the ``desired`` port).
+#: name of `layouts.DESIRED_FIELDS` (rows of the ``desired`` port).
 LOGGED_SIGNALS = {
     "pose": ("cdpr_plant", "pose"),
     "twist": ("cdpr_plant", "twist"),
@@ -217,7 +217,7 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
             signals["parameter_estimates"] = ("controller", "parameter_estimates")
         # each port once into the Multiplexer; a signal is rows of the stacked log
         ports, placed, start = [], {}, 0
-        parts = desired_slices(m)
+        parts = layouts.desired_layout(m).rows
         for signal, (system, port_name, *part) in signals.items():
             if (system, port_name) not in placed:
                 port = systems[system].GetOutputPort(port_name)

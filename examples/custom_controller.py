@@ -23,10 +23,10 @@ from pydrake.systems.framework import LeafSystem
 
 from cdpr_drake import dynamics, kinematics
 from cdpr_drake.diagram import make_diagram
+from cdpr_drake.layouts import desired_layout
 from cdpr_drake.report import table_i
 from cdpr_drake.scenario import default_scenario_path, load_scenario, validate_scenario
 from cdpr_drake.simulation import simulate
-from cdpr_drake.systems.trajectory_source import desired_slices
 
 
 class GravityCompensatedPD(LeafSystem):
@@ -40,10 +40,10 @@ class GravityCompensatedPD(LeafSystem):
         self.theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com,
                                                    model.platform_inertia)
         # inputs: what the real robot measures and plans (names and sizes are the contract);
-        # "desired" stacks x_d, x_dot_d, x_ddot_d, q_d, q_dot_d (rows: desired_slices)
+        # "desired" stacks x_d, x_dot_d, x_ddot_d, q_d, q_dot_d (rows: desired_layout)
         self.inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in (
-            ("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))}
-        self.rows = desired_slices(m)
+            ("motor_angles", m), ("motor_speeds", m), ("desired", desired_layout(m).size))}
+        self.rows = desired_layout(m).rows
         # state, updated every period; the outputs are this state
         pose0 = model.reference_pose if initial_pose is None else np.asarray(initial_pose, float)
         self.wrench = self.DeclareDiscreteState(6)

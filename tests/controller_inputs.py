@@ -2,21 +2,21 @@
 
 import numpy as np
 
-from cdpr_drake.systems.trajectory_source import PARTS, stack_desired
+from cdpr_drake.layouts import DESIRED_FIELDS, desired_layout
 
 
 def contract_inputs(m: int):
     """The input ports of the contract, (name, size) for m cables."""
-    return (("motor_angles", m), ("motor_speeds", m), ("desired", 18 + 2 * m))
+    return (("motor_angles", m), ("motor_speeds", m), ("desired", desired_layout(m).size))
 
 
 def fix_inputs(system, context, values: dict) -> None:
     """Fixes every controller input of ``context`` from ``values`` (``motor_angles``,
-    ``motor_speeds`` and the names of `PARTS`; zeros where not given): the desired parts stacked
+    ``motor_speeds`` and the names of `DESIRED_FIELDS`; zeros where not given): the desired parts stacked
     into the ``desired`` port."""
     m = system.GetInputPort("motor_angles").size()
     for name in ("motor_angles", "motor_speeds"):
         system.GetInputPort(name).FixValue(
             context, np.asarray(values.get(name, np.zeros(m)), dtype=float))
     system.GetInputPort("desired").FixValue(
-        context, stack_desired(m, **{k: v for k, v in values.items() if k in PARTS}))
+        context, desired_layout(m).stack(**{k: v for k, v in values.items() if k in DESIRED_FIELDS}))

@@ -3,7 +3,7 @@ split into the exported ports by a C++ Demultiplexer.
 
 Plant: every exported output equals, after `set_platform_state`, an independent computation
 (`plant.initial_state`, `kinematics.cable_lengths` -> `kinematics.motor_angles`, J twist), and,
-after discrete steps, the rows of the state group (`state_layout`) and the kinematics of the
+after discrete steps, the rows of the state group (`layouts.plant_layout`) and the kinematics of the
 ``state`` rows; the continuous plant's ``state`` port equals its continuous state.
 Controller: `state_rows` tiles `state_vector` exactly; `set_pose_estimate` writes the
 pose_estimate / pose_before rows; a user subclass's `extra_state` becomes a port updated by its
@@ -18,7 +18,8 @@ from cdpr_drake.systems import plant as plant_module
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.controller import CdprController, JointPD
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
-from cdpr_drake.systems.plant import CdprPlant, state_layout
+from cdpr_drake.layouts import plant_layout
+from cdpr_drake.systems.plant import CdprPlant
 from controller_inputs import fix_inputs
 
 M = 8
@@ -70,8 +71,8 @@ def test_discrete_plant_outputs_after_set_platform_state(model, pose, twist):
     np.testing.assert_array_equal(plant.platform_state(context), x)
     group = context.get_discrete_state(0).get_value()
     assert context.num_discrete_state_groups() == 1
-    assert group.size == sum(size for _, size in state_layout(M)) == 13 + 3 * M + 13
-    np.testing.assert_array_equal(group[rows_of(state_layout(M))["state"]], x)
+    assert group.size == sum(size for _, size in plant_layout(M).parts) == 13 + 3 * M + 13
+    np.testing.assert_array_equal(group[rows_of(plant_layout(M).parts)["state"]], x)
 
 
 def test_discrete_plant_ports_are_the_rows_of_its_one_state_group(model):
@@ -81,12 +82,12 @@ def test_discrete_plant_ports_are_the_rows_of_its_one_state_group(model):
     torque = 1500.0 * model.winch_ratios * (1.0 + 0.05 * np.arange(M))
     plant.GetInputPort("motor_torque").FixValue(context, torque)
     plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M))
-    rows = rows_of(state_layout(M))
+    rows = rows_of(plant_layout(M).parts)
     x0 = plant.platform_state(context)
     for k in range(4):
         step(plant, context)
         group = context.get_discrete_state(0).get_value().copy()
-        for name, size in state_layout(M):
+        for name, size in plant_layout(M).parts:
             assert plant.GetOutputPort(name).size() == size
             np.testing.assert_array_equal(port(plant, name, context), group[rows[name]],
                                           err_msg=f"{name} after step {k + 1}")

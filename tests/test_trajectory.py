@@ -5,7 +5,8 @@ import pytest
 
 from cdpr_drake import _kernels, kinematics
 from cdpr_drake.kinematics import euler_rate_matrix
-from cdpr_drake.systems.trajectory_source import PARTS, TrajectorySource, desired_slices, stack_desired
+from cdpr_drake.layouts import DESIRED_FIELDS, desired_layout
+from cdpr_drake.systems.trajectory_source import TrajectorySource
 from cdpr_drake.trajectory import (DROP_TIME, MINIMUM_JERK_COEFFICIENTS, PICK_TIME, Trajectory,
                                    Waypoint, minimum_jerk, pick_and_place)
 
@@ -182,23 +183,23 @@ def _source(model, trajectory=ROTATING):
 
 
 def _outputs(source, context):
-    """The parts of the ``desired`` output, in the order of `PARTS`."""
+    """The parts of the ``desired`` output, in the order of `DESIRED_FIELDS`."""
     desired = source.GetOutputPort("desired").Eval(context)
-    rows = desired_slices(8)
-    return [desired[rows[name]] for name in PARTS]
+    rows = desired_layout(8).rows
+    return [desired[rows[name]] for name in DESIRED_FIELDS]
 
 
 def test_desired_layout_and_stacking():
-    rows = desired_slices(8)
-    assert list(rows) == list(PARTS)
+    rows = desired_layout(8).rows
+    assert list(rows) == list(DESIRED_FIELDS)
     assert [(r.start, r.stop) for r in rows.values()] == [(0, 6), (6, 12), (12, 18), (18, 26), (26, 34)]
-    stacked = stack_desired(8, twist_desired=np.arange(6.0), qdot_desired=np.full(8, 2.0))
+    stacked = desired_layout(8).stack(twist_desired=np.arange(6.0), qdot_desired=np.full(8, 2.0))
     assert stacked.shape == (34,)
     np.testing.assert_array_equal(stacked[6:12], np.arange(6.0))
     np.testing.assert_array_equal(stacked[26:34], 2.0)
     assert not stacked[0:6].any() and not stacked[12:26].any()
-    with pytest.raises(ValueError, match=r"pose: not a part of 'desired'; one of"):
-        stack_desired(8, pose=np.zeros(6))
+    with pytest.raises(ValueError, match=r"pose: not a part of this layout; one of"):
+        desired_layout(8).stack(pose=np.zeros(6))
 
 
 def test_source_outputs_equal_trajectory_and_kinematics(model):

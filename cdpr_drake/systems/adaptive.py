@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .. import _kernels, dynamics, kinematics, projection
+from .. import _kernels, dynamics, kinematics, layouts, projection
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
@@ -123,6 +123,7 @@ class DualSpaceAdaptive(CdprController):
     def _fused_update(self):
         if type(self).feedforward is not DualSpaceAdaptive.feedforward:
             return None
+        self._rows = self.layout.offsets(layouts.ADAPTIVE_FIELDS)
         self._bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper,
                                                        self._delta)), dtype=np.float64)
         self._settings = np.array([self.adaptation.lambda0, self.nominal.mu, self.nominal.gravity,
@@ -134,6 +135,6 @@ class DualSpaceAdaptive(CdprController):
         """`feedforward`, the projected step and the PD wrench in one compiled call
         (`_kernels.adaptive_update_into`); the generic path when it reports bad values (it
         raises the validated error)."""
-        if _kernels.adaptive_update_into(self._cables, self._fk, self._bounds, self._settings,
-                                         measured, state) != 0:
+        if _kernels.adaptive_update_into(self._cables, self._fk, self._inputs, self._rows, self._bounds,
+                                         self._settings, measured, state) != 0:
             self._update(measured, state)

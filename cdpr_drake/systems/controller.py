@@ -7,8 +7,8 @@ state (one zero-order hold, like the real control loop; no algebraic loop).
 Input ports (what the real robot measures and plans):
     ``motor_angles`` (m), ``motor_speeds`` (m)       encoder readings q, q_dot
     ``desired`` (18 + 2m)                            [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d], the
-                                                     `systems.trajectory_source` vector (its
-                                                     `desired_slices` give the rows)
+                                                     `systems.trajectory_source` vector (rows:
+                                                     `layouts.desired_layout`)
 Output ports:
     ``wrench_command`` (6)      f = f_PD + f_ff, handed to the tension distribution (eq. 12)
     ``joint_feedforward`` (m)   tau_ff; motor torque tau_m = tau_ff + R t_TD (eq. 11)
@@ -17,8 +17,9 @@ Output ports:
 A user's own controller with these ports can replace any of them in `diagram.make_diagram`.
 
 Inside, a controller is a small Diagram: a C++ Multiplexer stacks the three inputs into the
-one input of a leaf system (``control_law``), whose one discrete state group holds the outputs
-and the controller's own state (`CdprController.state_rows`), split into the output ports by a
+one input of a leaf system (``control_law``), whose one discrete state group
+(`layouts.controller_layout`, rows `CdprController.state_rows`) holds the outputs and the
+controller's own state, split into the output ports by a
 C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
 arithmetic behind it; this way an update reads one input and opens one writable view.
 
@@ -39,10 +40,8 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
-from .. import _kernels, dynamics, kinematics
+from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CdprModel, per_cable
-from . import stacked_rows
-from .trajectory_source import desired_slices
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
 #: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`.
@@ -109,12 +108,13 @@ class CdprController(Diagram):
             self._inv_r, self.kp, self.kd)), dtype=np.float64)
         self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
                             dtype=np.float64)
-        self._desired_rows = desired_slices(m)
+        self.inputs_layout = inputs = layouts.measured_layout(m)
+        self._inputs = inputs.offsets(layouts.MEASURED_FIELDS)
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
-        # the one state group: the outputs, the sample before's estimate (the FK warm start),
-        # then the subclass's own state (the order `_kernels._controller_measure` reads)
+        # the one state group (`layouts.controller_layout`): the outputs, the sample before's
+        # estimate (the FK warm start), then the subclass's own state
         initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
                    "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
                    "fk_failures": np.zeros(1), "pose_before": pose0}
@@ -123,22 +123,22 @@ class CdprController(Diagram):
         if clash:
             raise ValueError(f"extra_state: {clash} given; names other than {sorted(initial)} required")
         initial.update(extra)
-        self.state_rows = stacked_rows((key, value.size) for key, value in initial.items())
+        self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in extra.items()))
+        self.state_rows = layout.rows
         self._extra = tuple(extra)
         fused = self._fused_update()
 
         builder = DiagramBuilder()
-        inputs = builder.AddNamedSystem("inputs", Multiplexer([m, m, 18 + 2 * m]))
+        mux = builder.AddNamedSystem("inputs", Multiplexer([m, m, layouts.desired_layout(m).size]))
         self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
-            4 * m + 18, np.concatenate(list(initial.values())), self.period,
-            self._update if fused is None else fused))
-        split = builder.AddNamedSystem("outputs", Demultiplexer([v.size for v in initial.values()]))
-        builder.Connect(inputs.get_output_port(), law.get_input_port())
+            inputs.size, layout.stack(**initial), self.period, self._update if fused is None else fused))
+        split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
+        builder.Connect(mux.get_output_port(), law.get_input_port())
         builder.Connect(law.get_output_port(), split.get_input_port())
-        for i, port_name in enumerate(("motor_angles", "motor_speeds", "desired")):
-            builder.ExportInput(inputs.get_input_port(i), port_name)
-        for i, key in enumerate(initial):
-            if key != "pose_before":
+        for i, port_name in enumerate(layouts.CONTROLLER_INPUTS):
+            builder.ExportInput(mux.get_input_port(i), port_name)
+        for i, key in enumerate(layout.names):
+            if key not in layouts.CONTROLLER_INTERNAL:
                 builder.ExportOutput(split.get_output_port(i), key)
         builder.BuildInto(self)
         self.set_name(name)
@@ -181,8 +181,9 @@ class CdprController(Diagram):
         Returns the sample and whether forward kinematics converged (failures are counted).
         """
         m = self.model.num_cables
-        q, qdot, desired = measured[0:m], measured[m:2 * m], measured[2 * m:]
-        pose_d, twist_d, accel_d, q_d, qdot_d = (desired[rows] for rows in self._desired_rows.values())
+        rows = self.inputs_layout.rows
+        q, qdot = measured[rows["motor_angles"]], measured[rows["motor_speeds"]]
+        pose_d, twist_d, accel_d, q_d, qdot_d = (measured[rows[name]] for name in layouts.DESIRED_FIELDS)
         # warm start: linear extrapolation of the last two samples (error ~ a dt^2 ~ 1e-7 m); on
         # failure hold the last good estimate (and warm start); the caller counts it
         pose = state[self.state_rows["pose_estimate"]].copy()
@@ -249,7 +250,10 @@ class JointPD(CdprController):
         return np.zeros(6), self._zero_tau
 
     def _fused_update(self):
-        return self._update_fused if type(self).feedforward is JointPD.feedforward else None
+        if type(self).feedforward is not JointPD.feedforward:
+            return None
+        self._rows = self.layout.offsets(layouts.CONTROLLER_FIELDS)
+        return self._update_fused
 
     def _update_fused(self, measured, state):
-        _kernels.joint_pd_update_into(self._cables, self._fk, measured, state)
+        _kernels.joint_pd_update_into(self._cables, self._fk, self._inputs, self._rows, measured, state)

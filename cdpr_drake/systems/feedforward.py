@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .. import _kernels, dynamics
+from .. import _kernels, dynamics, layouts
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 
@@ -62,6 +62,7 @@ class DualSpaceFeedforward(CdprController):
             return None
         f64 = _kernels.as_f64
         n = self.nominal
+        self._rows = self.layout.offsets(layouts.CONTROLLER_FIELDS)
         self._fused_constants = (f64(n.theta_body), f64(n.viscous), f64(n.dry), float(n.mu),
                                  float(n.gravity))
         return self._update_fused
@@ -69,6 +70,6 @@ class DualSpaceFeedforward(CdprController):
     def _update_fused(self, measured, state):
         """`feedforward` and the PD wrench in one compiled call (`_kernels.feedforward_update_into`)."""
         theta_body, viscous, dry, mu, gravity = self._fused_constants
-        if not _kernels.feedforward_update_into(self._cables, self._fk, theta_body, viscous, dry, mu,
-                                                gravity, measured, state):
+        if not _kernels.feedforward_update_into(self._cables, self._fk, self._inputs, self._rows,
+                                                theta_body, viscous, dry, mu, gravity, measured, state):
             raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")

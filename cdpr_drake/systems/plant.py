@@ -21,7 +21,8 @@ gives the continuous model (explicit friction) for error-controlled reference ru
 Speed (the plant runs at 2 kHz): each step is ONE compiled call (`_kernels.plant_step_into`:
 geometry, eq. 6-10, the implicit solve, the tensions and the outputs). With ``time_step > 0``
 the outputs are discrete state written by that step (functions of the integrated state, updated
-with it; `set_platform_state` keeps them consistent), all in ONE state group (`state_layout`)
+with it; `set_platform_state` keeps them consistent), all in ONE state group
+(`layouts.plant_layout`)
 that Drake's C++ Demultiplexer splits into the named ports: reading them is C++, not a Python
 call (each Python output callback costs ~3-5 us, more than its arithmetic), and the step opens
 one writable view of the state (each costs ~1.5 us) instead of seven.
@@ -34,20 +35,12 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.primitives import Demultiplexer
 
-from .. import _kernels, dynamics, kinematics, tension
+from .. import _kernels, dynamics, kinematics, layouts, tension
 from ..model import CdprModel
-from . import stacked_rows
-
-NUM_STATES = 13
 
 
-def state_layout(num_cables: int) -> tuple:
-    """(name, size) of the rows of the discrete plant's one state group: the state x, then the
-    outputs written with it (the port of the same name)."""
-    m = num_cables
-    return (("state", NUM_STATES), ("tensions", m), ("motor_angles", m), ("motor_speeds", m),
-            ("pose", 6), ("twist", 6), ("slack_cables", 1))
-
+_X = layouts.PLATFORM_STATE.rows
+_TWIST = layouts.PLATFORM_TWIST
 
 #: Tensions below this are counted as slack cables (the rigid-cable model is then invalid).
 SLACK_TOLERANCE = 0.0
@@ -74,10 +67,11 @@ class CdprPlant(Diagram):
     disturbance [force; moment] at P in the base frame, added to the right side of eq. 6).
     Output ports: ``motor_angles``, ``motor_speeds`` (m, the encoders), ``pose``, ``twist`` (6),
     ``tensions`` (m, implied by the dynamics), ``slack_cables`` (1, count of tensions < 0),
-    ``state`` (13, [p; quaternion [w x y z]; p_dot; omega]).
+    ``state`` (13, [p; quaternion [w x y z]; p_dot; omega]): one port for each part of
+    `layouts.plant_layout`.
 
     Inside: the equations are one leaf system (``dynamics``); with ``time_step > 0`` its one
-    state group (`state_layout`) goes through a C++ Demultiplexer (``outputs``) to the ports
+    state group (`layouts.plant_layout`) goes through a C++ Demultiplexer (``outputs``) to the ports
     (module docstring). The Diagram is the block users connect; its context's discrete state
     group 0 (or continuous state) is the leaf's.
     """
@@ -93,17 +87,15 @@ class CdprPlant(Diagram):
         self._leaf = leaf = builder.AddNamedSystem("dynamics", _Dynamics(model, self.time_step, initial_pose))
         for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
             builder.ExportInput(leaf.GetInputPort(port_name), port_name)
+        self.layout = layout = leaf.layout
         if self.time_step > 0:
-            layout = state_layout(model.num_cables)
-            split = builder.AddNamedSystem("outputs", Demultiplexer([size for _, size in layout]))
+            split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
             builder.Connect(leaf.GetOutputPort("stacked"), split.get_input_port())
-            outputs = {port_name: split.get_output_port(i) for i, (port_name, _) in enumerate(layout)}
+            for i, port_name in enumerate(layout.names):
+                builder.ExportOutput(split.get_output_port(i), port_name)
         else:
-            outputs = {port_name: leaf.GetOutputPort(port_name) for port_name, _ in
-                       state_layout(model.num_cables)}
-        for port_name in ("motor_angles", "motor_speeds", "pose", "twist", "tensions", "slack_cables",
-                          "state"):
-            builder.ExportOutput(outputs[port_name], port_name)
+            for port_name in layout.names:
+                builder.ExportOutput(leaf.GetOutputPort(port_name), port_name)
         builder.BuildInto(self)
         self.set_name(name)
 
@@ -127,13 +119,15 @@ class CdprPlant(Diagram):
 
 class _Dynamics(LeafSystem):
     """The plant's equations: the ports of `CdprPlant`; with ``time_step > 0`` ONE output
-    ``stacked``, its whole state group (`state_layout`), instead of the named outputs."""
+    ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
 
     def __init__(self, model: CdprModel, time_step: float, initial_pose):
         super().__init__()
         self.model = model
         self.time_step = time_step
         m = model.num_cables
+        self.layout = layout = layouts.plant_layout(m)
+        self._rows = layout.rows
         f64 = _kernels.as_f64
         self._b = f64(model.attachment_points)
         self._a = f64(model.exit_points)
@@ -159,9 +153,8 @@ class _Dynamics(LeafSystem):
             self._cables = np.ascontiguousarray(np.column_stack((
                 self._b, self._a, self._l0, self._r, self._inv_r, self._im)), dtype=np.float64)
             self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform]
-            layout = state_layout(m)
-            self._rows = stacked_rows(layout)
-            stacked = np.zeros(sum(size for _, size in layout))
+            self._offsets = layout.offsets(layouts.PLANT_FIELDS)
+            stacked = np.zeros(layout.size)
             # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
             geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
             theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
@@ -178,19 +171,17 @@ class _Dynamics(LeafSystem):
             self.DeclareStateOutputPort("stacked", self._state_index)
             return
         self.DeclareContinuousState(BasicVector(x0))
-        state_ticket = self.xc_ticket()
-        # [q (m), q_dot (m), pose (6)] of the state, one compiled call per state
+        # the parts of `layout` that are functions of the state, one compiled call per state
+        # (the tensions and their slack count depend on the inputs too: ports of their own)
         self._outputs_cache = self.DeclareCacheEntry(
-            "encoder and pose outputs", ValueProducer(
-                allocate=lambda: Value[object](np.zeros(2 * m + 6)), calc=self._calc_outputs),
-            prerequisites_of_calc={state_ticket})
+            "state outputs", ValueProducer(
+                allocate=lambda: Value[object](np.zeros(layout.size)), calc=self._calc_outputs),
+            prerequisites_of_calc={self.xc_ticket()})
         outputs_ticket = {self._outputs_cache.ticket()}
-        for port_name, start, stop in (("motor_angles", 0, m), ("motor_speeds", m, 2 * m),
-                                       ("pose", 2 * m, 2 * m + 6)):
-            self.DeclareVectorOutputPort(port_name, stop - start, self._slice(start, stop),
+        sizes = dict(layout.parts)
+        for port_name in ("state", "motor_angles", "motor_speeds", "pose", "twist"):
+            self.DeclareVectorOutputPort(port_name, sizes[port_name], self._part(layout.rows[port_name]),
                                          prerequisites_of_calc=outputs_ticket)
-        self.DeclareVectorOutputPort("twist", 6, self._calc_twist, prerequisites_of_calc={state_ticket})
-        self.DeclareVectorOutputPort("state", NUM_STATES, self._calc_state, prerequisites_of_calc={state_ticket})
         tension_ticket = {self.all_sources_ticket()}
         self.DeclareVectorOutputPort("tensions", m, self._calc_tensions_continuous,
                                      prerequisites_of_calc=tension_ticket)
@@ -201,7 +192,7 @@ class _Dynamics(LeafSystem):
     def state(self, context) -> np.ndarray:
         """x of a context of this leaf (a view for the discrete plant)."""
         if self.time_step > 0:
-            return context.get_discrete_state(self._state_index).get_value()[0:NUM_STATES]
+            return context.get_discrete_state(self._state_index).get_value()[self._rows["state"]]
         return context.get_continuous_state_vector().CopyToVector()
 
     def _outputs_of(self, x):
@@ -218,7 +209,7 @@ class _Dynamics(LeafSystem):
         stacked[rows["state"]] = x
         stacked[rows["motor_angles"]], stacked[rows["motor_speeds"]], stacked[rows["pose"]] = \
             self._outputs_of(x)
-        stacked[rows["twist"]] = x[7:13]
+        stacked[rows["twist"]] = x[_TWIST]
 
     def set_platform_state(self, context, pose, twist=np.zeros(6)):
         """Puts the platform at ``pose`` with ``twist`` in a context of this leaf."""
@@ -260,10 +251,10 @@ class _Dynamics(LeafSystem):
             raise NonFiniteStateError(
                 f"{self.GetSystemPathname()}: non-finite derivatives at t = {context.get_time():.6f} s "
                 f"(state {x.tolist()})")
-        d = np.empty(NUM_STATES)
-        d[0:3] = x[7:10]
-        d[3:7] = kinematics.quaternion_rate(x[3:7], x[10:13])
-        d[7:13] = xdd
+        d = np.empty(layouts.PLATFORM_STATE_SIZE)
+        d[_X["position"]] = x[_X["velocity"]]
+        d[_X["quaternion"]] = kinematics.quaternion_rate(x[_X["quaternion"]], x[_X["omega"]])
+        d[_TWIST] = xdd
         derivatives.get_mutable_vector().SetFromVector(d)
 
     def _step(self, context, discrete_state):
@@ -271,7 +262,8 @@ class _Dynamics(LeafSystem):
 
         ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
         tau, friction, payload, external = self._inputs(context)
-        if not _kernels.plant_step_into(self._cables, self._settings, payload, tau, friction, external,
+        if not _kernels.plant_step_into(self._cables, self._settings, self._offsets, payload, tau,
+                                        friction, external,
                                         discrete_state.get_mutable_value(self._state_index)):
             raise NonFiniteStateError(
                 f"{self.GetSystemPathname()}: non-finite state at t = {context.get_time():.6f} s "
@@ -279,23 +271,12 @@ class _Dynamics(LeafSystem):
 
     # --- outputs of the continuous plant -----------------------------------------------------
     def _calc_outputs(self, context, cache):
-        q, qdot, pose = self._outputs_of(self.state(context))
-        out = cache.get_mutable_value()
-        m = self.model.num_cables
-        out[0:m] = q
-        out[m:2 * m] = qdot
-        out[2 * m:] = pose
+        self._write_state(cache.get_mutable_value(), self.state(context))
 
-    def _slice(self, start: int, stop: int):
+    def _part(self, rows: slice):
         def calc(context, output):
-            output.SetFromVector(self._outputs_cache.Eval(context)[start:stop])
+            output.SetFromVector(self._outputs_cache.Eval(context)[rows])
         return calc
-
-    def _calc_twist(self, context, out):
-        out.SetFromVector(self.state(context)[7:13])
-
-    def _calc_state(self, context, out):
-        out.SetFromVector(self.state(context))
 
     def _calc_tensions_continuous(self, context, out):
         out.SetFromVector(self.acceleration(context)[2])

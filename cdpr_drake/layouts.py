@@ -1,0 +1,166 @@
+"""Layouts: the rows of every stacked vector the blocks exchange, defined once.
+
+A `Layout` is the ordered parts (name, size) of one vector: the plant's one state group
+(`plant_layout`), a controller's one state group (`controller_layout`), the trajectory's
+``desired`` output (`desired_layout`) and a controller's stacked input (`measured_layout`).
+The systems split, stack and export ports by these layouts; the compiled kernels read the
+same rows through an int64 array of part starts (`Layout.offsets`), passed in as data (numba
+freezes module globals at compile time, so a literal row number there would silently outlive
+a change of layout). Each kernel reads the parts named in one tuple below (``*_FIELDS``): entry
+k of its offsets array is the first row of part ``FIELDS[k]``, and the kernels index that
+array with the ``*_FIELDS.index`` constants, never with a row number.
+
+The rule: a vector with named rows has its layout here, and nothing else knows its row
+numbers. A new block (an elastic plant, another controller) extends a layout with its own parts
+(`Layout.extended`) and names the parts its kernels read in a tuple of its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+class Layout:
+    """The ordered parts (name, size) of a stacked vector."""
+
+    def __init__(self, parts):
+        self.parts = tuple((str(name), int(size)) for name, size in parts)
+        names = [name for name, _ in self.parts]
+        if len(set(names)) != len(names):
+            repeated = sorted({n for n in names if names.count(n) > 1})
+            raise ValueError(f"layout parts: {repeated} given twice; each name once required")
+        if any(size < 0 for _, size in self.parts):
+            raise ValueError(f"layout parts: {self.parts} given; sizes >= 0 required")
+        self.rows = {}
+        start = 0
+        for name, size in self.parts:
+            self.rows[name] = slice(start, start + size)
+            start += size
+        self.size = start
+
+    @property
+    def names(self) -> tuple:
+        return tuple(name for name, _ in self.parts)
+
+    @property
+    def sizes(self) -> list:
+        return [size for _, size in self.parts]
+
+    def extended(self, *parts) -> "Layout":
+        """This layout with ``parts`` (name, size) appended."""
+        return Layout(self.parts + tuple(parts))
+
+    def reordered(self, names) -> "Layout":
+        """The same parts in the order ``names`` (all of them)."""
+        sizes = dict(self.parts)
+        if sorted(names) != sorted(sizes):
+            raise ValueError(f"reordered: {list(names)} given; a permutation of {list(sizes)} required")
+        return Layout((name, sizes[name]) for name in names)
+
+    def offsets(self, fields) -> np.ndarray:
+        """The first row of each part named in ``fields``, in that order (int64): the array a
+        kernel reading those parts takes."""
+        missing = [name for name in fields if name not in self.rows]
+        if missing:
+            raise ValueError(f"layout: no part {missing}; parts {list(self.rows)}")
+        return np.array([self.rows[name].start for name in fields], dtype=np.int64)
+
+    def stack(self, **values) -> np.ndarray:
+        """The vector from its parts by name (missing parts are 0)."""
+        out = np.zeros(self.size)
+        for name, value in values.items():
+            if name not in self.rows:
+                raise ValueError(f"{name}: not a part of this layout; one of {list(self.rows)} allowed")
+            out[self.rows[name]] = value
+        return out
+
+    def split(self, vector) -> dict:
+        """name -> its rows of ``vector`` (views)."""
+        return {name: vector[rows] for name, rows in self.rows.items()}
+
+    def __eq__(self, other):
+        return isinstance(other, Layout) and self.parts == other.parts
+
+    def __hash__(self):
+        return hash(self.parts)
+
+    def __repr__(self):
+        return f"Layout({list(self.parts)})"
+
+
+# --- the platform's state x and the plant's one state group ------------------------------------------------------------------
+
+#: The platform's state x: position p (3), attitude quaternion [w x y z] (4), p_dot (3),
+#: omega (3, base frame); a rigid body's state, the same for every plant (the compiled plant
+#: kernels index x in this fixed order).
+PLATFORM_STATE = Layout((("position", 3), ("quaternion", 4), ("velocity", 3), ("omega", 3)))
+PLATFORM_STATE_SIZE = PLATFORM_STATE.size
+#: The twist [p_dot; omega] in x: the velocity rows, then omega's.
+PLATFORM_TWIST = slice(PLATFORM_STATE.rows["velocity"].start, PLATFORM_STATE.rows["omega"].stop)
+
+#: Parts of the plant's state group the plant step kernel reads and writes.
+PLANT_FIELDS = ("state", "tensions", "motor_angles", "motor_speeds", "pose", "twist", "slack_cables")
+PLANT_STATE, PLANT_TENSIONS, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_TWIST, \
+    PLANT_SLACK = (PLANT_FIELDS.index(name) for name in PLANT_FIELDS)
+
+
+def plant_layout(num_cables: int) -> Layout:
+    """The discrete rigid-cable plant's one state group: the state x, then the outputs written
+    with it (each also the output port of the same name)."""
+    m = int(num_cables)
+    return Layout((("state", PLATFORM_STATE_SIZE), ("tensions", m), ("motor_angles", m),
+                   ("motor_speeds", m), ("pose", 6), ("twist", 6), ("slack_cables", 1)))
+
+
+# --- the trajectory's ``desired`` vector ----------------------------------------------------------
+
+#: Parts of ``desired``: x_d, x_dot_d, x_ddot_d, q_d, q_dot_d.
+DESIRED_FIELDS = ("pose_desired", "twist_desired", "accel_desired", "q_desired", "qdot_desired")
+DESIRED_POSE, DESIRED_TWIST, DESIRED_ACCEL, DESIRED_Q, DESIRED_QDOT = \
+    (DESIRED_FIELDS.index(name) for name in DESIRED_FIELDS)
+
+
+def desired_layout(num_cables: int) -> Layout:
+    """The ``desired`` output of `systems.trajectory_source.TrajectorySource`."""
+    m = int(num_cables)
+    return Layout((("pose_desired", 6), ("twist_desired", 6), ("accel_desired", 6),
+                   ("q_desired", m), ("qdot_desired", m)))
+
+
+# --- a controller's stacked input and its one state group ------------------------------------------
+
+#: Parts of a controller's stacked input the fused updates read: the encoders, then ``desired``.
+MEASURED_FIELDS = ("motor_angles", "motor_speeds") + DESIRED_FIELDS
+MEASURED_Q, MEASURED_QDOT, MEASURED_POSE_D, MEASURED_TWIST_D, MEASURED_ACCEL_D, MEASURED_Q_D, \
+    MEASURED_QDOT_D = (MEASURED_FIELDS.index(name) for name in MEASURED_FIELDS)
+
+#: The input ports of every controller, in the order its Multiplexer stacks them.
+CONTROLLER_INPUTS = ("motor_angles", "motor_speeds", "desired")
+
+
+def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
+    """A controller's stacked input [q; q_dot; desired] (``desired``: its layout, default
+    `desired_layout`)."""
+    m = int(num_cables)
+    desired = desired_layout(m) if desired is None else desired
+    return Layout((("motor_angles", m), ("motor_speeds", m)) + desired.parts)
+
+
+#: Parts of every controller's state group the fused updates read and write: the held outputs,
+#: then the sample before's pose estimate (the forward kinematics' warm start).
+CONTROLLER_FIELDS = ("wrench_command", "joint_feedforward", "pose_estimate", "fk_failures",
+                     "pose_before")
+CTRL_WRENCH, CTRL_FEEDFORWARD, CTRL_POSE, CTRL_FK_FAILURES, CTRL_POSE_BEFORE = \
+    (CONTROLLER_FIELDS.index(name) for name in CONTROLLER_FIELDS)
+#: The adaptive controller's state adds its estimates theta (2m + 10).
+ADAPTIVE_FIELDS = CONTROLLER_FIELDS + ("parameter_estimates",)
+CTRL_ESTIMATES = ADAPTIVE_FIELDS.index("parameter_estimates")
+#: Rows of the controller state that are not output ports.
+CONTROLLER_INTERNAL = ("pose_before",)
+
+
+def controller_layout(num_cables: int, extra=()) -> Layout:
+    """A controller's one state group: `CONTROLLER_FIELDS`, then the controller's own parts
+    ``extra`` (name, size)."""
+    m = int(num_cables)
+    return Layout((("wrench_command", 6), ("joint_feedforward", m), ("pose_estimate", 6),
+                   ("fk_failures", 1), ("pose_before", 6)) + tuple(extra))

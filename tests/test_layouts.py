@@ -1,0 +1,173 @@
+"""The layouts of the stacked vectors (`cdpr_drake.layouts`) and the kernels reading them.
+
+The compiled kernels take the rows of every part as data (`Layout.offsets`): with the parts of
+the plant's state group, of a controller's state group, of its stacked input and of the
+``desired`` vector stored in another order, every kernel must write exactly the same values
+into the same named parts (bitwise), so no kernel depends on where a part is stored.
+"""
+
+import numpy as np
+import pytest
+
+from cdpr_drake import _kernels, dynamics, kinematics, layouts
+from cdpr_drake.layouts import Layout
+from cdpr_drake.model import cogiro
+from cdpr_drake.systems.plant import initial_state
+
+POSE = np.array([0.3, -0.2, 2.1, 0.02, -0.03, 0.05])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return cogiro()
+
+
+def reversed_layout(layout: Layout) -> Layout:
+    return layout.reordered(layout.names[::-1])
+
+
+def parts(layout: Layout, vector) -> dict:
+    return {name: np.array(value) for name, value in layout.split(vector).items()}
+
+
+def assert_same_parts(first: Layout, a, second: Layout, b):
+    pa, pb = parts(first, a), parts(second, b)
+    assert pa.keys() == pb.keys()
+    for name in pa:
+        np.testing.assert_array_equal(pa[name], pb[name], err_msg=name)
+
+
+def test_layout_rows_offsets_and_errors():
+    layout = Layout((("a", 2), ("b", 3), ("c", 1)))
+    assert layout.size == 6 and layout.sizes == [2, 3, 1]
+    assert layout.rows == {"a": slice(0, 2), "b": slice(2, 5), "c": slice(5, 6)}
+    np.testing.assert_array_equal(layout.offsets(("c", "a")), [5, 0])
+    assert layout.offsets(("b",)).dtype == np.int64
+    moved = layout.reordered(("c", "a", "b"))
+    assert moved.rows == {"c": slice(0, 1), "a": slice(1, 3), "b": slice(3, 6)}
+    assert layout.extended(("d", 4)).rows["d"] == slice(6, 10)
+    stacked = layout.stack(b=[1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(stacked, [0, 0, 1, 2, 3, 0])
+    with pytest.raises(ValueError, match=r"\['a'\] given twice"):
+        Layout((("a", 1), ("a", 2)))
+    with pytest.raises(ValueError, match="a permutation of"):
+        layout.reordered(("a", "b"))
+    with pytest.raises(ValueError, match=r"no part \['z'\]"):
+        layout.offsets(("z",))
+    with pytest.raises(ValueError, match="z: not a part of this layout"):
+        layout.stack(z=1.0)
+
+
+def test_shipped_layouts_have_the_fields_their_kernels_read():
+    m = 8
+    assert set(layouts.PLANT_FIELDS) <= set(layouts.plant_layout(m).names)
+    assert set(layouts.DESIRED_FIELDS) == set(layouts.desired_layout(m).names)
+    assert set(layouts.MEASURED_FIELDS) == set(layouts.measured_layout(m).names)
+    assert layouts.controller_layout(m).names == layouts.CONTROLLER_FIELDS
+    assert layouts.plant_layout(m).size == 13 + 3 * m + 13
+    assert layouts.desired_layout(m).size == 18 + 2 * m
+    # an elastic plant adds its own parts after the rigid ones: the rigid rows do not move
+    elastic = layouts.plant_layout(m).extended(("cable_stretch", m))
+    np.testing.assert_array_equal(elastic.offsets(layouts.PLANT_FIELDS),
+                                  layouts.plant_layout(m).offsets(layouts.PLANT_FIELDS))
+
+
+def test_plant_step_reads_and_writes_the_named_parts_in_any_order(model):
+    m = model.num_cables
+    rng = np.random.default_rng(3)
+    cables = np.ascontiguousarray(np.column_stack((
+        model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
+        1.0 / model.winch_ratios, model.motor_inertia)), dtype=np.float64)
+    theta = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    settings = np.r_[model.gravity, 5e-4, 0.0, theta]
+    x = initial_state(POSE, rng.normal(scale=0.05, size=6))
+    tau = 40.0 + rng.normal(size=m)
+    friction = np.r_[rng.normal(size=m), np.abs(rng.normal(size=m))]
+    payload, external = np.zeros(10), rng.normal(size=6)
+    results = []
+    for layout in (layouts.plant_layout(m), reversed_layout(layouts.plant_layout(m))):
+        s = layout.stack(state=x)
+        assert _kernels.plant_step_into(cables, settings, layout.offsets(layouts.PLANT_FIELDS), payload,
+                                        tau, friction, external, s)
+        results.append((layout, s))
+    (first, a), (second, b) = results
+    assert first.rows["state"] != second.rows["state"]
+    assert_same_parts(first, a, second, b)
+    written = parts(first, a)
+    assert not np.array_equal(written["state"], x)                  # the step moved the platform
+    np.testing.assert_array_equal(written["twist"], written["state"][layouts.PLATFORM_TWIST])
+    q_expected = kinematics.motor_angles(model, kinematics.cable_lengths(model, written["pose"]))
+    np.testing.assert_allclose(written["motor_angles"], q_expected, rtol=0, atol=1e-9)
+
+
+def test_desired_vector_parts_in_any_order(model):
+    m = model.num_cables
+    b, a = model.attachment_points.copy(), model.exit_points.copy()
+    times = np.array([0.0, 2.0])
+    starts = np.array([POSE, POSE + [0.2, 0.1, -0.1, 0.01, 0.02, 0.0]])
+    deltas = starts[1:] - starts[:1]
+    outputs = []
+    for layout in (layouts.desired_layout(m), reversed_layout(layouts.desired_layout(m))):
+        out = np.full(layout.size, np.nan)
+        _kernels.desired_into(times, starts, deltas, np.array([True]), 0.7, b, a,
+                              model.reference_lengths.copy(), model.winch_ratios.copy(),
+                              layout.offsets(layouts.DESIRED_FIELDS), out)
+        outputs.append((layout, out))
+    (first, x), (second, y) = outputs
+    assert_same_parts(first, x, second, y)
+    desired = parts(first, x)
+    q_d = kinematics.motor_angles(model, kinematics.cable_lengths(model, desired["pose_desired"]))
+    np.testing.assert_allclose(desired["q_desired"], q_d, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["joint_pd", "feedforward", "adaptive"])
+def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
+    m = model.num_cables
+    rng = np.random.default_rng(7)
+    kp, kd = np.full(m, 30.0), np.full(m, 1.0)
+    cables = np.ascontiguousarray(np.column_stack((
+        model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
+        1.0 / model.winch_ratios, kp, kd)), dtype=np.float64)
+    fk = np.array([1e-12, 1e-10, 30.0])
+    true_pose = POSE + rng.normal(scale=1e-3, size=6)
+    q = kinematics.motor_angles(model, kinematics.cable_lengths(model, true_pose))
+    values = dict(motor_angles=q, motor_speeds=rng.normal(scale=0.1, size=m), pose_desired=POSE,
+                  twist_desired=rng.normal(scale=0.1, size=6), accel_desired=rng.normal(scale=0.1, size=6),
+                  q_desired=q + rng.normal(scale=1e-2, size=m), qdot_desired=rng.normal(scale=0.1, size=m))
+    nt = 2 * m + 10
+    theta = np.r_[np.full(m, 1.2), np.full(m, 0.03), dynamics.to_base_frame(
+        dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia),
+        kinematics.rotation(POSE[3:6]))]
+    extra = (("parameter_estimates", nt),) if kind == "adaptive" else ()
+    state_values = dict(pose_estimate=POSE, pose_before=POSE, fk_failures=2.0,
+                        **({"parameter_estimates": theta} if kind == "adaptive" else {}))
+    fields = layouts.ADAPTIVE_FIELDS if kind == "adaptive" else layouts.CONTROLLER_FIELDS
+    bounds = np.vstack((np.ones(nt), theta - 10.0, theta + 10.0, np.full(nt, 0.01)))
+    settings = np.array([10.0, 1000.0, model.gravity, 1.0, 5e-4])
+    theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    results = []
+    desired = layouts.desired_layout(m)
+    for order in (1, -1):
+        inputs = layouts.measured_layout(m, desired.reordered(desired.names[::order]))
+        inputs = inputs.reordered(inputs.names[::order])
+        state = layouts.controller_layout(m, extra)
+        state = state.reordered(state.names[::order])
+        measured, s = inputs.stack(**values), state.stack(**state_values)
+        args = (cables, fk, inputs.offsets(layouts.MEASURED_FIELDS), state.offsets(fields))
+        if kind == "joint_pd":
+            _kernels.joint_pd_update_into(*args, measured, s)
+        elif kind == "feedforward":
+            assert _kernels.feedforward_update_into(*args, theta_body, np.full(m, 0.03), np.full(m, 1.2),
+                                                    1000.0, model.gravity, measured, s)
+        else:
+            assert _kernels.adaptive_update_into(*args, bounds, settings, measured, s) == 0
+        results.append((state, s))
+    (first, a), (second, b) = results
+    assert first.rows["wrench_command"] != second.rows["wrench_command"]
+    assert_same_parts(first, a, second, b)
+    written = parts(first, a)
+    np.testing.assert_allclose(written["pose_estimate"], true_pose, rtol=0, atol=1e-8)  # FK of q
+    np.testing.assert_array_equal(written["pose_before"], POSE)
+    assert written["fk_failures"][0] == 2.0
+    if kind == "adaptive":
+        assert not np.array_equal(written["parameter_estimates"], theta)   # the estimates moved
