@@ -104,11 +104,11 @@ PLANT_STATE, PLANT_TENSIONS, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE,
 
 
 def plant_layout(num_cables: int) -> Layout:
-    """The discrete rigid-cable plant's one state group: the state x, then the outputs written
-    with it (each also the output port of the same name)."""
+    """The discrete rigid-cable plant's one state group: its output ports in their order (each
+    part is the port of the same name), the state x last: the outputs are written with x."""
     m = int(num_cables)
-    return Layout((("state", PLATFORM_STATE_SIZE), ("tensions", m), ("motor_angles", m),
-                   ("motor_speeds", m), ("pose", 6), ("twist", 6), ("slack_cables", 1)))
+    return Layout((("motor_angles", m), ("motor_speeds", m), ("pose", 6), ("twist", 6),
+                   ("tensions", m), ("slack_cables", 1), ("state", PLATFORM_STATE_SIZE)))
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------
