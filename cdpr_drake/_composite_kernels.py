@@ -6,9 +6,9 @@ per-sample update of `systems.composite.DualSpaceCompositeAdaptive`. Same conven
 no BLAS), whose kernels these compose: the regressors, the wrench matrix, the adaptive law and
 the projection are implemented there once.
 
-The prediction state ``z`` of a controller is one vector whose parts are named by
-`prediction_error.PREDICTION_FIELDS`; a kernel reads part k at row ``zrows[k]`` (an int64
-array of part starts, `prediction_error.prediction_layout`), never at a literal row.
+The prediction state is read through ``zrows``, the first row of each part of
+`layouts.PREDICTION_FIELDS` in the vector ``z`` that holds it (`layouts.Layout.offsets`): the
+controller's whole stacked state, or a vector of its own (`prediction_error.prediction_step`).
 """
 
 from __future__ import annotations
@@ -17,17 +17,12 @@ import math
 
 import numpy as np
 
-from ._kernels import (_add_pd_wrench, _controller_measure, _jit, adaptive_law_into,
-                       mat_vec_into, pinv_r_into, platform_regressor_into, projected_step_into,
-                       wrench_matrix_into)
-
-# Part indices of `prediction_error.PREDICTION_FIELDS` (entry k of ``zrows``), in that order.
-(Z_STARTED, Z_TWIST_BEFORE, Z_QDOT_BEFORE, Z_WRENCH_BEFORE, Z_FEEDFORWARD_BEFORE,
- Z_FILTERED_TWIST, Z_FILTERED_REGRESSOR, Z_FILTERED_WRENCH, Z_FILTERED_MOTOR_WRENCH,
- Z_FILTERED_FRICTION_REGRESSOR, Z_ERROR) = range(11)
-# Entries of ``rows`` (`systems.composite`): the controller state's parts, the stacked input's
-# measured tensions.
-R_ESTIMATES, R_PREDICTION, R_TENSIONS = range(3)
+from ._kernels import (_jit, _part, adaptive_finish_into, adaptive_sample_into, mat_vec_into,
+                       platform_regressor_into, wrench_matrix_into)
+from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
+                      MEASURED_TENSIONS, Z_ERROR, Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR,
+                      Z_FILTERED_MOTOR_WRENCH, Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST,
+                      Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED, Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
 
 
 @_jit
@@ -136,58 +131,72 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 
 @_jit
-def composite_update_into(cables, fk, bounds, settings, composite, zrows, rows, measured, state):
-    """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state: the
-    adaptive law (`_kernels.adaptive_law_into`, phi = Y^T s), the prediction errors
-    (`prediction_step_into`, Y_f^T eps), theta <- `projected_step_into` with phi + kappa Y_f^T
-    eps, and f = f_PD + f_ff.
+def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, measured,
+                          state):
+    """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
+    `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
+    (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
+    projected step, tau_ff and f = f_PD + f_ff).
 
-    ``bounds``, ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta,
-    rate, then I_m (m)); ``zrows``: the prediction parts' starts within z; ``rows``: starts of
-    the estimates and of z in the state, of the measured tensions in ``measured`` (`R_*`).
-    Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J is singular:
-    the caller then takes the validated path on the same state, which raises."""
+    ``inputs``: offsets of `layouts.COMPOSITE_INPUT_FIELDS` in ``measured``; ``rows``, ``zrows``:
+    of `layouts.ADAPTIVE_FIELDS` and `layouts.PREDICTION_FIELDS` in the state; ``bounds``,
+    ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m)).
+    Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
+    J^T J is singular: the caller then raises."""
     m = cables.shape[0]
-    qdot = measured[m:2 * m]
-    twist_d = measured[2 * m + 6:2 * m + 12]
-    accel_d = measured[2 * m + 12:2 * m + 18]
-    qdot_d = measured[3 * m + 18:4 * m + 18]
-    tensions = measured[rows[R_TENSIONS]:rows[R_TENSIONS] + m]
-    n = 2 * m + 10
+    n = bounds.shape[1]
     s = state.copy()   # written back only on success
-    theta = s[rows[R_ESTIMATES]:rows[R_ESTIMATES] + n]
-    z = s[rows[R_PREDICTION]:]
-    # the held poses, before `_controller_measure` advances them: x_{k-1} and x_{k-2}
+    # the held poses x_{k-1}, x_{k-2} and outputs, before the sample advances them
     W_platform = np.empty((6, m))
     W_drive = np.empty((6, m))
-    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], s[6 + m:12 + m].copy(), W_platform)
-    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], s[13 + m:19 + m].copy(), W_drive)
-    wrench_held = s[0:6].copy()
-    feedforward_held = s[6:6 + m].copy()
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, measured, s)
-    to_x = np.empty((6, m))
-    if not pinv_r_into(jac, cables[:, 7], to_x):
-        return 1
+    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], _part(s, rows, CTRL_POSE, 6).copy(), W_platform)
+    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], _part(s, rows, CTRL_POSE_BEFORE, 6).copy(), W_drive)
+    wrench_held = _part(s, rows, CTRL_WRENCH, 6).copy()
+    feedforward_held = _part(s, rows, CTRL_FEEDFORWARD, m).copy()
     f_ff = np.empty(6)
     tau_ff = np.empty(m)
     phi = np.empty(n)
-    adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
-                      settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
+                                                      f_ff, tau_ff, phi)
+    if not ok:
+        return 1
+    qdot = _part(measured, inputs, MEASURED_QDOT, m).copy()
     twist = np.empty(6)
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
+    theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
-    prediction_step_into(z, zrows, W_platform, W_drive, cables[:, 8], composite[3:3 + m],
-                         tensions.copy(), twist, qdot.copy(), wrench_held, feedforward_held, theta,
-                         settings[1], settings[2], composite[1], composite[2], settings[4], phi_c)
-    kappa = composite[0]
+    prediction_step_into(s, zrows, W_platform, W_drive, cables[:, 8], composite[3:3 + m],
+                         _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
+                         wrench_held, feedforward_held, theta, settings[1], settings[2],
+                         composite[1], composite[2], settings[4], phi_c)
     for j in range(n):
-        phi[j] += kappa * phi_c[j]
-        if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
-            return 1
-    current = theta.copy()
-    projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
-    for i in range(m):
-        s[6 + i] = tau_ff[i]
-    _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, s)
+        phi[j] += composite[0] * phi_c[j]
+    if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:
+        return 1
     state[:] = s
     return 0
+
+
+def _warm_up(m: int = 8) -> None:
+    """Compiles (or loads) the kernels at import with the package's argument types (as
+    `_kernels._warm_up`), never inside a timed loop."""
+    from . import layouts
+    adaptive = layouts.controller_layout(m, (("parameter_estimates", 2 * m + 10),)
+                                         + layouts.prediction_parts(m))
+    inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
+    ones = np.ones(m)
+    b = np.ascontiguousarray(np.column_stack((np.eye(m, 3), np.eye(m, 3) * 3.0 + 1.0)))
+    cables = np.ascontiguousarray(np.column_stack((b, ones, ones, ones, ones, ones)))
+    state = np.zeros(adaptive.size)
+    state[adaptive.rows["pose_estimate"]] = state[adaptive.rows["pose_before"]] = [0, 0, 1, 0, 0, 0]
+    bounds = np.vstack((np.ones(2 * m + 10), -np.ones(2 * m + 10), np.ones(2 * m + 10),
+                        np.ones(2 * m + 10)))
+    composite_update_into(cables, np.array([1e-6, 1e-6, 30.0]),
+                          inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS),
+                          adaptive.offsets(layouts.ADAPTIVE_FIELDS),
+                          adaptive.offsets(layouts.PREDICTION_FIELDS), bounds,
+                          np.array([10.0, 1000.0, 9.81, 1.0, 5e-4]), np.r_[1e-3, 0.9, 200.0, ones],
+                          np.zeros(inputs.size), state)
+
+
+_warm_up()

@@ -51,39 +51,13 @@ Y_f,x) (`systems.composite`). The velocities are the encoders' (x_dot = -J^+ R q
 rigid plant the winch friction of the step is linearised at q_dot_{k-1}, which Y_q(q_dot_k)
 matches to O(T) except where the steep tanh(mu q_dot) crosses zero.
 
-The arithmetic is the compiled kernel `cdpr_drake._composite_kernels.prediction_step_into`.
+The arithmetic is the compiled kernel `cdpr_drake._composite_kernels.prediction_step_into`;
+the state's parts are `layouts.PREDICTION_FIELDS`.
 """
 
 from __future__ import annotations
 
 import math
-
-import numpy as np
-
-from . import _composite_kernels as _ck
-from ._kernels import as_f64
-
-#: The parts of a controller's prediction state z, in order (`_composite_kernels.Z_*`):
-#: a started flag; the last sample's x_dot, q_dot and held outputs f, tau_ff; the filters
-#: H[x_dot], H[Y_x(x_dot, 0)] (6 x 10, row-major), H[W t], H[u], H[P Y_q] (6 x 2m, row-major);
-#: the last prediction errors [eps_q (6); eps_x (6)].
-PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrench_before",
-                     "feedforward_before", "filtered_twist", "filtered_regressor",
-                     "filtered_wrench", "filtered_motor_wrench", "filtered_friction_regressor",
-                     "prediction_error")
-
-
-def prediction_layout(num_cables: int) -> tuple:
-    """(name, size) of the parts of the prediction state, in the order of `PREDICTION_FIELDS`."""
-    m = int(num_cables)
-    sizes = (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)
-    return tuple(zip(PREDICTION_FIELDS, sizes))
-
-
-def prediction_offsets(num_cables: int) -> np.ndarray:
-    """The start of each part within z (int64, the ``zrows`` of the kernels)."""
-    sizes = [size for _, size in prediction_layout(num_cables)]
-    return np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
 
 
 def filter_coefficients(bandwidth: float, period: float) -> tuple[float, float]:
@@ -95,18 +69,3 @@ def filter_coefficients(bandwidth: float, period: float) -> tuple[float, float]:
         raise ValueError(f"period: {period!r} given; a positive period [s] required")
     beta = math.exp(-bandwidth * period)
     return beta, (1.0 - beta) / period
-
-
-def prediction_step(z, *, W_platform, W_drive, inv_r, motor_inertia, tensions, twist, qdot,
-                    wrench_held, feedforward_held, theta, mu, gravity, bandwidth, period):
-    """One sample of eps_x, eps_q (module docstring) on the prediction state ``z`` (updated in
-    place, a float64 C-contiguous array of `prediction_layout`'s size); returns Y_f^T eps
-    (2m + 10). The errors themselves are then z's ``prediction_error`` part."""
-    m = len(tensions)
-    beta, rate = filter_coefficients(bandwidth, period)
-    phi = np.empty(2 * m + 10)
-    _ck.prediction_step_into(z, prediction_offsets(m), as_f64(W_platform), as_f64(W_drive),
-                             as_f64(inv_r), as_f64(motor_inertia), as_f64(tensions), as_f64(twist),
-                             as_f64(qdot), as_f64(wrench_held), as_f64(feedforward_held),
-                             as_f64(theta), float(mu), float(gravity), beta, rate, float(period), phi)
-    return phi

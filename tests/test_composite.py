@@ -11,7 +11,7 @@ against M x_ddot + C x_dot - f_g).
 import numpy as np
 import pytest
 
-from cdpr_drake import dynamics, kinematics, prediction_error
+from cdpr_drake import dynamics, kinematics, layouts
 from cdpr_drake.scenario import load_scenario
 from cdpr_drake.projection import projected_step
 from cdpr_drake.simulation import simulate
@@ -64,7 +64,7 @@ def test_ports(model, nominal):
     names = [system.get_output_port(i).get_name() for i in range(system.num_output_ports())]
     assert names[:5] == ["wrench_command", "joint_feedforward", "pose_estimate", "fk_failures",
                          "parameter_estimates"]
-    assert names[5:] == [n for n in prediction_error.PREDICTION_FIELDS]
+    assert names[5:] == list(layouts.PREDICTION_FIELDS)
     assert system.GetOutputPort("prediction_error").size() == 12
     assert not system.HasAnyDirectFeedthrough()
 

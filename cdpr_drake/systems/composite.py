@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .. import _composite_kernels, prediction_error
+from .. import _composite_kernels, layouts, prediction_error
 from ..model import CdprModel
 from .adaptive import AdaptiveGains, DualSpaceAdaptive
 from .controller import CONTROL_PERIOD, PdGains
@@ -49,7 +49,7 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
 
     Extra input port ``measured_tensions`` (m, the cable-tension sensors). Extra output ports:
     ``parameter_estimates`` (2m + 10) and the parts of the prediction state
-    (`prediction_error.PREDICTION_FIELDS`), among them ``prediction_error`` = [eps_q; eps_x].
+    (`layouts.PREDICTION_FIELDS`), among them ``prediction_error`` = [eps_q; eps_x].
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
@@ -57,7 +57,7 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
                  gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
                  name: str = "controller"):
         self.composite = composite.validated()
-        self._prediction_parts = prediction_error.prediction_layout(model.num_cables)
+        self._prediction_parts = layouts.prediction_parts(model.num_cables)
         super().__init__(model, nominal, adaptation=adaptation, gains=gains, period=period,
                          initial_pose=initial_pose, name=name)
 
@@ -71,21 +71,18 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
 
     def _fused_update(self):
         super()._fused_update()
-        m = self.model.num_cables
         beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
         self._composite = np.concatenate(([self.composite.kappa, beta, rate],
                                           self.model.motor_inertia)).astype(np.float64)
-        self._zrows = prediction_error.prediction_offsets(m)
-        rows = self.state_rows
-        self._rows = np.array([rows["parameter_estimates"].start, rows["prediction_started"].start,
-                               4 * m + 18], dtype=np.int64)
+        self._inputs = self.inputs_layout.offsets(layouts.COMPOSITE_INPUT_FIELDS)
+        self._zrows = self.layout.offsets(layouts.PREDICTION_FIELDS)
         return self._update_composite
 
     def _update_composite(self, measured, state):
         """The adaptive law, the prediction errors, the projected step and the PD wrench in one
         compiled call (`_composite_kernels.composite_update_into`)."""
         if _composite_kernels.composite_update_into(
-                self._cables, self._fk, self._bounds, self._settings, self._composite, self._zrows,
-                self._rows, measured, state) != 0:
+                self._cables, self._fk, self._inputs, self._rows, self._zrows, self._bounds,
+                self._settings, self._composite, measured, state) != 0:
             raise ValueError("composite update: non-finite estimates, adaptation direction or "
                              "measured tensions, or J^T J singular at the pose estimate")
