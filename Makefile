@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 RESULTS ?= results/cogiro_pick_and_place
 
-.PHONY: demo test diagrams benchmarks clean
+.PHONY: demo test diagrams benchmarks fidelity clean
 
 $(BIN)/cdpr-drake: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,12 @@ test: $(BIN)/cdpr-drake
 
 diagrams: $(BIN)/cdpr-drake
 	$(BIN)/python -m cdpr_drake.cli diagrams-update
+
+# The fidelity study (README "Which unmodelled effect moves which Table I cell"): runs what is
+# missing in results/fidelity (resumed run by run) and rewrites docs/fidelity/ablation.{csv,md,png}.
+fidelity: $(BIN)/cdpr-drake
+	$(BIN)/python -m cdpr_drake.fidelity scenarios/cogiro_fidelity_study.yaml --out results/fidelity \
+		--table docs/fidelity --workers $(or $(WORKERS),1)
 
 clean:
 	rm -rf $(VENV) results

@@ -1,0 +1,362 @@
+"""The fidelity study: which unmodelled effect moves which cell of the seed paper's Table I.
+
+An ablation from the rigid paper scenario: each effect the controllers do not model (encoder
+quantisation, a sensor delay, cable elasticity, drawing-point friction, calibration errors) is
+switched on alone at a few levels, then all together, and each of Table I's 12 cells (max and
+RMS PTE and OTE of the three paper controllers) is reported as its change from the rigid run,
+
+    change [%] = 100 (c_case - c_rigid) / c_rigid,
+
+per cell c. A study file (``scenarios/cogiro_fidelity_study.yaml``) names the base scenario,
+the controllers and the cases; a case is one scenario override text, layered on the base as
+``--scenario-text`` is. Each case runs as a sweep over the controllers (`sweep.run_sweep`, all
+cases on one shared process pool), in its own folder ``OUT/<case id>/``, so a study resumes
+case by case and run by run, and a case added later runs alone.
+
+The paper measured no pose: its errors are the encoder estimate e_x = J^+ R e_q (Section V-B).
+Once cables stretch, that estimate and the true pose error differ, so the study says which of
+the two it tabulates (``errors``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import io
+import json
+import math
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
+
+#: Table I's controllers in its column order.
+CONTROLLERS = ("pd", "feedforward", "adaptive")
+#: The errors a study can tabulate: the paper's encoder estimate or the true pose error.
+ERROR_PREFIXES = {"encoder_estimate": "est_", "true_pose": ""}
+#: Short labels of Table I's rows (`report.ROWS` order).
+ROW_LABELS = {"max_pte_mm": "max PTE", "max_ote_rad": "max OTE", "rms_pte_mm": "RMS PTE",
+              "rms_ote_rad": "RMS OTE"}
+#: The 12 cells of Table I as (controller, metric), controller by controller.
+CELLS = tuple((c, key) for c in CONTROLLERS for _, key in ROWS)
+#: The reference case every change is measured from.
+REFERENCE = "rigid"
+
+
+class StudyError(ValueError):
+    """A study file is refused (the message names the field, the value and what is allowed)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One configuration of the plant: an effect at one level, as a scenario override text."""
+
+    effect: str
+    level: str
+    text: str
+
+    @property
+    def case_id(self) -> str:
+        """A folder name: the effect and level in lower case, runs of other characters as '_'."""
+        return re.sub(r"[^a-z0-9]+", "_", f"{self.effect} {self.level}".lower()).strip("_")
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """A study file: the base scenario, the controllers, the errors tabulated and the cases
+    (the first is the reference, ``effect: rigid``, with an empty text)."""
+
+    base: Path
+    controllers: tuple
+    errors: str
+    cases: tuple
+
+
+def read_study_file(path: str | Path, keys: tuple):
+    """(the mapping of a YAML file, refuse(field, value, allowed) raising StudyError) after
+    checking that the file is a mapping with no key outside ``keys``."""
+    import yaml
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise StudyError(f"{path}: cannot be read as YAML ({' '.join(str(e).split())})") from None
+
+    def refuse(field, value, allowed):
+        raise StudyError(f"{path}: {field} = {value!r}; {allowed}")
+
+    if not isinstance(raw, dict):
+        refuse("the file", raw, f"a mapping with keys {', '.join(keys)} required")
+    unknown = sorted(set(raw) - set(keys))
+    if unknown:
+        refuse("key", unknown[0], f"allowed keys: {', '.join(keys)}")
+    return raw, refuse
+
+
+def study_base(path: str | Path, raw: dict, refuse) -> Path:
+    """The ``base`` scenario file of a study or fit file, relative to that file."""
+    base = Path(path).parent / str(raw.get("base", ""))
+    if not base.is_file():
+        refuse("base", raw.get("base"), "a scenario file relative to the study file required")
+    return base
+
+
+def load_study(path: str | Path) -> Study:
+    """Reads a study file (see ``scenarios/cogiro_fidelity_study.yaml``); StudyError on a mistake.
+
+    Fields: ``base`` (a scenario file, relative to the study file), ``controllers`` (names of
+    the base's controllers), ``errors`` (`ERROR_PREFIXES`), ``cases`` (a list of {effect,
+    level, text}; the first the reference ``{effect: rigid, level: paper, text: ""}``).
+    """
+    raw, refuse = read_study_file(path, ("base", "controllers", "errors", "cases"))
+    base = study_base(path, raw, refuse)
+    controllers = raw.get("controllers", list(CONTROLLERS))
+    if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
+        refuse("controllers", controllers, "a non-empty list of controller names required")
+    errors = raw.get("errors", "encoder_estimate")
+    if errors not in ERROR_PREFIXES:
+        refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
+    cases = []
+    for k, entry in enumerate(raw.get("cases") or []):
+        if not (isinstance(entry, dict) and set(entry) == {"effect", "level", "text"}
+                and all(isinstance(entry[f], str) for f in entry)):
+            refuse(f"cases[{k}]", entry, "a mapping {effect, level, text} of strings required")
+        cases.append(Case(entry["effect"], entry["level"], entry["text"]))
+    if not cases or cases[0].effect != REFERENCE or cases[0].text.strip():
+        refuse("cases[0]", cases[0] if cases else None,
+               f"the reference first: {{effect: {REFERENCE}, level: ..., text: \"\"}}")
+    ids = [c.case_id for c in cases]
+    for k, case_id in enumerate(ids):
+        if case_id in ids[:k]:
+            refuse(f"cases[{k}]", cases[k], f"its id {case_id!r} repeats an earlier case's")
+    return Study(base, tuple(controllers), errors, tuple(cases))
+
+
+def case_scenario(study: Study, case: Case):
+    """The base scenario with ``case``'s text layered on, swept over the study's controllers
+    (ScenarioError naming the text if the scenario refuses it)."""
+    from .scenario import load_scenario
+    from .sweep import SweepConfig
+    scenario = load_scenario(study.base, overrides=[case.text] if case.text.strip() else [])
+    missing = [c for c in study.controllers if c not in scenario.controllers]
+    if missing:
+        raise StudyError(f"controllers: {missing} are not controllers of {study.base} "
+                         f"(it has {', '.join(scenario.controllers)})")
+    return dataclasses.replace(scenario, sweep=SweepConfig(grid={"controller": list(study.controllers)}))
+
+
+def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
+              progress: bool = False) -> dict:
+    """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case id>``, all on
+    one process pool of ``workers``; finished runs are skipped. Returns {case id: SweepResult}."""
+    from . import sweep
+    chosen = [c for c in study.cases if cases is None or c.case_id in cases]
+    scenarios = {c.case_id: case_scenario(study, c) for c in chosen}  # refuse before running
+    pool = sweep.process_pool(workers)
+    try:
+        results = {}
+        for case in chosen:
+            start = time.perf_counter()
+            results[case.case_id] = sweep.run_sweep(scenarios[case.case_id], Path(out) / case.case_id,
+                                                    executor=pool, progress=progress)
+            if progress:
+                print(f"{case.case_id}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    finally:
+        pool.shutdown(wait=True)
+    return results
+
+
+# --- the table -------------------------------------------------------------------------------
+
+def cell_values(rows: list[dict], prefix: str) -> dict:
+    """{(controller, metric): value} from one case's sweep rows; NaN for a run not complete."""
+    out = {}
+    for row in rows:
+        complete = row["status"] == "complete"
+        for _, key in ROWS:
+            value = row.get(prefix + key)
+            if complete and value is None:
+                raise StudyError(f"runs.csv has no column {prefix + key!r} (errors: "
+                                 f"{'encoder_estimate' if prefix else 'true_pose'})")
+            out[(row["controller"], key)] = float(value) if complete else math.nan
+    return out
+
+
+def read_case(out: str | Path, case: Case, prefix: str) -> dict:
+    """The cell values of one finished case folder (StudyError if it has not run)."""
+    from .sweep import read_runs_csv
+    rows = list(read_runs_csv(Path(out) / case.case_id / "runs.csv").values())
+    if not rows:
+        raise StudyError(f"{Path(out) / case.case_id}: no runs.csv (run the study first)")
+    return cell_values(rows, prefix)
+
+
+def changes(values: dict, reference: dict) -> dict:
+    """{cell: 100 (value - reference) / reference} [%], the change of every cell of ``values``."""
+    return {cell: 100.0 * (v - reference[cell]) / reference[cell] for cell, v in values.items()}
+
+
+@dataclasses.dataclass
+class EffectTable:
+    """The ablation: per case, its 12 cell values and their changes from the reference."""
+
+    errors: str
+    cases: list            # Case, the reference first
+    values: list           # per case {cell: value}
+    changes: list          # per case {cell: change [%]}
+
+
+def effect_table(study: Study, out: str | Path) -> EffectTable:
+    """The table of a finished study folder."""
+    prefix = ERROR_PREFIXES[study.errors]
+    values = [read_case(out, c, prefix) for c in study.cases]
+    return EffectTable(study.errors, list(study.cases), values, [changes(v, values[0]) for v in values])
+
+
+def _cell_name(cell) -> str:
+    return f"{cell[0]}:{cell[1]}"
+
+
+def table_csv(table: EffectTable) -> str:
+    """One row per (case, cell): effect, level, case id, controller, metric, value, change [%]."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["case", "effect", "level", "controller", "metric", "errors", "value", "change_pct"])
+    for case, values, change in zip(table.cases, table.values, table.changes):
+        for cell in CELLS:
+            if cell in values:
+                writer.writerow([case.case_id, case.effect, case.level, cell[0], cell[1], table.errors,
+                                 repr(values[cell]), repr(change[cell])])
+    return buffer.getvalue()
+
+
+def read_table_csv(path: str | Path) -> dict:
+    """{(case id, controller, metric): (value, change [%])} of a `table_csv` file."""
+    with open(path, newline="") as f:
+        return {(r["case"], r["controller"], r["metric"]): (float(r["value"]), float(r["change_pct"]))
+                for r in csv.DictReader(f)}
+
+
+def _format_value(key: str, value: float) -> str:
+    return f"{value:.3g}" if key.endswith("_mm") else f"{value:.2e}"
+
+
+def _format_change(change: float) -> str:
+    if not math.isfinite(change):
+        return "failed"
+    if abs(change) < 0.05:
+        return "0"
+    return f"{change:+.0f}" if abs(change) >= 9.5 else f"{change:+.1f}"
+
+
+def table_markdown(table: EffectTable) -> str:
+    """The README table: the reference values, then each case's change of each cell [%]."""
+    cells = [c for c in CELLS if c in table.values[0]]
+    head = "| effect | level | " + " | ".join(
+        f"{COLUMN_TITLES.get(c, c)} {ROW_LABELS[k]}" for c, k in cells) + " |"
+    lines = [head, "|" + "---|" * (len(cells) + 2)]
+    lines.append(f"| {table.cases[0].effect} | {table.cases[0].level} (value) | " + " | ".join(
+        _format_value(k, table.values[0][(c, k)]) for c, k in cells) + " |")
+    paper = [PAPER_TABLE_I.get(c, {}).get(k) for c, k in cells]
+    if all(p is not None for p in paper):
+        lines.append("| paper | real CoGiRo (vs rigid) | " + " | ".join(
+            _format_change(100.0 * (p - table.values[0][cell]) / table.values[0][cell])
+            for p, cell in zip(paper, cells)) + " |")
+    for case, change in zip(table.cases[1:], table.changes[1:]):
+        lines.append(f"| {case.effect} | {case.level} | " + " | ".join(
+            _format_change(change[cell]) for cell in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_effects(table: EffectTable, path: str | Path) -> None:
+    """The ablation at a glance: a case x cell map coloured by the change (symmetric log scale,
+    red = the error grows, blue = it shrinks), each square labelled with its change [%]."""
+    from matplotlib.colors import SymLogNorm
+    from .plots import _figure, _save
+    cells = [c for c in CELLS if c in table.values[0]]
+    paper = [PAPER_TABLE_I.get(c, {}).get(k) for c, k in cells]
+    rows = [("paper (real CoGiRo) vs rigid", [100.0 * (p - table.values[0][cell]) / table.values[0][cell]
+                                     for p, cell in zip(paper, cells)])] if all(
+        p is not None for p in paper) else []
+    rows += [(f"{c.effect}: {c.level}", [ch[cell] for cell in cells])
+             for c, ch in zip(table.cases[1:], table.changes[1:])]
+    data = np.array([r[1] for r in rows], dtype=float)
+    fig = _figure(1.0 + 0.62 * len(cells) + 2.6, 1.4 + 0.36 * len(rows))
+    ax = fig.add_subplot()
+    norm = SymLogNorm(linthresh=1.0, vmin=-100.0, vmax=100.0, base=10)
+    image = ax.imshow(np.clip(np.nan_to_num(data, nan=0.0), -100, 100), cmap="RdBu_r", norm=norm,
+                      aspect="auto")
+    for i in range(data.shape[0]):
+        for j in range(data.shape[1]):
+            ax.text(j, i, _format_change(data[i, j]), ha="center", va="center", fontsize=7,
+                    color="white" if abs(data[i, j]) > 40 else "black")
+    ax.set_xticks(range(len(cells)), [f"{ROW_LABELS[k]}" for _, k in cells], rotation=60, fontsize=7)
+    ax.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=7)
+    for j in range(4, len(cells), 4):
+        ax.axvline(j - 0.5, color="black", lw=1.2)
+    if paper and rows and rows[0][0].startswith("paper"):
+        ax.axhline(0.5, color="black", lw=1.2)
+    for k, name in enumerate(dict.fromkeys(c for c, _ in cells)):
+        ax.text(4 * k + 1.5, -0.8, COLUMN_TITLES.get(name, name), ha="center", va="bottom", fontsize=8)
+    fig.colorbar(image, ax=ax, label="change from the rigid run [%] (symmetric log)", shrink=0.8)
+    fig.suptitle(f"Table I cells ({table.errors.replace('_', ' ')} errors): change from the rigid "
+                 "paper scenario", fontsize=9)
+    _save(fig, path)
+
+
+def write_table(table: EffectTable, folder: str | Path) -> list:
+    """ablation.csv, ablation.md and ablation.png in ``folder``; returns their paths."""
+    folder = Path(folder)
+    paths = [folder / "ablation.csv", folder / "ablation.md", folder / "ablation.png"]
+    write_atomic(paths[0], table_csv(table))
+    write_atomic(paths[1], table_markdown(table))
+    plot_effects(table, paths[2])
+    return paths
+
+
+def main(argv=None) -> int:
+    """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--table DIR] [--workers N]``:
+    the ablation, then with ``--fit`` the fit to Table I (`paper_fit`)."""
+    parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
+    parser.add_argument("study", help="a study file (scenarios/cogiro_fidelity_study.yaml)")
+    parser.add_argument("--fit", help="a fit file (scenarios/cogiro_table_i_fit.yaml): also fit to Table I")
+    parser.add_argument("--out", required=True, help="runs folder (one sweep folder per case; resumed)")
+    parser.add_argument("--table", help="where to write ablation.csv/.md/.png, fit.md/.json (default: --out)")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--cases", nargs="+", metavar="ID", help="run only these cases (ids), no table")
+    args = parser.parse_args(argv)
+    from . import paper_fit
+    from .scenario import ScenarioError
+    from .sweep import SweepError
+    folder = Path(args.table or args.out)
+    try:
+        study = load_study(args.study)
+        fit = paper_fit.load_fit(args.fit) if args.fit else None
+        start = time.perf_counter()
+        run_study(study, args.out, workers=args.workers, cases=args.cases, progress=True)
+        print(f"ablation: {time.perf_counter() - start:.0f} s", file=sys.stderr)
+        if args.cases is None:
+            table = effect_table(study, args.out)
+            for path in write_table(table, folder):
+                print(f"wrote {path}")
+            print(table_markdown(table))
+        if fit is not None:
+            report = paper_fit.run_fit(fit, Path(args.out) / "fit", workers=args.workers, progress=True)
+            write_atomic(folder / "fit.md", paper_fit.fit_markdown(report))
+            write_atomic(folder / "fit.json", json.dumps({k: v for k, v in report.items() if k != "points"},
+                                                        indent=1, default=str))
+            print(paper_fit.fit_markdown(report))
+        print(f"study: {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    except (StudyError, ScenarioError, SweepError) as e:
+        print(f"fidelity: refused: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,271 @@
+"""Fitting the unknown parameters of the realistic CoGiRo to the seed paper's Table I.
+
+The objective is the RMS log residual over the cells of a stage's controllers,
+
+    J = sqrt( (1 / N) sum_cells log(c_sim / c_paper)^2 ),
+
+so a factor 2 too large and a factor 2 too small weigh the same and J = log(1.5) = 0.405 is
+"every cell within a factor 1.5 on average". A fit file (``scenarios/cogiro_table_i_fit.yaml``)
+names each parameter (a scenario field path; or a factor on a vector field, ``scales``), its
+grid, its physically plausible range and the reason for that range, and the stages: first the
+plant on the no-feedforward and feedforward columns, where no adaptation gain enters, then the
+adaptive column with the plant fixed. A stage is
+
+1. a grid: one sweep (`sweep.run_sweep`) over the Cartesian product of its parameters' grids
+   and its controllers, the other parameters at their current values;
+2. a local refinement: coordinate search from the grid's best point, each parameter in turn
+   moved by a factor f (``log: true``) or by f times its range (otherwise; integers by 1) up
+   and down within its range (one sweep of the two values), kept when J falls; f -> sqrt(f)
+   (log) or f / 2 after each round.
+
+All sweeps share one process pool; each is a resumable folder under ``OUT/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import time
+from pathlib import Path
+
+from .fidelity import CONTROLLERS, ERROR_PREFIXES, read_study_file, study_base
+from .report import PAPER_TABLE_I, ROWS
+
+
+@dataclasses.dataclass(frozen=True)
+class Parameter:
+    """One unknown: a scenario field (``path``), or a factor on the vector ``scales`` written to
+    that field; its grid, plausible range [low, high], scale and the reason for the range."""
+
+    name: str
+    path: str
+    grid: tuple
+    low: float
+    high: float
+    log: bool = False
+    integer: bool = False
+    scales: tuple | None = None
+    reason: str = ""
+
+    def field_value(self, value):
+        """What the scenario field gets for the parameter ``value``."""
+        if self.scales is not None:
+            return [value * s for s in self.scales]
+        return int(round(value)) if self.integer else float(value)
+
+    def neighbours(self, value, step: float) -> list:
+        """The refinement's two candidates around ``value``, inside the range, distinct."""
+        if self.integer:
+            out = [value - 1, value + 1]
+        elif self.log:
+            out = [value / step, value * step]
+        else:
+            out = [value - step * (self.high - self.low), value + step * (self.high - self.low)]
+        out = [min(self.high, max(self.low, v)) for v in out]
+        return [v for k, v in enumerate(out) if not math.isclose(v, value, rel_tol=1e-9) and v not in out[:k]]
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage:
+    name: str
+    controllers: tuple
+    parameters: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    base: Path
+    errors: str
+    parameters: dict       # name -> Parameter
+    stages: tuple
+    rounds: int
+    step: float            # the first refinement factor f
+
+
+def load_fit(path: str | Path) -> Fit:
+    """Reads a fit file (module docstring); StudyError naming a bad field."""
+    raw, refuse = read_study_file(path, ("base", "errors", "parameters", "stages", "refine"))
+    base = study_base(path, raw, refuse)
+    errors = raw.get("errors", "encoder_estimate")
+    if errors not in ERROR_PREFIXES:
+        refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
+    parameters = {}
+    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason"}
+    for k, p in enumerate(raw.get("parameters") or []):
+        where = f"parameters[{k}]"
+        if not isinstance(p, dict) or set(p) - fields or not {"name", "path", "grid", "range", "reason"} <= set(p):
+            refuse(where, p, f"a mapping with name, path, grid, range, reason (and log, integer, scales) required")
+        low, high = p["range"] if isinstance(p["range"], list) and len(p["range"]) == 2 else (None, None)
+        if not (isinstance(low, (int, float)) and isinstance(high, (int, float)) and low <= high
+                and (low > 0 or not p.get("log"))):
+            refuse(f"{where}.range", p["range"], "[low, high] with low <= high (low > 0 when log) required")
+        grid = p["grid"]
+        if not (isinstance(grid, list) and grid and all(isinstance(v, (int, float)) and low <= v <= high
+                                                        for v in grid)):
+            refuse(f"{where}.grid", grid, f"a non-empty list of numbers in the range [{low}, {high}] required")
+        parameters[p["name"]] = Parameter(p["name"], p["path"], tuple(grid), float(low), float(high),
+                                          bool(p.get("log", False)), bool(p.get("integer", False)),
+                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]))
+    stages = []
+    for k, s in enumerate(raw.get("stages") or []):
+        if not (isinstance(s, dict) and set(s) == {"name", "controllers", "parameters"}
+                and set(s["controllers"]) <= set(CONTROLLERS) and set(s["parameters"]) <= set(parameters)):
+            refuse(f"stages[{k}]", s, f"{{name, controllers (of {', '.join(CONTROLLERS)}), parameters "
+                   f"(of {', '.join(parameters)})}} required")
+        stages.append(Stage(s["name"], tuple(s["controllers"]), tuple(s["parameters"])))
+    if not stages:
+        refuse("stages", raw.get("stages"), "at least one stage required")
+    refine = raw.get("refine") or {}
+    rounds, step = refine.get("rounds", 2), refine.get("step", 1.5)
+    if not (isinstance(rounds, int) and rounds >= 0 and isinstance(step, (int, float)) and step > 0):
+        refuse("refine", refine, "{rounds: an integer >= 0, step: a factor > 0} required")
+    return Fit(base, errors, parameters, tuple(stages), rounds, float(step))
+
+
+def residual(values: dict, controllers) -> float:
+    """J of the module docstring over the 4 cells of each of ``controllers`` ({(controller,
+    metric): value}); inf when a cell is missing, not finite or not positive (a failed run)."""
+    logs = []
+    for c in controllers:
+        for _, key in ROWS:
+            v = values.get((c, key), math.nan)
+            if not (math.isfinite(v) and v > 0):
+                return math.inf
+            logs.append(math.log(v / PAPER_TABLE_I[c][key]))
+    return math.sqrt(sum(x * x for x in logs) / len(logs))
+
+
+def ratios(values: dict) -> dict:
+    """{(controller, metric): sim / paper} of every cell in ``values``."""
+    return {cell: v / PAPER_TABLE_I[cell[0]][cell[1]] for cell, v in values.items()}
+
+
+class Search:
+    """The runs of one fit: every evaluated point with its cells and J, in order."""
+
+    def __init__(self, fit: Fit, out: Path, pool, progress: bool = False):
+        from .scenario import load_scenario
+        self.fit, self.out, self.pool, self.progress = fit, Path(out), pool, progress
+        self.base = load_scenario(fit.base)
+        self.points: list[dict] = []
+        self.sweeps = 0
+
+    def _overrides(self, values: dict) -> list:
+        from .sweep import override_texts
+        assignments = {self.fit.parameters[n].path: self.fit.parameters[n].field_value(v)
+                       for n, v in values.items()}
+        return override_texts(self.base, assignments) if assignments else []
+
+    def evaluate(self, fixed: dict, varied: dict, controllers) -> list[dict]:
+        """One sweep: the product of ``varied`` ({name: values}) and ``controllers`` with the
+        parameters of ``fixed`` set; returns one point {values, cells} per product element."""
+        from .scenario import load_scenario
+        from .sweep import SweepConfig, run_id, run_sweep
+        from .fidelity import cell_values
+        scenario = load_scenario(self.fit.base, overrides=self._overrides(fixed))
+        params = [self.fit.parameters[n] for n in varied]
+        grid = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is None}
+        vectors = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is not None}
+        grid["controller"] = list(controllers)
+        scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors))
+        self.sweeps += 1
+        # named by what it runs, so a repeated fit resumes it and a changed one gets a new folder
+        folder = self.out / run_id(self._overrides(fixed) + [repr(grid), repr(vectors)])
+        result = run_sweep(scenario, folder, executor=self.pool, progress=self.progress)
+        prefix = ERROR_PREFIXES[self.fit.errors]
+        points = []
+        for combo in itertools.product(*[varied[n] for n in varied]):
+            values = dict(zip(varied, combo))
+            rows = [r for r in result.rows if all(
+                _same(r["inputs"][self.fit.parameters[n].path], self.fit.parameters[n].field_value(v))
+                for n, v in values.items())]
+            point = {"values": {**fixed, **values}, "cells": cell_values(rows, prefix), "sweep": folder.name}
+            points.append(point)
+            self.points.append(point)
+        return points
+
+    def stage(self, stage: Stage, fixed: dict) -> dict:
+        """Grid then coordinate refinement of ``stage``; returns the best values (with ``fixed``)."""
+        J = lambda point: residual(point["cells"], stage.controllers)  # noqa: E731
+        grid = {n: list(self.fit.parameters[n].grid) for n in stage.parameters}
+        best = min(self.evaluate(fixed, grid, stage.controllers), key=J)
+        step = self.fit.step
+        for _ in range(self.fit.rounds):
+            for name in stage.parameters:
+                p = self.fit.parameters[name]
+                candidates = p.neighbours(best["values"][name], step)
+                if not candidates:
+                    continue
+                others = {k: v for k, v in best["values"].items() if k != name}
+                tried = self.evaluate(others, {name: candidates}, stage.controllers)
+                best = min([best, *tried], key=J)
+            step = math.sqrt(step) if step > 1 else step / 2
+        return {**best, "residual": J(best)}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, list) or isinstance(b, list):
+        return list(a) == list(b) if isinstance(a, list) and isinstance(b, list) else False
+    try:
+        return math.isclose(float(a), float(b), rel_tol=1e-12)
+    except (TypeError, ValueError):
+        return a == b
+
+
+def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = False) -> dict:
+    """Every stage in order (each starts from the previous stages' best values), then the three
+    controllers at the final values. Returns the report (also written to ``out/fit.json``)."""
+    from .sweep import process_pool
+    start = time.perf_counter()
+    pool = process_pool(workers)
+    try:
+        search = Search(fit, Path(out), pool, progress)
+        values, stages = {}, []
+        for stage in fit.stages:
+            best = search.stage(stage, values)
+            values = dict(best["values"])
+            stages.append({"stage": stage.name, "controllers": list(stage.controllers),
+                           "values": values, "residual": best["residual"]})
+        final = search.evaluate(values, {}, CONTROLLERS)[0]
+    finally:
+        pool.shutdown(wait=True)
+    report = {
+        "base": fit.base.name, "errors": fit.errors, "values": values, "stages": stages,
+        "cells": {f"{c}:{k}": v for (c, k), v in final["cells"].items()},
+        "ratios": {f"{c}:{k}": v for (c, k), v in ratios(final["cells"]).items()},
+        "residual": residual(final["cells"], CONTROLLERS),
+        "residual_by_controller": {c: residual(final["cells"], (c,)) for c in CONTROLLERS},
+        "points": [{"values": p["values"], "sweep": p["sweep"],
+                    "cells": {f"{c}:{k}": v for (c, k), v in p["cells"].items()}} for p in search.points],
+        "sweeps": search.sweeps,
+        "search_time_s": time.perf_counter() - start,
+        "parameters": {n: {"path": p.path, "range": [p.low, p.high], "grid": list(p.grid),
+                           "reason": p.reason} for n, p in fit.parameters.items()},
+    }
+    from .report import write_json
+    write_json(Path(out) / "fit.json", report)
+    return report
+
+
+def fit_markdown(report: dict) -> str:
+    """The README tables of a fit: the fitted values with their ranges and reasons, and the
+    per-cell sim / paper ratios with the residual."""
+    from .fidelity import ROW_LABELS
+    from .report import COLUMN_TITLES
+    lines = ["| parameter | fitted | range | why this range |", "|---|---|---|---|"]
+    for name, value in report["values"].items():
+        p = report["parameters"][name]
+        lines.append(f"| {name} (`{p['path']}`) | {value:.4g} | [{p['range'][0]:.4g}, {p['range'][1]:.4g}] "
+                     f"| {p['reason']} |")
+    lines += ["", "| cell | " + " | ".join(COLUMN_TITLES[c] for c in CONTROLLERS) + " |",
+              "|---|---|---|---|"]
+    for _, key in ROWS:
+        lines.append(f"| {ROW_LABELS[key]}: sim / paper | " + " | ".join(
+            f"{report['cells'][f'{c}:{key}']:.3g} / {PAPER_TABLE_I[c][key]:.3g} = "
+            f"{report['ratios'][f'{c}:{key}']:.2f}" for c in CONTROLLERS) + " |")
+    lines.append("")
+    lines.append(f"RMS log residual J = {report['residual']:.3f} over the 12 cells (by column: " + ", ".join(
+        f"{COLUMN_TITLES[c]} {v:.3f}" for c, v in report["residual_by_controller"].items()) +
+        f"); {len(report['points'])} points in {report['sweeps']} sweeps, {report['search_time_s'] / 60:.1f} min.")
+    return "\n".join(lines) + "\n"

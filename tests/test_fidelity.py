@@ -1,0 +1,96 @@
+"""Tests of the fidelity study: the study file, the table arithmetic, and the shipped table
+against a re-run of two of its runs."""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from cdpr_drake import fidelity
+from cdpr_drake.report import PAPER_TABLE_I, ROWS
+from cdpr_drake.simulation import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+STUDY = ROOT / "scenarios" / "cogiro_fidelity_study.yaml"
+SHIPPED = ROOT / "docs" / "fidelity" / "ablation.csv"
+
+
+@pytest.fixture(scope="module")
+def study():
+    return fidelity.load_study(STUDY)
+
+
+def test_shipped_study_resolves_every_case(study):
+    assert study.cases[0].effect == fidelity.REFERENCE and study.cases[0].text == ""
+    assert len({c.case_id for c in study.cases}) == len(study.cases)
+    for case in study.cases:
+        scenario = fidelity.case_scenario(study, case)
+        assert scenario.sweep.grid == {"controller": list(study.controllers)}
+    delay = next(c for c in study.cases if c.case_id == "sensor_delay_2_samples")
+    assert fidelity.case_scenario(study, delay).faults.sensor_delay_samples == 2
+
+
+@pytest.mark.parametrize("text, field", [
+    ("base: cogiro_pick_and_place.yaml\nextra: 1\ncases: []\n", "key = 'extra'"),
+    ("base: nowhere.yaml\ncases: []\n", "base = 'nowhere.yaml'"),
+    ("base: cogiro_pick_and_place.yaml\nerrors: measured\n", "errors = 'measured'"),
+    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: delay, level: '1', text: ''}]\n", "cases[0]"),
+    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: rigid, level: a, text: ''}, "
+     "{effect: rigid, level: a, text: '{}'}]\n", "cases[1]"),
+    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: rigid, level: a}]\n", "cases[0]"),
+])
+def test_bad_study_is_refused_naming_the_field(tmp_path, text, field):
+    path = tmp_path
+    (path / "cogiro_pick_and_place.yaml").write_text((STUDY.parent / "cogiro_pick_and_place.yaml").read_text())
+    (path / "study.yaml").write_text(text)
+    with pytest.raises(fidelity.StudyError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        fidelity.load_study(path / "study.yaml")
+
+
+def test_changes_of_every_cell_are_percent_of_the_reference():
+    def rows(scale, failed=None):
+        return [{"controller": c, "status": "failed" if c == failed else "complete",
+                 **{"est_" + key: scale * (k + 1) * (j + 2) for k, (_, key) in enumerate(ROWS)},
+                 **{key: 99.0 for _, key in ROWS}}
+                for j, c in enumerate(fidelity.CONTROLLERS)]
+    reference = fidelity.cell_values(rows(1.0), "est_")
+    case = fidelity.cell_values(rows(1.25, failed="adaptive"), "est_")
+    assert reference[("feedforward", "max_ote_rad")] == 2 * 3
+    change = fidelity.changes(case, reference)
+    assert len(change) == 12
+    for cell, value in change.items():
+        if cell[0] == "adaptive":
+            assert math.isnan(value)          # a failed run is a failed cell, never a number
+        else:
+            assert value == pytest.approx(25.0, rel=1e-12)
+    with pytest.raises(fidelity.StudyError, match="est_max_pte_mm"):
+        fidelity.cell_values([{"controller": "pd", "status": "complete"}], "est_")
+    table = fidelity.EffectTable("encoder_estimate", [fidelity.Case("rigid", "x", ""),
+                                                      fidelity.Case("delay", "1", "{}")],
+                                 [reference, case], [fidelity.changes(reference, reference), change])
+    lines = fidelity.table_markdown(table).splitlines()
+    assert len(lines) == 5 and lines[3].startswith("| paper |")
+    assert lines[4].count("+25") == 8 and lines[4].count("failed") == 4
+    # the paper row: the paper's value against the reference, e.g. PD max PTE 37 mm vs 2 mm
+    assert lines[3].split("|")[3].strip() == f"{100 * (PAPER_TABLE_I['pd']['max_pte_mm'] - 2) / 2:+.0f}"
+
+
+def test_shipped_table_matches_a_rerun_of_two_of_its_runs(study):
+    """The rigid PD run and the 2-sample-delay PD run at the full 60 s (~10-20 s): the shipped
+    cells to 1e-9 and the delay's change computed from the two re-runs. (Two runs, not two
+    whole rows of 3 controllers each: that would cost 6 runs, more than this suite's budget.)"""
+    shipped = fidelity.read_table_csv(SHIPPED)
+    prefix = fidelity.ERROR_PREFIXES[study.errors]
+    by_id = {c.case_id: c for c in study.cases}
+    values = {}
+    for case_id in ("rigid_paper_scenario", "sensor_delay_2_samples"):
+        scenario = fidelity.case_scenario(study, by_id[case_id])
+        run = simulate(scenario, controller="pd")
+        assert run.status == "complete"
+        values[case_id] = {key: run.metrics[prefix + key] for _, key in ROWS}
+    for _, key in ROWS:
+        rigid, delayed = values["rigid_paper_scenario"][key], values["sensor_delay_2_samples"][key]
+        assert shipped[("rigid_paper_scenario", "pd", key)] == pytest.approx((rigid, 0.0), rel=1e-9, abs=1e-12)
+        value, change = shipped[("sensor_delay_2_samples", "pd", key)]
+        assert value == pytest.approx(delayed, rel=1e-9)
+        assert change == pytest.approx(100 * (delayed - rigid) / rigid, rel=1e-6, abs=1e-9)
