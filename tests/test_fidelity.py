@@ -94,3 +94,34 @@ def test_shipped_table_matches_a_rerun_of_two_of_its_runs(study):
         value, change = shipped[("sensor_delay_2_samples", "pd", key)]
         assert value == pytest.approx(delayed, rel=1e-9)
         assert change == pytest.approx(100 * (delayed - rigid) / rigid, rel=1e-6, abs=1e-9)
+
+
+# --- the fit to Table I ------------------------------------------------------------------------
+
+def test_residual_is_the_rms_log_ratio_and_zero_at_the_paper():
+    from cdpr_drake import paper_fit
+    paper = {(c, k): PAPER_TABLE_I[c][k] for c in fidelity.CONTROLLERS for _, k in ROWS}
+    assert paper_fit.residual(paper, fidelity.CONTROLLERS) == 0.0
+    # one cell 2x too large and one 2x too small among the 8 of two columns: sqrt(2 log(2)^2 / 8)
+    off = dict(paper)
+    off[("pd", "max_pte_mm")] *= 2.0
+    off[("feedforward", "rms_ote_rad")] /= 2.0
+    assert paper_fit.residual(off, ("pd", "feedforward")) == pytest.approx(math.log(2) / 2, rel=1e-12)
+    assert paper_fit.residual(off, ("adaptive",)) == 0.0
+    off[("adaptive", "rms_pte_mm")] = math.nan                 # a failed run is never the best
+    assert paper_fit.residual(off, ("adaptive",)) == math.inf
+    assert paper_fit.ratios(off)[("pd", "max_pte_mm")] == pytest.approx(2.0)
+
+
+def test_refinement_candidates_stay_in_the_range():
+    from cdpr_drake import paper_fit
+    ea = paper_fit.Parameter("EA", "plant.x", (5e5,), 2e5, 2e6, log=True)
+    assert ea.neighbours(5e5, 2.0) == [2.5e5, 1e6]
+    assert ea.neighbours(2e6, 2.0) == [1e6]                     # the upper end is clipped away
+    delay = paper_fit.Parameter("delay", "faults.x", (1,), 0, 2, integer=True)
+    assert delay.neighbours(0, 1.5) == [1] and delay.field_value(1.0) == 1
+    transfer = paper_fit.Parameter("T", "payload.transition", (1.0,), 0.5, 4.5)
+    assert transfer.neighbours(1.0, 0.25) == [0.5, 2.0]
+    gamma = paper_fit.Parameter("k", "controllers.adaptive.gamma_x", (1.0,), 1.0, 44.0, log=True,
+                                scales=(120.0, 10.0))
+    assert gamma.field_value(2.0) == [240.0, 20.0]
