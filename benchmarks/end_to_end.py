@@ -30,8 +30,8 @@ start = time.perf_counter()
 import cdpr_drake.kinematics  # the compiled kernels: loaded from numba's cache (or compiled)
 import_s = time.perf_counter() - start
 from pydrake.systems.analysis import Simulator
-from cdpr_drake.diagram import make_diagram
-from cdpr_drake.scenario import default_scenario_path, load_scenario
+from cdpr_drake.experiment.diagram import make_diagram
+from cdpr_drake.config import default_scenario_path, load_scenario
 name, duration, logging_period = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 scenario = load_scenario(default_scenario_path(), overrides=[
     f"{{duration: {duration}, logging_period: {logging_period}}}"])

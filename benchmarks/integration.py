@@ -26,8 +26,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from cdpr_drake.scenario import default_scenario_path, load_scenario  # noqa: E402
-from cdpr_drake.simulation import simulate  # noqa: E402
+from cdpr_drake.config import default_scenario_path, load_scenario  # noqa: E402
+from cdpr_drake.experiment.simulation import simulate  # noqa: E402
 
 #: The short scenario of tests/test_integration_accuracy.py (an override of the paper's).
 SHORT_SCENARIO = (Path(__file__).resolve().parent.parent / "tests" / "data"

@@ -25,8 +25,8 @@ from machine import describe  # benchmarks/machine.py (this script's directory)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cdpr_drake.diagram import make_diagram  # noqa: E402
-from cdpr_drake.scenario import default_scenario_path, load_scenario  # noqa: E402
+from cdpr_drake.experiment.diagram import make_diagram  # noqa: E402
+from cdpr_drake.config import default_scenario_path, load_scenario  # noqa: E402
 
 PERIOD = 5e-4
 

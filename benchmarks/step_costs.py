@@ -20,8 +20,8 @@ import numpy as np
 
 from machine import describe  # benchmarks/machine.py (this script's directory)
 
-from cdpr_drake.diagram import make_diagram
-from cdpr_drake.scenario import default_scenario_path, load_scenario
+from cdpr_drake.experiment.diagram import make_diagram
+from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.systems.plant import CdprPlant
 
 

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/sweep_throughput.py [--runs 16] [--duration 5.0] [--once]
 
 The same small sweep (the shipped payload sweep's robot and controllers, `--duration` s per run,
-`--runs` runs over payload mass x controller) runs through `sweep.run_sweep` with the default
+`--runs` runs over payload mass x controller) runs through `run_sweep` with the default
 spawned process pool (workers recycled every 4 runs) with 1, 2, 2 and 1 workers (ABBA, so a
 drifting load from other processes weighs on both alike; --once: 1 then 2), and the two
 measurements of each are averaged. Throughput is runs over the time from the call to the last
@@ -28,8 +28,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from cdpr_drake import sweep  # noqa: E402
-from cdpr_drake.scenario import load_scenario  # noqa: E402
+from cdpr_drake.config.scenario import SweepConfig  # noqa: E402
+from cdpr_drake.experiment.sweep_runner import run_sweep  # noqa: E402
+from cdpr_drake.config import load_scenario  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_payload_sweep.yaml"
 MASSES = [0.0, 50.0, 110.0, 200.0, 300.0, 25.0, 75.0, 150.0]
@@ -60,7 +61,7 @@ def measure(scenario, workers: int) -> dict:
     last = []
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        result = sweep.run_sweep(scenario, out, workers=workers, progress=False,
+        result = run_sweep(scenario, out, workers=workers, progress=False,
                                  on_row=lambda row: last.append(time.perf_counter()))
         total = time.perf_counter() - start  # run_sweep has shut its pool down: children reaped
     wall = last[-1] - start
@@ -88,7 +89,7 @@ def main(argv=None) -> int:
     if not (args.runs in (8, 16)):
         parser.error("--runs: 8 or 16")
     base = load_scenario(SCENARIO)
-    scenario = dataclasses.replace(base, duration=args.duration, sweep=sweep.SweepConfig(
+    scenario = dataclasses.replace(base, duration=args.duration, sweep=SweepConfig(
         grid={"payload.mass": MASSES[:args.runs // 2], "controller": ["pd", "adaptive"]}))
     print(f"sweep_throughput: {args.runs} runs of {args.duration} s simulated (payload mass x "
           f"{{pd, adaptive}}), {os.cpu_count()} CPUs, load average {os.getloadavg()}")

@@ -1,8 +1,8 @@
 """cdpr-drake: build, simulate and compare controllers of cable-driven parallel robots on Drake.
 
 Public API: `cogiro()`, `CdprModel`, `load_scenario()`, `make_diagram()`, `simulate()`; the
-math (`kinematics`, `dynamics`, `tension`, `projection`) and the LeafSystems (`systems`) are
-importable modules. Diagram-level names are imported lazily so that the math modules stay
+math (`kinematics`, `dynamics`, `tension`, `projection`), the LeafSystems (`systems`), the
+scenario (`config`) and the experiment (`experiment`) are importable packages and modules. Diagram-level names are imported lazily so that the math modules stay
 usable without building anything.
 """
 
@@ -13,12 +13,12 @@ __all__ = ["CdprModel", "ModelError", "cogiro", "load_scenario", "make_diagram",
 
 def __getattr__(name):
     if name == "load_scenario":
-        from .scenario import load_scenario
+        from .config import load_scenario
         return load_scenario
     if name == "make_diagram":
-        from .diagram import make_diagram
+        from .experiment import make_diagram
         return make_diagram
     if name == "simulate":
-        from .simulation import simulate
+        from .experiment import simulate
         return simulate
     raise AttributeError(f"module 'cdpr_drake' has no attribute {name!r}")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots, report
-from .scenario import ScenarioError, dump_scenario, load_scenario
+from .config import ScenarioError, dump_scenario, load_scenario
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -57,7 +57,7 @@ class Progress:
 
 def _truth_for_plots(scenario, model, logs):
     """True mass, COM (platform frame) and friction over the log's times, for Fig. 10."""
-    from .scenario import per_winch
+    from .config.validation import per_winch
     _, payload = logs["payload"]
     mass = model.platform_mass + payload[:, 0]
     com = (model.platform_mass * model.platform_com + payload[:, 1:4]) / mass[:, None]
@@ -79,7 +79,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     """
     import dataclasses
 
-    from .simulation import simulate
+    from .experiment import simulate
     try:  # before simulating: a folder that cannot be written would lose the run
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -229,7 +229,7 @@ def render_graph(dot_text: str, out: Path) -> str:
 
 def diagram_dot(scenario, controller: str | None) -> str:
     """The diagram graph of ``scenario`` with ``controller``, as normalised DOT (`report.graphviz_dot`)."""
-    from .diagram import make_diagram
+    from .experiment import make_diagram
     return report.graphviz_dot(make_diagram(scenario, controller=controller, log=False).diagram)
 
 
@@ -247,7 +247,7 @@ SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive")
 
 def shipped_diagrams() -> dict:
     """{file stem: normalised DOT} of the shipped diagrams, as the code exports them now."""
-    from .scenario import default_scenario_path
+    from .config import default_scenario_path
     scenario = load_scenario(default_scenario_path())
     return {name: diagram_dot(scenario, name) for name in SHIPPED_DIAGRAM_CONTROLLERS}
 
@@ -263,32 +263,34 @@ def cmd_diagrams_update(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    """Runs the scenario's `sweep` section (sweep.run_sweep); resumes a previous run in --out."""
-    from . import sweep
+    """Runs the scenario's `sweep` section (`run_sweep`); resumes a previous run in --out."""
+    from .config.sweep import SweepError, expand
+    from .experiment.sweep_results import format_summary
+    from .experiment.sweep_runner import dask_executor, default_workers, run_sweep
     scenario = _load(args)
     client = None
     try:
         if args.scheduler:
             if args.workers:
-                raise sweep.SweepError("--workers is for the local process pool; with --scheduler "
-                                       "the Dask cluster's workers run the sweep")
-            executor, client = sweep.dask_executor(args.scheduler)
+                raise SweepError("--workers is for the local process pool; with --scheduler "
+                                 "the Dask cluster's workers run the sweep")
+            executor, client = dask_executor(args.scheduler)
         else:
             executor = None
-        runs = len(sweep.expand(scenario))
+        runs = len(expand(scenario))
         where = f"Dask scheduler {args.scheduler}" if client else \
-            f"{args.workers or sweep.default_workers()} local worker processes"
+            f"{args.workers or default_workers()} local worker processes"
         print(f"sweep: {runs} runs on {where}; results in {args.out}", file=sys.stderr)
-        result = sweep.run_sweep(scenario, args.out, executor=executor, workers=args.workers,
-                                 isolate=client is not None, retry_failed=args.retry_failed,
-                                 progress=sys.stderr.isatty())
-    except sweep.SweepError as e:
+        result = run_sweep(scenario, args.out, executor=executor, workers=args.workers,
+                           isolate=client is not None, retry_failed=args.retry_failed,
+                           progress=sys.stderr.isatty())
+    except SweepError as e:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
         return 2
     finally:
         if client is not None:
             client.close()
-    print(sweep.format_summary(result.summary))
+    print(format_summary(result.summary))
     bad = [r for r in result.rows if r["status"] != "complete"]
     print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
           f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "

@@ -1,4 +1,4 @@
-"""Dynamics of a CDPR (seed paper, Section II-B/C and IV), numpy only.
+"""Dynamics of a CDPR (seed paper, Section II-B/C and IV), on compiled kernels.
 
 Platform parameters follow eq. 23, expressed in the base frame as in the paper:
 theta_x = [m, m u, m v, m w, h_xx, h_yy, h_zz, h_xy, h_xz, h_yz], with d = [u v w] = PG in the
@@ -26,6 +26,10 @@ import numpy as np
 from . import _kernels as _k
 from .model import GRAVITY
 
+#: The two readings of the operational sliding variable of eq. 31: s_x = J^+ s_q as the text
+#: writes it ("as_printed"), or s_x = J^+ R s_q, unit-consistent with e_x = J^+ R e_q (Section
+#: V-B) ("unit_consistent"); they differ by 1/r ~ 44 in effective Gamma_x.
+S_X_FORMS = ("as_printed", "unit_consistent")
 #: Names of the 10 platform parameters of eq. 23, in order.
 PLATFORM_PARAMETER_NAMES = ("m", "mu", "mv", "mw", "hxx", "hyy", "hzz", "hxy", "hxz", "hyz")
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _kernels
+
 GRAVITY = 9.81  # m/s^2, the value used by the seed paper's team and by DESIGN's static check
 
 #: CoGiRo's home pose "0" of the pick-and-place (Fig. 5): centre of the workspace, 1 m up.
@@ -121,12 +123,17 @@ class CdprModel:
         set_("platform_inertia", inertia)
         set_("reference_pose", checked_array("reference_pose", self.reference_pose, (6,)))
         set_("gravity", float(checked_array("gravity", self.gravity, ())))
-        from . import kinematics  # local: kinematics imports this module for the type only
-        rank = np.linalg.matrix_rank(kinematics.jacobian(self, self.reference_pose), tol=1e-9)
+        # inverse kinematics at the reference pose (eq. 2-3, the kernels `kinematics` wraps)
+        pose = _kernels.as_f64(self.reference_pose)
+        Q = np.empty((3, 3))
+        _kernels.rotation_into(pose[3:6], Q)
+        _, lengths, _, jacobian = _kernels.cable_geometry(
+            _kernels.as_f64(self.attachment_points), _kernels.as_f64(self.exit_points), pose[0:3], Q)
+        rank = np.linalg.matrix_rank(jacobian, tol=1e-9)
         if rank < 6:
             raise ModelError(f"exit_points/attachment_points: the Jacobian at reference_pose has rank "
                              f"{rank}; 6 independent cables required")
-        set_("reference_lengths", kinematics.cable_lengths(self, self.reference_pose))
+        set_("reference_lengths", lengths)
 
     @property
     def num_cables(self) -> int:

@@ -123,7 +123,7 @@ class PayloadSchedule:
 
         fraction(t) is their product, each factor s((t - start) / duration) if rising, else
         1 - s(...): the pick (rising at t1) and the drop (falling at t2); one factor holds 1
-        while the other moves, because t2 > t1 + T. Subclasses add factors (`faults.SuddenDrop`).
+        while the other moves, because t2 > t1 + T. Subclasses add factors (`SuddenDrop`).
         """
         if self.payload is None:
             return ()
@@ -179,3 +179,16 @@ class PayloadSchedule:
         if self.payload is None:
             return np.zeros(10)
         return self.fraction(t) * self.payload.body_parameters()
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SuddenDrop(PayloadSchedule):
+    """A `payload.PayloadSchedule` whose payload also falls off at ``fall_time`` within
+    ``fall_duration`` (minimum-jerk, C^2): fraction(t) = base fraction(t) (1 - s((t - t_f) / T_f))."""
+
+    fall_time: float = dataclasses.field(default=math.inf, kw_only=True)
+    fall_duration: float = dataclasses.field(default=1e-3, kw_only=True)
+
+    def ramps(self) -> tuple:
+        """The schedule's ramps and the fall: (fall_time, fall_duration, falling)."""
+        return super().ramps() + ((self.fall_time, self.fall_duration, False),)

@@ -362,8 +362,8 @@ def main(argv=None) -> int:
     """Times a replay of a simulated scenario: python -m cdpr_drake.replay SCENARIO OUT.html."""
     import argparse
 
-    from .scenario import load_scenario
-    from .simulation import simulate
+    from .config import load_scenario
+    from .experiment import simulate
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("scenario")
     parser.add_argument("out")

@@ -26,14 +26,14 @@ trajectory:                   # rest, then a 2.5 s minimum-jerk move of 1.87 m (
   - {time: 4.0, pose: [0.5, 0.5, 2.0, 0.0, 0.0, 0.0]}
   - {time: 5.0, pose: [0.5, 0.5, 2.0, 0.0, 0.0, 0.0]}
 controllers:
-  pd: !JointPD
+  pd: !JointPDConfig
     kp: 30.0
     kd: 1.0
-  feedforward: !DualSpaceFeedforward
+  feedforward: !DualSpaceFeedforwardConfig
     kp: 30.0
     kd: 1.0
     nominal: {viscous: [0.03], dry: [1.2], mu: 1000.0}
-  adaptive: !DualSpaceAdaptive   # Table II settings
+  adaptive: !DualSpaceAdaptiveConfig   # Table II settings
     kp: 30.0
     kd: 1.0
     nominal: {viscous: [0.03], dry: [1.2], mu: 1000.0}

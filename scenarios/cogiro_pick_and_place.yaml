@@ -19,17 +19,17 @@ payload:                      # the pallet, carried by the crane fork under the 
   drop_time: 40.0             # s (t2)
   transition: 1.0             # s
 controllers:
-  pd: !JointPD                # Table I "no feedforward"
+  pd: !JointPDConfig                # Table I "no feedforward"
     kp: 30.0
     kd: 1.0
-  feedforward: !DualSpaceFeedforward
+  feedforward: !DualSpaceFeedforwardConfig
     kp: 30.0
     kd: 1.0
     nominal:                  # CAD platform (91.058 kg) without the pallet
       viscous: [0.03]         # +50 % of the truth's 0.02
       dry: [1.2]              # -40 % of the truth's 2.0
       mu: 1000.0
-  adaptive: !DualSpaceAdaptive   # Table II settings
+  adaptive: !DualSpaceAdaptiveConfig   # Table II settings
     kp: 30.0
     kd: 1.0
     nominal:                  # initial estimates: the feedforward's nominal model

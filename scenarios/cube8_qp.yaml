@@ -57,17 +57,17 @@ trajectory:                   # a tour of the central workspace, with a 0.1 rad 
   - {time: 6.5, pose: [-0.4, -0.3, 1.8, 0.0, 0.0, 0.0]}
   - {time: 8.0, pose: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0]}
 controllers:
-  pd: !JointPD
+  pd: !JointPDConfig
     kp: 6.0                   # N m / rad: 30 * (0.01 / 0.0225)^2, CoGiRo's cable stiffness
     kd: 0.2
-  feedforward: !DualSpaceFeedforward
+  feedforward: !DualSpaceFeedforwardConfig
     kp: 6.0
     kd: 0.2
     nominal:                  # the 10 kg platform; friction off from the truth
       viscous: [0.0015]
       dry: [0.03]
       mu: 1000.0
-  adaptive: !DualSpaceAdaptive
+  adaptive: !DualSpaceAdaptiveConfig
     kp: 6.0
     kd: 0.2
     nominal:

@@ -2,7 +2,15 @@
 
 import numpy as np
 
+from cdpr_drake.config import DualSpaceAdaptiveConfig
+from cdpr_drake.experiment.blocks import adaptation_law
 from cdpr_drake.layouts import DESIRED_FIELDS, desired_layout
+
+
+def adaptation(m: int = 8, **fields):
+    """The adaptation law of an adaptive controller entry with ``fields`` changed (Table II's
+    values otherwise), as the diagram builder makes it."""
+    return adaptation_law(DualSpaceAdaptiveConfig(**fields), m)
 
 
 def contract_inputs(m: int):

@@ -11,10 +11,11 @@
 import numpy as np
 import pytest
 
-from cdpr_drake.scenario import default_scenario_path, load_scenario
-from cdpr_drake.simulation import simulate
+from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.experiment.simulation import simulate
 
-from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
+from cdpr_drake.systems.adaptive import DualSpaceAdaptive
+from controller_inputs import adaptation
 from cdpr_drake.systems.controller import PdGains
 from cdpr_drake.systems.feedforward import NominalDynamics
 
@@ -29,8 +30,8 @@ def held_still(model, *, pose_d, pose, mass, s_x_form, gamma_q=0.0):
     """An adaptive controller, nominal friction 0, its encoders fixed at ``pose`` (q_dot = 0)
     while the references ask for ``pose_d`` at rest."""
     nominal = NominalDynamics.of(model, viscous=0.0, dry=0.0, mass=mass)
-    adaptation = AdaptiveGains(s_x_form=s_x_form, gamma_dry=gamma_q, gamma_viscous=gamma_q)
-    system = DualSpaceAdaptive(model, nominal, adaptation=adaptation, initial_pose=pose_d)
+    law = adaptation(s_x_form=s_x_form, gamma_dry=gamma_q, gamma_viscous=gamma_q)
+    system = DualSpaceAdaptive(model, nominal, adaptation=law, initial_pose=pose_d)
     context = pinned(system, motor_angles=angles(model, pose), pose_desired=pose_d,
                      q_desired=angles(model, pose_d))
     return system, context
@@ -44,10 +45,10 @@ def test_estimates_never_leave_the_boundary_layer(direction, model, rng):
     Table II's: every estimate stays in [a - delta, b + delta] at every update, and the ones
     driven outward stop inside the layer."""
     gamma, lower, upper, delta = table_ii_vectors()
-    adaptation = AdaptiveGains(gamma_dry=50.0, gamma_viscous=1e-2,
+    law = adaptation(gamma_dry=50.0, gamma_viscous=1e-2,
                                gamma_x=tuple(100.0 * gamma[16:]))
     nominal = NominalDynamics.of(model, viscous=0.02, dry=2.0)
-    system = DualSpaceAdaptive(model, nominal, adaptation=adaptation, gains=PdGains())
+    system = DualSpaceAdaptive(model, nominal, adaptation=law, gains=PdGains())
     pose = HOME - direction * np.array([0.05, -0.04, 0.10, 0.02, -0.03, 0.05])
     qdot = rng.uniform(-2.0, 2.0, 8)
     context = pinned(system, motor_angles=angles(model, pose), motor_speeds=qdot,
@@ -140,7 +141,7 @@ trajectory:
 payload: {{mass: 0.0}}
 plant: {{friction: {{viscous: [0.0], dry: [0.0]}}}}
 controllers:
-  adaptive: !DualSpaceAdaptive
+  adaptive: !DualSpaceAdaptiveConfig
     nominal: {{mass: 51.058, viscous: [0.0], dry: [0.0]}}
     s_x_form: {s_x_form}
 controller: adaptive

@@ -20,7 +20,7 @@ from cdpr_drake.systems.controller import CdprController, JointPD
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from cdpr_drake.layouts import plant_layout
 from cdpr_drake.systems.plant import CdprPlant
-from controller_inputs import fix_inputs
+from controller_inputs import adaptation, fix_inputs
 
 M = 8
 POSE = np.array([0.5, -0.3, 1.5, 0.05, -0.02, 0.1])
@@ -127,7 +127,7 @@ def test_continuous_plant_state_port_is_its_continuous_state(model):
 def make(kind, model):
     nominal = NominalDynamics.of(model, viscous=0.02, dry=1.5, mass=85.0)
     return {"pd": lambda: JointPD(model), "feedforward": lambda: DualSpaceFeedforward(model, nominal),
-            "adaptive": lambda: DualSpaceAdaptive(model, nominal)}[kind]()
+            "adaptive": lambda: DualSpaceAdaptive(model, nominal, adaptation=adaptation())}[kind]()
 
 
 def inputs(model, k=0):

@@ -16,9 +16,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
 from cdpr_drake import dynamics
-from cdpr_drake.diagram import make_diagram
-from cdpr_drake.scenario import ScenarioError, default_scenario_path, load_scenario, validate_scenario
-from cdpr_drake.simulation import simulate
+from cdpr_drake.experiment.diagram import make_diagram
+from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario, validate_scenario
+from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.controller import CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward
@@ -34,7 +34,7 @@ trajectory:
   - {time: 2.5, pose: [0.1, 0.1, 1.1, 0.0, 0.0, 0.0]}
 payload: {mass: 110.0, pick_time: 0.5, drop_time: 2.0, transition: 0.5}
 duration: 2.5
-controllers: {adaptive: !DualSpaceAdaptive {s_x_form: as_printed}}
+controllers: {adaptive: !DualSpaceAdaptiveConfig {s_x_form: as_printed}}
 """
 CONTROLLERS = ("pd", "feedforward", "adaptive")
 #: Metrics that measure the machine, not the run.

@@ -24,10 +24,10 @@ import pytest
 
 from cdpr_drake import dynamics, kinematics
 from cdpr_drake.projection import projected_step
-from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
+from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.controller import CONTROL_PERIOD, CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
-from controller_inputs import contract_inputs, fix_inputs
+from controller_inputs import adaptation, contract_inputs, fix_inputs
 from reference_math import skew
 
 OUTPUTS = ("wrench_command", "joint_feedforward", "pose_estimate", "fk_failures")
@@ -127,7 +127,7 @@ def make(kind, model, nominal, gains, **kwargs):
         return JointPD(model, gains=gains, **kwargs)
     if kind == "feedforward":
         return DualSpaceFeedforward(model, nominal, gains=gains, **kwargs)
-    return DualSpaceAdaptive(model, nominal, gains=gains, **kwargs)
+    return DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(), **kwargs)
 
 
 KINDS = ("pd", "feedforward", "adaptive")
@@ -315,7 +315,7 @@ def initial_estimates(model, mass=85.0):
 
 
 def test_adaptive_initial_estimates(model, nominal, gains):
-    system = DualSpaceAdaptive(model, nominal, gains=gains)
+    system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation())
     theta0 = outputs(system, system.CreateDefaultContext())["parameter_estimates"]
     np.testing.assert_allclose(theta0, initial_estimates(model), rtol=1e-12, atol=1e-12)
 
@@ -323,7 +323,7 @@ def test_adaptive_initial_estimates(model, nominal, gains):
 @pytest.mark.parametrize("s_x_form", ["as_printed", "unit_consistent"])
 def test_adaptive_update(s_x_form, model, nominal, gains, rng):
     inputs = moving_inputs(model, rng)
-    system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(s_x_form=s_x_form))
+    system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(s_x_form=s_x_form))
     context = pinned(system, **inputs)
     theta0 = initial_estimates(model)
     out = step(system, context)
@@ -350,7 +350,7 @@ def test_adaptive_s_x_forms_differ_by_the_winch_ratio(model, nominal, gains, rng
     inputs = moving_inputs(model, rng)
     steps = {}
     for form in ("as_printed", "unit_consistent"):
-        system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(s_x_form=form))
+        system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(s_x_form=form))
         steps[form] = step(system, pinned(system, **inputs))
     theta0 = initial_estimates(model)
     d_printed = steps["as_printed"]["parameter_estimates"] - theta0
@@ -368,8 +368,8 @@ def test_adaptive_at_bound_uses_projection(model, gains, rng):
     nominal = NominalDynamics.of(model, viscous=0.03, dry=DRY, mass=85.0)
     inputs = moving_inputs(model, rng)
     # A large viscous gain, so the outward step crosses into the boundary layer.
-    adaptation = AdaptiveGains(gamma_viscous=20.0, s_x_form="as_printed")
-    system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation)
+    law = adaptation(gamma_viscous=20.0, s_x_form="as_printed")
+    system = DualSpaceAdaptive(model, nominal, gains=gains, adaptation=law)
     context = pinned(system, **inputs)
     gamma, lower, upper, delta = table_ii_vectors()
     gamma[8:16] = 20.0
@@ -500,7 +500,7 @@ def test_bad_period_raises(kind, period, model, nominal, gains):
 
 def test_bad_s_x_form_raises(model, nominal, gains):
     with pytest.raises(ValueError, match="s_x_form"):
-        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(s_x_form="J^+ s_q"))
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(s_x_form="J^+ s_q"))
 
 
 @pytest.mark.parametrize("change", [
@@ -512,16 +512,16 @@ def test_bad_s_x_form_raises(model, nominal, gains):
 def test_bounds_not_containing_the_initial_estimates_raise(change, model, gains):
     nominal = NominalDynamics.of(model, viscous=VISCOUS, dry=change.get("nominal_dry", DRY),
                                  mass=change.get("nominal_mass", 85.0))
-    adaptation = AdaptiveGains(**{k: v for k, v in change.items() if not k.startswith("nominal")})
+    law = adaptation(**{k: v for k, v in change.items() if not k.startswith("nominal")})
     with pytest.raises(ValueError, match="bounds"):
-        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation)
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=law)
 
 
 @pytest.mark.parametrize("field, value", [
     ("gamma_x", (120.0,) * 9), ("lower_x", (0.0,) * 11), ("upper_x", ())])
 def test_bad_adaptive_vector_shapes_raise(field, value, model, nominal, gains):
     with pytest.raises(ValueError, match=field):
-        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**{field: value}))
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(**{field: value}))
 
 
 @pytest.mark.parametrize("change, named", [
@@ -531,14 +531,14 @@ def test_bad_adaptive_vector_shapes_raise(field, value, model, nominal, gains):
 def test_bad_adaptive_gains_raise(change, named, model, nominal, gains):
     # The message names the group ("gammas", "lambda0", "lower <= upper"), not the exact field.
     with pytest.raises(ValueError, match=named):
-        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**change))
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(**change))
 
 
 def test_gains_dataclasses_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         PdGains().kp = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
-        AdaptiveGains().lambda0 = 1.0
+        adaptation().lambda0 = 1.0
 
 
 # --- recovering from bad encoder values; refusing bad adaptive settings ----
@@ -561,7 +561,7 @@ def test_fk_recovers_when_the_encoders_are_valid_again(model, gains):
     ("gamma_x", (float("nan"),) * 10), ("dry_bounds", (0.0,))])
 def test_bad_adaptive_settings_are_refused_at_construction(field, value, model, nominal, gains):
     with pytest.raises(ValueError, match=field):
-        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=AdaptiveGains(**{field: value}))
+        DualSpaceAdaptive(model, nominal, gains=gains, adaptation=adaptation(**{field: value}))
 
 
 # --- the fused (compiled) update of the shipped controllers equals the generic path -----------
@@ -578,7 +578,8 @@ def test_fused_update_equals_the_generic_path(kind, model, nominal, gains, rng):
             return super().feedforward(sample, state)
 
     args = (model,) if kind == "pd" else (model, nominal)
-    fused, generic = base(*args, gains=gains), Generic(*args, gains=gains)
+    kwargs = {"adaptation": adaptation()} if kind == "adaptive" else {}
+    fused, generic = base(*args, gains=gains, **kwargs), Generic(*args, gains=gains, **kwargs)
     assert fused._fused_update() is not None and generic._fused_update() is None
     inputs = moving_inputs(model, rng)
     cf, cg = pinned(fused, **inputs), pinned(generic, **inputs)

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from cdpr_drake import cli, report
-from cdpr_drake.diagram import make_diagram
-from cdpr_drake.scenario import default_scenario_path, load_scenario
+from cdpr_drake.experiment.diagram import make_diagram
+from cdpr_drake.config import default_scenario_path, load_scenario
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 HOW_TO_FIX = "the shipped diagram graphs are stale: run `make diagrams` and commit diagrams/"

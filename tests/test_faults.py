@@ -49,11 +49,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from cdpr_drake import cli, faults, report, simulation
-from cdpr_drake.diagram import LOGGED_SIGNALS, make_diagram
-from cdpr_drake.scenario import DualSpaceAdaptive, ScenarioError, default_scenario_path, load_scenario
-from cdpr_drake.simulation import simulate
-from cdpr_drake.systems.adaptive import AdaptiveGains
+from cdpr_drake import cli, report
+from cdpr_drake.config import faults
+from cdpr_drake.experiment.diagram import LOGGED_SIGNALS, make_diagram
+from cdpr_drake.config import DualSpaceAdaptiveConfig, ScenarioError, default_scenario_path, load_scenario
+from cdpr_drake.config.validation import adaptation_vectors
+from cdpr_drake.payload import SuddenDrop
+from cdpr_drake.experiment import simulation
+from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.disturbance import WrenchPulse
 from cdpr_drake.systems.friction import WinchFriction
 from cdpr_drake.systems.sensors import Encoders
@@ -87,13 +90,9 @@ def pte_mm(run):
     return t, 1e3 * np.linalg.norm(run.logs["pose_desired"][1][:, 0:3] - pose[:, 0:3], axis=1)
 
 
-def adaptive_bounds(config: DualSpaceAdaptive, m: int = 8):
+def adaptive_bounds(config: DualSpaceAdaptiveConfig, m: int = 8):
     """[a - delta, b + delta] of the 2m + 10 estimates of an adaptive controller entry."""
-    _, lower, upper, delta = AdaptiveGains(
-        gamma_dry=config.gamma_dry, gamma_viscous=config.gamma_viscous, gamma_x=tuple(config.gamma_x),
-        dry_bounds=tuple(config.dry_bounds), viscous_bounds=tuple(config.viscous_bounds),
-        lower_x=tuple(config.lower_x), upper_x=tuple(config.upper_x), lambda0=config.lambda0,
-        delta_q=config.delta_q, delta_x=config.delta_x, s_x_form=config.s_x_form).vectors(m)
+    _, lower, upper, delta = adaptation_vectors(config, m)
     return lower - delta, upper + delta
 
 
@@ -228,9 +227,9 @@ def test_wrench_pulse_and_friction_drift_blocks():
 def test_sudden_drop_schedule():
     scenario = load_scenario(default_scenario_path(), overrides=[
         "{faults: {payload_drop_time: 30.0, payload_drop_duration: 0.001}}"])
-    from cdpr_drake.diagram import scenario_payload
+    from cdpr_drake.experiment.blocks import scenario_payload
     schedule = scenario_payload(scenario)
-    assert isinstance(schedule, faults.SuddenDrop)
+    assert isinstance(schedule, SuddenDrop)
     assert schedule.fraction(25.0) == 1.0 and schedule.fraction(30.0) == 1.0
     assert 0.0 < schedule.fraction(30.0005) < 1.0
     assert schedule.fraction(30.001) == 0.0 and schedule.fraction(50.0) == 0.0

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import pytest
 
-from cdpr_drake.scenario import default_scenario_path, load_scenario
-from cdpr_drake.simulation import simulate
+from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.experiment.simulation import simulate
 
 #: The short scenario, an override of the paper's (shared with benchmarks/integration.py).
 SHORT_SCENARIO = (Path(__file__).parent / "data" / "short_pick_and_place.yaml").read_text()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cdpr_drake import kinematics
-from cdpr_drake.diagram import LOGGED_SIGNALS
+from cdpr_drake.experiment.diagram import LOGGED_SIGNALS
 from cdpr_drake.metrics import (METRIC_KEYS, compute_metrics, estimated_errors, max_rms,
                                 rotation_angles)
 from cdpr_drake.model import cogiro

@@ -127,7 +127,7 @@ def test_invalid_time_is_rejected():
 
 
 def _schedules():
-    from cdpr_drake.faults import SuddenDrop
+    from cdpr_drake.payload import SuddenDrop
     return {
         "paper": SCHEDULE,
         "never dropped": PayloadSchedule(PALLET, pick_time=5.0, drop_time=np.inf, transition=2.0),

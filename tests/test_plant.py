@@ -289,8 +289,7 @@ def free_fall_energies(model, *, time_step, scheme=None, accuracy=None, friction
                                              max_step_size=5e-3), simulator)
     simulator.Initialize()
     body = FreeBody(model)
-    state = (lambda: context.get_discrete_state(0).get_value()) if time_step > 0 else \
-        (lambda: context.get_continuous_state_vector().CopyToVector())
+    state = lambda: plant.platform_state(context)  # noqa: E731
     energies = [total_energy(model, body, state())]
     kinetic_max = 0.0
     for t in np.linspace(duration / samples, duration, samples):
@@ -493,8 +492,8 @@ class NanAfter(LeafSystem):
 
 
 def test_simulate_reports_a_blown_up_run_and_keeps_its_logs():
-    from cdpr_drake.scenario import default_scenario_path, load_scenario
-    from cdpr_drake.simulation import simulate
+    from cdpr_drake.config import default_scenario_path, load_scenario
+    from cdpr_drake.experiment.simulation import simulate
 
     home = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
     scenario = load_scenario(default_scenario_path(), overrides=[

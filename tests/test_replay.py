@@ -108,8 +108,8 @@ def synthetic_logs(model, duration=2.0, dt=0.01, pick=1.0):
 @pytest.fixture(scope="module")
 def short_run():
     """The paper's scenario, 1 s, PD controller (the model comes with the kept diagram)."""
-    from cdpr_drake.scenario import load_scenario
-    from cdpr_drake.simulation import simulate
+    from cdpr_drake.config import load_scenario
+    from cdpr_drake.experiment.simulation import simulate
     scenario = load_scenario(REPO / "scenarios" / "cogiro_pick_and_place.yaml",
                              overrides=["{duration: 1.0}"])
     run = simulate(scenario, controller="pd", keep_diagram=True)

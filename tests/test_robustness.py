@@ -22,10 +22,10 @@ from hypothesis import strategies as st
 from pydrake.solvers import MathematicalProgram, Solve
 
 from cdpr_drake import dynamics, kinematics, tension
-from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
+from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.controller import JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
-from controller_inputs import fix_inputs
+from controller_inputs import adaptation, fix_inputs
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -171,9 +171,9 @@ def make_controllers(model, initial_pose):
     return {"pd": JointPD(model, gains=gains, initial_pose=initial_pose),
             "feedforward": DualSpaceFeedforward(model, nominal, gains=gains, initial_pose=initial_pose),
             "adaptive": DualSpaceAdaptive(model, nominal, gains=gains, initial_pose=initial_pose,
-                                          adaptation=AdaptiveGains(s_x_form="as_printed")),
+                                          adaptation=adaptation(s_x_form="as_printed")),
             "adaptive_unit": DualSpaceAdaptive(model, nominal, gains=gains, initial_pose=initial_pose,
-                                               adaptation=AdaptiveGains(s_x_form="unit_consistent"))}
+                                               adaptation=adaptation(s_x_form="unit_consistent"))}
 
 
 @SETTINGS
@@ -204,7 +204,7 @@ def test_controller_updates_on_random_valid_inputs(model, pose, error, twist, ac
         assert out["fk_failures"][0] == 0, name
         np.testing.assert_allclose(out["pose_estimate"], pose, atol=1e-6)
         if name.startswith("adaptive"):
-            _, lower, upper, delta = system.adaptation.vectors(8)
+            _, lower, upper, delta = system.adaptation.checked(8)
             theta = out["parameter_estimates"]
             assert np.all(theta >= lower - delta) and np.all(theta <= upper + delta), name
         W = kinematics.wrench_matrix(model, out["pose_estimate"])

@@ -3,7 +3,7 @@
 - Bad input is refused by `load_scenario` with a message naming the file (or the override),
   the field, the value and what is allowed: a misspelled key (top level and nested, with a
   suggestion), a wrong type, an unknown controller tag, an untagged override that would turn a
-  controller into a JointPD, a YAML syntax error, a missing file, fewer than 6 cables, a
+  controller into a JointPDConfig, a YAML syntax error, a missing file, fewer than 6 cables, a
   rank-deficient geometry, a negative mass, t_min > t_max, and a trajectory leaving the
   wrench-feasible workspace (named by its first infeasible time and pose, also when only the
   payload makes it so), checked within 0.5 s for the 60 s paper scenario.
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
-from cdpr_drake.scenario import (JointPD, Scenario, ScenarioError, default_scenario_path,
+from cdpr_drake.config import (JointPDConfig, Scenario, ScenarioError, default_scenario_path,
                                  dump_scenario, first_infeasible_point, load_scenario,
                                  validate_scenario)
 
@@ -58,14 +58,14 @@ def test_misspelled_nested_key_in_a_file(tmp_path):
 
 
 def test_misspelled_key_inside_a_tagged_controller():
-    message = refused("{controllers: {adaptive: !DualSpaceAdaptive {gama_dry: 1.0}}}")
+    message = refused("{controllers: {adaptive: !DualSpaceAdaptiveConfig {gama_dry: 1.0}}}")
     assert "'controllers.adaptive.gama_dry'" in message and "'gamma_dry'" in message
 
 
 @pytest.mark.parametrize("text, field, value, allowed", [
     ("{duration: fast}", "duration", "'fast'", "a number required"),
     ("{payload: {mass: [1, 2]}}", "payload.mass", "[1, 2]", "a number required"),
-    ("{controllers: {pd: !JointPD {kp: [1, 2]}}}", "controllers.pd.kp", "[1, 2]", "a number required"),
+    ("{controllers: {pd: !JointPDConfig {kp: [1, 2]}}}", "controllers.pd.kp", "[1, 2]", "a number required"),
     ("{trajectory: {time: 0}}", "trajectory", "{'time': 0}", "a list required"),
     ("{controller: 5}", "controller", "5", "a string required"),
 ])
@@ -76,15 +76,27 @@ def test_wrong_type_names_field_value_and_type(text, field, value, allowed):
 
 def test_unknown_controller_tag():
     message = refused("{controllers: {pd: !JointPDD {kp: 1.0}}}")
-    assert "controllers.pd" in message and "!JointPDD" in message and "!JointPD," in message
+    assert "controllers.pd" in message and "!JointPDD" in message and "!JointPDConfig," in message
+
+
+@pytest.mark.parametrize("old, new", [("JointPD", "JointPDConfig"),
+                                      ("DualSpaceFeedforward", "DualSpaceFeedforwardConfig"),
+                                      ("DualSpaceAdaptive", "DualSpaceAdaptiveConfig")])
+def test_a_controller_tag_of_earlier_files_is_refused_naming_its_new_tag(old, new, tmp_path):
+    path = tmp_path / "old.yaml"
+    path.write_text(f"controllers:\n  mine: !{old} {{kp: 20.0}}\ncontroller: mine\n")
+    with pytest.raises(ScenarioError, match=f"controllers.mine .*the tag !{old} is now !{new}"):
+        load_scenario(path)
+    path.write_text(path.read_text().replace(f"!{old} ", f"!{new} "))
+    assert load_scenario(path).controllers["mine"].kp == 20.0
 
 
 def test_untagged_override_of_a_tagged_controller_is_refused():
-    # yaml_load_typed would silently make it a JointPD (the union's first type)
+    # yaml_load_typed would silently make it a JointPDConfig (the union's first type)
     message = refused("{controllers: {adaptive: {kp: 5.0}}}")
-    assert "controllers.adaptive" in message and "!DualSpaceAdaptive" in message
-    assert "JointPD" in message
-    # an untagged entry of the first type stays fine (dump_scenario writes JointPD untagged)
+    assert "controllers.adaptive" in message and "!DualSpaceAdaptiveConfig" in message
+    assert "JointPDConfig" in message
+    # an untagged entry of the first type stays fine (dump_scenario writes JointPDConfig untagged)
     assert load_scenario(PAPER, overrides=["{controllers: {pd: {kp: 5.0}}}"]).controllers["pd"].kp == 5.0
 
 
@@ -146,7 +158,7 @@ def test_custom_robot_missing_fields_named_with_scenario_names():
 @pytest.mark.parametrize("text, field, value", [
     ("{payload: {mass: -3.0}}", "payload.mass", "-3.0"),
     ("{robot: {platform_mass: -1.0}}", "robot.platform_mass", "-1.0"),
-    ("{controllers: {feedforward: !DualSpaceFeedforward {nominal: {mass: -5.0}}}}",
+    ("{controllers: {feedforward: !DualSpaceFeedforwardConfig {nominal: {mass: -5.0}}}}",
      "controllers.feedforward.nominal.mass", "-5.0"),
 ])
 def test_negative_mass(text, field, value):
@@ -215,10 +227,10 @@ def test_layering_defaults_file_then_overrides_in_order(tmp_path):
 
 
 def test_override_of_a_tagged_controller_merges_its_fields():
-    scenario = load_scenario(PAPER, overrides=["{controllers: {adaptive: !DualSpaceAdaptive {gamma_dry: 0.25}}}"])
+    scenario = load_scenario(PAPER, overrides=["{controllers: {adaptive: !DualSpaceAdaptiveConfig {gamma_dry: 0.25}}}"])
     adaptive = scenario.controllers["adaptive"]
     assert adaptive.gamma_dry == 0.25 and adaptive.kp == 30.0
-    assert isinstance(scenario.controllers["pd"], JointPD)
+    assert isinstance(scenario.controllers["pd"], JointPDConfig)
 
 
 # --- every shipped scenario ----------------------------------------------------------------

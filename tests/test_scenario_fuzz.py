@@ -6,7 +6,7 @@ or mapping), garbage or an unbalanced bracket inserted, a number made negative, 
 zero or extreme, a line duplicated, a type tag changed, the file cut short (a half-written
 copy), bytes that are not UTF-8. The bases: every shipped file, and the smallest one with a
 ``faults`` section setting every field. Every case must be loaded, or refused with a
-`cdpr_drake.scenario.ScenarioError` whose message names the file; through the command line
+`cdpr_drake.config.ScenarioError` whose message names the file; through the command line
 (``cdpr-drake diagram``, which builds the diagram without simulating, and a few
 ``cdpr-drake simulate`` runs of 10 ms) no traceback reaches the user and the exit code is 0
 (done) or 2 (scenario refused). The cases run in child processes (a crash of one cannot take
@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from cdpr_drake import cli
-from cdpr_drake.scenario import ScenarioError, default_scenario_path, dump_scenario, load_scenario
+from cdpr_drake.config import ScenarioError, default_scenario_path, dump_scenario, load_scenario
 
 SCENARIOS = sorted(default_scenario_path().parent.glob("*.yaml"))
 #: Appended to the smallest shipped scenario as one more base, so the fault settings are fuzzed too.
@@ -54,7 +54,7 @@ TAG = re.compile(r"![A-Za-z]+")
 BAD_NUMBERS = ["-1.0", "-0.0", "0", "0.0", ".nan", ".NaN", ".inf", "-.inf", "1e308", "-1e308",
                "1e-300", "1.0e30", "-1.0e30", "123456789012345678901234567890", "1e400"]
 WRONG_TYPES = ["abc", "'1.0'", "\"\"", "yes", "null", "~", "[]", "{}", "[1.0, 2.0]", "{a: 1}",
-               "!JointPD {}", "[[1.0]]", "2024-01-01", "0x10", "1_000"]
+               "!JointPDConfig {}", "[[1.0]]", "2024-01-01", "0x10", "1_000"]
 GARBAGE = ["[", "]", "{", "}", ":", ": :", ",", "- ", "!", "&a", "*a", "|", ">", "'", "\"", "\t",
            "%", "@", "`", "\x00", "{{", "]]", "? ", "#", "\\"]
 
@@ -126,8 +126,8 @@ def mutate(rng, text: str) -> tuple[str, str | bytes]:
         i = rng.randrange(len(lines))
         out = "".join(lines[:i + 1] + lines[i:])
     elif kind == "tag":
-        out = replace_one(rng, TAG, text, lambda m: rng.choice(["!Nope", "", "!JointPD", "!!str",
-                                                                 "!DualSpaceAdaptive"]))
+        out = replace_one(rng, TAG, text, lambda m: rng.choice(["!Nope", "", "!JointPDConfig", "!!str",
+                                                                 "!DualSpaceAdaptiveConfig"]))
     elif kind == "truncate":
         at = rng.randrange(len(text))
         kind += f" at {at}"
@@ -327,7 +327,7 @@ def test_a_huge_payload_box_is_refused():
 def test_a_huge_waypoint_with_the_qp_does_not_abort():
     import subprocess
     import sys
-    code = ("from cdpr_drake.scenario import load_scenario, default_scenario_path, ScenarioError\n"
+    code = ("from cdpr_drake.config import load_scenario, default_scenario_path, ScenarioError\n"
             "try:\n"
             "    load_scenario(default_scenario_path(), overrides=['{tension_method: qp, trajectory: "
             "[{time: 0.0, pose: [0, 0, 1, 0, 0, 0]}, {time: 2.0, pose: [0, 0, 1.0e308, 0, 0, 0]}]}'])\n"

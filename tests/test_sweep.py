@@ -10,10 +10,13 @@ from pathlib import Path
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
-from cdpr_drake import cli, sweep
-from cdpr_drake.scenario import (DualSpaceAdaptive, JointPD, ScenarioError, dump_scenario,
+from cdpr_drake import cli
+from cdpr_drake.config import sweep
+from cdpr_drake.experiment import sweep_runner
+from cdpr_drake.config import (DualSpaceAdaptiveConfig, JointPDConfig, ScenarioError, dump_scenario,
                                  load_scenario)
-from cdpr_drake.sweep import Distribution, RandomConfig, SweepConfig, SweepError
+from cdpr_drake.config.scenario import Distribution, RandomConfig, SweepConfig
+from cdpr_drake.config.sweep import SweepError
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 SWEEP_FILE = SCENARIOS / "cogiro_payload_sweep.yaml"
@@ -24,7 +27,7 @@ def base():
     """The shipped sweep's scenario with an adaptive controller unlike the defaults, so that a
     merge that fell back to defaults would show."""
     return load_scenario(SWEEP_FILE, overrides=[
-        "{controllers: {adaptive: !DualSpaceAdaptive {gamma_dry: 0.7, lambda0: 8.0, "
+        "{controllers: {adaptive: !DualSpaceAdaptiveConfig {gamma_dry: 0.7, lambda0: 8.0, "
         "nominal: {viscous: [0.05], mass: 95.0}}}}"])
 
 
@@ -101,7 +104,7 @@ SWEPT = {"payload.mass": 200.0, "payload.com[0]": 0.3, "payload.com[2]": -0.2,
 
 def test_overrides_resolve_to_the_base_except_the_swept_fields(base):
     texts = sweep.override_texts(base, SWEPT)
-    assert "{controllers: {adaptive: !DualSpaceAdaptive {nominal: {dry: [1.9]}}}}" in texts
+    assert "{controllers: {adaptive: !DualSpaceAdaptiveConfig {nominal: {dry: [1.9]}}}}" in texts
     assert "{payload: {com: [0.3, 0.0, -0.2]}}" in texts  # two elements of one list: one text
     resolved = sweep.resolve(sweep.base_text(base), texts)
     expected = {"plant.friction.dry": [1.6], "payload.com[0]": 0.3,
@@ -128,18 +131,18 @@ def test_every_run_of_a_sweep_resolves_to_its_values(base):
 
 def test_why_controller_overrides_carry_their_tag():
     """pydrake's yaml_load_typed(defaults=...): with the value's tag an override merges into
-    it; untagged the entry becomes the union's first type (a JointPD), with another tag a
+    it; untagged the entry becomes the union's first type (a JointPDConfig), with another tag a
     fresh controller of defaults. (load_scenario refuses the untagged form outright.)"""
     @dataclasses.dataclass
     class Holder:
-        c: dict[str, JointPD | DualSpaceAdaptive] = dataclasses.field(default_factory=dict)
+        c: dict[str, JointPDConfig | DualSpaceAdaptiveConfig] = dataclasses.field(default_factory=dict)
 
-    start = Holder({"a": DualSpaceAdaptive(gamma_dry=0.7)})
-    tagged = yaml_load_typed(schema=Holder, data="{c: {a: !DualSpaceAdaptive {kp: 40}}}",
+    start = Holder({"a": DualSpaceAdaptiveConfig(gamma_dry=0.7)})
+    tagged = yaml_load_typed(schema=Holder, data="{c: {a: !DualSpaceAdaptiveConfig {kp: 40}}}",
                              defaults=start)
-    assert tagged.c["a"] == DualSpaceAdaptive(gamma_dry=0.7, kp=40.0)
+    assert tagged.c["a"] == DualSpaceAdaptiveConfig(gamma_dry=0.7, kp=40.0)
     untagged = yaml_load_typed(schema=Holder, data="{c: {a: {kp: 40}}}", defaults=start)
-    assert untagged.c["a"] == JointPD(kp=40.0)
+    assert untagged.c["a"] == JointPDConfig(kp=40.0)
     with pytest.raises(ScenarioError, match="needs its tag"):
         load_scenario(SWEEP_FILE, overrides=["{controllers: {adaptive: {kp: 40}}}"])
 
@@ -218,7 +221,7 @@ def test_recycling_pool_replaces_workers_and_isolates_a_crash():
     """ProcessPoolExecutor(max_tasks_per_child=4) hangs here (CPython gh-115634) after 2 x 4
     queued tasks; the sweep's pool recycles its workers, and a dying worker fails its task only."""
     import os
-    pool = sweep.RecyclingProcessPool(2, max_tasks_per_child=4)
+    pool = sweep_runner.RecyclingProcessPool(2, max_tasks_per_child=4)
     try:
         first = [pool.submit(os.getpid) for _ in range(11)]
         crash = pool.submit(os._exit, 3)
@@ -234,7 +237,7 @@ def test_recycling_pool_replaces_workers_and_isolates_a_crash():
 def test_recycling_pool_terminate_stops_running_work_at_once():
     """What Ctrl-C does to a sweep: the runs in progress are killed, not waited for."""
     import time
-    pool = sweep.RecyclingProcessPool(1)
+    pool = sweep_runner.RecyclingProcessPool(1)
     running, queued = pool.submit(time.sleep, 60), pool.submit(time.sleep, 60)
     time.sleep(0.5)
     start = time.perf_counter()
@@ -278,22 +281,22 @@ def test_local_sweep_two_workers_failure_recorded_and_resume(tmp_path, capsys):
     # the same command again: nothing runs, the files are rewritten identically
     scenario = load_scenario(scenario_file)
     before = (out / "runs.csv").read_text()
-    again = sweep.run_sweep(scenario, out, executor=NoSubmit(), progress=False)
+    again = sweep_runner.run_sweep(scenario, out, executor=NoSubmit(), progress=False)
     assert (again.ran, again.skipped) == (0, 4)
     assert (out / "runs.csv").read_text() == before
     # a run missing from runs.csv (an interrupted sweep) runs; failed ones only when asked
     kept = [line for line in before.splitlines() if not line.startswith(rows[1]["run_id"])]
     (out / "runs.csv").write_text("\n".join(kept) + "\n")
     with cf.ThreadPoolExecutor(max_workers=1) as executor:  # any Executor will do
-        resumed = sweep.run_sweep(scenario, out, executor=executor, progress=False)
+        resumed = sweep_runner.run_sweep(scenario, out, executor=executor, progress=False)
         assert (resumed.ran, resumed.skipped) == (1, 3)
-        retried = sweep.run_sweep(scenario, out, executor=executor, retry_failed=True,
+        retried = sweep_runner.run_sweep(scenario, out, executor=executor, retry_failed=True,
                                   progress=False)
         assert (retried.ran, retried.skipped) == (2, 2)
     assert [r["status"] for r in _rows(out)] == [r["status"] for r in rows]
     # another base scenario in the same folder is refused
     with pytest.raises(SweepError, match="different base scenario"):
-        sweep.run_sweep(dataclasses.replace(scenario, duration=0.3), out, executor=NoSubmit())
+        sweep_runner.run_sweep(dataclasses.replace(scenario, duration=0.3), out, executor=NoSubmit())
 
 
 def test_dask_local_cluster(tmp_path):
@@ -322,4 +325,4 @@ def test_scheduler_without_distributed_says_what_to_install(monkeypatch, tmp_pat
 
     monkeypatch.setattr(builtins, "__import__", no_distributed)
     with pytest.raises(SweepError, match=r"pip install 'cdpr-drake\[dask\]'"):
-        sweep.dask_executor("tcp://127.0.0.1:1")
+        sweep_runner.dask_executor("tcp://127.0.0.1:1")

@@ -7,67 +7,50 @@ import dataclasses
 import numpy as np
 
 from .. import _kernels, dynamics, kinematics, layouts, projection
+from ..dynamics import S_X_FORMS
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
 
-#: The two readings of s_x (see `AdaptiveGains.s_x_form`).
-S_X_FORMS = ("as_printed", "unit_consistent")
 
 
 @dataclasses.dataclass(frozen=True)
-class AdaptiveGains:
-    """Adaptation settings, defaults from Table II (for m = 8 cables).
+class AdaptationLaw:
+    """The adaptation law's parameters, one entry per estimate theta = [theta_q (2m); theta_x
+    (10)] (eq. 17, 23): gains ``gamma`` (Gamma), projection bounds ``lower``, ``upper`` (a, b)
+    and boundary-layer widths ``delta`` of Khalil's projection (eq. 19, 31), the gain
+    ``lambda0`` of lambda = lambda0 / (1 + |e_q|) (eq. 18) and the form of s_x
+    (`dynamics.S_X_FORMS`; with the winding sign of eq. 1 both carry a minus sign here). The
+    paper's values (Table II) are the defaults of the scenario's controller entry
+    (`config.scenario.DualSpaceAdaptive`)."""
 
-    The 26 estimates are theta = [theta_q (2m); theta_x (10)], theta_q = [f_s1..f_sm,
-    f_v1..f_vm] (eq. 17) and theta_x = [m, mu, mv, mw, h_xx, h_yy, h_zz, h_xy, h_xz, h_yz]
-    (eq. 23, base frame). Table II's vectors map onto them in that order:
-    Gamma_q = {0.5 (x m, dry), 1e-4 (x m, viscous)}, a_q = 0, b_q = {5 (x m, dry [N m]),
-    0.03 (x m, viscous [N m s/rad])}; Gamma_x = {120 (m), 10, 10, 10 (m d), 1e3 (x 6, H)},
-    a_x = {0, -250, -250, -250, -150 (x 6)}, b_x = {600, 250, 250, 50, 150 (x 6)}.
-    A scalar entry is broadcast over its group.
+    gamma: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    delta: np.ndarray
+    lambda0: float
+    s_x_form: str
 
-    ``s_x_form``: the text writes s_x = J^+ s_q ("as_printed"); the unit-consistent reading is
-    s_x = J^+ R s_q ("unit_consistent", since e_x = J^+ R e_q, Section V-B). With the winding
-    sign of eq. 1 both carry a minus sign here. They differ by 1/r ~ 44 in effective Gamma_x.
-    The default is the unit-consistent form: with Table II's gains it reproduces the paper's
-    Fig. 9-10 behaviour (the error rises at the pick while the mass estimate climbs over ~2 s),
-    whereas the printed form adapts ~44x faster and overshoots (see the README's Table I).
-    """
-
-    gamma_dry: float = 0.5
-    gamma_viscous: float = 1e-4
-    gamma_x: tuple = (120.0, 10.0, 10.0, 10.0, 1e3, 1e3, 1e3, 1e3, 1e3, 1e3)
-    dry_bounds: tuple = (0.0, 5.0)
-    viscous_bounds: tuple = (0.0, 0.03)
-    lower_x: tuple = (0.0, -250.0, -250.0, -250.0, -150.0, -150.0, -150.0, -150.0, -150.0, -150.0)
-    upper_x: tuple = (600.0, 250.0, 250.0, 50.0, 150.0, 150.0, 150.0, 150.0, 150.0, 150.0)
-    lambda0: float = 10.0
-    delta_q: float = 0.001
-    delta_x: float = 0.1
-    s_x_form: str = "unit_consistent"
-
-    def vectors(self, m: int):
-        """(gamma, lower, upper, delta) as 2m + 10 vectors in the order of the estimates."""
+    def checked(self, m: int) -> tuple:
+        """(gamma, lower, upper, delta) as float arrays of 2m + 10 entries, or a ValueError
+        naming the field, its value and what is required."""
         if self.s_x_form not in S_X_FORMS:
             raise ValueError(f"s_x_form: {self.s_x_form!r} given; one of {S_X_FORMS} allowed")
-        ones = np.ones(m)
-        for name, shape in (("gamma_x", (10,)), ("lower_x", (10,)), ("upper_x", (10,)),
-                            ("dry_bounds", (2,)), ("viscous_bounds", (2,)), ("gamma_dry", ()),
-                            ("gamma_viscous", ()), ("lambda0", ()), ("delta_q", ()), ("delta_x", ())):
-            value = getattr(self, name)
-            if np.shape(value) != shape or not np.all(np.isfinite(np.asarray(value, dtype=float))):
-                raise ValueError(f"{name}: {value!r} given; {shape[0] if shape else 1} finite value(s) required")
-        if not (self.delta_q > 0 and self.delta_x > 0):
-            raise ValueError(f"delta_q, delta_x: {self.delta_q!r}, {self.delta_x!r} given; "
-                             "positive boundary-layer widths required")
-        gamma = np.concatenate((self.gamma_dry * ones, self.gamma_viscous * ones, self.gamma_x))
-        lower = np.concatenate((self.dry_bounds[0] * ones, self.viscous_bounds[0] * ones, self.lower_x))
-        upper = np.concatenate((self.dry_bounds[1] * ones, self.viscous_bounds[1] * ones, self.upper_x))
-        delta = np.concatenate((self.delta_q * np.ones(2 * m), self.delta_x * np.ones(10)))
-        if np.any(gamma < 0) or np.any(lower > upper) or self.lambda0 <= 0:
-            raise ValueError("adaptive gains: gammas >= 0, lower <= upper and lambda0 > 0 required "
-                             f"(gamma {gamma.tolist()}, lambda0 {self.lambda0})")
+        if not (np.isfinite(self.lambda0) and self.lambda0 > 0):
+            raise ValueError(f"lambda0: {self.lambda0!r} given; a positive gain required")
+        n = 2 * m + 10
+        out = []
+        for name in ("gamma", "lower", "upper", "delta"):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != (n,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name}: {np.asarray(getattr(self, name)).tolist()} given; "
+                                 f"{n} finite values (one per estimate) required")
+            out.append(value)
+        gamma, lower, upper, delta = out
+        if np.any(gamma < 0) or np.any(lower > upper) or np.any(delta <= 0):
+            raise ValueError(f"adaptation: gamma >= 0, lower <= upper and delta > 0 required (gamma "
+                             f"{gamma.tolist()}, lower {lower.tolist()}, upper {upper.tolist()}, "
+                             f"delta {delta.tolist()})")
         return gamma, lower, upper, delta
 
 
@@ -83,13 +66,13 @@ class DualSpaceAdaptive(CdprController):
     Extra output port ``parameter_estimates`` (2m + 10).
     """
 
-    def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
-                 adaptation: AdaptiveGains = AdaptiveGains(), gains: PdGains = PdGains(),
-                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationLaw,
+                 gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
+                 name: str = "controller"):
         self.nominal = nominal
         self.adaptation = adaptation
         m = model.num_cables
-        self._gamma, self._lower, self._upper, self._delta = adaptation.vectors(m)
+        self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
         self._theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))

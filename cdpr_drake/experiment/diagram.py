@@ -1,11 +1,11 @@
-"""make_diagram: the whole CDPR experiment as one named Drake Diagram (DESIGN's figure).
+"""make_diagram: the whole CDPR experiment as one named Drake Diagram (docs/architecture.md).
 
     TrajectorySource --desired--> controller (discrete, 0.5 ms) --wrench_command--> TensionDistribution
     PayloadSchedule --payload--> CdprPlant <-- motor torque tau_ff + R t <--------------'
     CdprPlant --q, q_dot--> controller, WinchFriction --friction--> CdprPlant
     one logger (a Multiplexer into a VectorLogSink): true pose/twist, references, encoders,
     tensions, torques, estimates
-    faults (faults.FaultConfig, only when enabled): Encoders between the plant and the
+    faults (config.faults.FaultConfig, only when enabled): Encoders between the plant and the
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
 
 Every system and port is named; the controller is chosen by name from the scenario or replaced
@@ -20,26 +20,18 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation, VectorLogSink
 
-from . import kinematics, layouts
-from . import payload as payload_module
-from .faults import pulse_enabled, sensors_enabled, with_sudden_drop
-from .model import CdprModel
-from .scenario import (DualSpaceAdaptive, DualSpaceFeedforward, JointPD, Scenario, ScenarioError,
-                       per_winch, validate_scenario)
-from .systems.adaptive import AdaptiveGains
-from .systems.adaptive import DualSpaceAdaptive as AdaptiveSystem
-from .systems.controller import JointPD as JointPDSystem
-from .systems.controller import PdGains
-from .systems.disturbance import WrenchPulse
-from .systems.feedforward import DualSpaceFeedforward as FeedforwardSystem
-from .systems.feedforward import NominalDynamics
-from .systems.friction import WinchFriction
-from .systems.payload_schedule import PayloadSchedule
-from .systems.plant import CdprPlant
-from .systems.sensors import Encoders
-from .systems.tension_distribution import TensionDistribution
-from .systems.trajectory_source import TrajectorySource
-from .trajectory import Trajectory, Waypoint
+from .. import kinematics, layouts
+from ..config import Scenario, ScenarioError, build_model
+from ..config.faults import pulse_enabled, sensors_enabled
+from ..model import CdprModel
+from ..systems.disturbance import WrenchPulse
+from ..systems.friction import WinchFriction
+from ..systems.payload_schedule import PayloadSchedule
+from ..systems.plant import CdprPlant
+from ..systems.sensors import Encoders
+from ..systems.tension_distribution import TensionDistribution
+from ..systems.trajectory_source import TrajectorySource
+from .blocks import friction_coefficients, make_controller, scenario_payload, scenario_trajectory
 
 #: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
 #: name of `layouts.DESIRED_FIELDS` (rows of the ``desired`` port).
@@ -63,7 +55,7 @@ LOGGED_SIGNALS = {
     "td_failures": ("tension_distribution", "failures"),
     "motor_torque": ("motor_torque", "sum"),
 }
-#: Logged only when the fault block exists (`faults.FaultConfig`): what the controller read,
+#: Logged only when the fault block exists (`config.faults.FaultConfig`): what the controller read,
 #: the torque the motors applied after saturation, the external wrench.
 FAULT_SIGNALS = {
     "q_measured": ("encoders", "motor_angles"),
@@ -99,49 +91,14 @@ class DiagramHandles:
         return {name: (times, np.array(data[rows].T)) for name, rows in self.signals.items()}
 
 
-def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
-    """The controller system for a scenario controller entry (`scenario.ControllerConfig`)."""
-    gains = PdGains(kp=config.kp, kd=config.kd)
-    if isinstance(config, JointPD):
-        return JointPDSystem(model, gains=gains, period=period, initial_pose=initial_pose)
-    m = model.num_cables
-    n = config.nominal
-    nominal = NominalDynamics.of(model, viscous=per_winch(n.viscous, m, "nominal.viscous"),
-                                 dry=per_winch(n.dry, m, "nominal.dry"), mu=n.mu, mass=n.mass)
-    if isinstance(config, DualSpaceFeedforward):
-        return FeedforwardSystem(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
-    if isinstance(config, DualSpaceAdaptive):
-        adaptation = AdaptiveGains(
-            gamma_dry=config.gamma_dry, gamma_viscous=config.gamma_viscous, gamma_x=tuple(config.gamma_x),
-            dry_bounds=tuple(config.dry_bounds), viscous_bounds=tuple(config.viscous_bounds),
-            lower_x=tuple(config.lower_x), upper_x=tuple(config.upper_x), lambda0=config.lambda0,
-            delta_q=config.delta_q, delta_x=config.delta_x, s_x_form=config.s_x_form)
-        return AdaptiveSystem(model, nominal, adaptation=adaptation, gains=gains, period=period,
-                              initial_pose=initial_pose)
-    raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
-
-
-def scenario_trajectory(scenario: Scenario) -> Trajectory:
-    """The scenario's waypoints as a Trajectory."""
-    return Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
-
-
-def scenario_payload(scenario: Scenario) -> payload_module.PayloadSchedule:
-    """The scenario's payload schedule (a box-shaped payload of uniform density)."""
-    p = scenario.payload
-    if p.mass == 0:
-        return payload_module.PayloadSchedule.empty()
-    return with_sudden_drop(payload_module.PayloadSchedule(
-        payload_module.pallet(mass=p.mass, com=p.com, size=p.box), pick_time=p.pick_time,
-        drop_time=p.drop_time, transition=p.transition), scenario.faults)
-
-
 def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
                  log: bool = True) -> DiagramHandles:
-    """Builds the experiment of ``scenario`` with the controller named ``controller``
-    (default ``scenario.controller``), or with a user's System that has the controller
-    ports (`systems.controller`), and one logger of `LOGGED_SIGNALS` when ``log``."""
-    model = validate_scenario(scenario)
+    """Builds the experiment of ``scenario`` (validated when it was loaded, `config.load_scenario`)
+    with the controller named ``controller`` (default ``scenario.controller``), or with a
+    user's System that has the controller ports (`systems.controller`), and one logger of
+    `LOGGED_SIGNALS` when ``log``. Each block gets its own parameters from its section of the
+    scenario (`experiment.blocks`); no system sees the scenario."""
+    model = build_model(scenario)
     m = model.num_cables
     trajectory = scenario_trajectory(scenario)
     initial_pose = trajectory.evaluate(0.0)[0]
@@ -150,9 +107,7 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     plant = builder.AddNamedSystem("cdpr_plant", CdprPlant(
         model, time_step=scenario.plant.time_step, initial_pose=initial_pose))
     friction = builder.AddNamedSystem("winch_friction", WinchFriction(
-        m, viscous=per_winch(truth.viscous, m, "plant.friction.viscous"),
-        dry=per_winch(truth.dry, m, "plant.friction.dry"), mu=truth.mu,
-        drift_per_s=scenario.faults.friction_drift_per_s))
+        m, **friction_coefficients(truth, m, "plant.friction"), drift_per_s=scenario.faults.friction_drift_per_s))
     payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
     source = builder.AddNamedSystem("trajectory", TrajectorySource(model, trajectory))
     if isinstance(controller, System):
@@ -174,7 +129,7 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
     connect(friction.GetOutputPort("friction"), plant.GetInputPort("friction"))
     connect(payload.GetOutputPort("payload"), plant.GetInputPort("payload"))
-    # Fault blocks (faults.FaultConfig), none when every fault is off: encoders between the
+    # Fault blocks (config.faults.FaultConfig), none when every fault is off: encoders between the
     # plant and the controller, a torque saturation before the plant, an external wrench pulse.
     faults, fault_blocks = scenario.faults, {}
     sensed = plant

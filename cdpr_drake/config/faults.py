@@ -1,20 +1,21 @@
-"""Faults and disturbances injected into a scenario (all disabled by default); no Drake.
+"""Faults and disturbances injected into a scenario (all disabled by default): the schema's
+``faults`` section and its checks; no Drake.
 
-`FaultConfig` is the ``faults`` field of a `scenario.Scenario`. Each enabled fault adds or
-configures one block of `diagram.make_diagram`; with every fault disabled the diagram is
-exactly the fault-free one (same systems, same graph).
+`FaultConfig` is the ``faults`` field of a `config.scenario.Scenario`. Each enabled fault adds
+or configures one block of `experiment.diagram.make_diagram`; with every fault disabled the
+diagram is exactly the fault-free one (same systems, same graph).
 
     fault                       where it acts                            block
     encoder quantisation/noise  plant encoders -> controller              systems.sensors.Encoders
     sensor delay (k samples)    plant encoders -> controller              systems.sensors.Encoders
     motor torque saturation     motor_torque (tau_ff + R t) -> plant      pydrake Saturation
     heavy payload               payload.mass (+ allow_infeasible_trajectory to run it anyway)
-    sudden payload drop         payload schedule                          `SuddenDrop`
+    sudden payload drop         payload schedule                          `payload.SuddenDrop`
     friction drift              true winch friction                       WinchFriction(drift_per_s)
     external wrench pulse       plant's external_wrench input             systems.disturbance.WrenchPulse
 
-A payload heavier than the robot can carry is just ``payload.mass``; `scenario.validate_scenario`
-refuses a trajectory that leaves the wrench-feasible workspace (`scenario.first_infeasible_point`)
+A payload heavier than the robot can carry is just ``payload.mass``; `config.validation.validate_scenario`
+refuses a trajectory that leaves the wrench-feasible workspace (`first_infeasible_point` there)
 unless ``allow_infeasible_trajectory`` says to run it on purpose and count the TD failures.
 """
 
@@ -22,8 +23,6 @@ unless ``allow_infeasible_trajectory`` says to run it on purpose and count the T
 import dataclasses
 import math
 from typing import Callable, Optional
-
-from .payload import PayloadSchedule
 
 #: The motor torque limit of CoGiRo's winches [N m] (the paper, Section V-D: "about 280 Nm").
 PAPER_TORQUE_LIMIT = 280.0
@@ -162,30 +161,5 @@ def validate_faults(faults: FaultConfig, *, duration: float,
                "6 finite numbers [fx fy fz mx my mz] (N, N m, base frame) required")
 
 
-# --- the sudden payload drop ------------------------------------------------------------------
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class SuddenDrop(PayloadSchedule):
-    """A `payload.PayloadSchedule` whose payload also falls off at ``fall_time`` within
-    ``fall_duration`` (minimum-jerk, C^2): fraction(t) = base fraction(t) (1 - s((t - t_f) / T_f))."""
-
-    fall_time: float = dataclasses.field(default=math.inf, kw_only=True)
-    fall_duration: float = dataclasses.field(default=1e-3, kw_only=True)
-
-    def ramps(self) -> tuple:
-        """The schedule's ramps and the fall: (fall_time, fall_duration, falling)."""
-        return super().ramps() + ((self.fall_time, self.fall_duration, False),)
-
-
-def with_sudden_drop(schedule: PayloadSchedule, faults: FaultConfig) -> PayloadSchedule:
-    """``schedule`` with the payload drop of ``faults`` (unchanged when there is none)."""
-    if faults.payload_drop_time is None or schedule.payload is None:
-        return schedule
-    return SuddenDrop(schedule.payload, pick_time=schedule.pick_time, drop_time=schedule.drop_time,
-                      transition=schedule.transition, fall_time=float(faults.payload_drop_time),
-                      fall_duration=float(faults.payload_drop_duration))
-
-
 __all__ = ["FaultConfig", "WrenchPulseConfig", "PAPER_TORQUE_LIMIT", "ENCODER_20_BIT",
-           "sensors_enabled", "pulse_enabled", "enabled_faults", "validate_faults", "SuddenDrop",
-           "with_sudden_drop"]
+           "sensors_enabled", "pulse_enabled", "enabled_faults", "validate_faults"]

@@ -14,9 +14,9 @@ from typing import Callable, Optional
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import System
 
+from ..config import Scenario
+from ..metrics import compute_metrics
 from .diagram import DiagramHandles, make_diagram
-from .metrics import compute_metrics
-from .scenario import Scenario
 
 
 @dataclasses.dataclass

@@ -1,0 +1,253 @@
+"""The scenario schema: everything one experiment needs, one dataclass per block.
+
+Each field has its default here and nowhere else; `config.loading` reads them from YAML (with
+`pydrake.common.yaml.yaml_load_typed`, unknown keys refused), `config.validation` checks them
+once, and `experiment.blocks` turns each block's config into its system's parameters.
+Controllers are a tagged union (``!JointPDConfig``, ``!DualSpaceFeedforwardConfig``,
+``!DualSpaceAdaptiveConfig``), keyed by the names used on the command line and in results (``pd``,
+``feedforward``, ``adaptive``). The faults (`config.faults`) and the sweep (`config.sweep`) are
+sections of the same schema.
+"""
+
+
+# No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
+import dataclasses
+from typing import Optional, Union
+
+from pydrake.systems.analysis import SimulatorConfig
+
+from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
+from .faults import FaultConfig
+
+
+class ScenarioError(ValueError):
+    """A scenario is refused; the message names the file, the field, the value and what is allowed."""
+
+
+@dataclasses.dataclass
+class RobotConfig:
+    """The robot: CoGiRo's data sheet by default, or a full custom geometry."""
+
+    # "cogiro", or a label for a custom robot (then the geometry fields below are all required).
+    name: str = "cogiro"
+    # Custom geometry: cable exit points a_i (base frame) and attachment points b_i (platform frame), m.
+    exit_points: list[list[float]] = dataclasses.field(default_factory=list)
+    attachment_points: list[list[float]] = dataclasses.field(default_factory=list)
+    # Metres of cable per motor radian, r_i (eq. 1). None: the robot's.
+    winch_ratio: Optional[float] = None
+    # Motor-side winch inertia I_m [kg m^2] (eq. 10). None: the robot's (CoGiRo: 0.03).
+    motor_inertia: Optional[float] = None
+    # Admissible cable tensions [N] (eq. 9). None: the robot's (CoGiRo: [0, 5000]).
+    tension_min: Optional[float] = None
+    tension_max: Optional[float] = None
+    # Platform mass [kg], COM from P in the platform frame [m], inertia tensor at the COM [kg m^2].
+    platform_mass: Optional[float] = None
+    platform_com: Optional[list[float]] = None
+    platform_inertia: Optional[list[list[float]]] = None
+    # Pose at which q = 0 (sets l0 of l = l0 - r q). None: the first trajectory waypoint.
+    reference_pose: Optional[list[float]] = None
+
+
+@dataclasses.dataclass
+class FrictionConfig:
+    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot); one value or one per winch."""
+
+    # Viscous coefficient F_v [N m s / rad].
+    viscous: list[float] = dataclasses.field(default_factory=lambda: [0.02])
+    # Dry coefficient F_s [N m].
+    dry: list[float] = dataclasses.field(default_factory=lambda: [2.0])
+    # mu of tanh(mu q_dot) [s / rad] (the paper's 1000).
+    mu: float = 1000.0
+
+
+@dataclasses.dataclass
+class PlantConfig:
+    """The simulated truth."""
+
+    # Plant step [s]; 0 = continuous model integrated by `simulator` (see CdprPlant's docstring).
+    time_step: float = 5e-4
+    # True winch friction.
+    friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
+
+
+@dataclasses.dataclass
+class PayloadConfig:
+    """The payload carried between pick and drop (default: the paper's 110 kg pallet)."""
+
+    # Payload mass [kg]; 0 for none.
+    mass: float = 110.0
+    # COM from P in the platform frame [m] (held by the crane fork under the platform).
+    com: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, -0.30])
+    # Box dimensions [m] whose uniform inertia at the COM is used (a loaded 1.2 x 0.8 pallet).
+    box: list[float] = dataclasses.field(default_factory=lambda: [1.2, 0.8, 0.3])
+    # Pick and drop times [s] (the paper's t1, t2) and the duration of each transition [s].
+    pick_time: float = PICK_TIME
+    drop_time: float = DROP_TIME
+    transition: float = 1.0
+
+
+@dataclasses.dataclass
+class WaypointConfig:
+    """A pose to reach at a time (joined to the next by a minimum-jerk segment)."""
+
+    time: float = 0.0
+    # [x y z phi theta psi], base frame [m, rad].
+    pose: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 6)
+
+
+def _pick_and_place_waypoints():
+    return [WaypointConfig(w.time, w.pose.tolist()) for w in pick_and_place().waypoints]
+
+
+@dataclasses.dataclass
+class NominalConfig:
+    """What a controller believes about the dynamics (its nominal model)."""
+
+    # Platform mass [kg]; None: the robot's CAD value (without payload).
+    mass: Optional[float] = None
+    # Friction coefficients (a value or one per winch) believed by the controller.
+    viscous: list[float] = dataclasses.field(default_factory=lambda: [0.03])
+    dry: list[float] = dataclasses.field(default_factory=lambda: [1.2])
+    mu: float = 1000.0
+
+
+@dataclasses.dataclass
+class JointPDConfig:
+    """Joint PD, no feedforward (Table I, first column)."""
+
+    # K_p [N m / rad] and K_d [N m s / rad] per motor (Section V-C).
+    kp: float = 30.0
+    kd: float = 1.0
+
+
+@dataclasses.dataclass
+class DualSpaceFeedforwardConfig:
+    """Dual-space feedforward, Fig. 3 (Table I, second column)."""
+
+    kp: float = 30.0
+    kd: float = 1.0
+    # The nominal model of the feedforward terms.
+    nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
+
+
+@dataclasses.dataclass
+class DualSpaceAdaptiveConfig:
+    """Dual-space adaptive, Fig. 4 (Table I, third column); defaults from Table II.
+
+    The 26 estimates (m = 8) are theta = [theta_q (2m); theta_x (10)], theta_q = [f_s1..f_sm,
+    f_v1..f_vm] (eq. 17) and theta_x = [m, mu, mv, mw, h_xx, h_yy, h_zz, h_xy, h_xz, h_yz]
+    (eq. 23, base frame). Table II's vectors map onto them in that order: Gamma_q = {0.5 (x m,
+    dry), 1e-4 (x m, viscous)}, a_q = 0, b_q = {5 (x m, dry [N m]), 0.03 (x m, viscous
+    [N m s/rad])}; Gamma_x = {120 (m), 10, 10, 10 (m d), 1e3 (x 6, H)}, a_x = {0, -250, -250,
+    -250, -150 (x 6)}, b_x = {600, 250, 250, 50, 150 (x 6)}; a group's value is broadcast over
+    its m winches (`config.validation.adaptation_vectors`).
+
+    ``s_x_form`` (`dynamics.S_X_FORMS`): the default is the unit-consistent form: with Table
+    II's gains it reproduces the paper's Fig. 9-10 behaviour (the error rises at the pick while
+    the mass estimate climbs over ~2 s), whereas the printed form adapts ~44x faster and
+    overshoots (see the README's Table I).
+    """
+
+    kp: float = 30.0
+    kd: float = 1.0
+    # Initial estimates: the nominal model.
+    nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
+    # Adaptive gains Gamma_q (dry, viscous groups) and Gamma_x (10), Table II.
+    gamma_dry: float = 0.5
+    gamma_viscous: float = 1e-4
+    gamma_x: list[float] = dataclasses.field(
+        default_factory=lambda: [120.0, 10.0, 10.0, 10.0, 1e3, 1e3, 1e3, 1e3, 1e3, 1e3])
+    # Bounds a_q, b_q per group and a_x, b_x (Table II).
+    dry_bounds: list[float] = dataclasses.field(default_factory=lambda: [0.0, 5.0])
+    viscous_bounds: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.03])
+    lower_x: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, -250.0, -250.0, -250.0] + [-150.0] * 6)
+    upper_x: list[float] = dataclasses.field(
+        default_factory=lambda: [600.0, 250.0, 250.0, 50.0] + [150.0] * 6)
+    lambda0: float = 10.0
+    delta_q: float = 0.001
+    delta_x: float = 0.1
+    # "as_printed" (s_x = J^+ s_q, the text) or "unit_consistent" (s_x = J^+ R s_q).
+    s_x_form: str = "unit_consistent"
+
+
+ControllerConfig = Union[JointPDConfig, DualSpaceFeedforwardConfig, DualSpaceAdaptiveConfig]
+#: Controller tags of earlier scenario files -> the tag that replaces each (refused, naming it).
+RENAMED_TAGS = {"JointPD": "JointPDConfig", "DualSpaceFeedforward": "DualSpaceFeedforwardConfig",
+                "DualSpaceAdaptive": "DualSpaceAdaptiveConfig"}
+
+
+def _paper_controllers():
+    return {"pd": JointPDConfig(), "feedforward": DualSpaceFeedforwardConfig(), "adaptive": DualSpaceAdaptiveConfig()}
+
+
+@dataclasses.dataclass
+class Distribution:
+    """One random parameter's distribution: set exactly one field."""
+
+    # [low, high]: uniform on the interval.
+    uniform: Optional[list[float]] = None
+    # [mean, standard deviation]: Gaussian.
+    normal: Optional[list[float]] = None
+    # [low, high] with 0 < low: uniform in log(value) (gains, masses over decades).
+    log_uniform: Optional[list[float]] = None
+    # Equally likely values (numbers or names, e.g. controller names).
+    choice: list[Union[float, str]] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class RandomConfig:
+    """Monte Carlo samples, drawn once and used at every grid point."""
+
+    # Number of draws (0: no random parameters).
+    samples: int = 0
+    # Seed of the draws: the same seed gives the same runs (and run ids) everywhere.
+    seed: int = 0
+    # Scenario field path -> its distribution.
+    parameters: dict[str, Distribution] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass
+class SweepConfig:
+    """A sweep over scenario fields named by path (``payload.mass``, ``payload.com[0]``,
+    ``plant.friction.dry``, ``controllers.adaptive.nominal.dry``, ``controller``)."""
+
+    # Grid axes: path -> values (numbers or names); the runs are their Cartesian product.
+    grid: dict[str, list[Union[float, str]]] = dataclasses.field(default_factory=dict)
+    # More grid axes, whose values are whole lists (e.g. payload.com: [[0, 0, -0.3], ...]).
+    vectors: dict[str, list[list[float]]] = dataclasses.field(default_factory=dict)
+    # Random samples (at every grid point).
+    random: RandomConfig = dataclasses.field(default_factory=RandomConfig)
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One experiment: robot, truth, payload, trajectory, controllers and how to run it."""
+
+    # The robot's geometry, winches and platform.
+    robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
+    # The simulated truth (plant step, true friction).
+    plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
+    # The payload schedule.
+    payload: PayloadConfig = dataclasses.field(default_factory=PayloadConfig)
+    # The desired trajectory of P: waypoints joined by minimum-jerk segments.
+    trajectory: list[WaypointConfig] = dataclasses.field(default_factory=_pick_and_place_waypoints)
+    # The controllers by name; `simulate` runs `controller`, `compare` runs them all.
+    controllers: dict[str, ControllerConfig] = dataclasses.field(default_factory=_paper_controllers)
+    controller: str = "adaptive"
+    # Control period [s] (the paper's 2 kHz).
+    control_period: float = 5e-4
+    # Tension distribution method: "polygon" (m = n + 2), "qp" or "brute_force".
+    tension_method: str = "polygon"
+    # Simulated duration [s] and the period of the logs metrics are computed from [s].
+    duration: float = 60.0
+    logging_period: float = 1e-3
+    # Integrator settings, used when plant.time_step = 0 (continuous plant).
+    simulator: SimulatorConfig = dataclasses.field(
+        default_factory=lambda: SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6,
+                                                max_step_size=5e-4))
+    # Faults and disturbances injected into the run (config.faults.FaultConfig; all off by default).
+    faults: FaultConfig = dataclasses.field(default_factory=FaultConfig)
+    # Many runs of this scenario with some fields changed (`cdpr-drake sweep`; config.sweep.SweepConfig):
+    # grid axes and/or seeded random samples over fields named by path. None: no sweep.
+    sweep: Optional[SweepConfig] = None

@@ -1,0 +1,68 @@
+"""From the scenario to each block's own parameters: the one conversion of every config
+section (`config.scenario`) into the arguments of its system (`systems`), as Drake's
+hardware_sim applies its config structs. The scenario has been validated when it was loaded;
+no system receives it.
+"""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import System
+
+from .. import payload as payload_module
+from ..config import (DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig, Scenario,
+                      ScenarioError)
+from ..config.validation import adaptation_vectors, per_winch
+from ..model import CdprModel
+from ..systems.adaptive import AdaptationLaw, DualSpaceAdaptive
+from ..systems.controller import JointPD, PdGains
+from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
+from ..trajectory import Trajectory, Waypoint
+
+
+def friction_coefficients(config, m: int, field: str) -> dict:
+    """``viscous``, ``dry`` (m each) and ``mu`` of a friction section (`config.scenario.FrictionConfig`
+    or a controller's `NominalConfig`)."""
+    return {"viscous": per_winch(config.viscous, m, f"{field}.viscous"),
+            "dry": per_winch(config.dry, m, f"{field}.dry"), "mu": config.mu}
+
+
+def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
+    """The controller system for a scenario controller entry (`scenario.ControllerConfig`)."""
+    gains = PdGains(kp=config.kp, kd=config.kd)
+    if isinstance(config, JointPDConfig):
+        return JointPD(model, gains=gains, period=period, initial_pose=initial_pose)
+    m = model.num_cables
+    nominal = NominalDynamics.of(model, **friction_coefficients(config.nominal, m, "nominal"),
+                                 mass=config.nominal.mass)
+    if isinstance(config, DualSpaceFeedforwardConfig):
+        return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
+    if isinstance(config, DualSpaceAdaptiveConfig):
+        return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
+                              period=period, initial_pose=initial_pose)
+    raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
+
+
+def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationLaw:
+    """The adaptation law of an adaptive controller entry: Table II's groups broadcast to the
+    2m + 10 estimates (`config.validation.adaptation_vectors`)."""
+    gamma, lower, upper, delta = adaptation_vectors(config, m)
+    return AdaptationLaw(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
+
+
+def scenario_trajectory(scenario: Scenario) -> Trajectory:
+    """The scenario's waypoints as a Trajectory."""
+    return Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
+
+
+def scenario_payload(scenario: Scenario) -> payload_module.PayloadSchedule:
+    """The scenario's payload schedule (a box-shaped payload of uniform density), with the
+    sudden drop of ``faults.payload_drop_time`` when there is one (`payload.SuddenDrop`)."""
+    p, faults = scenario.payload, scenario.faults
+    if p.mass == 0:
+        return payload_module.PayloadSchedule.empty()
+    schedule = dict(pick_time=p.pick_time, drop_time=p.drop_time, transition=p.transition)
+    box = payload_module.pallet(mass=p.mass, com=p.com, size=p.box)
+    if faults.payload_drop_time is None:
+        return payload_module.PayloadSchedule(box, **schedule)
+    return payload_module.SuddenDrop(box, **schedule, fall_time=float(faults.payload_drop_time),
+                                     fall_duration=float(faults.payload_drop_duration))

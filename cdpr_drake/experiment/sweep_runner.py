@@ -1,0 +1,368 @@
+"""Running a sweep (`config.sweep`): its runs on a process pool or a Dask cluster, resumable.
+
+`run_sweep` submits the runs to a `concurrent.futures.Executor`: by default a
+`RecyclingProcessPool` (spawned processes, each replaced after `max_tasks_per_child` runs since
+Python LeafSystems are never freed; ProcessPoolExecutor's own max_tasks_per_child deadlocks on
+CPython 3.11-3.14, see the class), or any executor such as a Dask client's (`dask_executor`). A
+worker receives the base scenario as YAML text and the override texts, never Drake objects,
+and builds its own diagram. With ``isolate=True`` (the Dask default) each run is simulated in a
+fresh Python subprocess of the worker, which frees its memory and survives a crash.
+
+Results in the output folder (`experiment.sweep_results`): ``runs.csv`` (one row per run,
+rewritten atomically as runs finish), ``summary.csv`` and ``summary.json`` (per controller:
+medians, worst cases, failure counts), ``summary.png`` (metrics against each swept parameter,
+one line per controller) and ``scenario.yaml`` (the resolved scenario, sweep included).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+from ..config import ScenarioError, dump_scenario, load_scenario
+from ..config.sweep import RunSpec, SweepError, base_text, expand, resolve, swept_paths
+from ..report import write_atomic
+from .simulation import simulate
+from .sweep_results import (FINISHED, METRIC_COLUMNS, plot_summary, read_runs_csv, summarize,
+                            write_runs_csv, write_summary)
+
+
+# --- one run, in a worker --------------------------------------------------------------------
+
+def run_task(base: str, overrides: list[str]) -> dict:
+    """Simulates one run from YAML texts; never raises: a failure is a row with its reason."""
+    start = time.perf_counter()
+    row = {"status": "failed", "reason": "", "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    try:
+        try:
+            scenario = resolve(base, overrides)
+        except ScenarioError as e:
+            row["reason"] = f"scenario refused: {e}"
+        else:
+            result = simulate(scenario, controller=scenario.controller)
+            row.update({k: result.metrics.get(k) for k in METRIC_COLUMNS})
+            row.update(status=result.status, reason=result.reason, controller=result.controller)
+    except Exception as e:  # anything else is this run's failure, not the sweep's
+        row["reason"] = f"{type(e).__name__}: {e}"
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+_ROW_MARK = "CDPR_SWEEP_ROW "
+
+#: Environment of the worker processes: numpy's BLAS single-threaded (unless set otherwise).
+#: OpenBLAS's spare thread spin-waits after each of the many tiny matrix calls of a run:
+#: measured here, a 1 s run took 0.83 s of CPU with it and 0.63 s without, and 2 workers on
+#: 2 cores sped a sweep up only 1.28x as each worker kept ~1.3 cores busy.
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _worker_environment() -> dict:
+    return {**SINGLE_THREADED, **os.environ}
+
+
+def run_task_isolated(base: str, overrides: list[str]) -> dict:
+    """`run_task` in a fresh Python subprocess (frees the run's memory, survives a crash)."""
+    start = time.perf_counter()
+    code = "from cdpr_drake.experiment.sweep_runner import _isolated_main; _isolated_main()"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          input=json.dumps({"base": base, "overrides": overrides}),
+                          env=_worker_environment())
+    for line in reversed(proc.stdout.splitlines()):
+        if line.startswith(_ROW_MARK):
+            return json.loads(line[len(_ROW_MARK):])
+    tail = (proc.stderr.strip().splitlines() or [""])[-1][-300:]
+    return {"status": "failed", "worker": f"{socket.gethostname()}:{os.getpid()}",
+            "reason": f"run subprocess exited with code {proc.returncode}: {tail}",
+            "wall_time_s": time.perf_counter() - start}
+
+
+def _isolated_main() -> None:
+    task = json.loads(sys.stdin.read())
+    row = run_task(task["base"], task["overrides"])
+    sys.stdout.write("\n" + _ROW_MARK + json.dumps(row) + "\n")
+    sys.stdout.flush()
+
+
+# --- executors -------------------------------------------------------------------------------
+
+def default_workers() -> int:
+    """Local worker processes when none are asked for: one per CPU."""
+    return os.cpu_count() or 1
+
+
+class RecyclingProcessPool(cf.Executor):
+    """``workers`` slots, each a one-process spawned ProcessPoolExecutor replaced by a fresh one
+    after ``max_tasks_per_child`` tasks: `ProcessPoolExecutor(max_tasks_per_child=...)` itself.
+
+    Why not that argument: CPython 3.11 to 3.14 deadlock with it when tasks are queued
+    (gh-115634: the idle-worker semaphore keeps a stale token, a worker exiting at its limit is
+    not replaced, and once none is left the queue waits forever; measured here on 3.11.7: a
+    sweep stopped after 2 x 4 runs). Here each slot runs one task at a time, so a slot's
+    executor never holds a backlog, and recycling is an executor replaced, not a worker
+    respawned. A worker that dies (segfault, OOM kill) breaks only its own slot: the one task
+    it was running gets BrokenProcessPool, the slot is replaced, the others go on.
+    """
+
+    def __init__(self, workers: int, *, max_tasks_per_child: int = 4, mp_context=None):
+        import multiprocessing
+        import threading
+        if workers < 1 or max_tasks_per_child < 1:
+            raise ValueError("workers and max_tasks_per_child must be >= 1")
+        self._context = mp_context or multiprocessing.get_context("spawn")
+        # Spawned workers inherit os.environ and import numpy before any initializer runs:
+        # single-threaded BLAS has to be in the environment (see SINGLE_THREADED).
+        for key, value in SINGLE_THREADED.items():
+            os.environ.setdefault(key, value)
+        self._limit = max_tasks_per_child
+        self._lock = threading.Lock()
+        self._pending: list = []            # (future, fn, args, kwargs) not yet in a slot
+        self._slots = [{"executor": None, "tasks": 0, "busy": False} for _ in range(workers)]
+        self._shutdown = False
+
+    def _new_executor(self):
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context,
+                                      initializer=_ignore_sigint)
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = cf.Future()
+        with self._lock:
+            if self._shutdown:
+                raise RuntimeError("cannot schedule new futures after shutdown")
+            self._pending.append((future, fn, args, kwargs))
+            started = self._dispatch()
+        self._watch(started)
+        return future
+
+    def _dispatch(self) -> list:
+        """Hands pending tasks to idle slots (lock held); returns the (slot, future, inner
+        future) started, whose callbacks `_watch` attaches once the lock is released (a task
+        already done would run its callback at once, and that takes the lock)."""
+        started = []
+        for slot in self._slots:
+            while not slot["busy"] and self._pending:
+                future, fn, args, kwargs = self._pending.pop(0)
+                if not future.set_running_or_notify_cancel():
+                    continue  # cancelled while pending
+                if slot["executor"] is None or slot["tasks"] >= self._limit:
+                    if slot["executor"] is not None:  # recycle: its idle worker exits
+                        slot["executor"].shutdown(wait=False)
+                    slot["executor"], slot["tasks"] = self._new_executor(), 0
+                slot["busy"], slot["tasks"] = True, slot["tasks"] + 1
+                try:
+                    inner = slot["executor"].submit(fn, *args, **kwargs)
+                except Exception as e:  # a broken executor: this task fails, the slot is renewed
+                    slot["busy"], slot["tasks"] = False, self._limit
+                    future.set_exception(e)
+                    continue
+                started.append((slot, future, inner))
+        return started
+
+    def _watch(self, started: list) -> None:
+        for slot, future, inner in started:
+            inner.add_done_callback(lambda done, s=slot, f=future: self._finished(s, f, done))
+
+    def _finished(self, slot, future, inner) -> None:
+        if inner.cancelled():
+            future.cancel()
+        elif inner.exception() is not None:
+            future.set_exception(inner.exception())
+        else:
+            future.set_result(inner.result())
+        with self._lock:
+            slot["busy"] = False
+            if isinstance(inner.exception() if not inner.cancelled() else None,
+                          cf.process.BrokenProcessPool):
+                slot["tasks"] = self._limit  # its worker died: a fresh executor next time
+            started = self._dispatch() if not self._shutdown or self._pending else []
+        self._watch(started)
+
+    def terminate(self) -> None:
+        """Stops at once (Ctrl-C): pending tasks cancelled, worker processes killed (the runs
+        they were simulating are lost; a resumed sweep runs them again)."""
+        with self._lock:
+            executors = [s["executor"] for s in self._slots if s["executor"]]
+        for executor in executors:
+            for process in list((getattr(executor, "_processes", None) or {}).values()):
+                process.terminate()
+        self.shutdown(wait=False, cancel_futures=True)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._shutdown = True
+            if cancel_futures:
+                for future, *_ in self._pending:
+                    future.cancel()
+                self._pending.clear()
+        if wait:
+            while True:  # the pending tasks still run (Executor.shutdown's contract)
+                with self._lock:
+                    running = [s for s in self._slots if s["busy"]] or self._pending
+                if not running:
+                    break
+                time.sleep(0.05)
+        for executor in [s["executor"] for s in self._slots if s["executor"]]:
+            executor.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the sweep's process, which stops them (`terminate`)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def process_pool(workers: int | None = None, *, max_tasks_per_child: int = 4) -> cf.Executor:
+    """A pool of ``workers`` spawned processes (default: one per CPU), each replaced after
+    ``max_tasks_per_child`` runs (a `RecyclingProcessPool`)."""
+    return RecyclingProcessPool(workers or default_workers(), max_tasks_per_child=max_tasks_per_child)
+
+
+def dask_executor(address: str):
+    """(executor, client) of the Dask scheduler at ``address`` (`distributed` is optional)."""
+    try:
+        import distributed
+    except ImportError:
+        raise SweepError("--scheduler needs Dask's `distributed` package: "
+                         "pip install 'cdpr-drake[dask]' (on the workers too)") from None
+    client = distributed.Client(address)
+    return client.get_executor(pure=False), client
+
+
+# --- the sweep -------------------------------------------------------------------------------
+
+class RunProgress:
+    """A one-line progress bar over runs on stderr (only when enabled, i.e. on a terminal)."""
+
+    def __init__(self, total: int, done: int, enabled: bool):
+        self.total, self.done, self.failed, self.enabled = total, done, 0, enabled
+        self.start, self.first = time.perf_counter(), done
+
+    def __call__(self, row: dict | None = None) -> None:
+        if row is not None:
+            self.done += 1
+            self.failed += row["status"] != "complete"
+        if not self.enabled:
+            return
+        width, elapsed = 30, time.perf_counter() - self.start
+        filled = int(width * self.done / max(self.total, 1))
+        ran = self.done - self.first
+        eta = elapsed / ran * (self.total - self.done) if ran else float("nan")
+        eta_text = f", ~{eta / 60:.1f} min left" if math.isfinite(eta) and self.done < self.total else ""
+        sys.stderr.write(f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
+                         f"runs, {self.failed} failed, {elapsed / 60:.1f} min{eta_text}   ")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+@dataclasses.dataclass
+class SweepResult:
+    """A finished (or interrupted) sweep: rows in plan order, what ran, the summary."""
+
+    out: Path
+    rows: list[dict]
+    ran: int
+    skipped: int
+    summary: dict
+    wall_time_s: float
+
+    @property
+    def complete(self) -> bool:
+        return all(r["status"] == "complete" for r in self.rows) and len(self.rows) > 0
+
+
+def _check_resume(out: Path, base: str) -> None:
+    """Refuses to mix the runs of two different base scenarios in one folder."""
+    previous = out / "scenario.yaml"
+    if not (out / "runs.csv").is_file() or not previous.is_file():
+        return
+    try:
+        old = base_text(load_scenario(previous, validate=False))
+    except ScenarioError:
+        old = None
+    if old != base:
+        raise SweepError(f"{out} holds runs of a different base scenario ({previous}); "
+                         "use another --out folder, or delete it to start over")
+
+
+def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
+              workers: int | None = None, max_tasks_per_child: int = 4, isolate: bool = False,
+              retry_failed: bool = False, progress: bool | None = None,
+              on_row: Optional[Callable[[dict], None]] = None) -> SweepResult:
+    """Runs ``scenario.sweep`` and writes its results folder ``out``; resumes a previous run.
+
+    ``executor``: any concurrent.futures.Executor (left open); default a `process_pool` of
+    ``workers`` (closed at the end). Runs already recorded in ``out/runs.csv`` as complete or
+    failed are skipped (failed ones re-run with ``retry_failed``). ``isolate`` simulates each
+    run in a subprocess of the worker. ``progress``: a bar on stderr (default: when a TTY).
+    """
+    out = Path(out)
+    specs = expand(scenario)
+    paths = swept_paths(scenario.sweep)
+    base = base_text(scenario)
+    _check_resume(out, base)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "scenario.yaml", dump_scenario(scenario))
+
+    def row_of(spec: RunSpec, result: dict) -> dict:
+        controller = spec.inputs.get("controller", scenario.controller)
+        return {**result, "run_id": spec.run_id, "index": spec.index, "inputs": spec.inputs,
+                **{p: spec.inputs[p] for p in paths}, "controller": controller,
+                "overrides": spec.overrides}
+
+    previous = read_runs_csv(out / "runs.csv")
+    keep = FINISHED if not retry_failed else ("complete",)
+    rows = {s.run_id: row_of(s, previous[s.run_id]) for s in specs
+            if s.run_id in previous and previous[s.run_id]["status"] in keep}
+    todo = [s for s in specs if s.run_id not in rows]
+    bar = RunProgress(len(specs), len(rows), sys.stderr.isatty() if progress is None else progress)
+    start = time.perf_counter()
+    task = run_task_isolated if isolate else run_task
+    own = executor is None and bool(todo)
+    if own:
+        executor = process_pool(workers, max_tasks_per_child=max_tasks_per_child)
+    futures = {}
+    try:
+        bar()
+        futures = {executor.submit(task, base, s.overrides): s for s in todo}
+        for future in cf.as_completed(futures):
+            spec = futures[future]
+            try:
+                result = future.result()
+            except Exception as e:  # its worker died (or the executor broke): re-run on resume
+                result = {"status": "crashed", "reason": f"{type(e).__name__}: {e}".strip()}
+            rows[spec.run_id] = row_of(spec, result)
+            write_runs_csv(out / "runs.csv", list(rows.values()), paths)
+            bar(rows[spec.run_id])
+            if on_row is not None:
+                on_row(rows[spec.run_id])
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        if own:
+            executor.terminate()
+        if rows:
+            write_runs_csv(out / "runs.csv", list(rows.values()), paths)
+        raise
+    if own:
+        executor.shutdown(wait=True)
+    ordered = sorted(rows.values(), key=lambda r: r["index"])
+    write_runs_csv(out / "runs.csv", ordered, paths)
+    summary = summarize(ordered)
+    write_summary(out, summary)
+    plot_summary(ordered, paths, out / "summary.png")
+    return SweepResult(out, ordered, len(todo), len(specs) - len(todo), summary,
+                       time.perf_counter() - start)
+
+
+__all__ = ["SweepResult", "run_task", "run_task_isolated", "process_pool", "dask_executor", "run_sweep",
+           "RecyclingProcessPool", "RunProgress"]
