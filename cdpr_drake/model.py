@@ -39,12 +39,14 @@ def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
 
 
 def per_cable(name: str, value, m: int) -> np.ndarray:
-    """``value`` (a scalar, broadcast, or m values) as m finite values >= 0, one per cable,
-    winch or motor, or a ValueError naming ``name``, the value and what is required."""
-    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
+    """``value`` (one value, broadcast, or m values) as m finite values >= 0, one per cable,
+    winch or motor, or a ValueError naming ``name``, the value and what is allowed: the one
+    broadcast of a per-cable coefficient (gains, friction, nominal friction)."""
+    a = np.array(value, dtype=float).ravel()
+    if a.size == 1:
+        a = np.full(m, a[0])
     if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; {m} finite values >= 0 required")
+        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} finite values >= 0 required")
     return a
 
 

@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 
 from .. import dynamics, kinematics, tension
-from ..model import CdprModel, ModelError, cogiro
+from ..model import CdprModel, ModelError, cogiro, per_cable
 from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
 from .faults import validate_faults
@@ -255,10 +255,8 @@ def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = 
 
 
 def per_winch(values: list[float], m: int, field: str) -> np.ndarray:
-    """One value broadcast to m winches, or m values (ScenarioError otherwise)."""
-    a = np.asarray(values, dtype=float).ravel()
-    if a.size == 1:
-        a = np.full(m, a[0])
-    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ScenarioError(f"{field} = {list(values)!r}; one value or {m} values >= 0 required")
-    return a
+    """`model.per_cable` of a scenario field: ScenarioError instead of ValueError."""
+    try:
+        return per_cable(field, values, m)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from .. import _kernels, dynamics, layouts
-from ..model import CdprModel
+from ..model import CdprModel, per_cable
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 
 
@@ -34,8 +34,8 @@ class NominalDynamics:
             model.platform_mass if mass is None else mass,
             model.platform_com if com is None else com,
             model.platform_inertia if inertia is None else inertia)
-        as_vec = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (m,)).copy()  # noqa: E731
-        return cls(theta, as_vec(viscous), as_vec(dry), float(mu), model.gravity)
+        return cls(theta, per_cable("nominal.viscous", viscous, m), per_cable("nominal.dry", dry, m),
+                   float(mu), model.gravity)
 
 
 class DualSpaceFeedforward(CdprController):
