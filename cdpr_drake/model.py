@@ -46,7 +46,7 @@ def per_cable(name: str, value, m: int) -> np.ndarray:
     if a.size == 1:
         a = np.full(m, a[0])
     if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} finite values >= 0 required")
+        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} values (finite, >= 0) required")
     return a
 
 

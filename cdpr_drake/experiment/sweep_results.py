@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import _pyplot, _save
+from ..plots import _figure, _save
 from ..report import COLUMN_TITLES, write_atomic, write_json
 
 #: Metrics kept per run (runs.csv columns), in order.
@@ -135,9 +135,8 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     done = [r for r in rows if r["status"] == "complete"]
     if not params or not done:
         return False
-    plt = _pyplot()
-    fig, axes = plt.subplots(len(PLOTTED), len(params), figsize=(max(6.0, 4.2 * len(params) + 0.6), 10),
-                             squeeze=False, sharex="col")
+    fig = _figure(max(6.0, 4.2 * len(params) + 0.6), 10)
+    axes = fig.subplots(len(PLOTTED), len(params), squeeze=False, sharex="col")
     controllers = list(dict.fromkeys(r["controller"] for r in sorted(rows, key=lambda r: r["index"])))
     for j, param in enumerate(params):
         labels = list(dict.fromkeys(_cell(r["inputs"][param]) for r in rows))
@@ -171,9 +170,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
             axes[0][j].legend(fontsize=8)
     fig.suptitle(f"{len(rows)} runs; per controller the median (line) and range (band) over "
                  "the other swept values", fontsize=10)
-    fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
     return True
 
 
