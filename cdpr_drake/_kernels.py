@@ -35,7 +35,8 @@ from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_P
                       CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
                       MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
                       MEASURED_TWIST_D, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK,
-                      PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
+                      PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE,
+                      PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS)
 
 _jit = numba.njit(cache=True, error_model="numpy")
 _F8 = np.dtype(np.float64)
@@ -713,6 +714,71 @@ def projected_step_into(theta, phi, gamma, lower, upper, delta, dt, out):
         out[i] = hi if x > hi else x
 
 
+# --- drawing-point friction and tension sensors (`cables`, `tension_sensors`) -------------------
+
+@_jit
+def wrap_angle(w0, w1, w2, u0, u1, u2):
+    """beta = pi - acos(w . u): the angle a cable turns through at its drawing point, w the unit
+    direction toward its winch, u toward its attachment point (`cables`)."""
+    d = w0 * u0 + w1 * u1 + w2 * u2
+    d = 1.0 if d > 1.0 else (-1.0 if d < -1.0 else d)
+    return math.pi - math.acos(d)
+
+
+@_jit
+def capstan_into(w, mu, r, v0, unit, qdot, ratio, slope):
+    """The capstan law at each drawing point (`cables`): ratio_i = t_drum,i / t_i =
+    exp(mu_i beta_i sigma_i), sigma_i = tanh(r_i q_dot_i / v0), and slope_i = d ratio_i / d q_dot_i;
+    exactly 1 and 0 where mu_i = 0."""
+    for i in range(unit.shape[0]):
+        if mu[i] == 0.0:
+            ratio[i] = 1.0
+            slope[i] = 0.0
+            continue
+        beta = wrap_angle(w[i, 0], w[i, 1], w[i, 2], unit[i, 0], unit[i, 1], unit[i, 2])
+        sig = math.tanh(r[i] * qdot[i] / v0)
+        e = math.exp(mu[i] * beta * sig)
+        ratio[i] = e
+        slope[i] = e * mu[i] * beta * (1.0 - sig * sig) * r[i] / v0
+
+
+@_jit
+def _mix(z):
+    """SplitMix64's finaliser: a bijective avalanche of a 64-bit integer."""
+    z = z + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@_jit
+def standard_normal(seed, sample, index):
+    """n ~ N(0, 1) as a function of three integers alone (`tension_sensors`): SplitMix64 of
+    (seed, sample, index), then Box-Muller of two uniforms."""
+    key = _mix(_mix(np.uint64(seed)) ^ np.uint64(sample))
+    key = _mix(key ^ np.uint64(2 * index))
+    other = _mix(key ^ np.uint64(0x632BE59BD9B4E019))
+    u1 = (float(key >> np.uint64(11)) + 1.0) * 2.0 ** -53     # in (0, 1]
+    u2 = float(other >> np.uint64(11)) * 2.0 ** -53           # in [0, 1)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@_jit
+def tension_sensors_into(sensor, sample, platform, drum, out):
+    """The force sensors' readings of plant sample ``sample`` (`tension_sensors`) into ``out``:
+    quantum floor((t + bias + std n) / quantum + 1/2), t the platform- or drum-side tension.
+    ``sensor`` = [at drum (1) or platform (0), std, quantum, seed, bias (m)]."""
+    at_drum = sensor[0] != 0.0
+    std, quantum, seed = sensor[1], sensor[2], int(sensor[3])
+    for i in range(out.shape[0]):
+        t = (drum[i] if at_drum else platform[i]) + sensor[4 + i]
+        if std != 0.0:
+            t += std * standard_normal(seed, sample, i)
+        if quantum != 0.0:
+            t = quantum * math.floor(t / quantum + 0.5)
+        out[i] = t
+
+
 # --- fused per-sample kernels of the systems -------------------------------------------------------
 
 @_jit
@@ -724,11 +790,14 @@ def _part(v, rows, field, size):
 
 
 @_jit
-def plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
-                             JR, jdx, A, rhs):
+def plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
+                             gravity, JR, jdx, ratio, ratio_slope, A, rhs):
     """A x_ddot = rhs of `systems.plant` (eq. 6-10 with rigid cables, module docstring there):
-    A = M + JR^T I_m JR, rhs = -JR^T (tau - tau_f + I_m R^-1 J_dot x_dot) - C x_dot + f_g + f_ext,
-    JR = R^-1 J, at the state x = [p, quaternion, p_dot, omega]. Also writes JR and J_dot x_dot."""
+    A = M + JR^T (I_m / e) JR, rhs = -JR^T ((tau - tau_f + I_m R^-1 J_dot x_dot) / e) - C x_dot
+    + f_g + f_ext, JR = R^-1 J, at the state x = [p, quaternion, p_dot, omega], with e the
+    capstan ratios t_drum / t of the drawing points (eq. 10 with t_drum = e t; ``capstan`` (m, 4)
+    = [w (3), mu] per cable, `capstan_into`; e = 1 exactly where mu = 0). Also writes JR,
+    J_dot x_dot, e and d e / d q_dot."""
     m = b.shape[0]
     Q = np.empty((3, 3))
     quaternion_to_rotation_into(x[3:7], Q)
@@ -746,41 +815,54 @@ def plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, externa
     fg = np.empty(6)
     gravity_wrench_into(theta, gravity, fg)
     drive = np.empty(m)
+    qdot = np.empty(m)
+    weight = np.empty(m)
     for i in range(m):
         for k in range(6):
             JR[i, k] *= inv_r[i]
-        drive[i] = tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]
+        acc = 0.0
+        for k in range(6):
+            acc += JR[i, k] * twist[k]
+        qdot[i] = -acc
+    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, v0, unit, qdot, ratio, ratio_slope)
+    for i in range(m):
+        drive[i] = (tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]) / ratio[i]
+        weight[i] = im[i] / ratio[i]
     for p in range(6):
         acc = 0.0
         for i in range(m):
             acc += JR[i, p] * drive[i]
         rhs[p] = -acc - c[p] + fg[p] + external[p]
-    add_weighted_gram_into(JR, im, 1.0, A)     # the motor inertia seen by the platform
+    add_weighted_gram_into(JR, weight, 1.0, A)     # the motor inertia seen by the platform
 
 
 @_jit
-def plant_tensions_into(inv_r, im, tau, tau_free, JR, jdx, acceleration, out):
-    """Eq. 10 solved for t: R^-1 (tau - tau_f - I_m q_ddot), q_ddot = -(JR x_ddot + R^-1 J_dot x_dot)."""
+def plant_tensions_into(inv_r, im, ratio, tau, tau_free, JR, jdx, acceleration, out):
+    """Eq. 10 solved for the platform-side t: R^-1 (tau - tau_f - I_m q_ddot) / e,
+    q_ddot = -(JR x_ddot + R^-1 J_dot x_dot), e the capstan ratio (t_drum = e t)."""
     for i in range(JR.shape[0]):
         acc = 0.0
         for k in range(6):
             acc += JR[i, k] * acceleration[k]
         qdd = -(acc + inv_r[i] * jdx[i])
-        out[i] = inv_r[i] * (tau[i] - tau_free[i] - im[i] * qdd)
+        out[i] = inv_r[i] * (tau[i] - tau_free[i] - im[i] * qdd) / ratio[i]
 
 
 @_jit
-def plant_acceleration_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
-                            xdd, tensions):
-    """The continuous plant: x_ddot = A^-1 rhs and the tensions it implies. False if A is singular."""
+def plant_acceleration_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
+                            gravity, xdd, tensions):
+    """The continuous plant: x_ddot = A^-1 rhs and the platform-side tensions it implies (the
+    capstan ratio explicit). False if A is singular."""
     m = b.shape[0]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
+    ratio = np.empty(m)
+    ratio_slope = np.empty(m)
     A = np.empty((6, 6))
-    plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
-                             JR, jdx, A, xdd)
+    plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
+                             gravity, JR, jdx, ratio, ratio_slope, A, xdd)
     ok = lu_solve_vector(A, xdd)
-    plant_tensions_into(inv_r, im, tau, tau_f, JR, jdx, xdd, tensions)
+    plant_tensions_into(inv_r, im, ratio, tau, tau_f, JR, jdx, xdd, tensions)
     return ok
 
 
@@ -805,19 +887,22 @@ def plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose):
 
 
 @_jit
-def plant_step_into(cables, settings, rows, payload, tau, friction, external, s):
+def plant_step_into(cables, settings, sensor, sample, rows, payload, tau, friction, external, s):
     """One discrete plant step (`systems.plant`) of the platform with parameters theta_platform
-    + payload (eq. 23, body frame): implicit in velocity for the friction ``friction`` = [tau_f;
-    slope] (2m, linearised with the slope), trapezoidal in position, on the stacked plant state
-    ``s`` with parts x (13), t, q, q_dot (m each), pose (6), twist (6), slack count (1) starting
-    at the rows ``rows`` (`layouts.plant_layout(m).offsets(layouts.PLANT_FIELDS)`). Overwrites
-    x with the new state and writes the tensions of
-    the step and the outputs at the new state (q, q_dot, pose, twist, count of tensions not >=
-    the slack tolerance, NaN included). Returns False (and leaves s unchanged) if the new state
-    is not finite or the step's matrix is singular.
+    + payload (eq. 23, body frame): implicit in velocity for the winch friction ``friction`` =
+    [tau_f; slope] (2m, linearised with the slope) and for the capstan ratio's dependence on
+    q_dot (linearised at the last step's tension), trapezoidal in position, on the stacked plant
+    state ``s`` with parts x (13), t, q, q_dot (m each), pose (6), twist (6), slack count (1),
+    t_drum, measured t (m each) starting at the rows ``rows``
+    (`layouts.plant_layout(m).offsets(layouts.PLANT_FIELDS)`). Overwrites x with the new state
+    and writes the tensions of the step (platform side t, drum side e t, the sensors' reading
+    of plant sample ``sample``: `tension_sensors_into` with ``sensor``) and the outputs at the
+    new state (q, q_dot, pose, twist, count of tensions not >= the slack tolerance, NaN
+    included). Returns False (and leaves s unchanged) if the new state is not finite or the
+    step's matrix is singular.
 
-    ``cables`` (m, 10) = [b (3), a (3), l0, r, 1/r, I_m]; ``settings`` = [g, h, slack
-    tolerance, theta_platform (10)]."""
+    ``cables`` (m, 14) = [b (3), a (3), l0, r, 1/r, I_m, w (3), mu] (w, mu: `capstan_into`);
+    ``settings`` = [g, h, slack tolerance, theta_platform (10), v0]."""
     m = cables.shape[0]
     b, a = cables[:, 0:3], cables[:, 3:6]
     l0, r, inv_r, im = cables[:, 6], cables[:, 7], cables[:, 8], cables[:, 9]
@@ -831,19 +916,27 @@ def plant_step_into(cables, settings, rows, payload, tau, friction, external, s)
     twist = _part(s, rows, PLANT_TWIST, 6)
     slack = _part(s, rows, PLANT_SLACK, 1)
     tau_f = friction[:m]
-    slope = friction[m:]
     theta_body = np.empty(10)
     for k in range(10):
         theta_body[k] = theta_platform[k] + payload[k]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
+    ratio = np.empty(m)
+    ratio_slope = np.empty(m)
     A = np.empty((6, 6))
     dv = np.empty(6)
-    plant_linear_system_into(b, a, inv_r, im, theta_body, x, tau, tau_f, external, gravity,
-                             JR, jdx, A, dv)
+    plant_linear_system_into(b, a, inv_r, im, cables[:, 10:14], settings[13], theta_body, x, tau,
+                             tau_f, external, gravity, JR, jdx, ratio, ratio_slope, A, dv)
     for p in range(6):
         dv[p] *= h
-    add_weighted_gram_into(JR, slope, h, A)    # the friction's implicit term
+    slope = friction[m:].copy()    # d (tau_f + r e t) / d q_dot, t held at the last step's
+    for i in range(m):
+        if ratio_slope[i] != 0.0:
+            slope[i] += r[i] * tensions[i] * ratio_slope[i]
+    weight = np.empty(m)
+    for i in range(m):
+        weight[i] = slope[i] / ratio[i]
+    add_weighted_gram_into(JR, weight, h, A)    # the implicit terms
     ok = lu_solve_vector(A, dv)
     x_new = np.empty(13)
     mid = np.empty(6)
@@ -868,7 +961,11 @@ def plant_step_into(cables, settings, rows, payload, tau, friction, external, s)
         tau_free[i] = tau_f[i] + slope[i] * -acc
     for k in range(6):
         dv[k] /= h
-    plant_tensions_into(inv_r, im, tau, tau_free, JR, jdx, dv, tensions)
+    plant_tensions_into(inv_r, im, ratio, tau, tau_free, JR, jdx, dv, tensions)
+    drum = _part(s, rows, PLANT_DRUM_TENSIONS, m)
+    for i in range(m):
+        drum[i] = ratio[i] * tensions[i]
+    tension_sensors_into(sensor, sample, tensions, drum, _part(s, rows, PLANT_MEASURED_TENSIONS, m))
     for k in range(13):
         x[k] = x_new[k]
     plant_outputs_into(b, a, l0, r, inv_r, x, q, qdot, pose)
@@ -1317,12 +1414,16 @@ def _warm_up(m: int = 8) -> None:
     friction_regressor_into(vm, 1000.0, Yq)
     projected_rate_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, ones[0:10] if m >= 10 else np.ones(10), o10)
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
-    plant_acceleration_into(b, a, ones, ones, v10, x, vm, vm, v6, 9.81, o6, out_m)
+    capstan = np.ascontiguousarray(np.column_stack((unit, ones)))
+    capstan_into(unit, ones, ones, 1e-3, unit, vm, q, qd)
+    plant_acceleration_into(b, a, ones, ones, capstan, 1e-3, v10, x, vm, vm, v6, 9.81, o6, out_m)
     plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
     plant = layouts.plant_layout(m)
-    plant_step_into(np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones))),
-                    np.r_[9.81, 5e-4, 0.0, v10], plant.offsets(layouts.PLANT_FIELDS), v10, vm,
-                    np.ones(2 * m), v6, plant.stack(state=x))
+    sensor = np.r_[0.0, 1.0, 1.0, 0.0, vm]
+    plant_step_into(np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, unit, ones))),
+                    np.r_[9.81, 5e-4, 0.0, v10, 1e-3], sensor, 1, plant.offsets(layouts.PLANT_FIELDS),
+                    v10, vm, np.ones(2 * m), v6, plant.stack(state=x))
+    tension_sensors_into(sensor, 1, vm, vm, out_m)
     desired = layouts.desired_layout(m)
     desired_rows = desired.offsets(layouts.DESIRED_FIELDS)
     joint_references_into(b, a, ones, ones, pose, v6, v6, desired_rows, np.empty(desired.size))

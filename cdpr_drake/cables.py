@@ -59,49 +59,70 @@ The compiled kernels (``*_into``) follow the conventions of `_kernels` (float64 
 arrays, outputs into caller arrays, no BLAS); the numpy functions below them are the API.
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
+import dataclasses
 import math
 
 import numpy as np
 
 from . import _kernels
 from ._kernels import _jit
+from .layouts import (PLANT_CABLE_STRETCH, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
+                      PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE,
+                      PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
+from .model import per_cable
+
+@dataclasses.dataclass
+class RigidCables:
+    """Inextensible cables: the paper's model (eq. 1-10), the default plant."""
+
+
+@dataclasses.dataclass
+class ElasticCables:
+    """Unilateral spring-damper cables along their chords (module docstring); each list holds
+    one value for every cable or one per cable."""
+
+    # EA [N]: axial stiffness of the rope (Young's modulus times the metallic cross-section);
+    # k_i = EA / L_i, L_i the unstretched length off the drum.
+    axial_stiffness: list[float] = dataclasses.field(default_factory=lambda: [5.0e5])
+    # beta [s]: stiffness-proportional damping, c_i = beta k_i (damping ratio beta w / 2 at w).
+    damping: list[float] = dataclasses.field(default_factory=lambda: [2.0e-3])
+    # d [m]: cable length from the drum to the drawing point (stretches with the chord).
+    drum_side_length: list[float] = dataclasses.field(default_factory=lambda: [3.0])
+
+
+@dataclasses.dataclass
+class DrawingPointFriction:
+    """The capstan law at each drawing point (module docstring); off with coefficient 0."""
+
+    # mu: friction coefficient of the cable on its eyelet or pulley (t_drum = t e^(mu beta sigma)).
+    coefficient: float = 0.0
+    # w: unit direction from each drawing point toward its winch, one [x, y, z] or one per
+    # drawing point (normalised); straight down a post by default.
+    winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
+    # v0 [m/s]: cable speed of the smooth sign sigma = tanh(r q_dot / v0).
+    sliding_speed: float = 1.0e-3
+
+    def columns(self, num_cables: int) -> np.ndarray:
+        """[w (3), mu] per cable (m, 4), or a ValueError naming the field."""
+        if not (math.isfinite(self.coefficient) and self.coefficient >= 0):
+            raise ValueError(f"drawing_point_friction.coefficient: {self.coefficient!r} given; a finite "
+                             "value >= 0 required (0: no friction)")
+        if not (math.isfinite(self.sliding_speed) and self.sliding_speed > 0):
+            raise ValueError(f"drawing_point_friction.sliding_speed: {self.sliding_speed!r} given; a "
+                             "positive speed [m/s] required")
+        w = np.asarray(self.winch_directions, dtype=float)
+        return np.ascontiguousarray(np.column_stack((
+            winch_direction_rows(w[0] if w.shape == (1, 3) else w, num_cables),
+            np.full(num_cables, float(self.coefficient)))))
+
 
 #: Columns of the per-cable constants of the elastic kernels (one row per cable).
 CABLE_COLUMNS = ("b_x", "b_y", "b_z", "a_x", "a_y", "a_z", "L0", "r", "inv_r", "motor_inertia",
                  "EA", "damping", "drum_side_length", "w_x", "w_y", "w_z", "mu")
-#: Default direction from each drawing point toward its winch: straight down (a post).
-DOWN = (0.0, 0.0, -1.0)
 
 
 # --- compiled kernels ------------------------------------------------------------------------------
-
-@_jit
-def wrap_angle(w0, w1, w2, u0, u1, u2):
-    """beta = pi - acos(w . u) (module docstring): the angle the cable turns through at A_i."""
-    d = w0 * u0 + w1 * u1 + w2 * u2
-    d = 1.0 if d > 1.0 else (-1.0 if d < -1.0 else d)
-    return math.pi - math.acos(d)
-
-
-@_jit
-def capstan_into(cables, v0, unit, qdot, ratio, slope):
-    """Capstan law at each drawing point: ratio_i = t_drum,i / t_i = exp(mu beta_i sigma_i),
-    sigma_i = tanh(r_i q_dot_i / v0), and slope_i = d ratio_i / d q_dot_i (module docstring)."""
-    for i in range(cables.shape[0]):
-        mu = cables[i, 16]
-        if mu == 0.0:
-            ratio[i] = 1.0
-            slope[i] = 0.0
-            continue
-        beta = wrap_angle(cables[i, 13], cables[i, 14], cables[i, 15], unit[i, 0], unit[i, 1], unit[i, 2])
-        r = cables[i, 7]
-        sig = math.tanh(r * qdot[i] / v0)
-        e = math.exp(mu * beta * sig)
-        ratio[i] = e
-        slope[i] = e * mu * beta * (1.0 - sig * sig) * r / v0
-
 
 @_jit
 def cable_tension(EA, beta, L, s, s_dot):
@@ -140,7 +161,8 @@ def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_dru
         k[i] = ki
         c[i] = ci
         dt_dq[i] = r * (ki + ti / L)
-    capstan_into(cables, v0, unit, qdot, ratio, ratio_slope)
+    _kernels.capstan_into(cables[:, 13:16], cables[:, 16], cables[:, 7], v0, unit, qdot, ratio,
+                          ratio_slope)
     for i in range(m):
         t_drum[i] = ratio[i] * t[i]
     return ok
@@ -156,22 +178,25 @@ def _geometry(cables, x):
 
 
 @_jit
-def elastic_step_into(cables, settings, payload, tau, friction, external, s):
-    """One step of the elastic plant (`systems.plant`; derivation in the `cables` docstring's
-    companion, `elastic_step` below): platform (eq. 6-8) and winches (eq. 10) coupled by the
-    cable springs, linearly implicit, on the stacked state ``s`` = [x (13); q; q_dot; t; t_drum;
-    stretch (m each); pose (6); twist (6); slack count (1)] (`elastic_layout`).
+def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, friction, external, s):
+    """One step of the elastic plant (`systems.plant`): platform (eq. 6-8) and winches (eq. 10)
+    coupled by the cable springs, linearly implicit (module docstring, "The step"), on the
+    stacked state ``s`` whose parts start at ``rows``
+    (`layouts.elastic_plant_layout(m).offsets(layouts.ELASTIC_FIELDS)`): the platform's x, q and
+    q_dot are integrated; t, t_drum, the sensors' reading of plant sample ``sample``
+    (`_kernels.tension_sensors_into` with ``sensor``), the stretch, pose, twist and slack count
+    are written at the new state (`elastic_outputs_into`).
 
     ``cables`` (m, 17) per `CABLE_COLUMNS`; ``settings`` = [g, h, v0, theta_platform (10)];
-    ``friction`` = [tau_f; d tau_f / d q_dot] (2m) of the winches at the step's start. Writes the
-    new state and the outputs at it; returns False (``s`` unchanged) if the new state is not
-    finite, a cable is wound in beyond its length or the step's matrix is singular."""
+    ``friction`` = [tau_f; d tau_f / d q_dot] (2m) of the winches at the step's start. Returns
+    False (``s`` unchanged) if the new state is not finite, a cable is wound in beyond its
+    length or the step's matrix is singular."""
     m = cables.shape[0]
     r, im = cables[:, 7], cables[:, 9]
     gravity, h, v0 = settings[0], settings[1], settings[2]
-    x = s[0:13]
-    q = s[13:13 + m]
-    qdot = s[13 + m:13 + 2 * m]
+    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
+    q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
+    qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
     twist = x[7:13]
     # the forces at the start of the step
     Q, lengths, unit, jac = _geometry(cables, x)
@@ -193,9 +218,8 @@ def elastic_step_into(cables, settings, payload, tau, friction, external, s):
     rhs = np.empty(6)
     for p in range(6):
         rhs[p] = h * (fg[p] - cor[p] + external[p])
-    # per cable: the Schur complement of the winch rows (see `elastic_step`)
+    # per cable: the winch row, eliminated into the 6 x 6 system (Schur complement)
     weight = np.empty(m)
-    g_of = np.empty(m)
     f_of = np.empty(m)
     a_of = np.empty(m)
     bq = np.empty(m)
@@ -204,14 +228,14 @@ def elastic_step_into(cables, settings, payload, tau, friction, external, s):
         jx = 0.0
         for j in range(6):
             jx += jac[i, j] * twist[j]
-        w = h * c[i] + hh4 * k[i]
-        g = r[i] * h * c[i] + hh4 * dt_dq[i]
-        f = r[i] * w
-        z = k[i] * jx + dt_dq[i] * qdot[i]
+        w = h * c[i] + hh4 * k[i]                 # -(h D + h^2/4 K) of the platform rows, per J_i^T J_i
+        g = r[i] * h * c[i] + hh4 * dt_dq[i]      # platform row <- q_dot_i coupling, per J_i^T
+        f = r[i] * w                              # winch row <- x_dot coupling, per e_i J_i
+        z = k[i] * jx + dt_dq[i] * qdot[i]        # (K v)_i: the spring force's rate at the start
         ai = im[i] + h * (friction[m + i] + r[i] * t[i] * de[i]) + e[i] * r[i] * g
         bqi = h * (tau[i] - friction[i] - r[i] * t_drum[i]) - 0.5 * h * h * r[i] * e[i] * z
         weight[i] = w - e[i] * g * f / ai
-        g_of[i], f_of[i], a_of[i], bq[i] = g, f, ai, bqi
+        f_of[i], a_of[i], bq[i] = f, ai, bqi
         coef = h * t[i] + 0.5 * h * h * z + g * bqi / ai   # rhs_x -= J_i^T coef
         for p in range(6):
             rhs[p] -= jac[i, p] * coef
@@ -225,79 +249,78 @@ def elastic_step_into(cables, settings, payload, tau, friction, external, s):
             jdx += jac[i, j] * rhs[j]
         dq[i] = (bq[i] - e[i] * f_of[i] * jdx) / a_of[i]
     # trapezoidal positions with the new velocities
-    x_new = np.empty(13 + 2 * m)
+    x_new = np.empty(PLATFORM_STATE_SIZE)
     mid = np.empty(6)
     for j in range(6):
-        v = twist[j] + rhs[j]
         mid[j] = h * (twist[j] + 0.5 * rhs[j])
-        x_new[7 + j] = v
+        x_new[7 + j] = twist[j] + rhs[j]
     for j in range(3):
         x_new[j] = x[j] + mid[j]
     _kernels.quaternion_step_into(x[3:7], mid[3:6], x_new[3:7])
+    q_new = np.empty(m)
+    qdot_new = np.empty(m)
     for i in range(m):
-        x_new[13 + i] = q[i] + h * (qdot[i] + 0.5 * dq[i])
-        x_new[13 + m + i] = qdot[i] + dq[i]
-    for j in range(13 + 2 * m):
+        q_new[i] = q[i] + h * (qdot[i] + 0.5 * dq[i])
+        qdot_new[i] = qdot[i] + dq[i]
+        if not (math.isfinite(q_new[i]) and math.isfinite(qdot_new[i])):
+            ok = False
+    for j in range(PLATFORM_STATE_SIZE):
         if not math.isfinite(x_new[j]):
             ok = False
     if not ok:
         return False
     new = s.copy()
-    new[0:13 + 2 * m] = x_new
-    if not elastic_outputs_into(cables, v0, new):
+    _kernels._part(new, rows, PLANT_STATE, PLATFORM_STATE_SIZE)[:] = x_new
+    _kernels._part(new, rows, PLANT_MOTOR_ANGLES, m)[:] = q_new
+    _kernels._part(new, rows, PLANT_MOTOR_SPEEDS, m)[:] = qdot_new
+    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
         return False
     s[:] = new
     return True
 
 
 @_jit
-def elastic_outputs_into(cables, v0, s):
-    """The outputs that are functions of the elastic plant's state, written into the stacked
-    state ``s`` (`elastic_layout`): t, t_drum, stretch, pose, twist and the count of slack cables
-    (t not > 0: a stretch <= 0, a damper that would push, or NaN). False if a cable's
-    unstretched length L <= 0."""
+def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
+    """The outputs that are functions of the elastic plant's state, written into its stacked
+    state ``s`` (parts at ``rows``, as in `elastic_step_into`): t, t_drum, the sensors' reading
+    of plant sample ``sample``, the stretch, pose, twist and the count of slack cables (t not
+    > 0: a stretch <= 0, a damper that would push, or NaN). False if a cable's unstretched
+    length L <= 0."""
     m = cables.shape[0]
-    x = s[0:13]
-    q = s[13:13 + m]
-    qdot = s[13 + m:13 + 2 * m]
-    base = 13 + 2 * m
+    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     Q, lengths, unit, jac = _geometry(cables, x)
     k, c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    ok = elastic_cables_into(cables, v0, lengths, unit, jac, x[7:13], q, qdot, s[base:base + m],
-                             s[base + m:base + 2 * m], s[base + 2 * m:base + 3 * m], k, c, dt_dq, e, de)
-    o = base + 3 * m
+    t = _kernels._part(s, rows, PLANT_TENSIONS, m)
+    drum = _kernels._part(s, rows, PLANT_DRUM_TENSIONS, m)
+    ok = elastic_cables_into(cables, v0, lengths, unit, jac, x[7:13],
+                             _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
+                             _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), t, drum,
+                             _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), k, c, dt_dq, e, de)
+    _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
+    pose = _kernels._part(s, rows, PLANT_POSE, 6)
+    twist = _kernels._part(s, rows, PLANT_TWIST, 6)
     for j in range(3):
-        s[o + j] = x[j]
-    _kernels.euler_from_rotation_into(Q, s[o + 3:o + 6])
-    count = 0
+        pose[j] = x[j]
+    _kernels.euler_from_rotation_into(Q, pose[3:6])
     for j in range(6):
-        s[o + 6 + j] = x[7 + j]
+        twist[j] = x[7 + j]
+    count = 0
     for i in range(m):
-        if not s[base + i] > 0.0:
+        if not t[i] > 0.0:
             count += 1
-    s[o + 12] = count
+    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
     return ok
 
 
 # --- numpy API --------------------------------------------------------------------------------------
 
-def elastic_layout(num_cables: int) -> tuple:
-    """(name, size) of the rows of the elastic plant's stacked state: the integrated state
-    (platform x, then q and q_dot), then the outputs that are functions of it."""
-    m = num_cables
-    return (("state", 13), ("motor_angles", m), ("motor_speeds", m), ("tensions", m),
-            ("drum_tensions", m), ("cable_stretch", m), ("pose", 6), ("twist", 6), ("slack_cables", 1))
-
-
 def per_cable_vector(name: str, value, m: int, *, positive: bool = False) -> np.ndarray:
-    """``value`` (a scalar or m values) as m finite values >= 0 (> 0 if ``positive``), or a
-    ValueError naming ``name``, the value and what is allowed."""
-    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
-    bad = a.shape != (m,) or not np.all(np.isfinite(a)) or (np.any(a <= 0) if positive else np.any(a < 0))
-    if bad:
-        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; one value or {m} finite values "
-                         f"{'> 0' if positive else '>= 0'} required")
+    """``value`` (a scalar, or one or m values) as m finite values >= 0 (> 0 if ``positive``),
+    or a ValueError naming ``name``, the value and what is allowed."""
+    values = np.asarray(value, dtype=float)
+    a = per_cable(name, values.reshape(()) if values.size == 1 else values, m)
+    if positive and np.any(a <= 0):
+        raise ValueError(f"{name}: {values.tolist()} given; one value or {m} values > 0 required")
     return a
 
 
@@ -313,14 +336,6 @@ def winch_direction_rows(value, m: int) -> np.ndarray:
     return w / n[:, None]
 
 
-def wrap_angles(model, pose, winch_directions=DOWN) -> np.ndarray:
-    """beta_i [rad], the angle each cable turns through at its drawing point at ``pose``."""
-    from . import kinematics
-    w = winch_direction_rows(winch_directions, model.num_cables)
-    u = kinematics.cable_geometry(model, pose).unit
-    return np.pi - np.arccos(np.clip(np.sum(w * u, axis=1), -1.0, 1.0))
-
-
 def equilibrium_lengths(chords, tensions, axial_stiffness, drum_side_length) -> np.ndarray:
     """L_i = (l_i + d_i) / (1 + t_i / EA_i): the unstretched lengths off the drums that carry
     the tensions t_i at the chords l_i (t = EA s / L, s = l + d - L; module docstring)."""
@@ -328,16 +343,15 @@ def equilibrium_lengths(chords, tensions, axial_stiffness, drum_side_length) -> 
     return (chords + drum_side_length) / (1.0 + np.asarray(tensions, dtype=float) / axial_stiffness)
 
 
-def cable_constants(model, *, axial_stiffness, damping=0.0, drum_side_length=0.0,
-                    winch_directions=DOWN, friction_coefficient=0.0, reference_lengths=None) -> np.ndarray:
-    """The (m, 17) per-cable constants of the kernels (`CABLE_COLUMNS`). ``reference_lengths``:
-    L0 of L = L0 - r q; default l0 + d, so that the encoders' l0 - r q is the unstretched chord."""
+def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFriction = DrawingPointFriction(),
+                    ) -> np.ndarray:
+    """The (m, 17) per-cable constants of the elastic kernels (`CABLE_COLUMNS`) of ``model`` with
+    the cables ``elastic`` and the drawing points ``friction``. L0 of L = L0 - r q is l0 + d: the
+    encoders' l0 - r q is then the unstretched chord (the rigid plant's winding law)."""
     m = model.num_cables
-    d = per_cable_vector("drum_side_length", drum_side_length, m)
-    L0 = model.reference_lengths + d if reference_lengths is None else \
-        per_cable_vector("reference_lengths", reference_lengths, m, positive=True)
+    d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
     return np.ascontiguousarray(np.column_stack((
-        model.attachment_points, model.exit_points, L0, model.winch_ratios, 1.0 / model.winch_ratios,
-        model.motor_inertia, per_cable_vector("axial_stiffness", axial_stiffness, m, positive=True),
-        per_cable_vector("damping", damping, m), d, winch_direction_rows(winch_directions, m),
-        np.full(m, float(friction_coefficient)))), dtype=np.float64)
+        model.attachment_points, model.exit_points, model.reference_lengths + d, model.winch_ratios,
+        1.0 / model.winch_ratios, model.motor_inertia,
+        per_cable_vector("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
+        per_cable_vector("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)

@@ -97,10 +97,14 @@ PLATFORM_STATE_SIZE = PLATFORM_STATE.size
 #: The twist [p_dot; omega] in x: the velocity rows, then omega's.
 PLATFORM_TWIST = slice(PLATFORM_STATE.rows["velocity"].start, PLATFORM_STATE.rows["omega"].stop)
 
-#: Parts of the plant's state group the plant step kernel reads and writes.
-PLANT_FIELDS = ("state", "tensions", "motor_angles", "motor_speeds", "pose", "twist", "slack_cables")
+#: Parts of the plant's state group the plant step kernels read and write.
+PLANT_FIELDS = ("state", "tensions", "motor_angles", "motor_speeds", "pose", "twist", "slack_cables",
+                "drum_tensions", "measured_tensions")
 PLANT_STATE, PLANT_TENSIONS, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_TWIST, \
-    PLANT_SLACK = (PLANT_FIELDS.index(name) for name in PLANT_FIELDS)
+    PLANT_SLACK, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS = (PLANT_FIELDS.index(name) for name in PLANT_FIELDS)
+#: The elastic-cable plant's kernels read these too (`cables`): q and q_dot are then state.
+ELASTIC_FIELDS = PLANT_FIELDS + ("cable_stretch",)
+PLANT_CABLE_STRETCH = ELASTIC_FIELDS.index("cable_stretch")
 
 
 def plant_layout(num_cables: int) -> Layout:
@@ -108,7 +112,14 @@ def plant_layout(num_cables: int) -> Layout:
     part is the port of the same name), the state x last: the outputs are written with x."""
     m = int(num_cables)
     return Layout((("motor_angles", m), ("motor_speeds", m), ("pose", 6), ("twist", 6),
-                   ("tensions", m), ("slack_cables", 1), ("state", PLATFORM_STATE_SIZE)))
+                   ("tensions", m), ("slack_cables", 1), ("drum_tensions", m), ("measured_tensions", m),
+                   ("state", PLATFORM_STATE_SIZE)))
+
+
+def elastic_plant_layout(num_cables: int) -> Layout:
+    """The elastic-cable plant's one state group (`cables`): the rigid plant's parts, where
+    ``motor_angles`` and ``motor_speeds`` are integrated state, and ``cable_stretch``."""
+    return plant_layout(num_cables).extended(("cable_stretch", int(num_cables)))
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------

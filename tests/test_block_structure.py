@@ -71,7 +71,7 @@ def test_discrete_plant_outputs_after_set_platform_state(model, pose, twist):
     np.testing.assert_array_equal(plant.platform_state(context), x)
     group = context.get_discrete_state(0).get_value()
     assert context.num_discrete_state_groups() == 1
-    assert group.size == sum(size for _, size in plant_layout(M).parts) == 13 + 3 * M + 13
+    assert group.size == sum(size for _, size in plant_layout(M).parts) == 13 + 5 * M + 13
     np.testing.assert_array_equal(group[rows_of(plant_layout(M).parts)["state"]], x)
 
 

@@ -15,9 +15,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearSpringDamper, RotationalInertia, SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from cdpr_drake import cables, dynamics, kinematics, tension
+from cdpr_drake import _kernels, cables, dynamics, kinematics, layouts, tension
 from cdpr_drake.model import cogiro
-from cdpr_drake.systems.plant import initial_state
+from cdpr_drake.systems.plant import CdprPlant, initial_state
+from cdpr_drake.tension_sensors import TensionSensors
 from test_plant import FreeBody, reference_jacobian
 
 M_CABLES = 8
@@ -46,17 +47,17 @@ class Rig:
         self.model = model
         m = model.num_cables
         self.t0 = rest_tensions(model, pose)
-        self.constants = cables.cable_constants(model, axial_stiffness=axial_stiffness, damping=damping,
-                                                drum_side_length=DRUM_SIDE, friction_coefficient=mu)
-        self.rows = {}
-        start = 0
-        for name, size in cables.elastic_layout(m):
-            self.rows[name] = slice(start, start + size)
-            start += size
-        self.s = np.zeros(start)
+        self.constants = cables.cable_constants(
+            model, cables.ElasticCables([axial_stiffness], [damping], [DRUM_SIDE]),
+            cables.DrawingPointFriction(coefficient=mu, sliding_speed=V0))
+        layout = layouts.elastic_plant_layout(m)
+        self.rows = layout.rows
+        self.offsets = layout.offsets(layouts.ELASTIC_FIELDS)
+        self.sensor = TensionSensors().vector(m)
+        self.s = np.zeros(layout.size)
         chords = kinematics.cable_lengths(model, pose)
         L = cables.equilibrium_lengths(chords, self.t0, axial_stiffness, DRUM_SIDE)
-        self.s[0:13] = initial_state(pose)
+        self.s[self.rows["state"]] = initial_state(pose)
         self.s[self.rows["motor_angles"]] = (self.constants[:, 6] - L) / model.winch_ratios
         self.settings = np.r_[model.gravity, step, V0, dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia)]
@@ -65,17 +66,22 @@ class Rig:
         self.refresh()
 
     def refresh(self):
-        assert cables.elastic_outputs_into(self.constants, V0, self.s)
+        assert cables.elastic_outputs_into(self.constants, V0, self.sensor, 0, self.offsets, self.s)
 
     def step(self):
-        assert cables.elastic_step_into(self.constants, self.settings, np.zeros(10), self.tau,
-                                        self.friction, np.zeros(6), self.s)
+        assert cables.elastic_step_into(self.constants, self.settings, self.sensor, 0, self.offsets,
+                                        np.zeros(10), self.tau, self.friction, np.zeros(6), self.s)
+
+    @property
+    def x(self):
+        """The platform's state [p; quaternion; p_dot; omega] (a view)."""
+        return self["state"]
 
     def __getitem__(self, name):
         return self.s[self.rows[name]]
 
     def kick(self, twist, qdot=None):
-        self.s[7:13] = twist
+        self.x[7:13] = twist
         if qdot is not None:
             self["motor_speeds"][:] = qdot
         self.refresh()
@@ -101,7 +107,7 @@ def test_static_start_has_no_transient(model, axial_stiffness):
     worst = 0.0
     for _ in range(200):
         rig.step()
-        worst = max(worst, np.abs(rig.s[7:13]).max(), np.abs(rig["motor_speeds"]).max())
+        worst = max(worst, np.abs(rig.x[7:13]).max(), np.abs(rig["motor_speeds"]).max())
     assert worst < 1e-6
 
 
@@ -146,10 +152,10 @@ def test_locked_winches_match_drake_spring_dampers(model):
         if j % 20 == 0:
             simulator.AdvanceTo(j * STEP)
             X = plant.EvalBodyPoseInWorld(context, body)
-            mine = rig.s[0:3] + locked.attachment_points @ kinematics.quaternion_to_rotation(rig.s[3:7]).T
+            mine = rig.x[0:3] + locked.attachment_points @ kinematics.quaternion_to_rotation(rig.x[3:7]).T
             drake = X.translation() + locked.attachment_points @ X.rotation().matrix().T
             worst = max(worst, np.abs(mine - drake).max())
-            motion = max(motion, np.abs(rig.s[0:3] - HOME[0:3]).max())
+            motion = max(motion, np.abs(rig.x[0:3] - HOME[0:3]).max())
     assert np.abs(rig["motor_angles"] - q0).max() < 1e-9
     assert motion > 1e-4       # the kick moved the platform
     assert worst < 1e-6
@@ -172,7 +178,7 @@ def energy_run(model, *, damping, steps=4000):
     r, a, b = model.winch_ratios, model.exit_points, model.attachment_points
 
     def energy():
-        x, q, qdot = rig.s[0:13], rig["motor_angles"], rig["motor_speeds"]
+        x, q, qdot = rig.x[0:13], rig["motor_angles"], rig["motor_speeds"]
         Q = kinematics.quaternion_to_rotation(x[3:7])
         L = rig.unstretched()
         s = np.linalg.norm(x[0:3] + b @ Q.T - a, axis=1) + DRUM_SIDE - L
@@ -240,7 +246,7 @@ def test_vertical_mode_frequency_matches_the_linearised_model(model):
     z = []
     for _ in range(4000):
         rig.step()
-        z.append(rig.s[2] - HOME[2])
+        z.append(rig.x[2] - HOME[2])
     z = np.array(z)
     up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
     crossings = (up + z[up] / (z[up] - z[up + 1])) * STEP
@@ -268,8 +274,8 @@ def test_static_stretch_is_the_pose_offset_the_encoders_see(model):
     for _ in range(10000):
         rig.tau = hold + kp * (q_ref - rig["motor_angles"]) - kd * rig["motor_speeds"]
         rig.step()
-    assert np.abs(rig.s[7:13]).max() < 1e-6
-    pose = np.r_[rig.s[0:3], kinematics.euler_from_rotation(kinematics.quaternion_to_rotation(rig.s[3:7]))]
+    assert np.abs(rig.x[7:13]).max() < 1e-6
+    pose = np.r_[rig.x[0:3], kinematics.euler_from_rotation(kinematics.quaternion_to_rotation(rig.x[3:7]))]
     encoders = kinematics.forward_kinematics(
         model, model.reference_lengths - model.winch_ratios * rig["motor_angles"], pose).pose
     delta_l = rig["tensions"] * rig.unstretched() / EA
@@ -308,13 +314,13 @@ def test_capstan_ratio_is_smooth_through_zero_speed(model):
     right difference quotients agree with the kernel's slope to 1e-6), and the eyelet's loss
     r q_dot (t_drum - t) is >= 0 at every speed."""
     mu = 0.25
-    constants = cables.cable_constants(model, axial_stiffness=5e5, friction_coefficient=mu)
     unit = kinematics.cable_geometry(model, HOME).unit
     r = model.winch_ratios
+    w = np.tile([0.0, 0.0, -1.0], (M_CABLES, 1))
 
     def ratio(qdot):
         out, slope = np.empty(M_CABLES), np.empty(M_CABLES)
-        cables.capstan_into(constants, V0, unit, np.full(M_CABLES, qdot), out, slope)
+        _kernels.capstan_into(w, np.full(M_CABLES, mu), r, V0, unit, np.full(M_CABLES, qdot), out, slope)
         return out, slope
 
     one, slope0 = ratio(0.0)
@@ -370,4 +376,55 @@ def test_step_is_stable_from_soft_to_stiff_cables(model, axial_stiffness):
         swing = max(swing, np.abs(rig["tensions"] / rig.t0 - 1.0).max())
     assert np.all(np.isfinite(rig.s))
     assert swing < 0.25
-    assert np.abs(rig.s[7:13]).max() < np.abs(kick).max()
+    assert np.abs(rig.x[7:13]).max() < np.abs(kick).max()
+
+
+# --- the plant system ----------------------------------------------------------------------------
+
+def test_elastic_plant_starts_in_static_equilibrium(model):
+    """CdprPlant with elastic cables at an off-centre pose, held by R t0 (its own initial
+    tensions): the platform and the winches stay at rest (|v| < 1e-6 over 0.1 s); the stretch
+    is t L / EA, and the encoders read the rigid q plus the stretch over r."""
+    EA = 5e5
+    elastic = cables.ElasticCables([EA], [2e-3], [DRUM_SIDE])
+    plant = CdprPlant(model, initial_pose=OFF_CENTRE, cables=elastic)
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    t0 = plant.GetOutputPort("tensions").Eval(context).copy()
+    np.testing.assert_allclose(t0, rest_tensions(model, OFF_CENTRE), rtol=1e-9)
+    plant.GetInputPort("motor_torque").FixValue(context, model.winch_ratios * t0)
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
+    q = plant.GetOutputPort("motor_angles").Eval(context)
+    L = model.reference_lengths + DRUM_SIDE - model.winch_ratios * q
+    np.testing.assert_allclose(plant.GetOutputPort("cable_stretch").Eval(context), t0 * L / EA, rtol=1e-9)
+    rigid_q = kinematics.motor_angles(model, kinematics.cable_lengths(model, OFF_CENTRE))
+    np.testing.assert_allclose(q - rigid_q, t0 * L / EA / model.winch_ratios, rtol=1e-9)
+    worst = 0.0
+    for t in np.arange(1, 201) * STEP:
+        simulator.AdvanceTo(t)
+        worst = max(worst, np.abs(plant.GetOutputPort("twist").Eval(context)).max(),
+                    np.abs(plant.GetOutputPort("motor_speeds").Eval(context)).max())
+    assert worst < 1e-6
+    np.testing.assert_allclose(plant.GetOutputPort("pose").Eval(context), OFF_CENTRE, rtol=0, atol=1e-9)
+
+
+def test_rigid_plant_capstan_ratio_while_hauling_in_and_paying_out(model):
+    """Rigid cables with drawing-point friction, the platform moving at 0.2 m/s straight up
+    (every winch hauls in, r q_dot >> v0) or down: after a step, t_drum / t = exp(+-mu beta) to
+    1e-6 with beta of the unit vectors at the step's start (written out here); the platform
+    gets t, the winch works against t_drum."""
+    mu = 0.25
+    plant = CdprPlant(model, initial_pose=HOME, drawing_point_friction=cables.DrawingPointFriction(coefficient=mu))
+    context = plant.CreateDefaultContext()
+    t0 = rest_tensions(model, HOME)
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
+    for sign in (1.0, -1.0):
+        plant.set_platform_state(context, HOME, np.r_[0.0, 0.0, sign * 0.2, 0.0, 0.0, 0.0])
+        plant.GetInputPort("motor_torque").FixValue(context, model.winch_ratios * t0 * np.exp(sign * mu * 1.9))
+        u = model.attachment_points + HOME[0:3] - model.exit_points
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        beta = np.pi - np.arccos(-u[:, 2])
+        context.SetDiscreteState(plant.EvalUniquePeriodicDiscreteUpdate(context))
+        t, drum = (plant.GetOutputPort(name).Eval(context) for name in ("tensions", "drum_tensions"))
+        assert np.all(t > 0)
+        np.testing.assert_allclose(drum / t, np.exp(sign * mu * beta), rtol=1e-6)

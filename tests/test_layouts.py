@@ -64,10 +64,11 @@ def test_shipped_layouts_have_the_fields_their_kernels_read():
     assert set(layouts.DESIRED_FIELDS) == set(layouts.desired_layout(m).names)
     assert set(layouts.MEASURED_FIELDS) == set(layouts.measured_layout(m).names)
     assert layouts.controller_layout(m).names == layouts.CONTROLLER_FIELDS
-    assert layouts.plant_layout(m).size == 13 + 3 * m + 13
+    assert layouts.plant_layout(m).size == 13 + 5 * m + 13
     assert layouts.desired_layout(m).size == 18 + 2 * m
     # an elastic plant adds its own parts after the rigid ones: the rigid rows do not move
-    elastic = layouts.plant_layout(m).extended(("cable_stretch", m))
+    elastic = layouts.elastic_plant_layout(m)
+    assert set(layouts.ELASTIC_FIELDS) <= set(elastic.names)
     np.testing.assert_array_equal(elastic.offsets(layouts.PLANT_FIELDS),
                                   layouts.plant_layout(m).offsets(layouts.PLANT_FIELDS))
 
@@ -77,9 +78,11 @@ def test_plant_step_reads_and_writes_the_named_parts_in_any_order(model):
     rng = np.random.default_rng(3)
     cables = np.ascontiguousarray(np.column_stack((
         model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
-        1.0 / model.winch_ratios, model.motor_inertia)), dtype=np.float64)
+        1.0 / model.winch_ratios, model.motor_inertia, np.tile([0.0, 0.0, -1.0], (m, 1)),
+        np.full(m, 0.2))), dtype=np.float64)
     theta = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
-    settings = np.r_[model.gravity, 5e-4, 0.0, theta]
+    settings = np.r_[model.gravity, 5e-4, 0.0, theta, 1e-3]
+    sensor = np.r_[1.0, 2.0, 0.5, 7.0, np.arange(m)]    # at the drum, noise, quantum, seed, bias
     x = initial_state(POSE, rng.normal(scale=0.05, size=6))
     tau = 40.0 + rng.normal(size=m)
     friction = np.r_[rng.normal(size=m), np.abs(rng.normal(size=m))]
@@ -87,7 +90,7 @@ def test_plant_step_reads_and_writes_the_named_parts_in_any_order(model):
     results = []
     for layout in (layouts.plant_layout(m), reversed_layout(layouts.plant_layout(m))):
         s = layout.stack(state=x)
-        assert _kernels.plant_step_into(cables, settings, layout.offsets(layouts.PLANT_FIELDS), payload,
+        assert _kernels.plant_step_into(cables, settings, sensor, 11, layout.offsets(layouts.PLANT_FIELDS), payload,
                                         tau, friction, external, s)
         results.append((layout, s))
     (first, a), (second, b) = results

@@ -289,8 +289,7 @@ def free_fall_energies(model, *, time_step, scheme=None, accuracy=None, friction
                                              max_step_size=5e-3), simulator)
     simulator.Initialize()
     body = FreeBody(model)
-    state = (lambda: context.get_discrete_state(0).get_value()) if time_step > 0 else \
-        (lambda: context.get_continuous_state_vector().CopyToVector())
+    state = lambda: plant.platform_state(context)  # noqa: E731
     energies = [total_energy(model, body, state())]
     kinetic_max = 0.0
     for t in np.linspace(duration / samples, duration, samples):

@@ -26,6 +26,19 @@ with it; `set_platform_state` keeps them consistent), all in ONE state group
 that Drake's C++ Demultiplexer splits into the named ports: reading them is C++, not a Python
 call (each Python output callback costs ~3-5 us, more than its arithmetic), and the step opens
 one writable view of the state (each costs ~1.5 us) instead of seven.
+
+Richer truths than the controllers' model (each off by default; `cables` and
+`tension_sensors` derive their equations):
+- ``cables=ElasticCables(...)``: unilateral spring-damper cables with the winches as bodies of
+  their own (state x, q, q_dot; `cables.elastic_step_into`, discrete only). The plant starts
+  in static equilibrium at the initial pose with the tensions of the tension distribution
+  (each cable pre-stretched, q to match), so held by R t0 nothing moves;
+- ``drawing_point_friction``: the capstan law t_drum = t e^(mu beta sigma) at the drawing
+  points, with either cable model (the winch works against t_drum, the platform gets t);
+- ``tension_sensors``: the ``measured_tensions`` output (bias, seeded noise, quantisation;
+  at the platform or the drum), written by the step.
+Outputs added to the rigid ones: ``drum_tensions``, ``measured_tensions`` (m each) and, for
+elastic cables, ``cable_stretch`` (m).
 """
 
 from __future__ import annotations
@@ -35,8 +48,10 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.primitives import Demultiplexer
 
-from .. import _kernels, dynamics, kinematics, layouts, tension
+from .. import _kernels, cables as cable_models, dynamics, kinematics, layouts, tension
+from ..cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..model import CdprModel
+from ..tension_sensors import TensionSensors, measure
 
 
 _X = layouts.PLATFORM_STATE.rows
@@ -44,6 +59,8 @@ _TWIST = layouts.PLATFORM_TWIST
 
 #: Tensions below this are counted as slack cables (the rigid-cable model is then invalid).
 SLACK_TOLERANCE = 0.0
+#: The sample period of the continuous plant's tension sensors [s] (the 2 kHz control loop's).
+SENSOR_PERIOD = 5e-4
 
 
 class NonFiniteStateError(RuntimeError):
@@ -66,9 +83,11 @@ class CdprPlant(Diagram):
     `dynamics.body_parameters`; zero when unconnected); ``external_wrench`` (6, optional: a
     disturbance [force; moment] at P in the base frame, added to the right side of eq. 6).
     Output ports: ``motor_angles``, ``motor_speeds`` (m, the encoders), ``pose``, ``twist`` (6),
-    ``tensions`` (m, implied by the dynamics), ``slack_cables`` (1, count of tensions < 0),
-    ``state`` (13, [p; quaternion [w x y z]; p_dot; omega]): one port for each part of
-    `layouts.plant_layout`.
+    ``tensions`` (m, platform side, implied by the dynamics), ``slack_cables`` (1, count of
+    tensions < 0; elastic: not > 0), ``drum_tensions`` (m, the winch side of the drawing
+    points), ``measured_tensions`` (m, the force sensors), ``state`` (13, [p; quaternion
+    [w x y z]; p_dot; omega]) and, with elastic cables, ``cable_stretch`` (m): one port for each
+    part of `layouts.plant_layout` (`layouts.elastic_plant_layout`).
 
     Inside: the equations are one leaf system (``dynamics``); with ``time_step > 0`` its one
     state group (`layouts.plant_layout`) goes through a C++ Demultiplexer (``outputs``) to the ports
@@ -76,15 +95,26 @@ class CdprPlant(Diagram):
     group 0 (or continuous state) is the leaf's.
     """
 
-    def __init__(self, model: CdprModel, *, time_step: float = 5e-4,
-                 initial_pose=None, name: str = "cdpr_plant"):
+    def __init__(self, model: CdprModel, *, time_step: float = 5e-4, initial_pose=None,
+                 cables: RigidCables | ElasticCables = RigidCables(),
+                 drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
+                 tension_sensors: TensionSensors = TensionSensors(), name: str = "cdpr_plant"):
         super().__init__()
         if not (np.isfinite(time_step) and time_step >= 0):
             raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive period required")
+        if isinstance(cables, ElasticCables) and not time_step > 0:
+            raise ValueError(f"time_step: {time_step!r} given with elastic cables; a positive step "
+                             "required (the elastic plant is discrete; 0 gives the rigid continuous model)")
+        if not isinstance(cables, (RigidCables, ElasticCables)):
+            raise ValueError(f"cables: {cables!r} given; RigidCables() or ElasticCables(...) required")
         self.model = model
         self.time_step = float(time_step)
+        self.cables = cables
         builder = DiagramBuilder()
-        self._leaf = leaf = builder.AddNamedSystem("dynamics", _Dynamics(model, self.time_step, initial_pose))
+        leaf_type = _ElasticDynamics if isinstance(cables, ElasticCables) else _Dynamics
+        self._leaf = leaf = builder.AddNamedSystem("dynamics", leaf_type(
+            model, self.time_step, initial_pose, cables=cables, friction=drawing_point_friction,
+            sensors=tension_sensors))
         for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
             builder.ExportInput(leaf.GetInputPort(port_name), port_name)
         self.layout = layout = leaf.layout
@@ -121,13 +151,18 @@ class _Dynamics(LeafSystem):
     """The plant's equations: the ports of `CdprPlant`; with ``time_step > 0`` ONE output
     ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
 
-    def __init__(self, model: CdprModel, time_step: float, initial_pose):
+    def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors):
         super().__init__()
         self.model = model
         self.time_step = time_step
         m = model.num_cables
-        self.layout = layout = layouts.plant_layout(m)
+        self.layout = layout = self._layout(m)
         self._rows = layout.rows
+        self._friction = friction
+        self._capstan = friction.columns(m)
+        self._v0 = float(friction.sliding_speed)
+        self._sensors = sensors
+        self._sensor = sensors.vector(m)
         f64 = _kernels.as_f64
         self._b = f64(model.attachment_points)
         self._a = f64(model.exit_points)
@@ -149,23 +184,8 @@ class _Dynamics(LeafSystem):
         self._external_port = self.DeclareVectorInputPort("external_wrench", 6)
 
         if self.time_step > 0:
-            # the constants of `_kernels.plant_step_into`, packed: one argument each
-            self._cables = np.ascontiguousarray(np.column_stack((
-                self._b, self._a, self._l0, self._r, self._inv_r, self._im)), dtype=np.float64)
-            self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform]
-            self._offsets = layout.offsets(layouts.PLANT_FIELDS)
-            stacked = np.zeros(layout.size)
-            # Until the first step, the tensions of the platform hanging at rest (W t = -f_g).
-            geo = kinematics.cable_geometry(model, x0, Q=kinematics.quaternion_to_rotation(x0[3:7]))
-            theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
-            # (the tension distribution's answer: a least-squares one can be negative on a fully
-            # constrained robot, a slack cable that never was)
-            t_rest = tension.distribute(
-                -geo.jacobian.T, -dynamics.gravity_wrench(theta, model.gravity), model.tension_min,
-                model.tension_max, "polygon" if model.num_cables == 8 else "qp").tensions
-            stacked[self._rows["tensions"]] = t_rest
-            stacked[self._rows["slack_cables"]] = float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))
-            self._write_state(stacked, x0)
+            self._offsets = layout.offsets(self._fields)
+            stacked = self._initial_stacked(x0, self.rest_tensions(x0), cables)
             self._state_index = self.DeclareDiscreteState(stacked)
             self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
             self.DeclareStateOutputPort("stacked", self._state_index)
@@ -187,6 +207,44 @@ class _Dynamics(LeafSystem):
                                      prerequisites_of_calc=tension_ticket)
         self.DeclareVectorOutputPort("slack_cables", 1, self._calc_slack,
                                      prerequisites_of_calc=tension_ticket)
+        self.DeclareVectorOutputPort("drum_tensions", m, self._calc_drum_continuous,
+                                     prerequisites_of_calc=tension_ticket)
+        self.DeclareVectorOutputPort("measured_tensions", m, self._calc_measured_continuous,
+                                     prerequisites_of_calc={self.all_sources_ticket(), self.time_ticket()})
+
+    _fields = layouts.PLANT_FIELDS
+
+    @staticmethod
+    def _layout(m):
+        return layouts.plant_layout(m)
+
+    def rest_tensions(self, x) -> np.ndarray:
+        """The tensions of the platform hanging at rest at the state x (W t = -f_g), the tension
+        distribution's answer (a least-squares one can be negative on a fully constrained robot,
+        a slack cable that never was)."""
+        geo = kinematics.cable_geometry(self.model, x, Q=kinematics.quaternion_to_rotation(x[3:7]))
+        theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
+        return tension.distribute(
+            -geo.jacobian.T, -dynamics.gravity_wrench(theta, self.model.gravity), self.model.tension_min,
+            self.model.tension_max, "polygon" if self.model.num_cables == 8 else "qp").tensions
+
+    def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
+        """The state group before the first step: the platform at rest at x0 with ``t_rest``."""
+        # the constants of `_kernels.plant_step_into`, packed: one argument each
+        self._cables = np.ascontiguousarray(np.column_stack((
+            self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._capstan)), dtype=np.float64)
+        self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform, self._v0]
+        stacked = np.zeros(self.layout.size)
+        rows = self._rows
+        stacked[rows["tensions"]] = t_rest
+        stacked[rows["drum_tensions"]] = t_rest     # at rest the capstan ratio is 1
+        stacked[rows["measured_tensions"]] = self._measure(t_rest, t_rest, 0)
+        stacked[rows["slack_cables"]] = float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))
+        self._write_state(stacked, x0)
+        return stacked
+
+    def _measure(self, platform, drum, sample: int) -> np.ndarray:
+        return measure(self._sensors, platform, drum, sample)
 
     # --- state access -------------------------------------------------------------------
     def state(self, context) -> np.ndarray:
@@ -240,8 +298,8 @@ class _Dynamics(LeafSystem):
         tau_f = friction[:self.model.num_cables].copy()
         xdd = np.empty(6)
         tensions = np.empty(self.model.num_cables)
-        _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, theta_body, x, tau,
-                                         tau_f, external, self._gravity, xdd, tensions)
+        _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, self._capstan, self._v0,
+                                         theta_body, x, tau, tau_f, external, self._gravity, xdd, tensions)
         return x, xdd, tensions
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
@@ -262,12 +320,18 @@ class _Dynamics(LeafSystem):
 
         ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
         tau, friction, payload, external = self._inputs(context)
-        if not _kernels.plant_step_into(self._cables, self._settings, self._offsets, payload, tau,
-                                        friction, external,
-                                        discrete_state.get_mutable_value(self._state_index)):
+        if not self._kernel(self._cables, self._settings, self._sensor, self._next_sample(context),
+                            self._offsets, payload, tau, friction, external,
+                            discrete_state.get_mutable_value(self._state_index)):
             raise NonFiniteStateError(
                 f"{self.GetSystemPathname()}: non-finite state at t = {context.get_time():.6f} s "
                 f"(state {self.state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
+
+    _kernel = staticmethod(_kernels.plant_step_into)
+
+    def _next_sample(self, context) -> int:
+        """The plant sample k of the state the step writes (time k h, one step after now)."""
+        return int(round(context.get_time() / self.time_step)) + 1
 
     # --- outputs of the continuous plant -----------------------------------------------------
     def _calc_outputs(self, context, cache):
@@ -284,3 +348,67 @@ class _Dynamics(LeafSystem):
     def _calc_slack(self, context, out):
         t = self.GetOutputPort("tensions").Eval(context)
         out.SetAtIndex(0, float(np.count_nonzero(~(t >= SLACK_TOLERANCE))))  # NaN counts as slack
+
+    def _calc_drum_continuous(self, context, out):
+        x, _, tensions = self.acceleration(context)
+        out.SetFromVector(self._drum_of(x, tensions))
+
+    def _drum_of(self, x, tensions):
+        """t_drum = e t with the capstan ratios e at the state x (eq. 10's drum side)."""
+        m = self.model.num_cables
+        geo = kinematics.cable_geometry(self.model, x, Q=kinematics.quaternion_to_rotation(x[3:7]))
+        ratio, slope = np.empty(m), np.empty(m)
+        qdot = -(geo.jacobian @ x[_TWIST]) * self._inv_r
+        _kernels.capstan_into(_kernels.as_f64(self._capstan[:, 0:3]), _kernels.as_f64(self._capstan[:, 3]),
+                              self._r, self._v0, _kernels.as_f64(geo.unit), qdot, ratio, slope)
+        return ratio * tensions
+
+    def _calc_measured_continuous(self, context, out):
+        x, _, tensions = self.acceleration(context)
+        out.SetFromVector(self._measure(tensions, self._drum_of(x, tensions),
+                                        int(round(context.get_time() / SENSOR_PERIOD))))
+
+
+class _ElasticDynamics(_Dynamics):
+    """The plant's equations with elastic cables (`cables`): one state group
+    (`layouts.elastic_plant_layout`) holding x, q, q_dot and the outputs, one compiled call a
+    step (`cables.elastic_step_into`)."""
+
+    _fields = layouts.ELASTIC_FIELDS
+    _kernel = staticmethod(cable_models.elastic_step_into)
+
+    @staticmethod
+    def _layout(m):
+        return layouts.elastic_plant_layout(m)
+
+    def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
+        """The static start (`cables.equilibrium_lengths`): at rest at x0, each cable stretched by
+        its rest tension, q chosen to match."""
+        self._cables = cable_models.cable_constants(self.model, cables, self._friction)
+        self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
+        stacked = np.zeros(self.layout.size)
+        self._place(stacked, x0, t_rest)
+        return stacked
+
+    def _place(self, stacked, x, t_rest):
+        """Writes x (at rest: its twist is kept), the static-start q (q_dot = 0) for the
+        tensions ``t_rest``, and the outputs at that state, into the stacked state group."""
+        rows = self._rows
+        chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
+            kinematics.quaternion_to_rotation(x[3:7]))])
+        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, 10], self._cables[:, 12])
+        stacked[rows["state"]] = x
+        stacked[rows["motor_angles"]] = (self._cables[:, 6] - L) * self._inv_r
+        stacked[rows["motor_speeds"]] = 0.0
+        if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
+                                                 stacked):
+            raise ValueError(f"{self.GetSystemPathname()}: a cable's unstretched length is <= 0 at the "
+                             "initial pose; shorter drum_side_length or another pose required")
+
+    def set_platform_state(self, context, pose, twist=np.zeros(6)):
+        """Puts the platform at ``pose`` with ``twist`` and the winches at the static start of
+        that pose (each cable stretched by its rest tension, q_dot = 0)."""
+        x = initial_state(pose, twist)
+        stacked = context.get_discrete_state(self._state_index).get_value().copy()
+        self._place(stacked, x, self.rest_tensions(x))
+        context.get_mutable_discrete_state().set_value(self._state_index, stacked)
