@@ -179,6 +179,13 @@ def rotation_into(o, Q):
 
 
 @_jit
+def rotation_rows_into(angles, Q):
+    """`rotation_into` for each row of (k, 3) Euler angles into (k, 3, 3)."""
+    for k in range(angles.shape[0]):
+        rotation_into(angles[k], Q[k])
+
+
+@_jit
 def euler_rate_matrix_into(o, S):
     """S(o) of eq. 4: omega = S(o) o_dot."""
     sf, cf = math.sin(o[0]), math.cos(o[0])
@@ -345,6 +352,38 @@ def add_weighted_gram_into(J, w, scale, A):
             for i in range(m):
                 acc += J[i, p] * (w[i] * J[i, q])
             A[p, q] += scale * acc
+
+
+@_jit
+def estimated_pose_error_rows_into(b, a, r, poses, q_desired, q, out):
+    """The paper's pose error estimate e_x = -J^+(x) R e_q (Section V-B; the sign of eq. 1) for
+    each row of (k, 6) poses and (k, m) joint angles, into (k, 6).
+
+    J (m x 6, eq. 3) has full column rank wherever the platform is controllable, so
+    J^+ = (J^T J)^-1 J^T and e_x solves the normal equations J^T J e_x = -J^T R e_q (the
+    least-squares solution of J e_x = -R e_q). A row whose J^T J is singular is NaN.
+    """
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    jac = np.empty((m, 6))
+    N = np.empty((6, 6))
+    rhs = np.empty(6)
+    for k in range(poses.shape[0]):
+        rotation_into(poses[k, 3:6], Q)
+        cable_geometry_into(b, a, poses[k, 0:3], Q, qb, lengths, unit, jac)
+        gram_into(jac, N)
+        for p in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc -= jac[i, p] * (r[i] * (q_desired[k, i] - q[k, i]))
+            rhs[p] = acc
+        if lu_solve_vector(N, rhs):
+            out[k, :] = rhs
+        else:
+            out[k, :] = np.nan
 
 
 @_jit
@@ -1318,33 +1357,35 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 
 @_jit
-def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
-    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
-    state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
-    ``parameter_estimates`` are theta): `adaptive_law_into`, then theta <-
-    `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
-
-    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
-    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
-    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
-    on the same state, which raises."""
+def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi):
+    """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
+    `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`,
+    -J^+ R, and `adaptive_law_into` with the estimates of ``s`` (f_ff, tau_ff, phi = Y^T s).
+    Returns (J, e_q, e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are
+    then not written)."""
     m = cables.shape[0]
-    n = bounds.shape[1]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
     qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
-    s = state.copy()   # written back only on success
-    theta = _part(s, rows, CTRL_ESTIMATES, n)
+    theta = _part(s, rows, CTRL_ESTIMATES, phi.shape[0])
     _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     to_x = np.empty((6, m))
     if not pinv_r_into(jac, cables[:, 7], to_x):
-        return 1
-    f_ff = np.empty(6)
-    tau_ff = np.empty(m)
-    phi = np.empty(n)
+        return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
                       settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    return jac, e_q, edot_q, to_x, True
+
+
+@_jit
+def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s):
+    """The end of an adaptive sample on ``s``: theta <- `projected_step_into` (eq. 19, 31) along
+    ``phi``, then tau_ff and f = f_PD + f_ff (eq. 12) into their rows. Returns 1 (``s``
+    unchanged) when theta or phi is not finite, else 0."""
+    m = cables.shape[0]
+    n = bounds.shape[1]
+    theta = _part(s, rows, CTRL_ESTIMATES, n)
     for j in range(n):
         if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
             return 1
@@ -1354,6 +1395,30 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, s
     for i in range(m):
         held_tau_ff[i] = tau_ff[i]
     _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s)
+    return 0
+
+
+@_jit
+def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
+    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
+    state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
+    ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
+    (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff).
+
+    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
+    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
+    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
+    on the same state, which raises."""
+    m = cables.shape[0]
+    s = state.copy()   # written back only on success
+    f_ff = np.empty(6)
+    tau_ff = np.empty(m)
+    phi = np.empty(bounds.shape[1])
+    jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
+                                                   f_ff, tau_ff, phi)
+    if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
+                                      rows, s) != 0:
+        return 1
     state[:] = s
     return 0
 
@@ -1434,6 +1499,9 @@ def _warm_up(m: int = 8) -> None:
                  np.empty(desired.size))
     gram_into(jac, S6)
     add_weighted_gram_into(jac, ones, 1.0, S6)
+    poses = np.vstack((pose, pose))
+    rotation_rows_into(poses[:, 3:6].copy(), np.empty((2, 3, 3)))
+    estimated_pose_error_rows_into(b, a, ones, poses, np.ones((2, m)), np.zeros((2, m)), np.empty((2, 6)))
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])

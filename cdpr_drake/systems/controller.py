@@ -119,7 +119,8 @@ class CdprController(Diagram):
             self._inv_r, self.kp, self.kd)), dtype=np.float64)
         self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
                             dtype=np.float64)
-        self.inputs_layout = inputs = layouts.measured_layout(m)
+        extra_inputs = self.extra_inputs()
+        self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
         self._inputs = inputs.offsets(layouts.MEASURED_FIELDS)
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
@@ -140,14 +141,15 @@ class CdprController(Diagram):
         fused = self._fused_update()
 
         builder = DiagramBuilder()
-        mux = builder.AddNamedSystem("inputs", Multiplexer([m, m, layouts.desired_layout(m).size]))
+        mux = builder.AddNamedSystem("inputs", Multiplexer(
+            [m, m, layouts.desired_layout(m).size] + list(extra_inputs.values())))
         self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
             inputs.size, m, layout.stack(**initial), self.period, self._update if fused is None else fused,
             reads_tensions=self.uses_measured_tensions))
         split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
         builder.Connect(mux.get_output_port(), law.GetInputPort("measured"))
         builder.Connect(law.get_output_port(), split.get_input_port())
-        for i, port_name in enumerate(layouts.CONTROLLER_INPUTS):
+        for i, port_name in enumerate(layouts.CONTROLLER_INPUTS + tuple(extra_inputs)):
             builder.ExportInput(mux.get_input_port(i), port_name)
         builder.ExportInput(law.GetInputPort("measured_tensions"), "measured_tensions")
         for i, key in enumerate(layout.names):
@@ -160,6 +162,11 @@ class CdprController(Diagram):
         """Hook: the subclass's own discrete state, name -> initial values (each also an output
         port of that name); `feedforward` receives it, holding the current values. None here.
         Called by `CdprController.__init__`: set what it reads before calling that."""
+        return {}
+
+    def extra_inputs(self) -> dict:
+        """Hook: input ports after the contract's three, name -> size, stacked after
+        ``desired`` in the leaf's input (parts of `inputs_layout`). None here."""
         return {}
 
     def feedforward(self, sample: Sample, state: dict):
