@@ -10,11 +10,6 @@ def contract_inputs(m: int):
     return (("motor_angles", m), ("motor_speeds", m), ("desired", desired_layout(m).size))
 
 
-def optional_inputs(m: int):
-    """The contract's optional input ports (connected only for a controller that reads them)."""
-    return (("measured_tensions", m),)
-
-
 def fix_inputs(system, context, values: dict) -> None:
     """Fixes every controller input of ``context`` from ``values`` (``motor_angles``,
     ``motor_speeds`` and the names of `DESIRED_FIELDS`; zeros where not given): the desired parts stacked

@@ -27,7 +27,7 @@ from cdpr_drake.projection import projected_step
 from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
 from cdpr_drake.systems.controller import CONTROL_PERIOD, CdprController, JointPD, PdGains
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
-from controller_inputs import contract_inputs, fix_inputs, optional_inputs
+from controller_inputs import contract_inputs, fix_inputs
 from reference_math import skew
 
 OUTPUTS = ("wrench_command", "joint_feedforward", "pose_estimate", "fk_failures")
@@ -152,7 +152,7 @@ def test_ports_and_no_direct_feedthrough(kind, model, nominal, gains):
     assert isinstance(system, CdprController)
     inputs = [(system.get_input_port(i).get_name(), system.get_input_port(i).size())
               for i in range(system.num_input_ports())]
-    assert inputs == list(contract_inputs(8)) + list(optional_inputs(8))
+    assert inputs == list(contract_inputs(8))
     names = [system.get_output_port(i).get_name() for i in range(system.num_output_ports())]
     assert names[:4] == list(OUTPUTS)
     assert (names[4:] == ["parameter_estimates"]) if kind == "adaptive" else names[4:] == []

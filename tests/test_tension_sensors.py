@@ -1,7 +1,6 @@
 """Tests of the cable-tension sensors (`cdpr_drake.tension_sensors`) and the plant's
 ``drum_tensions`` / ``measured_tensions`` outputs: ideal by default, seeded noise reproducible and
-of the stated statistics, bias and quantisation as specified, the drum-side reading, and the
-controllers' optional ``measured_tensions`` input.
+of the stated statistics, bias and quantisation as specified, and the drum-side reading.
 """
 
 import math
@@ -12,7 +11,6 @@ import pytest
 from cdpr_drake import _kernels
 from cdpr_drake.cables import DrawingPointFriction
 from cdpr_drake.model import cogiro
-from cdpr_drake.systems.controller import JointPD
 from cdpr_drake.systems.plant import CdprPlant
 from cdpr_drake.tension_sensors import TensionSensors, measure
 
@@ -111,33 +109,3 @@ def test_drum_sensors_read_the_capstan_side(model):
 def test_bad_sensor_fields_are_refused_by_name(field, value, message):
     with pytest.raises(ValueError, match=message):
         TensionSensors(**{field: value}).vector(M)
-
-
-def test_controllers_have_an_optional_measured_tensions_input(model):
-    """The paper's controllers leave it unconnected and update without it; one that declares
-    `uses_measured_tensions` gets the sensors' values in its sample."""
-    pd = JointPD(model)
-    context = pd.CreateDefaultContext()
-    assert pd.GetInputPort("measured_tensions").size() == M
-    pd.GetInputPort("motor_angles").FixValue(context, np.zeros(M))
-    pd.GetInputPort("motor_speeds").FixValue(context, np.zeros(M))
-    pd.GetInputPort("desired").FixValue(context, np.zeros(pd.inputs_layout.size - 2 * M))
-    pd.EvalUniquePeriodicDiscreteUpdate(context)          # unconnected: not read
-
-    seen = []
-
-    class Reading(JointPD):
-        uses_measured_tensions = True
-
-        def feedforward(self, sample, state):
-            seen.append(sample.measured_tensions.copy())
-            return np.zeros(6), np.zeros(M)
-
-    reader = Reading(model)
-    context = reader.CreateDefaultContext()
-    for name, value in (("motor_angles", np.zeros(M)), ("motor_speeds", np.zeros(M)),
-                        ("desired", np.zeros(reader.inputs_layout.size - 2 * M)),
-                        ("measured_tensions", np.arange(M) + 100.0)):
-        reader.GetInputPort(name).FixValue(context, value)
-    reader.EvalUniquePeriodicDiscreteUpdate(context)
-    np.testing.assert_array_equal(seen[-1], np.arange(M) + 100.0)

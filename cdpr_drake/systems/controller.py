@@ -9,11 +9,6 @@ Input ports (what the real robot measures and plans):
     ``desired`` (18 + 2m)                            [x_d, x_dot_d, x_ddot_d, q_d, q_dot_d], the
                                                      `systems.trajectory_source` vector (rows:
                                                      `layouts.desired_layout`)
-    ``measured_tensions`` (m, optional)              the cable force sensors (the plant's
-                                                     output of that name); read only by a
-                                                     controller whose `uses_measured_tensions`
-                                                     is True (then `Sample.measured_tensions`),
-                                                     unconnected for the paper's three
 Output ports:
     ``wrench_command`` (6)      f = f_PD + f_ff, handed to the tension distribution (eq. 12)
     ``joint_feedforward`` (m)   tau_ff; motor torque tau_m = tau_ff + R t_TD (eq. 11)
@@ -77,7 +72,6 @@ class Sample:
     wrench_matrix: np.ndarray   # W = -J^T at `pose`
     e_q: np.ndarray             # q_d - q
     edot_q: np.ndarray          # q_dot_d - q_dot
-    measured_tensions: np.ndarray | None = None   # the force sensors (`uses_measured_tensions`)
 
     def jacobian_pinv_r(self, r) -> np.ndarray:
         """-J^+ R (6 x m): maps joint errors to operational errors, e_x = -J^+ R e_q (Section V-B
@@ -93,13 +87,8 @@ class CdprController(Diagram):
     """Base of the joint-space controllers (Fig. 3 and 4): FK, errors, f_PD, held outputs.
 
     Subclasses implement `feedforward(sample, state)` returning (f_ff (6), tau_ff (m)), and may
-    keep state of their own: `extra_state` names it (each entry is also an output port). One
-    that sets `uses_measured_tensions` reads the optional ``measured_tensions`` input (then
-    required to be connected) as `Sample.measured_tensions`.
+    keep state of their own: `extra_state` names it (each entry is also an output port).
     """
-
-    #: Whether `feedforward` reads the cable force sensors (the ``measured_tensions`` input).
-    uses_measured_tensions = False
 
     def __init__(self, model: CdprModel, *, gains: PdGains = PdGains(), period: float = CONTROL_PERIOD,
                  initial_pose=None, name: str):
@@ -144,14 +133,12 @@ class CdprController(Diagram):
         mux = builder.AddNamedSystem("inputs", Multiplexer(
             [m, m, layouts.desired_layout(m).size] + list(extra_inputs.values())))
         self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
-            inputs.size, m, layout.stack(**initial), self.period, self._update if fused is None else fused,
-            reads_tensions=self.uses_measured_tensions))
+            inputs.size, layout.stack(**initial), self.period, self._update if fused is None else fused))
         split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
-        builder.Connect(mux.get_output_port(), law.GetInputPort("measured"))
+        builder.Connect(mux.get_output_port(), law.get_input_port())
         builder.Connect(law.get_output_port(), split.get_input_port())
         for i, port_name in enumerate(layouts.CONTROLLER_INPUTS + tuple(extra_inputs)):
             builder.ExportInput(mux.get_input_port(i), port_name)
-        builder.ExportInput(law.GetInputPort("measured_tensions"), "measured_tensions")
         for i, key in enumerate(layout.names):
             if key not in layouts.CONTROLLER_INTERNAL:
                 builder.ExportOutput(split.get_output_port(i), key)
@@ -193,7 +180,7 @@ class CdprController(Diagram):
         state[self.state_rows["pose_before"]] = pose if before is None else before
         law_context.SetDiscreteState(0, state)
 
-    def measure(self, measured, state, measured_tensions=None) -> tuple[Sample, bool]:
+    def measure(self, measured, state) -> tuple[Sample, bool]:
         """Splits the stacked inputs ``measured`` = [q; q_dot; desired] and reconstructs the pose
         from the encoders (FK, eq. 1-2), warm-started from the extrapolation of the last two
         estimates in ``state`` (the stacked state; not written).
@@ -217,7 +204,7 @@ class CdprController(Diagram):
             before, Q, qb, lengths, unit, jac)
         geometry = kinematics.CableGeometry(Q, qb, lengths, unit, jac)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
-                        -geometry.jacobian.T, q_d - q, qdot_d - qdot, measured_tensions)
+                        -geometry.jacobian.T, q_d - q, qdot_d - qdot)
         return sample, bool(converged)
 
     def pd_wrench(self, sample: Sample) -> np.ndarray:
@@ -229,10 +216,10 @@ class CdprController(Diagram):
                                 f64(sample.e_q), f64(sample.edot_q), out)
         return out
 
-    def _update(self, measured, state, measured_tensions=None):
+    def _update(self, measured, state):
         """The generic update, in place on the stacked state ``state`` (current values on entry)."""
         rows = self.state_rows
-        sample, converged = self.measure(measured, state, measured_tensions)
+        sample, converged = self.measure(measured, state)
         f_ff, tau_ff = self.feedforward(sample, {key: state[rows[key]] for key in self._extra})
         state[rows["wrench_command"]] = self.pd_wrench(sample) + f_ff
         state[rows["joint_feedforward"]] = tau_ff
@@ -243,27 +230,19 @@ class CdprController(Diagram):
 
 
 class _ControlLaw(LeafSystem):
-    """The controller's leaf: inputs ``measured`` [q; q_dot; desired] and ``measured_tensions``
-    (m, evaluated only when ``reads_tensions``), ONE discrete state group updated every
-    ``period`` by ``update(measured, state[, measured_tensions])`` in place, output ``state``."""
+    """The controller's leaf: input ``measured`` [q; q_dot; desired], ONE discrete state group
+    updated every ``period`` by ``update(measured, state)`` in place, output ``state``."""
 
-    def __init__(self, num_inputs: int, num_cables: int, initial_state: np.ndarray, period: float,
-                 update, *, reads_tensions: bool = False):
+    def __init__(self, num_inputs: int, initial_state: np.ndarray, period: float, update):
         super().__init__()
         self._input = self.DeclareVectorInputPort("measured", num_inputs)
-        self._tensions = self.DeclareVectorInputPort("measured_tensions", num_cables)
         self._apply = update
         index = self.DeclareDiscreteState(initial_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period, 0.0, self._update_with_tensions if reads_tensions else self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("state", index)
 
     def _update(self, context, discrete_state):
         self._apply(self._input.Eval(context), discrete_state.get_mutable_value(0))
-
-    def _update_with_tensions(self, context, discrete_state):
-        self._apply(self._input.Eval(context), discrete_state.get_mutable_value(0),
-                    self._tensions.Eval(context))
 
 
 class JointPD(CdprController):
