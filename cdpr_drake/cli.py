@@ -56,6 +56,11 @@ class Progress:
             self.open = False
 
 
+#: Runs at least this long [s] draw their figures in a second process (`plots.Painter`), which
+#: imports matplotlib during the simulation: ~1 s of CPU a short run would wait for.
+PARALLEL_PLOTS_DURATION = 10.0
+
+
 def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False,
             full_logs: bool = False, csv: bool = False) -> dict:
     """Simulates one controller and writes its results folder; returns its metrics.
@@ -78,12 +83,17 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     except OSError as e:
         raise CliError(f"--out {str(out)!r}: cannot create the results folder ({e.strerror or e})") from None
     bar = Progress(name, scenario.duration, progress)
+    painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
     try:
         # progress reports (and Ctrl-C checks between AdvanceTo calls) at least 50 times a run
         run = simulate(scenario, controller=name, progress=bar, keep_diagram=True,
                        chunk=min(1.0, scenario.duration / 50))
+    except BaseException:
+        painter.finish()  # nothing to draw: stops the helper process
+        raise
     finally:
         bar.finish()
+    simulated = time.perf_counter()
     print(f"{name}: writing results to {out} ...", file=sys.stderr, flush=True)
     graph = GraphRender(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
     report.write_atomic(out / "scenario.yaml", dump_scenario(dataclasses.replace(scenario, controller=name)))
@@ -92,12 +102,12 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     have_logs = bool(run.logs) and len(run.logs["pose"][0]) > 0
     written = []
     if have_logs:
+        painter.draw(plots.run_jobs(plots.RunFigures.of(scenario, run.handles.model, name), run.logs, out))
         samples = report.write_logs(out, run.logs, logging_period=scenario.logging_period,
                                     full=full_logs, csv=csv)
         written.append(f"logs.npz ({samples} samples{', signals.csv' if csv else ''})")
     report.write_json(out / "metrics.json", metrics)  # before the plots: a plot error loses nothing
-    if have_logs:
-        written.append(f"{len(plots.write_run_plots(scenario, run.handles.model, name, run.logs, out))} plots")
+    written.append(f"{len(painter.finish())} plots")
     if meshcat and have_logs:  # --meshcat: a 3-D replay that opens offline in a browser
         from .replay import record_replay
         record_replay(run.handles.model, run.logs, out / "replay.html",
@@ -111,7 +121,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     metrics["total_wall_time_s"] = time.perf_counter() - start
     report.write_json(out / "metrics.json", metrics)
     print(f"{name}: wrote metrics.json, {', '.join(written)} in "
-          f"{metrics['total_wall_time_s'] - metrics['wall_time_s']:.1f} s", file=sys.stderr, flush=True)
+          f"{time.perf_counter() - simulated:.1f} s", file=sys.stderr, flush=True)
     return metrics
 
 
@@ -172,13 +182,19 @@ def cmd_compare(args) -> int:
     out = Path(args.out)
     names = _controller_names(scenario, args.controllers or list(scenario.controllers))
     results = {}
-    for name in names:
-        results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
-                                meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
-        if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
-            break
+    painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
+    try:
+        for name in names:
+            results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
+                                    meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
+            if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
+                break
+    except BaseException:
+        painter.finish()  # nothing to draw: stops the helper process
+        raise
     report.write_json(out / "compare.json", results)
-    figures = compare_plots(scenario, out, [n for n in results if (out / n / "logs.npz").is_file()])
+    painter.draw(compare_jobs(scenario, out, [n for n in results if (out / n / "logs.npz").is_file()]))
+    figures = painter.finish()
     paper = _paper_column(scenario)
     title = "Table I analogue (true pose errors" + (
         "; 'paper' = real CoGiRo, Lamaury et al. 2013)" if paper else f"; robot {scenario.robot.name})")
@@ -203,26 +219,18 @@ def cmd_compare(args) -> int:
     return _exit_code(r["status"] for r in results.values())
 
 
-def compare_plots(scenario, out: Path, names: list) -> list:
-    """compare_errors.png and compare_mass_estimates.png of the runs ``names`` under ``out``,
-    drawn from their logs.npz; returns the file names."""
+def compare_jobs(scenario, out: Path, names: list) -> list:
+    """The `plots.Painter` job of compare_errors.png and compare_mass_estimates.png of the runs
+    ``names`` under ``out`` (read from their logs.npz); none without a run."""
     from .scenario import DualSpaceFeedforward, validate_scenario
-    runs = {}
-    for name in names:
-        with np.load(out / name / "logs.npz") as data:
-            runs[name] = {key[:-2]: (data[key], data[key[:-2]]) for key in data.files if key.endswith("_t")}
-    if not runs:
+    if not names:
         return []
-    events = plots.payload_events(scenario)
-    plots.compare_errors(runs, out / "compare_errors.png", events)
     model = validate_scenario(scenario)
     nominal = {name: (c.nominal.mass if c.nominal.mass is not None else model.platform_mass)
                for name, c in scenario.controllers.items()
-               if isinstance(c, DualSpaceFeedforward) and name in runs}
-    first = next(iter(runs.values()))
-    truth = (first["payload"][0], model.platform_mass + first["payload"][1][:, 0])
-    plots.compare_mass_estimates(runs, nominal, truth, out / "compare_mass_estimates.png", events)
-    return ["compare_errors.png", "compare_mass_estimates.png"]
+               if isinstance(c, DualSpaceFeedforward) and name in names}
+    return [(["compare_errors.png", "compare_mass_estimates.png"], plots.write_compare_figures,
+             (out, names, plots.payload_events(scenario), nominal, model.platform_mass))]
 
 
 #: Graph formats `render_graph` writes (DOT always; the others through Graphviz's `dot`).

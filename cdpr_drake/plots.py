@@ -10,7 +10,12 @@ and drop (`payload_events`). Legends sit outside the axes or at a fixed corner: 
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import os
+import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +26,16 @@ DPI = 110
 EVENT_COLOR = "0.85"
 
 
-def _figure(width: float, height: float):
+def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
+            bottom: float = 0.55, top: float = 0.55, wspace: float = 0.9, hspace: float = 0.25):
+    """A Figure of ``width`` x ``height`` inches with fixed margins [in] (room for the labels
+    and, on the right, for a legend outside the axes): a constrained layout measures every
+    tick label first and cost 40 % of the drawing time."""
     from matplotlib.figure import Figure
-    return Figure(figsize=(width, height), layout="constrained")
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, wspace=wspace, hspace=hspace)
+    return fig
 
 
 def _save(fig, path: Path) -> None:
@@ -76,7 +88,7 @@ def tracking_errors(name: str, logs: dict, path: Path, events=()) -> None:
     _, twist = logs["twist"]
     _, twist_d = logs["twist_desired"]
     e, de = pose_d - pose, twist_d - twist
-    fig = _figure(11, 6)
+    fig = _figure(11, 6, wspace=0.22, hspace=0.12)
     axes = fig.subplots(2, 2, sharex=True)
     rows = ((axes[0, 0], 1e3 * e[:, 0:3], ("e_x", "e_y", "e_z"), "position error [mm]"),
             (axes[0, 1], 1e3 * e[:, 3:6], ("e_phi", "e_theta", "e_psi"), "orientation error [mrad]"),
@@ -99,7 +111,7 @@ def tracking_errors(name: str, logs: dict, path: Path, events=()) -> None:
 def motor_torques(name: str, logs: dict, path: Path, events=()) -> None:
     """Fig. 8: the control input signals tau_m, one curve per winch."""
     t, tau = logs["motor_torque"]
-    fig = _figure(9, 4)
+    fig = _figure(9, 4, right=1.1)
     ax = fig.subplots()
     for i in range(tau.shape[1]):
         ax.plot(t, tau[:, i], lw=0.8, label=f"winch {i + 1}")
@@ -118,7 +130,7 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
     the tension distribution keeps them in: the whole range on the left (the margins), the
     tensions' own range on the right."""
     t, tensions = logs["tensions"]
-    fig = _figure(11, 4.2)
+    fig = _figure(11, 4.2, right=1.1, top=0.65, wspace=0.22)
     axes = fig.subplots(1, 2, sharex=True)
     low, high = float(np.min(t_min)), float(np.max(t_max))
     for ax in axes:
@@ -162,7 +174,7 @@ def parameter_estimates(logs: dict, num_cables: int, truth: dict, path: Path, ev
     t, theta = logs["parameter_estimates"]
     m = num_cables
     com = com_in_platform_frame(logs["pose"][1], theta, m)
-    fig = _figure(12, 7)
+    fig = _figure(12, 7, right=1.2, wspace=0.45, hspace=0.1)
     axes = fig.subplots(2, 2, sharex=True)
     axes[0, 0].plot(t, theta[:, 2 * m], label="estimate")
     axes[0, 0].plot(t, truth["mass"], "k--", label="truth")
@@ -192,37 +204,144 @@ def parameter_estimates(logs: dict, num_cables: int, truth: dict, path: Path, ev
     _save(fig, path)
 
 
-def truth_for_plots(scenario, model, logs) -> dict:
-    """True mass, COM (platform frame) and friction over the log's times, for Fig. 10."""
-    from .scenario import per_winch
-    _, payload = logs["payload"]
-    mass = model.platform_mass + payload[:, 0]
-    com = (model.platform_mass * model.platform_com + payload[:, 1:4]) / mass[:, None]
-    m = model.num_cables
-    friction = scenario.plant.friction
-    return {"mass": mass, "com": com, "dry": per_winch(friction.dry, m, "plant.friction.dry"),
-            "viscous": per_winch(friction.viscous, m, "plant.friction.viscous")}
+@dataclasses.dataclass(frozen=True)
+class RunFigures:
+    """What the figures of one run need besides its logs (plain values: it is pickled to a
+    `Painter`'s process): the controller name, the payload events, the tension limits and the
+    true platform and friction parameters (Fig. 10's dashed lines)."""
+
+    name: str
+    events: tuple
+    tension_min: np.ndarray
+    tension_max: np.ndarray
+    platform_mass: float
+    platform_com: np.ndarray
+    true_dry: np.ndarray
+    true_viscous: np.ndarray
+
+    @classmethod
+    def of(cls, scenario, model, name: str) -> "RunFigures":
+        from .scenario import per_winch
+        m, friction = model.num_cables, scenario.plant.friction
+        return cls(name, tuple(payload_events(scenario)), np.asarray(model.tension_min),
+                   np.asarray(model.tension_max), float(model.platform_mass),
+                   np.asarray(model.platform_com),
+                   per_winch(friction.dry, m, "plant.friction.dry"),
+                   per_winch(friction.viscous, m, "plant.friction.viscous"))
+
+    def truth(self, logs) -> dict:
+        """True mass and COM (platform frame) over the log's times: the platform plus the
+        carried payload (its mass and first moment, `logs["payload"]` columns 0 and 1-3)."""
+        _, payload = logs["payload"]
+        mass = self.platform_mass + payload[:, 0]
+        com = (self.platform_mass * self.platform_com + payload[:, 1:4]) / mass[:, None]
+        return {"mass": mass, "com": com, "dry": self.true_dry, "viscous": self.true_viscous}
 
 
-def write_run_plots(scenario, model, name: str, logs: dict, out: Path) -> list:
-    """The figures of one run into ``out``; returns their file names."""
-    events = payload_events(scenario)
-    tracking_errors(name, logs, out / "tracking_errors.png", events)
-    motor_torques(name, logs, out / "motor_torques.png", events)
-    cable_tensions(name, logs, model.tension_min, model.tension_max, out / "cable_tensions.png", events)
-    written = ["tracking_errors.png", "motor_torques.png", "cable_tensions.png"]
+def run_jobs(figures: RunFigures, logs: dict, out: Path) -> list:
+    """The figures of one run as `Painter` jobs (file names, function, arguments), each with
+    the signals it reads only; the most costly first."""
+    name, events = figures.name, figures.events
+    pick = lambda *keys: {k: logs[k] for k in keys}  # noqa: E731
+    jobs = [(["tracking_errors.png"], tracking_errors,
+             (name, pick("pose", "pose_desired", "twist", "twist_desired"), out / "tracking_errors.png", events))]
     if "parameter_estimates" in logs:
-        parameter_estimates(logs, model.num_cables, truth_for_plots(scenario, model, logs),
-                            out / "parameter_estimates.png", events)
-        written.append("parameter_estimates.png")
-    return written
+        jobs.append((["parameter_estimates.png"], parameter_estimates,
+                     (pick("parameter_estimates", "pose"), len(figures.tension_min), figures.truth(logs),
+                      out / "parameter_estimates.png", events)))
+    jobs.append((["cable_tensions.png"], cable_tensions,
+                 (name, pick("tensions"), figures.tension_min, figures.tension_max,
+                  out / "cable_tensions.png", events)))
+    jobs.append((["motor_torques.png"], motor_torques,
+                 (name, pick("motor_torque"), out / "motor_torques.png", events)))
+    return jobs
+
+
+def _run(jobs) -> list:
+    """Runs `Painter` jobs (file names, function, arguments); returns the file names."""
+    names = []
+    for written, function, args in jobs:
+        function(*args)
+        names.extend(written)
+    return names
+
+
+class Painter:
+    """Draws figures, in this process or in ``workers`` separate ones.
+
+    With workers, each Python process is started at once (``python -m cdpr_drake.plots``) and
+    imports matplotlib while the simulation runs; `draw` deals the jobs out to them (pickled
+    through their stdin) and returns at once, so the figures are drawn on the other core while
+    this process writes logs.npz and metrics.json; `finish` waits and returns the file names.
+    A helper runs in its own session (a Ctrl-C in the terminal reaches this process only, which
+    then still gets its figures) and exits when its stdin closes. With ``workers=0`` `finish`
+    draws here.
+    """
+
+    def __init__(self, workers: int):
+        self.jobs = None
+        root = str(Path(__file__).resolve().parent.parent)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            p for p in (root, os.environ.get("PYTHONPATH")) if p))
+        self.processes = [subprocess.Popen(
+            [sys.executable, "-m", "cdpr_drake.plots"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+            for _ in range(workers)]
+
+    def draw(self, jobs: list) -> None:
+        self.jobs = list(jobs)
+        for k, process in enumerate(self.processes):
+            stdin, process.stdin = process.stdin, None  # `communicate` then only reads
+            try:
+                pickle.dump(self.jobs[k::len(self.processes)], stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                stdin.close()
+            except BrokenPipeError:  # it died: `finish` says why
+                pass
+
+    def finish(self) -> list:
+        """The file names drawn; raises RuntimeError with a helper's last error line. Without
+        a `draw`, stops the helpers."""
+        if not self.processes:
+            return _run(self.jobs) if self.jobs is not None else []
+        names, errors = [], []
+        for process in self.processes:
+            if self.jobs is None:
+                process.kill()
+            stdout, stderr = process.communicate()
+            if self.jobs is not None and process.returncode != 0:
+                lines = stderr.decode(errors="replace").strip().splitlines()
+                errors.append(lines[-1] if lines else f"exit code {process.returncode}")
+            names.extend(stdout.decode().split())
+        if errors:
+            raise RuntimeError(f"drawing the figures failed: {errors[0]}")
+        return names
+
+
+def _painter_main() -> None:
+    """A `Painter`'s helper process: pickled jobs from stdin, the file names on stdout."""
+    import matplotlib.figure  # noqa: F401  (the import is what runs during the simulation)
+    jobs = pickle.load(sys.stdin.buffer)
+    sys.stdout.write(" ".join(_run(jobs)))
+
+
+def write_compare_figures(out: Path, names: list, events, nominal: dict, platform_mass: float) -> None:
+    """`compare_errors` and `compare_mass_estimates` of the runs ``names``, from
+    ``out/NAME/logs.npz``; the true mass is the platform's plus the first run's payload."""
+    runs = {}
+    for name in names:
+        with np.load(out / name / "logs.npz") as data:
+            runs[name] = {key[:-2]: (data[key], data[key[:-2]]) for key in data.files if key.endswith("_t")}
+    compare_errors(runs, out / "compare_errors.png", events)
+    t, payload = runs[names[0]]["payload"]
+    compare_mass_estimates(runs, nominal, (t, platform_mass + payload[:, 0]),
+                           out / "compare_mass_estimates.png", events)
 
 
 def compare_errors(runs: dict, path: Path, events=()) -> None:
     """The true position and orientation tracking errors (|p_d - p| [mm], the angle of Q_d^T Q
     [mrad], as Table I) of every controller of ``runs`` ({name: logs}) over time."""
     from .metrics import rotation_angles
-    fig = _figure(10, 6)
+    fig = _figure(10, 6, right=1.6, hspace=0.1)
     axes = fig.subplots(2, 1, sharex=True)
     t = None
     for name, logs in runs.items():
@@ -246,7 +365,7 @@ def compare_mass_estimates(runs: dict, nominal: dict, truth, path: Path, events=
     """The mass each controller works with over time: the estimate of an adaptive one (row 2m of
     its parameter estimates), the fixed nominal mass of a model-based one (``nominal``: {name:
     kg}); ``truth`` = (times, true mass)."""
-    fig = _figure(10, 4)
+    fig = _figure(10, 4, right=2.6)
     ax = fig.subplots()
     t = truth[0]
     ax.plot(*truth, "k--", lw=1.2, label="truth")
@@ -264,3 +383,7 @@ def compare_mass_estimates(runs: dict, nominal: dict, truth, path: Path, events=
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
     ax.set_title("Mass of the loaded platform: truth and each controller's model")
     _save(fig, path)
+
+
+if __name__ == "__main__":
+    _painter_main()
