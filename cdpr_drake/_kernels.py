@@ -1260,33 +1260,35 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 
 @_jit
-def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
-    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
-    state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
-    ``parameter_estimates`` are theta): `adaptive_law_into`, then theta <-
-    `projected_step_into` (eq. 19, 31) and f = f_PD + f_ff.
-
-    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
-    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
-    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
-    on the same state, which raises."""
+def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi):
+    """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
+    `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`,
+    -J^+ R, and `adaptive_law_into` with the estimates of ``s`` (f_ff, tau_ff, phi = Y^T s).
+    Returns (J, e_q, e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are
+    then not written)."""
     m = cables.shape[0]
-    n = bounds.shape[1]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
     qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
-    s = state.copy()   # written back only on success
-    theta = _part(s, rows, CTRL_ESTIMATES, n)
+    theta = _part(s, rows, CTRL_ESTIMATES, phi.shape[0])
     _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     to_x = np.empty((6, m))
     if not pinv_r_into(jac, cables[:, 7], to_x):
-        return 1
-    f_ff = np.empty(6)
-    tau_ff = np.empty(m)
-    phi = np.empty(n)
+        return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
                       settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    return jac, e_q, edot_q, to_x, True
+
+
+@_jit
+def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s):
+    """The end of an adaptive sample on ``s``: theta <- `projected_step_into` (eq. 19, 31) along
+    ``phi``, then tau_ff and f = f_PD + f_ff (eq. 12) into their rows. Returns 1 (``s``
+    unchanged) when theta or phi is not finite, else 0."""
+    m = cables.shape[0]
+    n = bounds.shape[1]
+    theta = _part(s, rows, CTRL_ESTIMATES, n)
     for j in range(n):
         if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
             return 1
@@ -1296,6 +1298,30 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, s
     for i in range(m):
         held_tau_ff[i] = tau_ff[i]
     _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s)
+    return 0
+
+
+@_jit
+def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
+    """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
+    state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
+    ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
+    (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff).
+
+    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
+    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
+    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
+    on the same state, which raises."""
+    m = cables.shape[0]
+    s = state.copy()   # written back only on success
+    f_ff = np.empty(6)
+    tau_ff = np.empty(m)
+    phi = np.empty(bounds.shape[1])
+    jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
+                                                   f_ff, tau_ff, phi)
+    if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
+                                      rows, s) != 0:
+        return 1
     state[:] = s
     return 0
 

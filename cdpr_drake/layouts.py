@@ -164,3 +164,26 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
     m = int(num_cables)
     return Layout((("wrench_command", 6), ("joint_feedforward", m), ("pose_estimate", 6),
                    ("fk_failures", 1), ("pose_before", 6)) + tuple(extra))
+
+
+# --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------
+
+#: The prediction state of composite adaptation, in order: a started flag; the last sample's
+#: x_dot, q_dot and held outputs f, tau_ff; the filters H[x_dot], H[Y_x(x_dot, 0)] (6 x 10,
+#: row-major), H[W t], H[u], H[P Y_q] (6 x 2m, row-major); the last errors [eps_q; eps_x].
+PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrench_before",
+                     "feedforward_before", "filtered_twist", "filtered_regressor",
+                     "filtered_wrench", "filtered_motor_wrench", "filtered_friction_regressor",
+                     "prediction_error")
+(Z_STARTED, Z_TWIST_BEFORE, Z_QDOT_BEFORE, Z_WRENCH_BEFORE, Z_FEEDFORWARD_BEFORE,
+ Z_FILTERED_TWIST, Z_FILTERED_REGRESSOR, Z_FILTERED_WRENCH, Z_FILTERED_MOTOR_WRENCH,
+ Z_FILTERED_FRICTION_REGRESSOR, Z_ERROR) = (PREDICTION_FIELDS.index(name) for name in PREDICTION_FIELDS)
+#: The composite controller's stacked input adds the cable-tension sensors' readings.
+COMPOSITE_INPUT_FIELDS = MEASURED_FIELDS + ("measured_tensions",)
+MEASURED_TENSIONS = COMPOSITE_INPUT_FIELDS.index("measured_tensions")
+
+
+def prediction_parts(num_cables: int) -> tuple:
+    """(name, size) of the prediction state's parts, in the order of `PREDICTION_FIELDS`."""
+    m = int(num_cables)
+    return tuple(zip(PREDICTION_FIELDS, (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)))
