@@ -97,10 +97,14 @@ PLATFORM_STATE_SIZE = PLATFORM_STATE.size
 #: The twist [p_dot; omega] in x: the velocity rows, then omega's.
 PLATFORM_TWIST = slice(PLATFORM_STATE.rows["velocity"].start, PLATFORM_STATE.rows["omega"].stop)
 
-#: Parts of the plant's state group the plant step kernel reads and writes.
-PLANT_FIELDS = ("state", "tensions", "motor_angles", "motor_speeds", "pose", "twist", "slack_cables")
+#: Parts of the plant's state group the plant step kernels read and write.
+PLANT_FIELDS = ("state", "tensions", "motor_angles", "motor_speeds", "pose", "twist", "slack_cables",
+                "drum_tensions", "measured_tensions")
 PLANT_STATE, PLANT_TENSIONS, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_TWIST, \
-    PLANT_SLACK = (PLANT_FIELDS.index(name) for name in PLANT_FIELDS)
+    PLANT_SLACK, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS = (PLANT_FIELDS.index(name) for name in PLANT_FIELDS)
+#: The elastic-cable plant's kernels read these too (`cables`): q and q_dot are then state.
+ELASTIC_FIELDS = PLANT_FIELDS + ("cable_stretch",)
+PLANT_CABLE_STRETCH = ELASTIC_FIELDS.index("cable_stretch")
 
 
 def plant_layout(num_cables: int) -> Layout:
@@ -108,7 +112,14 @@ def plant_layout(num_cables: int) -> Layout:
     part is the port of the same name), the state x last: the outputs are written with x."""
     m = int(num_cables)
     return Layout((("motor_angles", m), ("motor_speeds", m), ("pose", 6), ("twist", 6),
-                   ("tensions", m), ("slack_cables", 1), ("state", PLATFORM_STATE_SIZE)))
+                   ("tensions", m), ("slack_cables", 1), ("drum_tensions", m), ("measured_tensions", m),
+                   ("state", PLATFORM_STATE_SIZE)))
+
+
+def elastic_plant_layout(num_cables: int) -> Layout:
+    """The elastic-cable plant's one state group (`cables`): the rigid plant's parts, where
+    ``motor_angles`` and ``motor_speeds`` are integrated state, and ``cable_stretch``."""
+    return plant_layout(num_cables).extended(("cable_stretch", int(num_cables)))
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------
@@ -164,3 +175,26 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
     m = int(num_cables)
     return Layout((("wrench_command", 6), ("joint_feedforward", m), ("pose_estimate", 6),
                    ("fk_failures", 1), ("pose_before", 6)) + tuple(extra))
+
+
+# --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------
+
+#: The prediction state of composite adaptation, in order: a started flag; the last sample's
+#: x_dot, q_dot and held outputs f, tau_ff; the filters H[x_dot], H[Y_x(x_dot, 0)] (6 x 10,
+#: row-major), H[W t], H[u], H[P Y_q] (6 x 2m, row-major); the last errors [eps_q; eps_x].
+PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrench_before",
+                     "feedforward_before", "filtered_twist", "filtered_regressor",
+                     "filtered_wrench", "filtered_motor_wrench", "filtered_friction_regressor",
+                     "prediction_error")
+(Z_STARTED, Z_TWIST_BEFORE, Z_QDOT_BEFORE, Z_WRENCH_BEFORE, Z_FEEDFORWARD_BEFORE,
+ Z_FILTERED_TWIST, Z_FILTERED_REGRESSOR, Z_FILTERED_WRENCH, Z_FILTERED_MOTOR_WRENCH,
+ Z_FILTERED_FRICTION_REGRESSOR, Z_ERROR) = (PREDICTION_FIELDS.index(name) for name in PREDICTION_FIELDS)
+#: The composite controller's stacked input adds the cable-tension sensors' readings.
+COMPOSITE_INPUT_FIELDS = MEASURED_FIELDS + ("measured_tensions",)
+MEASURED_TENSIONS = COMPOSITE_INPUT_FIELDS.index("measured_tensions")
+
+
+def prediction_parts(num_cables: int) -> tuple:
+    """(name, size) of the prediction state's parts, in the order of `PREDICTION_FIELDS`."""
+    m = int(num_cables)
+    return tuple(zip(PREDICTION_FIELDS, (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)))

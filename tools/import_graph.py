@@ -9,12 +9,13 @@ allow. Exit status 1 when there is either.
 
 The layers, bottom up (a module may import its own layer and those its layer lists):
 
-    kernels      layouts, _kernels                  the compiled per-sample math and the
-                                                    rows of every stacked vector
+    kernels      layouts, _kernels,                 the compiled per-sample math and the
+                 _composite_kernels                 rows of every stacked vector
     model        model                              the robot's data
-    math         kinematics, dynamics, tension,     the paper's equations (no Drake systems)
-                 _polygon, projection, trajectory,
-                 payload, workspace
+    math         kinematics, dynamics, tension,     the paper's equations and the plant's
+                 _polygon, projection, trajectory,  options (no Drake systems)
+                 payload, workspace, cables,
+                 tension_sensors, prediction_error
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
@@ -31,10 +32,10 @@ from pathlib import Path
 
 #: layer -> the modules in it (a name ending in ".*": every module of that subpackage).
 LAYERS = {
-    "kernels": ("layouts", "_kernels"),
+    "kernels": ("layouts", "_kernels", "_composite_kernels"),
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
-             "workspace"),
+             "workspace", "cables", "tension_sensors", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
