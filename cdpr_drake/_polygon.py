@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels
-from ._kernels import _jit, lu_factor, lu_substitute, partition_solve_into
+from ._kernels import _jit, partition_solve_into
 
 # status codes of polygon_into
 OK = 0            # feasible: out holds the tensions, verts[:k] the polygon
@@ -480,63 +480,80 @@ LP_FAILED = 2        # no certificate within the pivot bound (not expected; the 
 
 
 @_jit
-def _factor3(M, piv):
-    """In-place LU (partial pivoting) of a 3 x 3 matrix; False if singular relative to its
-    entries (a pivot below 1e-13 of the largest entry)."""
-    big = 0.0
+def _inverse3(M, out):
+    """out = M^-1 (3 x 3) by cofactors; False when |det M| is below 1e-13 of the product of
+    its rows' 1-norms (singular within rounding)."""
+    c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+    c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+    c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+    det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
+    size = 1.0
     for i in range(3):
-        for j in range(3):
-            v = abs(M[i, j])
-            if v > big:
-                big = v
-    if not lu_factor(M, piv):
+        size *= abs(M[i, 0]) + abs(M[i, 1]) + abs(M[i, 2])
+    if not abs(det) > 1e-13 * size:
         return False
-    for i in range(3):
-        if not abs(M[i, i]) > 1e-13 * big:
-            return False
+    inv = 1.0 / det
+    out[0, 0] = c00 * inv
+    out[1, 0] = c01 * inv
+    out[2, 0] = c02 * inv
+    out[0, 1] = (M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]) * inv
+    out[1, 1] = (M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]) * inv
+    out[2, 1] = (M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]) * inv
+    out[0, 2] = (M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]) * inv
+    out[1, 2] = (M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]) * inv
+    out[2, 2] = (M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]) * inv
     return True
 
 
 @_jit
 def lp3_into(A, r, c, basis, tol, x):
     """max c.x s.t. A x <= r for x in R^3 (A (K, 3)) by the simplex method on the dual,
-    min r.y s.t. A^T y = c, y >= 0, from a dual-feasible ``basis`` (3 rows of A whose y =
-    B^-1 c >= 0, B = A[basis]^T; overwritten with the optimal one).
+    min r.y s.t. A^T y = c, y >= 0, from a dual-feasible ``basis`` (3 rows of A whose
+    y = B^-1 c >= 0, B = A[basis]^T; overwritten with the final one).
 
-    Each pivot works from the basis alone (fresh 3 x 3 LU factors, no updated inverse): x
-    solves a_k . x = r_k on the basis rows, and the reduced cost of row k is its primal slack
-    r_k - a_k . x. Optimal when every slack is >= -tol (then x is feasible and, with y >= 0,
-    complementary: optimal by LP duality). Otherwise the most violated row enters (Dantzig;
-    Bland's smallest index after a degenerate pivot, against cycling) and the ratio test on
-    y keeps the dual feasible; no ratio means the dual is unbounded and the primal infeasible.
-    Returns (status, pivots); x is the final vertex (optimal when LP_OPTIMAL)."""
+    Each pivot works from the basis alone (a fresh inverse of the 3 x 3 B^T and one step of
+    refinement, no updates that accumulate rounding): x = B^-T r_B solves a_k . x = r_k on
+    the basis rows, and the reduced cost of a row k off the basis is its primal slack
+    r_k - a_k . x. Optimal when every such slack is >= -tol (x is then feasible and, with
+    y >= 0, complementary: optimal by LP duality). Otherwise the most violated row enters
+    (Dantzig; Bland's smallest index after a degenerate pivot, against cycling) and the ratio
+    test on y keeps the dual feasible; no ratio means the dual is unbounded, the primal
+    infeasible. A start with some y < 0 is refused (LP_FAILED at pivot 0: the caller starts
+    elsewhere). Returns (status, pivots); x is the final vertex."""
     K = A.shape[0]
-    Bt = np.empty((3, 3))        # rows a_k of the basis (B^T)
-    Bm = np.empty((3, 3))        # B
-    pt = np.empty(3, dtype=np.int64)
-    pb = np.empty(3, dtype=np.int64)
-    rhs = np.empty((3, 1))
-    y = np.empty((3, 1))
-    d = np.empty((3, 1))
+    Bt = np.empty((3, 3))        # rows a_k of the basis: B^T
+    inv = np.empty((3, 3))       # (B^T)^-1
+    y = np.empty(3)
+    d = np.empty(3)
     bland = False
     for it in range(8 * K + 16):
         for i in range(3):
             for j in range(3):
                 Bt[i, j] = A[basis[i], j]
-                Bm[j, i] = A[basis[i], j]
-        if not (_factor3(Bt, pt) and _factor3(Bm, pb)):
+        if not _inverse3(Bt, inv):
             return LP_FAILED, it
-        for i in range(3):
-            rhs[i, 0] = r[basis[i]]
-            y[i, 0] = c[i]
-        lu_substitute(Bt, pt, rhs)
-        lu_substitute(Bm, pb, y)
-        x[0] = rhs[0, 0]
-        x[1] = rhs[1, 0]
-        x[2] = rhs[2, 0]
+        r0 = r[basis[0]]
+        r1 = r[basis[1]]
+        r2 = r[basis[2]]
+        for j in range(3):
+            x[j] = inv[j, 0] * r0 + inv[j, 1] * r1 + inv[j, 2] * r2
+            y[j] = inv[0, j] * c[0] + inv[1, j] * c[1] + inv[2, j] * c[2]
+        # one step of iterative refinement: the cofactor inverse alone leaves residuals of
+        # cond(B) x rounding on the basis rows
+        e0 = r0 - (Bt[0, 0] * x[0] + Bt[0, 1] * x[1] + Bt[0, 2] * x[2])
+        e1 = r1 - (Bt[1, 0] * x[0] + Bt[1, 1] * x[1] + Bt[1, 2] * x[2])
+        e2 = r2 - (Bt[2, 0] * x[0] + Bt[2, 1] * x[1] + Bt[2, 2] * x[2])
+        for j in range(3):
+            x[j] += inv[j, 0] * e0 + inv[j, 1] * e1 + inv[j, 2] * e2
+        if it == 0:
+            ymax = max(abs(y[0]), abs(y[1]), abs(y[2]))
+            if min(y[0], y[1], y[2]) < -1e-12 * ymax:
+                return LP_FAILED, 0
         enter = -1
         worst = -tol
         for k in range(K):
+            if k == basis[0] or k == basis[1] or k == basis[2]:
+                continue                 # reduced cost 0 (its slack is rounding)
             slack = r[k] - (A[k, 0] * x[0] + A[k, 1] * x[1] + A[k, 2] * x[2])
             if slack < worst:
                 enter = k
@@ -546,14 +563,13 @@ def lp3_into(A, r, c, basis, tol, x):
         if enter < 0:
             return LP_OPTIMAL, it
         for j in range(3):
-            d[j, 0] = A[enter, j]
-        lu_substitute(Bm, pb, d)
-        dmax = max(abs(d[0, 0]), abs(d[1, 0]), abs(d[2, 0]))
+            d[j] = inv[0, j] * A[enter, 0] + inv[1, j] * A[enter, 1] + inv[2, j] * A[enter, 2]
+        dmax = max(abs(d[0]), abs(d[1]), abs(d[2]))
         leave = -1
         ratio = math.inf
         for i in range(3):
-            if d[i, 0] > 1e-12 * dmax:
-                q = max(y[i, 0], 0.0) / d[i, 0]
+            if d[i] > 1e-12 * dmax:
+                q = max(y[i], 0.0) / d[i]
                 if q < ratio or (q == ratio and basis[i] < basis[leave]):
                     ratio = q
                     leave = i
@@ -582,17 +598,28 @@ def _strip_rows(work, A, r):
 
 
 @_jit
-def min_max_violation(work, bounds):
+def min_max_violation_from(work, bounds, basis):
     """The best effort of an empty polygon (`tension` module docstring): lambda minimising the
     largest bound violation s = max_j max(lo_j - n_j . lambda, n_j . lambda - hi_j), an LP in
-    (lambda, s) solved by `lp3_into`. Its dual starts feasible at y = 1/2 on the two lines of
-    the largest row j of N (their gradients (-n_j, -1) and (n_j, -1) sum to (0, 0, -2)), with
-    the upper line of the row most perpendicular to it as the third, zero, basic row.
-    Returns (ok, lambda_x, lambda_y, s)."""
+    (lambda, s) (rows: `_strip_rows`) solved by `lp3_into`, from ``basis`` (3 rows; updated
+    to the optimal one: any basis is dual feasible again for other lo, hi with the same N).
+    When it is not dual feasible (basis[0] < 0, or refused), the dual starts at y = 1/2 on the
+    two lines of the largest row j of N (their gradients (-n_j, -1) and (n_j, -1) sum to
+    (0, 0, -2)), the upper line of the row most perpendicular to it as the third, zero, basic
+    row. Returns (ok, lambda_x, lambda_y, s)."""
     m = work.shape[0]
     A = np.empty((2 * m, 3))
     r = np.empty(2 * m)
     _strip_rows(work, A, r)
+    scale = 1.0
+    for j in range(m):
+        scale = max(scale, abs(bounds[0, j]), abs(bounds[1, j]))
+    c = np.array([0.0, 0.0, -1.0])
+    x = np.empty(3)
+    if basis[0] >= 0:
+        status, pivots = lp3_into(A, r, c, basis, 1e-12 * scale, x)
+        if status != LP_FAILED or pivots > 0:
+            return status == LP_OPTIMAL, x[0], x[1], x[2]
     ja = 0
     best = -1.0
     for j in range(m):
@@ -607,13 +634,17 @@ def min_max_violation(work, bounds):
         if e > best:
             best = e
             jb = j
-    basis = np.array([2 * ja, 2 * ja + 1, 2 * jb + 1])
-    scale = 1.0
-    for j in range(m):
-        scale = max(scale, abs(bounds[0, j]), abs(bounds[1, j]))
-    x = np.empty(3)
-    status, _ = lp3_into(A, r, np.array([0.0, 0.0, -1.0]), basis, 1e-12 * scale, x)
+    basis[0] = 2 * ja
+    basis[1] = 2 * ja + 1
+    basis[2] = 2 * jb + 1
+    status, _ = lp3_into(A, r, c, basis, 1e-12 * scale, x)
     return status == LP_OPTIMAL, x[0], x[1], x[2]
+
+
+@_jit
+def min_max_violation(work, bounds):
+    """`min_max_violation_from` from its own start: (ok, lambda_x, lambda_y, s)."""
+    return min_max_violation_from(work, bounds, np.full(3, -1, dtype=np.int64))
 
 
 # --- the whole common path in one call ---------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -6,6 +6,7 @@ Examples:
     cdpr-drake simulate SCENARIO --scenario-text '{duration: 5.0}' --out results/short
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
+    cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
 """
 
 from __future__ import annotations
@@ -350,6 +351,36 @@ def cmd_sweep(args) -> int:
     return 0 if not bad else 1
 
 
+def cmd_workspace(args) -> int:
+    """The wrench-feasible workspace of the scenario's robot (`workspace.run`), for the
+    platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
+    from . import workspace
+    from .scenario import build_model
+    from .sweep import default_workers
+    scenario = _load(args)
+    model = build_model(scenario)
+    payload = scenario.payload
+    masses = (0.0 if args.mass_min is None else args.mass_min,
+              payload.mass if args.mass_max is None else args.mass_max)
+    try:
+        required = workspace.RequiredWrenches(masses, tuple(payload.com),
+                                              tuple(args.dynamic or (0.0,) * 6))
+        summary = workspace.run(model, args.out, path=workspace.path_positions(scenario),
+                                slices=args.slice, progress=sys.stderr.isatty(), step=args.step,
+                                orientations=args.orientation or ((0.0, 0.0, 0.0),),
+                                required=required, workers=args.workers or default_workers())
+    except ValueError as e:
+        raise CliError(f"workspace: {e}") from None
+    print(f"wrench-feasible workspace of {model.name} ({workspace.required_text(required)}): "
+          f"{summary['volume_m3']:.1f} m^3, {summary['feasible_positions']} of "
+          f"{summary['positions_done']} positions at a {summary['step_m']:g} m step; "
+          f"{summary['checks']} pose-wrench checks in {summary['wall_time_s']:.1f} s "
+          f"({summary['checks_per_minute'] / 1e6:.1f} M/min)"
+          + ("; interrupted: partial results" if summary["partial"] else "")
+          + f"; results in {args.out}")
+    return EXIT_INTERRUPTED if summary["partial"] else 0
+
+
 DESCRIPTION = """\
 Simulate and compare controllers of cable-driven parallel robots (CDPR) with Drake.
 
@@ -445,6 +476,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-run the runs recorded as failed (complete ones are always kept)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("workspace", help="the wrench-feasible workspace on a grid: volume, margin "
+                                         "slices (PNG), a 3-D point cloud (HTML), every pose (CSV)",
+                       description="Where the scenario's robot holds its platform with the payload's "
+                                   "mass range (default 0 to payload.mass, at payload.com) with every "
+                                   "cable in [t_min, t_max]; per position the capacity margin [N] and "
+                                   "the largest payload [kg]. Writes workspace.npz, poses.csv, "
+                                   "summary.json, slice_z*.png and workspace.html to DIR; Ctrl-C "
+                                   "keeps what is done.")
+    common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p.add_argument("--step", type=float, default=0.25, help="grid step [m] (default 0.25)")
+    p.add_argument("--mass-min", type=float, metavar="KG", help="lightest payload (default 0)")
+    p.add_argument("--mass-max", type=float, metavar="KG",
+                   help="heaviest payload (default the scenario's payload.mass)")
+    p.add_argument("--dynamic", type=float, nargs=6, metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+                   help="half-widths of a box of dynamic wrenches [N, N m] that must be held too "
+                        "(all its corners)")
+    p.add_argument("--orientation", type=float, nargs=3, action="append",
+                   metavar=("PHI", "THETA", "PSI"),
+                   help="an orientation [rad] every position must hold (repeatable; default 0 0 0)")
+    p.add_argument("--slice", type=float, action="append", metavar="Z",
+                   help="height [m] of a slice PNG (repeatable; default the path's heights)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.set_defaults(func=cmd_workspace)
     return parser
 
 

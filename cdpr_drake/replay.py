@@ -127,6 +127,24 @@ class _QuietDrakeLog:
         self._logger.setLevel(self._level)
 
 
+def headless_meshcat():
+    """A Meshcat server on localhost without its stats plot, for a `StaticHtml` page."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    params.show_stats_plot = False
+    with _QuietDrakeLog():
+        return Meshcat(params)
+
+
+def view_frame(meshcat, exit_points) -> None:
+    """The camera on the whole frame, from a front-left corner above the workspace."""
+    lo, hi = exit_points.min(axis=0), exit_points.max(axis=0)
+    centre = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.4 * hi[2]])
+    extent = float(np.linalg.norm(hi[:2] - lo[:2]))
+    meshcat.SetCameraPose(centre + np.array([-0.4, -0.62, 0.33]) * extent, centre)
+
+
 def _legend(tension_range, start: float, end: float, frame_rate: float) -> str:
     """A small HTML overlay: the tension colour ramp and what the page is."""
     lo = "rgb({:.0f},{:.0f},{:.0f})".format(*(255 * LOW_COLOR))
@@ -257,8 +275,7 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     and 6 MB (2.2 MB of it Meshcat's viewer code).
     """
     from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.geometry import (Box, Cylinder, Meshcat, MeshcatAnimation, MeshcatParams, Rgba,
-                                  Sphere)
+    from pydrake.geometry import Box, Cylinder, MeshcatAnimation, Rgba, Sphere
     from pydrake.math import RigidTransform, RotationMatrix
 
     path = Path(path)
@@ -273,11 +290,7 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     colors, carried, pallet_com = frames.colors, frames.carried, frames.pallet_com
     a, m, n_frames = model.exit_points, model.num_cables, t.size
 
-    params = MeshcatParams()
-    params.host = "localhost"
-    params.show_stats_plot = False
-    with _QuietDrakeLog():
-        meshcat = Meshcat(params)
+    meshcat = headless_meshcat()
     try:
         # The static scene: posts, top beams and exit points.
         grey = Rgba(0.55, 0.55, 0.6, 1.0)
@@ -332,11 +345,7 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
                                       bool(carried[k]))
         animation.set_autoplay(True)
         meshcat.SetAnimation(animation)
-        # The whole frame in view, from a front-left corner above the workspace.
-        lo, hi = a.min(axis=0), a.max(axis=0)
-        centre_w = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.4 * hi[2]])
-        extent = float(np.linalg.norm(hi[:2] - lo[:2]))
-        meshcat.SetCameraPose(centre_w + np.array([-0.4, -0.62, 0.33]) * extent, centre_w)
+        view_frame(meshcat, a)
         html = meshcat.StaticHtml()
     finally:
         del meshcat
