@@ -365,8 +365,8 @@ def cmd_workspace(args) -> int:
     """The wrench-feasible workspace of the scenario's robot (`workspace.run`), for the
     platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
     from . import workspace
-    from .scenario import build_model
-    from .sweep import default_workers
+    from .config import build_model
+    from .experiment.sweep_runner import default_workers
     scenario = _load(args)
     model = build_model(scenario)
     payload = scenario.payload

@@ -514,7 +514,7 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         progress: a bar on stderr.
     Ctrl-C stops it: the result keeps what was done (``interrupted``, ``done``).
     """
-    from .sweep import process_pool
+    from .experiment.sweep_runner import process_pool
     _polygon_model(model)
     bounds, eps = _bounds(model, t_min, t_max)
     low, high = frame_box(model) if box is None else (np.asarray(box[0], float),

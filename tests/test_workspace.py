@@ -163,7 +163,7 @@ def test_process_pool_gives_the_same_grid(model, monkeypatch):
 
 
 def test_run_writes_every_output(model, scenario_path, tmp_path):
-    from cdpr_drake.scenario import load_scenario
+    from cdpr_drake.config import load_scenario
     path = workspace.path_positions(load_scenario(scenario_path))
     summary = workspace.run(model, tmp_path, path=path, step=1.0,
                             required=workspace.RequiredWrenches((0.0, 110.0), LOAD_COM))

@@ -14,14 +14,15 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     model        model                              the robot's data
     math         kinematics, dynamics, tension,     the paper's equations and the plant's
                  _polygon, projection, trajectory,  options (no Drake systems)
-                 payload, workspace, cables,
-                 tension_sensors, prediction_error
+                 payload, cables, tension_sensors,
+                 prediction_error
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
     experiment   experiment.*                       scenario -> diagram, simulation, sweeps
-    interface    the package's __init__, cli,       the command line and the public API
-                 replay
+    interface    the package's __init__, cli,       the command line and the public API;
+                 replay, workspace                  the replay and the workspace study (they
+                                                    run, write and draw)
 """
 
 from __future__ import annotations
@@ -35,12 +36,12 @@ LAYERS = {
     "kernels": ("layouts", "_kernels", "_composite_kernels"),
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
-             "workspace", "cables", "tension_sensors", "prediction_error"),
+             "cables", "tension_sensors", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "replay"),
+    "interface": ("", "cli", "replay", "workspace"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
