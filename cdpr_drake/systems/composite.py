@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import _composite_kernels, layouts, prediction_error
 from ..model import CdprModel
-from .adaptive import AdaptiveGains, DualSpaceAdaptive
+from .adaptive import AdaptationLaw, DualSpaceAdaptive
 from .controller import CONTROL_PERIOD, PdGains
 from .feedforward import NominalDynamics
 
@@ -53,7 +53,7 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
-                 adaptation: AdaptiveGains = AdaptiveGains(), composite: CompositeGains = CompositeGains(),
+                 adaptation: AdaptationLaw, composite: CompositeGains = CompositeGains(),
                  gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
                  name: str = "controller"):
         self.composite = composite.validated()

@@ -1,0 +1,357 @@
+"""Elastic cables and the drawing points: the cable model of the realistic plant.
+
+Cable i runs from its winch drum over the drawing point A_i (the exit point a_i of eq. 2) to the
+platform attachment point B_i. Its parts, for the motor angle q_i and the pose x:
+
+- unstretched length off the drum  L_i = L0_i - r_i q_i          (eq. 1's winding sign, l = l0 - r q)
+- stretched length                 l_i(x) + d_i                  (chord of eq. 2 + drum-side length d_i)
+- stretch                          s_i = l_i(x) + d_i - L_i
+- stretch rate                     s_dot_i = J_i x_dot + r_i q_dot_i   (eq. 3; d_i is fixed)
+- axial stiffness                  k_i = EA_i / L_i              (a bar of length L_i: softer paid out)
+- damping                          c_i = beta_i k_i              (stiffness-proportional: a mode of
+                                   angular frequency w gets the damping ratio beta w / 2)
+- tension (platform side)          t_i = k_i s_i + c_i s_dot_i   if s_i > 0 and that is > 0, else 0
+
+A slack cable (s_i <= 0) carries exactly 0, and the damper never pulls: it can lower the
+tension to 0 but never below (a rope cannot push), and it acts on a taut cable only.
+
+Drawing-point friction (capstan law at the eyelet or pulley at A_i):
+
+    t_drum,i = t_i exp(mu beta_i sigma_i),   sigma_i = tanh(r_i q_dot_i / v0)
+
+beta_i is the angle the cable turns through at A_i: pi minus the angle between the unit
+direction w_i from A_i toward its winch (``winch_directions``, default -z, straight down a post)
+and the unit direction u_i from A_i toward B_i (eq. 3's u_i): beta_i = pi - acos(w_i . u_i).
+sigma_i is a smooth sign of the sliding through the eyelet: +1 while the winch hauls cable in
+(q_dot > 0: the drum side is the tight side), -1 while it pays out, C^inf through 0 so that the
+implicit step can linearise it; v0 [m/s] is the cable speed below which the sliding is not fully
+developed (tanh(1) = 0.76 at r q_dot = v0). The winch (eq. 10) then works against t_drum:
+I_m q_ddot = tau - tau_f - r t_drum, while the platform gets t (W t of eq. 6). The loss
+r q_dot (t_drum - t) >= 0 is the power the eyelet dissipates.
+
+Static start (`equilibrium_lengths`): at the pose x0 with the tensions t0 of the tension
+distribution (W t0 = -f_g), each cable is pre-stretched by its tension: t0 = EA s / L with
+s = l + d - L gives L = (l(x0) + d) / (1 + t0 / EA) and q = (L0 - L) / r. Held by the torques
+tau = R t0 (the friction is 0 at rest) the platform and the winches are then at rest exactly.
+
+The step (`elastic_step_into`). Generalised velocities v = [x_dot (6); q_dot (m)], mass matrix
+blockdiag(M(x), I_m). The cable springs are stiff (k r^2 / I_m and J^T K J / M reach kHz at
+EA = 1e9 N), the dry friction and the capstan's smooth sign are steep in q_dot: an explicit
+step at 0.5 ms is unstable there, substeps would cost their number in calls. So the step is
+linearly implicit, one linear solve and no iteration: with F the forces at the step's start,
+K = dF/d(position) of the springs and D = dF/dv of the dampers, the winch friction (its slope
+input) and the capstan,
+
+    (blockdiag(M, I_m) - h D - h^2/4 K) dv = h F + h^2/2 K v,     position += h (v + dv/2).
+
+The spring terms are trapezoidal (the average of the start and linearised end forces): A-stable
+and, for a linear spring, free of numerical damping, so the energy test holds over thousands of
+steps and the stiff modes stay bounded at any step. The damping and friction terms are backward
+Euler (h D): L-stable, so a stiff damped mode or the steep tanh of the friction decays instead
+of ringing (the trapezoidal factor of a mode with h lambda >> 1 tends to -1). K keeps J^T diag(k)
+J and its winch couplings (dt/dq = r (k + t / L)); the geometric stiffness t (I - u u^T) / l,
+~1e-3 of k, stays explicit. The winch rows are diagonal, so they are eliminated (Schur
+complement): one 6 x 6 solve, S dx_dot = rhs with S = M + sum_i w_i J_i^T J_i, as cheap as the
+rigid plant's step. When k -> inf, S tends to the rigid plant's M + JR^T (I_m + h F'(q_dot)) JR:
+the rigid limit is the rigid step.
+
+The compiled kernels (``*_into``) follow the conventions of `_kernels` (float64 C-contiguous
+arrays, outputs into caller arrays, no BLAS); the numpy functions below them are the API.
+"""
+
+# No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
+import dataclasses
+import math
+
+import numpy as np
+
+from . import _kernels
+from ._kernels import _jit
+from .layouts import (PLANT_CABLE_STRETCH, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
+                      PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE,
+                      PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
+from .model import per_cable
+
+@dataclasses.dataclass
+class RigidCables:
+    """Inextensible cables: the paper's model (eq. 1-10), the default plant."""
+
+
+@dataclasses.dataclass
+class ElasticCables:
+    """Unilateral spring-damper cables along their chords (module docstring); each list holds
+    one value for every cable or one per cable."""
+
+    # EA [N]: axial stiffness of the rope (Young's modulus times the metallic cross-section);
+    # k_i = EA / L_i, L_i the unstretched length off the drum.
+    axial_stiffness: list[float] = dataclasses.field(default_factory=lambda: [5.0e5])
+    # beta [s]: stiffness-proportional damping, c_i = beta k_i (damping ratio beta w / 2 at w).
+    damping: list[float] = dataclasses.field(default_factory=lambda: [2.0e-3])
+    # d [m]: cable length from the drum to the drawing point (stretches with the chord).
+    drum_side_length: list[float] = dataclasses.field(default_factory=lambda: [3.0])
+
+
+@dataclasses.dataclass
+class DrawingPointFriction:
+    """The capstan law at each drawing point (module docstring); off with coefficient 0."""
+
+    # mu: friction coefficient of the cable on its eyelet or pulley (t_drum = t e^(mu beta sigma)).
+    coefficient: float = 0.0
+    # w: unit direction from each drawing point toward its winch, one [x, y, z] or one per
+    # drawing point (normalised); straight down a post by default.
+    winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
+    # v0 [m/s]: cable speed of the smooth sign sigma = tanh(r q_dot / v0).
+    sliding_speed: float = 1.0e-3
+
+    def columns(self, num_cables: int) -> np.ndarray:
+        """[w (3), mu] per cable (m, 4), or a ValueError naming the field."""
+        if not (math.isfinite(self.coefficient) and self.coefficient >= 0):
+            raise ValueError(f"drawing_point_friction.coefficient: {self.coefficient!r} given; a finite "
+                             "value >= 0 required (0: no friction)")
+        if not (math.isfinite(self.sliding_speed) and self.sliding_speed > 0):
+            raise ValueError(f"drawing_point_friction.sliding_speed: {self.sliding_speed!r} given; a "
+                             "positive speed [m/s] required")
+        w = np.asarray(self.winch_directions, dtype=float)
+        return np.ascontiguousarray(np.column_stack((
+            winch_direction_rows(w[0] if w.shape == (1, 3) else w, num_cables),
+            np.full(num_cables, float(self.coefficient)))))
+
+
+#: Columns of the per-cable constants of the elastic kernels (one row per cable).
+CABLE_COLUMNS = ("b_x", "b_y", "b_z", "a_x", "a_y", "a_z", "L0", "r", "inv_r", "motor_inertia",
+                 "EA", "damping", "drum_side_length", "w_x", "w_y", "w_z", "mu")
+
+
+# --- compiled kernels ------------------------------------------------------------------------------
+
+@_jit
+def cable_tension(EA, beta, L, s, s_dot):
+    """The tension law of one cable (module docstring): (t, k, c) with k = EA / L, c = beta k,
+    t = k s + c s_dot when s > 0 and that is > 0; else (0, 0, 0), the derivatives of a slack
+    cable (t = 0 whatever the state nearby)."""
+    k = EA / L
+    c = beta * k
+    f = k * s + c * s_dot
+    if s > 0.0 and f > 0.0:
+        return f, k, c
+    return 0.0, 0.0, 0.0
+
+
+@_jit
+def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k, c,
+                        dt_dq, ratio, ratio_slope):
+    """Every cable's stretch, tensions (platform side t, drum side t_drum), and the derivatives
+    the implicit step needs: k = dt/dl, c = dt/ds_dot, dt_dq = dt/dq = r (k + t / L) (k and c
+    depend on L = L0 - r q), the capstan ratio and its slope d ratio / d q_dot. False if an
+    unstretched length L <= 0 (a cable wound in beyond its end)."""
+    m = cables.shape[0]
+    ok = True
+    for i in range(m):
+        r = cables[i, 7]
+        L = cables[i, 6] - r * q[i]
+        if not L > 0.0:
+            ok = False
+        s = lengths[i] + cables[i, 12] - L
+        sd = r * qdot[i]
+        for j in range(6):
+            sd += jac[i, j] * twist[j]
+        ti, ki, ci = cable_tension(cables[i, 10], cables[i, 11], L, s, sd)
+        stretch[i] = s
+        t[i] = ti
+        k[i] = ki
+        c[i] = ci
+        dt_dq[i] = r * (ki + ti / L)
+    _kernels.capstan_into(cables[:, 13:16], cables[:, 16], cables[:, 7], v0, unit, qdot, ratio,
+                          ratio_slope)
+    for i in range(m):
+        t_drum[i] = ratio[i] * t[i]
+    return ok
+
+
+@_jit
+def _geometry(cables, x):
+    """(Q, l, u, J) of eq. 2-3 at the platform state x = [p, quaternion, ...]."""
+    Q = np.empty((3, 3))
+    _kernels.quaternion_to_rotation_into(x[3:7], Q)
+    _, lengths, unit, jac = _kernels.cable_geometry(cables[:, 0:3], cables[:, 3:6], x[0:3], Q)
+    return Q, lengths, unit, jac
+
+
+@_jit
+def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, friction, external, s):
+    """One step of the elastic plant (`systems.plant`): platform (eq. 6-8) and winches (eq. 10)
+    coupled by the cable springs, linearly implicit (module docstring, "The step"), on the
+    stacked state ``s`` whose parts start at ``rows``
+    (`layouts.elastic_plant_layout(m).offsets(layouts.ELASTIC_FIELDS)`): the platform's x, q and
+    q_dot are integrated; t, t_drum, the sensors' reading of plant sample ``sample``
+    (`_kernels.tension_sensors_into` with ``sensor``), the stretch, pose, twist and slack count
+    are written at the new state (`elastic_outputs_into`).
+
+    ``cables`` (m, 17) per `CABLE_COLUMNS`; ``settings`` = [g, h, v0, theta_platform (10)];
+    ``friction`` = [tau_f; d tau_f / d q_dot] (2m) of the winches at the step's start. Returns
+    False (``s`` unchanged) if the new state is not finite, a cable is wound in beyond its
+    length or the step's matrix is singular."""
+    m = cables.shape[0]
+    r, im = cables[:, 7], cables[:, 9]
+    gravity, h, v0 = settings[0], settings[1], settings[2]
+    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
+    q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
+    qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
+    twist = x[7:13]
+    # the forces at the start of the step
+    Q, lengths, unit, jac = _geometry(cables, x)
+    t, t_drum, stretch, k = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    ok = elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k,
+                             c, dt_dq, e, de)
+    theta_body = np.empty(10)
+    for j in range(10):
+        theta_body[j] = settings[3 + j] + payload[j]
+    theta = np.empty(10)
+    _kernels.to_base_frame_into(theta_body, Q, theta)
+    S = np.empty((6, 6))
+    _kernels.mass_matrix_into(theta, S)
+    cor = np.empty(6)
+    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
+    fg = np.empty(6)
+    _kernels.gravity_wrench_into(theta, gravity, fg)
+    rhs = np.empty(6)
+    for p in range(6):
+        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    # per cable: the winch row, eliminated into the 6 x 6 system (Schur complement)
+    weight = np.empty(m)
+    f_of = np.empty(m)
+    a_of = np.empty(m)
+    bq = np.empty(m)
+    hh4 = 0.25 * h * h
+    for i in range(m):
+        jx = 0.0
+        for j in range(6):
+            jx += jac[i, j] * twist[j]
+        w = h * c[i] + hh4 * k[i]                 # -(h D + h^2/4 K) of the platform rows, per J_i^T J_i
+        g = r[i] * h * c[i] + hh4 * dt_dq[i]      # platform row <- q_dot_i coupling, per J_i^T
+        f = r[i] * w                              # winch row <- x_dot coupling, per e_i J_i
+        z = k[i] * jx + dt_dq[i] * qdot[i]        # (K v)_i: the spring force's rate at the start
+        ai = im[i] + h * (friction[m + i] + r[i] * t[i] * de[i]) + e[i] * r[i] * g
+        bqi = h * (tau[i] - friction[i] - r[i] * t_drum[i]) - 0.5 * h * h * r[i] * e[i] * z
+        weight[i] = w - e[i] * g * f / ai
+        f_of[i], a_of[i], bq[i] = f, ai, bqi
+        coef = h * t[i] + 0.5 * h * h * z + g * bqi / ai   # rhs_x -= J_i^T coef
+        for p in range(6):
+            rhs[p] -= jac[i, p] * coef
+    _kernels.add_weighted_gram_into(jac, weight, 1.0, S)
+    if not _kernels.lu_solve_vector(S, rhs):
+        ok = False
+    dq = np.empty(m)
+    for i in range(m):
+        jdx = 0.0
+        for j in range(6):
+            jdx += jac[i, j] * rhs[j]
+        dq[i] = (bq[i] - e[i] * f_of[i] * jdx) / a_of[i]
+    # trapezoidal positions with the new velocities
+    x_new = np.empty(PLATFORM_STATE_SIZE)
+    mid = np.empty(6)
+    for j in range(6):
+        mid[j] = h * (twist[j] + 0.5 * rhs[j])
+        x_new[7 + j] = twist[j] + rhs[j]
+    for j in range(3):
+        x_new[j] = x[j] + mid[j]
+    _kernels.quaternion_step_into(x[3:7], mid[3:6], x_new[3:7])
+    q_new = np.empty(m)
+    qdot_new = np.empty(m)
+    for i in range(m):
+        q_new[i] = q[i] + h * (qdot[i] + 0.5 * dq[i])
+        qdot_new[i] = qdot[i] + dq[i]
+        if not (math.isfinite(q_new[i]) and math.isfinite(qdot_new[i])):
+            ok = False
+    for j in range(PLATFORM_STATE_SIZE):
+        if not math.isfinite(x_new[j]):
+            ok = False
+    if not ok:
+        return False
+    new = s.copy()
+    _kernels._part(new, rows, PLANT_STATE, PLATFORM_STATE_SIZE)[:] = x_new
+    _kernels._part(new, rows, PLANT_MOTOR_ANGLES, m)[:] = q_new
+    _kernels._part(new, rows, PLANT_MOTOR_SPEEDS, m)[:] = qdot_new
+    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
+        return False
+    s[:] = new
+    return True
+
+
+@_jit
+def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
+    """The outputs that are functions of the elastic plant's state, written into its stacked
+    state ``s`` (parts at ``rows``, as in `elastic_step_into`): t, t_drum, the sensors' reading
+    of plant sample ``sample``, the stretch, pose, twist and the count of slack cables (t not
+    > 0: a stretch <= 0, a damper that would push, or NaN). False if a cable's unstretched
+    length L <= 0."""
+    m = cables.shape[0]
+    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
+    Q, lengths, unit, jac = _geometry(cables, x)
+    k, c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    t = _kernels._part(s, rows, PLANT_TENSIONS, m)
+    drum = _kernels._part(s, rows, PLANT_DRUM_TENSIONS, m)
+    ok = elastic_cables_into(cables, v0, lengths, unit, jac, x[7:13],
+                             _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
+                             _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), t, drum,
+                             _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), k, c, dt_dq, e, de)
+    _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
+    pose = _kernels._part(s, rows, PLANT_POSE, 6)
+    twist = _kernels._part(s, rows, PLANT_TWIST, 6)
+    for j in range(3):
+        pose[j] = x[j]
+    _kernels.euler_from_rotation_into(Q, pose[3:6])
+    for j in range(6):
+        twist[j] = x[7 + j]
+    count = 0
+    for i in range(m):
+        if not t[i] > 0.0:
+            count += 1
+    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
+    return ok
+
+
+# --- numpy API --------------------------------------------------------------------------------------
+
+def per_cable_vector(name: str, value, m: int, *, positive: bool = False) -> np.ndarray:
+    """``value`` (a scalar, or one or m values) as m finite values >= 0 (> 0 if ``positive``),
+    or a ValueError naming ``name``, the value and what is allowed."""
+    values = np.asarray(value, dtype=float)
+    a = per_cable(name, values.reshape(()) if values.size == 1 else values, m)
+    if positive and np.any(a <= 0):
+        raise ValueError(f"{name}: {values.tolist()} given; one value or {m} values > 0 required")
+    return a
+
+
+def winch_direction_rows(value, m: int) -> np.ndarray:
+    """The unit directions w_i from each drawing point toward its winch, (m, 3): one direction
+    for all or one per drawing point (normalised), or a ValueError naming the field."""
+    w = np.asarray(value, dtype=float)
+    w = np.broadcast_to(w, (m, 3)).copy() if w.shape == (3,) else w
+    n = np.linalg.norm(w, axis=-1) if w.ndim == 2 else None
+    if w.shape != (m, 3) or not np.all(np.isfinite(w)) or np.any(n < 1e-12):
+        raise ValueError(f"winch_directions: {np.asarray(value).tolist()} given; one nonzero 3-vector or "
+                         f"{m} of them required (default [0, 0, -1], straight down)")
+    return w / n[:, None]
+
+
+def equilibrium_lengths(chords, tensions, axial_stiffness, drum_side_length) -> np.ndarray:
+    """L_i = (l_i + d_i) / (1 + t_i / EA_i): the unstretched lengths off the drums that carry
+    the tensions t_i at the chords l_i (t = EA s / L, s = l + d - L; module docstring)."""
+    chords = np.asarray(chords, dtype=float)
+    return (chords + drum_side_length) / (1.0 + np.asarray(tensions, dtype=float) / axial_stiffness)
+
+
+def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFriction = DrawingPointFriction(),
+                    ) -> np.ndarray:
+    """The (m, 17) per-cable constants of the elastic kernels (`CABLE_COLUMNS`) of ``model`` with
+    the cables ``elastic`` and the drawing points ``friction``. L0 of L = L0 - r q is l0 + d: the
+    encoders' l0 - r q is then the unstretched chord (the rigid plant's winding law)."""
+    m = model.num_cables
+    d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
+    return np.ascontiguousarray(np.column_stack((
+        model.attachment_points, model.exit_points, model.reference_lengths + d, model.winch_ratios,
+        1.0 / model.winch_ratios, model.motor_inertia,
+        per_cable_vector("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
+        per_cable_vector("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
