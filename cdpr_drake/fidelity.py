@@ -9,7 +9,7 @@ RMS PTE and OTE of the three paper controllers) is reported as its change from t
 
 per cell c. A study file (``scenarios/cogiro_fidelity_study.yaml``) names the base scenario,
 the controllers and the cases; a case is one scenario override text, layered on the base as
-``--scenario-text`` is. Each case runs as a sweep over the controllers (`sweep.run_sweep`, all
+``--scenario-text`` is. Each case runs as a sweep over the controllers (`experiment.sweep_runner.run_sweep`, all
 cases on one shared process pool), in its own folder ``OUT/<case id>/``, so a study resumes
 case by case and run by run, and a case added later runs alone.
 
@@ -33,23 +33,19 @@ from pathlib import Path
 
 import numpy as np
 
+from . import paper_fit
+from .config import ScenarioError, load_scenario
+from .config.scenario import SweepConfig
+from .config.sweep import SweepError
+from .experiment.sweep_results import read_runs_csv
+from .experiment.sweep_runner import process_pool, run_sweep
+from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
+                        read_study_file, study_base)
+from .plots import _figure, _save
 from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
 
-#: Table I's controllers in its column order.
-CONTROLLERS = ("pd", "feedforward", "adaptive")
-#: The errors a study can tabulate: the paper's encoder estimate or the true pose error.
-ERROR_PREFIXES = {"encoder_estimate": "est_", "true_pose": ""}
-#: Short labels of Table I's rows (`report.ROWS` order).
-ROW_LABELS = {"max_pte_mm": "max PTE", "max_ote_rad": "max OTE", "rms_pte_mm": "RMS PTE",
-              "rms_ote_rad": "RMS OTE"}
-#: The 12 cells of Table I as (controller, metric), controller by controller.
-CELLS = tuple((c, key) for c in CONTROLLERS for _, key in ROWS)
 #: The reference case every change is measured from.
 REFERENCE = "rigid"
-
-
-class StudyError(ValueError):
-    """A study file is refused (the message names the field, the value and what is allowed)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,35 +71,6 @@ class Study:
     controllers: tuple
     errors: str
     cases: tuple
-
-
-def read_study_file(path: str | Path, keys: tuple):
-    """(the mapping of a YAML file, refuse(field, value, allowed) raising StudyError) after
-    checking that the file is a mapping with no key outside ``keys``."""
-    import yaml
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise StudyError(f"{path}: cannot be read as YAML ({' '.join(str(e).split())})") from None
-
-    def refuse(field, value, allowed):
-        raise StudyError(f"{path}: {field} = {value!r}; {allowed}")
-
-    if not isinstance(raw, dict):
-        refuse("the file", raw, f"a mapping with keys {', '.join(keys)} required")
-    unknown = sorted(set(raw) - set(keys))
-    if unknown:
-        refuse("key", unknown[0], f"allowed keys: {', '.join(keys)}")
-    return raw, refuse
-
-
-def study_base(path: str | Path, raw: dict, refuse) -> Path:
-    """The ``base`` scenario file of a study or fit file, relative to that file."""
-    base = Path(path).parent / str(raw.get("base", ""))
-    if not base.is_file():
-        refuse("base", raw.get("base"), "a scenario file relative to the study file required")
-    return base
 
 
 def load_study(path: str | Path) -> Study:
@@ -140,8 +107,6 @@ def load_study(path: str | Path) -> Study:
 def case_scenario(study: Study, case: Case):
     """The base scenario with ``case``'s text layered on, swept over the study's controllers
     (ScenarioError naming the text if the scenario refuses it)."""
-    from .scenario import load_scenario
-    from .sweep import SweepConfig
     scenario = load_scenario(study.base, overrides=[case.text] if case.text.strip() else [])
     missing = [c for c in study.controllers if c not in scenario.controllers]
     if missing:
@@ -154,16 +119,15 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
               progress: bool = False) -> dict:
     """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case id>``, all on
     one process pool of ``workers``; finished runs are skipped. Returns {case id: SweepResult}."""
-    from . import sweep
     chosen = [c for c in study.cases if cases is None or c.case_id in cases]
     scenarios = {c.case_id: case_scenario(study, c) for c in chosen}  # refuse before running
-    pool = sweep.process_pool(workers)
+    pool = process_pool(workers)
     try:
         results = {}
         for case in chosen:
             start = time.perf_counter()
-            results[case.case_id] = sweep.run_sweep(scenarios[case.case_id], Path(out) / case.case_id,
-                                                    executor=pool, progress=progress)
+            results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.case_id,
+                                              executor=pool, progress=progress)
             if progress:
                 print(f"{case.case_id}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
     finally:
@@ -173,23 +137,8 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
 
 # --- the table -------------------------------------------------------------------------------
 
-def cell_values(rows: list[dict], prefix: str) -> dict:
-    """{(controller, metric): value} from one case's sweep rows; NaN for a run not complete."""
-    out = {}
-    for row in rows:
-        complete = row["status"] == "complete"
-        for _, key in ROWS:
-            value = row.get(prefix + key)
-            if complete and value is None:
-                raise StudyError(f"runs.csv has no column {prefix + key!r} (errors: "
-                                 f"{'encoder_estimate' if prefix else 'true_pose'})")
-            out[(row["controller"], key)] = float(value) if complete else math.nan
-    return out
-
-
 def read_case(out: str | Path, case: Case, prefix: str) -> dict:
     """The cell values of one finished case folder (StudyError if it has not run)."""
-    from .sweep import read_runs_csv
     rows = list(read_runs_csv(Path(out) / case.case_id / "runs.csv").values())
     if not rows:
         raise StudyError(f"{Path(out) / case.case_id}: no runs.csv (run the study first)")
@@ -216,10 +165,6 @@ def effect_table(study: Study, out: str | Path) -> EffectTable:
     prefix = ERROR_PREFIXES[study.errors]
     values = [read_case(out, c, prefix) for c in study.cases]
     return EffectTable(study.errors, list(study.cases), values, [changes(v, values[0]) for v in values])
-
-
-def _cell_name(cell) -> str:
-    return f"{cell[0]}:{cell[1]}"
 
 
 def table_csv(table: EffectTable) -> str:
@@ -277,7 +222,6 @@ def plot_effects(table: EffectTable, path: str | Path) -> None:
     """The ablation at a glance: a case x cell map coloured by the change (symmetric log scale,
     red = the error grows, blue = it shrinks), each square labelled with its change [%]."""
     from matplotlib.colors import SymLogNorm
-    from .plots import _figure, _save
     cells = [c for c in CELLS if c in table.values[0]]
     paper = [PAPER_TABLE_I.get(c, {}).get(k) for c, k in cells]
     rows = [("paper (real CoGiRo) vs rigid", [100.0 * (p - table.values[0][cell]) / table.values[0][cell]
@@ -330,9 +274,6 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     parser.add_argument("--cases", nargs="+", metavar="ID", help="run only these cases (ids), no table")
     args = parser.parse_args(argv)
-    from . import paper_fit
-    from .scenario import ScenarioError
-    from .sweep import SweepError
     folder = Path(args.table or args.out)
     try:
         study = load_study(args.study)

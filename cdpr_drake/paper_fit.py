@@ -11,7 +11,7 @@ grid, its physically plausible range and the reason for that range, and the stag
 plant on the no-feedforward and feedforward columns, where no adaptation gain enters, then the
 adaptive column with the plant fixed. A stage is
 
-1. a grid: one sweep (`sweep.run_sweep`) over the Cartesian product of its parameters' grids
+1. a grid: one sweep (`experiment.sweep_runner.run_sweep`) over the Cartesian product of its parameters' grids
    and its controllers, the other parameters at their current values;
 2. a local refinement: coordinate search from the grid's best point, each parameter in turn
    moved by a factor f (``log: true``) or by f times its range (otherwise; integers by 1) up
@@ -29,8 +29,69 @@ import math
 import time
 from pathlib import Path
 
-from .fidelity import CONTROLLERS, ERROR_PREFIXES, read_study_file, study_base
-from .report import PAPER_TABLE_I, ROWS
+from .config import load_scenario
+from .config.scenario import SweepConfig
+from .config.sweep import override_texts, run_id
+from .experiment.sweep_runner import process_pool, run_sweep
+from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
+
+
+#: Table I's controllers in its column order.
+CONTROLLERS = ("pd", "feedforward", "adaptive")
+#: The errors a study can tabulate: the paper's encoder estimate or the true pose error.
+ERROR_PREFIXES = {"encoder_estimate": "est_", "true_pose": ""}
+#: Short labels of Table I's rows (`report.ROWS` order).
+ROW_LABELS = {"max_pte_mm": "max PTE", "max_ote_rad": "max OTE", "rms_pte_mm": "RMS PTE",
+              "rms_ote_rad": "RMS OTE"}
+#: The 12 cells of Table I as (controller, metric), controller by controller.
+CELLS = tuple((c, key) for c in CONTROLLERS for _, key in ROWS)
+
+
+class StudyError(ValueError):
+    """A study file is refused (the message names the field, the value and what is allowed)."""
+
+
+def read_study_file(path: str | Path, keys: tuple):
+    """(the mapping of a YAML file, refuse(field, value, allowed) raising StudyError) after
+    checking that the file is a mapping with no key outside ``keys``."""
+    import yaml
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise StudyError(f"{path}: cannot be read as YAML ({' '.join(str(e).split())})") from None
+
+    def refuse(field, value, allowed):
+        raise StudyError(f"{path}: {field} = {value!r}; {allowed}")
+
+    if not isinstance(raw, dict):
+        refuse("the file", raw, f"a mapping with keys {', '.join(keys)} required")
+    unknown = sorted(set(raw) - set(keys))
+    if unknown:
+        refuse("key", unknown[0], f"allowed keys: {', '.join(keys)}")
+    return raw, refuse
+
+
+def study_base(path: str | Path, raw: dict, refuse) -> Path:
+    """The ``base`` scenario file of a study or fit file, relative to that file."""
+    base = Path(path).parent / str(raw.get("base", ""))
+    if not base.is_file():
+        refuse("base", raw.get("base"), "a scenario file relative to the study file required")
+    return base
+
+
+def cell_values(rows: list[dict], prefix: str) -> dict:
+    """{(controller, metric): value} from one case's sweep rows; NaN for a run not complete."""
+    out = {}
+    for row in rows:
+        complete = row["status"] == "complete"
+        for _, key in ROWS:
+            value = row.get(prefix + key)
+            if complete and value is None:
+                raise StudyError(f"runs.csv has no column {prefix + key!r} (errors: "
+                                 f"{'encoder_estimate' if prefix else 'true_pose'})")
+            out[(row["controller"], key)] = float(value) if complete else math.nan
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,14 +206,12 @@ class Search:
     """The runs of one fit: every evaluated point with its cells and J, in order."""
 
     def __init__(self, fit: Fit, out: Path, pool, progress: bool = False):
-        from .scenario import load_scenario
         self.fit, self.out, self.pool, self.progress = fit, Path(out), pool, progress
         self.base = load_scenario(fit.base)
         self.points: list[dict] = []
         self.sweeps = 0
 
     def _overrides(self, values: dict) -> list:
-        from .sweep import override_texts
         assignments = {self.fit.parameters[n].path: self.fit.parameters[n].field_value(v)
                        for n, v in values.items()}
         return override_texts(self.base, assignments) if assignments else []
@@ -160,9 +219,6 @@ class Search:
     def evaluate(self, fixed: dict, varied: dict, controllers) -> list[dict]:
         """One sweep: the product of ``varied`` ({name: values}) and ``controllers`` with the
         parameters of ``fixed`` set; returns one point {values, cells} per product element."""
-        from .scenario import load_scenario
-        from .sweep import SweepConfig, run_id, run_sweep
-        from .fidelity import cell_values
         scenario = load_scenario(self.fit.base, overrides=self._overrides(fixed))
         params = [self.fit.parameters[n] for n in varied]
         grid = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is None}
@@ -216,7 +272,6 @@ def _same(a, b) -> bool:
 def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = False) -> dict:
     """Every stage in order (each starts from the previous stages' best values), then the three
     controllers at the final values. Returns the report (also written to ``out/fit.json``)."""
-    from .sweep import process_pool
     start = time.perf_counter()
     pool = process_pool(workers)
     try:
@@ -243,7 +298,6 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
         "parameters": {n: {"path": p.path, "range": [p.low, p.high], "grid": list(p.grid),
                            "reason": p.reason} for n, p in fit.parameters.items()},
     }
-    from .report import write_json
     write_json(Path(out) / "fit.json", report)
     return report
 
@@ -251,8 +305,6 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
 def fit_markdown(report: dict) -> str:
     """The README tables of a fit: the fitted values with their ranges and reasons, and the
     per-cell sim / paper ratios with the residual."""
-    from .fidelity import ROW_LABELS
-    from .report import COLUMN_TITLES
     lines = ["| parameter | fitted | range | why this range |", "|---|---|---|---|"]
     for name, value in report["values"].items():
         p = report["parameters"][name]

@@ -8,7 +8,7 @@ import pytest
 
 from cdpr_drake import fidelity
 from cdpr_drake.report import PAPER_TABLE_I, ROWS
-from cdpr_drake.simulation import simulate
+from cdpr_drake.experiment import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "scenarios" / "cogiro_fidelity_study.yaml"

@@ -21,8 +21,8 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     config       config.*                           the scenario: schema, loading, validation
     experiment   experiment.*                       scenario -> diagram, simulation, sweeps
     interface    the package's __init__, cli,       the command line and the public API;
-                 replay, workspace                  the replay and the workspace study (they
-                                                    run, write and draw)
+                 replay, workspace, fidelity,       the replay, the workspace study and the
+                 paper_fit                          fidelity study (they run, write and draw)
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ LAYERS = {
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "replay", "workspace"),
+    "interface": ("", "cli", "replay", "workspace", "fidelity", "paper_fit"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
