@@ -29,10 +29,14 @@ import math
 import time
 from pathlib import Path
 
-from .config import load_scenario
+import numpy as np
+
+from .config import build_model, load_scenario
 from .config.scenario import SweepConfig
 from .config.sweep import override_texts, run_id
+from .experiment import simulate
 from .experiment.sweep_runner import process_pool, run_sweep
+from .metrics import estimated_errors
 from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
 
 
@@ -320,4 +324,80 @@ def fit_markdown(report: dict) -> str:
     lines.append(f"RMS log residual J = {report['residual']:.3f} over the 12 cells (by column: " + ", ".join(
         f"{COLUMN_TITLES[c]} {v:.3f}" for c, v in report["residual_by_controller"].items()) +
         f"); {len(report['points'])} points in {report['sweeps']} sweeps, {report['search_time_s'] / 60:.1f} min.")
+    return "\n".join(lines) + "\n"
+
+
+# --- held out: what the fit did not use --------------------------------------------------------
+
+def _window_mean(times, values, start: float, end: float):
+    mask = (times >= start) & (times < end)
+    return values[mask].mean(axis=0) if mask.any() else None
+
+
+def held_out(scenario, *, settle_mm: float = 1.0, after: float = 5.0) -> dict:
+    """The adaptive controller's run on ``scenario``, read for what Table I does not contain:
+
+    - the mass estimate m_hat (eq. 23's first parameter) and the COM estimate d_hat = (m u, m v,
+      m w)_hat / m_hat, as means over the 4 s before the pick (unloaded), the 4 s before the
+      drop (loaded) and the last 5 s (unloaded again), beside the truth (the platform, and the
+      platform with the payload: (m_p c_p + m_l c_l) / (m_p + m_l), platform frame, orientation 0);
+    - the shape of the encoder-estimated PTE (Figs. 7-9): its peak in the ``after`` seconds
+      after the pick and after the drop and elsewhere, the share of its mean square in those
+      two windows, and how long after each event it takes to fall below ``settle_mm`` for good.
+    """
+    run = simulate(scenario, controller="adaptive")
+    if run.status != "complete":
+        raise StudyError(f"held-out run: {run.status} ({run.reason})")
+    model = build_model(scenario)
+    t, theta = run.logs["parameter_estimates"]
+    m_col = 2 * model.num_cables
+    p = scenario.payload
+    windows = {"unloaded, before the pick": (p.pick_time - 4.0, p.pick_time),
+               "loaded, before the drop": (p.drop_time - 4.0, p.drop_time),
+               "unloaded, last 5 s": (scenario.duration - 5.0, scenario.duration)}
+    total = model.platform_mass + p.mass
+    loaded_com = (model.platform_mass * np.asarray(model.platform_com) + p.mass * np.asarray(p.com)) / total
+    truth = {"unloaded, before the pick": (model.platform_mass, model.platform_com),
+             "loaded, before the drop": (total, loaded_com),
+             "unloaded, last 5 s": (model.platform_mass, model.platform_com)}
+    estimates = {}
+    for name, (start, end) in windows.items():
+        mean = _window_mean(t, theta[:, m_col:m_col + 4], start, end)
+        estimates[name] = {"mass_kg": float(mean[0]), "com_m": (mean[1:4] / mean[0]).tolist(),
+                           "true_mass_kg": float(truth[name][0]),
+                           "true_com_m": np.asarray(truth[name][1], dtype=float).tolist()}
+    te, pose = run.logs["pose"]
+    est_mm = 1e3 * estimated_errors(model, pose, run.logs["q_desired"][1], run.logs["q"][1])[0]
+    events = {"pick": p.pick_time, "drop": p.drop_time}
+    in_any = np.zeros(te.shape, dtype=bool)
+    peaks = {}
+    for name, t0 in events.items():
+        window = (te >= t0) & (te < t0 + after)
+        in_any |= window
+        above = np.flatnonzero((te >= t0) & (est_mm > settle_mm))
+        next_event = min([v for v in events.values() if v > t0] + [scenario.duration])
+        above = above[te[above] < next_event]
+        peaks[name] = {"peak_mm": float(est_mm[window].max()), "peak_time_s": float(te[window][np.argmax(est_mm[window])]),
+                       "settled_after_s": float(te[above[-1]] - t0) if above.size else 0.0}
+    square = est_mm ** 2
+    return {"estimates": estimates, "peaks": peaks,
+            "elsewhere_peak_mm": float(est_mm[~in_any].max()),
+            "share_of_mean_square_after_events": float(square[in_any].sum() / square.sum()),
+            "final_mass_estimate_kg": float(run.metrics["final_mass_estimate_kg"]),
+            "metrics": {k: run.metrics[k] for k in ("est_max_pte_mm", "est_rms_pte_mm", "max_pte_mm", "rms_pte_mm")}}
+
+
+def held_out_markdown(report: dict) -> str:
+    """The README lines of `held_out`."""
+    lines = ["| adaptive estimate | mass [kg] (truth) | COM from P [m] (truth) |", "|---|---|---|"]
+    for name, e in report["estimates"].items():
+        lines.append(f"| {name} | {e['mass_kg']:.1f} ({e['true_mass_kg']:.1f}) | "
+                     f"[{', '.join(f'{v:+.3f}' for v in e['com_m'])}] "
+                     f"([{', '.join(f'{v:+.3f}' for v in e['true_com_m'])}]) |")
+    lines.append("")
+    for name, peak in report["peaks"].items():
+        lines.append(f"- after the {name}: encoder-estimated PTE peak {peak['peak_mm']:.2f} mm at "
+                     f"{peak['peak_time_s']:.2f} s, below 1 mm for good {peak['settled_after_s']:.1f} s after")
+    lines.append(f"- elsewhere: peak {report['elsewhere_peak_mm']:.2f} mm; the 5 s after the pick and the drop "
+                 f"hold {100 * report['share_of_mean_square_after_events']:.0f} % of the mean square")
     return "\n".join(lines) + "\n"

@@ -125,3 +125,35 @@ def test_refinement_candidates_stay_in_the_range():
     gamma = paper_fit.Parameter("k", "controllers.adaptive.gamma_x", (1.0,), 1.0, 44.0, log=True,
                                 scales=(120.0, 10.0))
     assert gamma.field_value(2.0) == [240.0, 20.0]
+
+
+def test_fit_points_are_the_runs_of_their_values(tmp_path):
+    """A 2 x 2 grid (an integer delay and a factor on the vector Gamma_x) on a 1 s pick: each
+    point's cells are those of a direct simulation with its values, the fit keeps the point of
+    least J, and the final values are re-run for the three controllers."""
+    from cdpr_drake import paper_fit
+    from cdpr_drake.config import load_scenario
+    text = (ROOT / "scenarios" / "cogiro_payload_sweep.yaml").read_text()
+    (tmp_path / "short.yaml").write_text(text.replace("duration: 5.0", "duration: 1.0"))
+    (tmp_path / "fit.yaml").write_text(
+        "base: short.yaml\nerrors: true_pose\nparameters:\n"
+        "  - {name: delay, path: faults.sensor_delay_samples, grid: [0, 2], range: [0, 2], integer: true, reason: r}\n"
+        "  - {name: k, path: controllers.adaptive.gamma_x, scales: [120, 10, 10, 10, 1000, 1000, 1000, 1000, 1000, 1000],"
+        " grid: [1.0, 30.0], range: [1.0, 44.0], log: true, reason: r}\n"
+        "stages: [{name: s, controllers: [adaptive], parameters: [delay, k]}]\nrefine: {rounds: 0}\n")
+    fit = paper_fit.load_fit(tmp_path / "fit.yaml")
+    report = paper_fit.run_fit(fit, tmp_path / "out", workers=1)
+    points = report["points"]
+    assert [tuple(p["values"].values()) for p in points[:4]] == [(0, 1.0), (0, 30.0), (2, 1.0), (2, 30.0)]
+    J = [paper_fit.residual({tuple(c.split(":")): v for c, v in p["cells"].items()}, ("adaptive",))
+         for p in points[:4]]
+    assert report["values"] == points[J.index(min(J))]["values"]
+    assert len(points) == 5 and len(points[4]["cells"]) == 12      # the final run, every controller
+    scenario = load_scenario(tmp_path / "short.yaml", overrides=[
+        "{faults: {sensor_delay_samples: 2}}",
+        "{controllers: {adaptive: !DualSpaceAdaptiveConfig {gamma_x: [3600.0, 300.0, 300.0, 300.0, "
+        "30000.0, 30000.0, 30000.0, 30000.0, 30000.0, 30000.0]}}}"])
+    direct = simulate(scenario, controller="adaptive").metrics
+    for _, key in ROWS:
+        assert points[3]["cells"][f"adaptive:{key}"] == direct[key]
+    assert points[3]["cells"]["adaptive:rms_pte_mm"] != points[2]["cells"]["adaptive:rms_pte_mm"]
