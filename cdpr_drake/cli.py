@@ -362,11 +362,11 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_workspace(args) -> int:
-    """The wrench-feasible workspace of the scenario's robot (`workspace.run`), for the
-    platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
-    from . import workspace
-    from .scenario import build_model
-    from .sweep import default_workers
+    """The wrench-feasible workspace of the scenario's robot (`workspace_results.run`), for
+    the platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
+    from . import workspace, workspace_results
+    from .config import build_model
+    from .experiment.sweep_runner import default_workers
     scenario = _load(args)
     model = build_model(scenario)
     payload = scenario.payload
@@ -375,13 +375,17 @@ def cmd_workspace(args) -> int:
     try:
         required = workspace.RequiredWrenches(masses, tuple(payload.com),
                                               tuple(args.dynamic or (0.0,) * 6))
-        summary = workspace.run(model, args.out, path=workspace.path_positions(scenario),
-                                slices=args.slice, progress=sys.stderr.isatty(), step=args.step,
-                                orientations=args.orientation or ((0.0, 0.0, 0.0),),
-                                required=required, workers=args.workers or default_workers())
+        summary = workspace_results.run(model, args.out,
+                                        path=workspace_results.path_positions(scenario),
+                                        slices=args.slice, progress=sys.stderr.isatty(),
+                                        step=args.step,
+                                        orientations=args.orientation or ((0.0, 0.0, 0.0),),
+                                        required=required,
+                                        workers=args.workers or default_workers())
     except ValueError as e:
         raise CliError(f"workspace: {e}") from None
-    print(f"wrench-feasible workspace of {model.name} ({workspace.required_text(required)}): "
+    wanted = workspace_results.required_text(required)
+    print(f"wrench-feasible workspace of {model.name} ({wanted}): "
           f"{summary['volume_m3']:.1f} m^3, {summary['feasible_positions']} of "
           f"{summary['positions_done']} positions at a {summary['step_m']:g} m step; "
           f"{summary['checks']} pose-wrench checks in {summary['wall_time_s']:.1f} s "

@@ -34,13 +34,18 @@ largest payload is the least upper end over the corners (and orientations); NaN 
 corner is infeasible for every mass. It is the largest load at c_L that the pose holds with
 the platform: the lower end (a platform too light for t_min) is not reported.
 
-Grid. Positions on a regular grid (step h) in a box (default: the frame's, the exit points'
-extent in x and y, from the ground z = 0 to the highest exit point), times a set of
-orientations. The volume is the number of feasible grid points times h^3 (the cells centred
-on them); it converges as h shrinks (`benchmarks/workspace.py` and the README give the
-figures). Each position costs one wrench matrix (eq. 2-3), one 6 x 6 LU per orientation and
-one LP per required wrench: one compiled call per chunk of poses (`margins_into`); chunks run
-in this process or in the sweep's process pool, one per core.
+Grid. Positions on a regular grid (step h, centred in the box; default box: the frame's, the
+exit points' extent in x and y, from the ground z = 0 to the highest exit point), times a set
+of orientations. The volume is that of the feasible points' cells [x - h/2, x + h/2]^3 cut to
+the box (a midpoint rule of the feasible set's indicator): its error comes from the cells the
+workspace's boundary crosses, O(h) of the boundary's area, and it converges as h shrinks
+(`benchmarks/workspace.py` and the README give the figures). Each pose costs one wrench
+matrix (eq. 2-3), one 6 x 6 LU and one LP per required wrench, warm-started from the last
+optimal basis (a basis stays dual feasible when only the bounds' offsets change: for the
+other wrenches of the pose, and often for the next pose); one compiled call per chunk of
+poses (`margins_into`); chunks run in this process or in an executor (`workspace_results.run`
+uses the sweep's process pool, one process a core). The files and figures of an analysis:
+`workspace_results`.
 
 Reference: the wrench-feasible workspace of Gouttefarde & Gosselin (IEEE T-RO 2006) and the
 capacity margin of Ruiz et al. (ASME J. Mech. Rob. 2015) measure the same thing in other
@@ -439,6 +444,7 @@ class WorkspaceResult:
     done: np.ndarray            # (nx, ny, nz) bool
     tolerance: float            # [N]: feasible means margin >= -tolerance
     step: float
+    box: tuple                  # (low, high) corners of the analysed box [m]
     unusable: int               # poses with no usable free pair (counted infeasible)
     lp_failures: int            # poses where an LP ended without a certificate
     wall_time_s: float
@@ -448,19 +454,26 @@ class WorkspaceResult:
     def feasible(self) -> np.ndarray:
         return self.done & (self.margin >= -self.tolerance)
 
+    def cell_widths(self) -> list[np.ndarray]:
+        """Per axis, the width of each grid point's cell [x - h/2, x + h/2] within the box."""
+        return [np.minimum(x + 0.5 * self.step, hi) - np.maximum(x - 0.5 * self.step, lo)
+                for x, lo, hi in zip(self.axes, *self.box)]
+
     @property
     def volume(self) -> float:
-        """[m^3]: feasible grid points times step^3."""
-        return float(self.feasible.sum()) * self.step ** 3
+        """[m^3]: the volume of the feasible grid points' cells (within the box)."""
+        wx, wy, wz = self.cell_widths()
+        return float(np.einsum("ijk,i,j,k->", self.feasible, wx, wy, wz))
+
+    def area(self, k: int = 0) -> float:
+        """[m^2]: the area of the feasible points' cells in the horizontal slice k."""
+        wx, wy, _ = self.cell_widths()
+        return float(np.einsum("ij,i,j->", self.feasible[:, :, k], wx, wy))
 
     @property
     def checks(self) -> int:
         """Pose-wrench checks done (positions x orientations x required wrenches)."""
         return int(self.done.sum()) * len(self.orientations) * self.required.count
-
-
-#: Below this many pose-wrench checks (~10 s on one core) `analyze` does not start a pool.
-POOL_MIN_CHECKS = 3_000_000
 
 
 def _chunk_task(b, a, poses, platform, load_com, gravity, masses, corners, bounds):
@@ -498,7 +511,8 @@ class Progress:
 
 def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0),),
             required: RequiredWrenches = RequiredWrenches(), t_min=None, t_max=None,
-            workers: int = 1, chunk: int = 2000, progress: bool = False) -> WorkspaceResult:
+            executor: cf.Executor | None = None, chunk: int = 2000,
+            progress: bool = False) -> WorkspaceResult:
     """The wrench-feasible workspace of ``model`` on a grid (module docstring).
 
     Args:
@@ -507,22 +521,18 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         orientations: (O, 3) Euler angles [rad]; a position counts when every one is feasible.
         required: the payload range and COM and the dynamic box (`RequiredWrenches`).
         t_min, t_max: bounds [N]; default the model's.
-        workers: 1 computes here; more run the chunks in the sweep's process pool (one
-            process a core) when the grid is worth it (over ~`POOL_MIN_CHECKS` pose-wrench
-            checks: a worker takes 1-3 s to start). chunk: positions per compiled call (and
-            per task).
+        executor: where the chunks run (e.g. the sweep's process pool, one process a core;
+            left open); None: here. chunk: positions per compiled call (and per task).
         progress: a bar on stderr.
-    Ctrl-C stops it: the result keeps what was done (``interrupted``, ``done``).
+    Ctrl-C stops it: the result keeps what was done (``interrupted``, ``done``; the chunks
+    not started are cancelled, the caller stops its executor's running ones).
     """
-    from .sweep import process_pool
     _polygon_model(model)
     bounds, eps = _bounds(model, t_min, t_max)
-    low, high = frame_box(model) if box is None else (np.asarray(box[0], float),
-                                                       np.asarray(box[1], float))
+    low, high = frame_box(model) if box is None else (np.asarray(box[0], dtype=float),
+                                                       np.asarray(box[1], dtype=float))
     axes = grid_axes(low, high, step)
     O = _finite("orientations", orientations, "(O, 3) or (3,)", 3)
-    if not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers: {workers!r} given; an integer >= 1 required")
     shape = tuple(len(x) for x in axes)
     positions = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     total = len(positions)
@@ -554,24 +564,19 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
 
     t0 = time.perf_counter()
     interrupted = False
-    big = total * len(O) * required.count >= POOL_MIN_CHECKS
-    pool = process_pool(workers, max_tasks_per_child=1_000_000) if workers > 1 and big else None
+    futures = {}
     try:
-        if pool is None:
+        if executor is None:
             for start in starts:
                 keep(start, _chunk_task(*args, poses_of(start), *fixed))
         else:
-            futures = {pool.submit(_chunk_task, *args, poses_of(s), *fixed): s for s in starts}
+            futures = {executor.submit(_chunk_task, *args, poses_of(s), *fixed): s for s in starts}
             for future in cf.as_completed(futures):
                 keep(futures[future], future.result())
     except KeyboardInterrupt:
         interrupted = True
-        if pool is not None:
-            pool.terminate()
-            pool = None
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True)
+        for future in futures:
+            future.cancel()
     if progress and interrupted:
         sys.stderr.write("\n")
     by_orientation = margin.reshape(*shape, len(O))
@@ -581,207 +586,7 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
             margin=np.where(done.reshape(shape), by_orientation.min(axis=-1), np.nan),
             payload=np.min(payload, axis=-1).reshape(shape),
             margin_by_orientation=by_orientation,
-            payload_by_orientation=payload.reshape(*shape, len(O)), done=done.reshape(shape), tolerance=eps,
-            step=float(step), unusable=int(counts[POSE_UNUSABLE]),
+            payload_by_orientation=payload.reshape(*shape, len(O)), done=done.reshape(shape),
+            tolerance=eps, step=float(step), box=(low, high), unusable=int(counts[POSE_UNUSABLE]),
             lp_failures=int(counts[POSE_LP_FAILED]), wall_time_s=time.perf_counter() - t0,
             interrupted=interrupted)
-
-
-# --- results: files, slices, the 3-D point cloud ----------------------------------------------
-
-def write_tables(result: WorkspaceResult, out) -> None:
-    """``workspace.npz`` (the grid, per position and per orientation) and ``poses.csv`` (one
-    row per pose done: x y z phi theta psi, margin [N], largest payload [kg], feasible)."""
-    from pathlib import Path
-
-    from .report import write_atomic
-    out = Path(out)
-    x, y, z = result.axes
-    arrays = dict(x=x, y=y, z=z, orientations=result.orientations, margin_n=result.margin,
-                  payload_kg=result.payload, feasible=result.feasible, done=result.done,
-                  margin_by_orientation_n=result.margin_by_orientation,
-                  payload_by_orientation_kg=result.payload_by_orientation,
-                  step_m=result.step, tolerance_n=result.tolerance, volume_m3=result.volume,
-                  masses_kg=np.asarray(result.required.masses, dtype=float),
-                  payload_com_m=np.asarray(result.required.payload_com, dtype=float),
-                  dynamic_half_widths=np.asarray(result.required.dynamic, dtype=float))
-    import io
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    write_atomic(out / "workspace.npz", buffer.getvalue())
-    O = result.orientations
-    grid = np.stack(np.meshgrid(x, y, z, indexing="ij"), axis=-1)
-    keep = result.done
-    pos = np.repeat(grid[keep], len(O), axis=0)
-    rows = np.column_stack((pos, np.tile(O, (len(pos) // max(len(O), 1), 1)),
-                            result.margin_by_orientation[keep].reshape(-1),
-                            result.payload_by_orientation[keep].reshape(-1)))
-    lines = ["x_m,y_m,z_m,phi_rad,theta_rad,psi_rad,margin_n,payload_kg,feasible"]
-    lines += [",".join(f"{v:.6g}" for v in row) + f",{int(row[6] >= -result.tolerance)}"
-              for row in rows]
-    write_atomic(out / "poses.csv", "\n".join(lines) + "\n")
-
-
-def path_positions(scenario, period: float = 0.1) -> np.ndarray:
-    """(k, 3) positions of P along the scenario's desired trajectory, every ``period`` s."""
-    from .trajectory import Trajectory, Waypoint
-    trajectory = Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
-    times = np.arange(trajectory.start_time, trajectory.end_time + 1e-9, period)
-    return np.array([trajectory.evaluate(float(t))[0][:3] for t in times])
-
-
-def slice_levels(path: np.ndarray | None, low, high) -> list[float]:
-    """Default slice heights: the path's distinct heights where it rests or turns (at most
-    six), else three levels across the box."""
-    if path is not None and len(path):
-        levels = np.unique(np.round(path[:, 2], 3))
-        counts = np.array([(np.abs(path[:, 2] - h) < 5e-4).sum() for h in levels])
-        flat = levels[counts >= 5]                       # heights it stays at for >= 0.5 s
-        if 0 < len(flat) <= 6:
-            return [float(h) for h in flat]
-    return [float(low[2] + (high[2] - low[2]) * f) for f in (0.25, 0.5, 0.75)]
-
-
-def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> None:
-    """A horizontal slice (``result`` of one z) as a PNG heat map of the capacity margin:
-    infeasible positions grey, the exit points as triangles, the path's ground track dashed
-    and its part at this height solid."""
-    from .plots import _figure, _save
-    x, y, z = result.axes
-    margin = result.margin[:, :, 0].T
-    feasible = result.feasible[:, :, 0].T
-    fig = _figure(8.2, 5.4)
-    ax = fig.add_subplot()
-    half = 0.5 * result.step
-    extent = (x[0] - half, x[-1] + half, y[0] - half, y[-1] + half)
-    ax.imshow(np.where(feasible, np.nan, 1.0), origin="lower", extent=extent, cmap="Greys",
-              vmin=0.0, vmax=4.0, interpolation="nearest")
-    top = max(float(np.nanmax(np.where(feasible, margin, np.nan), initial=1.0)), 1.0)
-    image = ax.imshow(np.where(feasible, margin, np.nan), origin="lower", extent=extent,
-                      cmap="viridis", vmin=0.0, vmax=top, interpolation="nearest")
-    fig.colorbar(image, ax=ax, label="capacity margin [N]")
-    a = model.exit_points
-    ax.plot(a[:, 0], a[:, 1], "k^", markersize=7, label="cable exit points")
-    if path is not None and len(path):
-        ax.plot(path[:, 0], path[:, 1], "--", color="tab:red", lw=1.0, label="path (ground track)")
-        here = np.where(np.abs(path[:, 2] - z[0]) < 0.5 * result.step, path[:, 1], np.nan)
-        ax.plot(path[:, 0], here, "-", color="tab:red", lw=2.5, label=f"path at z = {z[0]:.2f} m")
-    area = float(feasible.sum()) * result.step ** 2
-    ax.set_title(f"{title}\nz = {z[0]:.2f} m: feasible area {area:.1f} m² "
-                 f"({feasible.mean():.0%} of the slice)", fontsize=10)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
-    _save(fig, file)
-
-
-def _margin_colors(margin: np.ndarray, top: float, *, linear: bool = False) -> np.ndarray:
-    """(N, 3) uint8 RGB of margins on matplotlib's viridis from 0 to ``top``; ``linear``: the
-    sRGB values decoded to linear light (Meshcat's point colours are encoded to sRGB on
-    display, so the cloud then shows viridis itself)."""
-    from matplotlib import colormaps
-    rgb = colormaps["viridis"](np.clip(margin / max(top, 1e-9), 0.0, 1.0))[:, :3]
-    if linear:
-        rgb = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
-    return np.round(255 * rgb).astype(np.uint8)
-
-
-def write_point_cloud(model, result: WorkspaceResult, path, file, *, title: str) -> None:
-    """A self-contained Meshcat page (``StaticHtml``): the feasible positions as a point
-    cloud coloured by margin (viridis), the exit points and the path; the legend's id is the
-    replay's, ``cdpr-legend``, so tools/check_replay.py checks it."""
-    from pydrake.geometry import Rgba, Sphere
-    from pydrake.math import RigidTransform
-    from pydrake.perception import BaseField, Fields, PointCloud
-
-    from .replay import headless_meshcat, view_frame
-    from .report import write_atomic
-    x, y, z = result.axes
-    grid = np.stack(np.meshgrid(x, y, z, indexing="ij"), axis=-1)
-    keep = result.feasible
-    points = grid[keep]
-    margin = result.margin[keep]
-    top = float(margin.max()) if len(margin) else 1.0
-    cloud = PointCloud(len(points), Fields(BaseField.kXYZs | BaseField.kRGBs))
-    cloud.mutable_xyzs()[:] = points.T
-    cloud.mutable_rgbs()[:] = _margin_colors(margin, top, linear=True).T
-    meshcat = headless_meshcat()
-    try:
-        meshcat.SetObject("/cdpr/workspace", cloud, point_size=0.4 * result.step)
-        for i, ai in enumerate(model.exit_points):
-            meshcat.SetObject(f"/cdpr/exit_points/{i}", Sphere(0.12), Rgba(0.1, 0.1, 0.1, 1.0))
-            meshcat.SetTransform(f"/cdpr/exit_points/{i}", RigidTransform(ai))
-        if path is not None and len(path) > 1:
-            meshcat.SetLine("/cdpr/path", np.asfortranarray(path.T), 3.0, Rgba(0.85, 0.1, 0.1, 1.0))
-        view_frame(meshcat, model.exit_points)
-        html = meshcat.StaticHtml()
-    finally:
-        del meshcat
-    ramp = ",".join("rgb({},{},{})".format(*c) for c in _margin_colors(np.linspace(0, 1, 5), 1.0))
-    legend = (
-        '<div id="cdpr-legend" style="position:fixed;left:10px;bottom:10px;padding:6px 10px;'
-        'background:rgba(255,255,255,0.85);font:13px sans-serif;border-radius:4px">'
-        f'cdpr_drake wrench-feasible workspace: {title}; {len(points)} feasible positions '
-        f'({result.volume:.1f} m³), path in red<br>capacity margin 0 N <span style="display:'
-        f'inline-block;width:120px;height:10px;vertical-align:middle;background:linear-gradient('
-        f'to right,{ramp})"></span> {top:.0f} N</div>\n')
-    marker = "</body>"
-    html = html.replace(marker, legend + marker, 1) if marker in html else html + legend
-    write_atomic(file, html)
-
-
-def required_text(required: RequiredWrenches) -> str:
-    lo, hi = required.masses
-    text = f"payload {lo:g}-{hi:g} kg at {list(required.payload_com)} m"
-    if any(required.dynamic):
-        text += f", dynamic box ±{list(required.dynamic)} N, N m"
-    return text
-
-
-def run(model, out, *, path=None, slices=None, progress: bool = False, **options) -> dict:
-    """`analyze` plus its results folder ``out``: workspace.npz, poses.csv, summary.json,
-    slice_z*.png (one per height of ``slices``, default `slice_levels`, on a grid of half the
-    step) and workspace.html (the point cloud). ``path``: (k, 3) positions drawn over the
-    slices and in the cloud (`path_positions`). ``options``: `analyze`'s. Returns the summary
-    (``partial`` true after Ctrl-C: the files then hold what was done)."""
-    from pathlib import Path
-
-    from .report import write_json
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    result = analyze(model, progress=progress, **options)
-    write_tables(result, out)
-    title = required_text(result.required)
-    summary = {
-        "volume_m3": result.volume, "positions": int(result.done.size),
-        "positions_done": int(result.done.sum()), "feasible_positions": int(result.feasible.sum()),
-        "orientations": result.orientations.tolist(), "step_m": result.step,
-        "box_m": [[float(a[0]), float(a[-1])] for a in result.axes],
-        "masses_kg": list(result.required.masses),
-        "payload_com_m": list(result.required.payload_com),
-        "dynamic_half_widths": list(result.required.dynamic),
-        "wrenches_per_pose": result.required.count, "tolerance_n": result.tolerance,
-        "checks": result.checks, "wall_time_s": result.wall_time_s,
-        "checks_per_minute": result.checks / result.wall_time_s * 60 if result.wall_time_s else 0,
-        "unusable_poses": result.unusable, "lp_failures": result.lp_failures,
-        "partial": result.interrupted, "slices": []}
-    if path is not None and len(path) and not result.interrupted:
-        inside = feasible(model, np.column_stack((path, np.zeros((len(path), 3)))),
-                          static_wrench(model, np.column_stack((path, np.zeros((len(path), 3)))),
-                                        result.required.masses[1], result.required.payload_com))
-        summary["path_samples_feasible_at_largest_mass"] = [int(inside.sum()), len(inside)]
-    if not result.interrupted:
-        low = [a[0] for a in result.axes]
-        high = [a[-1] for a in result.axes]
-        for h in (slices if slices is not None else slice_levels(path, low, high)):
-            opts = dict(options, step=result.step / 2, workers=1,
-                        box=((low[0], low[1], h), (high[0], high[1], h)))
-            cut = analyze(model, **opts)
-            name = f"slice_z{h:.2f}.png"
-            plot_slice(model, cut, path, out / name, title=title)
-            summary["slices"].append({"file": name, "z_m": float(h),
-                                      "feasible_area_m2": float(cut.feasible.sum()) * cut.step ** 2})
-        write_point_cloud(model, result, path, out / "workspace.html", title=title)
-    write_json(out / "summary.json", summary)
-    return summary

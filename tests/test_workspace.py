@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import cli, tension, workspace
+from cdpr_drake import cli, tension, workspace, workspace_results
 from cdpr_drake.dynamics import body_parameters, gravity_wrench, platform_parameters, to_base_frame
 from cdpr_drake.kinematics import rotation, wrench_matrix
 from cdpr_drake.model import CdprModel
@@ -107,7 +107,12 @@ def test_grid_margin_is_the_least_lp_margin_and_decides_feasibility(model, small
     assert checked > 100
     assert result.margin.shape == result.feasible.shape == (len(x), len(y), len(z))
     np.testing.assert_array_equal(result.margin, result.margin_by_orientation.min(axis=-1))
-    assert result.volume == result.feasible.sum() * 1.2 ** 3 > 0
+    # the cells tile the box: the volume is a midpoint rule of the feasible set in it
+    low, high = workspace.frame_box(model)
+    for w, lo, hi in zip(result.cell_widths(), low, high):
+        assert w.sum() == pytest.approx(hi - lo) and np.all(w > 0) and np.all(w <= 1.2 + 1e-12)
+    cells = np.multiply.outer(np.multiply.outer(*result.cell_widths()[:2]), result.cell_widths()[2])
+    assert result.volume == pytest.approx(cells[result.feasible].sum()) and result.volume > 0
 
 
 def test_largest_payload_is_where_feasibility_ends(model, small_grid):
@@ -154,18 +159,22 @@ def test_ctrl_c_keeps_what_is_done(model, monkeypatch):
     np.testing.assert_array_equal(whole.margin[result.done], result.margin[result.done])
 
 
-def test_process_pool_gives_the_same_grid(model, monkeypatch):
-    monkeypatch.setattr(workspace, "POOL_MIN_CHECKS", 0)
+def test_process_pool_gives_the_same_grid(model):
+    from cdpr_drake.experiment.sweep_runner import process_pool
     here = workspace.analyze(model, step=1.0, chunk=400)
-    pooled = workspace.analyze(model, step=1.0, chunk=400, workers=2)
+    pool = process_pool(2, max_tasks_per_child=100)
+    try:
+        pooled = workspace.analyze(model, step=1.0, chunk=400, executor=pool)
+    finally:
+        pool.shutdown(wait=True)
     assert pooled.margin.tobytes() == here.margin.tobytes()
     assert pooled.payload.tobytes() == here.payload.tobytes()
 
 
 def test_run_writes_every_output(model, scenario_path, tmp_path):
-    from cdpr_drake.scenario import load_scenario
-    path = workspace.path_positions(load_scenario(scenario_path))
-    summary = workspace.run(model, tmp_path, path=path, step=1.0,
+    from cdpr_drake.config import load_scenario
+    path = workspace_results.path_positions(load_scenario(scenario_path))
+    summary = workspace_results.run(model, tmp_path, path=path, step=1.0,
                             required=workspace.RequiredWrenches((0.0, 110.0), LOAD_COM))
     data = np.load(tmp_path / "workspace.npz")
     assert float(data["volume_m3"]) == pytest.approx(summary["volume_m3"])
@@ -178,7 +187,7 @@ def test_run_writes_every_output(model, scenario_path, tmp_path):
     assert [s["z_m"] for s in summary["slices"]] == [1.0, 1.5, 2.0]     # the path's heights
     for s in summary["slices"]:
         assert (tmp_path / s["file"]).stat().st_size > 10_000
-    assert summary["path_samples_feasible_at_largest_mass"][0] == len(path)
+    assert summary["path_samples_feasible"] == [len(path), len(path)]
     assert 'id="cdpr-legend"' in (tmp_path / "workspace.html").read_text()
 
 

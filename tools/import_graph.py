@@ -21,7 +21,7 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     config       config.*                           the scenario: schema, loading, validation
     experiment   experiment.*                       scenario -> diagram, simulation, sweeps
     interface    the package's __init__, cli,       the command line and the public API
-                 replay
+                 replay, workspace_results
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ LAYERS = {
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "replay"),
+    "interface": ("", "cli", "replay", "workspace_results"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
