@@ -30,8 +30,8 @@ def median_time(function, repeats: int = 3):
 
 def main() -> None:
     from cdpr_drake import report
-    from cdpr_drake.scenario import default_scenario_path, load_scenario
-    from cdpr_drake.simulation import simulate
+    from cdpr_drake.config import default_scenario_path, load_scenario
+    from cdpr_drake.experiment.simulation import simulate
     print(describe())
     scenario = load_scenario(default_scenario_path())
     run = simulate(scenario, controller="adaptive")

@@ -12,22 +12,22 @@ import numpy as np
 import pytest
 
 from cdpr_drake import dynamics, kinematics, layouts
-from cdpr_drake.scenario import load_scenario
+from cdpr_drake.config import load_scenario
 from cdpr_drake.projection import projected_step
-from cdpr_drake.simulation import simulate
-from cdpr_drake.systems.adaptive import AdaptiveGains, DualSpaceAdaptive
+from cdpr_drake.experiment.simulation import simulate
+from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.composite import CompositeGains, DualSpaceCompositeAdaptive
 from cdpr_drake.systems.controller import CONTROL_PERIOD
 from cdpr_drake.systems.feedforward import NominalDynamics
 
-from controller_inputs import contract_inputs
+from controller_inputs import adaptation, contract_inputs
 from test_adaptation import STATIC_HOLD, TRUE_MASS
 from test_controllers import (DRY, POSE, VISCOUS, adaptive_reference, angles, initial_estimates,
                               jac, moving_inputs, outputs, pinned, step, table_ii_vectors)
 
 T = CONTROL_PERIOD
 MASS = 16  # column of m in theta = [F_s (8), F_v (8), m, m d (3), h (6)]
-NO_ADAPTATION = AdaptiveGains(gamma_dry=0.0, gamma_viscous=0.0, gamma_x=(0.0,) * 10)
+NO_ADAPTATION = adaptation(gamma_dry=0.0, gamma_viscous=0.0, gamma_x=(0.0,) * 10)
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def nominal(model):
 
 
 def composite(model, nominal, **kwargs):
-    return DualSpaceCompositeAdaptive(model, nominal, **kwargs)
+    return DualSpaceCompositeAdaptive(model, nominal, **{"adaptation": adaptation(), **kwargs})
 
 
 def fix_tensions(system, context, tensions):
@@ -224,7 +224,7 @@ def test_two_updates_by_hand(model, nominal, rng):
 def test_kappa_zero_is_the_adaptive_controller_bitwise(model, nominal, rng):
     """Over 200 updates of changing inputs and tensions, the composite controller with kappa =
     0 holds exactly the adaptive controller's outputs and estimates."""
-    adaptive = DualSpaceAdaptive(model, nominal)
+    adaptive = DualSpaceAdaptive(model, nominal, adaptation=adaptation())
     comp = composite(model, nominal, composite=CompositeGains(kappa=0.0))
     inputs = moving_inputs(model, rng)
     ca, cc = pinned(adaptive, **inputs), pinned(comp, **inputs)

@@ -492,8 +492,8 @@ class NanAfter(LeafSystem):
 
 
 def test_simulate_reports_a_blown_up_run_and_keeps_its_logs():
-    from cdpr_drake.scenario import default_scenario_path, load_scenario
-    from cdpr_drake.simulation import simulate
+    from cdpr_drake.config import default_scenario_path, load_scenario
+    from cdpr_drake.experiment.simulation import simulate
 
     home = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
     scenario = load_scenario(default_scenario_path(), overrides=[
