@@ -318,10 +318,9 @@ def per_cable_vector(name: str, value, m: int, *, positive: bool = False) -> np.
     """``value`` (a scalar, or one or m values) as m finite values >= 0 (> 0 if ``positive``),
     or a ValueError naming ``name``, the value and what is allowed."""
     values = np.asarray(value, dtype=float)
-    a = per_cable(name, values.reshape(()) if values.size == 1 else values, m)
-    if positive and np.any(a <= 0):
+    if positive and not np.all(values > 0):
         raise ValueError(f"{name}: {values.tolist()} given; one value or {m} values > 0 required")
-    return a
+    return per_cable(name, values.reshape(()) if values.size == 1 else values, m)
 
 
 def winch_direction_rows(value, m: int) -> np.ndarray:
@@ -331,8 +330,8 @@ def winch_direction_rows(value, m: int) -> np.ndarray:
     w = np.broadcast_to(w, (m, 3)).copy() if w.shape == (3,) else w
     n = np.linalg.norm(w, axis=-1) if w.ndim == 2 else None
     if w.shape != (m, 3) or not np.all(np.isfinite(w)) or np.any(n < 1e-12):
-        raise ValueError(f"winch_directions: {np.asarray(value).tolist()} given; one nonzero 3-vector or "
-                         f"{m} of them required (default [0, 0, -1], straight down)")
+        raise ValueError(f"drawing_point_friction.winch_directions: {np.asarray(value).tolist()} given; "
+                         f"one nonzero 3-vector or {m} of them required (default [0, 0, -1], straight down)")
     return w / n[:, None]
 
 

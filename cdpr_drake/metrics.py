@@ -85,6 +85,12 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
     out["first_overload_s"] = _first_time(tt, over)
     out["min_tension_n"] = float(tensions.min())
     out["max_tension_n"] = float(tensions.max())
+    if "drum_tensions" in logs:      # the winch side of the drawing points (capstan friction)
+        out["max_drum_tension_n"] = float(logs["drum_tensions"][1].max())
+    if "cable_stretch" in logs:      # elastic cables: s = l + d - L (< 0: slack, counted above)
+        stretch = logs["cable_stretch"][1]
+        out["min_cable_stretch_mm"] = float(1e3 * stretch.min())
+        out["max_cable_stretch_mm"] = float(1e3 * stretch.max())
     commanded = logs["motor_torque"][1]
     out["max_abs_torque_nm"] = float(np.abs(commanded).max())
     if "motor_torque_applied" in logs:  # a torque limit is on: what reached the motors

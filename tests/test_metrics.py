@@ -14,7 +14,8 @@ from cdpr_drake.model import cogiro
 N = 1000          # samples; a multiple of 4, so a sine sampled over one period hits its peak
 PERIOD = 1e-3     # s
 TIMES = np.arange(N) * PERIOD
-SIZES = {"pose": 6, "twist": 6, "q": 8, "qdot": 8, "tensions": 8, "slack_cables": 1,
+SIZES = {"pose": 6, "twist": 6, "q": 8, "qdot": 8, "tensions": 8, "drum_tensions": 8,
+         "measured_tensions": 8, "slack_cables": 1,
          "pose_desired": 6, "twist_desired": 6, "q_desired": 8, "qdot_desired": 8, "payload": 10,
          "wrench_command": 6, "pose_estimate": 6, "fk_failures": 1, "td_tensions": 8,
          "td_feasible": 1, "td_failures": 1, "motor_torque": 8}
@@ -182,6 +183,25 @@ def test_final_mass_estimate_from_the_adaptive_parameters(model):
     theta[:, 16] = np.linspace(91.058, 195.5, N)
     logs["parameter_estimates"] = (TIMES.copy(), theta)
     assert compute_metrics(model, logs)["final_mass_estimate_kg"] == pytest.approx(195.5, abs=1e-12)
+
+
+def test_drum_tension_and_cable_stretch_extremes(model):
+    """The drum-side tension's maximum [N]; with elastic cables the stretch's extremes [mm]
+    (a negative stretch is a slack cable, counted by slack_events from the plant's count)."""
+    pose_d = desired_poses()
+    logs = make_logs(model, pose_d, pose_d)
+    drum = np.full((N, 8), 500.0)
+    drum[40, 6] = 1234.5
+    logs["drum_tensions"] = (TIMES.copy(), drum)
+    metrics = compute_metrics(model, logs)
+    assert metrics["max_drum_tension_n"] == 1234.5
+    assert "min_cable_stretch_mm" not in metrics          # rigid cables: no stretch logged
+    stretch = np.full((N, 8), 0.012)
+    stretch[50, 2], stretch[60, 4] = -0.0005, 0.0301
+    logs["cable_stretch"] = (TIMES.copy(), stretch)
+    metrics = compute_metrics(model, logs)
+    assert metrics["min_cable_stretch_mm"] == pytest.approx(-0.5, abs=1e-12)
+    assert metrics["max_cable_stretch_mm"] == pytest.approx(30.1, abs=1e-12)
 
 
 # --- the paper's estimate e_x = -J^+ R e_q ------------------------------------------------------

@@ -15,7 +15,8 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     math         kinematics, dynamics, tension,     the paper's equations and the plant's
                  _polygon, projection, trajectory,  options (no Drake systems)
                  payload, workspace, cables,
-                 tension_sensors, prediction_error
+                 tension_sensors, calibration,
+                 prediction_error
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
@@ -35,7 +36,7 @@ LAYERS = {
     "kernels": ("layouts", "_kernels", "_composite_kernels"),
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
-             "workspace", "cables", "tension_sensors", "prediction_error"),
+             "workspace", "cables", "tension_sensors", "calibration", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),

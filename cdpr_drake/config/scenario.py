@@ -16,6 +16,9 @@ from typing import Optional, Union
 
 from pydrake.systems.analysis import SimulatorConfig
 
+from ..cables import DrawingPointFriction, ElasticCables, RigidCables
+from ..calibration import GeometryError
+from ..tension_sensors import TensionSensors
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
 
@@ -68,6 +71,15 @@ class PlantConfig:
     time_step: float = 5e-4
     # True winch friction.
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
+    # The cables: !RigidCables {} (the paper's model) or !ElasticCables {axial_stiffness, damping,
+    # drum_side_length} (`cables.ElasticCables`; needs time_step > 0).
+    cables: Union[RigidCables, ElasticCables] = dataclasses.field(default_factory=RigidCables)
+    # Capstan friction at the drawing points (`cables.DrawingPointFriction`); off: coefficient 0.
+    drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+    # The cable force sensors behind the plant's measured_tensions (`tension_sensors.TensionSensors`).
+    tension_sensors: TensionSensors = dataclasses.field(default_factory=TensionSensors)
+    # The truth's exit and attachment points off the controllers' model (`calibration.GeometryError`).
+    geometry_error: GeometryError = dataclasses.field(default_factory=GeometryError)
 
 
 @dataclasses.dataclass

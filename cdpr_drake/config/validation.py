@@ -179,6 +179,7 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
         per_winch(friction.dry, m, "plant.friction.dry")
     except ScenarioError as e:
         raise ScenarioError(f"{source}: {e}") from None
+    validate_plant(scenario.plant, model, refuse=lambda text: _refuse_text(source, text))
     p = scenario.payload
     if not (math.isfinite(p.mass) and p.mass >= 0):
         refuse("payload.mass", p.mass, "a mass >= 0 kg required")
@@ -252,6 +253,30 @@ def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = 
         refuse("dry_bounds/viscous_bounds/lower_x/upper_x", (lower.tolist(), upper.tolist()),
                "lower <= upper required for every estimate")
     return gamma, lower, upper, delta
+
+
+def _refuse_text(source: str, text: str):
+    raise ScenarioError(f"{source}: plant.{text}")
+
+
+def validate_plant(plant, model: CdprModel, *, refuse) -> None:
+    """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
+    geometry error) by building their parameters; ``refuse(text)`` (which raises) gets the
+    message of the first bad field, which names it."""
+    from ..cables import ElasticCables, cable_constants
+    from ..calibration import true_model
+    m = model.num_cables
+    try:
+        plant.drawing_point_friction.columns(m)
+        plant.tension_sensors.vector(m)
+        truth = true_model(model, plant.geometry_error)
+        if isinstance(plant.cables, ElasticCables):
+            if not plant.time_step > 0:
+                raise ValueError(f"time_step: {plant.time_step!r} given with cables: !ElasticCables; a "
+                                 "positive step required (the elastic plant is discrete)")
+            cable_constants(truth, plant.cables, plant.drawing_point_friction)
+    except ValueError as e:
+        refuse(str(e).removeprefix("plant."))
 
 
 def per_winch(values: list[float], m: int, field: str) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pydrake.systems.framework import System
 
 from .. import payload as payload_module
+from ..calibration import true_model
 from ..config import (DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig, Scenario,
                       ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch
@@ -47,6 +48,15 @@ def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationLaw:
     2m + 10 estimates (`config.validation.adaptation_vectors`)."""
     gamma, lower, upper, delta = adaptation_vectors(config, m)
     return AdaptationLaw(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
+
+
+def plant_parameters(scenario: Scenario, model: CdprModel) -> tuple[CdprModel, dict]:
+    """The truth the plant simulates (``model`` with the scenario's geometry error,
+    `calibration.true_model`) and the keyword arguments of its `systems.plant.CdprPlant`."""
+    plant = scenario.plant
+    return true_model(model, plant.geometry_error), dict(
+        time_step=plant.time_step, cables=plant.cables, drawing_point_friction=plant.drawing_point_friction,
+        tension_sensors=plant.tension_sensors)
 
 
 def scenario_trajectory(scenario: Scenario) -> Trajectory:

@@ -31,7 +31,8 @@ from ..systems.plant import CdprPlant
 from ..systems.sensors import Encoders
 from ..systems.tension_distribution import TensionDistribution
 from ..systems.trajectory_source import TrajectorySource
-from .blocks import friction_coefficients, make_controller, scenario_payload, scenario_trajectory
+from .blocks import (friction_coefficients, make_controller, plant_parameters, scenario_payload,
+                     scenario_trajectory)
 
 #: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
 #: name of `layouts.DESIRED_FIELDS` (rows of the ``desired`` port).
@@ -41,6 +42,8 @@ LOGGED_SIGNALS = {
     "q": ("cdpr_plant", "motor_angles"),
     "qdot": ("cdpr_plant", "motor_speeds"),
     "tensions": ("cdpr_plant", "tensions"),
+    "drum_tensions": ("cdpr_plant", "drum_tensions"),
+    "measured_tensions": ("cdpr_plant", "measured_tensions"),
     "slack_cables": ("cdpr_plant", "slack_cables"),
     "pose_desired": ("trajectory", "desired", "pose_desired"),
     "twist_desired": ("trajectory", "desired", "twist_desired"),
@@ -104,8 +107,8 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     initial_pose = trajectory.evaluate(0.0)[0]
     builder = DiagramBuilder()
     truth = scenario.plant.friction
-    plant = builder.AddNamedSystem("cdpr_plant", CdprPlant(
-        model, time_step=scenario.plant.time_step, initial_pose=initial_pose))
+    truth_model, plant_options = plant_parameters(scenario, model)   # the controllers keep `model`
+    plant = builder.AddNamedSystem("cdpr_plant", CdprPlant(truth_model, initial_pose=initial_pose, **plant_options))
     friction = builder.AddNamedSystem("winch_friction", WinchFriction(
         m, **friction_coefficients(truth, m, "plant.friction"), drift_per_s=scenario.faults.friction_drift_per_s))
     payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
@@ -144,8 +147,8 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
     connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
     connect(source.GetOutputPort("desired"), ctrl.GetInputPort("desired"))
-    if ctrl.HasInputPort("measured_tensions"):  # the tension sensors: on the rigid plant, t
-        connect(plant.GetOutputPort("tensions"), ctrl.GetInputPort("measured_tensions"))
+    if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
+        connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
     connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
@@ -170,6 +173,8 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         systems.update(fault_blocks)
         signals = dict(LOGGED_SIGNALS)
         signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
+        if plant.HasOutputPort("cable_stretch"):       # elastic cables
+            signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
         for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
             if ctrl.HasOutputPort(port_name):
                 signals[port_name] = ("controller", port_name)
