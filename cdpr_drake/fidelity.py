@@ -10,8 +10,8 @@ RMS PTE and OTE of the three paper controllers) is reported as its change from t
 per cell c. A study file (``scenarios/cogiro_fidelity_study.yaml``) names the base scenario,
 the controllers and the cases; a case is one scenario override text, layered on the base as
 ``--scenario-text`` is. Each case runs as a sweep over the controllers (`experiment.sweep_runner.run_sweep`, all
-cases on one shared process pool), in its own folder ``OUT/<case id>/``, so a study resumes
-case by case and run by run, and a case added later runs alone.
+cases on one shared process pool), in its own folder ``OUT/<case id>_<hash of its text>/``, so a study resumes
+case by case and run by run, and a case added (or edited) later runs alone.
 
 The paper measured no pose: its errors are the encoder estimate e_x = J^+ R e_q (Section V-B).
 Once cables stretch, that estimate and the true pose error differ, so the study says which of
@@ -36,7 +36,7 @@ import numpy as np
 from . import paper_fit
 from .config import ScenarioError, load_scenario
 from .config.scenario import SweepConfig
-from .config.sweep import SweepError
+from .config.sweep import SweepError, run_id
 from .experiment.sweep_results import read_runs_csv
 from .experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
@@ -60,6 +60,11 @@ class Case:
     def case_id(self) -> str:
         """A folder name: the effect and level in lower case, runs of other characters as '_'."""
         return re.sub(r"[^a-z0-9]+", "_", f"{self.effect} {self.level}".lower()).strip("_")
+
+    @property
+    def folder(self) -> str:
+        """Its runs' folder: the id and a hash of the text, so an edited case runs anew."""
+        return f"{self.case_id}_{run_id([self.text])[:6]}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,7 +122,7 @@ def case_scenario(study: Study, case: Case):
 
 def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
               progress: bool = False) -> dict:
-    """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case id>``, all on
+    """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case folder>``, all on
     one process pool of ``workers``; finished runs are skipped. Returns {case id: SweepResult}."""
     chosen = [c for c in study.cases if cases is None or c.case_id in cases]
     scenarios = {c.case_id: case_scenario(study, c) for c in chosen}  # refuse before running
@@ -126,7 +131,7 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
         results = {}
         for case in chosen:
             start = time.perf_counter()
-            results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.case_id,
+            results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.folder,
                                               executor=pool, progress=progress)
             if progress:
                 print(f"{case.case_id}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
@@ -139,9 +144,9 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
 
 def read_case(out: str | Path, case: Case, prefix: str) -> dict:
     """The cell values of one finished case folder (StudyError if it has not run)."""
-    rows = list(read_runs_csv(Path(out) / case.case_id / "runs.csv").values())
+    rows = list(read_runs_csv(Path(out) / case.folder / "runs.csv").values())
     if not rows:
-        raise StudyError(f"{Path(out) / case.case_id}: no runs.csv (run the study first)")
+        raise StudyError(f"{Path(out) / case.folder}: no runs.csv (run the study first)")
     return cell_values(rows, prefix)
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from .config import build_model, load_scenario
 from .config.scenario import SweepConfig
-from .config.sweep import override_texts, run_id
+from .config.sweep import base_text, override_texts, run_id
 from .experiment import simulate
 from .experiment.sweep_runner import process_pool, run_sweep
 from .metrics import estimated_errors
@@ -114,10 +114,11 @@ class Parameter:
     reason: str = ""
 
     def field_value(self, value):
-        """What the scenario field gets for the parameter ``value``."""
+        """What the scenario field gets for the parameter ``value`` (a whole float for an
+        integer: the sweep writes it to an int field as an int)."""
         if self.scales is not None:
             return [value * s for s in self.scales]
-        return int(round(value)) if self.integer else float(value)
+        return float(round(value)) if self.integer else float(value)
 
     def neighbours(self, value, step: float) -> list:
         """The refinement's two candidates around ``value``, inside the range, distinct."""
@@ -231,7 +232,7 @@ class Search:
         scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors))
         self.sweeps += 1
         # named by what it runs, so a repeated fit resumes it and a changed one gets a new folder
-        folder = self.out / run_id(self._overrides(fixed) + [repr(grid), repr(vectors)])
+        folder = self.out / run_id([base_text(scenario), repr(grid), repr(vectors)])
         result = run_sweep(scenario, folder, executor=self.pool, progress=self.progress)
         prefix = ERROR_PREFIXES[self.fit.errors]
         points = []

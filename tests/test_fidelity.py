@@ -119,7 +119,7 @@ def test_refinement_candidates_stay_in_the_range():
     assert ea.neighbours(5e5, 2.0) == [2.5e5, 1e6]
     assert ea.neighbours(2e6, 2.0) == [1e6]                     # the upper end is clipped away
     delay = paper_fit.Parameter("delay", "faults.x", (1,), 0, 2, integer=True)
-    assert delay.neighbours(0, 1.5) == [1] and delay.field_value(1.0) == 1
+    assert delay.neighbours(0, 1.5) == [1] and delay.field_value(1.2) == 1.0
     transfer = paper_fit.Parameter("T", "payload.transition", (1.0,), 0.5, 4.5)
     assert transfer.neighbours(1.0, 0.25) == [0.5, 2.0]
     gamma = paper_fit.Parameter("k", "controllers.adaptive.gamma_x", (1.0,), 1.0, 44.0, log=True,
