@@ -165,9 +165,16 @@ class ForwardKinematicsResult:
     iterations: int
 
 
-def forward_kinematics(model: CdprModel, lengths, initial_pose, *, step_tolerance: float = 1e-6,
-                       residual_tolerance: float = 1e-6, max_iterations: int = 30
-                       ) -> ForwardKinematicsResult:
+#: Forward-kinematics settings (`forward_kinematics`'s defaults, the controllers' settings).
+FK_STEP_TOLERANCE = 1e-6
+FK_RESIDUAL_TOLERANCE = 1e-6
+FK_MAX_ITERATIONS = 30
+
+
+def forward_kinematics(model: CdprModel, lengths, initial_pose, *,
+                       step_tolerance: float = FK_STEP_TOLERANCE,
+                       residual_tolerance: float = FK_RESIDUAL_TOLERANCE,
+                       max_iterations: int = FK_MAX_ITERATIONS) -> ForwardKinematicsResult:
     """Forward kinematics: the pose whose eq. 2 lengths best match ``lengths`` (least squares).
 
     Gauss-Newton on the Euler-angle pose with d l / d pose = J blkdiag(I, S(o)) (eq. 3-4),

@@ -2,8 +2,11 @@
 
 import numpy as np
 
-from cdpr_drake.config import DualSpaceAdaptiveConfig
-from cdpr_drake.experiment.blocks import adaptation_law
+from cdpr_drake.config import DualSpaceAdaptiveConfig, JointPDConfig
+from cdpr_drake.experiment.blocks import adaptation_law, pd_gains
+
+#: The paper's joint PD gains (Section V-C), as the diagram builder makes them.
+PAPER_GAINS = pd_gains(JointPDConfig())
 from cdpr_drake.layouts import DESIRED_FIELDS, desired_layout
 
 

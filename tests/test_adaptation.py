@@ -13,12 +13,10 @@ import pytest
 
 from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
-
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
-from controller_inputs import adaptation
-from cdpr_drake.systems.controller import PdGains
 from cdpr_drake.systems.feedforward import NominalDynamics
 
+from controller_inputs import PAPER_GAINS, adaptation
 from test_controllers import angles, pinned, step, table_ii_vectors
 
 TRUE_MASS = 91.058
@@ -31,7 +29,7 @@ def held_still(model, *, pose_d, pose, mass, s_x_form, gamma_q=0.0):
     while the references ask for ``pose_d`` at rest."""
     nominal = NominalDynamics.of(model, viscous=0.0, dry=0.0, mass=mass)
     law = adaptation(s_x_form=s_x_form, gamma_dry=gamma_q, gamma_viscous=gamma_q)
-    system = DualSpaceAdaptive(model, nominal, adaptation=law, initial_pose=pose_d)
+    system = DualSpaceAdaptive(model, nominal, adaptation=law, gains=PAPER_GAINS, initial_pose=pose_d)
     context = pinned(system, motor_angles=angles(model, pose), pose_desired=pose_d,
                      q_desired=angles(model, pose_d))
     return system, context
@@ -48,7 +46,7 @@ def test_estimates_never_leave_the_boundary_layer(direction, model, rng):
     law = adaptation(gamma_dry=50.0, gamma_viscous=1e-2,
                                gamma_x=tuple(100.0 * gamma[16:]))
     nominal = NominalDynamics.of(model, viscous=0.02, dry=2.0)
-    system = DualSpaceAdaptive(model, nominal, adaptation=law, gains=PdGains())
+    system = DualSpaceAdaptive(model, nominal, adaptation=law, gains=PAPER_GAINS)
     pose = HOME - direction * np.array([0.05, -0.04, 0.10, 0.02, -0.03, 0.05])
     qdot = rng.uniform(-2.0, 2.0, 8)
     context = pinned(system, motor_angles=angles(model, pose), motor_speeds=qdot,

@@ -6,7 +6,7 @@ Plant: every exported output equals, after `set_platform_state`, an independent 
 after discrete steps, the rows of the state group (`layouts.plant_layout`) and the kinematics of the
 ``state`` rows; the continuous plant's ``state`` port equals its continuous state.
 Controller: `state_rows` tiles `state_vector` exactly; `set_pose_estimate` writes the
-pose_estimate / pose_before rows; a user subclass's `extra_state` becomes a port updated by its
+pose_estimate / pose_before rows; a user law's `initial_state` becomes a port updated by its
 `feedforward`, and its wrench is the JointPD's plus its f_ff; a name clash raises.
 """
 
@@ -16,11 +16,11 @@ import pytest
 from cdpr_drake import kinematics
 from cdpr_drake.systems import plant as plant_module
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
-from cdpr_drake.systems.controller import CdprController, JointPD
+from cdpr_drake.systems.controller import CdprController, ControlLaw, JointPD
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from cdpr_drake.layouts import plant_layout
 from cdpr_drake.systems.plant import CdprPlant
-from controller_inputs import adaptation, fix_inputs
+from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
 
 M = 8
 POSE = np.array([0.5, -0.3, 1.5, 0.05, -0.02, 0.1])
@@ -126,8 +126,8 @@ def test_continuous_plant_state_port_is_its_continuous_state(model):
 
 def make(kind, model):
     nominal = NominalDynamics.of(model, viscous=0.02, dry=1.5, mass=85.0)
-    return {"pd": lambda: JointPD(model), "feedforward": lambda: DualSpaceFeedforward(model, nominal),
-            "adaptive": lambda: DualSpaceAdaptive(model, nominal, adaptation=adaptation())}[kind]()
+    return {"pd": lambda: JointPD(model, gains=PAPER_GAINS), "feedforward": lambda: DualSpaceFeedforward(model, nominal, gains=PAPER_GAINS),
+            "adaptive": lambda: DualSpaceAdaptive(model, nominal, adaptation=adaptation(), gains=PAPER_GAINS)}[kind]()
 
 
 def inputs(model, k=0):
@@ -158,7 +158,7 @@ def test_state_rows_tile_the_state_vector_and_are_the_ports(kind, model):
 
 
 def test_set_pose_estimate_writes_the_estimate_and_the_sample_before(model):
-    system = JointPD(model)
+    system = JointPD(model, gains=PAPER_GAINS)
     context = system.CreateDefaultContext()
     rows = system.state_rows
     initial = system.state_vector(context).copy()
@@ -179,11 +179,10 @@ F_FF = np.array([1.0, -2.0, 3.0, 0.1, -0.2, 0.3])
 TAU_FF = 0.5 + np.arange(M)
 
 
-class Counting(CdprController):
-    def __init__(self, model):
-        super().__init__(model, name="counting")
+class Counting(ControlLaw):
+    """A user's law: a constant feedforward and a sample counter of its own."""
 
-    def extra_state(self):
+    def initial_state(self):
         return {"counter": [0.0]}
 
     def feedforward(self, sample, state):
@@ -191,8 +190,9 @@ class Counting(CdprController):
         return F_FF, TAU_FF
 
 
-def test_user_extra_state_is_a_port_updated_by_feedforward(model):
-    user, pd = Counting(model), JointPD(model)
+def test_user_law_state_is_a_port_updated_by_its_feedforward(model):
+    user, pd = CdprController(model, Counting(), gains=PAPER_GAINS, name="counting"), JointPD(model, gains=PAPER_GAINS)
+    assert not user.compiled and pd.compiled
     assert list(user.state_rows) == BASE_ROWS + ["counter"]
     assert user.GetOutputPort("counter").size() == 1
     cu, cp = user.CreateDefaultContext(), pd.CreateDefaultContext()
@@ -211,10 +211,10 @@ def test_user_extra_state_is_a_port_updated_by_feedforward(model):
 
 
 @pytest.mark.parametrize("name", ["pose_estimate", "pose_before"])
-def test_extra_state_name_clash_raises(model, name):
+def test_law_state_name_clash_raises(model, name):
     class Clash(Counting):
-        def extra_state(self):
+        def initial_state(self):
             return {name: np.zeros(6)}
 
-    with pytest.raises(ValueError, match="extra_state"):
-        Clash(model)
+    with pytest.raises(ValueError, match="initial_state"):
+        CdprController(model, Clash(), gains=PAPER_GAINS)

@@ -1,8 +1,8 @@
 """Closed-loop runs of the whole diagram (diagram.make_diagram, simulation.simulate).
 
 - Swapping controllers: the same scenario builds with ``controller="pd" | "feedforward" |
-  "adaptive"`` and with a user's own LeafSystem that has the controller ports (a subclass of
-  CdprController, and a plain LeafSystem written from the port contract alone).
+  "adaptive"`` and with a user's own System that has the controller ports (a CdprController
+  with a user's ControlLaw, and a plain LeafSystem written from the port contract alone).
 - A short run with motion (a few waypoints within 2.5 s) and a payload picked at 0.5 s and
   dropped at 2.0 s (0.5 s transitions), per controller: status complete, finite logs, max PTE
   < 50 mm, tensions in [0, 5000] N, no TD failure, no slack cable, no FK failure; and RMS PTE
@@ -20,9 +20,9 @@ from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario, validate_scenario
 from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
-from cdpr_drake.systems.controller import CdprController, JointPD, PdGains
+from cdpr_drake.systems.controller import CdprController, ControlLaw, JointPD
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward
-from controller_inputs import contract_inputs
+from controller_inputs import PAPER_GAINS, contract_inputs
 
 #: The paper's scenario, cut to 2.5 s: rest, a move up and sideways with a yaw, a move back,
 #: the 110 kg pallet picked at 0.5 s and dropped at 2.0 s.
@@ -57,16 +57,20 @@ def runs(scenario):
     return {name: simulate(scenario, controller=name) for name in CONTROLLERS}
 
 
-class GravityCompensatedPD(CdprController):
-    """A user's controller: the joint PD plus the nominal weight, f_ff = -f_g(x), tau_ff = 0."""
+class GravityCompensation(ControlLaw):
+    """A user's law: the nominal weight, f_ff = -f_g(x), tau_ff = 0 (with the joint PD)."""
 
-    def __init__(self, model, *, mass, name="gravity_pd"):
-        super().__init__(model, gains=PdGains(), name=name)
+    def __init__(self, model, *, mass):
+        self.model = model
         self._theta_body = dynamics.body_parameters(mass, model.platform_com, model.platform_inertia)
 
     def feedforward(self, sample, state):
         theta = dynamics.to_base_frame(self._theta_body, sample.geometry.Q)
         return -dynamics.gravity_wrench(theta, self.model.gravity), np.zeros(self.model.num_cables)
+
+
+def GravityCompensatedPD(model, *, mass, name="gravity_pd"):  # noqa: N802 (a controller's name)
+    return CdprController(model, GravityCompensation(model, mass=mass), gains=PAPER_GAINS, name=name)
 
 
 class ConstantHold(LeafSystem):
@@ -115,11 +119,12 @@ def test_make_diagram_refuses_an_unknown_controller(scenario):
         make_diagram(scenario, controller="lqr")
 
 
-def test_a_users_cdpr_controller_subclass_runs_in_the_diagram(scenario, runs):
+def test_a_users_control_law_runs_in_the_diagram(scenario, runs):
     handles = make_diagram(scenario, controller=GravityCompensatedPD(
         scenario_model(scenario), mass=91.058))
     assert handles.controller_name == "gravity_pd"
-    assert isinstance(handles.diagram.GetSubsystemByName("controller"), GravityCompensatedPD)
+    controller = handles.diagram.GetSubsystemByName("controller")
+    assert isinstance(controller, CdprController) and isinstance(controller.law, GravityCompensation)
     result = simulate(scenario, controller=GravityCompensatedPD(scenario_model(scenario), mass=91.058))
     assert result.controller == "gravity_pd"
     check_bounded(result)

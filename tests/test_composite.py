@@ -20,7 +20,7 @@ from cdpr_drake.systems.composite import CompositeGains, DualSpaceCompositeAdapt
 from cdpr_drake.systems.controller import CONTROL_PERIOD
 from cdpr_drake.systems.feedforward import NominalDynamics
 
-from controller_inputs import adaptation, contract_inputs
+from controller_inputs import PAPER_GAINS, adaptation, contract_inputs
 from test_adaptation import STATIC_HOLD, TRUE_MASS
 from test_controllers import (DRY, POSE, VISCOUS, adaptive_reference, angles, initial_estimates,
                               jac, moving_inputs, outputs, pinned, step, table_ii_vectors)
@@ -36,7 +36,7 @@ def nominal(model):
 
 
 def composite(model, nominal, **kwargs):
-    return DualSpaceCompositeAdaptive(model, nominal, **{"adaptation": adaptation(), **kwargs})
+    return DualSpaceCompositeAdaptive(model, nominal, **{"adaptation": adaptation(), "gains": PAPER_GAINS, **kwargs})
 
 
 def fix_tensions(system, context, tensions):
@@ -224,7 +224,7 @@ def test_two_updates_by_hand(model, nominal, rng):
 def test_kappa_zero_is_the_adaptive_controller_bitwise(model, nominal, rng):
     """Over 200 updates of changing inputs and tensions, the composite controller with kappa =
     0 holds exactly the adaptive controller's outputs and estimates."""
-    adaptive = DualSpaceAdaptive(model, nominal, adaptation=adaptation())
+    adaptive = DualSpaceAdaptive(model, nominal, adaptation=adaptation(), gains=PAPER_GAINS)
     comp = composite(model, nominal, composite=CompositeGains(kappa=0.0))
     inputs = moving_inputs(model, rng)
     ca, cc = pinned(adaptive, **inputs), pinned(comp, **inputs)

@@ -488,7 +488,7 @@ def test_fk_failures_count_unreachable_encoders(kind, model, nominal, gains):
     ("gains.kp", dict(kp=(30.0,) * 7)), ("gains.kd", dict(kd=float("nan")))])
 def test_bad_gains_raise(kind, field, gains_kwargs, model, nominal):
     with pytest.raises(ValueError, match=field.replace(".", r"\.")):
-        make(kind, model, nominal, PdGains(**gains_kwargs))
+        make(kind, model, nominal, PdGains(**{"kp": 30.0, "kd": 1.0, **gains_kwargs}))
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -536,7 +536,7 @@ def test_bad_adaptive_gains_raise(change, named, model, nominal, gains):
 
 def test_gains_dataclasses_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
-        PdGains().kp = 1.0
+        PdGains(30.0, 1.0).kp = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
         adaptation().lambda0 = 1.0
 
@@ -568,28 +568,32 @@ def test_bad_adaptive_settings_are_refused_at_construction(field, value, model, 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_fused_update_equals_the_generic_path(kind, model, nominal, gains, rng):
-    """A subclass that overrides `feedforward` (here: by calling the parent's) takes the generic
-    path, `CdprController._update` with `Sample`; the shipped class takes its fused kernel. Over
-    a sequence of changing inputs both must give the same outputs and state."""
-    base = {"pd": JointPD, "feedforward": DualSpaceFeedforward, "adaptive": DualSpaceAdaptive}[kind]
+    """The shipped controller takes its law's compiled update; the same law with
+    ``compiled=False`` takes the generic path (`CdprController._update` with `Sample` and the
+    law's `feedforward`), and so does a subclass of the law that overrides `feedforward` only
+    (here by calling the parent's). Over a sequence of changing inputs all three give the same
+    outputs and state, bit for bit."""
+    fused = make(kind, model, nominal, gains)
+    generic = CdprController(model, fused.law, gains=gains, compiled=False)
 
-    class Generic(base):
+    class Subclass(type(fused.law)):
         def feedforward(self, sample, state):
             return super().feedforward(sample, state)
 
-    args = (model,) if kind == "pd" else (model, nominal)
-    kwargs = {"adaptation": adaptation()} if kind == "adaptive" else {}
-    fused, generic = base(*args, gains=gains, **kwargs), Generic(*args, gains=gains, **kwargs)
-    assert fused._fused_update() is not None and generic._fused_update() is None
+    args = {"pd": (model.num_cables,), "feedforward": (model, nominal),
+            "adaptive": (model, nominal, adaptation())}[kind]
+    subclassed = CdprController(model, Subclass(*args), gains=gains)
+    assert fused.compiled and not generic.compiled and not subclassed.compiled
     inputs = moving_inputs(model, rng)
-    cf, cg = pinned(fused, **inputs), pinned(generic, **inputs)
+    systems = (fused, generic, subclassed)
+    contexts = [pinned(system, **inputs) for system in systems]
     for k in range(5):
         if k:  # new encoder readings and references every sample
             for name in ("motor_speeds", "q_desired", "qdot_desired"):
                 inputs[name] = inputs[name] + rng.uniform(-0.01, 0.01, 8)
-            fix_inputs(fused, cf, inputs)
-            fix_inputs(generic, cg, inputs)
-        out_f, out_g = step(fused, cf), step(generic, cg)
+            for system, context in zip(systems, contexts):
+                fix_inputs(system, context, inputs)
+        out_f, out_g, out_s = (step(system, context) for system, context in zip(systems, contexts))
         for name in out_f:
-            np.testing.assert_allclose(out_f[name], out_g[name], rtol=1e-12, atol=1e-12,
-                                       err_msg=f"{name} after update {k + 1}")
+            np.testing.assert_array_equal(out_f[name], out_g[name], err_msg=f"{name} after update {k + 1}")
+            np.testing.assert_array_equal(out_f[name], out_s[name], err_msg=f"{name} after update {k + 1}")

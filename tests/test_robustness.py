@@ -23,9 +23,9 @@ from pydrake.solvers import MathematicalProgram, Solve
 
 from cdpr_drake import dynamics, kinematics, tension
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
-from cdpr_drake.systems.controller import JointPD, PdGains
+from cdpr_drake.systems.controller import JointPD
 from cdpr_drake.systems.feedforward import DualSpaceFeedforward, NominalDynamics
-from controller_inputs import adaptation, fix_inputs
+from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
 
 SETTINGS = settings(max_examples=60, derandomize=True, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -167,7 +167,7 @@ def test_tension_distribution_with_a_pinned_cable_is_a_segment(model, pose, payl
 def make_controllers(model, initial_pose):
     """Each controller, its pose estimate starting at ``initial_pose`` (the loop's warm start)."""
     nominal = NominalDynamics.of(model, viscous=0.03, dry=1.2, mu=1000.0)
-    gains = PdGains()
+    gains = PAPER_GAINS
     return {"pd": JointPD(model, gains=gains, initial_pose=initial_pose),
             "feedforward": DualSpaceFeedforward(model, nominal, gains=gains, initial_pose=initial_pose),
             "adaptive": DualSpaceAdaptive(model, nominal, gains=gains, initial_pose=initial_pose,
@@ -204,7 +204,7 @@ def test_controller_updates_on_random_valid_inputs(model, pose, error, twist, ac
         assert out["fk_failures"][0] == 0, name
         np.testing.assert_allclose(out["pose_estimate"], pose, atol=1e-6)
         if name.startswith("adaptive"):
-            _, lower, upper, delta = system.adaptation.checked(8)
+            _, lower, upper, delta = system.law.adaptation.checked(8)
             theta = out["parameter_estimates"]
             assert np.all(theta >= lower - delta) and np.all(theta <= upper + delta), name
         W = kinematics.wrench_matrix(model, out["pose_estimate"])

@@ -111,21 +111,27 @@ class NominalConfig:
     mu: float = 1000.0
 
 
+#: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]
+#: and K_d [N m s / rad] per motor.
+PAPER_KP = 30.0
+PAPER_KD = 1.0
+
+
 @dataclasses.dataclass
 class JointPDConfig:
     """Joint PD, no feedforward (Table I, first column)."""
 
     # K_p [N m / rad] and K_d [N m s / rad] per motor (Section V-C).
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
 
 
 @dataclasses.dataclass
 class DualSpaceFeedforwardConfig:
     """Dual-space feedforward, Fig. 3 (Table I, second column)."""
 
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
     # The nominal model of the feedforward terms.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
 
@@ -148,8 +154,8 @@ class DualSpaceAdaptiveConfig:
     overshoots (see the README's Table I).
     """
 
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
     # Initial estimates: the nominal model.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
     # Adaptive gains Gamma_q (dry, viscous groups) and Gamma_x (10), Table II.

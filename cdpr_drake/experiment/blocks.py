@@ -9,11 +9,11 @@ from __future__ import annotations
 from pydrake.systems.framework import System
 
 from .. import payload as payload_module
-from ..config import (DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig, Scenario,
-                      ScenarioError)
+from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig,
+                      Scenario, ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch
 from ..model import CdprModel
-from ..systems.adaptive import AdaptationLaw, DualSpaceAdaptive
+from ..systems.adaptive import AdaptationGains, DualSpaceAdaptive
 from ..systems.controller import JointPD, PdGains
 from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from ..trajectory import Trajectory, Waypoint
@@ -28,7 +28,7 @@ def friction_coefficients(config, m: int, field: str) -> dict:
 
 def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
     """The controller system for a scenario controller entry (`scenario.ControllerConfig`)."""
-    gains = PdGains(kp=config.kp, kd=config.kd)
+    gains = pd_gains(config)
     if isinstance(config, JointPDConfig):
         return JointPD(model, gains=gains, period=period, initial_pose=initial_pose)
     m = model.num_cables
@@ -42,11 +42,16 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
     raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
 
 
-def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationLaw:
+def pd_gains(config: ControllerConfig) -> PdGains:
+    """The joint PD gains of a controller entry (every entry has kp, kd)."""
+    return PdGains(kp=config.kp, kd=config.kd)
+
+
+def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationGains:
     """The adaptation law of an adaptive controller entry: Table II's groups broadcast to the
     2m + 10 estimates (`config.validation.adaptation_vectors`)."""
     gamma, lower, upper, delta = adaptation_vectors(config, m)
-    return AdaptationLaw(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
+    return AdaptationGains(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
 
 
 def scenario_trajectory(scenario: Scenario) -> Trajectory:

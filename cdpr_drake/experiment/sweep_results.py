@@ -15,7 +15,8 @@ from ..plots import _figure, _save
 from ..report import COLUMN_TITLES, write_atomic, write_json
 
 #: Metrics kept per run (runs.csv columns), in order.
-METRIC_COLUMNS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "td_failures",
+METRIC_COLUMNS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "est_max_pte_mm",
+                  "est_rms_pte_mm", "est_max_ote_rad", "est_rms_ote_rad", "td_failures",
                   "slack_events", "overload_events", "fk_failures", "min_tension_n", "max_tension_n",
                   "max_abs_torque_nm", "final_mass_estimate_kg", "sim_time_s")
 _INT_COLUMNS = ("index", "td_failures", "slack_events", "overload_events", "fk_failures")

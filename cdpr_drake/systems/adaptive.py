@@ -9,13 +9,13 @@ import numpy as np
 from .. import _kernels, dynamics, kinematics, layouts, projection
 from ..dynamics import S_X_FORMS
 from ..model import CdprModel
-from .controller import CONTROL_PERIOD, CdprController, PdGains
+from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
 from .feedforward import NominalDynamics
 
 
 
 @dataclasses.dataclass(frozen=True)
-class AdaptationLaw:
+class AdaptationGains:
     """The adaptation law's parameters, one entry per estimate theta = [theta_q (2m); theta_x
     (10)] (eq. 17, 23): gains ``gamma`` (Gamma), projection bounds ``lower``, ``upper`` (a, b)
     and boundary-layer widths ``delta`` of Khalil's projection (eq. 19, 31), the gain
@@ -54,7 +54,7 @@ class AdaptationLaw:
         return gamma, lower, upper, delta
 
 
-class DualSpaceAdaptive(CdprController):
+class DualSpaceAdaptiveLaw(ControlLaw):
     """Fig. 4, eq. 14-32: the feedforward terms of Fig. 3 with 26 parameters estimated online.
 
     Reference velocities q_dot_r = q_dot_d + lambda e_q, lambda = lambda0 / (1 + ||e_q||)
@@ -66,11 +66,12 @@ class DualSpaceAdaptive(CdprController):
     Extra output port ``parameter_estimates`` (2m + 10).
     """
 
-    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationLaw,
-                 gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller"):
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
+                 period: float = CONTROL_PERIOD, initial_pose=None):
+        self.model = model
         self.nominal = nominal
         self.adaptation = adaptation
+        self.period = float(period)
         m = model.num_cables
         self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
@@ -80,9 +81,15 @@ class DualSpaceAdaptive(CdprController):
         if np.any(outside):
             raise ValueError(f"adaptation bounds: initial estimates {self._theta0[outside].tolist()} "
                              f"(indices {np.flatnonzero(outside).tolist()}) lie outside [a, b]")
-        super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
+        # the compiled update's constants: [gamma, lower, upper, delta] per estimate and
+        # (lambda0, mu, g, unit-consistent s_x (1) or as printed (0), dt)
+        self.bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper, self._delta)),
+                                           dtype=np.float64)
+        self.settings = np.array([adaptation.lambda0, nominal.mu, nominal.gravity,
+                                  1.0 if adaptation.s_x_form == "unit_consistent" else 0.0, self.period],
+                                 dtype=np.float64)
 
-    def extra_state(self) -> dict:
+    def initial_state(self) -> dict:
         return {"parameter_estimates": self._theta0}
 
     def feedforward(self, sample, state):
@@ -103,21 +110,28 @@ class DualSpaceAdaptive(CdprController):
             theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
         return f_ff, tau_ff
 
-    def _fused_update(self):
-        if type(self).feedforward is not DualSpaceAdaptive.feedforward:
-            return None
-        self._rows = self.layout.offsets(layouts.ADAPTIVE_FIELDS)
-        self._bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper,
-                                                       self._delta)), dtype=np.float64)
-        self._settings = np.array([self.adaptation.lambda0, self.nominal.mu, self.nominal.gravity,
-                                   1.0 if self.adaptation.s_x_form == "unit_consistent" else 0.0,
-                                   self.period], dtype=np.float64)
-        return self._update_fused
-
-    def _update_fused(self, measured, state):
+    def compiled_update(self, constants):
         """`feedforward`, the projected step and the PD wrench in one compiled call
-        (`_kernels.adaptive_update_into`); the generic path when it reports bad values (it
+        (`_kernels.adaptive_update_into`); the generic update when it reports bad values (it
         raises the validated error)."""
-        if _kernels.adaptive_update_into(self._cables, self._fk, self._inputs, self._rows, self._bounds,
-                                         self._settings, measured, state) != 0:
-            self._update(measured, state)
+        cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
+                                                 self.settings, constants.generic)
+        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS)
+        rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
+
+        def update(measured, state):
+            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state) != 0:
+                generic(measured, state)
+        return update
+
+
+class DualSpaceAdaptive(CdprController):
+    """The dual-space adaptive controller (`DualSpaceAdaptiveLaw`). Extra output port
+    ``parameter_estimates`` (2m + 10)."""
+
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
+                 gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
+                 name: str = "controller"):
+        super().__init__(model, DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period,
+                                                     initial_pose=initial_pose),
+                         gains=gains, period=period, initial_pose=initial_pose, name=name)

@@ -9,8 +9,8 @@ import numpy as np
 
 from .. import _composite_kernels, layouts, prediction_error
 from ..model import CdprModel
-from .adaptive import AdaptationLaw, DualSpaceAdaptive
-from .controller import CONTROL_PERIOD, PdGains
+from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw
+from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
 
 
@@ -40,7 +40,7 @@ class CompositeGains:
         return self
 
 
-class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
+class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
     """`DualSpaceAdaptive` (same 26 parameters, PD, tension distribution and smooth projection)
     whose estimates also follow the prediction error of the filtered dynamics from the
     measured cable tensions (Slotine and Li 1989; `prediction_error`):
@@ -52,37 +52,49 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
     (`layouts.PREDICTION_FIELDS`), among them ``prediction_error`` = [eps_q; eps_x].
     """
 
-    def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
-                 adaptation: AdaptationLaw, composite: CompositeGains = CompositeGains(),
-                 gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller"):
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
+                 composite: CompositeGains = CompositeGains(), period: float = CONTROL_PERIOD,
+                 initial_pose=None):
+        super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose)
         self.composite = composite.validated()
         self._prediction_parts = layouts.prediction_parts(model.num_cables)
-        super().__init__(model, nominal, adaptation=adaptation, gains=gains, period=period,
-                         initial_pose=initial_pose, name=name)
+        beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
+        self._composite = np.concatenate(([self.composite.kappa, beta, rate],
+                                          model.motor_inertia)).astype(np.float64)
 
     def extra_inputs(self) -> dict:
         return {"measured_tensions": self.model.num_cables}
 
-    def extra_state(self) -> dict:
-        state = super().extra_state()
+    def initial_state(self) -> dict:
+        state = super().initial_state()
         state.update({name: np.zeros(size) for name, size in self._prediction_parts})
         return state
 
-    def _fused_update(self):
-        super()._fused_update()
-        beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
-        self._composite = np.concatenate(([self.composite.kappa, beta, rate],
-                                          self.model.motor_inertia)).astype(np.float64)
-        self._inputs = self.inputs_layout.offsets(layouts.COMPOSITE_INPUT_FIELDS)
-        self._zrows = self.layout.offsets(layouts.PREDICTION_FIELDS)
-        return self._update_composite
-
-    def _update_composite(self, measured, state):
+    def compiled_update(self, constants):
         """The adaptive law, the prediction errors, the projected step and the PD wrench in one
         compiled call (`_composite_kernels.composite_update_into`)."""
-        if _composite_kernels.composite_update_into(
-                self._cables, self._fk, self._inputs, self._rows, self._zrows, self._bounds,
-                self._settings, self._composite, measured, state) != 0:
-            raise ValueError("composite update: non-finite estimates, adaptation direction or "
-                             "measured tensions, or J^T J singular at the pose estimate")
+        cables, fk, bounds, settings, composite = (constants.cables, constants.fk, self.bounds,
+                                                   self.settings, self._composite)
+        inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS)
+        rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
+        zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
+
+        def update(measured, state):
+            if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
+                                                        composite, measured, state) != 0:
+                raise ValueError("composite update: non-finite estimates, adaptation direction or "
+                                 "measured tensions, or J^T J singular at the pose estimate")
+        return update
+
+
+class DualSpaceCompositeAdaptive(CdprController):
+    """The dual-space adaptive controller with composite adaptation
+    (`DualSpaceCompositeAdaptiveLaw`)."""
+
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
+                 adaptation: AdaptationGains, composite: CompositeGains = CompositeGains(),
+                 gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
+                 name: str = "controller"):
+        super().__init__(model, DualSpaceCompositeAdaptiveLaw(
+            model, nominal, adaptation, composite=composite, period=period, initial_pose=initial_pose),
+            gains=gains, period=period, initial_pose=initial_pose, name=name)

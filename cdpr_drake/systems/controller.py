@@ -23,18 +23,22 @@ controller's own state, split into the output ports by a
 C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
 arithmetic behind it; this way an update reads one input and opens one writable view.
 
-Speed: a subclass implements `feedforward` on a `Sample` (the generic path, any controller).
-The three shipped controllers also have a fused update, used unless a subclass overrides their
-`feedforward`: ONE compiled call per sample (`_kernels.joint_pd_update_into` and the like:
-FK, geometry, J^+, the feedforward or adaptive law, the PD wrench) writing straight into the
-discrete state, which Drake hands to the update holding the current values. It computes what
-the generic path computes, with the same kernels: bitwise-equal outputs over random updates of
-all three controllers (both s_x forms) when this was written.
+The extension point is a `ControlLaw`, handed to `CdprController` complete (composition: the
+controller reads it once, in its constructor, so nothing depends on the order attributes are
+set in): its `feedforward` on a `Sample` (the generic path, any law), optionally its own
+discrete state (`ControlLaw.initial_state`), extra input ports (`ControlLaw.extra_inputs`) and
+a compiled update (`ControlLaw.compiled_update`). The three shipped laws have one: ONE
+compiled call per sample (`_kernels.joint_pd_update_into` and the like: FK, geometry, J^+,
+the feedforward or adaptive law, the PD wrench) writing straight into the discrete state,
+which Drake hands to the update holding the current values; it computes what their
+`feedforward` computes, with the same kernels (bitwise-equal outputs, tests/test_controllers.py).
+A law class that overrides `feedforward` without `compiled_update` gets the generic path.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
@@ -44,16 +48,15 @@ from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CdprModel, per_cable
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
-#: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`.
-_FK = kinematics.forward_kinematics.__kwdefaults__
 
 
 @dataclasses.dataclass(frozen=True)
 class PdGains:
-    """Joint-space PD gains of f_PD = W R^-1 (K_p e_q + K_d e_q_dot) (eq. 12), per motor."""
+    """Joint-space PD gains of f_PD = W R^-1 (K_p e_q + K_d e_q_dot) (eq. 12), one value or one
+    per motor (the paper's, Section V-C: the scenario's controller entries' defaults)."""
 
-    kp: float | tuple = 30.0  # N m / rad (Section V-C)
-    kd: float | tuple = 1.0   # N m s / rad (Section V-C)
+    kp: float | tuple   # N m / rad
+    kd: float | tuple   # N m s / rad
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,60 +86,120 @@ class Sample:
         return out
 
 
-class CdprController(Diagram):
-    """Base of the joint-space controllers (Fig. 3 and 4): FK, errors, f_PD, held outputs.
+@dataclasses.dataclass(frozen=True)
+class UpdateConstants:
+    """What a compiled update needs from its controller (`ControlLaw.compiled_update`).
 
-    Subclasses implement `feedforward(sample, state)` returning (f_ff (6), tau_ff (m)), and may
-    keep state of their own: `extra_state` names it (each entry is also an output port).
+    ``cables`` (m, 11) = [b (3), a (3), l0, r, 1/r, K_p, K_d] per cable; ``fk`` = (step
+    tolerance, residual tolerance, max iterations) of the forward kinematics; ``inputs`` and
+    ``state``: the layouts of the stacked input and of the one state group (their
+    `Layout.offsets` are the kernels' row arguments); ``generic``: the controller's generic
+    update(measured, state), for a compiled update to fall back on.
     """
 
-    def __init__(self, model: CdprModel, *, gains: PdGains = PdGains(), period: float = CONTROL_PERIOD,
-                 initial_pose=None, name: str):
+    cables: np.ndarray
+    fk: np.ndarray
+    inputs: layouts.Layout
+    state: layouts.Layout
+    period: float
+    generic: Callable
+
+
+class ControlLaw:
+    """The extension point of `CdprController`: what one controller computes every sample.
+
+    Implement `feedforward`; optionally name the law's own discrete state (`initial_state`),
+    its input ports beyond the contract's three (`extra_inputs`) and a compiled update
+    (`compiled_update`). A law is complete when it is constructed: `CdprController` reads it
+    once, in its own constructor. Its state lives in the Context (never in the law), so one law
+    may serve several controllers.
+    """
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # a compiled update computes a class's own feedforward: a subclass that changes that
+        # and not the compiled update is updated on the generic path
+        if "feedforward" in cls.__dict__ and "compiled_update" not in cls.__dict__:
+            cls.compiled_update = ControlLaw.compiled_update
+
+    def initial_state(self) -> dict:
+        """The law's own discrete state, name -> initial values (each also an output port of
+        that name); `feedforward` receives it, holding the current values. None here."""
+        return {}
+
+    def extra_inputs(self) -> dict:
+        """Input ports after the contract's three, name -> size, stacked after ``desired`` in
+        the leaf's input (parts of `CdprController.inputs_layout`). None here."""
+        return {}
+
+    def feedforward(self, sample: Sample, state: dict):
+        """(f_ff, tau_ff) for this sample; writes the new values of the law's own state into the
+        arrays of ``state`` (`initial_state`'s names, holding the current values)."""
+        raise NotImplementedError
+
+    def compiled_update(self, constants: UpdateConstants):
+        """A compiled update(measured, state) doing what the generic update does (measure,
+        `feedforward`, the PD wrench) in place on the stacked state, or None (here): the
+        generic update."""
+        return None
+
+
+class CdprController(Diagram):
+    """A joint-space controller (Fig. 3 and 4): FK, errors, f_PD, held outputs, and the
+    feedforward of its `ControlLaw` ``law`` (module docstring). ``compiled=False`` runs the
+    generic update even when the law has a compiled one."""
+
+    def __init__(self, model: CdprModel, law: ControlLaw, *, gains: PdGains,
+                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller",
+                 compiled: bool = True):
         super().__init__()
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period: {period!r} given; a positive period in seconds required")
+        if not isinstance(law, ControlLaw):
+            raise ValueError(f"law: {type(law).__name__} given; a ControlLaw required")
         self.model = model
+        self.law = law
         self.period = float(period)
         m = model.num_cables
         self.kp = per_cable("gains.kp", gains.kp, m)
         self.kd = per_cable("gains.kd", gains.kd, m)
-        self._inv_r = 1.0 / model.winch_ratios
         pose0 = np.array(model.reference_pose if initial_pose is None else initial_pose, dtype=float)
         # constants of the compiled updates: [b (3), a (3), l0, r, 1/r, K_p, K_d] per cable
         self._cables = np.ascontiguousarray(np.column_stack((
             model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
-            self._inv_r, self.kp, self.kd)), dtype=np.float64)
-        self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
-                            dtype=np.float64)
-        extra_inputs = self.extra_inputs()
+            1.0 / model.winch_ratios, self.kp, self.kd)), dtype=np.float64)
+        self._fk = np.array([kinematics.FK_STEP_TOLERANCE, kinematics.FK_RESIDUAL_TOLERANCE,
+                             kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
+        extra_inputs = law.extra_inputs()
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
-        self._inputs = inputs.offsets(layouts.MEASURED_FIELDS)
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
         # the one state group (`layouts.controller_layout`): the outputs, the sample before's
-        # estimate (the FK warm start), then the subclass's own state
+        # estimate (the FK warm start), then the law's own state
         initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
                    "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
                    "fk_failures": np.zeros(1), "pose_before": pose0}
-        extra = {key: np.array(value, dtype=float).reshape(-1) for key, value in self.extra_state().items()}
-        clash = sorted(set(extra) & set(initial))
+        own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
+        clash = sorted(set(own) & set(initial))
         if clash:
-            raise ValueError(f"extra_state: {clash} given; names other than {sorted(initial)} required")
-        initial.update(extra)
-        self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in extra.items()))
+            raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
+        initial.update(own)
+        self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in own.items()))
         self.state_rows = layout.rows
-        self._extra = tuple(extra)
-        fused = self._fused_update()
+        self._own = tuple(own)
+        update = law.compiled_update(UpdateConstants(self._cables, self._fk, inputs, layout, self.period,
+                                                     self._update)) if compiled else None
+        self.compiled = update is not None
 
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("inputs", Multiplexer(
             [m, m, layouts.desired_layout(m).size] + list(extra_inputs.values())))
-        self._law = law = builder.AddNamedSystem("control_law", _ControlLaw(
-            inputs.size, layout.stack(**initial), self.period, self._update if fused is None else fused))
+        self._leaf = leaf = builder.AddNamedSystem("control_law", _ControlLaw(
+            inputs.size, layout.stack(**initial), self.period, update or self._update))
         split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
-        builder.Connect(mux.get_output_port(), law.get_input_port())
-        builder.Connect(law.get_output_port(), split.get_input_port())
+        builder.Connect(mux.get_output_port(), leaf.get_input_port())
+        builder.Connect(leaf.get_output_port(), split.get_input_port())
         for i, port_name in enumerate(layouts.CONTROLLER_INPUTS + tuple(extra_inputs)):
             builder.ExportInput(mux.get_input_port(i), port_name)
         for i, key in enumerate(layout.names):
@@ -145,36 +208,15 @@ class CdprController(Diagram):
         builder.BuildInto(self)
         self.set_name(name)
 
-    def extra_state(self) -> dict:
-        """Hook: the subclass's own discrete state, name -> initial values (each also an output
-        port of that name); `feedforward` receives it, holding the current values. None here.
-        Called by `CdprController.__init__`: set what it reads before calling that."""
-        return {}
-
-    def extra_inputs(self) -> dict:
-        """Hook: input ports after the contract's three, name -> size, stacked after
-        ``desired`` in the leaf's input (parts of `inputs_layout`). None here."""
-        return {}
-
-    def feedforward(self, sample: Sample, state: dict):
-        """(f_ff, tau_ff) for this sample; writes the new values of the subclass's own state
-        into the arrays of ``state`` (`extra_state`'s names, holding the current values)."""
-        raise NotImplementedError
-
-    def _fused_update(self):
-        """The compiled update of a shipped controller (module docstring), or None: the generic
-        `_update` (measure, feedforward, pd_wrench)."""
-        return None
-
     def state_vector(self, context) -> np.ndarray:
         """A copy of the one discrete state group (rows: `state_rows`) in a context of this
         controller."""
-        return self.GetSubsystemContext(self._law, context).get_discrete_state(0).get_value().copy()
+        return self.GetSubsystemContext(self._leaf, context).get_discrete_state(0).get_value().copy()
 
     def set_pose_estimate(self, context, pose, before=None):
         """Sets the held pose estimate (and the one of the sample before, the FK warm start's
         other point; default the same) in a context of this controller."""
-        law_context = self.GetMutableSubsystemContext(self._law, context)
+        law_context = self.GetMutableSubsystemContext(self._leaf, context)
         state = law_context.get_discrete_state(0).get_value().copy()
         state[self.state_rows["pose_estimate"]] = pose
         state[self.state_rows["pose_before"]] = pose if before is None else before
@@ -220,7 +262,7 @@ class CdprController(Diagram):
         """The generic update, in place on the stacked state ``state`` (current values on entry)."""
         rows = self.state_rows
         sample, converged = self.measure(measured, state)
-        f_ff, tau_ff = self.feedforward(sample, {key: state[rows[key]] for key in self._extra})
+        f_ff, tau_ff = self.law.feedforward(sample, {key: state[rows[key]] for key in self._own})
         state[rows["wrench_command"]] = self.pd_wrench(sample) + f_ff
         state[rows["joint_feedforward"]] = tau_ff
         state[rows["pose_before"]] = state[rows["pose_estimate"]]
@@ -245,22 +287,29 @@ class _ControlLaw(LeafSystem):
         self._apply(self._input.Eval(context), discrete_state.get_mutable_value(0))
 
 
-class JointPD(CdprController):
+class JointPDLaw(ControlLaw):
     """The "no feedforward" column of Table I: f_ff = 0, tau_ff = 0, joint PD only (Section V-C)."""
 
-    def __init__(self, model: CdprModel, *, gains: PdGains = PdGains(), period: float = CONTROL_PERIOD,
-                 initial_pose=None, name: str = "controller"):
-        super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
-        self._zero_tau = np.zeros(model.num_cables)
+    def __init__(self, num_cables: int):
+        self._zero_tau = np.zeros(num_cables)
 
     def feedforward(self, sample, state):
         return np.zeros(6), self._zero_tau
 
-    def _fused_update(self):
-        if type(self).feedforward is not JointPD.feedforward:
-            return None
-        self._rows = self.layout.offsets(layouts.CONTROLLER_FIELDS)
-        return self._update_fused
+    def compiled_update(self, constants):
+        cables, fk = constants.cables, constants.fk
+        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS)
+        rows = constants.state.offsets(layouts.CONTROLLER_FIELDS)
 
-    def _update_fused(self, measured, state):
-        _kernels.joint_pd_update_into(self._cables, self._fk, self._inputs, self._rows, measured, state)
+        def update(measured, state):
+            _kernels.joint_pd_update_into(cables, fk, inputs, rows, measured, state)
+        return update
+
+
+class JointPD(CdprController):
+    """The joint PD controller (`JointPDLaw`)."""
+
+    def __init__(self, model: CdprModel, *, gains: PdGains, period: float = CONTROL_PERIOD,
+                 initial_pose=None, name: str = "controller"):
+        super().__init__(model, JointPDLaw(model.num_cables), gains=gains, period=period,
+                         initial_pose=initial_pose, name=name)

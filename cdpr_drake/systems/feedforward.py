@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import _kernels, dynamics, layouts
 from ..model import CdprModel, per_cable
-from .controller import CONTROL_PERIOD, CdprController, PdGains
+from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,16 +38,15 @@ class NominalDynamics:
                    float(mu), model.gravity)
 
 
-class DualSpaceFeedforward(CdprController):
+class DualSpaceFeedforwardLaw(ControlLaw):
     """Fig. 3: f_ff = M(x) x_ddot_d + C(x, x_dot) x_dot_d - f_g(x) from the nominal model
     (eq. 12), tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d) from nominal friction (eq. 11), and
     the joint PD of eq. 12. x and x_dot come from the encoders: forward kinematics and
     x_dot = -J^+ R q_dot (eq. 3)."""
 
-    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, gains: PdGains = PdGains(),
-                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
-        self.nominal = nominal  # before the base's __init__, which builds the fused update from it
-        super().__init__(model, gains=gains, period=period, initial_pose=initial_pose, name=name)
+    def __init__(self, model: CdprModel, nominal: NominalDynamics):
+        self.model = model
+        self.nominal = nominal
 
     def feedforward(self, sample, state):
         n = self.nominal
@@ -57,19 +56,27 @@ class DualSpaceFeedforward(CdprController):
         tau_ff = dynamics.friction_torque(sample.qdot_d, n.viscous, n.dry, n.mu)
         return f_ff, tau_ff
 
-    def _fused_update(self):
-        if type(self).feedforward is not DualSpaceFeedforward.feedforward:
-            return None
+    def compiled_update(self, constants):
+        """`feedforward` and the PD wrench in one compiled call (`_kernels.feedforward_update_into`)."""
         f64 = _kernels.as_f64
         n = self.nominal
-        self._rows = self.layout.offsets(layouts.CONTROLLER_FIELDS)
-        self._fused_constants = (f64(n.theta_body), f64(n.viscous), f64(n.dry), float(n.mu),
-                                 float(n.gravity))
-        return self._update_fused
+        cables, fk = constants.cables, constants.fk
+        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS)
+        rows = constants.state.offsets(layouts.CONTROLLER_FIELDS)
+        theta_body, viscous, dry, mu, gravity = (f64(n.theta_body), f64(n.viscous), f64(n.dry),
+                                                 float(n.mu), float(n.gravity))
 
-    def _update_fused(self, measured, state):
-        """`feedforward` and the PD wrench in one compiled call (`_kernels.feedforward_update_into`)."""
-        theta_body, viscous, dry, mu, gravity = self._fused_constants
-        if not _kernels.feedforward_update_into(self._cables, self._fk, self._inputs, self._rows,
-                                                theta_body, viscous, dry, mu, gravity, measured, state):
-            raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")
+        def update(measured, state):
+            if not _kernels.feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry,
+                                                    mu, gravity, measured, state):
+                raise np.linalg.LinAlgError("Singular matrix: J^T J at the pose estimate")
+        return update
+
+
+class DualSpaceFeedforward(CdprController):
+    """The dual-space feedforward controller (`DualSpaceFeedforwardLaw`)."""
+
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, gains: PdGains,
+                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
+        super().__init__(model, DualSpaceFeedforwardLaw(model, nominal), gains=gains, period=period,
+                         initial_pose=initial_pose, name=name)
