@@ -20,7 +20,7 @@ test: $(BIN)/cdpr-drake
 	$(BIN)/python -m pytest
 
 diagrams: $(BIN)/cdpr-drake
-	$(BIN)/python -m cdpr_drake.cli diagrams-update
+	$(BIN)/python tools/update_diagrams.py
 
 clean:
 	rm -rf $(VENV) results

@@ -82,6 +82,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise CliError(f"--out {str(out)!r}: cannot create the results folder ({e.strerror or e})") from None
+    print(f"{name}: simulating {scenario.duration:g} s ...", file=sys.stderr, flush=True)
     bar = Progress(name, scenario.duration, progress)
     painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
     try:
@@ -126,6 +127,16 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
 
 
 def _load(args) -> "object":
+    """The scenario of ``args``; an empty file is refused (it would run every default)."""
+    try:
+        text = Path(args.scenario).read_text()
+    except (OSError, UnicodeDecodeError):
+        text = None  # load_scenario says what is wrong with the path
+    if text is not None and not any(line.strip() and not line.lstrip().startswith("#")
+                                    and line.strip() not in ("---", "...") for line in text.splitlines()):
+        raise ScenarioError(f"{args.scenario}: the file sets no field (it is empty or only "
+                            "comments); write `{}` in it to run the built-in defaults, the "
+                            "paper's 60 s pick-and-place")
     return load_scenario(args.scenario, overrides=args.scenario_text or ())
 
 
@@ -144,17 +155,32 @@ def _exit_code(statuses) -> int:
     return 0 if all(s == "complete" for s in statuses) else EXIT_FAILED
 
 
-def _controller_names(scenario, names) -> list:
+def _controller_names(scenario, names, option: str = "--controller") -> list:
     unknown = [n for n in names if n not in scenario.controllers]
     if unknown:
-        raise CliError(f"--controller {unknown[0]!r}: not a controller of the scenario; one of "
+        raise CliError(f"{option} {unknown[0]!r}: not a controller of the scenario; one of "
                        f"{', '.join(scenario.controllers)}")
     return list(names)
 
 
 def _paper_column(scenario) -> bool:
-    """The paper's Table I is shown beside the results of the CoGiRo robot only."""
-    return scenario.robot.name == "cogiro" and not scenario.robot.exit_points
+    """The paper's Table I is shown beside the results of its experiment only: the CoGiRo
+    robot on the shipped pick-and-place (its trajectory, payload and 60 s); the controllers'
+    settings may differ (they are what is compared)."""
+    from .scenario import default_scenario_path
+    if scenario.robot.name != "cogiro" or scenario.robot.exit_points:
+        return False
+    paper = load_scenario(default_scenario_path())
+    return (scenario.duration == paper.duration and scenario.trajectory == paper.trajectory
+            and scenario.payload == paper.payload)
+
+
+def _paper_note(scenario) -> str:
+    """Why a CoGiRo run has no paper column (empty when it has one or is another robot)."""
+    if _paper_column(scenario) or scenario.robot.name != "cogiro" or scenario.robot.exit_points:
+        return ""
+    return ("(no 'paper' column: the paper's Table I is for its 60 s pick-and-place; this "
+            "scenario's duration, trajectory or payload differ)")
 
 
 def _status_line(m: dict, out) -> str:
@@ -173,6 +199,8 @@ def cmd_simulate(args) -> int:
     metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty(),
                       meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
     print(report.table_i({name: metrics}, paper=_paper_column(scenario)))
+    if _paper_note(scenario):
+        print(_paper_note(scenario))
     print("\n" + _status_line(metrics, args.out))
     return _exit_code([metrics["status"]])
 
@@ -180,7 +208,7 @@ def cmd_simulate(args) -> int:
 def cmd_compare(args) -> int:
     scenario = _load(args)
     out = Path(args.out)
-    names = _controller_names(scenario, args.controllers or list(scenario.controllers))
+    names = _controller_names(scenario, args.controllers or list(scenario.controllers), "--controllers")
     results = {}
     painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
     try:
@@ -198,6 +226,8 @@ def cmd_compare(args) -> int:
     paper = _paper_column(scenario)
     title = "Table I analogue (true pose errors" + (
         "; 'paper' = real CoGiRo, Lamaury et al. 2013)" if paper else f"; robot {scenario.robot.name})")
+    if _paper_note(scenario):
+        title += "\n" + _paper_note(scenario)
     text = (title + "\n" + report.table_i(results, paper=paper)
             + "\n\nThe paper's own estimate e_x = J^+ R e_q (all the real robot could measure)\n"
             + report.table_i(results, estimated=True, paper=paper) + "\n")
@@ -309,21 +339,6 @@ def shipped_diagrams() -> dict:
     return {name: diagram_dot(scenario, name) for name in SHIPPED_DIAGRAM_CONTROLLERS}
 
 
-def cmd_diagrams_update(args) -> int:
-    """Regenerates diagrams/ (one DOT + SVG per shipped controller of the paper scenario)."""
-    missing = None
-    for name, dot_text in shipped_diagrams().items():
-        try:
-            print(render_graph(dot_text, DIAGRAMS_DIR / f"{name}.svg"))
-        except GraphvizMissing as e:
-            missing = e
-            print(f"wrote {DIAGRAMS_DIR / name}.dot")
-    if missing is not None:
-        print(f"cdpr-drake: the SVGs in diagrams/ were not updated: {missing}", file=sys.stderr)
-        return EXIT_FAILED
-    return 0
-
-
 def cmd_sweep(args) -> int:
     """Runs the scenario's `sweep` section (sweep.run_sweep); resumes a previous run in --out."""
     from . import sweep
@@ -331,7 +346,7 @@ def cmd_sweep(args) -> int:
     client = None
     try:
         if args.scheduler:
-            if args.workers:
+            if args.workers is not None:
                 raise sweep.SweepError("--workers is for the local process pool; with --scheduler "
                                        "the Dask cluster's workers run the sweep")
             executor, client = sweep.dask_executor(args.scheduler)
@@ -391,6 +406,29 @@ def output_options(p) -> None:
                         "the samples of logs.npz")
 
 
+SWEEP_DESCRIPTION = """\
+Run SCENARIO many times with some of its fields changed, as its `sweep` section says: `grid`
+(the Cartesian product of the listed values of each field, e.g. payload.mass: [0, 110, 300]),
+`vectors` (fields whose values are whole lists) and `random` (seeded Monte Carlo draws). Each
+run is the scenario with YAML overrides, like --scenario-text. DIR gets runs.csv (one row per
+run: the swept values, status, Table I metrics, failure counts), summary.csv/.json (per
+controller: median and worst case), summary.png and the resolved scenario.yaml. Running the
+same command again resumes: finished runs are kept (--retry-failed re-runs failed ones).
+Example: cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep"""
+
+
+def _workers(text: str) -> int:
+    """--workers: a whole number >= 1 (argparse turns the ValueError into a usage error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number >= 1 required") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value}: a whole number >= 1 required (the number of "
+                                         "local worker processes; omit it for one per CPU)")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdpr-drake", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -438,16 +476,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .dot, .svg, .png or .pdf")
     p.set_defaults(func=cmd_diagram)
 
-    p = sub.add_parser("diagrams-update", help="regenerate the shipped graphs in diagrams/ (`make diagrams`)",
-                       description="Rewrite diagrams/NAME.dot and .svg for the paper scenario's "
-                                   "controllers (pd, feedforward, adaptive); a test fails when they are stale.")
-    p.set_defaults(func=cmd_diagrams_update)
-
     p = sub.add_parser("sweep", help="run the scenario's sweep (grid / Monte Carlo); write runs.csv, "
-                                     "summary.csv/json, summary.png; re-run to resume")
+                                     "summary.csv/json, summary.png; re-run to resume",
+                       description=SWEEP_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     common(p)
-    p.add_argument("--out", required=True, help="results folder (an existing one is resumed)")
-    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (an existing one is resumed)")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="local worker processes, 1 or more (default: one per CPU)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask cluster, e.g. tcp://host:8786 (needs cdpr-drake[dask])")
     p.add_argument("--retry-failed", action="store_true",

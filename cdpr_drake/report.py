@@ -172,7 +172,7 @@ def normalize_dot(dot_text: str) -> str:
     which count every system created in the process, and lists edges in an order that varies
     between runs. Ids are renumbered by first appearance (1, 2, ...) and each block of
     consecutive edge lines is sorted. The one function used by the exporter (`graphviz_dot`,
-    ``cdpr-drake diagram``, ``diagrams-update``) and by the test of ``diagrams/``.
+    ``cdpr-drake diagram``, ``tools/update_diagrams.py``) and by the test of ``diagrams/``.
     """
     ids: dict = {}
 

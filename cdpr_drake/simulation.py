@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from typing import Callable, Optional
 
@@ -16,7 +17,7 @@ from pydrake.systems.framework import System
 
 from .diagram import DiagramHandles, make_diagram
 from .metrics import compute_metrics
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError
 
 
 @dataclasses.dataclass
@@ -37,6 +38,55 @@ class RunResult:
     handles: Optional[DiagramHandles] = None
 
 
+#: Peak memory of a run per byte of its log: the VectorLogSink's buffer grows by doubling
+#: (up to 2x, 3x while it is copied), then the logs are copied out once more per signal.
+LOG_MEMORY_FACTOR = 4.0
+
+
+def available_memory() -> float | None:
+    """Bytes of memory available to a new allocation (Linux MemAvailable; else the physical
+    memory), None when neither can be read."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return 1024.0 * float(line.split()[1])
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def check_log_memory(scenario: Scenario, columns: int, available: float | None = None) -> None:
+    """Refuses (ScenarioError, before anything runs) a run whose logs would not fit in memory:
+    (duration / logging_period + 1) samples of ``columns`` float64 values, times
+    `LOG_MEMORY_FACTOR`, against ``available`` bytes (default `available_memory`)."""
+    available = available_memory() if available is None else available
+    samples = math.floor(scenario.duration / scenario.logging_period) + 1
+    needed = LOG_MEMORY_FACTOR * 8.0 * columns * samples
+    if available is None or needed <= available:
+        return
+    fits = scenario.duration * available / needed  # the duration whose logs would fit
+    period = scenario.logging_period * needed / available
+    raise ScenarioError(
+        f"duration = {scenario.duration:g} s with logging_period = {scenario.logging_period:g} s: "
+        f"the logs ({samples:.3g} samples of {columns} values) would need about "
+        f"{needed / 1e9:.3g} GB of memory, {available / 1e9:.3g} GB are available; shorten the "
+        f"run (at most ~{fits:.3g} s) or log less often (logging_period >= {period:.2g} s, "
+        f"e.g. --scenario-text '{{logging_period: {_round_up(period)}}}')")
+
+
+def _round_up(period: float) -> str:
+    """A round logging period at least ``period`` [s], for the message."""
+    exponent = math.floor(math.log10(period))
+    for mantissa in (1, 2, 5, 10):
+        if mantissa * 10.0 ** exponent >= period:
+            return f"{mantissa * 10.0 ** exponent:g}"
+    return f"{period:g}"
+
+
 def simulate(scenario: Scenario, *, controller: str | System | None = None,
              progress: Optional[Callable[[float, float], None]] = None, chunk: float = 1.0,
              keep_diagram: bool = False) -> RunResult:
@@ -45,6 +95,8 @@ def simulate(scenario: Scenario, *, controller: str | System | None = None,
     ``progress(sim_time, wall_time)`` is called after every ``chunk`` seconds of simulated time.
     """
     handles = make_diagram(scenario, controller=controller)
+    if handles.logger is not None:
+        check_log_memory(scenario, handles.logger.get_input_port().size())
     simulator = Simulator(handles.diagram)
     if scenario.plant.time_step == 0:
         ApplySimulatorConfig(scenario.simulator, simulator)

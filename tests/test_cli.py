@@ -15,8 +15,13 @@
 """
 
 import json
+import os
 import runpy
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +74,9 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
     assert 80.0 < results["adaptive"]["final_mass_estimate_kg"] < 100.0
     assert "final_mass_estimate_kg" not in results["pd"]
     table = (out / "table_i.txt").read_text()
-    assert "maximum PTE [mm]" in table and "paper" in table
+    assert "maximum PTE [mm]" in table and "sim" in table
+    # a 0.3 s cut of the paper's experiment is not the paper's: no paper column, and why
+    assert "  paper" not in table and "the paper's Table I is for its 60 s pick-and-place" in table
 
 
 def test_results_folder_contents(compared):
@@ -270,3 +277,95 @@ def test_custom_controller_example(capsys):
         assert m["status"] == "complete" and m["td_failures"] == 0 and m["fk_failures"] == 0
     # gravity compensation removes most of the joint PD's sag
     assert metrics["gravity_pd"]["max_pte_mm"] < 0.5 * metrics["pd"]["max_pte_mm"]
+
+
+# --- the rough edges a new user found (each with the command they ran) ----------------------
+
+def test_a_run_whose_logs_would_not_fit_in_memory_is_refused_before_it_starts(capsys, tmp_path):
+    code, stdout, stderr = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 1e30}",
+                               "--out", tmp_path)
+    refusal = stderr.splitlines()[-1]  # after "NAME: simulating 1e+30 s ..."
+    assert code == 2 and refusal.startswith("cdpr-drake: scenario refused:") and "Traceback" not in stderr
+    assert "duration = 1e+30 s with logging_period = 0.001 s" in stderr and "GB of memory" in stderr
+    assert "--scenario-text '{logging_period:" in stderr
+    assert not (tmp_path / "metrics.json").exists()
+
+
+def test_log_memory_limit_is_the_estimate():
+    """(duration / logging_period + 1) samples x columns x 8 bytes x LOG_MEMORY_FACTOR."""
+    from cdpr_drake.scenario import ScenarioError
+    from cdpr_drake.simulation import LOG_MEMORY_FACTOR, check_log_memory
+    scenario = cli.load_scenario(STATIC_HOLD, overrides=["{duration: 1.0}"])
+    needed = LOG_MEMORY_FACTOR * 8 * 100 * 1001
+    check_log_memory(scenario, 100, available=needed)
+    with pytest.raises(ScenarioError, match=r"logging_period >= 0\.001"):
+        check_log_memory(scenario, 100, available=needed - 1)
+
+
+def test_ctrl_c_stops_a_long_run_promptly_and_keeps_its_results(tmp_path):
+    """A real SIGINT, as a terminal's Ctrl-C sends it, to `cdpr-drake simulate` of a 28-hour
+    run: it stops at once (the interrupt is raised inside the next sample's Python code),
+    writes its partial results and exits 130."""
+    out = tmp_path / "long"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "cdpr_drake.cli", "simulate", STATIC_HOLD, "--out", str(out),
+         "--scenario-text", "{duration: 100000.0, logging_period: 0.5}"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
+    assert "simulating 100000 s" in started
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    stdout, _ = process.communicate(timeout=60)
+    assert process.returncode == cli.EXIT_INTERRUPTED
+    metrics = metrics_of(out)
+    assert metrics["status"] == "interrupted" and metrics["partial"] is True
+    assert 0.0 < metrics["sim_time_s"] < 1000.0
+    assert "interrupted at t =" in stdout.decode()
+
+
+def test_compare_names_the_option_it_was_given(capsys, tmp_path):
+    code, _, stderr = run(capsys, "compare", STATIC_HOLD, "--controllers", "pd", "pid", "--out", tmp_path)
+    assert code == 2 and "--controllers 'pid': not a controller of the scenario" in stderr
+
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# nothing yet\n", "---\n# only a comment\n"])
+def test_an_empty_scenario_file_is_refused(capsys, tmp_path, text):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    code, _, stderr = run(capsys, "simulate", path, "--out", tmp_path / "out")
+    assert code == 2 and str(path) in stderr and "sets no field" in stderr and "`{}`" in stderr
+    assert not (tmp_path / "out" / "metrics.json").exists()
+
+
+def test_an_explicit_empty_mapping_runs_the_defaults(capsys, tmp_path):
+    path = tmp_path / "defaults.yaml"
+    path.write_text("{}\n")
+    code, stdout, _ = run(capsys, "diagram", path, "--out", tmp_path / "d.dot")
+    assert code == 0 and "wrote" in stdout
+
+
+def test_the_paper_column_only_beside_the_paper_experiment(capsys, tmp_path):
+    assert cli._paper_column(cli.load_scenario(PAPER))
+    assert cli._paper_column(cli.load_scenario(PAPER, overrides=["{controllers: {pd: !JointPD {kp: 40.0}}}"]))
+    for text in ("{duration: 5.0}", "{payload: {mass: 50.0}}"):
+        assert not cli._paper_column(cli.load_scenario(PAPER, overrides=[text])), text
+    assert not cli._paper_column(cli.load_scenario(CUBE8))
+    code, stdout, _ = run(capsys, "simulate", PAPER, "--scenario-text", "{duration: 0.1}", "--controller", "pd",
+                          "--out", tmp_path)
+    assert code == 0 and "  paper" not in stdout and "its 60 s pick-and-place" in stdout
+
+
+def test_sweep_help_describes_it_and_the_developer_command_is_gone(capsys):
+    code, stdout, _ = run(capsys, "sweep", "--help")
+    assert code == 0 and "Cartesian product" in stdout and "runs.csv" in stdout and "resumes" in stdout
+    code, stdout, _ = run(capsys, "--help")
+    assert code == 0 and "diagrams-update" not in stdout
+    code, _, stderr = run(capsys, "diagrams-update")
+    assert code == 2 and "invalid choice" in stderr
+
+
+@pytest.mark.parametrize("workers", ["-1", "0", "two"])
+def test_sweep_workers_below_one_is_a_usage_error(capsys, tmp_path, workers):
+    code, _, stderr = run(capsys, "sweep", STATIC_HOLD, "--out", tmp_path, "--workers", workers)
+    assert code == 2 and "argument --workers" in stderr and "a whole number >= 1 required" in stderr
+    assert "internal error" not in stderr
