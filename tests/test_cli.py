@@ -293,8 +293,8 @@ def test_a_run_whose_logs_would_not_fit_in_memory_is_refused_before_it_starts(ca
 
 def test_log_memory_limit_is_the_estimate():
     """(duration / logging_period + 1) samples x columns x 8 bytes x LOG_MEMORY_FACTOR."""
-    from cdpr_drake.scenario import ScenarioError
-    from cdpr_drake.simulation import LOG_MEMORY_FACTOR, check_log_memory
+    from cdpr_drake.config import ScenarioError
+    from cdpr_drake.experiment.simulation import LOG_MEMORY_FACTOR, check_log_memory
     scenario = cli.load_scenario(STATIC_HOLD, overrides=["{duration: 1.0}"])
     needed = LOG_MEMORY_FACTOR * 8 * 100 * 1001
     check_log_memory(scenario, 100, available=needed)

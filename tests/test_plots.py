@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from cdpr_drake import kinematics, plots
-from cdpr_drake.scenario import default_scenario_path, load_scenario
-from cdpr_drake.simulation import simulate
+from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.experiment.simulation import simulate
 
 
 @pytest.fixture(scope="module")

@@ -15,9 +15,9 @@ from typing import Callable, Optional
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import System
 
+from ..config import Scenario, ScenarioError
+from ..metrics import compute_metrics
 from .diagram import DiagramHandles, make_diagram
-from .metrics import compute_metrics
-from .scenario import Scenario, ScenarioError
 
 
 @dataclasses.dataclass
