@@ -346,7 +346,7 @@ def test_an_explicit_empty_mapping_runs_the_defaults(capsys, tmp_path):
 
 def test_the_paper_column_only_beside_the_paper_experiment(capsys, tmp_path):
     assert cli._paper_column(cli.load_scenario(PAPER))
-    assert cli._paper_column(cli.load_scenario(PAPER, overrides=["{controllers: {pd: !JointPD {kp: 40.0}}}"]))
+    assert cli._paper_column(cli.load_scenario(PAPER, overrides=["{controllers: {pd: !JointPDConfig {kp: 40.0}}}"]))
     for text in ("{duration: 5.0}", "{payload: {mass: 50.0}}"):
         assert not cli._paper_column(cli.load_scenario(PAPER, overrides=[text])), text
     assert not cli._paper_column(cli.load_scenario(CUBE8))
