@@ -14,15 +14,16 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     model        model                              the robot's data
     math         kinematics, dynamics, tension,     the paper's equations and the plant's
                  _polygon, projection, trajectory,  options (no Drake systems)
-                 payload, cables, tension_sensors,
+                 payload, workspace, cables,
+                 tension_sensors, calibration,
                  prediction_error
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
     experiment   experiment.*                       scenario -> diagram, simulation, sweeps
     interface    the package's __init__, cli,       the command line and the public API;
-                 replay, workspace                  the replay and the workspace study (they
-                                                    run, write and draw)
+                 replay, workspace_results,         the replay, the workspace study and the
+                 fidelity, paper_fit                fidelity study (they run, write and draw)
 """
 
 from __future__ import annotations
@@ -36,12 +37,12 @@ LAYERS = {
     "kernels": ("layouts", "_kernels", "_composite_kernels"),
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
-             "cables", "tension_sensors", "prediction_error"),
+             "workspace", "cables", "tension_sensors", "calibration", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "replay", "workspace"),
+    "interface": ("", "cli", "replay", "workspace_results", "fidelity", "paper_fit"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
