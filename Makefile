@@ -20,7 +20,7 @@ test: $(BIN)/cdpr-drake
 	$(BIN)/python -m pytest
 
 diagrams: $(BIN)/cdpr-drake
-	$(BIN)/python -m cdpr_drake.cli diagrams-update
+	$(BIN)/python tools/update_diagrams.py
 
 # The fidelity study (README "Which unmodelled effect moves which Table I cell"): runs what is
 # missing in results/fidelity (resumed run by run) and rewrites docs/fidelity/ablation.{csv,md,png}.
