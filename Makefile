@@ -25,7 +25,7 @@ diagrams: $(BIN)/cdpr-drake
 # The fidelity study (README "Which unmodelled effect moves which Table I cell"): runs what is
 # missing in results/fidelity (resumed run by run) and rewrites docs/fidelity/ablation.{csv,md,png}.
 fidelity: $(BIN)/cdpr-drake
-	$(BIN)/python -m cdpr_drake.fidelity scenarios/cogiro_fidelity_study.yaml --out results/fidelity \
+	$(BIN)/python -m cdpr_drake.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
 		--table docs/fidelity --workers $(or $(WORKERS),1)
 
 clean:

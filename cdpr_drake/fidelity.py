@@ -7,7 +7,7 @@ RMS PTE and OTE of the three paper controllers) is reported as its change from t
 
     change [%] = 100 (c_case - c_rigid) / c_rigid,
 
-per cell c. A study file (``scenarios/cogiro_fidelity_study.yaml``) names the base scenario,
+per cell c. A study file (``scenarios/studies/cogiro_fidelity.yaml``) names the base scenario,
 the controllers and the cases; a case is one scenario override text, layered on the base as
 ``--scenario-text`` is. Each case runs as a sweep over the controllers (`experiment.sweep_runner.run_sweep`, all
 cases on one shared process pool), in its own folder ``OUT/<case id>_<hash of its text>/``, so a study resumes
@@ -79,7 +79,7 @@ class Study:
 
 
 def load_study(path: str | Path) -> Study:
-    """Reads a study file (see ``scenarios/cogiro_fidelity_study.yaml``); StudyError on a mistake.
+    """Reads a study file (see ``scenarios/studies/cogiro_fidelity.yaml``); StudyError on a mistake.
 
     Fields: ``base`` (a scenario file, relative to the study file), ``controllers`` (names of
     the base's controllers), ``errors`` (`ERROR_PREFIXES`), ``cases`` (a list of {effect,
@@ -185,11 +185,12 @@ def table_csv(table: EffectTable) -> str:
     return buffer.getvalue()
 
 
-def read_table_csv(path: str | Path) -> dict:
-    """{(case id, controller, metric): (value, change [%])} of a `table_csv` file."""
+def read_table_csv(path: str | Path) -> tuple[str, dict]:
+    """(errors, {(case id, controller, metric): (value, change [%])}) of a `table_csv` file."""
     with open(path, newline="") as f:
-        return {(r["case"], r["controller"], r["metric"]): (float(r["value"]), float(r["change_pct"]))
-                for r in csv.DictReader(f)}
+        rows = list(csv.DictReader(f))
+    return rows[0]["errors"], {(r["case"], r["controller"], r["metric"]): (float(r["value"]), float(r["change_pct"]))
+                               for r in rows}
 
 
 def _format_value(key: str, value: float) -> str:
@@ -272,8 +273,8 @@ def main(argv=None) -> int:
     """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--table DIR] [--workers N]``:
     the ablation, then with ``--fit`` the fit to Table I (`paper_fit`)."""
     parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
-    parser.add_argument("study", help="a study file (scenarios/cogiro_fidelity_study.yaml)")
-    parser.add_argument("--fit", help="a fit file (scenarios/cogiro_table_i_fit.yaml): also fit to Table I")
+    parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
+    parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): also fit to Table I")
     parser.add_argument("--out", required=True, help="runs folder (one sweep folder per case; resumed)")
     parser.add_argument("--table", help="where to write ablation.csv/.md/.png, fit.md/.json (default: --out)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")

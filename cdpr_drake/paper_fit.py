@@ -5,9 +5,10 @@ The objective is the RMS log residual over the cells of a stage's controllers,
     J = sqrt( (1 / N) sum_cells log(c_sim / c_paper)^2 ),
 
 so a factor 2 too large and a factor 2 too small weigh the same and J = log(1.5) = 0.405 is
-"every cell within a factor 1.5 on average". A fit file (``scenarios/cogiro_table_i_fit.yaml``)
-names each parameter (a scenario field path; or a factor on a vector field, ``scales``), its
-grid, its physically plausible range and the reason for that range, and the stages: first the
+"every cell within a factor 1.5 on average". A fit file
+(``scenarios/studies/cogiro_table_i_fit.yaml``) names each parameter (a scenario field path; or
+a factor on a vector field, ``scales``), its grid, its physically plausible range and the
+reason for that range, and the stages: first the
 plant on the no-feedforward and feedforward columns, where no adaptation gain enters, then the
 adaptive column with the plant fixed. A stage is
 

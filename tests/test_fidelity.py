@@ -11,7 +11,7 @@ from cdpr_drake.report import PAPER_TABLE_I, ROWS
 from cdpr_drake.experiment import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
-STUDY = ROOT / "scenarios" / "cogiro_fidelity_study.yaml"
+STUDY = ROOT / "scenarios" / "studies" / "cogiro_fidelity.yaml"
 SHIPPED = ROOT / "docs" / "fidelity" / "ablation.csv"
 
 
@@ -41,7 +41,7 @@ def test_shipped_study_resolves_every_case(study):
 ])
 def test_bad_study_is_refused_naming_the_field(tmp_path, text, field):
     path = tmp_path
-    (path / "cogiro_pick_and_place.yaml").write_text((STUDY.parent / "cogiro_pick_and_place.yaml").read_text())
+    (path / "cogiro_pick_and_place.yaml").write_text((STUDY.parent.parent / "cogiro_pick_and_place.yaml").read_text())
     (path / "study.yaml").write_text(text)
     with pytest.raises(fidelity.StudyError, match=field.replace("[", r"\[").replace("]", r"\]")):
         fidelity.load_study(path / "study.yaml")
@@ -79,8 +79,8 @@ def test_shipped_table_matches_a_rerun_of_two_of_its_runs(study):
     """The rigid PD run and the 2-sample-delay PD run at the full 60 s (~10-20 s): the shipped
     cells to 1e-9 and the delay's change computed from the two re-runs. (Two runs, not two
     whole rows of 3 controllers each: that would cost 6 runs, more than this suite's budget.)"""
-    shipped = fidelity.read_table_csv(SHIPPED)
-    prefix = fidelity.ERROR_PREFIXES[study.errors]
+    errors, shipped = fidelity.read_table_csv(SHIPPED)
+    prefix = fidelity.ERROR_PREFIXES[errors]
     by_id = {c.case_id: c for c in study.cases}
     values = {}
     for case_id in ("rigid_paper_scenario", "sensor_delay_2_samples"):

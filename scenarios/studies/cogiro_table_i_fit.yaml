@@ -3,8 +3,8 @@
 # on the no-feedforward and feedforward columns (no adaptation gain enters them), then the
 # adaptive column with the plant fixed. Each parameter's range is what is physically plausible,
 # with the reason; the fit never leaves it. Run with the ablation by `make fidelity`.
-base: cogiro_pick_and_place.yaml
-errors: true_pose
+base: ../cogiro_pick_and_place.yaml
+errors: encoder_estimate
 parameters:
   - name: transfer duration
     path: payload.transition

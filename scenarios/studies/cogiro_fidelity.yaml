@@ -3,13 +3,13 @@
 # (as --scenario-text) layered on `base`, run for every controller; each of the 12 cells is
 # reported as its change from the rigid run [%]. Run it and write the table and figure with
 #   make fidelity
-# (python -m cdpr_drake.fidelity scenarios/cogiro_fidelity_study.yaml --out results/fidelity
+# (python -m cdpr_drake.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity
 #  --table docs/fidelity; resumes case by case, run by run).
-base: cogiro_pick_and_place.yaml
+base: ../cogiro_pick_and_place.yaml
 controllers: [pd, feedforward, adaptive]
-# The paper measured no pose: Table I is the encoder estimate e_x = J^+ R e_q (Section V-B).
-# The sweep's runs.csv has the true-pose errors only, until it gains the est_* columns.
-errors: true_pose
+# The paper measured no pose: Table I is the encoder estimate e_x = J^+ R e_q (Section V-B), so
+# is this table (the true-pose errors are in each case's runs.csv beside it).
+errors: encoder_estimate
 cases:
   - {effect: rigid, level: paper scenario, text: ""}
   # Encoder quantisation [counts per motor turn]. CoGiRo's encoders are "incremental" (Section
