@@ -44,8 +44,16 @@ from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CdprModel, per_cable
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
-#: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`.
+#: Forward-kinematics settings of the controllers: those of `kinematics.forward_kinematics`, except
+#: the residual accepted as converged (`FK_RESIDUAL_TOLERANCE`).
 _FK = kinematics.forward_kinematics.__kwdefaults__
+#: The RMS length residual [m] up to which the controllers take the least-squares pose as their
+#: estimate. A real robot's encoder lengths never fit its model exactly (cable stretch, calibration
+#: errors: 0.3 mm median, 3.2 mm at worst on `scenarios/cogiro_realistic.yaml`, where the 1e-6 m
+#: of `kinematics.forward_kinematics` rejected every sample and froze the estimate); rigid cables
+#: and the exact model fit to ~1e-12 m. Above it (lengths no pose comes near) the last estimate is
+#: held and the failure counted.
+FK_RESIDUAL_TOLERANCE = 1e-2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +114,7 @@ class CdprController(Diagram):
         self._cables = np.ascontiguousarray(np.column_stack((
             model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
             self._inv_r, self.kp, self.kd)), dtype=np.float64)
-        self._fk = np.array([_FK["step_tolerance"], _FK["residual_tolerance"], _FK["max_iterations"]],
+        self._fk = np.array([_FK["step_tolerance"], FK_RESIDUAL_TOLERANCE, _FK["max_iterations"]],
                             dtype=np.float64)
         extra_inputs = self.extra_inputs()
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())

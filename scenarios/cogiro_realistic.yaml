@@ -1,0 +1,90 @@
+# The seed paper's experiment (Lamaury et al., IROS 2013, Section V) on a plant richer than the
+# controllers' model: elastic cables, capstan friction at the drawing points, calibration errors
+# of the geometry, cable force sensors, 20-bit encoders read one control period late. The
+# controllers, their nominal models and the trajectory are the paper scenario's
+# (cogiro_pick_and_place.yaml); the controllers still believe rigid cables, frictionless
+# drawing points and the nominal geometry. Each value below is SOURCED or ASSUMED (CoGiRo's rope
+# modulus, damping, drum-side lengths, eyelet friction, sensor placement and calibration accuracy
+# are not published).
+robot:
+  name: cogiro                # CoGiRo's measured data sheet (cdpr_drake/data/cogiro.yaml)
+plant:
+  time_step: 0.0005           # discrete plant step [s] (elastic: linearly implicit, cables.py)
+  friction:                   # the truth, within Table II's bounds (F_s <= 5 N m, F_v <= 0.03)
+    viscous: [0.020, 0.018, 0.022, 0.020, 0.019, 0.021, 0.020, 0.018]   # N m s / rad
+    dry: [2.0, 1.8, 2.2, 2.1, 1.9, 2.0, 2.3, 1.7]                       # N m
+    mu: 1000.0
+  cables: !ElasticCables
+    # EA [N]. SOURCED: CoGiRo's cable sheet (cdpr_drake/data/cogiro.yaml): 4 mm non-rotating
+    # steel rope, metallic cross-section 8.2051e-6 m^2, Young's modulus 17-120 GPa (uncertain),
+    # i.e. EA 1.4e5-9.8e5 N. ASSUMED: E = 61 GPa, about 30 % of solid steel's, typical of a
+    # stranded non-rotating rope: EA = 5.0e5 N (k = EA / L ~ 33 kN/m for 15 m of cable).
+    axial_stiffness: [5.0e5]
+    # beta [s], c = beta k. ASSUMED: damping ratio beta w / 2 ~ 10 % at the 3-4 Hz cable modes
+    # (rope, pulleys, belt and drive together). With 5e-3 s (~5 %) the paid-out cables oscillate
+    # at 3.6 Hz under the capstan coupling and go slack (README, "A realistic plant").
+    damping: [1.0e-2]
+    # d [m]. ASSUMED: each winch at the foot of its post, the cable running down the post from
+    # the exit point (z ~ 5.4 m) to the drum.
+    drum_side_length: [5.0]
+  drawing_point_friction:
+    # mu. ASSUMED: mu beta ~ 0.48 at beta ~ 1.9 rad (110 deg at home), what an unloaded mass
+    # estimate of 150 kg for 93 kg (the paper, Section V-C) would need if all of the bias were
+    # capstan loss; between a bearing pulley (~0.04) and a steel ring (~0.16) for rope on metal.
+    coefficient: 0.25
+    winch_directions: [[0.0, 0.0, -1.0]]   # ASSUMED: straight down the post
+    sliding_speed: 0.001      # v0 [m/s] of sigma = tanh(r q_dot / v0). ASSUMED
+  tension_sensors:            # SOURCED: a force sensor on every cable (t_max = 5000 N, their range)
+    at: drum                  # ASSUMED: between winch and drawing point
+    noise_std: 2.0            # N. ASSUMED: 0.04 % of the 5 kN range
+    bias: [0.0]               # N
+    resolution: 0.5           # N. ASSUMED
+    seed: 7
+  geometry_error:             # ASSUMED: 2-5 mm calibration errors (the issue's range)
+    exit_points_std: 0.003    # m, each coordinate of each A_i (pulley exit points move with the cable)
+    attachment_points_std: 0.002   # m, each coordinate of each B_i
+    seed: 1
+payload:                      # the pallet, carried by the crane fork under the platform
+  mass: 110.0                 # kg (the paper's Delta m = 120 %)
+  com: [0.0, 0.0, -0.30]      # m from P, platform frame
+  box: [1.2, 0.8, 0.3]        # m, uniform box inertia at the COM
+  pick_time: 19.0             # s (t1); the lift takes `transition`
+  drop_time: 40.0             # s (t2)
+  transition: 1.0             # s
+controllers:
+  pd: !JointPDConfig                # Table I "no feedforward"
+    kp: 30.0
+    kd: 1.0
+  feedforward: !DualSpaceFeedforwardConfig
+    kp: 30.0
+    kd: 1.0
+    nominal:                  # CAD platform (91.058 kg) without the pallet
+      viscous: [0.03]         # +50 % of the truth's 0.02
+      dry: [1.2]              # -40 % of the truth's 2.0
+      mu: 1000.0
+  adaptive: !DualSpaceAdaptiveConfig   # Table II settings
+    kp: 30.0
+    kd: 1.0
+    nominal:                  # initial estimates: the feedforward's nominal model
+      viscous: [0.03]
+      dry: [1.2]
+      mu: 1000.0
+    gamma_dry: 0.5
+    gamma_viscous: 0.0001
+    gamma_x: [120.0, 10.0, 10.0, 10.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]
+    dry_bounds: [0.0, 5.0]
+    viscous_bounds: [0.0, 0.03]
+    lower_x: [0.0, -250.0, -250.0, -250.0, -150.0, -150.0, -150.0, -150.0, -150.0, -150.0]
+    upper_x: [600.0, 250.0, 250.0, 50.0, 150.0, 150.0, 150.0, 150.0, 150.0, 150.0]
+    lambda0: 10.0
+    delta_q: 0.001
+    delta_x: 0.1
+    s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
+controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
+control_period: 0.0005        # s (2 kHz)
+tension_method: polygon
+duration: 60.0                # s
+logging_period: 0.001         # s
+faults:
+  encoder_counts_per_turn: 1048576   # a 20-bit encoder (faults.ENCODER_20_BIT). ASSUMED
+  sensor_delay_samples: 1            # the controller reads the encoders one period late. ASSUMED

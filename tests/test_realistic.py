@@ -1,0 +1,79 @@
+"""Closed-loop tests of the realistic plant: the rigid limit of the elastic cables, the step
+halving of `scenarios/cogiro_realistic.yaml`, and what the controllers see of the stretch.
+
+Each run is a short piece of an experiment (a few seconds of simulated time), so the file stays
+within the suite's budget; the 60 s figures are in the README.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.experiment import simulate
+
+REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
+#: A short pick: rest, a move to B, the 110 kg pallet lifted over 3.5-4 s, a move up and away.
+SHORT_PICK = """{duration: 7.0, payload: {pick_time: 3.5, drop_time: 100.0, transition: 0.5},
+ trajectory: [{time: 0.0, pose: [0, 0, 1, 0, 0, 0]}, {time: 0.5, pose: [0, 0, 1, 0, 0, 0]},
+              {time: 3.0, pose: [-1.5, -1.5, 1.5, 0, 0, 0]}, {time: 4.5, pose: [-1.5, -1.5, 1.5, 0, 0, 0]},
+              {time: 6.5, pose: [-0.5, -0.5, 1.8, 0, 0, 0]}]}"""
+TABLE_I = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",
+           "est_max_pte_mm", "est_rms_pte_mm", "est_max_ote_rad", "est_rms_ote_rad")
+
+
+def metrics(path, *texts, controller="adaptive"):
+    result = simulate(load_scenario(path, overrides=list(texts)), controller=controller)
+    assert result.status == "complete", result.reason
+    return result.metrics
+
+
+def relative_changes(a: dict, b: dict) -> dict:
+    return {key: abs(b[key] - a[key]) / abs(a[key]) for key in TABLE_I}
+
+
+def test_stiff_cables_give_the_rigid_plants_table_i():
+    """The short pick with the adaptive controller, rigid cables against elastic ones
+    (d = 5 m, beta = 1e-2 s). EA = 1e9 N: the position errors within 1 %, the orientation
+    errors within 3 % (measured: PTE <= 0.3 %, OTE up to 1.9 % on the RMS OTE of 7e-4 rad: at
+    1e9 N the cables still stretch by ~5 um, ~1e-5 rad at the platform); EA = 1e10 N: every
+    metric within 1 %. Measured, 1e10 N: <= 0.3 %."""
+    rigid = metrics(default_scenario_path(), SHORT_PICK)
+    changes = {}
+    for EA in (1e9, 1e10):
+        stiff = metrics(default_scenario_path(), SHORT_PICK, "{plant: {cables: !ElasticCables "
+                        f"{{axial_stiffness: [{EA}], damping: [1.0e-2], drum_side_length: [5.0]}}}}}}")
+        assert stiff["slack_events"] == 0
+        changes[EA] = relative_changes(rigid, stiff)
+    assert max(changes[1e9][k] for k in TABLE_I if "pte" in k) < 0.01, changes[1e9]
+    assert max(changes[1e9].values()) < 0.03, changes[1e9]
+    assert max(changes[1e10].values()) < 0.01, changes[1e10]
+
+
+def test_halving_the_step_of_the_realistic_plant_changes_table_i_by_less_than_one_percent():
+    """The realistic scenario's first 10 s (start-up, rest, the 6 s move to A), adaptive
+    controller: the plant at 0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every
+    Table I metric, true and estimated, moves by < 1 %. Measured: <= 0.2 %."""
+    coarse = metrics(REALISTIC, "{duration: 10.0}")
+    fine = metrics(REALISTIC, "{duration: 10.0, plant: {time_step: 0.00025}}")
+    changes = relative_changes(coarse, fine)
+    assert max(changes.values()) < 0.01, changes
+
+
+def test_the_encoders_see_the_stretch_as_an_offset():
+    """Realistic plant, first 2 s (the rest at home): each cable stretched by ~8 mm, the true
+    platform hangs ~2 cm low (about J^+ delta_l: the stretch the encoders cannot see) while the
+    controller's estimate, the forward kinematics of the encoders, is within 1 mm of the
+    reference; its least-squares fit (residual ~0.3 mm: stretch and calibration errors) is
+    accepted at every sample (`systems.controller.FK_RESIDUAL_TOLERANCE`)."""
+    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 2.0}"]), controller="adaptive")
+    _, pose = result.logs["pose"]
+    _, desired = result.logs["pose_desired"]
+    _, estimate = result.logs["pose_estimate"]
+    sag = desired[-1, 2] - pose[-1, 2]
+    assert 0.005 < sag < 0.05                    # cm, not um or m (EA = 5e5 N, ~365 N a cable)
+    stretch = result.logs["cable_stretch"][1][-1]
+    assert np.all((0.005 < stretch) & (stretch < 0.015))
+    assert np.linalg.norm(estimate[-1, 0:3] - desired[-1, 0:3]) < 1e-3
+    assert result.metrics["fk_failures"] == 0
