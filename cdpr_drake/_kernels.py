@@ -20,23 +20,32 @@ numpy (``error_model="numpy"``: x / 0 gives inf or nan, no exception); no fast-m
 match the former numpy code to ~1e-15 relative (the order of a few sums differs).
 
 ``cache=True``: compiled once per machine into ``__pycache__`` (see benchmarks/README.md for the
-first-call compile time); later processes load the machine code in milliseconds.
+first-call compile time); later processes load the machine code in milliseconds. The cache is
+kept valid across files by `_cache.invalidate_stale` over `COMPILED_SOURCES`, before anything
+is compiled.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
 
-from . import layouts
+from . import _cache, layouts
 from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
                       CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
                       MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
                       MEASURED_TWIST_D, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK,
                       PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE,
                       PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS)
+
+#: Every source the package's compiled code depends on: the modules with kernels (a new one must
+#: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
+#: kernels freeze at compile time. An edit of any of them recompiles them all (`_cache`).
+COMPILED_SOURCES = ("layouts", "_kernels", "_composite_kernels", "_polygon", "cables", "workspace")
+_cache.invalidate_stale(Path(__file__).parent, COMPILED_SOURCES)
 
 _jit = numba.njit(cache=True, error_model="numpy")
 _F8 = np.dtype(np.float64)

@@ -34,7 +34,7 @@ from pathlib import Path
 
 #: layer -> the modules in it (a name ending in ".*": every module of that subpackage).
 LAYERS = {
-    "kernels": ("layouts", "_kernels", "_composite_kernels"),
+    "kernels": ("layouts", "_cache", "_kernels", "_composite_kernels"),
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
              "workspace", "cables", "tension_sensors", "calibration", "prediction_error"),

@@ -1,0 +1,59 @@
+"""Keeping numba's on-disk cache of the compiled kernels valid across files.
+
+numba's ``cache=True`` stores each kernel's machine code in ``__pycache__`` and reuses it while
+the kernel's OWN source file is unchanged (its modification time and size). A kernel compiled
+together with kernels of another file (a callee inlined from `_kernels` into `_polygon`) or with
+another file's constants (the part indices of `layouts`, frozen at compile time) would keep its
+stale machine code after an edit of that other file. So the package lists every source its
+compiled code depends on (`_kernels.COMPILED_SOURCES`), and `invalidate_stale`, called before
+any kernel is compiled or loaded, compares the content hash of all of them with the one
+recorded beside the cache: when it differs it deletes the cached machine code of all of them,
+so they are compiled again from the current sources (20-60 s, once), and records the new hash.
+An edit of any listed file invalidates the cache of every compiled module: simple, and only a
+developer editing the kernels pays it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+#: The file beside the cached machine code that records the hash of the sources it was built from.
+STAMP_NAME = "compiled_sources.sha256"
+
+
+def sources_digest(package_dir: Path, modules) -> str:
+    """sha256 over the names and contents of the modules ``modules`` of ``package_dir``."""
+    digest = hashlib.sha256()
+    for name in modules:
+        path = Path(package_dir) / f"{name}.py"
+        digest.update(name.encode() + b"\0")
+        try:
+            digest.update(path.read_bytes())
+        except OSError:              # no source (a zipped install): nothing to track
+            pass
+    return digest.hexdigest()
+
+
+def invalidate_stale(package_dir: Path, modules) -> bool:
+    """Deletes numba's cached code (``__pycache__/MODULE.*.nbi`` and ``.nbc``) of every module of
+    ``modules`` when the sources' digest differs from the recorded one, then records it.
+    Returns whether anything was invalidated. A cache folder that cannot be written is left
+    alone (numba then compiles in memory or uses its own user-wide cache)."""
+    cache = Path(package_dir) / "__pycache__"
+    stamp = cache / STAMP_NAME
+    current = sources_digest(package_dir, modules)
+    try:
+        if stamp.read_text() == current:
+            return False
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for name in modules:
+            for path in cache.glob(f"{name}.*.nb[ic]"):
+                path.unlink(missing_ok=True)
+        stamp.write_text(current)
+    except OSError:
+        return False
+    return True
