@@ -22,10 +22,13 @@ test: $(BIN)/cdpr-drake
 diagrams: $(BIN)/cdpr-drake
 	$(BIN)/python tools/update_diagrams.py
 
-# The fidelity study (README "Which unmodelled effect moves which Table I cell"): runs what is
-# missing in results/fidelity (resumed run by run) and rewrites docs/fidelity/ablation.{csv,md,png}.
+# The fidelity study (README "Which unmodelled effect moves which Table I cell"): the ablation,
+# the fit to Table I, the held-out checks; runs what is missing in results/fidelity (resumed run
+# by run) and rewrites docs/fidelity/ (ablation.csv/.md/.png, fit.md/.json, held_out.md,
+# mass_estimates.md). WORKERS=2 on an idle 2-core machine.
 fidelity: $(BIN)/cdpr-drake
 	$(BIN)/python -m cdpr_drake.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
+		--fit scenarios/studies/cogiro_table_i_fit.yaml --mass-study scenarios/studies/cogiro_150kg.yaml \
 		--table docs/fidelity --workers $(or $(WORKERS),1)
 
 clean:

@@ -44,8 +44,6 @@ from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyErr
 from .plots import _figure, _save
 from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
 
-#: The reference case every change is measured from.
-REFERENCE = "rigid"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +68,7 @@ class Case:
 @dataclasses.dataclass(frozen=True)
 class Study:
     """A study file: the base scenario, the controllers, the errors tabulated and the cases
-    (the first is the reference, ``effect: rigid``, with an empty text)."""
+    (the first is the reference, the base itself: an empty text)."""
 
     base: Path
     controllers: tuple
@@ -83,7 +81,7 @@ def load_study(path: str | Path) -> Study:
 
     Fields: ``base`` (a scenario file, relative to the study file), ``controllers`` (names of
     the base's controllers), ``errors`` (`ERROR_PREFIXES`), ``cases`` (a list of {effect,
-    level, text}; the first the reference ``{effect: rigid, level: paper, text: ""}``).
+    level, text}; the first the reference, the base itself: ``text: ""``).
     """
     raw, refuse = read_study_file(path, ("base", "controllers", "errors", "cases"))
     base = study_base(path, raw, refuse)
@@ -99,9 +97,9 @@ def load_study(path: str | Path) -> Study:
                 and all(isinstance(entry[f], str) for f in entry)):
             refuse(f"cases[{k}]", entry, "a mapping {effect, level, text} of strings required")
         cases.append(Case(entry["effect"], entry["level"], entry["text"]))
-    if not cases or cases[0].effect != REFERENCE or cases[0].text.strip():
+    if not cases or cases[0].text.strip():
         refuse("cases[0]", cases[0] if cases else None,
-               f"the reference first: {{effect: {REFERENCE}, level: ..., text: \"\"}}")
+               "the reference first: the base itself, {effect: ..., level: ..., text: \"\"}")
     ids = [c.case_id for c in cases]
     for k, case_id in enumerate(ids):
         if case_id in ids[:k]:
@@ -148,6 +146,19 @@ def read_case(out: str | Path, case: Case, prefix: str) -> dict:
     if not rows:
         raise StudyError(f"{Path(out) / case.folder}: no runs.csv (run the study first)")
     return cell_values(rows, prefix)
+
+
+def case_column(study: Study, out: str | Path, column: str, controller: str) -> list:
+    """[(case, value of ``column`` in ``controller``'s run)] of a finished study folder, e.g.
+    the adaptive controller's final mass estimate per case (None for a run not complete)."""
+    out_rows = []
+    for case in study.cases:
+        rows = [r for r in read_runs_csv(Path(out) / case.folder / "runs.csv").values()
+                if r["controller"] == controller]
+        if not rows:
+            raise StudyError(f"{Path(out) / case.folder}: no {controller} run (run the study first)")
+        out_rows.append((case, rows[0].get(column) if rows[0]["status"] == "complete" else None))
+    return out_rows
 
 
 def changes(values: dict, reference: dict) -> dict:
@@ -269,14 +280,27 @@ def write_table(table: EffectTable, folder: str | Path) -> list:
     return paths
 
 
+def mass_markdown(rows: list) -> str:
+    """The README table of `case_column` rows of final mass estimates."""
+    lines = ["| case | adaptive estimate of the unloaded platform at 60 s [kg] |", "|---|---|"]
+    for case, value in rows:
+        lines.append(f"| {case.effect}: {case.level} | {'failed' if value is None else f'{value:.1f}'} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
-    """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--table DIR] [--workers N]``:
-    the ablation, then with ``--fit`` the fit to Table I (`paper_fit`)."""
+    """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--mass-study STUDY]
+    [--table DIR] [--workers N]``: the ablation; with ``--fit`` the fit to Table I
+    (`paper_fit`) and the held-out checks of its result; with ``--mass-study`` the unloaded
+    mass estimate of each of that study's cases."""
     parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
     parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
-    parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): also fit to Table I")
+    parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): fit to Table I")
+    parser.add_argument("--mass-study", help="a study file of the adaptive controller's unloaded mass "
+                        "estimate (scenarios/studies/cogiro_150kg.yaml)")
     parser.add_argument("--out", required=True, help="runs folder (one sweep folder per case; resumed)")
-    parser.add_argument("--table", help="where to write ablation.csv/.md/.png, fit.md/.json (default: --out)")
+    parser.add_argument("--table", help="where to write ablation.*, fit.*, held_out.md, mass_estimates.md "
+                        "(default: --out)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     parser.add_argument("--cases", nargs="+", metavar="ID", help="run only these cases (ids), no table")
     args = parser.parse_args(argv)
@@ -284,6 +308,7 @@ def main(argv=None) -> int:
     try:
         study = load_study(args.study)
         fit = paper_fit.load_fit(args.fit) if args.fit else None
+        mass_study = load_study(args.mass_study) if args.mass_study else None
         start = time.perf_counter()
         run_study(study, args.out, workers=args.workers, cases=args.cases, progress=True)
         print(f"ablation: {time.perf_counter() - start:.0f} s", file=sys.stderr)
@@ -298,6 +323,16 @@ def main(argv=None) -> int:
             write_atomic(folder / "fit.json", json.dumps({k: v for k, v in report.items() if k != "points"},
                                                         indent=1, default=str))
             print(paper_fit.fit_markdown(report))
+            held = paper_fit.held_out(paper_fit.fitted_scenario(fit, report["values"]))
+            write_atomic(folder / "held_out.md", paper_fit.held_out_markdown(held))
+            print(paper_fit.held_out_markdown(held))
+            print(f"fit and held-out: {time.perf_counter() - start:.0f} s", file=sys.stderr)
+        if mass_study is not None:
+            run_study(mass_study, Path(args.out) / "mass", workers=args.workers, progress=True)
+            text = mass_markdown(case_column(mass_study, Path(args.out) / "mass", "final_mass_estimate_kg",
+                                             "adaptive"))
+            write_atomic(folder / "mass_estimates.md", text)
+            print(text)
         print(f"study: {time.perf_counter() - start:.0f} s", file=sys.stderr)
     except (StudyError, ScenarioError, SweepError) as e:
         print(f"fidelity: refused: {e}", file=sys.stderr)

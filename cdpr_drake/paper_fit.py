@@ -208,6 +208,17 @@ def ratios(values: dict) -> dict:
     return {cell: v / PAPER_TABLE_I[cell[0]][cell[1]] for cell, v in values.items()}
 
 
+def fitted_overrides(fit: Fit, base, values: dict) -> list:
+    """The override texts setting the parameters ``values`` ({name: value}) on ``base``."""
+    assignments = {fit.parameters[n].path: fit.parameters[n].field_value(v) for n, v in values.items()}
+    return override_texts(base, assignments) if assignments else []
+
+
+def fitted_scenario(fit: Fit, values: dict):
+    """The fit's base scenario with the parameters ``values``."""
+    return load_scenario(fit.base, overrides=fitted_overrides(fit, load_scenario(fit.base), values))
+
+
 class Search:
     """The runs of one fit: every evaluated point with its cells and J, in order."""
 
@@ -218,9 +229,7 @@ class Search:
         self.sweeps = 0
 
     def _overrides(self, values: dict) -> list:
-        assignments = {self.fit.parameters[n].path: self.fit.parameters[n].field_value(v)
-                       for n, v in values.items()}
-        return override_texts(self.base, assignments) if assignments else []
+        return fitted_overrides(self.fit, self.base, values)
 
     def evaluate(self, fixed: dict, varied: dict, controllers) -> list[dict]:
         """One sweep: the product of ``varied`` ({name: values}) and ``controllers`` with the

@@ -21,7 +21,7 @@ def study():
 
 
 def test_shipped_study_resolves_every_case(study):
-    assert study.cases[0].effect == fidelity.REFERENCE and study.cases[0].text == ""
+    assert study.cases[0].effect == "rigid" and study.cases[0].text == ""
     assert len({c.case_id for c in study.cases}) == len(study.cases)
     for case in study.cases:
         scenario = fidelity.case_scenario(study, case)
@@ -34,7 +34,7 @@ def test_shipped_study_resolves_every_case(study):
     ("base: cogiro_pick_and_place.yaml\nextra: 1\ncases: []\n", "key = 'extra'"),
     ("base: nowhere.yaml\ncases: []\n", "base = 'nowhere.yaml'"),
     ("base: cogiro_pick_and_place.yaml\nerrors: measured\n", "errors = 'measured'"),
-    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: delay, level: '1', text: ''}]\n", "cases[0]"),
+    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: delay, level: '1', text: '{}'}]\n", "cases[0]"),
     ("base: cogiro_pick_and_place.yaml\ncases: [{effect: rigid, level: a, text: ''}, "
      "{effect: rigid, level: a, text: '{}'}]\n", "cases[1]"),
     ("base: cogiro_pick_and_place.yaml\ncases: [{effect: rigid, level: a}]\n", "cases[0]"),

@@ -32,12 +32,10 @@ cases:
   - {effect: cable elasticity, level: EA 9.8e5 N, text: "{plant: {cables: !ElasticCables {axial_stiffness: [9.8e+5], drum_side_length: [5.0]}}}"}
   # Drum-side length d (drawing point to drum, down the post; assumed) at EA = 5e5 N: it
   # softens every cable, k = EA / L with L = chord + d.
-  - {effect: drum-side length, level: d 1 m (EA 5e5 N), text: "{plant: {cables: !ElasticCables {axial_stiffness: [5.0e+5], drum_side_length: [1.0]}}}"}
   - {effect: drum-side length, level: d 10 m (EA 5e5 N), text: "{plant: {cables: !ElasticCables {axial_stiffness: [5.0e+5], drum_side_length: [10.0]}}}"}
-  # Capstan friction at the drawing points, t_drum = t e^(mu beta sigma) (rigid cables): 0.04 a
-  # bearing pulley, 0.16 a stainless ring (3 mm UHMWPE, hobby measurements), 0.25 what the
+  # Capstan friction at the drawing points, t_drum = t e^(mu beta sigma) (rigid cables): 0.16 a
+  # stainless ring (3 mm UHMWPE, hobby measurements; a bearing pulley ~0.04), 0.25 what the
   # paper's 150 kg unloaded estimate would need if all of its bias were capstan loss.
-  - {effect: drawing-point friction, level: mu 0.04, text: "{plant: {drawing_point_friction: {coefficient: 0.04}}}"}
   - {effect: drawing-point friction, level: mu 0.16, text: "{plant: {drawing_point_friction: {coefficient: 0.16}}}"}
   - {effect: drawing-point friction, level: mu 0.25, text: "{plant: {drawing_point_friction: {coefficient: 0.25}}}"}
   # Calibration errors: the truth's drawing and attachment points off the controllers' model by

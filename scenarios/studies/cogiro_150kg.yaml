@@ -1,0 +1,15 @@
+# Held out, not fitted: the adaptive controller's estimate of the unloaded platform at the end
+# of the run (after the drop; the paper, Section V-C: 150 kg for 93 kg, "may be due to
+# non-modeled frictions induced by the drawing point eyelets"), on the calibrated CoGiRo and
+# with each candidate explanation changed. Run by `make fidelity`.
+base: ../cogiro_realistic.yaml
+controllers: [adaptive]
+errors: encoder_estimate
+cases:
+  - {effect: calibrated, level: cogiro_realistic.yaml, text: ""}
+  - {effect: eyelet friction, level: none (mu 0), text: "{plant: {drawing_point_friction: {coefficient: 0.0}}}"}
+  - {effect: eyelet friction, level: mu 0.5, text: "{plant: {drawing_point_friction: {coefficient: 0.5}}}"}
+  # The paper's adaptive law reads no tension sensor: where it sits cannot matter to it.
+  - {effect: tension sensor, level: at the platform, text: "{plant: {tension_sensors: {at: platform}}}"}
+  - {effect: cables, level: rigid, text: "{plant: {cables: !RigidCables {}}}"}
+  - {effect: geometry errors, level: 10 mm, text: "{plant: {geometry_error: {exit_points_std: 0.01, attachment_points_std: 0.01, seed: 1}}}"}
