@@ -41,7 +41,7 @@ from .experiment.sweep_results import read_runs_csv
 from .experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
                         read_study_file, study_base)
-from .plots import _figure, _save
+from .plots import DPI, _figure
 from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
 
 
@@ -264,10 +264,12 @@ def plot_effects(table: EffectTable, path: str | Path) -> None:
         ax.axhline(0.5, color="black", lw=1.2)
     for k, name in enumerate(dict.fromkeys(c for c, _ in cells)):
         ax.text(4 * k + 1.5, -0.8, COLUMN_TITLES.get(name, name), ha="center", va="bottom", fontsize=8)
-    fig.colorbar(image, ax=ax, label="change from the rigid run [%] (symmetric log)", shrink=0.8)
+    fig.colorbar(image, ax=ax, label="change from the reference run [%] (symmetric log)", shrink=0.8)
     fig.suptitle(f"Table I cells ({table.errors.replace('_', ' ')} errors): change from the rigid "
                  "paper scenario", fontsize=9)
-    _save(fig, path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight")  # the long case labels included
+    write_atomic(path, buffer.getvalue())
 
 
 def write_table(table: EffectTable, folder: str | Path) -> list:
