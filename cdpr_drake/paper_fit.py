@@ -12,12 +12,12 @@ reason for that range, and the stages: first the
 plant on the no-feedforward and feedforward columns, where no adaptation gain enters, then the
 adaptive column with the plant fixed. A stage is
 
-1. a grid: one sweep (`experiment.sweep_runner.run_sweep`) over the Cartesian product of its parameters' grids
-   and its controllers, the other parameters at their current values;
+1. a grid: one sweep (`experiment.sweep_runner.run_sweep`) over the Cartesian product of its
+   parameters' grids and its controllers, the other parameters at their current values;
 2. a local refinement: coordinate search from the grid's best point, each parameter in turn
-   moved by a factor f (``log: true``) or by f times its range (otherwise; integers by 1) up
-   and down within its range (one sweep of the two values), kept when J falls; f -> sqrt(f)
-   (log) or f / 2 after each round.
+   moved down and up within its range (one sweep of the two values), kept when J falls: by a
+   factor f (``log: true``; ``refine.step``), by half its grid spacing (linear), by 1
+   (integer); the moves shrink to sqrt(f) and half after each round (`Parameter.neighbours`).
 
 All sweeps share one process pool; each is a resumable folder under ``OUT/``.
 """
@@ -121,14 +121,21 @@ class Parameter:
             return [value * s for s in self.scales]
         return float(round(value)) if self.integer else float(value)
 
-    def neighbours(self, value, step: float) -> list:
-        """The refinement's two candidates around ``value``, inside the range, distinct."""
+    def neighbours(self, value, factor: float, round_: int) -> list:
+        """The two candidates of refinement round ``round_`` (0, 1, ...) around ``value``,
+        inside the range, distinct: value / f and value * f with f = factor^(1/2^round) (log),
+        value -+ h / 2^round with h half the smallest grid spacing (a quarter of the range for
+        a one-value grid) (linear), value -+ 1 (integer)."""
         if self.integer:
             out = [value - 1, value + 1]
         elif self.log:
-            out = [value / step, value * step]
+            f = factor ** (0.5 ** round_)
+            out = [value / f, value * f]
         else:
-            out = [value - step * (self.high - self.low), value + step * (self.high - self.low)]
+            grid = sorted(set(self.grid))
+            h = (min(b - a for a, b in zip(grid, grid[1:])) / 2 if len(grid) > 1
+                 else (self.high - self.low) / 4) * 0.5 ** round_
+            out = [value - h, value + h]
         out = [min(self.high, max(self.low, v)) for v in out]
         return [v for k, v in enumerate(out) if not math.isclose(v, value, rel_tol=1e-9) and v not in out[:k]]
 
@@ -261,17 +268,15 @@ class Search:
         J = lambda point: residual(point["cells"], stage.controllers)  # noqa: E731
         grid = {n: list(self.fit.parameters[n].grid) for n in stage.parameters}
         best = min(self.evaluate(fixed, grid, stage.controllers), key=J)
-        step = self.fit.step
-        for _ in range(self.fit.rounds):
+        for round_ in range(self.fit.rounds):
             for name in stage.parameters:
                 p = self.fit.parameters[name]
-                candidates = p.neighbours(best["values"][name], step)
+                candidates = p.neighbours(best["values"][name], self.fit.step, round_)
                 if not candidates:
                     continue
                 others = {k: v for k, v in best["values"].items() if k != name}
                 tried = self.evaluate(others, {name: candidates}, stage.controllers)
                 best = min([best, *tried], key=J)
-            step = math.sqrt(step) if step > 1 else step / 2
         return {**best, "residual": J(best)}
 
 

@@ -116,12 +116,13 @@ def test_residual_is_the_rms_log_ratio_and_zero_at_the_paper():
 def test_refinement_candidates_stay_in_the_range():
     from cdpr_drake import paper_fit
     ea = paper_fit.Parameter("EA", "plant.x", (5e5,), 2e5, 2e6, log=True)
-    assert ea.neighbours(5e5, 2.0) == [2.5e5, 1e6]
-    assert ea.neighbours(2e6, 2.0) == [1e6]                     # the upper end is clipped away
+    assert ea.neighbours(5e5, 4.0, 1) == [2.5e5, 1e6]            # round 1: sqrt(4)
+    assert ea.neighbours(2e6, 2.0, 0) == [1e6]                   # the upper end is clipped away
     delay = paper_fit.Parameter("delay", "faults.x", (1,), 0, 2, integer=True)
-    assert delay.neighbours(0, 1.5) == [1] and delay.field_value(1.2) == 1.0
-    transfer = paper_fit.Parameter("T", "payload.transition", (1.0,), 0.5, 4.5)
-    assert transfer.neighbours(1.0, 0.25) == [0.5, 2.0]
+    assert delay.neighbours(0, 1.5, 3) == [1] and delay.field_value(1.2) == 1.0
+    mu = paper_fit.Parameter("mu", "plant.y", (0.08, 0.25), 0.0, 0.3)
+    assert mu.neighbours(0.08, 1.6, 0) == pytest.approx([0.0, 0.165])   # half the grid spacing
+    assert mu.neighbours(0.25, 1.6, 1) == pytest.approx([0.2075, 0.2925])
     gamma = paper_fit.Parameter("k", "controllers.adaptive.gamma_x", (1.0,), 1.0, 44.0, log=True,
                                 scales=(120.0, 10.0))
     assert gamma.field_value(2.0) == [240.0, 20.0]
