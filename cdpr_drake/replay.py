@@ -145,18 +145,30 @@ def view_frame(meshcat, exit_points) -> None:
     meshcat.SetCameraPose(centre + np.array([-0.4, -0.62, 0.33]) * extent, centre)
 
 
-def _legend(tension_range, start: float, end: float, frame_rate: float) -> str:
-    """A small HTML overlay: the tension colour ramp and what the page is."""
+def _legend(tension_range, limits, start: float, end: float, frame_rate: float) -> str:
+    """A small HTML overlay: what the page is, the tension colour ramp over ``tension_range``
+    and where the cable limits ``limits`` = (t_min, t_max) lie on it (a tick on the ramp when
+    within it, else said in words)."""
     lo = "rgb({:.0f},{:.0f},{:.0f})".format(*(255 * LOW_COLOR))
     hi = "rgb({:.0f},{:.0f},{:.0f})".format(*(255 * HIGH_COLOR))
+    t_lo, t_hi = tension_range
+    ticks, words = "", []
+    for value, name in zip(limits, ("t_min", "t_max")):
+        where = (value - t_lo) / (t_hi - t_lo)
+        if 0.0 <= where <= 1.0:
+            ticks += (f'<span title="{name}" style="position:absolute;left:{100 * where:.1f}%;top:-3px;'
+                      'width:2px;height:16px;background:black"></span>')
+            words.append(f"{name} = {value:g} N (tick)")
+        else:
+            words.append(f"{name} = {value:g} N ({'below' if where < 0 else 'above'} the scale)")
     return (
         '<div id="cdpr-legend" style="position:fixed;left:10px;bottom:10px;padding:6px 10px;'
         'background:rgba(255,255,255,0.85);font:13px sans-serif;border-radius:4px">'
         f'cdpr_drake replay of log time {start:.2f} to {end:.2f} s at {frame_rate:g} '
         'frames/s (Open Controls &rarr; animation: play, pause, scrub)<br>cable tension '
-        f'{tension_range[0]:g} N <span style="display:inline-block;width:120px;height:10px;'
-        f'vertical-align:middle;background:linear-gradient(to right,{lo},{hi})"></span> '
-        f'{tension_range[1]:g} N</div>\n')
+        f'{t_lo:.0f} N <span style="display:inline-block;position:relative;width:160px;height:10px;'
+        f'vertical-align:middle;background:linear-gradient(to right,{lo},{hi})">{ticks}</span> '
+        f'{t_hi:.0f} N (this run\'s range)<br>limits: {", ".join(words)}</div>\n')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,8 +178,9 @@ class ReplayFrames:
     Attributes: times (n,) log times of the frames [s]; rotation (n, 3, 3) Q; position (n, 3) P;
     cable_centre (n, m, 3), cable_quaternion (n, m, 4) [w x y z] taking e_z along the cable,
     cable_length (n, m): the unit cylinder's pose and z scale from a_i to B_i = p + Q b_i;
-    colors (n, m, 3) RGB of the tensions; carried (n,) payload mass > 0; pallet_com (3,) the
-    payload COM in the platform frame (at its largest mass), None if never carried.
+    colors (n, m, 3) RGB of the tensions; tension_range (t_lo, t_hi) [N] the colour ramp's ends;
+    carried (n,) payload mass > 0; pallet_com (3,) the payload COM in the platform frame (at
+    its largest mass), None if never carried.
     """
 
     times: np.ndarray
@@ -177,6 +190,7 @@ class ReplayFrames:
     cable_quaternion: np.ndarray
     cable_length: np.ndarray
     colors: np.ndarray
+    tension_range: tuple
     carried: np.ndarray
     pallet_com: np.ndarray | None
 
@@ -187,7 +201,9 @@ def sample_frames(model: CdprModel, logs: dict, *, frame_rate: float = 30.0,
 
     Frames run from the later of the pose and tension logs' first samples to the earlier of
     their last samples, and stop before the first non-finite pose or tension sample (a failed
-    run's logs end in one). Raises `ReplayError` naming the signal or argument at fault.
+    run's logs end in one). The colours span ``tension_range`` (default: the lowest and highest
+    tension replayed, `run_tension_range`). Raises `ReplayError` naming the signal or argument
+    at fault.
     """
     try:
         frame_rate = float(frame_rate)
@@ -195,7 +211,6 @@ def sample_frames(model: CdprModel, logs: dict, *, frame_rate: float = 30.0,
         frame_rate = math.nan
     if not (math.isfinite(frame_rate) and frame_rate > 0):
         raise ReplayError(f"frame_rate: {frame_rate!r} given; a positive number required")
-    t_lo, t_hi = _tension_range(model, tension_range)
     m = model.num_cables
     pose_t, pose = _signal(logs, "pose", 6)
     ten_t, ten = _signal(logs, "tensions", m)
@@ -227,6 +242,8 @@ def sample_frames(model: CdprModel, logs: dict, *, frame_rate: float = 30.0,
     vec = a[None, :, :] - B
     length = np.linalg.norm(vec, axis=-1)
     quaternion = _z_to(np.where(length[..., None] > 1e-9, vec, [0.0, 0.0, 1.0]))
+    t_lo, t_hi = (run_tension_range(ten[(ten_t >= start) & (ten_t <= end)]) if tension_range is None
+                  else _tension_range(tension_range))
     colors = tension_colors(_at(ten_t, ten, t), (t_lo, t_hi))
     carried = np.zeros(n_frames, dtype=bool)
     pallet_com = None
@@ -237,12 +254,25 @@ def sample_frames(model: CdprModel, logs: dict, *, frame_rate: float = 30.0,
             k = int(np.argmax(np.where(carried, pay[:, 0], -np.inf)))
             pallet_com = pay[k, 1:4] / pay[k, 0]
     return ReplayFrames(t, Q, p, 0.5 * (a[None, :, :] + B), quaternion, length, colors,
-                        carried, pallet_com)
+                        (t_lo, t_hi), carried, pallet_com)
 
 
-def _tension_range(model: CdprModel, tension_range) -> tuple[float, float]:
-    if tension_range is None:
-        return float(model.tension_min.min()), float(model.tension_max.max())
+def run_tension_range(tensions) -> tuple[float, float]:
+    """(lowest, highest) finite tension of a run [N], the colour ramp that tells its cables
+    apart (CoGiRo's 150-1150 N on its 0-5000 N limits would all be the same blue); widened to
+    1 N when the tensions hardly vary, (0, 1) when none is finite."""
+    finite = np.asarray(tensions, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return 0.0, 1.0
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi - lo < 1.0:
+        centre = 0.5 * (lo + hi)
+        lo, hi = centre - 0.5, centre + 0.5
+    return lo, hi
+
+
+def _tension_range(tension_range) -> tuple[float, float]:
     try:
         t_lo, t_hi = (float(v) for v in tension_range)
     except (TypeError, ValueError):
@@ -266,8 +296,8 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
             shows the pallet, a box at the payload COM, while the mass is > 0.
         path: the .html file to write (atomically: a temporary file, then os.replace).
         frame_rate: animation frames per second of log time (the logs are sampled at it).
-        tension_range: (t_min, t_max) [N] of the cable colour ramp, blue to red; default the
-            model's tension limits.
+        tension_range: (low, high) [N] of the cable colour ramp, blue to red; default the
+            run's own range (`run_tension_range`). The legend marks the model's t_min, t_max.
         pallet_size: (x, y, z) [m] of the pallet box (the scenario's ``payload.box``).
 
     See `sample_frames` for the frames and the errors (`ReplayError`, a ValueError, naming
@@ -279,11 +309,10 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     from pydrake.math import RigidTransform, RotationMatrix
 
     path = Path(path)
-    t_lo, t_hi = _tension_range(model, tension_range)
     size = np.asarray(pallet_size, dtype=float)
     if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
         raise ReplayError(f"pallet_size: {pallet_size!r} given; 3 positive lengths [m] required")
-    frames = sample_frames(model, logs, frame_rate=frame_rate, tension_range=(t_lo, t_hi))
+    frames = sample_frames(model, logs, frame_rate=frame_rate, tension_range=tension_range)
     frame_rate = float(frame_rate)
     t, Q, p = frames.times, frames.rotation, frames.position
     mid, cable_q, length = frames.cable_centre, frames.cable_quaternion, frames.cable_length
@@ -350,7 +379,8 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     finally:
         del meshcat
     marker = "</body>"
-    legend = _legend((t_lo, t_hi), float(t[0]), float(t[-1]), frame_rate)
+    legend = _legend(frames.tension_range, (float(model.tension_min.min()), float(model.tension_max.max())),
+                     float(t[0]), float(t[-1]), frame_rate)
     html = html.replace(marker, legend + marker, 1) if marker in html else html + legend
     report.write_atomic(path, html)  # temp file + os.replace; mode 0666 & ~umask
     return path

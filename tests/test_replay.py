@@ -333,3 +333,23 @@ def test_cli_meshcat_flag_writes_replay_html(tmp_path, capsys):
     assert cli.main(["compare", scenario, *short, "--controllers", "pd", "feedforward",
                      "--meshcat", "--out", str(tmp_path / "cmp")]) == 0
     assert all((tmp_path / "cmp" / n / "replay.html").is_file() for n in ("pd", "feedforward"))
+
+
+def test_colours_span_the_run_tensions_and_the_legend_marks_the_limits(model, tmp_path):
+    """CoGiRo's 150-1150 N on 0-5000 N limits: the ramp spans 150-1150 N (the lowest cable blue,
+    the highest red), and the legend says where t_min and t_max lie."""
+    logs = synthetic_logs(model)
+    t, tensions = logs["tensions"]
+    logs["tensions"] = (t, 150.0 + tensions / 5.0)  # 150 -> 1150 N
+    frames = sample_frames(model, logs, frame_rate=10)
+    assert frames.tension_range == pytest.approx((150.0, 1150.0))
+    np.testing.assert_allclose(frames.colors[0], tension_colors(np.zeros(8), (0, 1)))   # blue
+    np.testing.assert_allclose(frames.colors[-1], tension_colors(np.ones(8), (0, 1)))   # red
+    html = record_replay(model, logs, tmp_path / "replay.html", frame_rate=10).read_text()
+    assert "150 N" in html and "1150 N (this run's range)" in html
+    assert "t_min = 0 N (below the scale)" in html and "t_max = 5000 N (above the scale)" in html
+    # a run through its limits shows them as ticks on the ramp
+    logs["tensions"] = (t, -100.0 + tensions * 1.1)
+    html = record_replay(model, logs, tmp_path / "over.html", frame_rate=10).read_text()
+    assert "t_min = 0 N (tick)" in html and "t_max = 5000 N (tick)" in html
+    assert html.count('title="t_m') == 2
