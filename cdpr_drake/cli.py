@@ -63,7 +63,7 @@ PARALLEL_PLOTS_DURATION = 10.0
 
 
 def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False,
-            full_logs: bool = False, csv: bool = False) -> dict:
+            full_logs: bool = False, csv: bool = False, module: "ControllerModule | None" = None) -> dict:
     """Simulates one controller and writes its results folder; returns its metrics.
 
     The folder: ``metrics.json`` (with ``status``, ``reason`` and ``partial``: true when the run
@@ -74,6 +74,8 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     ``scenario.yaml``, the resolved scenario with ``controller`` set to this run's: giving it to
     ``cdpr-drake simulate`` repeats the run exactly; with ``meshcat``, ``replay.html``
     (`replay.record_replay`). Metrics and plots are computed from every logged sample.
+    With ``module`` (``--controller-module``) the controller is a fresh instance of the user's
+    class, named ``name``; scenario.yaml then keeps the scenario's own controller and says so.
     """
     import dataclasses
 
@@ -88,8 +90,8 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
     try:
         # progress reports (and Ctrl-C checks between AdvanceTo calls) at least 50 times a run
-        run = simulate(scenario, controller=name, progress=bar, keep_diagram=True,
-                       chunk=min(1.0, scenario.duration / 50))
+        run = simulate(scenario, controller=module.instance(scenario) if module else name,
+                       progress=bar, keep_diagram=True, chunk=min(1.0, scenario.duration / 50))
     except BaseException:
         painter.finish()  # nothing to draw: stops the helper process
         raise
@@ -98,9 +100,16 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     simulated = time.perf_counter()
     print(f"{name}: writing results to {out} ...", file=sys.stderr, flush=True)
     graph = GraphRender(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
-    report.write_atomic(out / "scenario.yaml", dump_scenario(dataclasses.replace(scenario, controller=name)))
+    if module is None:
+        resolved = dump_scenario(dataclasses.replace(scenario, controller=name))
+    else:
+        resolved = (f"# controller: {module.spec} (--controller-module; not a scenario field: repeat "
+                    f"the run with --controller-module {module.spec})\n" + dump_scenario(scenario))
+    report.write_atomic(out / "scenario.yaml", resolved)
     metrics = dict(run.metrics, controller=name, partial=run.status != "complete",
                    duration_s=scenario.duration)
+    if module is not None:
+        metrics["controller_module"] = module.spec
     have_logs = bool(run.logs) and len(run.logs["pose"][0]) > 0
     written = []
     if have_logs:
@@ -196,9 +205,12 @@ def _status_line(m: dict, out) -> str:
 
 def cmd_simulate(args) -> int:
     scenario = _load(args)
-    name = _controller_names(scenario, [args.controller or scenario.controller])[0]
+    module = ControllerModule.load(args.controller_module, scenario) if args.controller_module else None
+    if module is not None and args.controller:
+        raise CliError("--controller and --controller-module: give one of them")
+    name = module.name if module else _controller_names(scenario, [args.controller or scenario.controller])[0]
     metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty(),
-                      meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
+                      meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv, module=module)
     print(report.table_i({name: metrics}, paper=_paper_column(scenario)))
     if _paper_note(scenario):
         print(_paper_note(scenario))
@@ -210,12 +222,20 @@ def cmd_compare(args) -> int:
     scenario = _load(args)
     out = Path(args.out)
     names = _controller_names(scenario, args.controllers or list(scenario.controllers), "--controllers")
+    module = ControllerModule.load(args.controller_module, scenario) if args.controller_module else None
+    if module is not None:
+        if module.name in names:
+            raise CliError(f"--controller-module {module.spec}: its name {module.name!r} is one of the "
+                           "scenario's controllers; give the instance another name (set_name)")
+        names.append(module.name)
     results = {}
     painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
     try:
         for name in names:
+            mine = module if module is not None and name == module.name else None
             results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
-                                    meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv)
+                                    meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv,
+                                    module=mine)
             if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
                 break
     except BaseException:
@@ -323,10 +343,105 @@ def diagram_dot(scenario, controller: str | None) -> str:
 
 def cmd_diagram(args) -> int:
     scenario = _load(args)
-    if args.controller:
-        _controller_names(scenario, [args.controller])
-    print(render_graph(diagram_dot(scenario, args.controller), Path(args.out)))
+    controller = args.controller
+    if args.controller_module:
+        if controller:
+            raise CliError("--controller and --controller-module: give one of them")
+        controller = ControllerModule.load(args.controller_module, scenario).instance(scenario)
+    elif controller:
+        _controller_names(scenario, [controller])
+    print(render_graph(diagram_dot(scenario, controller), Path(args.out)))
     return 0
+
+
+class ControllerModule:
+    """A user's controller class from ``--controller-module FILE.py:ClassName``.
+
+    The class is imported from the file and built as ``ClassName(model, period=...,
+    initial_pose=...)``: the scenario's robot (`config.build_model`), its control period and the
+    trajectory's first pose. The instance must have the controller port contract's ports
+    (`CONTRACT`, sizes for m cables), checked before anything runs.
+    """
+
+    def __init__(self, spec: str, cls, name: str):
+        self.spec, self.cls, self.name = spec, cls, name
+
+    @classmethod
+    def load(cls, spec: str, scenario) -> "ControllerModule":
+        import importlib.util
+        path, sep, class_name = spec.rpartition(":")
+        if not sep or not path or not class_name:
+            raise CliError(f"--controller-module {spec!r}: FILE.py:ClassName required, e.g. "
+                           "examples/custom_controller.py:GravityCompensatedPD")
+        if not Path(path).is_file():
+            raise CliError(f"--controller-module {spec!r}: no such file {path!r}")
+        module_name = f"cdpr_drake_user_controller_{abs(hash(str(Path(path).resolve())))}"
+        try:
+            loader = importlib.util.spec_from_file_location(module_name, path)
+            module = importlib.util.module_from_spec(loader)
+            sys.modules[module_name] = module  # dataclasses and pickling look classes up here
+            loader.loader.exec_module(module)
+        except Exception as e:  # the user's file: say what it raised, in one line
+            raise CliError(f"--controller-module {spec!r}: importing {path} failed "
+                           f"({type(e).__name__}: {' '.join(str(e).split())[:200]})") from None
+        found = getattr(module, class_name, None)
+        if not isinstance(found, type):
+            classes = sorted(n for n, v in vars(module).items()
+                             if isinstance(v, type) and v.__module__ == module_name)
+            raise CliError(f"--controller-module {spec!r}: {path} has no class {class_name!r}; "
+                           f"its classes: {', '.join(classes) or 'none'}")
+        loaded = cls(spec, found, class_name)
+        loaded.name = loaded.instance(scenario).get_name() or class_name
+        return loaded
+
+    def instance(self, scenario):
+        """A new instance for one diagram (a System belongs to one), its ports checked."""
+        from pydrake.systems.framework import System
+
+        from .config import build_model
+        model = build_model(scenario)
+        try:
+            system = self.cls(model, period=scenario.control_period,
+                              initial_pose=scenario.trajectory[0].pose)
+        except Exception as e:
+            raise CliError(f"--controller-module {self.spec!r}: {self.cls.__name__}(model, period="
+                           f"{scenario.control_period:g}, initial_pose=...) failed ({type(e).__name__}: "
+                           f"{' '.join(str(e).split())[:200]})") from None
+        if not isinstance(system, System):
+            raise CliError(f"--controller-module {self.spec!r}: {self.cls.__name__} is not a Drake "
+                           "System (a LeafSystem or a Diagram)")
+        check_contract(system, model.num_cables, f"--controller-module {self.spec!r}")
+        return system
+
+
+def contract_ports(m: int) -> dict:
+    """The controller port contract (`systems.controller`) for m cables: ("input" | "output",
+    port name) -> size."""
+    from .layouts import desired_layout
+    return {("input", "motor_angles"): m, ("input", "motor_speeds"): m,
+            ("input", "desired"): desired_layout(m).size,
+            ("output", "wrench_command"): 6, ("output", "joint_feedforward"): m,
+            ("output", "pose_estimate"): 6, ("output", "fk_failures"): 1}
+
+
+def check_contract(system, m: int, label: str) -> None:
+    """Refuses (CliError) a controller without a port of the contract or with one of the wrong
+    size, naming every port missing or wrong and the ports it has."""
+    have = {"input": {system.get_input_port(i).get_name(): system.get_input_port(i).size()
+                      for i in range(system.num_input_ports())},
+            "output": {system.get_output_port(i).get_name(): system.get_output_port(i).size()
+                       for i in range(system.num_output_ports())}}
+    wrong = []
+    for (kind, port), size in contract_ports(m).items():
+        if port not in have[kind]:
+            wrong.append(f"no {kind} port {port!r} ({size} values)")
+        elif have[kind][port] != size:
+            wrong.append(f"{kind} port {port!r} has {have[kind][port]} values, {size} required")
+    if wrong:
+        listing = "; ".join(f"{kind}s: {', '.join(f'{n} ({k})' for n, k in ports.items()) or 'none'}"
+                            for kind, ports in have.items())
+        raise CliError(f"{label}: not the controller port contract for {m} cables: {'; '.join(wrong)} "
+                       f"(it has {listing}; see README, 'The controller port contract')")
 
 
 #: The shipped diagrams: diagrams/NAME.dot and .svg for each controller of the paper scenario.
@@ -432,6 +547,13 @@ exit codes: 0 done; 1 a run failed (or an unexpected error); 2 bad input (scenar
 arguments); 130 interrupted by Ctrl-C. Run `cdpr-drake COMMAND --help` for a command's options.""")
 
 
+def controller_module_option(p, where: str = "") -> None:
+    p.add_argument("--controller-module", metavar="FILE.py:CLASS",
+                   help="your own controller class" + where + ", built as CLASS(model, period=..., "
+                        "initial_pose=...) and checked against the controller port contract, e.g. "
+                        "examples/custom_controller.py:GravityCompensatedPD")
+
+
 def output_options(p) -> None:
     """--full-logs and --csv of the commands that write results folders."""
     p.add_argument("--full-logs", action="store_true",
@@ -486,6 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", metavar="NAME",
                    help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive); "
                         "default: the scenario's `controller` field")
+    controller_module_option(p)
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")
@@ -498,6 +621,7 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="a subset of the scenario's controllers (default: all)")
+    controller_module_option(p, " (compared after the scenario's)")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (one subfolder per controller)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/NAME/replay.html, a 3-D replay of each run (Meshcat; opens offline)")
@@ -510,6 +634,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "`dot` program when it is installed (the .dot is always written).")
     common(p)
     p.add_argument("--controller", metavar="NAME", help="controller in the diagram (default: the scenario's)")
+    controller_module_option(p)
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .dot, .svg, .png or .pdf")
     p.set_defaults(func=cmd_diagram)
 

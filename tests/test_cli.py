@@ -369,3 +369,72 @@ def test_sweep_workers_below_one_is_a_usage_error(capsys, tmp_path, workers):
     code, _, stderr = run(capsys, "sweep", STATIC_HOLD, "--out", tmp_path, "--workers", workers)
     assert code == 2 and "argument --workers" in stderr and "a whole number >= 1 required" in stderr
     assert "internal error" not in stderr
+
+
+# --- --controller-module: a user's class from a file ------------------------------------------
+
+EXAMPLE = f"{ROOT / 'examples' / 'custom_controller.py'}:GravityCompensatedPD"
+MISSING_PORT = '''
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+from cdpr_drake.layouts import desired_layout
+
+class NoFkCount(LeafSystem):
+    """The contract without fk_failures and with a 5-value wrench."""
+    def __init__(self, model, *, period, initial_pose):
+        super().__init__()
+        m = model.num_cables
+        for name, size in (("motor_angles", m), ("motor_speeds", m), ("desired", desired_layout(m).size)):
+            self.DeclareVectorInputPort(name, size)
+        for name, size in (("wrench_command", 5), ("joint_feedforward", m), ("pose_estimate", 6)):
+            self.DeclareVectorOutputPort(name, size, lambda context, out: out.SetZero())
+'''
+
+
+def test_controller_module_gets_the_same_results_folder(capsys, tmp_path):
+    code, stdout, _ = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}",
+                          "--controller-module", EXAMPLE, "--out", tmp_path / "mine")
+    assert code == 0 and "gravity_pd" in stdout
+    code, _, _ = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}",
+                     "--controller", "pd", "--out", tmp_path / "pd")
+    assert code == 0
+    mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
+    assert set(mine) == set(pd) | {"controller_module"} and mine["controller"] == "gravity_pd"
+    assert mine["status"] == "complete" and mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]  # gravity compensated
+    files = {p.name for p in (tmp_path / "mine").iterdir()}
+    assert files == {p.name for p in (tmp_path / "pd").iterdir()}
+    assert "name=cdpr_cogiro_gravity_pd" in (tmp_path / "mine" / "diagram.dot").read_text()
+    assert (tmp_path / "mine" / "scenario.yaml").read_text().startswith(
+        f"# controller: {EXAMPLE} (--controller-module")
+    code, _, _ = run(capsys, "diagram", STATIC_HOLD, "--controller-module", EXAMPLE, "--out", tmp_path / "g.dot")
+    assert code == 0 and "gravity_pd" in (tmp_path / "g.dot").read_text()
+
+
+def test_compare_with_a_controller_module_adds_its_run(capsys, tmp_path):
+    code, _, _ = run(capsys, "compare", STATIC_HOLD, "--scenario-text", "{duration: 0.1}",
+                     "--controllers", "pd", "adaptive", "--controller-module", EXAMPLE, "--out", tmp_path)
+    assert code == 0
+    assert list(json.loads((tmp_path / "compare.json").read_text())) == ["pd", "adaptive", "gravity_pd"]
+    assert (tmp_path / "compare_errors.png").stat().st_size > 0
+
+
+def test_a_controller_module_without_a_contract_port_is_refused(capsys, tmp_path):
+    path = tmp_path / "mine.py"
+    path.write_text(MISSING_PORT)
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--controller-module", f"{path}:NoFkCount",
+                          "--out", tmp_path / "out")
+    assert code == 2 and stderr.count("\n") == 1
+    assert "not the controller port contract for 8 cables" in stderr
+    assert "no output port 'fk_failures' (1 values)" in stderr
+    assert "output port 'wrench_command' has 5 values, 6 required" in stderr
+    assert not (tmp_path / "out").exists()  # refused before anything runs
+
+
+@pytest.mark.parametrize("spec, needle", [
+    ("examples/custom_controller.py", "FILE.py:ClassName required"),
+    ("nowhere.py:Thing", "no such file 'nowhere.py'"),
+    (f"{ROOT / 'examples' / 'custom_controller.py'}:Nope", "has no class 'Nope'; its classes: GravityCompensatedPD"),
+])
+def test_controller_module_mistakes_are_one_line(capsys, tmp_path, spec, needle):
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--controller-module", spec, "--out", tmp_path)
+    assert code == 2 and needle in stderr and stderr.count("\n") == 1
