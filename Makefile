@@ -1,5 +1,6 @@
 # Two entry points (see README): `make demo` runs the CoGiRo comparison, `make test` the tests.
-# Each creates the virtual environment .venv when it is missing.
+# Each creates the virtual environment .venv when it is missing, with the versions pinned in
+# constraints.txt (those the README's figures were measured with).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -7,10 +8,10 @@ RESULTS ?= results/cogiro_pick_and_place
 
 .PHONY: demo test diagrams benchmarks fidelity clean
 
-$(BIN)/cdpr-drake: pyproject.toml
+$(BIN)/cdpr-drake: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
 	touch $@
 
 demo: $(BIN)/cdpr-drake
