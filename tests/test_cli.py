@@ -438,3 +438,21 @@ def test_a_controller_module_without_a_contract_port_is_refused(capsys, tmp_path
 def test_controller_module_mistakes_are_one_line(capsys, tmp_path, spec, needle):
     code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--controller-module", spec, "--out", tmp_path)
     assert code == 2 and needle in stderr and stderr.count("\n") == 1
+
+
+def test_the_readme_controller_runs_as_written(capsys, tmp_path):
+    """The minimal controller of the README ("Your own controller, from the command line"),
+    copied out as a user would, runs with --controller-module and holds the platform better than
+    the joint PD alone (its gravity compensation removes the PD's static sag)."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### Your own controller, from the command line"):]
+    code_block = section[section.index("```python\n") + len("```python\n"):]
+    (tmp_path / "gravity_pd.py").write_text(code_block[:code_block.index("```")])
+    argv = ("simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}")
+    code, _, _ = run(capsys, *argv, "--controller-module", f"{tmp_path / 'gravity_pd.py'}:GravityPD",
+                     "--out", tmp_path / "mine")
+    assert code == 0
+    code, _, _ = run(capsys, *argv, "--controller", "pd", "--out", tmp_path / "pd")
+    mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
+    assert mine["controller"] == "gravity_pd" and mine["status"] == "complete"
+    assert mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]
