@@ -1,10 +1,13 @@
 """Compiled kernels of the polygon tension distribution (`tension`, eq. 9 by the method of the
-paper's ref. [7]): the partition basis, the edge walk, the centroid and the tensions.
+paper's ref. [7]): the partition basis, the edge walk, the centroid and the tensions, and the
+best effort of an empty polygon (the min-max violation LP, `lp3_into`, which also gives the
+workspace's capacity margin and largest payload).
 
 `tension` holds the method's description (its module docstring: the walk, the start, the
-degenerate cases) and the numpy reference paths (brute force, the min-max violation LP); this
-module is the one implementation of the common path, called by `tension.distribute` and, as one
-compiled call per sample, by `tension.PolygonDistribution.into`.
+degenerate cases, the best effort) and the numpy reference paths (brute force, the min-max
+violation LP over every vertex); this module is the one implementation of the common path,
+called by `tension.distribute`, `tension.distribute_many`, `workspace` and, as one compiled
+call per sample, by `tension.PolygonDistribution.into`.
 
 Layout. Per cable j, ``work[j] = (n_jx, n_jy, lo_j, hi_j, t_p,j)``: N's row, the strip
 ``lo_j <= n_j . lambda <= hi_j`` in lambda space and the particular solution.

@@ -80,10 +80,10 @@ bounds) in ONE compiled call, `_polygon.polygon_into`: a median of ~2 us a call 
 ~1.6 us of it in the kernel (~1 us the partition solve, ~0.5 us the walk, centroid and
 tensions). `distribute` runs the same kernel inside `_polygon.distribute_polygon`, which also
 checks the bounds, computes the tolerance and allocates the results (~5 us with the
-`TensionResult`, 15-18x faster than Drake's OSQP on a reused program; it was ~12 us with
-those steps in numpy). An infeasible wrench costs ~4 us in ``into`` and ~8-12 us in
+`TensionResult`, 11-18x faster than Drake's OSQP on a reused program; it was ~12 us with
+those steps in numpy). An infeasible wrench costs ~3-4 us in ``into`` and ~6-8 us in
 `distribute` (0.4-0.7 ms when the LP was numpy). `distribute_many` runs the kernel in one
-compiled loop over a stack (~1.2 us a feasible case). Measured numbers:
+compiled loop over a stack (~1.2-1.5 us a feasible case). Measured numbers:
 ``benchmarks/tension_distribution.py``. What it took:
 
 * No pseudo-inverse and no SVD (30 us and 18 us alone in numpy). W = [W1 W2] with W1 the n

@@ -47,9 +47,8 @@ poses (`margins_into`); chunks run in this process or in an executor (`workspace
 uses the sweep's process pool, one process a core). The files and figures of an analysis:
 `workspace_results`.
 
-Reference: the wrench-feasible workspace of Gouttefarde & Gosselin (IEEE T-RO 2006) and the
-capacity margin of Ruiz et al. (ASME J. Mech. Rob. 2015) measure the same thing in other
-norms; this one is the tension-space margin in newtons of the paper's eq. 9.
+The wrench-feasible workspace is that of Bosscher, Riechel and Ebert-Uphoff (IEEE T-RO 2006);
+the margin here is measured in tension space, in newtons, on the paper's eq. 9.
 """
 
 from __future__ import annotations
@@ -381,7 +380,10 @@ class RequiredWrenches:
     dynamic: tuple = (0.0,) * 6
 
     def __post_init__(self):
-        lo, hi = (float(x) for x in self.masses)
+        try:
+            lo, hi = (float(x) for x in self.masses)
+        except (TypeError, ValueError):
+            lo = hi = math.nan                   # refused just below, naming the field
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
             raise ValueError(f"masses: {self.masses!r} given; 0 <= mu_lo <= mu_hi [kg] required")
         com = np.asarray(self.payload_com, dtype=float)
