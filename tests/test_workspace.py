@@ -162,7 +162,7 @@ def test_ctrl_c_keeps_what_is_done(model, monkeypatch):
 def test_process_pool_gives_the_same_grid(model):
     from cdpr_drake.experiment.sweep_runner import process_pool
     here = workspace.analyze(model, step=1.0, chunk=400)
-    pool = process_pool(2, max_tasks_per_child=100)
+    pool = process_pool(1, max_tasks_per_child=100)      # one spawned worker: the path
     try:
         pooled = workspace.analyze(model, step=1.0, chunk=400, executor=pool)
     finally:
