@@ -273,6 +273,14 @@ def test_bad_composite_gains_raise(field, value, model, nominal):
         composite(model, nominal, composite=CompositeGains(**{field: value}))
 
 
+def test_non_finite_tensions_raise_naming_the_input(model, nominal, rng):
+    system = composite(model, nominal)
+    context = pinned(system, **moving_inputs(model, rng))
+    fix_tensions(system, context, np.r_[np.nan, np.full(7, 400.0)])
+    with pytest.raises(ValueError, match="measured_tensions"):
+        step(system, context)
+
+
 # --- closed loop -----------------------------------------------------------------------------
 
 def static_hold(model, scenario, kappa):

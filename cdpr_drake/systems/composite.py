@@ -84,5 +84,10 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
         if _composite_kernels.composite_update_into(
                 self._cables, self._fk, self._inputs, self._rows, self._zrows, self._bounds,
                 self._settings, self._composite, measured, state) != 0:
-            raise ValueError("composite update: non-finite estimates, adaptation direction or "
-                             "measured tensions, or J^T J singular at the pose estimate")
+            tensions = measured[self.inputs_layout.rows["measured_tensions"]]
+            if not np.all(np.isfinite(tensions)):
+                raise ValueError(f"measured_tensions: {tensions.tolist()} read; finite tensions [N] "
+                                 "required (a failed sensor?)")
+            self._update(measured, state)   # the adaptive law's validated path raises its error
+            raise ValueError("composite update: the prediction term Y_f^T eps is not finite "
+                             f"(prediction state {state[self.state_rows['prediction_error']].tolist()})")
