@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -6,6 +6,7 @@ Examples:
     cdpr-drake simulate SCENARIO --scenario-text '{duration: 5.0}' --out results/short
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
+    cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots, report
-from .scenario import ScenarioError, dump_scenario, load_scenario
+from .config import ScenarioError, dump_scenario, load_scenario
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -76,7 +77,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     """
     import dataclasses
 
-    from .simulation import simulate
+    from .experiment import simulate
     start = time.perf_counter()
     try:  # before simulating: a folder that cannot be written would lose the run
         out.mkdir(parents=True, exist_ok=True)
@@ -222,13 +223,13 @@ def cmd_compare(args) -> int:
 def compare_jobs(scenario, out: Path, names: list) -> list:
     """The `plots.Painter` job of compare_errors.png and compare_mass_estimates.png of the runs
     ``names`` under ``out`` (read from their logs.npz); none without a run."""
-    from .scenario import DualSpaceFeedforward, validate_scenario
+    from .config import DualSpaceFeedforwardConfig, build_model
     if not names:
         return []
-    model = validate_scenario(scenario)
+    model = build_model(scenario)
     nominal = {name: (c.nominal.mass if c.nominal.mass is not None else model.platform_mass)
                for name, c in scenario.controllers.items()
-               if isinstance(c, DualSpaceFeedforward) and name in names}
+               if isinstance(c, DualSpaceFeedforwardConfig) and name in names}
     return [(["compare_errors.png", "compare_mass_estimates.png"], plots.write_compare_figures,
              (out, names, plots.payload_events(scenario), nominal, model.platform_mass))]
 
@@ -286,7 +287,7 @@ def render_graph(dot_text: str, out: Path) -> str:
 
 def diagram_dot(scenario, controller: str | None) -> str:
     """The diagram graph of ``scenario`` with ``controller``, as normalised DOT (`report.graphviz_dot`)."""
-    from .diagram import make_diagram
+    from .experiment import make_diagram
     return report.graphviz_dot(make_diagram(scenario, controller=controller, log=False).diagram)
 
 
@@ -304,7 +305,7 @@ SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive")
 
 def shipped_diagrams() -> dict:
     """{file stem: normalised DOT} of the shipped diagrams, as the code exports them now."""
-    from .scenario import default_scenario_path
+    from .config import default_scenario_path
     scenario = load_scenario(default_scenario_path())
     return {name: diagram_dot(scenario, name) for name in SHIPPED_DIAGRAM_CONTROLLERS}
 
@@ -325,37 +326,69 @@ def cmd_diagrams_update(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    """Runs the scenario's `sweep` section (sweep.run_sweep); resumes a previous run in --out."""
-    from . import sweep
+    """Runs the scenario's `sweep` section (`run_sweep`); resumes a previous run in --out."""
+    from .config.sweep import SweepError, expand
+    from .experiment.sweep_results import format_summary
+    from .experiment.sweep_runner import dask_executor, default_workers, run_sweep
     scenario = _load(args)
     client = None
     try:
         if args.scheduler:
             if args.workers:
-                raise sweep.SweepError("--workers is for the local process pool; with --scheduler "
-                                       "the Dask cluster's workers run the sweep")
-            executor, client = sweep.dask_executor(args.scheduler)
+                raise SweepError("--workers is for the local process pool; with --scheduler "
+                                 "the Dask cluster's workers run the sweep")
+            executor, client = dask_executor(args.scheduler)
         else:
             executor = None
-        runs = len(sweep.expand(scenario))
+        runs = len(expand(scenario))
         where = f"Dask scheduler {args.scheduler}" if client else \
-            f"{args.workers or sweep.default_workers()} local worker processes"
+            f"{args.workers or default_workers()} local worker processes"
         print(f"sweep: {runs} runs on {where}; results in {args.out}", file=sys.stderr)
-        result = sweep.run_sweep(scenario, args.out, executor=executor, workers=args.workers,
-                                 isolate=client is not None, retry_failed=args.retry_failed,
-                                 progress=sys.stderr.isatty())
-    except sweep.SweepError as e:
+        result = run_sweep(scenario, args.out, executor=executor, workers=args.workers,
+                           isolate=client is not None, retry_failed=args.retry_failed,
+                           progress=sys.stderr.isatty())
+    except SweepError as e:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
         return 2
     finally:
         if client is not None:
             client.close()
-    print(sweep.format_summary(result.summary))
+    print(format_summary(result.summary))
     bad = [r for r in result.rows if r["status"] != "complete"]
     print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
           f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "
           f"{result.wall_time_s / 60:.1f} min; results in {args.out}")
     return 0 if not bad else 1
+
+
+def cmd_workspace(args) -> int:
+    """The wrench-feasible workspace of the scenario's robot (`workspace.run`), for the
+    platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
+    from . import workspace
+    from .config import build_model
+    from .experiment.sweep_runner import default_workers
+    scenario = _load(args)
+    model = build_model(scenario)
+    payload = scenario.payload
+    masses = (0.0 if args.mass_min is None else args.mass_min,
+              payload.mass if args.mass_max is None else args.mass_max)
+    try:
+        required = workspace.RequiredWrenches(masses, tuple(payload.com),
+                                              tuple(args.dynamic or (0.0,) * 6))
+        summary = workspace.run(model, args.out, path=workspace.path_positions(scenario),
+                                slices=args.slice, progress=sys.stderr.isatty(), step=args.step,
+                                orientations=args.orientation or ((0.0, 0.0, 0.0),),
+                                required=required, workers=args.workers or default_workers())
+    except ValueError as e:
+        raise CliError(f"workspace: {e}") from None
+    print(f"wrench-feasible workspace of {model.name} ({workspace.required_text(required)}): "
+          f"{summary['volume_m3']:.1f} m^3, {summary['feasible_positions']} of "
+          f"{summary['positions_done']} positions at a {summary['step_m']:g} m step; "
+          f"{summary['checks']} pose-wrench checks in {summary['wall_time_s']:.1f} s "
+          f"({summary['checks_per_minute'] / 1e6:.1f} M/min)"
+          + ("; interrupted: partial results" if summary["partial"] else "")
+          + f"; results in {args.out}")
+    return EXIT_INTERRUPTED if summary["partial"] else 0
 
 
 DESCRIPTION = """\
@@ -453,6 +486,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-run the runs recorded as failed (complete ones are always kept)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("workspace", help="the wrench-feasible workspace on a grid: volume, margin "
+                                         "slices (PNG), a 3-D point cloud (HTML), every pose (CSV)",
+                       description="Where the scenario's robot holds its platform with the payload's "
+                                   "mass range (default 0 to payload.mass, at payload.com) with every "
+                                   "cable in [t_min, t_max]; per position the capacity margin [N] and "
+                                   "the largest payload [kg]. Writes workspace.npz, poses.csv, "
+                                   "summary.json, slice_z*.png and workspace.html to DIR; Ctrl-C "
+                                   "keeps what is done.")
+    common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p.add_argument("--step", type=float, default=0.25, help="grid step [m] (default 0.25)")
+    p.add_argument("--mass-min", type=float, metavar="KG", help="lightest payload (default 0)")
+    p.add_argument("--mass-max", type=float, metavar="KG",
+                   help="heaviest payload (default the scenario's payload.mass)")
+    p.add_argument("--dynamic", type=float, nargs=6, metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+                   help="half-widths of a box of dynamic wrenches [N, N m] that must be held too "
+                        "(all its corners)")
+    p.add_argument("--orientation", type=float, nargs=3, action="append",
+                   metavar=("PHI", "THETA", "PSI"),
+                   help="an orientation [rad] every position must hold (repeatable; default 0 0 0)")
+    p.add_argument("--slice", type=float, action="append", metavar="Z",
+                   help="height [m] of a slice PNG (repeatable; default the path's heights)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.set_defaults(func=cmd_workspace)
     return parser
 
 

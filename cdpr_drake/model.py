@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _kernels
+
 GRAVITY = 9.81  # m/s^2, the value used by the seed paper's team and by DESIGN's static check
 
 #: CoGiRo's home pose "0" of the pick-and-place (Fig. 5): centre of the workspace, 1 m up.
@@ -37,12 +39,14 @@ def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
 
 
 def per_cable(name: str, value, m: int) -> np.ndarray:
-    """``value`` (a scalar, broadcast, or m values) as m finite values >= 0, one per cable,
-    winch or motor, or a ValueError naming ``name``, the value and what is required."""
-    a = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy() if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
+    """``value`` (one value, broadcast, or m values) as m finite values >= 0, one per cable,
+    winch or motor, or a ValueError naming ``name``, the value and what is allowed: the one
+    broadcast of a per-cable coefficient (gains, friction, nominal friction)."""
+    a = np.array(value, dtype=float).ravel()
+    if a.size == 1:
+        a = np.full(m, a[0])
     if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name}: {np.asarray(value).tolist()} given; {m} finite values >= 0 required")
+        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} values (finite, >= 0) required")
     return a
 
 
@@ -121,12 +125,17 @@ class CdprModel:
         set_("platform_inertia", inertia)
         set_("reference_pose", checked_array("reference_pose", self.reference_pose, (6,)))
         set_("gravity", float(checked_array("gravity", self.gravity, ())))
-        from . import kinematics  # local: kinematics imports this module for the type only
-        rank = np.linalg.matrix_rank(kinematics.jacobian(self, self.reference_pose), tol=1e-9)
+        # inverse kinematics at the reference pose (eq. 2-3, the kernels `kinematics` wraps)
+        pose = _kernels.as_f64(self.reference_pose)
+        Q = np.empty((3, 3))
+        _kernels.rotation_into(pose[3:6], Q)
+        _, lengths, _, jacobian = _kernels.cable_geometry(
+            _kernels.as_f64(self.attachment_points), _kernels.as_f64(self.exit_points), pose[0:3], Q)
+        rank = np.linalg.matrix_rank(jacobian, tol=1e-9)
         if rank < 6:
             raise ModelError(f"exit_points/attachment_points: the Jacobian at reference_pose has rank "
                              f"{rank}; 6 independent cables required")
-        set_("reference_lengths", kinematics.cable_lengths(self, self.reference_pose))
+        set_("reference_lengths", lengths)
 
     @property
     def num_cables(self) -> int:

@@ -221,13 +221,13 @@ class RunFigures:
 
     @classmethod
     def of(cls, scenario, model, name: str) -> "RunFigures":
-        from .scenario import per_winch
+        from .model import per_cable
         m, friction = model.num_cables, scenario.plant.friction
         return cls(name, tuple(payload_events(scenario)), np.asarray(model.tension_min),
                    np.asarray(model.tension_max), float(model.platform_mass),
                    np.asarray(model.platform_com),
-                   per_winch(friction.dry, m, "plant.friction.dry"),
-                   per_winch(friction.viscous, m, "plant.friction.viscous"))
+                   per_cable("plant.friction.dry", friction.dry, m),
+                   per_cable("plant.friction.viscous", friction.viscous, m))
 
     def truth(self, logs) -> dict:
         """True mass and COM (platform frame) over the log's times: the platform plus the
