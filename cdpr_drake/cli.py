@@ -300,7 +300,7 @@ def cmd_diagram(args) -> int:
 
 
 #: The shipped diagrams: diagrams/NAME.dot and .svg for each controller of the paper scenario.
-SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive")
+SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive", "composite")
 
 
 def shipped_diagrams() -> dict:
@@ -442,8 +442,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "prints the Table I metrics.")
     common(p)
     p.add_argument("--controller", metavar="NAME",
-                   help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive); "
-                        "default: the scenario's `controller` field")
+                   help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive; "
+                        "beyond it: composite); default: the scenario's `controller` field")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")
@@ -473,7 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("diagrams-update", help="regenerate the shipped graphs in diagrams/ (`make diagrams`)",
                        description="Rewrite diagrams/NAME.dot and .svg for the paper scenario's "
-                                   "controllers (pd, feedforward, adaptive); a test fails when they are stale.")
+                                   "controllers (pd, feedforward, adaptive, composite); a test fails when they are stale.")
     p.set_defaults(func=cmd_diagrams_update)
 
     p = sub.add_parser("sweep", help="run the scenario's sweep (grid / Monte Carlo); write runs.csv, "

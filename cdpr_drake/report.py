@@ -24,7 +24,8 @@ PAPER_TABLE_I = {
     "feedforward": {"max_pte_mm": 24.0, "max_ote_rad": 4.1e-3, "rms_pte_mm": 7.02, "rms_ote_rad": 1.2e-3},
     "adaptive": {"max_pte_mm": 19.0, "max_ote_rad": 3.9e-3, "rms_pte_mm": 0.71, "rms_ote_rad": 8.7e-5},
 }
-COLUMN_TITLES = {"pd": "no feedforward", "feedforward": "feedforward", "adaptive": "adaptive"}
+COLUMN_TITLES = {"pd": "no feedforward", "feedforward": "feedforward", "adaptive": "adaptive",
+                 "composite": "composite adaptive"}
 ROWS = (("maximum PTE [mm]", "max_pte_mm"), ("maximum OTE [rad]", "max_ote_rad"),
         ("RMS PTE [mm]", "rms_pte_mm"), ("RMS OTE [rad]", "rms_ote_rad"))
 

@@ -1,7 +1,8 @@
 # The seed paper's experiment (Lamaury et al., IROS 2013, Section V): CoGiRo carries a 110 kg
 # pallet picked at t1 = 19 s and dropped at t2 = 40 s along the pick-and-place of Fig. 5, with
-# three controllers compared in Table I. The plant is the truth; each controller's nominal model
-# is what the paper's team knew: the CAD platform without the pallet, friction coefficients off
+# three controllers compared in Table I, and a fourth beyond the paper (composite adaptation from
+# the cable-tension sensors). The plant is the truth; each controller's nominal model is what
+# the paper's team knew: the CAD platform without the pallet, friction coefficients off
 # from the truth, motor inertia neglected (no controller models it).
 robot:
   name: cogiro                # CoGiRo's measured data sheet (cdpr_drake/data/cogiro.yaml)
@@ -29,7 +30,7 @@ controllers:
       viscous: [0.03]         # +50 % of the truth's 0.02
       dry: [1.2]              # -40 % of the truth's 2.0
       mu: 1000.0
-  adaptive: !DualSpaceAdaptiveConfig   # Table II settings
+  adaptive: &table_ii !DualSpaceAdaptiveConfig   # Table II settings
     kp: 30.0
     kd: 1.0
     nominal:                  # initial estimates: the feedforward's nominal model
@@ -47,6 +48,10 @@ controllers:
     delta_q: 0.001
     delta_x: 0.1
     s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
+  composite: !DualSpaceCompositeAdaptiveConfig   # beyond the paper: the adaptive controller,
+    <<: *table_ii             # its estimates also driven by the tension sensors' prediction error
+    kappa: 0.002              # weight of the prediction term
+    bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

@@ -58,7 +58,7 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
     code, out = compared
     assert code == 0
     results = json.loads((out / "compare.json").read_text())
-    assert list(results) == ["pd", "feedforward", "adaptive"]
+    assert list(results) == ["pd", "feedforward", "adaptive", "composite"]
     for name, metrics in results.items():
         for key in METRIC_KEYS:
             assert isinstance(metrics[key], (int, float)), (name, key)
@@ -67,9 +67,10 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
         assert metrics["td_failures"] == 0 and metrics["slack_events"] == 0
         assert metrics == metrics_of(out / name)
     assert 80.0 < results["adaptive"]["final_mass_estimate_kg"] < 100.0
+    assert 80.0 < results["composite"]["final_mass_estimate_kg"] < 100.0
     assert "final_mass_estimate_kg" not in results["pd"]
     table = (out / "table_i.txt").read_text()
-    assert "maximum PTE [mm]" in table and "paper" in table
+    assert "maximum PTE [mm]" in table and "paper" in table and "composite adaptive" in table
 
 
 def test_results_folder_contents(compared):

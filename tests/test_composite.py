@@ -8,11 +8,14 @@ filters are written out as recursions, the regressors are `dynamics`' (tested on
 against M x_ddot + C x_dot - f_g).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from cdpr_drake import dynamics, kinematics, layouts
-from cdpr_drake.config import load_scenario
+from cdpr_drake.config import DualSpaceCompositeAdaptiveConfig, load_scenario
+from cdpr_drake.experiment.blocks import composite_gains
 from cdpr_drake.projection import projected_step
 from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
@@ -35,8 +38,13 @@ def nominal(model):
     return NominalDynamics.of(model, viscous=VISCOUS, dry=DRY, mu=1000.0, mass=85.0)
 
 
+#: The scenario's default prediction settings, as the diagram builder makes them.
+DEFAULT = composite_gains(DualSpaceCompositeAdaptiveConfig())
+
+
 def composite(model, nominal, **kwargs):
-    return DualSpaceCompositeAdaptive(model, nominal, **{"adaptation": adaptation(), **kwargs})
+    return DualSpaceCompositeAdaptive(model, nominal, **{"adaptation": adaptation(), "composite": DEFAULT,
+                                                         **kwargs})
 
 
 def fix_tensions(system, context, tensions):
@@ -225,7 +233,7 @@ def test_kappa_zero_is_the_adaptive_controller_bitwise(model, nominal, rng):
     """Over 200 updates of changing inputs and tensions, the composite controller with kappa =
     0 holds exactly the adaptive controller's outputs and estimates."""
     adaptive = DualSpaceAdaptive(model, nominal, adaptation=adaptation())
-    comp = composite(model, nominal, composite=CompositeGains(kappa=0.0))
+    comp = composite(model, nominal, composite=CompositeGains(kappa=0.0, bandwidth=DEFAULT.bandwidth))
     inputs = moving_inputs(model, rng)
     ca, cc = pinned(adaptive, **inputs), pinned(comp, **inputs)
     for k in range(200):
@@ -248,7 +256,7 @@ def test_projection_keeps_the_estimates_in_the_boundary_layer(model, nominal, rn
     default, over 1500 updates: every estimate stays in [a - delta, b + delta] at every update,
     and those pushed outward settle in the layer."""
     gamma, lower, upper, delta = table_ii_vectors()
-    system = composite(model, nominal, composite=CompositeGains(kappa=0.2))
+    system = composite(model, nominal, composite=CompositeGains(kappa=0.2, bandwidth=DEFAULT.bandwidth))
     inputs = moving_inputs(model, rng)
     for load in (4000.0, 0.0):
         context = pinned(system, **inputs)
@@ -270,7 +278,7 @@ def test_projection_keeps_the_estimates_in_the_boundary_layer(model, nominal, rn
                                           ("bandwidth", 0.0), ("bandwidth", float("inf"))])
 def test_bad_composite_gains_raise(field, value, model, nominal):
     with pytest.raises(ValueError, match=field):
-        composite(model, nominal, composite=CompositeGains(**{field: value}))
+        composite(model, nominal, composite=dataclasses.replace(DEFAULT, **{field: value}))
 
 
 def test_non_finite_tensions_raise_naming_the_input(model, nominal, rng):
@@ -288,7 +296,7 @@ def static_hold(model, scenario, kappa):
     adaptation of weight ``kappa``."""
     c = scenario.controllers["adaptive"]
     nominal = NominalDynamics.of(model, viscous=0.0, dry=0.0, mass=c.nominal.mass)
-    return composite(model, nominal, composite=CompositeGains(kappa=kappa),
+    return composite(model, nominal, composite=CompositeGains(kappa=kappa, bandwidth=DEFAULT.bandwidth),
                      initial_pose=scenario.trajectory[0].pose)
 
 
@@ -299,14 +307,14 @@ def test_static_hold_with_a_40_kg_mass_error_converges_in_half_a_second(model):
     scenario = load_scenario(None, overrides=[STATIC_HOLD.format(s_x_form="unit_consistent"),
                                               "{duration: 1.0}"])
     runs = {kappa: simulate(scenario, controller=static_hold(model, scenario, kappa))
-            for kappa in (CompositeGains().kappa, 0.0)}
+            for kappa in (DEFAULT.kappa, 0.0)}
     for run in runs.values():
         assert run.status == "complete", run.reason
-    t, theta = runs[CompositeGains().kappa].logs["parameter_estimates"]
+    t, theta = runs[DEFAULT.kappa].logs["parameter_estimates"]
     within = np.abs(theta[:, MASS] - TRUE_MASS) <= 0.05 * TRUE_MASS
     first = t[np.flatnonzero(within)[0]]
     assert first < 0.5 and np.all(within[t >= first])
     _, theta0 = runs[0.0].logs["parameter_estimates"]
     assert abs(theta0[np.searchsorted(t, 0.5), MASS] - TRUE_MASS) > 20.0
-    assert (runs[CompositeGains().kappa].metrics["max_pte_mm"]
+    assert (runs[DEFAULT.kappa].metrics["max_pte_mm"]
             < 0.5 * runs[0.0].metrics["max_pte_mm"])

@@ -1,7 +1,7 @@
 """The shipped diagram graphs in diagrams/ are current (`make diagrams` regenerates them).
 
 - diagrams/NAME.dot equals what the code exports now for each controller of the paper scenario
-  (pd, feedforward, adaptive), compared as text after `report.normalize_dot`, the one function
+  (pd, feedforward, adaptive, composite), compared as text after `report.normalize_dot`, the one function
   the exporter uses too (Drake's node ids count the systems created in the process, and its
   edge order varies between runs).
 - diagrams/NAME.svg exists, is a non-empty SVG, and records the sha256 of the DOT it was
@@ -28,8 +28,8 @@ def exported():
     return cli.shipped_diagrams()
 
 
-def test_one_shipped_diagram_per_paper_controller(exported):
-    assert set(exported) == {"pd", "feedforward", "adaptive"}
+def test_one_shipped_diagram_per_paper_scenario_controller(exported):
+    assert set(exported) == {"pd", "feedforward", "adaptive", "composite"}
 
 
 @pytest.mark.parametrize("name", cli.SHIPPED_DIAGRAM_CONTROLLERS)

@@ -290,7 +290,7 @@ def test_every_mutated_file_is_loaded_or_refused_naming_the_file(case_folder):
 
 
 CLI_DIAGRAM = [c[0] for c in CASES[::4]]
-CLI_SIMULATE = [c[0] for c in CASES[1::53]]
+CLI_SIMULATE = [c[0] for c in CASES[1::47]]
 
 
 @pytest.mark.parametrize("mode, ids", [("diagram", CLI_DIAGRAM), ("simulate", CLI_SIMULATE)])

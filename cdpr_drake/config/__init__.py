@@ -4,12 +4,14 @@ sections), its loading from YAML (`config.loading`) and its validation, once, at
 loaded scenario into a diagram."""
 
 from .loading import default_scenario_path, dump_scenario, load_scenario
-from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, FrictionConfig, JointPDConfig,
+from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+                       DualSpaceFeedforwardConfig, FrictionConfig, JointPDConfig,
                        NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
                        WaypointConfig)
 from .validation import build_model, first_infeasible_point, validate_scenario
 
-__all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceFeedforwardConfig", "FrictionConfig", "JointPDConfig",
+__all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
+           "DualSpaceFeedforwardConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",
            "first_infeasible_point", "load_scenario", "validate_scenario"]

@@ -4,8 +4,8 @@ Each field has its default here and nowhere else; `config.loading` reads them fr
 `pydrake.common.yaml.yaml_load_typed`, unknown keys refused), `config.validation` checks them
 once, and `experiment.blocks` turns each block's config into its system's parameters.
 Controllers are a tagged union (``!JointPDConfig``, ``!DualSpaceFeedforwardConfig``,
-``!DualSpaceAdaptiveConfig``), keyed by the names used on the command line and in results (``pd``,
-``feedforward``, ``adaptive``). The faults (`config.faults`) and the sweep (`config.sweep`) are
+``!DualSpaceAdaptiveConfig``, ``!DualSpaceCompositeAdaptiveConfig``), keyed by the names used on
+the command line and in results (``pd``, ``feedforward``, ``adaptive``, ``composite``). The faults (`config.faults`) and the sweep (`config.sweep`) are
 sections of the same schema.
 """
 
@@ -171,7 +171,23 @@ class DualSpaceAdaptiveConfig:
     s_x_form: str = "unit_consistent"
 
 
-ControllerConfig = Union[JointPDConfig, DualSpaceFeedforwardConfig, DualSpaceAdaptiveConfig]
+@dataclasses.dataclass
+class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
+    """Dual-space adaptive with composite adaptation from the cable-tension sensors (beyond the
+    paper; `systems.composite`, `prediction_error`): the adaptive controller's fields (the same
+    26 estimates, PD, projection, Table II's gains), and the prediction term's settings."""
+
+    # Weight kappa of the prediction term: theta_dot = Proj(Gamma (Y^T s + kappa Y_f^T eps));
+    # 0 = the adaptive law. The mass error of a static hold decays at Gamma_m kappa g^2 [1/s].
+    kappa: float = 2e-3
+    # Bandwidth a [rad/s] of the low-pass H(s) = a / (s + a) on both sides of the prediction.
+    bandwidth: float = 30.0
+
+
+# The composite entry before its base class: the YAML writer tags a value with the first
+# alternative it is an instance of.
+ControllerConfig = Union[JointPDConfig, DualSpaceFeedforwardConfig, DualSpaceCompositeAdaptiveConfig,
+                         DualSpaceAdaptiveConfig]
 #: Controller tags of earlier scenario files -> the tag that replaces each (refused, naming it).
 RENAMED_TAGS = {"JointPD": "JointPDConfig", "DualSpaceFeedforward": "DualSpaceFeedforwardConfig",
                 "DualSpaceAdaptive": "DualSpaceAdaptiveConfig"}

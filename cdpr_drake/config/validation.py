@@ -16,7 +16,7 @@ from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
 from .faults import validate_faults
 from ..dynamics import S_X_FORMS
-from .scenario import DualSpaceAdaptiveConfig, Scenario, ScenarioError
+from .scenario import DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig, Scenario, ScenarioError
 
 
 #: Scenario names of the CdprModel fields that differ (for messages).
@@ -206,6 +206,11 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
                 raise ScenarioError(f"{source}: {e}") from None
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
+        if isinstance(c, DualSpaceCompositeAdaptiveConfig):
+            if not (math.isfinite(c.kappa) and c.kappa >= 0):
+                refuse(f"controllers.{name}.kappa", c.kappa, "a finite weight >= 0 required (0: the adaptive law)")
+            if not (math.isfinite(c.bandwidth) and c.bandwidth > 0):
+                refuse(f"controllers.{name}.bandwidth", c.bandwidth, "a positive filter bandwidth a [rad/s] required")
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     # a payload too heavy on purpose: run it and count the TD failures (faults.FaultConfig)
     bad = None if scenario.faults.allow_infeasible_trajectory else first_infeasible_point(scenario, model)

@@ -9,11 +9,12 @@ from __future__ import annotations
 from pydrake.systems.framework import System
 
 from .. import payload as payload_module
-from ..config import (DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig, Scenario,
-                      ScenarioError)
+from ..config import (DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+                      DualSpaceFeedforwardConfig, JointPDConfig, Scenario, ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch
 from ..model import CdprModel
 from ..systems.adaptive import AdaptationLaw, DualSpaceAdaptive
+from ..systems.composite import CompositeGains, DualSpaceCompositeAdaptive
 from ..systems.controller import JointPD, PdGains
 from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from ..trajectory import Trajectory, Waypoint
@@ -36,6 +37,10 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
                                  mass=config.nominal.mass)
     if isinstance(config, DualSpaceFeedforwardConfig):
         return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
+    if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class
+        return DualSpaceCompositeAdaptive(
+            model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config),
+            gains=gains, period=period, initial_pose=initial_pose)
     if isinstance(config, DualSpaceAdaptiveConfig):
         return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
                               period=period, initial_pose=initial_pose)
@@ -47,6 +52,11 @@ def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationLaw:
     2m + 10 estimates (`config.validation.adaptation_vectors`)."""
     gamma, lower, upper, delta = adaptation_vectors(config, m)
     return AdaptationLaw(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
+
+
+def composite_gains(config: DualSpaceCompositeAdaptiveConfig) -> CompositeGains:
+    """The prediction term's settings of a composite controller entry."""
+    return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth))
 
 
 def scenario_trajectory(scenario: Scenario) -> Trajectory:

@@ -28,8 +28,8 @@ class CompositeGains:
     leaves out (cable and structure modes above a).
     """
 
-    kappa: float = 2e-3
-    bandwidth: float = 30.0
+    kappa: float
+    bandwidth: float
 
     def validated(self) -> "CompositeGains":
         if not (math.isfinite(self.kappa) and self.kappa >= 0):
@@ -53,7 +53,7 @@ class DualSpaceCompositeAdaptive(DualSpaceAdaptive):
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
-                 adaptation: AdaptationLaw, composite: CompositeGains = CompositeGains(),
+                 adaptation: AdaptationLaw, composite: CompositeGains,
                  gains: PdGains = PdGains(), period: float = CONTROL_PERIOD, initial_pose=None,
                  name: str = "controller"):
         self.composite = composite.validated()
