@@ -16,6 +16,9 @@ from typing import Optional, Union
 
 from pydrake.systems.analysis import SimulatorConfig
 
+from ..cables import DrawingPointFriction, ElasticCables, RigidCables
+from ..calibration import GeometryError
+from ..tension_sensors import TensionSensors
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
 
@@ -68,6 +71,15 @@ class PlantConfig:
     time_step: float = 5e-4
     # True winch friction.
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
+    # The cables: !RigidCables {} (the paper's model) or !ElasticCables {axial_stiffness, damping,
+    # drum_side_length} (`cables.ElasticCables`; needs time_step > 0).
+    cables: Union[RigidCables, ElasticCables] = dataclasses.field(default_factory=RigidCables)
+    # Capstan friction at the drawing points (`cables.DrawingPointFriction`); off: coefficient 0.
+    drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+    # The cable force sensors behind the plant's measured_tensions (`tension_sensors.TensionSensors`).
+    tension_sensors: TensionSensors = dataclasses.field(default_factory=TensionSensors)
+    # The truth's exit and attachment points off the controllers' model (`calibration.GeometryError`).
+    geometry_error: GeometryError = dataclasses.field(default_factory=GeometryError)
 
 
 @dataclasses.dataclass
@@ -111,21 +123,27 @@ class NominalConfig:
     mu: float = 1000.0
 
 
+#: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]
+#: and K_d [N m s / rad] per motor.
+PAPER_KP = 30.0
+PAPER_KD = 1.0
+
+
 @dataclasses.dataclass
 class JointPDConfig:
     """Joint PD, no feedforward (Table I, first column)."""
 
     # K_p [N m / rad] and K_d [N m s / rad] per motor (Section V-C).
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
 
 
 @dataclasses.dataclass
 class DualSpaceFeedforwardConfig:
     """Dual-space feedforward, Fig. 3 (Table I, second column)."""
 
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
     # The nominal model of the feedforward terms.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
 
@@ -148,8 +166,8 @@ class DualSpaceAdaptiveConfig:
     overshoots (see the README's Table I).
     """
 
-    kp: float = 30.0
-    kd: float = 1.0
+    kp: float = PAPER_KP
+    kd: float = PAPER_KD
     # Initial estimates: the nominal model.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
     # Adaptive gains Gamma_q (dry, viscous groups) and Gamma_x (10), Table II.
