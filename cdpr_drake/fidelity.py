@@ -7,11 +7,11 @@ RMS PTE and OTE of the three paper controllers) is reported as its change from t
 
     change [%] = 100 (c_case - c_rigid) / c_rigid,
 
-per cell c. A study file (``scenarios/cogiro_fidelity_study.yaml``) names the base scenario,
+per cell c. A study file (``scenarios/studies/cogiro_fidelity.yaml``) names the base scenario,
 the controllers and the cases; a case is one scenario override text, layered on the base as
 ``--scenario-text`` is. Each case runs as a sweep over the controllers (`experiment.sweep_runner.run_sweep`, all
-cases on one shared process pool), in its own folder ``OUT/<case id>/``, so a study resumes
-case by case and run by run, and a case added later runs alone.
+cases on one shared process pool), in its own folder ``OUT/<case id>_<hash of its text>/``, so a study resumes
+case by case and run by run, and a case added (or edited) later runs alone.
 
 The paper measured no pose: its errors are the encoder estimate e_x = J^+ R e_q (Section V-B).
 Once cables stretch, that estimate and the true pose error differ, so the study says which of
@@ -36,7 +36,7 @@ import numpy as np
 from . import paper_fit
 from .config import ScenarioError, load_scenario
 from .config.scenario import SweepConfig
-from .config.sweep import SweepError
+from .config.sweep import SweepError, run_id
 from .experiment.sweep_results import read_runs_csv
 from .experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
@@ -61,6 +61,11 @@ class Case:
         """A folder name: the effect and level in lower case, runs of other characters as '_'."""
         return re.sub(r"[^a-z0-9]+", "_", f"{self.effect} {self.level}".lower()).strip("_")
 
+    @property
+    def folder(self) -> str:
+        """Its runs' folder: the id and a hash of the text, so an edited case runs anew."""
+        return f"{self.case_id}_{run_id([self.text])[:6]}"
+
 
 @dataclasses.dataclass(frozen=True)
 class Study:
@@ -74,7 +79,7 @@ class Study:
 
 
 def load_study(path: str | Path) -> Study:
-    """Reads a study file (see ``scenarios/cogiro_fidelity_study.yaml``); StudyError on a mistake.
+    """Reads a study file (see ``scenarios/studies/cogiro_fidelity.yaml``); StudyError on a mistake.
 
     Fields: ``base`` (a scenario file, relative to the study file), ``controllers`` (names of
     the base's controllers), ``errors`` (`ERROR_PREFIXES`), ``cases`` (a list of {effect,
@@ -117,7 +122,7 @@ def case_scenario(study: Study, case: Case):
 
 def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
               progress: bool = False) -> dict:
-    """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case id>``, all on
+    """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case folder>``, all on
     one process pool of ``workers``; finished runs are skipped. Returns {case id: SweepResult}."""
     chosen = [c for c in study.cases if cases is None or c.case_id in cases]
     scenarios = {c.case_id: case_scenario(study, c) for c in chosen}  # refuse before running
@@ -126,7 +131,7 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
         results = {}
         for case in chosen:
             start = time.perf_counter()
-            results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.case_id,
+            results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.folder,
                                               executor=pool, progress=progress)
             if progress:
                 print(f"{case.case_id}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
@@ -139,9 +144,9 @@ def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
 
 def read_case(out: str | Path, case: Case, prefix: str) -> dict:
     """The cell values of one finished case folder (StudyError if it has not run)."""
-    rows = list(read_runs_csv(Path(out) / case.case_id / "runs.csv").values())
+    rows = list(read_runs_csv(Path(out) / case.folder / "runs.csv").values())
     if not rows:
-        raise StudyError(f"{Path(out) / case.case_id}: no runs.csv (run the study first)")
+        raise StudyError(f"{Path(out) / case.folder}: no runs.csv (run the study first)")
     return cell_values(rows, prefix)
 
 
@@ -180,11 +185,12 @@ def table_csv(table: EffectTable) -> str:
     return buffer.getvalue()
 
 
-def read_table_csv(path: str | Path) -> dict:
-    """{(case id, controller, metric): (value, change [%])} of a `table_csv` file."""
+def read_table_csv(path: str | Path) -> tuple[str, dict]:
+    """(errors, {(case id, controller, metric): (value, change [%])}) of a `table_csv` file."""
     with open(path, newline="") as f:
-        return {(r["case"], r["controller"], r["metric"]): (float(r["value"]), float(r["change_pct"]))
-                for r in csv.DictReader(f)}
+        rows = list(csv.DictReader(f))
+    return rows[0]["errors"], {(r["case"], r["controller"], r["metric"]): (float(r["value"]), float(r["change_pct"]))
+                               for r in rows}
 
 
 def _format_value(key: str, value: float) -> str:
@@ -267,8 +273,8 @@ def main(argv=None) -> int:
     """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--table DIR] [--workers N]``:
     the ablation, then with ``--fit`` the fit to Table I (`paper_fit`)."""
     parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
-    parser.add_argument("study", help="a study file (scenarios/cogiro_fidelity_study.yaml)")
-    parser.add_argument("--fit", help="a fit file (scenarios/cogiro_table_i_fit.yaml): also fit to Table I")
+    parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
+    parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): also fit to Table I")
     parser.add_argument("--out", required=True, help="runs folder (one sweep folder per case; resumed)")
     parser.add_argument("--table", help="where to write ablation.csv/.md/.png, fit.md/.json (default: --out)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
