@@ -330,7 +330,7 @@ def cmd_diagram(args) -> int:
 
 
 #: The shipped diagrams: diagrams/NAME.dot and .svg for each controller of the paper scenario.
-SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive")
+SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive", "composite")
 
 
 def shipped_diagrams() -> dict:
@@ -484,8 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "prints the Table I metrics.")
     common(p)
     p.add_argument("--controller", metavar="NAME",
-                   help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive); "
-                        "default: the scenario's `controller` field")
+                   help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive; "
+                        "beyond it: composite); default: the scenario's `controller` field")
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
     p.add_argument("--meshcat", action="store_true",
                    help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")

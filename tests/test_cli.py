@@ -63,7 +63,7 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
     code, out = compared
     assert code == 0
     results = json.loads((out / "compare.json").read_text())
-    assert list(results) == ["pd", "feedforward", "adaptive"]
+    assert list(results) == ["pd", "feedforward", "adaptive", "composite"]
     for name, metrics in results.items():
         for key in METRIC_KEYS:
             assert isinstance(metrics[key], (int, float)), (name, key)
@@ -72,9 +72,10 @@ def test_compare_writes_one_folder_per_controller_and_compare_json(compared):
         assert metrics["td_failures"] == 0 and metrics["slack_events"] == 0
         assert metrics == metrics_of(out / name)
     assert 80.0 < results["adaptive"]["final_mass_estimate_kg"] < 100.0
+    assert 80.0 < results["composite"]["final_mass_estimate_kg"] < 100.0
     assert "final_mass_estimate_kg" not in results["pd"]
     table = (out / "table_i.txt").read_text()
-    assert "maximum PTE [mm]" in table and "sim" in table
+    assert "maximum PTE [mm]" in table and "sim" in table and "composite adaptive" in table
     # a 0.3 s cut of the paper's experiment is not the paper's: no paper column, and why
     assert "  paper" not in table and "the paper's Table I is for its 60 s pick-and-place" in table
 

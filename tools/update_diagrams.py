@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerates diagrams/ (`make diagrams`): NAME.dot and NAME.svg of the paper scenario's
-diagram with each shipped controller (pd, feedforward, adaptive); tests/test_diagrams.py fails
-when they are stale. A developer's command, not the user's: it rewrites files of the checkout.
+diagram with each shipped controller (pd, feedforward, adaptive, composite);
+tests/test_diagrams.py fails when they are stale. A developer's command, not the user's: it rewrites files of the checkout.
 
     python tools/update_diagrams.py
 """

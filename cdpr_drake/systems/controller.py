@@ -48,6 +48,14 @@ from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CdprModel, per_cable
 
 CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
+#: The RMS length residual [m] up to which the controllers take the least-squares forward
+#: kinematics as their pose estimate (the other settings: `kinematics.forward_kinematics`'s). A
+#: real robot's encoder lengths never fit its model exactly (cable stretch, calibration errors:
+#: 0.3 mm median, 3.2 mm at worst on `scenarios/cogiro_realistic.yaml`, where the 1e-6 m of
+#: `kinematics.FK_RESIDUAL_TOLERANCE` rejected every sample and froze the estimate); rigid cables
+#: and the exact model fit to ~1e-12 m. Above it (lengths no pose comes near) the last estimate is
+#: held and the failure counted.
+FK_RESIDUAL_TOLERANCE = 1e-2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,7 +176,7 @@ class CdprController(Diagram):
         self._cables = np.ascontiguousarray(np.column_stack((
             model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
             1.0 / model.winch_ratios, self.kp, self.kd)), dtype=np.float64)
-        self._fk = np.array([kinematics.FK_STEP_TOLERANCE, kinematics.FK_RESIDUAL_TOLERANCE,
+        self._fk = np.array([kinematics.FK_STEP_TOLERANCE, FK_RESIDUAL_TOLERANCE,
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
         extra_inputs = law.extra_inputs()
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
