@@ -2,6 +2,9 @@
 the largest payload against independent LPs, the grid, its files, Ctrl-C, the pool, the CLI."""
 
 import json
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -171,11 +174,20 @@ def test_process_pool_gives_the_same_grid(model):
     assert pooled.payload.tobytes() == here.payload.tobytes()
 
 
-def test_run_writes_every_output(model, scenario_path, tmp_path):
+@pytest.fixture(scope="module")
+def run_folder(model, tmp_path_factory):
+    """The results folder of a coarse (1 m) analysis of the paper's scenario, 0-110 kg."""
     from cdpr_drake.config import load_scenario
-    path = workspace_results.path_positions(load_scenario(scenario_path))
-    summary = workspace_results.run(model, tmp_path, path=path, step=1.0,
-                            required=workspace.RequiredWrenches((0.0, 110.0), LOAD_COM))
+    out = tmp_path_factory.mktemp("workspace")
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "cogiro_pick_and_place.yaml"
+    path = workspace_results.path_positions(load_scenario(scenario))
+    summary = workspace_results.run(model, out, path=path, step=1.0,
+                                    required=workspace.RequiredWrenches((0.0, 110.0), LOAD_COM))
+    return out, path, summary
+
+
+def test_run_writes_every_output(run_folder):
+    tmp_path, path, summary = run_folder
     data = np.load(tmp_path / "workspace.npz")
     assert float(data["volume_m3"]) == pytest.approx(summary["volume_m3"])
     assert data["feasible"].sum() == summary["feasible_positions"]
@@ -189,6 +201,19 @@ def test_run_writes_every_output(model, scenario_path, tmp_path):
         assert (tmp_path / s["file"]).stat().st_size > 10_000
     assert summary["path_samples_feasible"] == [len(path), len(path)]
     assert 'id="cdpr-legend"' in (tmp_path / "workspace.html").read_text()
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="no Chromium on PATH (Debian: "
+                    "apt-get install chromium); the headless-browser check is skipped")
+def test_point_cloud_renders_in_headless_chromium(run_folder, tmp_path):
+    """workspace.html through the replay's browser check (tools/check_replay.py): no console
+    error, Meshcat's canvas and the legend in the DOM, a screenshot with the coloured cloud."""
+    out, _, _ = run_folder
+    tool = Path(__file__).resolve().parents[1] / "tools" / "check_replay.py"
+    done = subprocess.run([sys.executable, str(tool), str(out / "workspace.html"), "--screenshot",
+                           str(tmp_path / "cloud.png")], capture_output=True, text=True,
+                          timeout=180)
+    assert done.returncode == 0 and "check_replay: PASS" in done.stdout, done.stdout + done.stderr
 
 
 def test_bad_inputs_are_refused_with_the_field(model):
