@@ -80,7 +80,7 @@ def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> Non
     x, y, z = result.axes
     margin = result.margin[:, :, 0].T
     feasible = result.feasible[:, :, 0].T
-    fig = _figure(8.2, 5.4)
+    fig = _figure(8.2, 5.8)
     ax = fig.add_subplot()
     half = 0.5 * result.step
     extent = (x[0] - half, x[-1] + half, y[0] - half, y[-1] + half)
@@ -102,7 +102,7 @@ def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> Non
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=3, fontsize=8, frameon=False)
     _save(fig, file)
 
 
