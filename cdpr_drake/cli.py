@@ -97,7 +97,8 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         bar.finish()
     simulated = time.perf_counter()
     print(f"{name}: writing results to {out} ...", file=sys.stderr, flush=True)
-    graph = GraphRender(report.graphviz_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
+    from .experiment.graphs import top_level_dot
+    graph = GraphRender(top_level_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
     report.write_atomic(out / "scenario.yaml", dump_scenario(dataclasses.replace(scenario, controller=name)))
     metrics = dict(run.metrics, controller=name, partial=run.status != "complete",
                    duration_s=scenario.duration)
@@ -315,29 +316,47 @@ def render_graph(dot_text: str, out: Path) -> str:
     return GraphRender(dot_text, out).finish()
 
 
-def diagram_dot(scenario, controller: str | None) -> str:
-    """The diagram graph of ``scenario`` with ``controller``, as normalised DOT (`report.graphviz_dot`)."""
-    from .experiment import make_diagram
-    return report.graphviz_dot(make_diagram(scenario, controller=controller, log=False).diagram)
+def diagram_dot(scenario, controller: str | None, block: str | None = None) -> str:
+    """The graph of ``scenario``'s diagram with ``controller``: its blocks one level deep
+    (`experiment.graphs.top_level_dot`), or the inside of the block named ``block``."""
+    from .experiment import graphs, make_diagram
+    diagram = make_diagram(scenario, controller=controller).diagram
+    if block is None:
+        return graphs.top_level_dot(diagram)
+    inside = graphs.block_dots(diagram)
+    if block not in inside:
+        raise CliError(f"--block: {block!r}; one of {', '.join(inside)} (the blocks with an inside)")
+    return inside[block]
 
 
 def cmd_diagram(args) -> int:
     scenario = _load(args)
     if args.controller:
         _controller_names(scenario, [args.controller])
-    print(render_graph(diagram_dot(scenario, args.controller), Path(args.out)))
+    print(render_graph(diagram_dot(scenario, args.controller, args.block), Path(args.out)))
     return 0
 
 
-#: The shipped diagrams: diagrams/NAME.dot and .svg for each controller of the paper scenario.
+#: The shipped diagrams: diagrams/NAME.dot and .svg, the top level with each controller of the
+#: paper scenario, and diagrams/blocks/BLOCK.dot and .svg, the inside of each block.
 SHIPPED_DIAGRAM_CONTROLLERS = ("pd", "feedforward", "adaptive")
 
 
 def shipped_diagrams() -> dict:
-    """{file stem: normalised DOT} of the shipped diagrams, as the code exports them now."""
+    """{path under diagrams/ without suffix: normalised DOT} of the shipped diagrams, as the
+    code exports them now: NAME (the top level with controller NAME), blocks/BLOCK (the inside
+    of each block; blocks/controller_NAME for each controller)."""
     from .config import default_scenario_path
+    from .experiment import graphs, make_diagram
     scenario = load_scenario(default_scenario_path())
-    return {name: diagram_dot(scenario, name) for name in SHIPPED_DIAGRAM_CONTROLLERS}
+    shipped = {}
+    for name in SHIPPED_DIAGRAM_CONTROLLERS:
+        diagram = make_diagram(scenario, controller=name).diagram
+        shipped[name] = graphs.top_level_dot(diagram)
+        for block, dot_text in graphs.block_dots(diagram).items():
+            key = f"blocks/{block}_{name}" if block == "controller" else f"blocks/{block}"
+            shipped.setdefault(key, dot_text)
+    return shipped
 
 
 def cmd_sweep(args) -> int:
@@ -510,6 +529,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "`dot` program when it is installed (the .dot is always written).")
     common(p)
     p.add_argument("--controller", metavar="NAME", help="controller in the diagram (default: the scenario's)")
+    p.add_argument("--block", metavar="NAME", help="the inside of this block (e.g. cdpr_plant, controller) "
+                                                   "instead of the blocks of the whole diagram")
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .dot, .svg, .png or .pdf")
     p.set_defaults(func=cmd_diagram)
 

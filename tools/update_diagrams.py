@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Regenerates diagrams/ (`make diagrams`): NAME.dot and NAME.svg of the paper scenario's
-diagram with each shipped controller (pd, feedforward, adaptive); tests/test_diagrams.py fails
-when they are stale. A developer's command, not the user's: it rewrites files of the checkout.
+"""Regenerates diagrams/ (`make diagrams`): NAME.dot and NAME.svg, the top level of the paper
+scenario's diagram with each shipped controller (pd, feedforward, adaptive), and
+blocks/BLOCK.dot and .svg, the inside of each block; tests/test_diagrams.py fails when they
+are stale. A developer's command, not the user's: it rewrites files of the checkout.
 
     python tools/update_diagrams.py
 """
@@ -16,6 +17,7 @@ from cdpr_drake import cli
 def main() -> int:
     missing = None
     for name, dot_text in cli.shipped_diagrams().items():
+        (cli.DIAGRAMS_DIR / name).parent.mkdir(parents=True, exist_ok=True)
         try:
             print(cli.render_graph(dot_text, cli.DIAGRAMS_DIR / f"{name}.svg"))
         except cli.GraphvizMissing as e:

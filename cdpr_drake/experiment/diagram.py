@@ -1,10 +1,9 @@
 """make_diagram: the whole CDPR experiment as one named Drake Diagram (docs/architecture.md).
 
     TrajectorySource --desired--> controller (discrete, 0.5 ms) --wrench_command--> TensionDistribution
-    PayloadSchedule --payload--> CdprPlant <-- motor torque tau_ff + R t <--------------'
+    PayloadSchedule --payload--> CdprPlant <-- MotorTorque tau_ff + R t <------------------'
     CdprPlant --q, q_dot--> controller, WinchFriction --friction--> CdprPlant
-    one logger (a Multiplexer into a VectorLogSink): true pose/twist, references, encoders,
-    tensions, torques, estimates
+    one logger (`SignalLog`): true pose/twist, references, encoders, tensions, torques, estimates
     faults (config.faults.FaultConfig, only when enabled): Encoders between the plant and the
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
 
@@ -18,7 +17,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, Saturation, VectorLogSink
+from pydrake.systems.primitives import Saturation, VectorLogSink
 
 from .. import kinematics, layouts
 from ..config import Scenario, ScenarioError, build_model
@@ -26,6 +25,7 @@ from ..config.faults import pulse_enabled, sensors_enabled
 from ..model import CdprModel
 from ..systems.disturbance import WrenchPulse
 from ..systems.friction import WinchFriction
+from ..systems.motor_torque import MotorTorque
 from ..systems.payload_schedule import PayloadSchedule
 from ..systems.plant import CdprPlant
 from ..systems.sensors import Encoders
@@ -33,6 +33,7 @@ from ..systems.tension_distribution import TensionDistribution
 from ..systems.trajectory_source import TrajectorySource
 from .blocks import (friction_coefficients, make_controller, plant_parameters, scenario_payload,
                      scenario_trajectory)
+from .signal_log import SignalLog
 
 #: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
 #: name of `layouts.DESIRED_FIELDS` (rows of the ``desired`` port).
@@ -56,7 +57,7 @@ LOGGED_SIGNALS = {
     "td_tensions": ("tension_distribution", "tensions"),
     "td_feasible": ("tension_distribution", "feasible"),
     "td_failures": ("tension_distribution", "failures"),
-    "motor_torque": ("motor_torque", "sum"),
+    "motor_torque": ("motor_torque", "motor_torque"),
 }
 #: Logged only when the fault block exists (`config.faults.FaultConfig`): what the controller read,
 #: the torque the motors applied after saturation, the external wrench.
@@ -72,10 +73,9 @@ FAULT_SIGNALS = {
 class DiagramHandles:
     """The built diagram, its robot model and its logger.
 
-    ``logger`` is ONE VectorLogSink behind a Multiplexer of every logged signal (None when
-    built without logs): one C++ publish event per logging period instead of one per signal
-    (19 sinks cost ~9 us per 0.5 ms sample at 1 ms, one ~1 us). ``signals`` maps each signal
-    name to its rows in that stacked log; `logs` splits it.
+    ``logger`` is the ONE VectorLogSink of the `SignalLog` block ``log`` (None when built
+    without logs); ``signals`` maps each signal name to its rows in that stacked log; `logs`
+    splits it.
     """
 
     diagram: Diagram
@@ -125,8 +125,7 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
             scenario.controllers[name], model, period=scenario.control_period, initial_pose=initial_pose))
     td = builder.AddNamedSystem("tension_distribution", TensionDistribution(
         model, method=scenario.tension_method, period=scenario.control_period))
-    winch_gain = builder.AddNamedSystem("winch_ratio", MatrixGain(np.diag(model.winch_ratios)))
-    torque = builder.AddNamedSystem("motor_torque", Adder(2, m))
+    torque = builder.AddNamedSystem("motor_torque", MotorTorque(model.winch_ratios))
 
     connect = builder.Connect
     connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
@@ -151,16 +150,16 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
-    connect(td.GetOutputPort("tensions"), winch_gain.get_input_port())
-    connect(ctrl.GetOutputPort("joint_feedforward"), torque.get_input_port(0))
-    connect(winch_gain.get_output_port(), torque.get_input_port(1))
-    applied = torque
+    connect(td.GetOutputPort("tensions"), torque.GetInputPort("tensions"))
+    connect(ctrl.GetOutputPort("joint_feedforward"), torque.GetInputPort("joint_feedforward"))
+    applied = torque.GetOutputPort("motor_torque")
     if faults.torque_limit is not None:
         limit = np.full(m, float(faults.torque_limit))
-        applied = fault_blocks["torque_saturation"] = builder.AddNamedSystem(
+        saturation = fault_blocks["torque_saturation"] = builder.AddNamedSystem(
             "torque_saturation", Saturation(-limit, limit))
-        connect(torque.get_output_port(), applied.get_input_port())
-    connect(applied.get_output_port(), plant.GetInputPort("motor_torque"))
+        connect(applied, saturation.get_input_port())
+        applied = saturation.get_output_port()
+    connect(applied, plant.GetInputPort("motor_torque"))
     if pulse_enabled(faults):
         pulse = faults.external_wrench
         fault_blocks["external_wrench"] = builder.AddNamedSystem("external_wrench", WrenchPulse(
@@ -178,23 +177,23 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
             if ctrl.HasOutputPort(port_name):
                 signals[port_name] = ("controller", port_name)
-        # each port once into the Multiplexer; a signal is rows of the stacked log
-        ports, placed, start = [], {}, 0
+        # each port once into the log; a signal is rows of the stacked log
+        ports, placed, start = {}, {}, 0
         parts = layouts.desired_layout(m).rows
         for signal, (system, port_name, *part) in signals.items():
             if (system, port_name) not in placed:
                 port = systems[system].GetOutputPort(port_name)
                 placed[system, port_name] = (start, port.size())
-                ports.append(port)
+                ports[f"{system}.{port_name}"] = port
                 start += port.size()
             offset, size = placed[system, port_name]
             local = parts[part[0]] if part else slice(0, size)
             rows[signal] = slice(offset + local.start, offset + local.stop)
-        mux = builder.AddNamedSystem("logged_signals", Multiplexer([port.size() for port in ports]))
-        for i, port in enumerate(ports):
-            connect(port, mux.get_input_port(i))
-        logger = builder.AddNamedSystem("log", VectorLogSink(start, scenario.logging_period))
-        connect(mux.get_output_port(), logger.get_input_port())
+        log_block = builder.AddNamedSystem("log", SignalLog(
+            ((port_name, port.size()) for port_name, port in ports.items()), scenario.logging_period))
+        for port_name, port in ports.items():
+            connect(port, log_block.GetInputPort(port_name))
+        logger = log_block.sink
     diagram = builder.Build()
     diagram.set_name(f"cdpr_{model.name}_{name}")
     return DiagramHandles(diagram, model, name, logger, rows)

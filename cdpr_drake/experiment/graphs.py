@@ -1,0 +1,42 @@
+"""Graphs of a built diagram that a person can read: the paper's blocks at the top level, and
+the inside of each block as a graph of its own.
+
+`top_level_dot` is Drake's `GetGraphvizString(max_depth=1)`: the blocks (trajectory,
+controller, tension distribution, motor torque, plant, winch friction, payload, log, and the
+fault blocks when enabled) with their named ports, each a box, none of their plumbing.
+`block_dots` gives, for every block that is itself a Diagram (the plant, the controller, the
+tension distribution, ...), the graph of its inside. Class names are shown without their module
+path; Drake's ids and edge order are normalised (`report.normalize_dot`) so that the same code
+always exports the same text.
+"""
+
+from __future__ import annotations
+
+import re
+
+from pydrake.systems.framework import Diagram
+
+from .. import report
+
+_MODULE_PATH = re.compile(r"\b(?:cdpr_drake|pydrake)\.(?:\w+\.)*(?=\w)")
+
+
+def _readable(dot_text: str) -> str:
+    return report.normalize_dot(_MODULE_PATH.sub("", dot_text))
+
+
+#: The top level's largest drawing [in]: Graphviz scales a wider graph down to it (a laptop
+#: screen's width at ~12 px text).
+TOP_LEVEL_SIZE = "16,8"
+
+
+def top_level_dot(diagram: Diagram) -> str:
+    """The diagram's blocks and their connections, one level deep."""
+    return _readable(diagram.GetGraphvizString(max_depth=1)).replace(
+        "digraph _1 {\n", f'digraph _1 {{\nsize="{TOP_LEVEL_SIZE}"\n', 1)
+
+
+def block_dots(diagram: Diagram) -> dict:
+    """{block name: the graph of its inside} for each block of ``diagram`` that is a Diagram."""
+    return {system.get_name(): _readable(system.GetGraphvizString())
+            for system in diagram.GetSystems() if isinstance(system, Diagram)}
