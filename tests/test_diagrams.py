@@ -2,8 +2,8 @@
 readable.
 
 - diagrams/NAME.dot equals what the code exports now: the top level of the paper scenario's
-  diagram for each controller (pd, feedforward, adaptive), and diagrams/blocks/BLOCK.dot the
-  inside of each block, compared as text after `report.normalize_dot`, the one function the
+  diagram for each controller (pd, feedforward, adaptive, composite), and
+  diagrams/blocks/BLOCK.dot the inside of each block, compared as text after `report.normalize_dot`, the one function the
   exporter uses too (Drake's node ids count the systems created in the process, and its edge
   order varies between runs).
 - Each .svg exists, is a non-empty SVG, and records the sha256 of the DOT it was rendered from

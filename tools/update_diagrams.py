@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Regenerates diagrams/ (`make diagrams`): NAME.dot and NAME.svg, the top level of the paper
-scenario's diagram with each shipped controller (pd, feedforward, adaptive), and
+scenario's diagram with each shipped controller (pd, feedforward, adaptive, composite), and
 blocks/BLOCK.dot and .svg, the inside of each block; tests/test_diagrams.py fails when they
 are stale. A developer's command, not the user's: it rewrites files of the checkout.
 
