@@ -10,11 +10,12 @@ from pydrake.systems.framework import System
 
 from .. import payload as payload_module
 from ..calibration import true_model
-from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceFeedforwardConfig, JointPDConfig,
-                      Scenario, ScenarioError)
+from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+                      DualSpaceFeedforwardConfig, JointPDConfig, Scenario, ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch
 from ..model import CdprModel
 from ..systems.adaptive import AdaptationGains, DualSpaceAdaptive
+from ..systems.composite import CompositeGains, DualSpaceCompositeAdaptive
 from ..systems.controller import JointPD, PdGains
 from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from ..trajectory import Trajectory, Waypoint
@@ -37,6 +38,10 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
                                  mass=config.nominal.mass)
     if isinstance(config, DualSpaceFeedforwardConfig):
         return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
+    if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class
+        return DualSpaceCompositeAdaptive(
+            model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config),
+            gains=gains, period=period, initial_pose=initial_pose)
     if isinstance(config, DualSpaceAdaptiveConfig):
         return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
                               period=period, initial_pose=initial_pose)
@@ -62,6 +67,11 @@ def plant_parameters(scenario: Scenario, model: CdprModel) -> tuple[CdprModel, d
     return true_model(model, plant.geometry_error), dict(
         time_step=plant.time_step, cables=plant.cables, drawing_point_friction=plant.drawing_point_friction,
         tension_sensors=plant.tension_sensors)
+
+
+def composite_gains(config: DualSpaceCompositeAdaptiveConfig) -> CompositeGains:
+    """The prediction term's settings of a composite controller entry."""
+    return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth))
 
 
 def scenario_trajectory(scenario: Scenario) -> Trajectory:
