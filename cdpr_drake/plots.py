@@ -27,7 +27,7 @@ EVENT_COLOR = "0.85"
 
 
 def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
-            bottom: float = 0.55, top: float = 0.55, wspace: float = 0.9, hspace: float = 0.25):
+            bottom: float = 0.55, top: float = 0.55, wspace: float = 0.25, hspace: float = 0.25):
     """A Figure of ``width`` x ``height`` inches with fixed margins [in] (room for the labels
     and, on the right, for a legend outside the axes): a constrained layout measures every
     tick label first and cost 40 % of the drawing time."""

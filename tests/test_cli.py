@@ -312,11 +312,16 @@ def test_ctrl_c_stops_a_long_run_promptly_and_keeps_its_results(tmp_path):
         [sys.executable, "-m", "cdpr_drake.cli", "simulate", STATIC_HOLD, "--out", str(out),
          "--scenario-text", "{duration: 100000.0, logging_period: 0.5}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
-    assert "simulating 100000 s" in started
-    time.sleep(2.0)
-    process.send_signal(signal.SIGINT)
-    stdout, _ = process.communicate(timeout=60)
+    try:
+        started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
+        assert "simulating 100000 s" in started
+        time.sleep(2.0)
+        process.send_signal(signal.SIGINT)
+        stdout, _ = process.communicate(timeout=60)
+    finally:  # never leave a 28-hour run behind
+        if process.poll() is None:
+            process.kill()
+            process.wait()
     assert process.returncode == cli.EXIT_INTERRUPTED
     metrics = metrics_of(out)
     assert metrics["status"] == "interrupted" and metrics["partial"] is True
@@ -457,3 +462,23 @@ def test_the_readme_controller_runs_as_written(capsys, tmp_path):
     mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
     assert mine["controller"] == "gravity_pd" and mine["status"] == "complete"
     assert mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]
+
+
+def test_a_sweep_override_drops_an_axis_with_an_empty_list(capsys, tmp_path):
+    """The file's grid is payload.mass x payload.com[0] x controller (45 runs); an override
+    merges axis by axis, and [] drops one: here one run is left."""
+    sweep_file = str(ROOT / "scenarios" / "cogiro_payload_sweep.yaml")
+    text = '{duration: 0.1, sweep: {grid: {"payload.com[0]": [], payload.mass: [110.0], controller: [pd]}}}'
+    code, _, stderr = run(capsys, "sweep", sweep_file, "--scenario-text", text, "--workers", "1",
+                          "--out", tmp_path)
+    assert code == 0 and "sweep: 1 runs on 1 local worker processes" in stderr
+    header = (tmp_path / "runs.csv").read_text().splitlines()[0].split(",")
+    assert "payload.mass" in header and "controller" in header and "payload.com[0]" not in header
+
+
+def test_sweep_figure_axes_have_units():
+    from cdpr_drake.experiment.sweep_results import axis_label
+    assert axis_label("payload.mass") == "payload.mass [kg]"
+    assert axis_label("payload.com[0]") == "payload.com[0] [m]"
+    assert axis_label("controllers.adaptive.nominal.dry") == "controllers.adaptive.nominal.dry [N m]"
+    assert axis_label("plant.friction.viscous") == "plant.friction.viscous [N m s/rad]"

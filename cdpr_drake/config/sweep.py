@@ -17,6 +17,11 @@ A scenario's ``sweep`` section names scenario fields by their path and the value
           plant.friction.dry: {uniform: [1.5, 2.5]}
           controllers.adaptive.nominal.mass: {normal: [91.0, 5.0]}
 
+A ``--scenario-text`` (or a file layered on another) merges its ``grid`` and ``vectors`` into
+the file's, axis by axis: it adds axes and replaces the values of those it names. An axis given
+no values, ``[]``, is dropped: ``--scenario-text '{sweep: {grid: {"payload.com[0]": []}}}'`` runs
+the grid without it (the field keeps the scenario's value).
+
 `expand` turns it into `RunSpec`s. A run's values reach the scenario as YAML override texts
 layered on the base scenario by `load_scenario` (one text per field, in path order); the run id
 is a hash of those texts, so the same values give the same id on every machine and resuming
@@ -279,8 +284,8 @@ def _draw(path: str, dist: Distribution, samples: int, seed: int) -> list:
 
 
 def swept_paths(config: SweepConfig) -> list[str]:
-    """The swept paths in column order: grid, vectors, random."""
-    return list(config.grid) + list(config.vectors) + (
+    """The swept paths in column order: grid, vectors, random (not the dropped axes, ``[]``)."""
+    return [p for p, v in config.grid.items() if len(v)] + [p for p, v in config.vectors.items() if len(v)] + (
         list(config.random.parameters) if config.random.samples > 0 else [])
 
 
@@ -292,11 +297,8 @@ def expand(scenario, config: SweepConfig | None = None) -> list[RunSpec]:
     config = config if config is not None else scenario.sweep
     if config is None:
         raise SweepError("the scenario has no `sweep` section (see scenarios/cogiro_payload_sweep.yaml)")
-    axes = [(p, list(v)) for p, v in config.grid.items()] + [
-        (p, [list(x) for x in v]) for p, v in config.vectors.items()]
-    for path, values in axes:
-        if not values:
-            raise SweepError(f"sweep grid axis {path!r}: no values")
+    axes = [(p, list(v)) for p, v in config.grid.items() if len(v)] + [
+        (p, [list(x) for x in v]) for p, v in config.vectors.items() if len(v)]  # []: dropped
     random = config.random
     if random.samples < 0:
         raise SweepError(f"sweep.random.samples = {random.samples}; >= 0 required")
@@ -305,7 +307,7 @@ def expand(scenario, config: SweepConfig | None = None) -> list[RunSpec]:
     draws = {p: _draw(p, d, random.samples, random.seed) for p, d in random.parameters.items()} \
         if random.samples > 0 else {}
     if not axes and not draws:
-        raise SweepError("the sweep has no grid axes and no random samples")
+        raise SweepError("the sweep has no grid axes (an axis given [] is dropped) and no random samples")
     paths = [p for p, _ in axes] + list(draws)
     if len(set(paths)) != len(paths):
         raise SweepError(f"sweep: a path is swept twice in {paths}")

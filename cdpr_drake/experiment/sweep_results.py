@@ -129,6 +129,25 @@ PLOTTED = (("max_pte_mm", "max PTE [mm]"), ("rms_pte_mm", "RMS PTE [mm]"),
            ("max_ote_rad", "max OTE [rad]"), ("max_tension_n", "max tension [N]"))
 
 
+#: Units of the scenario fields a sweep varies, by the field's last name (`axis_label`).
+UNITS = {"mass": "kg", "com": "m", "box": "m", "dry": "N m", "viscous": "N m s/rad", "mu": "s/rad",
+         "kp": "N m/rad", "kd": "N m s/rad", "pick_time": "s", "drop_time": "s", "transition": "s",
+         "duration": "s", "time_step": "s", "control_period": "s", "logging_period": "s",
+         "tension_min": "N", "tension_max": "N", "platform_mass": "kg", "platform_com": "m",
+         "motor_inertia": "kg m^2", "winch_ratio": "m", "gamma_dry": "", "gamma_viscous": "",
+         "friction_drift_per_s": "1/s", "torque_limit": "N m", "encoder_noise_std": "rad",
+         "encoder_speed_noise_std": "rad/s", "sensor_delay_samples": "samples",
+         "encoder_counts_per_turn": "counts/turn"}
+
+
+def axis_label(param: str) -> str:
+    """``param`` with its unit, e.g. "payload.mass [kg]", "payload.com[0] [m]" (`UNITS`; none
+    for a name not listed, e.g. the controller)."""
+    name = param.split(".")[-1].split("[")[0]
+    unit = UNITS.get(name)
+    return f"{param} [{unit}]" if unit else param
+
+
 def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     """Each metric of `PLOTTED` against each swept parameter but the controller: per controller
     the median over the other parameters (line) and their range (band). False if nothing to plot."""
@@ -158,19 +177,22 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
                 color = f"C{c}"
                 ax.plot(x, [np.median(by_x[v]) for v in x], "o-", color=color, ms=4,
                         label=COLUMN_TITLES.get(name, name) + (f" ({failed} failed)" if failed else ""))
-                ax.fill_between(x, [min(by_x[v]) for v in x], [max(by_x[v]) for v in x],
-                                color=color, alpha=0.15, lw=0)
+                # the range: a light fill with dashed edges of the controller's colour, so
+                # overlapping bands stay apart
+                low, high = [min(by_x[v]) for v in x], [max(by_x[v]) for v in x]
+                ax.fill_between(x, low, high, color=color, alpha=0.10, lw=0)
+                ax.plot(x, low, "--", x, high, "--", color=color, lw=0.8)
             ax.grid(True, alpha=0.3)
             if j == 0:
                 ax.set_ylabel(label)
             if i == len(PLOTTED) - 1:
-                ax.set_xlabel(param)
+                ax.set_xlabel(axis_label(param))
                 if not numeric:
                     ax.set_xticks(xs, labels, rotation=20, fontsize=7)
         if j == 0:
             axes[0][j].legend(fontsize=8)
-    fig.suptitle(f"{len(rows)} runs; per controller the median (line) and range (band) over "
-                 "the other swept values", fontsize=10)
+    fig.suptitle(f"{len(rows)} runs; per controller the median (line) and the range (band between "
+                 "dashed lines) over the other swept values", fontsize=10)
     _save(fig, path)
     return True
 
