@@ -10,6 +10,8 @@ The header names the machine (CPU model, cores) and its load average before the 
     python benchmarks/end_to_end.py                  # 60 s run per controller
     python benchmarks/end_to_end.py --scaling        # + adaptive at 10, 30, 60, 120 s
     python benchmarks/end_to_end.py --logging        # + adaptive 60 s at 0.5, 1, 5, 20 ms logs
+    python benchmarks/end_to_end.py --realistic      # + each controller on cogiro_realistic.yaml,
+                                                     #   and its RTF over the rigid run's
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from pydrake.systems.analysis import Simulator
 from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.config import default_scenario_path, load_scenario
 name, duration, logging_period = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-scenario = load_scenario(default_scenario_path(), overrides=[
+scenario = load_scenario(sys.argv[4] or default_scenario_path(), overrides=[
     f"{{duration: {duration}, logging_period: {logging_period}}}"])
 handles = make_diagram(scenario, controller=name)
 simulator = Simulator(handles.diagram)
@@ -48,15 +50,19 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "import_s": import_s,
 """
 
 
-def run(name: str, duration: float, logging_period: float, repeats: int) -> dict:
+#: The realistic plant's scenario (`--realistic`).
+REALISTIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios", "cogiro_realistic.yaml")
+
+
+def run(name: str, duration: float, logging_period: float, repeats: int, scenario: str = "") -> dict:
     rows = []
     for _ in range(repeats):
-        out = subprocess.run([sys.executable, "-c", CHILD, name, str(duration), str(logging_period)],
+        out = subprocess.run([sys.executable, "-c", CHILD, name, str(duration), str(logging_period), scenario],
                              capture_output=True, text=True, check=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
     wall = float(np.median([r["wall_s"] for r in rows]))
     cpu = float(np.median([r["cpu_s"] for r in rows]))
-    return {"controller": name, "duration_s": duration, "logging_s": logging_period, "wall_s": wall,
+    return {"controller": name + (" (realistic)" if scenario else ""), "duration_s": duration, "logging_s": logging_period, "wall_s": wall,
             "rtf": duration / wall, "cpu_s": cpu, "rtf_cpu": duration / cpu,
             "import_s": float(np.median([r["import_s"] for r in rows])),
             "updates_per_sim_s": rows[0]["discrete_updates"] / duration,
@@ -64,10 +70,10 @@ def run(name: str, duration: float, logging_period: float, repeats: int) -> dict
 
 
 def show(rows: list[dict]) -> None:
-    print(f"{'controller':<12}{'sim s':>7}{'log ms':>8}{'wall s':>9}{'RTF':>7}{'cpu s':>8}"
+    print(f"{'controller':<24}{'sim s':>7}{'log ms':>8}{'wall s':>9}{'RTF':>7}{'cpu s':>8}"
           f"{'RTF(cpu)':>9}{'import s':>9}{'events/sim s':>14}{'peak MB':>9}")
     for r in rows:
-        print(f"{r['controller']:<12}{r['duration_s']:>7.0f}{1e3 * r['logging_s']:>8.1f}{r['wall_s']:>9.2f}"
+        print(f"{r['controller']:<24}{r['duration_s']:>7.0f}{1e3 * r['logging_s']:>8.1f}{r['wall_s']:>9.2f}"
               f"{r['rtf']:>7.2f}{r['cpu_s']:>8.2f}{r['rtf_cpu']:>9.2f}{r['import_s']:>9.2f}"
               f"{r['updates_per_sim_s']:>14.0f}{r['peak_rss_mb']:>9.0f}")
 
@@ -78,10 +84,19 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--scaling", action="store_true")
     parser.add_argument("--logging", action="store_true")
+    parser.add_argument("--realistic", action="store_true")
     args = parser.parse_args()
     print(describe())
-    rows = [run(n, args.duration, 1e-3, args.repeats) for n in ("pd", "feedforward", "adaptive")]
+    names = ("pd", "feedforward", "adaptive")
+    rows = [run(n, args.duration, 1e-3, args.repeats) for n in names]
     show(rows)
+    if args.realistic:
+        realistic = [run(n, args.duration, 1e-3, args.repeats, REALISTIC) for n in names]
+        print("\nthe realistic plant (elastic cables, capstan, sensors, encoders with delay)")
+        show(realistic)
+        for rigid, real in zip(rows, realistic):
+            print(f"{real['controller']:<24} RTF / rigid RTF = {real['rtf'] / rigid['rtf']:.2f}, "
+                  f"RTF(cpu) / rigid RTF(cpu) = {real['rtf_cpu'] / rigid['rtf_cpu']:.2f}")
     if args.scaling:
         scaling = [run("adaptive", d, 1e-3, args.repeats) for d in (10.0, 30.0, 60.0, 120.0)]
         print("\nscaling with simulated duration (adaptive)")

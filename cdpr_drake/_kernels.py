@@ -827,6 +827,22 @@ def tension_sensors_into(sensor, sample, platform, drum, out):
         out[i] = t
 
 
+@_jit
+def encoder_shift_into(measured, quantum, register):
+    """One sample of the delayed, noise-free encoders (`systems.sensors`): the register (the last
+    k readings [q; q_dot], oldest first) moves up one reading and takes the new one last, q
+    rounded to the quantum (half to even, as ``np.round``; no rounding if quantum = 0)."""
+    size = measured.shape[0]
+    m = size // 2
+    n = register.shape[0]
+    for j in range(n - size):
+        register[j] = register[j + size]
+    for i in range(m):
+        q = measured[i]
+        register[n - size + i] = quantum * np.round(q / quantum) if quantum != 0.0 else q
+        register[n - size + m + i] = measured[m + i]
+
+
 # --- fused per-sample kernels of the systems -------------------------------------------------------
 
 @_jit
@@ -1498,6 +1514,7 @@ def _warm_up(m: int = 8) -> None:
                     np.r_[9.81, 5e-4, 0.0, v10, 1e-3], sensor, 1, plant.offsets(layouts.PLANT_FIELDS),
                     v10, vm, np.ones(2 * m), v6, plant.stack(state=x))
     tension_sensors_into(sensor, 1, vm, vm, out_m)
+    encoder_shift_into(np.r_[vm, vm], 1e-3, np.zeros(4 * m))
     desired = layouts.desired_layout(m)
     desired_rows = desired.offsets(layouts.DESIRED_FIELDS)
     joint_references_into(b, a, ones, ones, pose, v6, v6, desired_rows, np.empty(desired.size))

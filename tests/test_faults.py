@@ -202,6 +202,31 @@ def test_encoder_delay_is_k_control_periods(k):
     assert seen == [-1.0] * k + [float(j) for j in range(8 - k)]
 
 
+@pytest.mark.parametrize("noise", [0.0, 1e-4])
+def test_delayed_encoders_read_the_measurement_of_k_samples_ago(noise):
+    """The delayed encoders' reading at sample j is `Encoders.measure` of sample j - k's inputs,
+    bitwise, whether quantised alone (the compiled update) or noisy too (the numpy one)."""
+    m, k = 8, 2
+    rng = np.random.default_rng(4)
+    encoders = Encoders(m, period=PERIOD, counts_per_turn=2 ** 20, angle_noise_std=noise,
+                        speed_noise_std=noise, seed=3, delay_samples=k)
+    context = encoders.CreateDefaultContext()
+    angles = encoders.GetInputPort("motor_angles").FixValue(context, np.zeros(m))
+    speeds = encoders.GetInputPort("motor_speeds").FixValue(context, np.zeros(m))
+    inputs = []
+    for j in range(6):
+        context.SetTime(j * PERIOD)
+        inputs.append((rng.normal(size=m), rng.normal(size=m)))
+        angles.GetMutableData().set_value(inputs[-1][0])
+        speeds.GetMutableData().set_value(inputs[-1][1])
+        if j >= k:
+            expected = encoders.measure(*inputs[j - k], j - k)
+            read = np.r_[encoders.GetOutputPort("motor_angles").Eval(context),
+                         encoders.GetOutputPort("motor_speeds").Eval(context)]
+            np.testing.assert_array_equal(read, expected)
+        context.SetDiscreteState(encoders.EvalUniquePeriodicDiscreteUpdate(context).value())
+
+
 def test_wrench_pulse_and_friction_drift_blocks():
     pulse = WrenchPulse([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], start=0.5, duration=0.2)
     context = pulse.CreateDefaultContext()

@@ -13,10 +13,16 @@ with n_q ~ N(0, angle_noise_std^2), n_qdot ~ N(0, speed_noise_std^2) per motor, 
 ``numpy.random.default_rng((seed, k))``: the same sample always gets the same noise, however
 often and from whichever context it is evaluated, and no generator state lives in the system.
 
-Delay of k >= 1 samples: a shift register (discrete state, the ring buffer of the last k
-measurements, newest first) updated every control period; the outputs are its oldest entry,
-the measurement taken k periods earlier. With k = 0 the outputs are the measurement of the
-current sample, computed from the inputs (direct feedthrough, cached per input change).
+Delay of k >= 1 samples: a shift register (discrete state, the last k measurements, oldest
+first) updated every control period; the outputs are its oldest entry, the measurement taken k
+periods earlier. With k = 0 the outputs are the measurement of the current sample, computed
+from the inputs (direct feedthrough, cached per input change).
+
+Speed (it runs at 2 kHz in front of the controller): a small Diagram, like the plant and the
+controllers: a C++ Multiplexer stacks the two inputs into one Python leaf (``sampler``), whose
+state (or, without delay, its one output) a C++ Demultiplexer splits into the two output ports;
+one input read and one writable view a sample instead of two reads, a copied register and two
+Python output callbacks.
 """
 
 from __future__ import annotations
@@ -25,10 +31,13 @@ import math
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
+
+from .. import _kernels
 
 
-class Encoders(LeafSystem):
+class Encoders(Diagram):
     """The encoder model between the plant and the controller.
 
     Input ports ``motor_angles``, ``motor_speeds`` (m): the plant's true q, q_dot. Output ports
@@ -59,7 +68,6 @@ class Encoders(LeafSystem):
         for field, value in (("angle_noise_std", angle_noise_std), ("speed_noise_std", speed_noise_std)):
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{field}: {value!r} given; a standard deviation >= 0 required")
-        self.set_name(name)
         self.num_cables = m
         self.period = float(period)
         self.counts_per_turn = int(counts_per_turn)
@@ -67,42 +75,24 @@ class Encoders(LeafSystem):
         self.angle_noise_std = float(angle_noise_std)
         self.speed_noise_std = float(speed_noise_std)
         self.seed = int(seed)
-        self.delay_samples = int(delay_samples)
-
-        self._q_port = self.DeclareVectorInputPort("motor_angles", m)
-        self._qdot_port = self.DeclareVectorInputPort("motor_speeds", m)
-        if self.delay_samples == 0:
-            cache = self.DeclareCacheEntry(
-                "measurement", ValueProducer(allocate=Value[object](None).Clone, calc=self._calc_now),
-                prerequisites_of_calc={self._q_port.ticket(), self._qdot_port.ticket(),
-                                       self.time_ticket()})
-            self._now = cache
-            tickets = {cache.ticket()}
-            self.DeclareVectorOutputPort(
-                "motor_angles", m, lambda c, out: out.SetFromVector(cache.Eval(c)[0:m]),
-                prerequisites_of_calc=tickets)
-            self.DeclareVectorOutputPort(
-                "motor_speeds", m, lambda c, out: out.SetFromVector(cache.Eval(c)[m:]),
-                prerequisites_of_calc=tickets)
-        else:
+        self.delay_samples = k = int(delay_samples)
+        first = None
+        if k:
             q0 = np.zeros(m) if initial_angles is None else np.asarray(initial_angles, dtype=float)
             if q0.shape != (m,) or not np.all(np.isfinite(q0)):
                 raise ValueError(f"initial_angles: {q0.tolist()} given; {m} finite angles required")
             first = np.concatenate((q0, np.zeros(m)))
-            # newest first: rows 0 .. k-1 of a (k, 2m) register, stored flat
-            self._buffer = self.DeclareDiscreteState(np.tile(first, self.delay_samples))
-            self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._shift)
-            tickets = {self.discrete_state_ticket(self._buffer)}
-            k, size = self.delay_samples, 2 * m
-            oldest = slice((k - 1) * size, k * size)
-            self.DeclareVectorOutputPort(
-                "motor_angles", m,
-                lambda c, out: out.SetFromVector(c.get_discrete_state(self._buffer).get_value()[oldest][0:m]),
-                prerequisites_of_calc=tickets)
-            self.DeclareVectorOutputPort(
-                "motor_speeds", m,
-                lambda c, out: out.SetFromVector(c.get_discrete_state(self._buffer).get_value()[oldest][m:]),
-                prerequisites_of_calc=tickets)
+        builder = DiagramBuilder()
+        inputs = builder.AddNamedSystem("inputs", Multiplexer([m, m]))
+        sampler = builder.AddNamedSystem("sampler", _Sampler(self, first))
+        split = builder.AddNamedSystem("outputs", Demultiplexer([m, m] + ([2 * m * (k - 1)] if k > 1 else [])))
+        builder.Connect(inputs.get_output_port(), sampler.get_input_port())
+        builder.Connect(sampler.get_output_port(), split.get_input_port())
+        for i, port_name in enumerate(("motor_angles", "motor_speeds")):
+            builder.ExportInput(inputs.get_input_port(i), port_name)
+            builder.ExportOutput(split.get_output_port(i), port_name)
+        builder.BuildInto(self)
+        self.set_name(name)
 
     def sample_index(self, time: float) -> int:
         """The control sample k of ``time`` (k * period, to rounding)."""
@@ -120,17 +110,42 @@ class Encoders(LeafSystem):
             q = self.quantum * np.round(q / self.quantum)
         return np.concatenate((q, qdot))
 
-    def _measure_inputs(self, context) -> np.ndarray:
-        return self.measure(self._q_port.Eval(context), self._qdot_port.Eval(context),
-                            self.sample_index(context.get_time()))
+
+class _Sampler(LeafSystem):
+    """The encoders' leaf: input [q; q_dot] (2m); output the reading [q_meas; qdot_meas] of this
+    sample (no delay: a cached feedthrough) or the state, the last k readings oldest first (the
+    first 2m rows are the outputs)."""
+
+    def __init__(self, encoders: Encoders, first):
+        super().__init__()
+        self._encoders = encoders
+        size = 2 * encoders.num_cables
+        self._input = self.DeclareVectorInputPort("measured", size)
+        if first is None:
+            cache = self.DeclareCacheEntry(
+                "measurement", ValueProducer(allocate=Value[object](None).Clone, calc=self._calc_now),
+                prerequisites_of_calc={self._input.ticket(), self.time_ticket()})
+            self.DeclareVectorOutputPort("reading", size, lambda c, out: out.SetFromVector(cache.Eval(c)),
+                                         prerequisites_of_calc={cache.ticket()})
+            return
+        index = self.DeclareDiscreteState(np.tile(first, encoders.delay_samples))
+        self.DeclarePeriodicDiscreteUpdateEvent(encoders.period, 0.0, self._shift)
+        self.DeclareStateOutputPort("reading", index)
+
+    def _measure_input(self, context) -> np.ndarray:
+        v = self._input.Eval(context)
+        m = self._encoders.num_cables
+        return self._encoders.measure(v[:m], v[m:], self._encoders.sample_index(context.get_time()))
 
     def _calc_now(self, context, value):
-        value.set_value(self._measure_inputs(context))
+        value.set_value(self._measure_input(context))
 
     def _shift(self, context, discrete_state):
-        buffer = context.get_discrete_state(self._buffer).get_value()
-        size = 2 * self.num_cables
-        new = np.empty_like(buffer)
-        new[size:] = buffer[:-size]
-        new[0:size] = self._measure_inputs(context)
-        discrete_state.set_value(self._buffer, new)
+        register = discrete_state.get_mutable_value(0)    # holds the current values
+        encoders = self._encoders
+        if encoders.angle_noise_std or encoders.speed_noise_std:
+            size = 2 * encoders.num_cables
+            register[:-size] = register[size:].copy()
+            register[-size:] = self._measure_input(context)
+        else:                                              # one compiled call
+            _kernels.encoder_shift_into(self._input.Eval(context), encoders.quantum, register)
