@@ -28,8 +28,8 @@ class CompositeGains:
     leaves out (cable and structure modes above a).
     """
 
-    kappa: float = 2e-3
-    bandwidth: float = 30.0
+    kappa: float
+    bandwidth: float
 
     def validated(self) -> "CompositeGains":
         if not (math.isfinite(self.kappa) and self.kappa >= 0):
@@ -53,8 +53,7 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
-                 composite: CompositeGains = CompositeGains(), period: float = CONTROL_PERIOD,
-                 initial_pose=None):
+                 composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None):
         super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose)
         self.composite = composite.validated()
         self._prediction_parts = layouts.prediction_parts(model.num_cables)
@@ -78,23 +77,35 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
+        tension_rows = constants.inputs.rows["measured_tensions"]
 
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
                                                         composite, measured, state) != 0:
-                raise ValueError("composite update: non-finite estimates, adaptation direction or "
-                                 "measured tensions, or J^T J singular at the pose estimate")
+                tensions = measured[tension_rows]
+                if not np.all(np.isfinite(tensions)):
+                    raise ValueError(f"measured_tensions: {tensions.tolist()} read; finite tensions "
+                                     "[N] required (a failed sensor?)")
+                raise ValueError("composite update: non-finite estimates or adaptation direction, "
+                                 "or J^T J singular at the pose estimate")
         return update
+
+    def feedforward(self, sample, state):
+        """Refused: the prediction error reads the outputs the controller held one and two
+        samples before (the torques behind the measured tensions, `prediction_error`), which
+        the generic update does not hand a law; the compiled update is this law's one path."""
+        raise ValueError("DualSpaceCompositeAdaptiveLaw: no generic update (compiled=False); "
+                         "its prediction error needs the controller's held outputs, which only the "
+                         "compiled update reads")
 
 
 class DualSpaceCompositeAdaptive(CdprController):
     """The dual-space adaptive controller with composite adaptation
-    (`DualSpaceCompositeAdaptiveLaw`)."""
+    (`DualSpaceCompositeAdaptiveLaw`); input ``measured_tensions`` beside the contract's."""
 
-    def __init__(self, model: CdprModel, nominal: NominalDynamics, *,
-                 adaptation: AdaptationGains, composite: CompositeGains = CompositeGains(),
-                 gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller"):
+    def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
+                 composite: CompositeGains, gains: PdGains, period: float = CONTROL_PERIOD,
+                 initial_pose=None, name: str = "controller"):
         super().__init__(model, DualSpaceCompositeAdaptiveLaw(
             model, nominal, adaptation, composite=composite, period=period, initial_pose=initial_pose),
             gains=gains, period=period, initial_pose=initial_pose, name=name)
