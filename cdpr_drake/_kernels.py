@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numba
 import numpy as np
@@ -1434,11 +1435,8 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, s
 
 # --- compile (or load) everything at import ---------------------------------------------------------
 
-def _warm_up(m: int = 8) -> None:
-    """Calls every kernel once with the argument types the package uses (writable C-contiguous
-    float64 arrays, Python floats and ints), so that compiling (first run on a machine) or
-    loading the cached machine code happens at import, never inside a timed control loop or a
-    test with a deadline."""
+def _arguments(m: int) -> SimpleNamespace:
+    """Arrays of every shape the kernels take (writable C-contiguous float64, as the package passes)."""
     rng = np.random.default_rng(0)
     v3, v6, v10, vm = (rng.normal(size=k) for k in (3, 6, 10, m))
     M3 = np.eye(3) + 0.1 * rng.normal(size=(3, 3))
@@ -1453,6 +1451,16 @@ def _warm_up(m: int = 8) -> None:
     o3, o4, o6, o10 = np.empty(3), np.empty(4), np.empty(6), np.empty(10)
     S3, S6, Y, L = np.empty((3, 3)), np.empty((6, 6)), np.empty((6, 10)), np.empty((3, 6))
     Yq = np.empty((m, 2 * m))
+    return SimpleNamespace(**{name: value for name, value in locals().items() if name != "m"})
+
+
+def _warm_up_equations(d) -> None:
+    """The kernels of the equations (`kinematics`, `dynamics`, `projection`)."""
+    m = d.b.shape[0]
+    rng, v3, v6, v10, vm, M3, b, a = d.rng, d.v3, d.v6, d.v10, d.vm, d.M3, d.b, d.a
+    pose, x, ones, lengths, q, out_m, qb, unit = d.pose, d.x, d.ones, d.lengths, d.q, d.out_m, d.qb, d.unit
+    jac, rows, o3, o4, o6, o10, S3, S6 = d.jac, d.rows, d.o3, d.o4, d.o6, d.o10, d.S3, d.S6
+    Y, L, Yq = d.Y, d.L, d.Yq
     lu_solve(np.eye(6) + 0.1 * rng.normal(size=(6, 6)), np.ones((6, 3)))
     lu_solve_vector(np.eye(6), np.ones(6))
     cross_into(v3, v3, o3)
@@ -1488,6 +1496,13 @@ def _warm_up(m: int = 8) -> None:
     friction_regressor_into(vm, 1000.0, Yq)
     projected_rate_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, ones[0:10] if m >= 10 else np.ones(10), o10)
     projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
+
+
+def _warm_up_plant_and_references(d) -> None:
+    """The plant's, the trajectory's and the tension distribution's kernels."""
+    m = d.b.shape[0]
+    v6, v10, vm, b, a, pose, x, ones = d.v6, d.v10, d.vm, d.b, d.a, d.pose, d.x, d.ones
+    q, qd, out_m, unit, jac, o6, S3, S6 = d.q, d.qd, d.out_m, d.unit, d.jac, d.o6, d.S3, d.S6
     capstan = np.ascontiguousarray(np.column_stack((unit, ones)))
     capstan_into(unit, ones, ones, 1e-3, unit, vm, q, qd)
     plant_acceleration_into(b, a, ones, ones, capstan, 1e-3, v10, x, vm, vm, v6, 9.81, o6, out_m)
@@ -1512,6 +1527,13 @@ def _warm_up(m: int = 8) -> None:
     rotation_rows_into(poses[:, 3:6].copy(), np.empty((2, 3, 3)))
     estimated_pose_error_rows_into(b, a, ones, poses, np.ones((2, m)), np.zeros((2, m)), np.empty((2, 6)))
     partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
+
+
+def _warm_up_controllers(d) -> None:
+    """The controllers' kernels, the fused updates among them."""
+    m = d.b.shape[0]
+    v6, v10, vm, b, a, pose, ones, lengths = d.v6, d.v10, d.vm, d.b, d.a, d.pose, d.ones, d.lengths
+    out_m, qb, unit, jac, rows, o6, S3 = d.out_m, d.qb, d.unit, d.jac, d.rows, d.o6, d.S3
     cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
     fk = np.array([1e-6, 1e-6, 30.0])
     nt = 2 * m + 10
@@ -1534,5 +1556,16 @@ def _warm_up(m: int = 8) -> None:
     adaptive = layouts.controller_layout(m, (("parameter_estimates", nt),))
     adaptive_update_into(cables, fk, inputs, adaptive.offsets(layouts.ADAPTIVE_FIELDS), bounds, settings,
                          measured, adaptive.stack(pose_estimate=pose, pose_before=pose))
+
+
+def _warm_up(m: int = 8) -> None:
+    """Calls every kernel once with the argument types the package uses (writable C-contiguous
+    float64 arrays, Python floats and ints), so that compiling (first run on a machine) or
+    loading the cached machine code happens at import, never inside a timed control loop or a
+    test with a deadline."""
+    d = _arguments(m)
+    _warm_up_equations(d)
+    _warm_up_plant_and_references(d)
+    _warm_up_controllers(d)
 
 _warm_up()

@@ -16,6 +16,9 @@ from . import _kernels
 
 GRAVITY = 9.81  # m/s^2, the value used by the seed paper's team and by DESIGN's static check
 
+#: The control period [s] of the paper's controllers: CoGiRo's 2 kHz loop (Section V).
+CONTROL_PERIOD = 5e-4
+
 #: CoGiRo's home pose "0" of the pick-and-place (Fig. 5): centre of the workspace, 1 m up.
 COGIRO_HOME_POSE = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 

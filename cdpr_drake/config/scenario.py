@@ -19,6 +19,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from ..cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..calibration import GeometryError
 from ..tension_sensors import TensionSensors
+from ..model import CONTROL_PERIOD
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
 
@@ -270,7 +271,7 @@ class Scenario:
     controllers: dict[str, ControllerConfig] = dataclasses.field(default_factory=_paper_controllers)
     controller: str = "adaptive"
     # Control period [s] (the paper's 2 kHz).
-    control_period: float = 5e-4
+    control_period: float = CONTROL_PERIOD
     # Tension distribution method: "polygon" (m = n + 2), "qp" or "brute_force".
     tension_method: str = "polygon"
     # Simulated duration [s] and the period of the logs metrics are computed from [s].

@@ -118,15 +118,28 @@ def first_infeasible_point(scenario: Scenario, model: CdprModel, *,
 def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> CdprModel:
     """Refuses, before simulating, what cannot run; returns the robot model.
 
-    Checks: the trajectory's waypoints; the robot (cable count and geometry rank, masses,
-    tension range); positive periods and duration; known controller and tension method names;
-    payload timing; friction and gain vectors; and that the desired trajectory stays in the
-    wrench-feasible workspace (`first_infeasible_point`). Each message names ``source``, the
-    field, its value and what is allowed.
+    Checks, in this order: the trajectory's waypoints; the robot (cable count and geometry
+    rank, masses, tension range); positive periods and duration, known controller and tension
+    method names, the plant; payload timing; the controllers' gains and nominal models; the
+    faults; and that the desired trajectory stays in the wrench-feasible workspace
+    (`first_infeasible_point`). Each message names ``source``, the field, its value and what is
+    allowed.
     """
     def refuse(field, value, allowed):
         raise ScenarioError(f"{source}: {field} = {value!r}; {allowed}")
 
+    _check_trajectory(scenario, refuse)
+    model = _check_robot(scenario, source, refuse)
+    _check_run(scenario, model, source, refuse)
+    _check_payload(scenario.payload, refuse)
+    _check_controllers(scenario, model.num_cables, source, refuse)
+    validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
+    _check_workspace(scenario, model, source)
+    return model
+
+
+def _check_trajectory(scenario: Scenario, refuse) -> None:
+    """At least one waypoint, finite times in increasing order, finite 6-vector poses."""
     if not scenario.trajectory:
         refuse("trajectory", [], "at least one waypoint required")
     times = [w.time for w in scenario.trajectory]
@@ -137,6 +150,10 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
             refuse(f"trajectory[{i}].pose", w.pose, "6 finite numbers [x y z phi theta psi] required")
         if i and not times[i] > times[i - 1]:
             refuse(f"trajectory[{i}].time", w.time, f"strictly after trajectory[{i - 1}].time = {times[i - 1]}")
+
+
+def _check_robot(scenario: Scenario, source: str, refuse) -> CdprModel:
+    """The robot section's ranges and cable counts, then the model (`build_model`)."""
     rc = scenario.robot
     if rc.platform_mass is not None and not (math.isfinite(rc.platform_mass) and rc.platform_mass > 0):
         refuse("robot.platform_mass", rc.platform_mass, "a positive mass [kg] required")
@@ -156,9 +173,13 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
         raise ScenarioError(f"{source}: robot.attachment_points has {len(rc.attachment_points)} "
                             f"points; one per cable required ({len(rc.exit_points)}, as robot.exit_points)")
     try:
-        model = build_model(scenario)
+        return build_model(scenario)
     except ScenarioError as e:
         raise ScenarioError(f"{source}: {e}") from None
+
+
+def _check_run(scenario: Scenario, model: CdprModel, source: str, refuse) -> None:
+    """Periods and duration, the controller and tension method names, the plant section."""
     for field in ("control_period", "duration", "logging_period"):
         value = getattr(scenario, field)
         if not (math.isfinite(value) and value > 0):
@@ -167,8 +188,8 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
         refuse("plant.time_step", scenario.plant.time_step, "0 (continuous) or a positive step required")
     if scenario.controller not in scenario.controllers:
         refuse("controller", scenario.controller, f"one of {sorted(scenario.controllers)}")
-    if scenario.tension_method not in ("polygon", "qp", "brute_force"):
-        refuse("tension_method", scenario.tension_method, "one of 'polygon', 'qp', 'brute_force'")
+    if scenario.tension_method not in tension.METHODS:
+        refuse("tension_method", scenario.tension_method, f"one of {', '.join(map(repr, tension.METHODS))}")
     if scenario.tension_method in ("polygon", "brute_force") and model.num_cables != 8:
         refuse("tension_method", scenario.tension_method,
                f"the polygon methods need m = n + 2 = 8 cables; this robot has {model.num_cables}: use 'qp'")
@@ -180,7 +201,10 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     except ScenarioError as e:
         raise ScenarioError(f"{source}: {e}") from None
     validate_plant(scenario.plant, model, refuse=lambda text: _refuse_text(source, text))
-    p = scenario.payload
+
+
+def _check_payload(p, refuse) -> None:
+    """The payload's mass, COM, box and pick/drop timing."""
     if not (math.isfinite(p.mass) and p.mass >= 0):
         refuse("payload.mass", p.mass, "a mass >= 0 kg required")
     if len(p.com) != 3 or not all(math.isfinite(v) for v in p.com):
@@ -193,6 +217,10 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
         refuse("payload.pick_time", p.pick_time, "a finite time [s] required")
     if p.mass > 0 and not p.drop_time > p.pick_time + p.transition:
         refuse("payload.drop_time", p.drop_time, f"after pick_time + transition = {p.pick_time + p.transition}")
+
+
+def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
+    """Each controller entry's gains, nominal model and adaptation settings."""
     for name, c in scenario.controllers.items():
         if not (c.kp >= 0 and c.kd >= 0):
             refuse(f"controllers.{name}.kp/kd", (c.kp, c.kd), "non-negative gains required")
@@ -212,7 +240,11 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
                 refuse(f"controllers.{name}.kappa", c.kappa, "a finite weight >= 0 required (0: the adaptive law)")
             if not (math.isfinite(c.bandwidth) and c.bandwidth > 0):
                 refuse(f"controllers.{name}.bandwidth", c.bandwidth, "a positive filter bandwidth a [rad/s] required")
-    validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
+
+
+def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:
+    """The desired trajectory inside the wrench-feasible workspace, unless the faults allow it."""
+    p = scenario.payload
     # a payload too heavy on purpose: run it and count the TD failures (faults.FaultConfig)
     bad = None if scenario.faults.allow_infeasible_trajectory else first_infeasible_point(scenario, model)
     if bad is not None:
@@ -224,7 +256,6 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
             f"(best {bad.max_violation:.1f} N outside the bounds, {bad.status}); move the "
             "waypoints, slow the motion or widen robot.tension_min/tension_max (or set "
             "faults.allow_infeasible_trajectory: true to run it anyway)")
-    return model
 
 
 def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = "adaptation"):

@@ -102,17 +102,30 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
     `LOGGED_SIGNALS` when ``log``. Each block gets its own parameters from its section of the
     scenario (`experiment.blocks`); no system sees the scenario."""
     model = build_model(scenario)
-    m = model.num_cables
     trajectory = scenario_trajectory(scenario)
     initial_pose = trajectory.evaluate(0.0)[0]
     builder = DiagramBuilder()
-    truth = scenario.plant.friction
+    blocks, name = _add_blocks(builder, scenario, model, trajectory, initial_pose, controller)
+    blocks.update(_connect(builder, scenario, model, blocks, initial_pose))
+    logger, rows = _add_log(builder, scenario, model, blocks) if log else (None, {})
+    diagram = builder.Build()
+    diagram.set_name(f"cdpr_{model.name}_{name}")
+    return DiagramHandles(diagram, model, name, logger, rows)
+
+
+def _add_blocks(builder, scenario: Scenario, model: CdprModel, trajectory, initial_pose, controller):
+    """The paper's blocks, named, each with its parameters (`experiment.blocks`); returns
+    ({name: system}, the controller's name)."""
+    m = model.num_cables
     truth_model, plant_options = plant_parameters(scenario, model)   # the controllers keep `model`
-    plant = builder.AddNamedSystem("cdpr_plant", CdprPlant(truth_model, initial_pose=initial_pose, **plant_options))
-    friction = builder.AddNamedSystem("winch_friction", WinchFriction(
-        m, **friction_coefficients(truth, m, "plant.friction"), drift_per_s=scenario.faults.friction_drift_per_s))
-    payload = builder.AddNamedSystem("payload_schedule", PayloadSchedule(scenario_payload(scenario)))
-    source = builder.AddNamedSystem("trajectory", TrajectorySource(model, trajectory))
+    add = builder.AddNamedSystem
+    blocks = {
+        "cdpr_plant": add("cdpr_plant", CdprPlant(truth_model, initial_pose=initial_pose, **plant_options)),
+        "winch_friction": add("winch_friction", WinchFriction(
+            m, **friction_coefficients(scenario.plant.friction, m, "plant.friction"),
+            drift_per_s=scenario.faults.friction_drift_per_s)),
+        "payload_schedule": add("payload_schedule", PayloadSchedule(scenario_payload(scenario))),
+        "trajectory": add("trajectory", TrajectorySource(model, trajectory))}
     if isinstance(controller, System):
         ctrl, name = controller, controller.get_name() or "custom"
         builder.AddSystem(ctrl)
@@ -121,18 +134,26 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         name = controller or scenario.controller
         if name not in scenario.controllers:
             raise ScenarioError(f"controller: {name!r}; one of {sorted(scenario.controllers)} allowed")
-        ctrl = builder.AddNamedSystem("controller", make_controller(
+        ctrl = add("controller", make_controller(
             scenario.controllers[name], model, period=scenario.control_period, initial_pose=initial_pose))
-    td = builder.AddNamedSystem("tension_distribution", TensionDistribution(
+    blocks["controller"] = ctrl
+    blocks["tension_distribution"] = add("tension_distribution", TensionDistribution(
         model, method=scenario.tension_method, period=scenario.control_period))
-    torque = builder.AddNamedSystem("motor_torque", MotorTorque(model.winch_ratios))
+    blocks["motor_torque"] = add("motor_torque", MotorTorque(model.winch_ratios))
+    return blocks, name
 
+
+def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initial_pose) -> dict:
+    """Wires the blocks, with the fault blocks (config.faults.FaultConfig) in between when
+    enabled: encoders between the plant and the controller, a torque saturation before the
+    plant, an external wrench pulse. Returns the fault blocks added ({name: system})."""
+    m = model.num_cables
+    plant, friction, ctrl = blocks["cdpr_plant"], blocks["winch_friction"], blocks["controller"]
+    td, torque = blocks["tension_distribution"], blocks["motor_torque"]
     connect = builder.Connect
     connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
     connect(friction.GetOutputPort("friction"), plant.GetInputPort("friction"))
-    connect(payload.GetOutputPort("payload"), plant.GetInputPort("payload"))
-    # Fault blocks (config.faults.FaultConfig), none when every fault is off: encoders between the
-    # plant and the controller, a torque saturation before the plant, an external wrench pulse.
+    connect(blocks["payload_schedule"].GetOutputPort("payload"), plant.GetInputPort("payload"))
     faults, fault_blocks = scenario.faults, {}
     sensed = plant
     if sensors_enabled(faults):
@@ -145,7 +166,7 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         connect(plant.GetOutputPort("motor_speeds"), sensed.GetInputPort("motor_speeds"))
     connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
     connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
-    connect(source.GetOutputPort("desired"), ctrl.GetInputPort("desired"))
+    connect(blocks["trajectory"].GetOutputPort("desired"), ctrl.GetInputPort("desired"))
     if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
         connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
@@ -165,35 +186,34 @@ def make_diagram(scenario: Scenario, *, controller: str | System | None = None,
         fault_blocks["external_wrench"] = builder.AddNamedSystem("external_wrench", WrenchPulse(
             pulse.wrench, start=pulse.start, duration=pulse.duration))
         connect(fault_blocks["external_wrench"].get_output_port(), plant.GetInputPort("external_wrench"))
+    return fault_blocks
 
-    logger, rows = None, {}
-    if log:
-        systems = {s.get_name(): s for s in (plant, source, payload, ctrl, td, torque)}
-        systems.update(fault_blocks)
-        signals = dict(LOGGED_SIGNALS)
-        signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in fault_blocks})
-        if plant.HasOutputPort("cable_stretch"):       # elastic cables
-            signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
-        for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
-            if ctrl.HasOutputPort(port_name):
-                signals[port_name] = ("controller", port_name)
-        # each port once into the log; a signal is rows of the stacked log
-        ports, placed, start = {}, {}, 0
-        parts = layouts.desired_layout(m).rows
-        for signal, (system, port_name, *part) in signals.items():
-            if (system, port_name) not in placed:
-                port = systems[system].GetOutputPort(port_name)
-                placed[system, port_name] = (start, port.size())
-                ports[f"{system}.{port_name}"] = port
-                start += port.size()
-            offset, size = placed[system, port_name]
-            local = parts[part[0]] if part else slice(0, size)
-            rows[signal] = slice(offset + local.start, offset + local.stop)
-        log_block = builder.AddNamedSystem("log", SignalLog(
-            ((port_name, port.size()) for port_name, port in ports.items()), scenario.logging_period))
-        for port_name, port in ports.items():
-            connect(port, log_block.GetInputPort(port_name))
-        logger = log_block.sink
-    diagram = builder.Build()
-    diagram.set_name(f"cdpr_{model.name}_{name}")
-    return DiagramHandles(diagram, model, name, logger, rows)
+
+def _add_log(builder, scenario: Scenario, model: CdprModel, blocks: dict):
+    """The `SignalLog` of `LOGGED_SIGNALS` (and of the fault blocks' and the controller's extra
+    signals); returns (its VectorLogSink, {signal: its rows in the stacked log})."""
+    plant, ctrl = blocks["cdpr_plant"], blocks["controller"]
+    signals = dict(LOGGED_SIGNALS)
+    signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in blocks})
+    if plant.HasOutputPort("cable_stretch"):       # elastic cables
+        signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
+    for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
+        if ctrl.HasOutputPort(port_name):
+            signals[port_name] = ("controller", port_name)
+    # each port once into the log; a signal is rows of the stacked log
+    ports, placed, rows, start = {}, {}, {}, 0
+    parts = layouts.desired_layout(model.num_cables).rows
+    for signal, (system, port_name, *part) in signals.items():
+        if (system, port_name) not in placed:
+            port = blocks[system].GetOutputPort(port_name)
+            placed[system, port_name] = (start, port.size())
+            ports[f"{system}.{port_name}"] = port
+            start += port.size()
+        offset, size = placed[system, port_name]
+        local = parts[part[0]] if part else slice(0, size)
+        rows[signal] = slice(offset + local.start, offset + local.stop)
+    log_block = builder.AddNamedSystem("log", SignalLog(
+        ((port_name, port.size()) for port_name, port in ports.items()), scenario.logging_period))
+    for port_name, port in ports.items():
+        builder.Connect(port, log_block.GetInputPort(port_name))
+    return log_block.sink, rows

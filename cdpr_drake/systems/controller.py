@@ -45,9 +45,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import _kernels, dynamics, kinematics, layouts
-from ..model import CdprModel, per_cable
+from ..model import CONTROL_PERIOD, CdprModel, per_cable
 
-CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
 #: The RMS length residual [m] up to which the controllers take the least-squares forward
 #: kinematics as their pose estimate (the other settings: `kinematics.forward_kinematics`'s). A
 #: real robot's encoder lengths never fit its model exactly (cable stretch, calibration errors:

@@ -25,9 +25,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, Demultiplexer
 
 from .. import _kernels, tension
-from ..model import CdprModel
-
-CONTROL_PERIOD = 5e-4  # s, the paper's 2 kHz
+from ..model import CONTROL_PERIOD, CdprModel
 
 
 class _Distribute(LeafSystem):
