@@ -17,7 +17,7 @@ write straight into its Drake state. No BLAS/LAPACK: products are written out, a
 linear systems (6 x 6) use `lu_solve`, Gaussian elimination with partial pivoting (LAPACK's
 dgesv algorithm, so results agree with ``np.linalg.solve`` to rounding). Floating point follows
 numpy (``error_model="numpy"``: x / 0 gives inf or nan, no exception); no fast-math, so results
-match the former numpy code to ~1e-15 relative (the order of a few sums differs).
+match the same formulas written with numpy to ~1e-15 relative (the order of a few sums differs).
 
 ``cache=True``: compiled once per machine into ``__pycache__`` (see benchmarks/README.md for the
 first-call compile time); later processes load the machine code in milliseconds. The cache is
@@ -1122,11 +1122,11 @@ def joint_references_into(b, a, l0, r, pose, twist, accel, rows, out):
         qdot_d[i] = -acc / r[i]
 
 
-# --- tension distribution (tension._partition_basis) ---------------------------------------------
+# --- tension distribution (`_polygon.partition_into`) ---------------------------------------------
 
 @_jit
 def partition_solve_into(W, f, cols, a, b, xt, gram):
-    """The partition basis of the polygon TD (`tension._partition_basis`): X = W1^-1 [f, W_a, W_b]
+    """The partition basis of the polygon TD (`_polygon.partition_into`): X = W1^-1 [f, W_a, W_b]
     with W1 the columns ``cols`` of W (one n x n solve, three right-hand sides); writes
     xt = X^T (3, n) and gram = X^T X (3, 3). False if W1 is singular."""
     n = W.shape[0]

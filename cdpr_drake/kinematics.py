@@ -1,4 +1,4 @@
-"""Kinematics of a CDPR (seed paper, Section II-A, eq. 1-5), numpy only.
+"""Kinematics of a CDPR (seed paper, Section II-A, eq. 1-5): numpy in and out, no Drake.
 
 Conventions: pose x = [x y z phi theta psi] (position of P, XYZ Euler angles of the paper's Q);
 twist = [p_dot; omega] with omega in the base frame; l = l0 - r q (the winch winds cable in
@@ -6,8 +6,8 @@ as q grows, so R q_dot = -J twist).
 
 Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels` (numba);
 the functions here convert their arguments, allocate the results and call it. (numpy on
-8 x 3 arrays is call-overhead bound: the numpy version of `cable_geometry` cost ~17 us, the
-kernel ~0.3 us plus ~1.5 us of this wrapper.)
+8 x 3 arrays is call-overhead bound: `cable_geometry` written with numpy calls costs ~17 us,
+the kernel ~0.3 us plus ~1.5 us of this wrapper.)
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ def _first_time(times: np.ndarray, mask: np.ndarray):
 def compute_metrics(model: CdprModel, logs: dict) -> dict:
     """The Table I metrics (and failure counts) of one run.
 
-    ``logs`` maps signal names (`diagram.LOGGED_SIGNALS`) to (times (N,), values (N, k)).
+    ``logs`` maps signal names (`experiment.diagram.LOGGED_SIGNALS`) to (times (N,), values (N, k)).
     """
     t, pose = logs["pose"]
     _, pose_d = logs["pose_desired"]

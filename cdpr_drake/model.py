@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _kernels
 
-GRAVITY = 9.81  # m/s^2, the value used by the seed paper's team and by DESIGN's static check
+GRAVITY = 9.81  # m/s^2, the value of the seed paper's data and of the static checks
 
 #: The control period [s] of the paper's controllers: CoGiRo's 2 kHz loop (Section V).
 CONTROL_PERIOD = 5e-4
@@ -88,7 +88,8 @@ class CdprModel:
         default_factory=lambda: np.array(COGIRO_HOME_POSE))
     gravity: float = GRAVITY
     name: str = "cdpr"
-    #: l0 of l = l0 - r q (eq. 1 with DESIGN's sign): the cable lengths at `reference_pose`.
+    #: l0 of l = l0 - r q (eq. 1 with the winding sign of the README's "Modelling choices"): the
+    #: cable lengths at `reference_pose`.
     reference_lengths: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self):

@@ -1,4 +1,4 @@
-"""The payload and when the platform carries it (seed paper, Section V-B), numpy only.
+"""The payload and when the platform carries it (seed paper, Section V-B); no Drake systems.
 
 The pick-and-place of Fig. 5 lifts a 110 kg pallet at t1 = 19 s and puts it down at
 t2 = 40 s. A lift takes time, and a step in the mass would make the plant's ODE

@@ -29,7 +29,7 @@ class SensorFaults(LeafSystem):
 
 def with_sensor_faults(controller, **faults) -> Diagram:
     """``controller`` behind `SensorFaults` on its ``measured_tensions`` input, with the same
-    ports (a drop-in for `diagram.make_diagram`)."""
+    ports (a drop-in for `experiment.diagram.make_diagram`)."""
     builder = DiagramBuilder()
     ctrl = builder.AddSystem(controller)
     m = ctrl.GetInputPort("measured_tensions").size()

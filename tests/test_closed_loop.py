@@ -1,4 +1,4 @@
-"""Closed-loop runs of the whole diagram (diagram.make_diagram, simulation.simulate).
+"""Closed-loop runs of the whole diagram (experiment.diagram.make_diagram, experiment.simulation.simulate).
 
 - Swapping controllers: the same scenario builds with ``controller="pd" | "feedforward" |
   "adaptive"`` and with a user's own System that has the controller ports (a CdprController
@@ -47,7 +47,7 @@ def scenario():
 
 
 def scenario_model(scenario):
-    """The robot of a scenario (`scenario.validate_scenario` builds and checks it)."""
+    """The robot of a scenario (`config.validate_scenario` builds and checks it)."""
     return validate_scenario(scenario)
 
 

@@ -373,7 +373,7 @@ def test_newton_euler_matches_drake_free_body(model, drake_free_body, rng, rando
 
 
 def test_static_equilibrium_with_design_centroid_tensions(model):
-    """W t = -f_g at (0, 0, 2, 0, 0, 0) for DESIGN's centroid tensions (printed to 0.01 N)."""
+    """W t = -f_g at (0, 0, 2, 0, 0, 0) for the reference centroid tensions of the static CoGiRo check (printed to 0.01 N)."""
     from cdpr_drake.kinematics import wrench_matrix
 
     theta = cogiro_theta(model)

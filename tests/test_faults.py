@@ -1,4 +1,4 @@
-"""Faults and disturbances (`faults.FaultConfig`): for each, what must happen, checked.
+"""Faults and disturbances (`config.faults.FaultConfig`): for each, what must happen, checked.
 
 Every closed-loop run here is short (<= 2 s simulated) and checked by `check_run`: it ends
 "complete", or "failed" with a reason; every logged signal is finite (a blow-up stops the run,

@@ -243,7 +243,7 @@ def test_continuous_plant_with_motor_inertia_matches_the_docstring_formula(model
 def test_static_hold_with_friction_keeps_the_platform_still(model, time_step, scheme, duration):
     t = hold_tensions(model)
     np.testing.assert_allclose(t, [368.25, 354.94, 379.59, 363.26, 344.70, 380.03, 360.08, 375.68],
-                               rtol=0, atol=0.006)  # DESIGN's centroid tensions
+                               rtol=0, atol=0.006)  # the static check's centroid tensions
     diagram, plant = plant_with_friction(model, time_step=time_step, pose=HOLD_POSE,
                                          torque=model.winch_ratios * t)
     simulator = Simulator(diagram)
@@ -332,7 +332,7 @@ def test_friction_removes_energy_monotonically(model, time_step):
     assert energies[0] - energies[-1] > 10.0  # a real loss, not rounding
 
 
-# --- the winding sign (DESIGN: a positive K_p e_q moves the platform toward the target) ------
+# --- the winding sign (a positive K_p e_q moves the platform toward the target) -------------
 
 def test_positive_kp_eq_moves_the_platform_toward_the_target(model):
     t = hold_tensions(model)

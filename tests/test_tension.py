@@ -64,7 +64,7 @@ def assert_admissible(W, f, r, t_min=0.0, t_max=T_MAX):
     assert np.linalg.norm(W @ r.tensions - f) <= 1e-8 * np.linalg.norm(f)
 
 
-# --- the static CoGiRo check (DESIGN) -----------------------------------------------------------
+# --- the static CoGiRo check (pose (0, 0, 2), platform alone, t in [0, 5000] N) -----------------
 
 @pytest.mark.parametrize("method", ["polygon", "brute_force"])
 def test_static_cogiro_centroid(model, method):

@@ -9,8 +9,8 @@ allow. Exit status 1 when there is either.
 
 The layers, bottom up (a module may import its own layer and those its layer lists):
 
-    kernels      layouts, _kernels,                 the compiled per-sample math and the
-                 _composite_kernels                 rows of every stacked vector
+    kernels      layouts, _cache, _kernels,         the compiled per-sample math, its cache
+                 _composite_kernels                 guard, the rows of every stacked vector
     model        model                              the robot's data
     math         kinematics, dynamics, tension,     the paper's equations and the plant's
                  _polygon, projection, trajectory,  options (no Drake systems)

@@ -29,7 +29,7 @@ def friction_coefficients(config, m: int, field: str) -> dict:
 
 
 def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
-    """The controller system for a scenario controller entry (`scenario.ControllerConfig`)."""
+    """The controller system for a scenario controller entry (`config.scenario.ControllerConfig`)."""
     gains = pd_gains(config)
     if isinstance(config, JointPDConfig):
         return JointPD(model, gains=gains, period=period, initial_pose=initial_pose)

@@ -14,7 +14,7 @@ Output ports:
     ``joint_feedforward`` (m)   tau_ff; motor torque tau_m = tau_ff + R t_TD (eq. 11)
     ``pose_estimate`` (6)       forward kinematics of the encoders, where W is evaluated
     ``fk_failures`` (1)         samples whose forward kinematics did not converge
-A user's own controller with these ports can replace any of them in `diagram.make_diagram`.
+A user's own controller with these ports can replace any of them in `experiment.diagram.make_diagram`.
 
 Inside, a controller is a small Diagram: a C++ Multiplexer stacks the three inputs into the
 one input of a leaf system (``control_law``), whose one discrete state group

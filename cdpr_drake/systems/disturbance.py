@@ -1,7 +1,7 @@
 """WrenchPulse: an external wrench on the platform over a time window (a collision, a gust).
 
 Drives the ``external_wrench`` input of `CdprPlant` ([force; moment] at P, base frame, added to
-the right side of eq. 6) in `diagram.make_diagram` when `faults.pulse_enabled`.
+the right side of eq. 6) in `experiment.diagram.make_diagram` when `config.faults.pulse_enabled`.
 """
 
 from __future__ import annotations

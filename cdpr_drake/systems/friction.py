@@ -18,7 +18,7 @@ class WinchFriction(LeafSystem):
     (`_kernels.friction_into`: `dynamics.friction_torque` and `dynamics.friction_slope` with one
     tanh each): the plant reads it at 2 kHz, and each port read costs more than the arithmetic.
 
-    ``drift_per_s`` (a fault, `faults.FaultConfig.friction_drift_per_s`): both coefficients
+    ``drift_per_s`` (a fault, `config.faults.FaultConfig.friction_drift_per_s`): both coefficients
     scale as max(0, 1 + drift_per_s t); the output then also depends on time. 0: constant.
     """
 

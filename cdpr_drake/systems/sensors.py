@@ -3,7 +3,7 @@
 A real CDPR controller sees the winch angles through incremental or absolute encoders, sampled
 by the control loop: a finite resolution, some electrical noise and a computation/communication
 delay. `Encoders` sits between `CdprPlant` (the truth) and the controller in
-`diagram.make_diagram` when `faults.sensors_enabled`; the friction model and the logs keep the
+`experiment.diagram.make_diagram` when `config.faults.sensors_enabled`; the friction model and the logs keep the
 true signals.
 
 Measurement of control sample k (time k * period), `measure`:
