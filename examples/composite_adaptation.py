@@ -1,0 +1,160 @@
+"""Composite adaptation from the cable-tension sensors against the paper's adaptive law.
+
+Prints the figures of the README's section "Composite adaptation" and draws its mass-estimate
+figure (the Fig. 10 analogue of both controllers):
+
+    python examples/composite_adaptation.py paper       # Table I scenario: errors, convergence, figure
+    python examples/composite_adaptation.py hold        # 120 s static holds with imperfect sensors
+    python examples/composite_adaptation.py realistic   # cogiro_realistic.yaml, sensor on either side
+
+Every run is a scenario (a shipped file plus YAML overrides) simulated by `simulate`; the
+sensors' noise, bias and quantisation are the plant's (`plant.tension_sensors`), seeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.experiment.simulation import simulate
+
+SCENARIOS = default_scenario_path().parent
+MASS = 16                  # row of m in theta = [F_s (8), F_v (8), m, m d (3), h (6)]
+PLATFORM = 91.058          # kg, CoGiRo's CAD platform
+LOADED = PLATFORM + 110.0  # kg, with the pallet
+
+
+def settled_at(t, mass, truth, start, stop, tolerance=0.05):
+    """First time in [start, stop) from which the estimate stays within ``tolerance`` of ``truth``."""
+    window = (t >= start) & (t < stop)
+    outside = np.flatnonzero(window & (np.abs(mass - truth) > tolerance * truth))
+    return float(t[window][0]) if outside.size == 0 else float(t[outside[-1] + 1])
+
+
+def run(scenario, name):
+    result = simulate(scenario, controller=name)
+    if result.status != "complete":
+        raise SystemExit(f"{name}: {result.status}: {result.reason}")
+    return result
+
+
+def paper(figure: Path) -> None:
+    """The paper's pick-and-place: Table I rows and the mass estimate's settling times."""
+    scenario = load_scenario(SCENARIOS / "cogiro_pick_and_place.yaml")
+    runs = {name: run(scenario, name) for name in ("adaptive", "composite")}
+    print(f"{'':24}{'adaptive':>12}{'composite':>12}")
+    for key, label in (("max_pte_mm", "max PTE [mm]"), ("rms_pte_mm", "RMS PTE [mm]"),
+                       ("max_ote_rad", "max OTE [rad]"), ("rms_ote_rad", "RMS OTE [rad]"),
+                       ("td_failures", "TD failures"), ("slack_events", "slack samples")):
+        print(f"{label:24}" + "".join(f"{r.metrics[key]:>12.3g}" for r in runs.values()))
+    for label, truth, start, stop, end in (("lift (19-20 s)", LOADED, 19.0, 40.0, 20.0),
+                                           ("drop (40-41 s)", PLATFORM, 40.0, 60.0, 41.0)):
+        times = [settled_at(r.logs["parameter_estimates"][0], r.logs["parameter_estimates"][1][:, MASS],
+                            truth, start, stop) for r in runs.values()]
+        print(f"{'within 5 % after ' + label:24}" + "".join(f"{t - end:>+11.2f}s" for t in times))
+    draw(runs, figure)
+
+
+def draw(runs, path: Path) -> None:
+    """The mass estimates of both controllers with the truth: the whole run, then the pick and
+    the drop enlarged."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), gridspec_kw={"width_ratios": [2.2, 1, 1]})
+    t, payload = runs["adaptive"].logs["payload"]
+    for ax, (start, stop) in zip(axes, ((0, 60), (18.5, 24.0), (39.5, 45.0))):
+        ax.plot(t, PLATFORM + payload[:, 0], "k--", lw=1.2, label="truth")
+        for name, result in runs.items():
+            times, theta = result.logs["parameter_estimates"]
+            ax.plot(times, theta[:, MASS], lw=1.2, label=name)
+        ax.set_xlim(start, stop)
+        ax.set_xlabel("time [s]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("mass estimate [kg]")
+    axes[0].legend(loc="center right", fontsize=9)
+    axes[1].set_title("pick (lift 19-20 s)", fontsize=10)
+    axes[2].set_title("drop (40-41 s)", fontsize=10)
+    fig.suptitle("Mass estimate: the paper's adaptive law and composite adaptation (the Fig. 10 analogue)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+#: The static hold: home pose, no payload, the mass believed 40 kg low, the friction believed
+#: inside the projection's bounds (0.025 of b = 0.03: a held platform does not excite it).
+HOLD = """
+trajectory: [{time: 0.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}]
+payload: {mass: 0.0}
+duration: 120.0
+controllers:
+  adaptive: !DualSpaceAdaptiveConfig {nominal: {mass: 51.058, viscous: [0.025], dry: [1.2]}}
+  composite: !DualSpaceCompositeAdaptiveConfig {nominal: {mass: 51.058, viscous: [0.025], dry: [1.2]}}
+"""
+SENSORS = (("ideal", "{}"), ("5 N noise", "{noise_std: 5.0}"),
+           ("10 N bias, cable 1", "{bias: [10.0, 0, 0, 0, 0, 0, 0, 0]}"),
+           ("10 N quantum", "{resolution: 10.0}"),
+           ("all: 5 N, 10 N, 1 N", "{noise_std: 5.0, bias: [10.0, 0, 0, 0, 0, 0, 0, 0], resolution: 1.0}"))
+
+
+def hold() -> None:
+    """120 s static holds: the estimates' range and margin to the bounds, the position error."""
+    base = load_scenario(SCENARIOS / "static_hold.yaml", overrides=[HOLD])
+    adaptive = base.controllers["adaptive"]
+    lower = np.r_[np.full(8, adaptive.dry_bounds[0]), np.full(8, adaptive.viscous_bounds[0]), adaptive.lower_x]
+    upper = np.r_[np.full(8, adaptive.dry_bounds[1]), np.full(8, adaptive.viscous_bounds[1]), adaptive.upper_x]
+    print(f"{'':22}{'max PTE':>9}{'RMS PTE':>9}{'RMS 60-120s':>12}{'5 % at':>8}{'mass 60-120 s':>18}"
+          f"{'m d_x, m d_y':>16}{'margin':>8}")
+    cases = [("adaptive", "adaptive", "{}")] + [("composite, " + label, "composite", text) for label, text in SENSORS]
+    for label, name, sensors in cases:
+        scenario = load_scenario(SCENARIOS / "static_hold.yaml",
+                                 overrides=[HOLD, f"{{plant: {{tension_sensors: {sensors}}}}}"])
+        result = run(scenario, name)
+        t, theta = result.logs["parameter_estimates"]
+        _, pose = result.logs["pose"]
+        _, pose_d = result.logs["pose_desired"]
+        pte = 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1)
+        late = t >= 60.0
+        margin = np.minimum(theta - lower, upper - theta)[t >= 1.0].min()
+        mass = theta[late, MASS]
+        print(f"{label:22}{pte.max():>8.4f}m{np.sqrt(np.mean(pte ** 2)):>8.4f}m"
+              f"{1e3 * np.sqrt(np.mean(pte[late] ** 2)):>10.3f}um"
+              f"{settled_at(t, theta[:, MASS], PLATFORM, 0.0, 120.0):>7.2f}s"
+              f"{f'[{mass.min():.2f}, {mass.max():.2f}]':>18}"
+              f"{f'{theta[-1, MASS + 1]:.3f}, {theta[-1, MASS + 2]:.3f}':>16}{margin:>8.4f}")
+
+
+def realistic() -> None:
+    """cogiro_realistic.yaml: adaptive and composite, the sensor at the drum or at the platform."""
+    composite = "{controllers: {composite: !DualSpaceCompositeAdaptiveConfig {nominal: {viscous: [0.03], dry: [1.2]}}}}"
+    for at in ("drum", "platform"):
+        scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml",
+                                 overrides=[composite, f"{{plant: {{tension_sensors: {{at: {at}}}}}}}"])
+        for name in (("adaptive", "composite") if at == "drum" else ("composite",)):
+            r = run(scenario, name)
+            m, (t, theta) = r.metrics, r.logs["parameter_estimates"]
+            carried = theta[(t >= 25.0) & (t < 40.0), MASS].mean()
+            print(f"{name:10} sensors at {at:9} est. max/RMS PTE {m['est_max_pte_mm']:.2f}/{m['est_rms_pte_mm']:.2f} mm, "
+                  f"true {m['max_pte_mm']:.2f}/{m['rms_pte_mm']:.2f} mm, est. RMS OTE {m['est_rms_ote_rad']:.2e}, "
+                  f"TD failures {m['td_failures']}, slack {m['slack_events']}, mass carried 25-40 s "
+                  f"{carried:.1f} kg (truth {LOADED:.1f}), final {theta[-1, MASS]:.1f} kg")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("part", choices=("paper", "hold", "realistic"))
+    parser.add_argument("--figure", type=Path, default=Path("docs/composite_mass_estimates.png"))
+    args = parser.parse_args()
+    if args.part == "paper":
+        paper(args.figure)
+    elif args.part == "hold":
+        hold()
+    else:
+        realistic()
+
+
+if __name__ == "__main__":
+    main()
