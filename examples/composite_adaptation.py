@@ -5,6 +5,7 @@ figure (the Fig. 10 analogue of both controllers):
 
     python examples/composite_adaptation.py paper       # Table I scenario: errors, convergence, figure
     python examples/composite_adaptation.py hold        # 120 s static holds with imperfect sensors
+    python examples/composite_adaptation.py trade       # kappa and the filter bandwidth
     python examples/composite_adaptation.py realistic   # cogiro_realistic.yaml, sensor on either side
 
 Every run is a scenario (a shipped file plus YAML overrides) simulated by `simulate`; the
@@ -106,8 +107,9 @@ def hold() -> None:
     adaptive = base.controllers["adaptive"]
     lower = np.r_[np.full(8, adaptive.dry_bounds[0]), np.full(8, adaptive.viscous_bounds[0]), adaptive.lower_x]
     upper = np.r_[np.full(8, adaptive.dry_bounds[1]), np.full(8, adaptive.viscous_bounds[1]), adaptive.upper_x]
-    print(f"{'':22}{'max PTE':>9}{'RMS PTE':>9}{'RMS 60-120s':>12}{'5 % at':>8}{'mass 60-120 s':>18}"
+    print(f"{'':32}{'max PTE':>9}{'RMS PTE':>9}{'RMS 60-120 s':>13}{'5 % at':>8}{'mass 60-120 s':>18}"
           f"{'m d_x, m d_y':>16}{'margin':>8}")
+    print(f"{'':32}{'[mm]':>9}{'[mm]':>9}{'[um]':>13}{'[s]':>8}{'[kg]':>18}{'[kg m]':>16}{'':>8}")
     cases = [("adaptive", "adaptive", "{}")] + [("composite, " + label, "composite", text) for label, text in SENSORS]
     for label, name, sensors in cases:
         scenario = load_scenario(SCENARIOS / "static_hold.yaml",
@@ -120,19 +122,42 @@ def hold() -> None:
         late = t >= 60.0
         margin = np.minimum(theta - lower, upper - theta)[t >= 1.0].min()
         mass = theta[late, MASS]
-        print(f"{label:22}{pte.max():>8.4f}m{np.sqrt(np.mean(pte ** 2)):>8.4f}m"
-              f"{1e3 * np.sqrt(np.mean(pte[late] ** 2)):>10.3f}um"
-              f"{settled_at(t, theta[:, MASS], PLATFORM, 0.0, 120.0):>7.2f}s"
+        print(f"{label:32}{pte.max():>9.4f}{np.sqrt(np.mean(pte ** 2)):>9.4f}"
+              f"{1e3 * np.sqrt(np.mean(pte[late] ** 2)):>13.3f}"
+              f"{settled_at(t, theta[:, MASS], PLATFORM, 0.0, 120.0):>8.2f}"
               f"{f'[{mass.min():.2f}, {mass.max():.2f}]':>18}"
               f"{f'{theta[-1, MASS + 1]:.3f}, {theta[-1, MASS + 2]:.3f}':>16}{margin:>8.4f}")
 
 
+#: (kappa, bandwidth [rad/s]) of the trade-off table.
+TRADE = ((5e-4, 30.0), (1e-3, 30.0), (2e-3, 30.0), (5e-3, 30.0), (2e-2, 30.0), (2e-3, 10.0), (2e-3, 100.0))
+
+
+def trade() -> None:
+    """kappa and the bandwidth: the paper scenario's errors and settling, and the mass
+    estimate's spread in a 20 s hold with 5 N of sensor noise."""
+    print(f"{'kappa':>8}{'a [rad/s]':>10}{'max PTE [mm]':>14}{'RMS PTE [mm]':>14}{'5 % after lift [s]':>20}"
+          f"{'hold: mass std [kg]':>21}")
+    for kappa, bandwidth in TRADE:
+        entry = (f"{{controllers: {{composite: !DualSpaceCompositeAdaptiveConfig {{kappa: {kappa}, "
+                 f"bandwidth: {bandwidth}}}}}}}")
+        paper_run = run(load_scenario(SCENARIOS / "cogiro_pick_and_place.yaml", overrides=[entry]), "composite")
+        t, theta = paper_run.logs["parameter_estimates"]
+        settled = settled_at(t, theta[:, MASS], LOADED, 19.0, 40.0) - 20.0
+        held = run(load_scenario(SCENARIOS / "static_hold.yaml", overrides=[
+            HOLD, "{duration: 20.0, plant: {tension_sensors: {noise_std: 5.0}}}",
+            entry.replace("{kappa", "{nominal: {mass: 51.058, viscous: [0.025], dry: [1.2]}, kappa")]), "composite")
+        th, theta_h = held.logs["parameter_estimates"]
+        spread = theta_h[th >= 10.0, MASS].std()
+        print(f"{kappa:>8g}{bandwidth:>10g}{paper_run.metrics['max_pte_mm']:>14.2f}"
+              f"{paper_run.metrics['rms_pte_mm']:>14.2f}{settled:>+20.2f}{spread:>21.3f}")
+
+
 def realistic() -> None:
     """cogiro_realistic.yaml: adaptive and composite, the sensor at the drum or at the platform."""
-    composite = "{controllers: {composite: !DualSpaceCompositeAdaptiveConfig {nominal: {viscous: [0.03], dry: [1.2]}}}}"
     for at in ("drum", "platform"):
         scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml",
-                                 overrides=[composite, f"{{plant: {{tension_sensors: {{at: {at}}}}}}}"])
+                                 overrides=[f"{{plant: {{tension_sensors: {{at: {at}}}}}}}"])
         for name in (("adaptive", "composite") if at == "drum" else ("composite",)):
             r = run(scenario, name)
             m, (t, theta) = r.metrics, r.logs["parameter_estimates"]
@@ -145,13 +170,15 @@ def realistic() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("part", choices=("paper", "hold", "realistic"))
+    parser.add_argument("part", choices=("paper", "hold", "trade", "realistic"))
     parser.add_argument("--figure", type=Path, default=Path("docs/composite_mass_estimates.png"))
     args = parser.parse_args()
     if args.part == "paper":
         paper(args.figure)
     elif args.part == "hold":
         hold()
+    elif args.part == "trade":
+        trade()
     else:
         realistic()
 

@@ -62,7 +62,7 @@ controllers:
       viscous: [0.03]         # +50 % of the truth's 0.02
       dry: [1.2]              # -40 % of the truth's 2.0
       mu: 1000.0
-  adaptive: !DualSpaceAdaptiveConfig   # Table II settings
+  adaptive: &table_ii !DualSpaceAdaptiveConfig   # Table II settings
     kp: 30.0
     kd: 1.0
     nominal:                  # initial estimates: the feedforward's nominal model
@@ -80,6 +80,10 @@ controllers:
     delta_q: 0.001
     delta_x: 0.1
     s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
+  composite: !DualSpaceCompositeAdaptiveConfig   # beyond the paper (README, "Composite adaptation")
+    <<: *table_ii             # the adaptive controller, its estimates also driven by the
+    kappa: 0.002              # prediction error of the measured tensions (weight kappa)
+    bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon
