@@ -14,7 +14,10 @@ import numpy as np
 
 from . import _kernels
 
-GRAVITY = 9.81  # m/s^2, the value used by the seed paper's team and by DESIGN's static check
+GRAVITY = 9.81  # m/s^2, the value of the seed paper's data and of the static checks
+
+#: The control period [s] of the paper's controllers: CoGiRo's 2 kHz loop (Section V).
+CONTROL_PERIOD = 5e-4
 
 #: CoGiRo's home pose "0" of the pick-and-place (Fig. 5): centre of the workspace, 1 m up.
 COGIRO_HOME_POSE = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
@@ -85,7 +88,8 @@ class CdprModel:
         default_factory=lambda: np.array(COGIRO_HOME_POSE))
     gravity: float = GRAVITY
     name: str = "cdpr"
-    #: l0 of l = l0 - r q (eq. 1 with DESIGN's sign): the cable lengths at `reference_pose`.
+    #: l0 of l = l0 - r q (eq. 1 with the winding sign of the README's "Modelling choices"): the
+    #: cable lengths at `reference_pose`.
     reference_lengths: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self):
