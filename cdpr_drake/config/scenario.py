@@ -4,8 +4,8 @@ Each field has its default here and nowhere else; `config.loading` reads them fr
 `pydrake.common.yaml.yaml_load_typed`, unknown keys refused), `config.validation` checks them
 once, and `experiment.blocks` turns each block's config into its system's parameters.
 Controllers are a tagged union (``!JointPDConfig``, ``!DualSpaceFeedforwardConfig``,
-``!DualSpaceAdaptiveConfig``), keyed by the names used on the command line and in results (``pd``,
-``feedforward``, ``adaptive``). The faults (`config.faults`) and the sweep (`config.sweep`) are
+``!DualSpaceAdaptiveConfig``, ``!DualSpaceCompositeAdaptiveConfig``), keyed by the names used on
+the command line and in results (``pd``, ``feedforward``, ``adaptive``, ``composite``). The faults (`config.faults`) and the sweep (`config.sweep`) are
 sections of the same schema.
 """
 
@@ -19,6 +19,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from ..cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..calibration import GeometryError
 from ..tension_sensors import TensionSensors
+from ..model import CONTROL_PERIOD
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
 
@@ -189,7 +190,23 @@ class DualSpaceAdaptiveConfig:
     s_x_form: str = "unit_consistent"
 
 
-ControllerConfig = Union[JointPDConfig, DualSpaceFeedforwardConfig, DualSpaceAdaptiveConfig]
+@dataclasses.dataclass
+class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
+    """Dual-space adaptive with composite adaptation from the cable-tension sensors (beyond the
+    paper; `systems.composite`, `prediction_error`): the adaptive controller's fields (the same
+    26 estimates, PD, projection, Table II's gains), and the prediction term's settings."""
+
+    # Weight kappa of the prediction term: theta_dot = Proj(Gamma (Y^T s + kappa Y_f^T eps));
+    # 0 = the adaptive law. The mass error of a static hold decays at Gamma_m kappa g^2 [1/s].
+    kappa: float = 2e-3
+    # Bandwidth a [rad/s] of the low-pass H(s) = a / (s + a) on both sides of the prediction.
+    bandwidth: float = 30.0
+
+
+# The composite entry before its base class: the YAML writer tags a value with the first
+# alternative it is an instance of.
+ControllerConfig = Union[JointPDConfig, DualSpaceFeedforwardConfig, DualSpaceCompositeAdaptiveConfig,
+                         DualSpaceAdaptiveConfig]
 #: Controller tags of earlier scenario files -> the tag that replaces each (refused, naming it).
 RENAMED_TAGS = {"JointPD": "JointPDConfig", "DualSpaceFeedforward": "DualSpaceFeedforwardConfig",
                 "DualSpaceAdaptive": "DualSpaceAdaptiveConfig"}
@@ -254,7 +271,7 @@ class Scenario:
     controllers: dict[str, ControllerConfig] = dataclasses.field(default_factory=_paper_controllers)
     controller: str = "adaptive"
     # Control period [s] (the paper's 2 kHz).
-    control_period: float = 5e-4
+    control_period: float = CONTROL_PERIOD
     # Tension distribution method: "polygon" (m = n + 2), "qp" or "brute_force".
     tension_method: str = "polygon"
     # Simulated duration [s] and the period of the logs metrics are computed from [s].
