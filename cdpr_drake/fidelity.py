@@ -40,7 +40,7 @@ from .config.sweep import SweepError, run_id
 from .experiment.sweep_results import read_runs_csv
 from .experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
-                        read_study_file, study_base)
+                        only_controllers, read_study_file, study_base)
 from .plots import DPI, _figure
 from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
 
@@ -108,14 +108,16 @@ def load_study(path: str | Path) -> Study:
 
 
 def case_scenario(study: Study, case: Case):
-    """The base scenario with ``case``'s text layered on, swept over the study's controllers
-    (ScenarioError naming the text if the scenario refuses it)."""
+    """The base scenario with ``case``'s text layered on, holding and swept over the study's
+    controllers only (ScenarioError naming the text if the scenario refuses it)."""
     scenario = load_scenario(study.base, overrides=[case.text] if case.text.strip() else [])
     missing = [c for c in study.controllers if c not in scenario.controllers]
     if missing:
         raise StudyError(f"controllers: {missing} are not controllers of {study.base} "
                          f"(it has {', '.join(scenario.controllers)})")
-    return dataclasses.replace(scenario, sweep=SweepConfig(grid={"controller": list(study.controllers)}))
+    return dataclasses.replace(scenario, sweep=SweepConfig(grid={"controller": list(study.controllers)}),
+                               **only_controllers(scenario, study.controllers))
+
 
 
 def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,

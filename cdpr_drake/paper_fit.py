@@ -99,6 +99,13 @@ def cell_values(rows: list[dict], prefix: str) -> dict:
     return out
 
 
+def only_controllers(scenario, names) -> dict:
+    """The ``controllers`` (and ``controller``) fields of ``scenario`` keeping only ``names``:
+    a study's runs then do not depend on the base's other controllers (a controller added to
+    the base later leaves the finished runs resumable)."""
+    return {"controllers": {n: scenario.controllers[n] for n in names},
+            "controller": scenario.controller if scenario.controller in names else names[0]}
+
 @dataclasses.dataclass(frozen=True)
 class Parameter:
     """One unknown: a scenario field (``path``), or a factor on the vector ``scales`` written to
@@ -113,6 +120,9 @@ class Parameter:
     integer: bool = False
     scales: tuple | None = None
     reason: str = ""
+    # its value in the stages before its own (None: the first grid value), so that a fit does
+    # not depend on the base's value of a parameter it fits, e.g. when the base holds its result
+    start: float | None = None
 
     def field_value(self, value):
         """What the scenario field gets for the parameter ``value`` (a whole float for an
@@ -165,11 +175,12 @@ def load_fit(path: str | Path) -> Fit:
     if errors not in ERROR_PREFIXES:
         refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
     parameters = {}
-    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason"}
+    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason", "start"}
     for k, p in enumerate(raw.get("parameters") or []):
         where = f"parameters[{k}]"
         if not isinstance(p, dict) or set(p) - fields or not {"name", "path", "grid", "range", "reason"} <= set(p):
-            refuse(where, p, f"a mapping with name, path, grid, range, reason (and log, integer, scales) required")
+            refuse(where, p, "a mapping with name, path, grid, range, reason (and log, integer, scales, "
+                   "start) required")
         low, high = p["range"] if isinstance(p["range"], list) and len(p["range"]) == 2 else (None, None)
         if not (isinstance(low, (int, float)) and isinstance(high, (int, float)) and low <= high
                 and (low > 0 or not p.get("log"))):
@@ -180,7 +191,8 @@ def load_fit(path: str | Path) -> Fit:
             refuse(f"{where}.grid", grid, f"a non-empty list of numbers in the range [{low}, {high}] required")
         parameters[p["name"]] = Parameter(p["name"], p["path"], tuple(grid), float(low), float(high),
                                           bool(p.get("log", False)), bool(p.get("integer", False)),
-                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]))
+                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]),
+                                          float(p.get("start", grid[0])))
     stages = []
     for k, s in enumerate(raw.get("stages") or []):
         if not (isinstance(s, dict) and set(s) == {"name", "controllers", "parameters"}
@@ -234,23 +246,30 @@ class Search:
         self.base = load_scenario(fit.base)
         self.points: list[dict] = []
         self.sweeps = 0
+        self.runs, self.run_time_s = 0, 0.0     # the runs used and their wall time (resumed too)
 
     def _overrides(self, values: dict) -> list:
         return fitted_overrides(self.fit, self.base, values)
 
     def evaluate(self, fixed: dict, varied: dict, controllers) -> list[dict]:
         """One sweep: the product of ``varied`` ({name: values}) and ``controllers`` with the
-        parameters of ``fixed`` set; returns one point {values, cells} per product element."""
-        scenario = load_scenario(self.fit.base, overrides=self._overrides(fixed))
+        parameters of ``fixed`` set (and the varied ones at their start in the swept scenario's
+        base, so that the sweep's folder does not depend on the fit's base file); returns one
+        point {values, cells} per product element."""
+        starts = {n: self.fit.parameters[n].start for n in varied}
+        scenario = load_scenario(self.fit.base, overrides=self._overrides({**fixed, **starts}))
         params = [self.fit.parameters[n] for n in varied]
         grid = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is None}
         vectors = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is not None}
         grid["controller"] = list(controllers)
-        scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors))
+        scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors),
+                                       **only_controllers(scenario, CONTROLLERS))
         self.sweeps += 1
         # named by what it runs, so a repeated fit resumes it and a changed one gets a new folder
         folder = self.out / run_id([base_text(scenario), repr(grid), repr(vectors)])
         result = run_sweep(scenario, folder, executor=self.pool, progress=self.progress)
+        self.runs += len(result.rows)
+        self.run_time_s += sum(r.get("wall_time_s") or 0.0 for r in result.rows)
         prefix = ERROR_PREFIXES[self.fit.errors]
         points = []
         for combo in itertools.product(*[varied[n] for n in varied]):
@@ -296,7 +315,8 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
     pool = process_pool(workers)
     try:
         search = Search(fit, Path(out), pool, progress)
-        values, stages = {}, []
+        values = {name: p.start for name, p in fit.parameters.items()}
+        stages = []
         for stage in fit.stages:
             best = search.stage(stage, values)
             values = dict(best["values"])
@@ -313,7 +333,7 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
         "residual_by_controller": {c: residual(final["cells"], (c,)) for c in CONTROLLERS},
         "points": [{"values": p["values"], "sweep": p["sweep"],
                     "cells": {f"{c}:{k}": v for (c, k), v in p["cells"].items()}} for p in search.points],
-        "sweeps": search.sweeps,
+        "sweeps": search.sweeps, "runs": search.runs, "run_time_s": search.run_time_s,
         "search_time_s": time.perf_counter() - start,
         "parameters": {n: {"path": p.path, "range": [p.low, p.high], "grid": list(p.grid),
                            "reason": p.reason} for n, p in fit.parameters.items()},
@@ -339,7 +359,9 @@ def fit_markdown(report: dict) -> str:
     lines.append("")
     lines.append(f"RMS log residual J = {report['residual']:.3f} over the 12 cells (by column: " + ", ".join(
         f"{COLUMN_TITLES[c]} {v:.3f}" for c, v in report["residual_by_controller"].items()) +
-        f"); {len(report['points'])} points in {report['sweeps']} sweeps, {report['search_time_s'] / 60:.1f} min.")
+        f"); {len(report['points'])} points, {report['runs']} runs of 60 s in {report['sweeps']} sweeps, "
+        f"{report['run_time_s'] / 60:.1f} min of run wall time on one worker (this invocation: "
+        f"{report['search_time_s'] / 60:.1f} min).")
     return "\n".join(lines) + "\n"
 
 

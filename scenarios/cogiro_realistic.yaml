@@ -17,9 +17,10 @@ plant:
   cables: !ElasticCables
     # EA [N]. SOURCED: CoGiRo's cable sheet (cdpr_drake/data/cogiro.yaml): 4 mm non-rotating
     # steel rope, metallic cross-section 8.2051e-6 m^2, Young's modulus 17-120 GPa (uncertain),
-    # i.e. EA 1.4e5-9.8e5 N. ASSUMED: E = 61 GPa, about 30 % of solid steel's, typical of a
-    # stranded non-rotating rope: EA = 5.0e5 N (k = EA / L ~ 33 kN/m for 15 m of cable).
-    axial_stiffness: [5.0e5]
+    # i.e. EA 1.4e5-9.8e5 N. FITTED TO TABLE I within that range (docs/fidelity/fit.md: the
+    # no-feedforward and feedforward columns): EA = 4.375e5 N (E = 53 GPa; k = EA / L ~ 29 kN/m
+    # for 15 m of cable).
+    axial_stiffness: [4.375e5]
     # beta [s], c = beta k. ASSUMED: damping ratio beta w / 2 ~ 10 % at the 3-4 Hz cable modes
     # (rope, pulleys, belt and drive together). With 5e-3 s (~5 %) the paid-out cables oscillate
     # at 3.6 Hz under the capstan coupling and go slack (README, "A realistic plant").
@@ -28,10 +29,12 @@ plant:
     # the exit point (z ~ 5.4 m) to the drum.
     drum_side_length: [5.0]
   drawing_point_friction:
-    # mu. ASSUMED: mu beta ~ 0.48 at beta ~ 1.9 rad (110 deg at home), what an unloaded mass
-    # estimate of 150 kg for 93 kg (the paper, Section V-C) would need if all of the bias were
-    # capstan loss; between a bearing pulley (~0.04) and a steel ring (~0.16) for rope on metal.
-    coefficient: 0.25
+    # mu. FITTED TO TABLE I in [0, 0.3] (docs/fidelity/fit.md: the no-feedforward and
+    # feedforward columns): 0.08, between a bearing pulley (~0.04) and a steel ring (~0.16) for
+    # rope on metal. 0.25 (mu beta ~ 0.48 at beta ~ 1.9 rad) is what an unloaded mass estimate of
+    # 150 kg for 93 kg (the paper, Section V-C) would need if all of the bias were capstan loss;
+    # it does not produce it here (README, "Which unmodelled effect moves which Table I cell").
+    coefficient: 0.08
     winch_directions: [[0.0, 0.0, -1.0]]   # ASSUMED: straight down the post
     sliding_speed: 0.001      # v0 [m/s] of sigma = tanh(r q_dot / v0). ASSUMED
   tension_sensors:            # SOURCED: a force sensor on every cable (t_max = 5000 N, their range)
@@ -50,7 +53,7 @@ payload:                      # the pallet, carried by the crane fork under the 
   box: [1.2, 0.8, 0.3]        # m, uniform box inertia at the COM
   pick_time: 19.0             # s (t1); the lift takes `transition`
   drop_time: 40.0             # s (t2)
-  transition: 1.0             # s
+  transition: 3.0             # s. FITTED TO TABLE I in [0.3, 3] (the adaptive column), at the end of its range
 controllers:
   pd: !JointPDConfig                # Table I "no feedforward"
     kp: 30.0
@@ -71,7 +74,9 @@ controllers:
       mu: 1000.0
     gamma_dry: 0.5
     gamma_viscous: 0.0001
-    gamma_x: [120.0, 10.0, 10.0, 10.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]
+    # Table II's Gamma_x x 44.4, FITTED TO TABLE I in [1, 44.4] (the adaptive column), at the end
+    # of its range: the printed s_x = J^+ s_q (1/r = 44.4) in effect.
+    gamma_x: [5328.0, 444.0, 444.0, 444.0, 44400.0, 44400.0, 44400.0, 44400.0, 44400.0, 44400.0]
     dry_bounds: [0.0, 5.0]
     viscous_bounds: [0.0, 0.03]
     lower_x: [0.0, -250.0, -250.0, -250.0, -150.0, -150.0, -150.0, -150.0, -150.0, -150.0]
