@@ -89,6 +89,8 @@ class ElasticCables:
     damping: list[float] = dataclasses.field(default_factory=lambda: [1.0e-2])
     # d [m]: cable length from the drum to the drawing point (stretches with the chord).
     drum_side_length: list[float] = dataclasses.field(default_factory=lambda: [3.0])
+    # rho [kg/m]: the cable's mass per length, lumped at its ends (`lumped_cable_mass`); 0: none.
+    linear_mass: list[float] = dataclasses.field(default_factory=lambda: [0.0])
 
 
 @dataclasses.dataclass
@@ -342,16 +344,33 @@ def equilibrium_lengths(chords, tensions, axial_stiffness, drum_side_length) -> 
     return (chords + drum_side_length) / (1.0 + np.asarray(tensions, dtype=float) / axial_stiffness)
 
 
+def lumped_cable_mass(model, pose, elastic: ElasticCables) -> tuple[np.ndarray, np.ndarray]:
+    """The cables' mass rho_i lumped at their ends, at ``pose`` (held constant over a run):
+    half of each chord's mass rho_i l_i / 2 a point mass at B_i, carried by the platform (its
+    body parameters, eq. 23, (10,)); the other half and the drum side's rho_i d_i move with the
+    winch at r q_dot, so each adds rho_i (l_i / 2 + d_i) r_i^2 to the motor inertia ((m,)). The
+    drum side's weight acts on the post and the drum, not on the dynamics modelled here."""
+    from . import dynamics, kinematics
+    m = model.num_cables
+    rho = per_cable_vector("cables.linear_mass", elastic.linear_mass, m)
+    d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
+    half = 0.5 * rho * kinematics.cable_lengths(model, pose)
+    theta = sum((dynamics.body_parameters(half[i], model.attachment_points[i], np.zeros((3, 3)))
+                 for i in range(m) if half[i] > 0), np.zeros(10))
+    return theta, (half + rho * d) * model.winch_ratios ** 2
+
+
 def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFriction = DrawingPointFriction(),
-                    ) -> np.ndarray:
+                    extra_inertia=0.0) -> np.ndarray:
     """The (m, 17) per-cable constants of the elastic kernels (`CABLE_COLUMNS`) of ``model`` with
-    the cables ``elastic`` and the drawing points ``friction``. L0 of L = L0 - r q is l0 + d: the
-    encoders' l0 - r q is then the unstretched chord (the rigid plant's winding law)."""
+    the cables ``elastic``, the drawing points ``friction`` and ``extra_inertia`` [kg m^2] added
+    to each motor's (`lumped_cable_mass`). L0 of L = L0 - r q is l0 + d: the encoders' l0 - r q
+    is then the unstretched chord (the rigid plant's winding law)."""
     m = model.num_cables
     d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
     return np.ascontiguousarray(np.column_stack((
         model.attachment_points, model.exit_points, model.reference_lengths + d, model.winch_ratios,
-        1.0 / model.winch_ratios, model.motor_inertia,
+        1.0 / model.winch_ratios, model.motor_inertia + extra_inertia,
         per_cable_vector("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
         per_cable_vector("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
 

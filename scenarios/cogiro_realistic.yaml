@@ -27,6 +27,9 @@ plant:
     # d [m]. ASSUMED: each winch at the foot of its post, the cable running down the post from
     # the exit point (z ~ 5.4 m) to the drum.
     drum_side_length: [5.0]
+    # rho [kg/m]. SOURCED: the same sheet's linear density of the 4 mm rope; lumped at the ends
+    # (half of each chord on the platform, 2.4 kg in all; the rest with the winches).
+    linear_mass: [0.064]
   drawing_point_friction:
     # mu. ASSUMED: mu beta ~ 0.48 at beta ~ 1.9 rad (110 deg at home), what an unloaded mass
     # estimate of 150 kg for 93 kg (the paper, Section V-C) would need if all of the bias were

@@ -428,3 +428,32 @@ def test_rigid_plant_capstan_ratio_while_hauling_in_and_paying_out(model):
         t, drum = (plant.GetOutputPort(name).Eval(context) for name in ("tensions", "drum_tensions"))
         assert np.all(t > 0)
         np.testing.assert_allclose(drum / t, np.exp(sign * mu * beta), rtol=1e-6)
+
+
+def test_cable_mass_is_lumped_at_the_ends(model):
+    """linear_mass 0.064 kg/m (CoGiRo's 4 mm steel): half of each chord's mass a point mass at
+    B_i on the platform, the rest (and the drum side) added to the motor inertia as
+    rho (l/2 + d) r^2. The plant's initial tensions are the tension distribution of the platform
+    plus the point masses (summed here with numpy), and held by them it stays at rest."""
+    rho = 0.064
+    elastic = cables.ElasticCables([5e5], [1e-2], [DRUM_SIDE], [rho])
+    plant = CdprPlant(model, initial_pose=OFF_CENTRE, cables=elastic)
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    t0 = plant.GetOutputPort("tensions").Eval(context).copy()
+    Q = kinematics.rotation(OFF_CENTRE[3:6])
+    half = 0.5 * rho * np.linalg.norm(OFF_CENTRE[0:3] + model.attachment_points @ Q.T - model.exit_points, axis=1)
+    mass = model.platform_mass + half.sum()
+    com = (model.platform_mass * model.platform_com + half @ model.attachment_points) / mass
+    weight = np.r_[0.0, 0.0, -mass * model.gravity]
+    wrench = -np.r_[weight, np.cross(Q @ com, weight)]          # the cables carry the weight
+    J = reference_jacobian(model, OFF_CENTRE[0:3], Q)
+    np.testing.assert_allclose(-J.T @ t0, wrench, rtol=0, atol=1e-8)
+    assert 2.0 < half.sum() < 3.0                                # kg: 2.4 kg, ~3 % of the platform
+    plant.GetInputPort("motor_torque").FixValue(context, model.winch_ratios * t0)
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
+    simulator.AdvanceTo(0.1)
+    assert np.abs(plant.GetOutputPort("twist").Eval(context)).max() < 1e-6
+    lumps, inertia = cables.lumped_cable_mass(model, OFF_CENTRE, elastic)
+    np.testing.assert_allclose(inertia, (half + rho * DRUM_SIDE) * model.winch_ratios ** 2, rtol=1e-12)
+    assert lumps[0] == pytest.approx(half.sum(), rel=1e-12)

@@ -173,10 +173,14 @@ class _Dynamics(LeafSystem):
         self._gravity = float(model.gravity)
         self._zeros_6 = np.zeros(6)
         self._zeros_10 = np.zeros(10)
-        self._theta_platform = dynamics.body_parameters(
-            model.platform_mass, model.platform_com, model.platform_inertia)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         x0 = initial_state(pose0)
+        self._extra_inertia = 0.0
+        self._theta_platform = dynamics.body_parameters(
+            model.platform_mass, model.platform_com, model.platform_inertia)
+        if isinstance(cables, ElasticCables):   # the cables' mass, lumped at their ends
+            lumps, self._extra_inertia = cable_models.lumped_cable_mass(model, pose0, cables)
+            self._theta_platform = self._theta_platform + lumps
 
         self._tau_port = self.DeclareVectorInputPort("motor_torque", m)
         self._friction_port = self.DeclareVectorInputPort("friction", 2 * m)
@@ -384,7 +388,7 @@ class _ElasticDynamics(_Dynamics):
     def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
         """The static start (`cables.equilibrium_lengths`): at rest at x0, each cable stretched by
         its rest tension, q chosen to match."""
-        self._cables = cable_models.cable_constants(self.model, cables, self._friction)
+        self._cables = cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
         self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
         stacked = np.zeros(self.layout.size)
         self._place(stacked, x0, t_rest)
