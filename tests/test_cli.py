@@ -312,11 +312,16 @@ def test_ctrl_c_stops_a_long_run_promptly_and_keeps_its_results(tmp_path):
         [sys.executable, "-m", "cdpr_drake.cli", "simulate", STATIC_HOLD, "--out", str(out),
          "--scenario-text", "{duration: 100000.0, logging_period: 0.5}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
-    assert "simulating 100000 s" in started
-    time.sleep(2.0)
-    process.send_signal(signal.SIGINT)
-    stdout, _ = process.communicate(timeout=60)
+    try:
+        started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
+        assert "simulating 100000 s" in started
+        time.sleep(2.0)
+        process.send_signal(signal.SIGINT)
+        stdout, _ = process.communicate(timeout=60)
+    finally:  # never leave a 28-hour run behind
+        if process.poll() is None:
+            process.kill()
+            process.wait()
     assert process.returncode == cli.EXIT_INTERRUPTED
     metrics = metrics_of(out)
     assert metrics["status"] == "interrupted" and metrics["partial"] is True
@@ -370,3 +375,110 @@ def test_sweep_workers_below_one_is_a_usage_error(capsys, tmp_path, workers):
     code, _, stderr = run(capsys, "sweep", STATIC_HOLD, "--out", tmp_path, "--workers", workers)
     assert code == 2 and "argument --workers" in stderr and "a whole number >= 1 required" in stderr
     assert "internal error" not in stderr
+
+
+# --- --controller-module: a user's class from a file ------------------------------------------
+
+EXAMPLE = f"{ROOT / 'examples' / 'custom_controller.py'}:GravityCompensatedPD"
+MISSING_PORT = '''
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+from cdpr_drake.layouts import desired_layout
+
+class NoFkCount(LeafSystem):
+    """The contract without fk_failures and with a 5-value wrench."""
+    def __init__(self, model, *, period, initial_pose):
+        super().__init__()
+        m = model.num_cables
+        for name, size in (("motor_angles", m), ("motor_speeds", m), ("desired", desired_layout(m).size)):
+            self.DeclareVectorInputPort(name, size)
+        for name, size in (("wrench_command", 5), ("joint_feedforward", m), ("pose_estimate", 6)):
+            self.DeclareVectorOutputPort(name, size, lambda context, out: out.SetZero())
+'''
+
+
+def test_controller_module_gets_the_same_results_folder(capsys, tmp_path):
+    code, stdout, _ = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}",
+                          "--controller-module", EXAMPLE, "--out", tmp_path / "mine")
+    assert code == 0 and "gravity_pd" in stdout
+    code, _, _ = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}",
+                     "--controller", "pd", "--out", tmp_path / "pd")
+    assert code == 0
+    mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
+    assert set(mine) == set(pd) | {"controller_module"} and mine["controller"] == "gravity_pd"
+    assert mine["status"] == "complete" and mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]  # gravity compensated
+    files = {p.name for p in (tmp_path / "mine").iterdir()}
+    assert files == {p.name for p in (tmp_path / "pd").iterdir()}
+    assert "name=cdpr_cogiro_gravity_pd" in (tmp_path / "mine" / "diagram.dot").read_text()
+    assert (tmp_path / "mine" / "scenario.yaml").read_text().startswith(
+        f"# controller: {EXAMPLE} (--controller-module")
+    code, _, _ = run(capsys, "diagram", STATIC_HOLD, "--controller-module", EXAMPLE, "--out", tmp_path / "g.dot")
+    assert code == 0 and "gravity_pd" in (tmp_path / "g.dot").read_text()
+
+
+def test_compare_with_a_controller_module_adds_its_run(capsys, tmp_path):
+    code, _, _ = run(capsys, "compare", STATIC_HOLD, "--scenario-text", "{duration: 0.1}",
+                     "--controllers", "pd", "adaptive", "--controller-module", EXAMPLE, "--out", tmp_path)
+    assert code == 0
+    assert list(json.loads((tmp_path / "compare.json").read_text())) == ["pd", "adaptive", "gravity_pd"]
+    assert (tmp_path / "compare_errors.png").stat().st_size > 0
+
+
+def test_a_controller_module_without_a_contract_port_is_refused(capsys, tmp_path):
+    path = tmp_path / "mine.py"
+    path.write_text(MISSING_PORT)
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--controller-module", f"{path}:NoFkCount",
+                          "--out", tmp_path / "out")
+    assert code == 2 and stderr.count("\n") == 1
+    assert "not the controller port contract for 8 cables" in stderr
+    assert "no output port 'fk_failures' (1 values)" in stderr
+    assert "output port 'wrench_command' has 5 values, 6 required" in stderr
+    assert not (tmp_path / "out").exists()  # refused before anything runs
+
+
+@pytest.mark.parametrize("spec, needle", [
+    ("examples/custom_controller.py", "FILE.py:ClassName required"),
+    ("nowhere.py:Thing", "no such file 'nowhere.py'"),
+    (f"{ROOT / 'examples' / 'custom_controller.py'}:Nope", "has no class 'Nope'; its classes: GravityCompensatedPD"),
+])
+def test_controller_module_mistakes_are_one_line(capsys, tmp_path, spec, needle):
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--controller-module", spec, "--out", tmp_path)
+    assert code == 2 and needle in stderr and stderr.count("\n") == 1
+
+
+def test_the_readme_controller_runs_as_written(capsys, tmp_path):
+    """The minimal controller of the README ("Your own controller, from the command line"),
+    copied out as a user would, runs with --controller-module and holds the platform better than
+    the joint PD alone (its gravity compensation removes the PD's static sag)."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### Your own controller, from the command line"):]
+    code_block = section[section.index("```python\n") + len("```python\n"):]
+    (tmp_path / "gravity_pd.py").write_text(code_block[:code_block.index("```")])
+    argv = ("simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}")
+    code, _, _ = run(capsys, *argv, "--controller-module", f"{tmp_path / 'gravity_pd.py'}:GravityPD",
+                     "--out", tmp_path / "mine")
+    assert code == 0
+    code, _, _ = run(capsys, *argv, "--controller", "pd", "--out", tmp_path / "pd")
+    mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
+    assert mine["controller"] == "gravity_pd" and mine["status"] == "complete"
+    assert mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]
+
+
+def test_a_sweep_override_drops_an_axis_with_an_empty_list(capsys, tmp_path):
+    """The file's grid is payload.mass x payload.com[0] x controller (45 runs); an override
+    merges axis by axis, and [] drops one: here one run is left."""
+    sweep_file = str(ROOT / "scenarios" / "cogiro_payload_sweep.yaml")
+    text = '{duration: 0.1, sweep: {grid: {"payload.com[0]": [], payload.mass: [110.0], controller: [pd]}}}'
+    code, _, stderr = run(capsys, "sweep", sweep_file, "--scenario-text", text, "--workers", "1",
+                          "--out", tmp_path)
+    assert code == 0 and "sweep: 1 runs on 1 local worker processes" in stderr
+    header = (tmp_path / "runs.csv").read_text().splitlines()[0].split(",")
+    assert "payload.mass" in header and "controller" in header and "payload.com[0]" not in header
+
+
+def test_sweep_figure_axes_have_units():
+    from cdpr_drake.experiment.sweep_results import axis_label
+    assert axis_label("payload.mass") == "payload.mass [kg]"
+    assert axis_label("payload.com[0]") == "payload.com[0] [m]"
+    assert axis_label("controllers.adaptive.nominal.dry") == "controllers.adaptive.nominal.dry [N m]"
+    assert axis_label("plant.friction.viscous") == "plant.friction.viscous [N m s/rad]"
