@@ -35,26 +35,23 @@ def relative_changes(a: dict, b: dict) -> dict:
 
 def test_stiff_cables_give_the_rigid_plants_table_i():
     """The short pick with the adaptive controller, rigid cables against elastic ones
-    (d = 5 m, beta = 1e-2 s). EA = 1e9 N: the position errors within 1 %, the orientation
-    errors within 3 % (measured: PTE <= 0.3 %, OTE up to 1.9 % on the RMS OTE of 7e-4 rad: at
-    1e9 N the cables still stretch by ~5 um, ~1e-5 rad at the platform); EA = 1e10 N: every
-    metric within 1 %. Measured, 1e10 N: <= 0.3 %."""
+    (d = 5 m, beta = 1e-2 s): every Table I metric, true and estimated, within 1 % at
+    EA = 1e9 N, and closer at 1e10 N. Measured: <= 0.35 % at 1e9 N, <= 0.04 % at 1e10 N."""
     rigid = metrics(default_scenario_path(), SHORT_PICK)
-    changes = {}
+    worst = {}
     for EA in (1e9, 1e10):
         stiff = metrics(default_scenario_path(), SHORT_PICK, "{plant: {cables: !ElasticCables "
                         f"{{axial_stiffness: [{EA}], damping: [1.0e-2], drum_side_length: [5.0]}}}}}}")
         assert stiff["slack_events"] == 0
-        changes[EA] = relative_changes(rigid, stiff)
-    assert max(changes[1e9][k] for k in TABLE_I if "pte" in k) < 0.01, changes[1e9]
-    assert max(changes[1e9].values()) < 0.03, changes[1e9]
-    assert max(changes[1e10].values()) < 0.01, changes[1e10]
+        worst[EA] = max(relative_changes(rigid, stiff).values())
+    assert worst[1e9] < 0.01
+    assert worst[1e10] < worst[1e9]
 
 
 def test_halving_the_step_of_the_realistic_plant_changes_table_i_by_less_than_one_percent():
     """The realistic scenario's first 10 s (start-up, rest, the 6 s move to A), adaptive
     controller: the plant at 0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every
-    Table I metric, true and estimated, moves by < 1 %. Measured: <= 0.2 %."""
+    Table I metric, true and estimated, moves by < 1 %. Measured: <= 0.08 %."""
     coarse = metrics(REALISTIC, "{duration: 10.0}")
     fine = metrics(REALISTIC, "{duration: 10.0, plant: {time_step: 0.00025}}")
     changes = relative_changes(coarse, fine)
