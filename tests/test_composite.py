@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cdpr_drake import dynamics, kinematics, layouts
-from cdpr_drake.config import DualSpaceCompositeAdaptiveConfig, load_scenario
+from cdpr_drake.config import DualSpaceCompositeAdaptiveConfig, default_scenario_path, load_scenario
 from cdpr_drake.experiment.blocks import composite_gains
 from cdpr_drake.projection import projected_step
 from cdpr_drake.experiment.simulation import simulate
@@ -247,6 +247,17 @@ def test_kappa_zero_is_the_adaptive_controller_bitwise(model, nominal, rng):
         for name in oa:
             np.testing.assert_array_equal(oc[name], oa[name])
     assert np.abs(oc["prediction_error"]).max() > 1.0   # the errors were there, unused
+
+
+def test_kappa_zero_closed_loop_logs_are_the_adaptive_controllers(model):
+    """0.5 s of the paper scenario (the pick-and-place's start): the composite entry with kappa
+    = 0 logs exactly what the adaptive entry logs (pose, commands, estimates)."""
+    scenario = load_scenario(default_scenario_path(), overrides=[
+        "{duration: 0.5, controllers: {composite: !DualSpaceCompositeAdaptiveConfig {kappa: 0.0}}}"])
+    adaptive, comp = (simulate(scenario, controller=name).logs for name in ("adaptive", "composite"))
+    for signal in ("pose", "twist", "wrench_command", "motor_torque", "tensions", "parameter_estimates"):
+        np.testing.assert_array_equal(comp[signal][1], adaptive[signal][1], err_msg=signal)
+    assert np.abs(comp["prediction_error"][1]).max() > 0.0
 
 
 # --- the projection ----------------------------------------------------------------------------
