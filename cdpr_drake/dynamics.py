@@ -26,6 +26,8 @@ import numpy as np
 from . import _kernels as _k
 from .model import GRAVITY
 
+#: mu of the dry friction F_s tanh(mu q_dot) of eq. 10 [s / rad], the paper's value.
+FRICTION_MU = 1000.0
 #: The two readings of the operational sliding variable of eq. 31: s_x = J^+ s_q as the text
 #: writes it ("as_printed"), or s_x = J^+ R s_q, unit-consistent with e_x = J^+ R e_q (Section
 #: V-B) ("unit_consistent"); they differ by 1/r ~ 44 in effective Gamma_x.
@@ -163,17 +165,17 @@ def _per_winch_kernel(kernel, qdot, viscous, dry, mu) -> np.ndarray:
     return out
 
 
-def friction_torque(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
+def friction_torque(qdot, viscous, dry, mu: float = FRICTION_MU) -> np.ndarray:
     """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
     return _per_winch_kernel(_k.friction_torque_into, qdot, viscous, dry, mu)
 
 
-def friction_slope(qdot, viscous, dry, mu: float = 1000.0) -> np.ndarray:
+def friction_slope(qdot, viscous, dry, mu: float = FRICTION_MU) -> np.ndarray:
     """d(friction)/d(q_dot) of eq. 10, per winch: F_v + F_s mu (1 - tanh^2(mu q_dot))."""
     return _per_winch_kernel(_k.friction_slope_into, qdot, viscous, dry, mu)
 
 
-def friction_regressor(qdot, mu: float = 1000.0) -> np.ndarray:
+def friction_regressor(qdot, mu: float = FRICTION_MU) -> np.ndarray:
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
     qdot = _f64(qdot)
     Y = np.empty((qdot.shape[0], 2 * qdot.shape[0]))

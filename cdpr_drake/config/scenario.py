@@ -19,6 +19,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from ..cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..calibration import GeometryError
 from ..tension_sensors import TensionSensors
+from ..dynamics import FRICTION_MU
 from ..model import CONTROL_PERIOD
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
@@ -61,7 +62,7 @@ class FrictionConfig:
     # Dry coefficient F_s [N m].
     dry: list[float] = dataclasses.field(default_factory=lambda: [2.0])
     # mu of tanh(mu q_dot) [s / rad] (the paper's 1000).
-    mu: float = 1000.0
+    mu: float = FRICTION_MU
 
 
 @dataclasses.dataclass
@@ -121,7 +122,7 @@ class NominalConfig:
     # Friction coefficients (a value or one per winch) believed by the controller.
     viscous: list[float] = dataclasses.field(default_factory=lambda: [0.03])
     dry: list[float] = dataclasses.field(default_factory=lambda: [1.2])
-    mu: float = 1000.0
+    mu: float = FRICTION_MU
 
 
 #: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]

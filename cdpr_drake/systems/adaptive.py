@@ -22,7 +22,7 @@ class AdaptationGains:
     ``lambda0`` of lambda = lambda0 / (1 + |e_q|) (eq. 18) and the form of s_x
     (`dynamics.S_X_FORMS`; with the winding sign of eq. 1 both carry a minus sign here). The
     paper's values (Table II) are the defaults of the scenario's controller entry
-    (`config.scenario.DualSpaceAdaptive`)."""
+    (`config.scenario.DualSpaceAdaptiveConfig`)."""
 
     gamma: np.ndarray
     lower: np.ndarray

@@ -1,8 +1,8 @@
 """The controller port contract and the joint-space measurement processing they all share.
 
-Every controller of this package is a `CdprController`: a LeafSystem whose state is discrete,
-updated every ``period`` seconds (0.5 ms, the paper's 2 kHz), and whose outputs are that
-state (one zero-order hold, like the real control loop; no algebraic loop).
+Every controller of this package is a `CdprController` around a `ControlLaw`: its state is
+discrete, updated every ``period`` seconds (0.5 ms, the paper's 2 kHz), and its outputs are
+that state (one zero-order hold, like the real control loop; no algebraic loop).
 
 Input ports (what the real robot measures and plans):
     ``motor_angles`` (m), ``motor_speeds`` (m)       encoder readings q, q_dot
@@ -14,20 +14,20 @@ Output ports:
     ``joint_feedforward`` (m)   tau_ff; motor torque tau_m = tau_ff + R t_TD (eq. 11)
     ``pose_estimate`` (6)       forward kinematics of the encoders, where W is evaluated
     ``fk_failures`` (1)         samples whose forward kinematics did not converge
-A user's own controller with these ports can replace any of them in `experiment.diagram.make_diagram`.
+A user's own controller with these ports can replace any of them in
+`experiment.diagram.make_diagram`.
 
 Inside, a controller is a small Diagram: a C++ Multiplexer stacks the three inputs into the
 one input of a leaf system (``control_law``), whose one discrete state group
 (`layouts.controller_layout`, rows `CdprController.state_rows`) holds the outputs and the
-controller's own state, split into the output ports by a
-C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
+law's own state, split into the output ports by a C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
 arithmetic behind it; this way an update reads one input and opens one writable view.
 
 The extension point is a `ControlLaw`, handed to `CdprController` complete (composition: the
 controller reads it once, in its constructor, so nothing depends on the order attributes are
 set in): its `feedforward` on a `Sample` (the generic path, any law), optionally its own
 discrete state (`ControlLaw.initial_state`), extra input ports (`ControlLaw.extra_inputs`) and
-a compiled update (`ControlLaw.compiled_update`). The three shipped laws have one: ONE
+a compiled update (`ControlLaw.compiled_update`). The shipped laws have one: ONE
 compiled call per sample (`_kernels.joint_pd_update_into` and the like: FK, geometry, J^+,
 the feedforward or adaptive law, the PD wrench) writing straight into the discrete state,
 which Drake hands to the update holding the current values; it computes what their

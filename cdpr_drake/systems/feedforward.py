@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from .. import _kernels, dynamics, layouts
-from ..model import CdprModel, per_cable
+from ..model import GRAVITY, CdprModel, per_cable
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
 
 
@@ -22,11 +22,11 @@ class NominalDynamics:
     theta_body: np.ndarray
     viscous: np.ndarray
     dry: np.ndarray
-    mu: float = 1000.0
-    gravity: float = 9.81
+    mu: float = dynamics.FRICTION_MU
+    gravity: float = GRAVITY
 
     @classmethod
-    def of(cls, model: CdprModel, *, viscous, dry, mu: float = 1000.0, mass: float | None = None,
+    def of(cls, model: CdprModel, *, viscous, dry, mu: float = dynamics.FRICTION_MU, mass: float | None = None,
            com=None, inertia=None) -> "NominalDynamics":
         """The model's CAD platform (or the given mass/COM/inertia) with the given friction."""
         m = model.num_cables

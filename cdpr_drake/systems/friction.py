@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from .. import _kernels
+from ..dynamics import FRICTION_MU
 from ..model import per_cable
 
 
@@ -22,7 +23,7 @@ class WinchFriction(LeafSystem):
     scale as max(0, 1 + drift_per_s t); the output then also depends on time. 0: constant.
     """
 
-    def __init__(self, num_cables: int, *, viscous, dry, mu: float = 1000.0,
+    def __init__(self, num_cables: int, *, viscous, dry, mu: float = FRICTION_MU,
                  drift_per_s: float = 0.0, name: str = "winch_friction"):
         super().__init__()
         if not (np.isfinite(mu) and mu > 0):
