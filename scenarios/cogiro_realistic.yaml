@@ -28,6 +28,9 @@ plant:
     # d [m]. ASSUMED: each winch at the foot of its post, the cable running down the post from
     # the exit point (z ~ 5.4 m) to the drum.
     drum_side_length: [5.0]
+    # rho [kg/m]. SOURCED: the same sheet's linear density of the 4 mm rope; lumped at the ends
+    # (half of each chord on the platform, 2.4 kg in all; the rest with the winches).
+    linear_mass: [0.064]
   drawing_point_friction:
     # mu. FITTED TO TABLE I in [0, 0.3] (docs/fidelity/fit.md: the no-feedforward and
     # feedforward columns): 0.08, between a bearing pulley (~0.04) and a steel ring (~0.16) for
