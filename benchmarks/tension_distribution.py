@@ -13,7 +13,7 @@ is the control loop's entry point (fixed bounds, reused buffers, the tensions wr
 array and ``feasible`` returned); "polygon" is ``tension.distribute``, which builds a
 `TensionResult`; their tensions are checked to be bitwise equal afterwards (untimed).
 "OSQP, bare reused program" is the baseline of the public call's overhead: a
-MathematicalProgram built once (the QP of `tension.QpTensionDistribution`), per call only its
+MathematicalProgram built once (the QP of `tension_qp.QpTensionDistribution`), per call only its
 equality constraint's coefficients updated (W, f), `OsqpSolver.Solve` and `GetSolution`.
 ``distribute_many`` is timed as one call over all the cases (per case: the total divided by
 N). The methods run one after the other over all cases, in one run, garbage collection off;
@@ -38,7 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from machine import describe  # noqa: E402  (benchmarks/machine.py, this script's directory)
-from cdpr_drake import cogiro, tension  # noqa: E402
+from cdpr_drake import cogiro, tension, tension_qp  # noqa: E402
 from cdpr_drake.dynamics import gravity_wrench, platform_parameters  # noqa: E402
 from cdpr_drake.kinematics import rotation, wrench_matrix  # noqa: E402
 
@@ -186,8 +186,8 @@ def main(argv=None):
           f"{time.perf_counter() - t0:.1f} s; load average before timing "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
 
-    qp_clarabel = tension.QpTensionDistribution(8, solver="clarabel")
-    qp_osqp = tension.QpTensionDistribution(8, solver="osqp")
+    qp_clarabel = tension_qp.QpTensionDistribution(8, solver="clarabel")
+    qp_osqp = tension_qp.QpTensionDistribution(8, solver="osqp")
     loop_td = tension.PolygonDistribution(t_min, t_max)
     buffer = np.empty(8)
     bare = osqp_bare(*cases[0], t_min, t_max)

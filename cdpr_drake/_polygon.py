@@ -15,26 +15,22 @@ Layout. Per cable j, ``work[j] = (n_jx, n_jy, lo_j, hi_j, t_p,j)``: N's row, the
 ``bounds = (t_min, t_max)`` as a (2, m) array. The walk writes its vertices into ``verts``, a
 (`vertex_capacity`, 2) buffer.
 
-Floating point. The operations are those of the former pure-Python code, in the same order
-(no fast-math, ``error_model="numpy"``, no fused multiply-add: LLVM contracts nothing without
-fast-math flags), so the results are bitwise those of that code; `_hypot` is CPython 3.11's
-``math.hypot`` (not libm's), which the segment midpoint used.
+Floating point. No fast-math, ``error_model="numpy"``, no fused multiply-add (LLVM contracts
+nothing without fast-math flags), so each result is the IEEE-754 value of the operations as
+written, the same on every machine; `_hypot` is CPython 3.11's ``math.hypot`` (not libm's),
+so the segment midpoint is the one `math.hypot` gives.
 
-Caching. numba's ``cache=True`` checks a function's machine code against its own source file
-only, and `partition_into` (so `polygon_into` too) compiles in `_kernels.partition_solve_into`
-and its LU: the content hash of ``_kernels.py`` is a closure constant of these two, which numba
-makes part of their cache key, so an edit there recompiles them as an edit here would.
+Caching. These kernels compile in `_kernels`' (`partition_solve_into` and its LU):
+`_kernels.COMPILED_SOURCES` lists this module, and `_cache.invalidate_stale` recompiles all of
+them when any listed source changes.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
-from pathlib import Path
 
 import numpy as np
 
-from . import _kernels
 from ._kernels import _jit, partition_solve_into
 
 # status codes of polygon_into
@@ -57,21 +53,6 @@ _SCREEN = 1e300                      # sum |W| + sum |f| below this: no sum of t
 _T27 = 134217729.0                   # 2^27 + 1, Veltkamp's splitting constant
 
 
-def _source_stamp(*paths) -> str:
-    digest = hashlib.sha256()
-    for path in paths:
-        try:
-            digest.update(Path(path).read_bytes())
-        except OSError:          # no source (a frozen or zipped install): nothing to track
-            pass
-    return digest.hexdigest()
-
-
-# the content hash of _kernels.py, a closure constant of the kernels that call into it (module
-# docstring, "Caching")
-_KERNELS_STAMP = _source_stamp(_kernels.__file__)
-
-
 def vertex_capacity(m: int) -> int:
     """Rows of the vertex buffer: the walk's step bound 4 m^2 + 8, plus its first vertex."""
     return 4 * m * m + 9
@@ -81,7 +62,7 @@ def vertex_capacity(m: int) -> int:
 def _hypot(x, y):
     """CPython 3.11's ``math.hypot(x, y)`` (Modules/mathmodule.c, vector_norm: power-of-two
     scaling, Veltkamp-Dekker squaring, compensated sum, a corrected square root), operation for
-    operation, so that the segment midpoint of `centroid` is bitwise the former Python one."""
+    operation, so that the segment midpoint of `centroid` is bitwise `math.hypot`'s."""
     x = abs(x)
     y = abs(y)
     big = 0.0
@@ -146,60 +127,54 @@ def _hypot(x, y):
 
 # --- the null-space parametrisation t = t_p + N lambda ----------------------------------------
 
-def _partition_into(stamp: str):
-    def partition_into(W, f, cols, bounds, work):
-        """Eq. 9's t = t_p + N lambda by the partition basis (ref. [7] Section 3;
-        `tension.particular_and_null_space`), and the strips of the bounds.
+@_jit
+def partition_into(W, f, cols, bounds, work):
+    """Eq. 9's t = t_p + N lambda by the partition basis (ref. [7] Section 3;
+    `tension.particular_and_null_space`), and the strips of the bounds.
 
-        W = [W1 W2] with W1 the columns cols[:n] and W2 those of the free cables a = cols[n],
-        b = cols[n + 1]: ONE n x n solve X = W1^-1 [f, W_a, W_b]
-        (`_kernels.partition_solve_into`) gives t_p = [W1^-1 f; 0] and N = [W1^-1 W2; -I]
-        (rows a, b = -e1, -e2). Writes ``work`` (the module docstring's layout; lo, hi from
-        ``bounds``). Returns (usable, x0, y0, scale): lambda_0 minimising ||t_p + N lambda||
-        (the paper's W^+ f) from the Gram matrix X^T X (N^T N = X^T X + I), and
-        scale = sqrt(2 trace N^T N) >= max_i |n_i|_1; usable is False when W1 is singular or
-        N's entries exceed ~1e4 (trace N^T N >= 1e8), and ``work`` is then not written.
-        """
-        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
-        n = W.shape[0]
-        m = n + 2
-        a = cols[n]
-        b = cols[n + 1]
-        xt = np.empty((3, n))
-        gram = np.empty((3, 3))
-        if not partition_solve_into(W, f, cols, a, b, xt, gram):
-            return False, 0.0, 0.0, 0.0
-        g01 = gram[0, 1]
-        g02 = gram[0, 2]
-        g11 = gram[1, 1] + 1.0             # N^T N = X^T X + I (the two rows -e1, -e2)
-        g12 = gram[1, 2]
-        g22 = gram[2, 2] + 1.0
-        det = g11 * g22 - g12 * g12
-        if not (math.isfinite(det + g01 + g02) and g11 + g22 < _ILL_CONDITIONED and det > 0.0):
-            return False, 0.0, 0.0, 0.0
-        x0 = (g12 * g02 - g22 * g01) / det
-        y0 = (g12 * g01 - g11 * g02) / det
-        scale = math.sqrt(2.0 * (g11 + g22))
-        for k in range(n):
-            i = cols[k]
-            work[i, 0] = xt[1, k]
-            work[i, 1] = xt[2, k]
-            work[i, 4] = xt[0, k]
-        work[a, 0] = -1.0
-        work[a, 1] = 0.0
-        work[a, 4] = 0.0
-        work[b, 0] = 0.0
-        work[b, 1] = -1.0
-        work[b, 4] = 0.0
-        for j in range(m):
-            work[j, 2] = bounds[0, j] - work[j, 4]
-            work[j, 3] = bounds[1, j] - work[j, 4]
-        return True, x0, y0, scale
-
-    return partition_into
-
-
-partition_into = _jit(_partition_into(_KERNELS_STAMP))
+    W = [W1 W2] with W1 the columns cols[:n] and W2 those of the free cables a = cols[n],
+    b = cols[n + 1]: ONE n x n solve X = W1^-1 [f, W_a, W_b]
+    (`_kernels.partition_solve_into`) gives t_p = [W1^-1 f; 0] and N = [W1^-1 W2; -I]
+    (rows a, b = -e1, -e2). Writes ``work`` (the module docstring's layout; lo, hi from
+    ``bounds``). Returns (usable, x0, y0, scale): lambda_0 minimising ||t_p + N lambda||
+    (the paper's W^+ f) from the Gram matrix X^T X (N^T N = X^T X + I), and
+    scale = sqrt(2 trace N^T N) >= max_i |n_i|_1; usable is False when W1 is singular or
+    N's entries exceed ~1e4 (trace N^T N >= 1e8), and ``work`` is then not written.
+    """
+    n = W.shape[0]
+    m = n + 2
+    a = cols[n]
+    b = cols[n + 1]
+    xt = np.empty((3, n))
+    gram = np.empty((3, 3))
+    if not partition_solve_into(W, f, cols, a, b, xt, gram):
+        return False, 0.0, 0.0, 0.0
+    g01 = gram[0, 1]
+    g02 = gram[0, 2]
+    g11 = gram[1, 1] + 1.0             # N^T N = X^T X + I (the two rows -e1, -e2)
+    g12 = gram[1, 2]
+    g22 = gram[2, 2] + 1.0
+    det = g11 * g22 - g12 * g12
+    if not (math.isfinite(det + g01 + g02) and g11 + g22 < _ILL_CONDITIONED and det > 0.0):
+        return False, 0.0, 0.0, 0.0
+    x0 = (g12 * g02 - g22 * g01) / det
+    y0 = (g12 * g01 - g11 * g02) / det
+    scale = math.sqrt(2.0 * (g11 + g22))
+    for k in range(n):
+        i = cols[k]
+        work[i, 0] = xt[1, k]
+        work[i, 1] = xt[2, k]
+        work[i, 4] = xt[0, k]
+    work[a, 0] = -1.0
+    work[a, 1] = 0.0
+    work[a, 4] = 0.0
+    work[b, 0] = 0.0
+    work[b, 1] = -1.0
+    work[b, 4] = 0.0
+    for j in range(m):
+        work[j, 2] = bounds[0, j] - work[j, 4]
+        work[j, 3] = bounds[1, j] - work[j, 4]
+    return True, x0, y0, scale
 
 
 # --- the polygon -----------------------------------------------------------------------------
@@ -652,138 +627,120 @@ def min_max_violation(work, bounds):
 
 # --- the whole common path in one call ---------------------------------------------------------
 
-def _polygon_into(stamp: str):
-    def polygon_into(W, f, cols, bounds, eps, screen, work, verts, out):
-        """Eq. 9 by the polygon method along the partition basis, from (W, f) to the tensions.
+@_jit
+def polygon_into(W, f, cols, bounds, eps, screen, work, verts, out):
+    """Eq. 9 by the polygon method along the partition basis, from (W, f) to the tensions.
 
-        W (n, m), m = n + 2, and f (n,); cols, bounds, work, verts: the module docstring's;
-        eps: the feasibility tolerance; screen: first test W and f for non-finite (or huge)
-        entries. Does `partition_into`, keeps the min-norm start inside the strips of the free
-        cables, `walk_into` from it (first ray along +lambda_1), `finish_into`; an empty
-        polygon gets the best effort of `min_max_violation` (feasible, a one-vertex polygon,
-        when its largest violation is <= eps). Returns (status, steps, k, worst); status OK:
-        ``out`` holds the tensions (feasible) and verts[:k] the polygon; EMPTY: ``out`` holds
-        the best effort, ``worst`` its largest bound violation, ``work`` the strips;
-        WALK_FAILED / UNSOLVED: ``work`` holds the strips for the caller's reference paths;
-        UNUSABLE / SCREENED / SHAPE: nothing usable is written.
-        """
-        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
-        n = W.shape[0]
-        m = W.shape[1]
-        if (m != n + 2 or f.shape[0] != n or cols.shape[0] != m or bounds.shape[0] != 2
-                or bounds.shape[1] != m or work.shape[0] != m or work.shape[1] != 5
-                or verts.shape[0] < 4 * m * m + 9 or verts.shape[1] != 2 or out.shape[0] != m):
-            return SHAPE, 0, 0, math.inf
-        if screen:
-            # not s < 1e300 for a NaN or an infinity, and below it no order of summation
-            # overflows: passing it, distribute's test of W.sum() + sum(f) passes too
-            s = 0.0
-            for i in range(n):
-                s += abs(f[i])
-                for j in range(m):
-                    s += abs(W[i, j])
-            if not s < _SCREEN:
-                return SCREENED, 0, 0, math.inf
-        usable, x0, y0, scale = partition_into(W, f, cols, bounds, work)
-        if not usable:
-            return UNUSABLE, 0, 0, math.inf
-        # the min-norm point W^+ f, kept inside the strips of the free cables (whose rows are
-        # -e1, -e2), so that two non-parallel strips are satisfied from the start
-        a = cols[n]
-        b = cols[n + 1]
-        lo = -work[a, 3]
-        hi = -work[a, 2]
-        x0 = lo if x0 < lo else (hi if x0 > hi else x0)
-        lo = -work[b, 3]
-        hi = -work[b, 2]
-        y0 = lo if y0 < lo else (hi if y0 > hi else y0)
-        k, steps, ok = walk_into(work, eps, scale, x0, y0, 1.0, 0.0, False, -1, verts)
+    W (n, m), m = n + 2, and f (n,); cols, bounds, work, verts: the module docstring's;
+    eps: the feasibility tolerance; screen: first test W and f for non-finite (or huge)
+    entries. Does `partition_into`, keeps the min-norm start inside the strips of the free
+    cables, `walk_into` from it (first ray along +lambda_1), `finish_into`; an empty
+    polygon gets the best effort of `min_max_violation` (feasible, a one-vertex polygon,
+    when its largest violation is <= eps). Returns (status, steps, k, worst); status OK:
+    ``out`` holds the tensions (feasible) and verts[:k] the polygon; EMPTY: ``out`` holds
+    the best effort, ``worst`` its largest bound violation, ``work`` the strips;
+    WALK_FAILED / UNSOLVED: ``work`` holds the strips for the caller's reference paths;
+    UNUSABLE / SCREENED / SHAPE: nothing usable is written.
+    """
+    n = W.shape[0]
+    m = W.shape[1]
+    if (m != n + 2 or f.shape[0] != n or cols.shape[0] != m or bounds.shape[0] != 2
+            or bounds.shape[1] != m or work.shape[0] != m or work.shape[1] != 5
+            or verts.shape[0] < 4 * m * m + 9 or verts.shape[1] != 2 or out.shape[0] != m):
+        return SHAPE, 0, 0, math.inf
+    if screen:
+        # not s < 1e300 for a NaN or an infinity, and below it no order of summation
+        # overflows: passing it, distribute's test of W.sum() + sum(f) passes too
+        s = 0.0
+        for i in range(n):
+            s += abs(f[i])
+            for j in range(m):
+                s += abs(W[i, j])
+        if not s < _SCREEN:
+            return SCREENED, 0, 0, math.inf
+    usable, x0, y0, scale = partition_into(W, f, cols, bounds, work)
+    if not usable:
+        return UNUSABLE, 0, 0, math.inf
+    # the min-norm point W^+ f, kept inside the strips of the free cables (whose rows are
+    # -e1, -e2), so that two non-parallel strips are satisfied from the start
+    a = cols[n]
+    b = cols[n + 1]
+    lo = -work[a, 3]
+    hi = -work[a, 2]
+    x0 = lo if x0 < lo else (hi if x0 > hi else x0)
+    lo = -work[b, 3]
+    hi = -work[b, 2]
+    y0 = lo if y0 < lo else (hi if y0 > hi else y0)
+    k, steps, ok = walk_into(work, eps, scale, x0, y0, 1.0, 0.0, False, -1, verts)
+    if not ok:
+        return WALK_FAILED, steps, k, math.inf
+    if k == 0:
+        ok, lx, ly, s = min_max_violation(work, bounds)
         if not ok:
-            return WALK_FAILED, steps, k, math.inf
-        if k == 0:
-            ok, lx, ly, s = min_max_violation(work, bounds)
-            if not ok:
-                return UNSOLVED, steps, 0, math.inf
-            if s > eps:
-                return EMPTY, steps, 0, tensions_into(work, bounds, lx, ly, out)
-            verts[0, 0] = lx           # a point within rounding: feasible
-            verts[0, 1] = ly
-            k = 1
-        finish_into(work, bounds, verts, k, out)
-        return OK, steps, k, 0.0
-
-    return polygon_into
+            return UNSOLVED, steps, 0, math.inf
+        if s > eps:
+            return EMPTY, steps, 0, tensions_into(work, bounds, lx, ly, out)
+        verts[0, 0] = lx           # a point within rounding: feasible
+        verts[0, 1] = ly
+        k = 1
+    finish_into(work, bounds, verts, k, out)
+    return OK, steps, k, 0.0
 
 
-polygon_into = _jit(_polygon_into(_KERNELS_STAMP))
+@_jit
+def distribute_polygon(W, f, cols, t_min, t_max, tolerance):
+    """`tension.distribute(W, f, t_min, t_max, "polygon")` along the partition basis in one
+    call: the bounds' finiteness and the tolerance (1e-9 max(1, -min t_min, max t_max) when
+    ``tolerance`` < 0), fresh arrays, `polygon_into` with the finiteness screen. Returns
+    (status, steps, worst, t, polygon): `polygon_into`'s status and worst, the tensions
+    (m,) and the polygon's vertices (k, 2), both fresh; BAD_BOUNDS for non-finite bounds, or
+    an empty polygon with t_min > t_max somewhere.
+    """
+    m = W.shape[1]
+    out = np.empty(m)
+    if t_min.shape[0] != m or t_max.shape[0] != m:
+        return SHAPE, 0, math.inf, out, np.empty((0, 2))
+    bounds = np.empty((2, m))
+    big = 1.0
+    ordered = True
+    for j in range(m):
+        a = t_min[j]
+        b = t_max[j]
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return BAD_BOUNDS, 0, math.inf, out, np.empty((0, 2))
+        big = max(big, -a, b)
+        ordered = ordered and a <= b
+        bounds[0, j] = a
+        bounds[1, j] = b
+    eps = 1e-9 * big if tolerance < 0.0 else tolerance
+    work = np.empty((m, 5))
+    verts = np.empty((4 * m * m + 9, 2))
+    status, steps, k, worst = polygon_into(W, f, cols, bounds, eps, True, work, verts, out)
+    if status == EMPTY and not ordered:     # the caller refuses t_min > t_max
+        return BAD_BOUNDS, steps, worst, out, np.empty((0, 2))
+    return status, steps, worst, out, verts[:k].copy()
 
 
-def _distribute_polygon(stamp: str):
-    def distribute_polygon(W, f, cols, t_min, t_max, tolerance):
-        """`tension.distribute(W, f, t_min, t_max, "polygon")` along the partition basis in one
-        call: the bounds' finiteness and the tolerance (1e-9 max(1, -min t_min, max t_max) when
-        ``tolerance`` < 0), fresh arrays, `polygon_into` with the finiteness screen. Returns
-        (status, steps, worst, t, polygon): `polygon_into`'s status and worst, the tensions
-        (m,) and the polygon's vertices (k, 2), both fresh; BAD_BOUNDS for non-finite bounds, or
-        an empty polygon with t_min > t_max somewhere.
-        """
-        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
-        m = W.shape[1]
-        out = np.empty(m)
-        if t_min.shape[0] != m or t_max.shape[0] != m:
-            return SHAPE, 0, math.inf, out, np.empty((0, 2))
-        bounds = np.empty((2, m))
-        big = 1.0
-        ordered = True
-        for j in range(m):
-            a = t_min[j]
-            b = t_max[j]
-            if not (math.isfinite(a) and math.isfinite(b)):
-                return BAD_BOUNDS, 0, math.inf, out, np.empty((0, 2))
-            big = max(big, -a, b)
-            ordered = ordered and a <= b
-            bounds[0, j] = a
-            bounds[1, j] = b
-        eps = 1e-9 * big if tolerance < 0.0 else tolerance
-        work = np.empty((m, 5))
-        verts = np.empty((4 * m * m + 9, 2))
-        status, steps, k, worst = polygon_into(W, f, cols, bounds, eps, True, work, verts, out)
-        if status == EMPTY and not ordered:     # the caller refuses t_min > t_max
-            return BAD_BOUNDS, steps, worst, out, np.empty((0, 2))
-        return status, steps, worst, out, verts[:k].copy()
-
-    return distribute_polygon
-
-
-distribute_polygon = _jit(_distribute_polygon(_KERNELS_STAMP))
-
-
-def _distribute_many_into(stamp: str):
-    def distribute_many_into(W, F, cols, bounds, eps, out, worst, status):
-        """`polygon_into` (with the finiteness screen) for each case i of a stack: W (N or 1,
-        n, m), F (N or 1, n) (a stack of one is broadcast); writes the tensions out[i], the
-        largest violation worst[i] (0 when feasible) and the status[i]. Returns the number of
-        cases neither OK nor EMPTY (the caller answers those)."""
-        stamp    # noqa: B018 -- in the cache key (module docstring, "Caching")
-        count = out.shape[0]
-        m = out.shape[1]
-        work = np.empty((m, 5))
-        verts = np.empty((4 * m * m + 9, 2))
-        rare = 0
-        for i in range(count):
-            Wi = W[i if W.shape[0] > 1 else 0]
-            fi = F[i if F.shape[0] > 1 else 0]
-            st, _, _, w = polygon_into(Wi, fi, cols, bounds, eps, True, work, verts, out[i])
-            status[i] = st
-            worst[i] = w
-            if st != OK and st != EMPTY:
-                rare += 1
-        return rare
-
-    return distribute_many_into
-
-
-distribute_many_into = _jit(_distribute_many_into(_KERNELS_STAMP))
+@_jit
+def distribute_many_into(W, F, cols, bounds, eps, out, worst, status):
+    """`polygon_into` (with the finiteness screen) for each case i of a stack: W (N or 1,
+    n, m), F (N or 1, n) (a stack of one is broadcast); writes the tensions out[i], the
+    largest violation worst[i] (0 when feasible) and the status[i]. Returns the number of
+    cases neither OK nor EMPTY (the caller answers those)."""
+    count = out.shape[0]
+    m = out.shape[1]
+    work = np.empty((m, 5))
+    verts = np.empty((4 * m * m + 9, 2))
+    rare = 0
+    for i in range(count):
+        Wi = W[i if W.shape[0] > 1 else 0]
+        fi = F[i if F.shape[0] > 1 else 0]
+        st, _, _, w = polygon_into(Wi, fi, cols, bounds, eps, True, work, verts, out[i])
+        status[i] = st
+        worst[i] = w
+        if st != OK and st != EMPTY:
+            rare += 1
+    return rare
 
 
 def _warm_up(m: int = 8) -> None:

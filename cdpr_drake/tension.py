@@ -96,9 +96,8 @@ compiled loop over a stack (~1.2-1.5 us a feasible case). Measured numbers:
 * The walk, the centroid and the tensions are compiled (numba, `_polygon`) over arrays: the
   strips as an (m, 5) array, the vertices written into a preallocated buffer. Each pass over
   the cables is ~10 scalar operations per cable, where Python floats took ~1.7 us a pass and
-  each numpy call on an 8-vector costs 1-2 us. No fast-math and the former operation order, so
-  the results are bitwise those of the former pure-Python walk (checked on ~77,000 random
-  cases when it was replaced).
+  each numpy call on an 8-vector costs 1-2 us. No fast-math, so every result is the IEEE-754
+  value of the operations as written (`_polygon`, "Floating point").
 * Starting at W^+ f instead of a corner of the free cables' box cut the passes from a mean of
   7.0 (p95 11, max 21) to 5.3 (p95 6, max 9); entering the polygon does not repeat the pass;
   the walk ends on line identity instead of walking back to the first vertex.
@@ -109,7 +108,6 @@ compiled loop over a stack (~1.2-1.5 us a feasible case). Measured numbers:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import numbers
 import operator
@@ -119,84 +117,10 @@ import numpy as np
 
 from . import _kernels, _polygon
 from ._polygon import _PARALLEL
+from .tension_problem import TensionResult, check_bounds, max_violation, prepare
+from .tension_qp import qp_for
 
 METHODS = ("polygon", "qp", "brute_force")
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class TensionResult:
-    """Outcome of `distribute`.
-
-    Attributes:
-        tensions: (m,) cable tensions [N]. If ``feasible`` is False, a flagged best effort
-            (module docstring): W t = f holds, the bounds do not.
-        feasible: whether ``tensions`` satisfies W t = f and the bounds (within ``tolerance``).
-        method: "polygon", "qp" or "brute_force".
-        status: "ok"; "empty" (no admissible tensions); "rank_deficient" (rank W < n);
-            "solver_failed" (qp: the solver stopped without a verdict); "non_finite" (W or
-            the wrench has a NaN or an infinity: tensions are NaN, so nothing uses them silently).
-        max_violation: largest bound violation of ``tensions`` [N] (<= tolerance when feasible).
-        vertices: (k, 2) feasible-polygon vertices in lambda space (t = t_p + N lambda of
-            `particular_and_null_space`, or of the ``basis`` given), in walk order
-            (counter-clockwise) for polygon, angle order for brute_force; None for qp or when
-            the polygon is empty. (A property over the field ``polygon``, the same array.)
-        iterations: polygon: walk steps (passes over the m cables); qp: solver iterations;
-            brute_force: line pairs tried.
-        used_fallback: polygon only: the walk hit its step bound and brute force answered, or
-            the compiled best-effort LP ended without a certificate and the numpy one answered.
-    """
-
-    tensions: np.ndarray
-    feasible: bool
-    method: str
-    status: str
-    max_violation: float
-    polygon: np.ndarray | None = dataclasses.field(default=None, repr=False)
-    iterations: int | None = None
-    used_fallback: bool = False
-
-    @property
-    def vertices(self) -> np.ndarray | None:
-        """(k, 2) array of the polygon's vertices (the field ``polygon``)."""
-        return self.polygon
-
-
-# --- inputs -----------------------------------------------------------------------------------
-
-def _bound_list(name: str, value, m: int) -> list:
-    if isinstance(value, np.ndarray) and value.shape == (m,):
-        return value.tolist() if value.dtype == float else value.astype(float).tolist()
-    if isinstance(value, (float, int)):
-        return [float(value)] * m
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        return [float(a)] * m
-    if a.shape != (m,):
-        raise ValueError(f"{name}: shape {a.shape} given; a scalar or ({m},) required")
-    return a.tolist()
-
-
-def _bounds(t_min, t_max, m: int, tolerance):
-    """(lo, hi, eps): the bounds as lists of m floats and the feasibility tolerance."""
-    lo = t_min.tolist() if type(t_min) is np.ndarray and t_min.shape == (m,) and \
-        t_min.dtype == float else _bound_list("t_min", t_min, m)
-    hi = t_max.tolist() if type(t_max) is np.ndarray and t_max.shape == (m,) and \
-        t_max.dtype == float else _bound_list("t_max", t_max, m)
-    if not math.isfinite(sum(lo) + sum(hi)):
-        raise ValueError("t_min/t_max: non-finite bounds given; finite bounds required")
-    big = max(1.0, -min(lo), max(hi))
-    # (t_min <= t_max is checked when the result is infeasible, the only case it can cause)
-    eps = 1e-9 * big if tolerance is None else float(tolerance)
-    return lo, hi, eps
-
-
-def _prepare(W, wrench, t_min, t_max, tolerance):
-    W = np.asarray(W, dtype=float)
-    f = np.asarray(wrench, dtype=float)
-    if W.ndim != 2 or f.shape != (W.shape[0],):
-        raise ValueError(f"W {W.shape} and wrench {f.shape} given; W (n, m) and wrench (n,) required")
-    lo, hi, eps = _bounds(t_min, t_max, W.shape[1], tolerance)
-    return W, f, lo, hi, eps
 
 
 # --- the null-space parametrisation t = t_p + N lambda ----------------------------------------
@@ -353,13 +277,6 @@ def _min_max_violation(work):
     return float(x[best, 0]), float(x[best, 1]), float(s_needed[best])
 
 
-def _max_violation(t, lo_b, hi_b):
-    worst = 0.0
-    for x, a, b in zip(t, lo_b, hi_b):
-        worst = max(worst, a - x, x - b)
-    return worst
-
-
 def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
     """polygon and brute_force: t = t_p + N lambda, lambda in the feasible polygon (module
     docstring); the partition basis' polygon in one compiled call (`_polygon.polygon_into`)."""
@@ -392,7 +309,7 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
             if basis is None:
                 t = np.clip(np.linalg.lstsq(W, f, rcond=None)[0], tmin, tmax)
                 return TensionResult(t, False, method, "rank_deficient",
-                                     _max_violation(t.tolist(), tmin, tmax))
+                                     max_violation(t.tolist(), tmin, tmax))
     if basis is not None:
         nx, ny, lo = _basis_into(basis, bounds, work)
         if method == "polygon":
@@ -434,108 +351,6 @@ def _empty(t, method, worst, tmin, tmax, its, fallback) -> TensionResult:
         if not x <= y:
             raise ValueError(f"t_min/t_max: {x} and {y} given; t_min <= t_max required")
     return TensionResult(t, False, method, "empty", worst, None, its, fallback)
-
-
-# --- the QP baseline -------------------------------------------------------------------------
-
-class QpTensionDistribution:
-    """The QP ``min ||t - t_mid||^2 s.t. W t = f, t_min <= t <= t_max``, built once and reused.
-
-    The MathematicalProgram and its bindings are created in the constructor; `solve` only
-    updates coefficients (``UpdateCoefficients`` of the equality constraint and of the cost,
-    ``set_bounds`` of the box) and calls the solver, so repeated calls cost the solve alone.
-    ``solver``: "clarabel" (default; an interior-point method with an infeasibility
-    certificate) or "osqp". Infeasible problems get the best effort of the module docstring
-    from a second prebuilt program (an LP, Clarabel).
-    """
-
-    def __init__(self, num_cables: int, num_dofs: int = 6, *, solver: str = "clarabel"):
-        from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
-
-        self.num_cables = m = int(num_cables)
-        self.num_dofs = n = int(num_dofs)
-        if solver not in ("clarabel", "osqp"):
-            raise ValueError(f"solver: {solver!r} given; 'clarabel' or 'osqp' required")
-        self.solver_name = solver
-        self._solver = ClarabelSolver() if solver == "clarabel" else OsqpSolver()
-        if not self._solver.available():
-            raise RuntimeError(f"{solver} is not available in this Drake build")
-        prog = MathematicalProgram()
-        t = prog.NewContinuousVariables(m, "t")
-        self._t = t
-        self._mid = np.zeros(m)
-        self._cost = prog.AddQuadraticCost(2.0 * np.eye(m), np.zeros(m), t, is_convex=True)
-        self._eq = prog.AddLinearEqualityConstraint(np.ones((n, m)), np.zeros(n), t)
-        self._box = prog.AddBoundingBoxConstraint(np.zeros(m), np.ones(m), t)
-        self.prog = prog
-        # best effort: min s s.t. W t = f, t - s <= t_max, t_min <= t + s
-        lp = MathematicalProgram()
-        ts = lp.NewContinuousVariables(m + 1, "ts")
-        lp.AddLinearCost(np.r_[np.zeros(m), 1.0], 0.0, ts)
-        self._lp_eq = lp.AddLinearEqualityConstraint(np.ones((n, m + 1)), np.zeros(n), ts)
-        A = np.zeros((2 * m, m + 1))
-        A[:m, :m] = np.eye(m)
-        A[m:, :m] = np.eye(m)
-        A[:m, m] = -1.0
-        A[m:, m] = 1.0
-        self._lp_A = A
-        self._lp_in = lp.AddLinearConstraint(A, np.full(2 * m, -np.inf), np.full(2 * m, np.inf), ts)
-        self._lp_ts = ts
-        self._lp = lp
-        self._lp_solver = ClarabelSolver()
-
-    def solve(self, W, wrench, t_min, t_max, *, tolerance=None) -> TensionResult:
-        """One call of the reused program; returns a `TensionResult` (method "qp")."""
-        from pydrake.solvers import SolutionResult
-
-        W, f, tmin, tmax, eps = _prepare(W, wrench, t_min, t_max, tolerance)
-        if W.shape != (self.num_dofs, self.num_cables):
-            raise ValueError(f"W {W.shape} given; ({self.num_dofs}, {self.num_cables}) required")
-        lb = np.array(tmin)
-        ub = np.array(tmax)
-        mid = 0.5 * (lb + ub)
-        if not np.array_equal(mid, self._mid):
-            self._cost.evaluator().UpdateCoefficients(2.0 * np.eye(self.num_cables), -2.0 * mid,
-                                                      0.0, True)
-            self._mid = mid
-        self._eq.evaluator().UpdateCoefficients(W, f)
-        self._box.evaluator().set_bounds(lb, ub)
-        result = self._solver.Solve(self.prog)
-        details = result.get_solver_details()
-        its = int(getattr(details, "iterations", getattr(details, "iter", -1)))
-        if result.is_success():
-            t = result.GetSolution(self._t)
-            viol = _max_violation(t.tolist(), tmin, tmax)
-            resid = float(np.abs(W @ t - f).max())
-            if viol <= max(eps, 1e-6 * max(1.0, float(np.abs(ub).max()))) and \
-                    resid <= 1e-6 * max(1.0, float(np.abs(f).max())):
-                return TensionResult(t, True, "qp", "ok", viol, None, its)
-        sr = result.get_solution_result()
-        status = "empty" if sr in (SolutionResult.kInfeasibleConstraints,
-                                   SolutionResult.kInfeasibleOrUnbounded) else "solver_failed"
-        t = self._best_effort(W, f, lb, ub)
-        return TensionResult(t, False, "qp", status, _max_violation(t.tolist(), tmin, tmax),
-                             None, its)
-
-    def _best_effort(self, W, f, lb, ub):
-        m = self.num_cables
-        self._lp_eq.evaluator().UpdateCoefficients(np.c_[W, np.zeros(W.shape[0])], f)
-        self._lp_in.evaluator().UpdateCoefficients(self._lp_A, np.r_[np.full(m, -np.inf), lb],
-                                                   np.r_[ub, np.full(m, np.inf)])
-        result = self._lp_solver.Solve(self._lp)
-        if result.is_success():
-            return result.GetSolution(self._lp_ts)[:m]
-        return np.clip(np.linalg.lstsq(W, f, rcond=None)[0], lb, ub)
-
-
-_QP_CACHE: dict = {}
-
-
-def _qp_for(n: int, m: int) -> QpTensionDistribution:
-    qp = _QP_CACHE.get((n, m))
-    if qp is None:
-        _QP_CACHE[(n, m)] = qp = QpTensionDistribution(m, n)
-    return qp
 
 
 # --- public entry points ----------------------------------------------------------------------
@@ -617,10 +432,10 @@ def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=
         # (Drake's solvers abort the process on non-finite coefficients)
         return TensionResult(np.full(W.shape[1], np.nan), False, method, "non_finite", math.inf)
     if method == "qp":
-        return _qp_for(*W.shape).solve(W, wrench, t_min, t_max, tolerance=tolerance)
+        return qp_for(*W.shape).solve(W, wrench, t_min, t_max, tolerance=tolerance)
     if method not in METHODS:
         raise ValueError(f"method: {method!r} given; one of {METHODS} required")
-    W, f, tmin, tmax, eps = _prepare(W, wrench, t_min, t_max, tolerance)
+    W, f, tmin, tmax, eps = prepare(W, wrench, t_min, t_max, tolerance)
     return _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis)
 
 
@@ -669,7 +484,7 @@ def distribute_many(W, wrenches, t_min, t_max, method: str = "polygon", *, free_
     tensions = np.empty((count, m))
     worst = np.zeros(count)
     if method == "polygon" and m == n + 2:
-        lo, hi, eps = _bounds(t_min, t_max, m, tolerance)
+        lo, hi, eps = check_bounds(t_min, t_max, m, tolerance)
         status = np.empty(count, dtype=np.int64)
         _polygon.distribute_many_into(Ws, F, _cable_order(m, free_cables), np.array((lo, hi)),
                                       eps, tensions, worst, status)
@@ -780,7 +595,7 @@ class PolygonDistribution:
             if self._free_cables is not None and max(self._free_cables) >= m:
                 raise ValueError(f"free_cables: {self._free_cables} given; two distinct cables "
                                  f"in [0, {m}) required")
-            lo, hi, self._eps = _bounds(self._t_min, self._t_max, m, self._tolerance)
+            lo, hi, self._eps = check_bounds(self._t_min, self._t_max, m, self._tolerance)
             self._bounds = np.array((lo, hi))
             self._cols = _cable_order(m, self._free_cables)
         self._m = m

@@ -62,12 +62,8 @@ import time
 
 import numpy as np
 
-from . import _kernels, _polygon, tension
+from . import _polygon, tension
 from ._kernels import _jit, lu_factor, lu_substitute, rotation_into, wrench_matrix_into
-
-# the content hash of the kernel files these compiled functions call into (numba checks only
-# this file's; see _polygon's docstring, "Caching")
-_STAMP = _polygon._source_stamp(_kernels.__file__, _polygon.__file__)
 
 # per-pose status of margins_into
 POSE_OK = 0           # margin and payload computed
@@ -84,43 +80,37 @@ def cable_orders(m: int) -> np.ndarray:
 
 # --- compiled kernels ------------------------------------------------------------------------
 
-def _feasible_into(stamp: str):
-    def feasible_into(b, a, poses, F, orders, bounds, eps, out):
-        """Eq. 9's verdict for each pose i and wrench F[i] (F of one row: broadcast): the
-        wrench matrix (`_kernels.wrench_matrix_into`) and `_polygon.polygon_into`, whose
-        verdict is `tension.distribute`'s (the walk, then the best-effort LP when the walk
-        finds no polygon), along the first usable free pair of ``orders``. Writes out[i] = 1
-        (feasible), 0 (not) or -1 (unresolved: the caller asks `tension.distribute`)."""
-        stamp    # noqa: B018 -- in the cache key (this module's _STAMP)
-        m = b.shape[0]
-        W = np.empty((6, m))
-        work = np.empty((m, 5))
-        verts = np.empty((4 * m * m + 9, 2))
-        t = np.empty(m)
-        for i in range(poses.shape[0]):
-            wrench_matrix_into(b, a, poses[i], W)
-            f = F[i if F.shape[0] > 1 else 0]
-            verdict = -1
-            for p in range(orders.shape[0]):
-                st, _, _, _ = _polygon.polygon_into(W, f, orders[p], bounds, eps, True, work,
-                                                    verts, t)
-                if st == _polygon.UNUSABLE:
-                    continue
-                if st == _polygon.OK:
-                    verdict = 1
-                elif st == _polygon.EMPTY:
-                    verdict = 0
-                elif st == _polygon.WALK_FAILED:
-                    ok, _, _, s = _polygon.min_max_violation(work, bounds)
-                    if ok:
-                        verdict = 1 if s <= eps else 0
-                break
-            out[i] = verdict
-
-    return feasible_into
-
-
-feasible_into = _jit(_feasible_into(_STAMP))
+@_jit
+def feasible_into(b, a, poses, F, orders, bounds, eps, out):
+    """Eq. 9's verdict for each pose i and wrench F[i] (F of one row: broadcast): the
+    wrench matrix (`_kernels.wrench_matrix_into`) and `_polygon.polygon_into`, whose
+    verdict is `tension.distribute`'s (the walk, then the best-effort LP when the walk
+    finds no polygon), along the first usable free pair of ``orders``. Writes out[i] = 1
+    (feasible), 0 (not) or -1 (unresolved: the caller asks `tension.distribute`)."""
+    m = b.shape[0]
+    W = np.empty((6, m))
+    work = np.empty((m, 5))
+    verts = np.empty((4 * m * m + 9, 2))
+    t = np.empty(m)
+    for i in range(poses.shape[0]):
+        wrench_matrix_into(b, a, poses[i], W)
+        f = F[i if F.shape[0] > 1 else 0]
+        verdict = -1
+        for p in range(orders.shape[0]):
+            st, _, _, _ = _polygon.polygon_into(W, f, orders[p], bounds, eps, True, work,
+                                                verts, t)
+            if st == _polygon.UNUSABLE:
+                continue
+            if st == _polygon.OK:
+                verdict = 1
+            elif st == _polygon.EMPTY:
+                verdict = 0
+            elif st == _polygon.WALK_FAILED:
+                ok, _, _, s = _polygon.min_max_violation(work, bounds)
+                if ok:
+                    verdict = 1 if s <= eps else 0
+            break
+        out[i] = verdict
 
 
 @_jit
@@ -169,122 +159,116 @@ def _largest_load(work, d, bounds, ja, jb, basis):
     return status, x[2]
 
 
-def _margins_into(stamp: str):
-    def margins_into(b, a, poses, platform, load_com, gravity, masses, dynamic, orders, bounds,
-                     margin, payload, status):
-        """The module docstring's margin and largest payload of each pose i (m = 8 cables).
+@_jit
+def margins_into(b, a, poses, platform, load_com, gravity, masses, dynamic, orders, bounds,
+                 margin, payload, status):
+    """The module docstring's margin and largest payload of each pose i (m = 8 cables).
 
-        ``platform`` = (m_P, c_P x, y, z); ``load_com`` c_L (3,); ``masses`` the payload range's
-        ends (2,) (or one mass); ``dynamic`` the box corners d_k (K, 6) (one zero row for none). Per pose: W,
-        the partition t = t_p + N lambda for the first usable free pair of ``orders`` (ONE
-        6 x 6 LU, its right-hand sides the free cables' columns, f(x, 0), f(x, 1) - f(x, 0)
-        and the corners), then per corner and mass the min-max LP (margin) and per corner the
-        payload LP. Writes margin[i] [N], payload[i] [kg] (NaN when some corner is infeasible
-        for every mass) and status[i] (POSE_*)."""
-        stamp    # noqa: B018 -- in the cache key (this module's _STAMP)
-        m = b.shape[0]
-        K = dynamic.shape[0]
-        W = np.empty((6, m))
-        Q = np.empty((3, 3))
-        A = np.empty((6, 6))
-        piv = np.empty(6, dtype=np.int64)
-        X = np.empty((6, 4 + K))
-        work = np.empty((m, 5))
-        tp0 = np.empty(m)           # t_p of f(x, 0) + d_k
-        dmu = np.empty(m)           # t_p of f(x, 1) - f(x, 0)
-        mass = platform[0]
-        margin_basis = np.full(3, -1, dtype=np.int64)     # warm starts (module docstring)
-        load_basis = np.full(3, -1, dtype=np.int64)
-        for i in range(poses.shape[0]):
-            pose = poses[i]
-            wrench_matrix_into(b, a, pose, W)
-            rotation_into(pose[3:6], Q)
-            cx = mass * (Q[0, 0] * platform[1] + Q[0, 1] * platform[2] + Q[0, 2] * platform[3])
-            cy = mass * (Q[1, 0] * platform[1] + Q[1, 1] * platform[2] + Q[1, 2] * platform[3])
-            lx = Q[0, 0] * load_com[0] + Q[0, 1] * load_com[1] + Q[0, 2] * load_com[2]
-            ly = Q[1, 0] * load_com[0] + Q[1, 1] * load_com[1] + Q[1, 2] * load_com[2]
-            usable = False
-            cols = orders[0]
-            for p in range(orders.shape[0]):
-                cols = orders[p]
-                for r in range(6):
-                    for k in range(6):
-                        A[r, k] = W[r, cols[k]]
-                    X[r, 0] = W[r, cols[6]]
-                    X[r, 1] = W[r, cols[7]]
-                    for k in range(K):
-                        X[r, 4 + k] = dynamic[k, r]
-                X[0, 2] = 0.0
-                X[1, 2] = 0.0
-                X[2, 2] = gravity * mass
-                X[3, 2] = gravity * cy
-                X[4, 2] = -gravity * cx
-                X[5, 2] = 0.0
-                X[0, 3] = 0.0
-                X[1, 3] = 0.0
-                X[2, 3] = gravity
-                X[3, 3] = gravity * ly
-                X[4, 3] = -gravity * lx
-                X[5, 3] = 0.0
-                if not lu_factor(A, piv):
-                    continue
-                lu_substitute(A, piv, X)
-                trace = 2.0
-                for r in range(6):
-                    trace += X[r, 0] * X[r, 0] + X[r, 1] * X[r, 1]
-                if math.isfinite(trace) and trace < _polygon._ILL_CONDITIONED:
-                    usable = True
-                    break
-            if not usable:
-                margin[i] = -math.inf
-                payload[i] = math.nan
-                status[i] = POSE_UNUSABLE
-                continue
-            for k in range(6):
-                j = cols[k]
-                work[j, 0] = X[k, 0]
-                work[j, 1] = X[k, 1]
-            for k in range(6, m):
-                work[cols[k], 0] = -1.0 if k == 6 else 0.0
-                work[cols[k], 1] = 0.0 if k == 6 else -1.0
-            best = math.inf
-            most = math.inf
-            failed = False
-            for c in range(K):
-                for k in range(m):
-                    tp0[k] = 0.0
-                    dmu[k] = 0.0
+    ``platform`` = (m_P, c_P x, y, z); ``load_com`` c_L (3,); ``masses`` the payload range's
+    ends (2,) (or one mass); ``dynamic`` the box corners d_k (K, 6) (one zero row for none). Per pose: W,
+    the partition t = t_p + N lambda for the first usable free pair of ``orders`` (ONE
+    6 x 6 LU, its right-hand sides the free cables' columns, f(x, 0), f(x, 1) - f(x, 0)
+    and the corners), then per corner and mass the min-max LP (margin) and per corner the
+    payload LP. Writes margin[i] [N], payload[i] [kg] (NaN when some corner is infeasible
+    for every mass) and status[i] (POSE_*)."""
+    m = b.shape[0]
+    K = dynamic.shape[0]
+    W = np.empty((6, m))
+    Q = np.empty((3, 3))
+    A = np.empty((6, 6))
+    piv = np.empty(6, dtype=np.int64)
+    X = np.empty((6, 4 + K))
+    work = np.empty((m, 5))
+    tp0 = np.empty(m)           # t_p of f(x, 0) + d_k
+    dmu = np.empty(m)           # t_p of f(x, 1) - f(x, 0)
+    mass = platform[0]
+    margin_basis = np.full(3, -1, dtype=np.int64)     # warm starts (module docstring)
+    load_basis = np.full(3, -1, dtype=np.int64)
+    for i in range(poses.shape[0]):
+        pose = poses[i]
+        wrench_matrix_into(b, a, pose, W)
+        rotation_into(pose[3:6], Q)
+        cx = mass * (Q[0, 0] * platform[1] + Q[0, 1] * platform[2] + Q[0, 2] * platform[3])
+        cy = mass * (Q[1, 0] * platform[1] + Q[1, 1] * platform[2] + Q[1, 2] * platform[3])
+        lx = Q[0, 0] * load_com[0] + Q[0, 1] * load_com[1] + Q[0, 2] * load_com[2]
+        ly = Q[1, 0] * load_com[0] + Q[1, 1] * load_com[1] + Q[1, 2] * load_com[2]
+        usable = False
+        cols = orders[0]
+        for p in range(orders.shape[0]):
+            cols = orders[p]
+            for r in range(6):
                 for k in range(6):
-                    tp0[cols[k]] = X[k, 2] + X[k, 4 + c]
-                    dmu[cols[k]] = X[k, 3]
-                for e in range(masses.shape[0]):
-                    mu = masses[e]
-                    for j in range(m):
-                        tj = tp0[j] + mu * dmu[j]
-                        work[j, 2] = bounds[0, j] - tj
-                        work[j, 3] = bounds[1, j] - tj
-                    ok, _, _, s = _polygon.min_max_violation_from(work, bounds, margin_basis)
-                    failed = failed or not ok
-                    if -s < best:
-                        best = -s
+                    A[r, k] = W[r, cols[k]]
+                X[r, 0] = W[r, cols[6]]
+                X[r, 1] = W[r, cols[7]]
+                for k in range(K):
+                    X[r, 4 + k] = dynamic[k, r]
+            X[0, 2] = 0.0
+            X[1, 2] = 0.0
+            X[2, 2] = gravity * mass
+            X[3, 2] = gravity * cy
+            X[4, 2] = -gravity * cx
+            X[5, 2] = 0.0
+            X[0, 3] = 0.0
+            X[1, 3] = 0.0
+            X[2, 3] = gravity
+            X[3, 3] = gravity * ly
+            X[4, 3] = -gravity * lx
+            X[5, 3] = 0.0
+            if not lu_factor(A, piv):
+                continue
+            lu_substitute(A, piv, X)
+            trace = 2.0
+            for r in range(6):
+                trace += X[r, 0] * X[r, 0] + X[r, 1] * X[r, 1]
+            if math.isfinite(trace) and trace < _polygon._ILL_CONDITIONED:
+                usable = True
+                break
+        if not usable:
+            margin[i] = -math.inf
+            payload[i] = math.nan
+            status[i] = POSE_UNUSABLE
+            continue
+        for k in range(6):
+            j = cols[k]
+            work[j, 0] = X[k, 0]
+            work[j, 1] = X[k, 1]
+        for k in range(6, m):
+            work[cols[k], 0] = -1.0 if k == 6 else 0.0
+            work[cols[k], 1] = 0.0 if k == 6 else -1.0
+        best = math.inf
+        most = math.inf
+        failed = False
+        for c in range(K):
+            for k in range(m):
+                tp0[k] = 0.0
+                dmu[k] = 0.0
+            for k in range(6):
+                tp0[cols[k]] = X[k, 2] + X[k, 4 + c]
+                dmu[cols[k]] = X[k, 3]
+            for e in range(masses.shape[0]):
+                mu = masses[e]
                 for j in range(m):
-                    work[j, 2] = bounds[0, j] - tp0[j]
-                    work[j, 3] = bounds[1, j] - tp0[j]
-                st, mu = _largest_load(work, dmu, bounds, cols[6], cols[7], load_basis)
-                if st == _polygon.LP_INFEASIBLE:
-                    most = math.nan
-                elif st != _polygon.LP_OPTIMAL:
-                    failed = True
-                elif mu < most:
-                    most = mu
-            margin[i] = best
-            payload[i] = most
-            status[i] = POSE_LP_FAILED if failed else POSE_OK
-
-    return margins_into
-
-
-margins_into = _jit(_margins_into(_STAMP))
+                    tj = tp0[j] + mu * dmu[j]
+                    work[j, 2] = bounds[0, j] - tj
+                    work[j, 3] = bounds[1, j] - tj
+                ok, _, _, s = _polygon.min_max_violation_from(work, bounds, margin_basis)
+                failed = failed or not ok
+                if -s < best:
+                    best = -s
+            for j in range(m):
+                work[j, 2] = bounds[0, j] - tp0[j]
+                work[j, 3] = bounds[1, j] - tp0[j]
+            st, mu = _largest_load(work, dmu, bounds, cols[6], cols[7], load_basis)
+            if st == _polygon.LP_INFEASIBLE:
+                most = math.nan
+            elif st != _polygon.LP_OPTIMAL:
+                failed = True
+            elif mu < most:
+                most = mu
+        margin[i] = best
+        payload[i] = most
+        status[i] = POSE_LP_FAILED if failed else POSE_OK
 
 
 # --- the required wrenches and the verdict ----------------------------------------------------
@@ -303,7 +287,7 @@ def _finite(name: str, value, shape_text: str, width: int) -> np.ndarray:
 def _bounds(model, t_min, t_max):
     """((2, m) bounds, tolerance) from the model's limits or the ones given."""
     m = model.num_cables
-    lo, hi, eps = tension._bounds(model.tension_min if t_min is None else t_min,
+    lo, hi, eps = tension.check_bounds(model.tension_min if t_min is None else t_min,
                                   model.tension_max if t_max is None else t_max, m, None)
     for j, (x, y) in enumerate(zip(lo, hi)):
         if not x <= y:

@@ -12,7 +12,7 @@ import pytest
 
 from cdpr_drake import kinematics as kin
 from cdpr_drake.model import CdprModel
-from reference_math import expm_so3, skew
+from reference_math import expm_so3
 
 H = 1e-5  # central-difference step [s]: truncation ~1e-10, round-off ~1e-10 on 10 m cables
 

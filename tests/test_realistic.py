@@ -8,7 +8,6 @@ within the suite's budget; the 60 s figures are in the README.
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.experiment import simulate

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cdpr_drake import _polygon, tension
+from cdpr_drake import _polygon, tension, tension_qp
 from cdpr_drake.dynamics import gravity_wrench, platform_parameters
 from cdpr_drake.kinematics import rotation, wrench_matrix
 
@@ -519,7 +519,7 @@ def test_qp_agrees_near_the_boundary_of_feasibility(model):
 
 def test_qp_solution_is_admissible_and_optimal(model):
     rng = np.random.default_rng(4)
-    qp = tension.QpTensionDistribution(8)
+    qp = tension_qp.QpTensionDistribution(8)
     for W, f in random_cases(model, rng, 20):
         r = qp.solve(W, f, 0.0, T_MAX)
         assert r.feasible and r.method == "qp" and r.iterations > 0
@@ -534,8 +534,8 @@ def test_qp_solution_is_admissible_and_optimal(model):
 def test_qp_osqp_solver_and_general_m(model):
     W8 = wrench_matrix(model, np.array([0.3, 0.2, 1.8, 0.0, 0.05, 0.0]))
     f = static_wrench(model, np.zeros(6), 50.0)
-    a = tension.QpTensionDistribution(8, solver="osqp").solve(W8, f, 0.0, T_MAX)
-    b = tension.QpTensionDistribution(8).solve(W8, f, 0.0, T_MAX)
+    a = tension_qp.QpTensionDistribution(8, solver="osqp").solve(W8, f, 0.0, T_MAX)
+    b = tension_qp.QpTensionDistribution(8).solve(W8, f, 0.0, T_MAX)
     assert a.feasible and b.feasible
     np.testing.assert_allclose(a.tensions, b.tensions, atol=0.05)
     W10 = np.c_[W8, W8[:, :2]]                       # 10 cables: two doubled

@@ -13,7 +13,8 @@ The layers, bottom up (a module may import its own layer and those its layer lis
                  _composite_kernels                 guard, the rows of every stacked vector
     model        model                              the robot's data
     math         kinematics, dynamics, tension,     the paper's equations and the plant's
-                 _polygon, projection, trajectory,  options (no Drake systems)
+                 tension_problem, tension_qp,       options (no Drake systems)
+                 _polygon, projection, trajectory,
                  payload, workspace, cables,
                  tension_sensors, calibration,
                  prediction_error
@@ -36,8 +37,9 @@ from pathlib import Path
 LAYERS = {
     "kernels": ("layouts", "_cache", "_kernels", "_composite_kernels"),
     "model": ("model",),
-    "math": ("kinematics", "dynamics", "tension", "_polygon", "projection", "trajectory", "payload",
-             "workspace", "cables", "tension_sensors", "calibration", "prediction_error"),
+    "math": ("kinematics", "dynamics", "tension", "tension_problem", "tension_qp", "_polygon",
+             "projection", "trajectory", "payload", "workspace", "cables", "tension_sensors",
+             "calibration", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),

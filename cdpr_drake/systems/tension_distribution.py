@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, Demultiplexer
 
-from .. import _kernels, tension
+from .. import _kernels, tension, tension_qp
 from ..model import CONTROL_PERIOD, CdprModel
 
 
@@ -87,7 +87,7 @@ class TensionDistribution(Diagram):
         # solver workspaces (no state): the polygon's buffers, or the prebuilt QP program
         self._polygon = (tension.PolygonDistribution(self._t_min, self._t_max, free_cables=free_cables)
                          if method == "polygon" else None)
-        self._qp = tension.QpTensionDistribution(m, 6) if method == "qp" else None
+        self._qp = tension_qp.QpTensionDistribution(m, 6) if method == "qp" else None
 
         builder = DiagramBuilder()
         self._leaf = leaf = builder.AddSystem(_Distribute(self, m))
