@@ -12,12 +12,12 @@ reason for that range, and the stages: first the
 plant on the no-feedforward and feedforward columns, where no adaptation gain enters, then the
 adaptive column with the plant fixed. A stage is
 
-1. a grid: one sweep (`experiment.sweep_runner.run_sweep`) over the Cartesian product of its parameters' grids
-   and its controllers, the other parameters at their current values;
+1. a grid: one sweep (`experiment.sweep_runner.run_sweep`) over the Cartesian product of its
+   parameters' grids and its controllers, the other parameters at their current values;
 2. a local refinement: coordinate search from the grid's best point, each parameter in turn
-   moved by a factor f (``log: true``) or by f times its range (otherwise; integers by 1) up
-   and down within its range (one sweep of the two values), kept when J falls; f -> sqrt(f)
-   (log) or f / 2 after each round.
+   moved down and up within its range (one sweep of the two values), kept when J falls: by a
+   factor f (``log: true``; ``refine.step``), by half its grid spacing (linear), by 1
+   (integer); the moves shrink to sqrt(f) and half after each round (`Parameter.neighbours`).
 
 All sweeps share one process pool; each is a resumable folder under ``OUT/``.
 """
@@ -99,6 +99,13 @@ def cell_values(rows: list[dict], prefix: str) -> dict:
     return out
 
 
+def only_controllers(scenario, names) -> dict:
+    """The ``controllers`` (and ``controller``) fields of ``scenario`` keeping only ``names``:
+    a study's runs then do not depend on the base's other controllers (a controller added to
+    the base later leaves the finished runs resumable)."""
+    return {"controllers": {n: scenario.controllers[n] for n in names},
+            "controller": scenario.controller if scenario.controller in names else names[0]}
+
 @dataclasses.dataclass(frozen=True)
 class Parameter:
     """One unknown: a scenario field (``path``), or a factor on the vector ``scales`` written to
@@ -113,6 +120,9 @@ class Parameter:
     integer: bool = False
     scales: tuple | None = None
     reason: str = ""
+    # its value in the stages before its own (None: the first grid value), so that a fit does
+    # not depend on the base's value of a parameter it fits, e.g. when the base holds its result
+    start: float | None = None
 
     def field_value(self, value):
         """What the scenario field gets for the parameter ``value`` (a whole float for an
@@ -121,14 +131,21 @@ class Parameter:
             return [value * s for s in self.scales]
         return float(round(value)) if self.integer else float(value)
 
-    def neighbours(self, value, step: float) -> list:
-        """The refinement's two candidates around ``value``, inside the range, distinct."""
+    def neighbours(self, value, factor: float, round_: int) -> list:
+        """The two candidates of refinement round ``round_`` (0, 1, ...) around ``value``,
+        inside the range, distinct: value / f and value * f with f = factor^(1/2^round) (log),
+        value -+ h / 2^round with h half the smallest grid spacing (a quarter of the range for
+        a one-value grid) (linear), value -+ 1 (integer)."""
         if self.integer:
             out = [value - 1, value + 1]
         elif self.log:
-            out = [value / step, value * step]
+            f = factor ** (0.5 ** round_)
+            out = [value / f, value * f]
         else:
-            out = [value - step * (self.high - self.low), value + step * (self.high - self.low)]
+            grid = sorted(set(self.grid))
+            h = (min(b - a for a, b in zip(grid, grid[1:])) / 2 if len(grid) > 1
+                 else (self.high - self.low) / 4) * 0.5 ** round_
+            out = [value - h, value + h]
         out = [min(self.high, max(self.low, v)) for v in out]
         return [v for k, v in enumerate(out) if not math.isclose(v, value, rel_tol=1e-9) and v not in out[:k]]
 
@@ -158,11 +175,12 @@ def load_fit(path: str | Path) -> Fit:
     if errors not in ERROR_PREFIXES:
         refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
     parameters = {}
-    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason"}
+    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason", "start"}
     for k, p in enumerate(raw.get("parameters") or []):
         where = f"parameters[{k}]"
         if not isinstance(p, dict) or set(p) - fields or not {"name", "path", "grid", "range", "reason"} <= set(p):
-            refuse(where, p, f"a mapping with name, path, grid, range, reason (and log, integer, scales) required")
+            refuse(where, p, "a mapping with name, path, grid, range, reason (and log, integer, scales, "
+                   "start) required")
         low, high = p["range"] if isinstance(p["range"], list) and len(p["range"]) == 2 else (None, None)
         if not (isinstance(low, (int, float)) and isinstance(high, (int, float)) and low <= high
                 and (low > 0 or not p.get("log"))):
@@ -173,7 +191,8 @@ def load_fit(path: str | Path) -> Fit:
             refuse(f"{where}.grid", grid, f"a non-empty list of numbers in the range [{low}, {high}] required")
         parameters[p["name"]] = Parameter(p["name"], p["path"], tuple(grid), float(low), float(high),
                                           bool(p.get("log", False)), bool(p.get("integer", False)),
-                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]))
+                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]),
+                                          float(p.get("start", grid[0])))
     stages = []
     for k, s in enumerate(raw.get("stages") or []):
         if not (isinstance(s, dict) and set(s) == {"name", "controllers", "parameters"}
@@ -208,6 +227,17 @@ def ratios(values: dict) -> dict:
     return {cell: v / PAPER_TABLE_I[cell[0]][cell[1]] for cell, v in values.items()}
 
 
+def fitted_overrides(fit: Fit, base, values: dict) -> list:
+    """The override texts setting the parameters ``values`` ({name: value}) on ``base``."""
+    assignments = {fit.parameters[n].path: fit.parameters[n].field_value(v) for n, v in values.items()}
+    return override_texts(base, assignments) if assignments else []
+
+
+def fitted_scenario(fit: Fit, values: dict):
+    """The fit's base scenario with the parameters ``values``."""
+    return load_scenario(fit.base, overrides=fitted_overrides(fit, load_scenario(fit.base), values))
+
+
 class Search:
     """The runs of one fit: every evaluated point with its cells and J, in order."""
 
@@ -216,25 +246,30 @@ class Search:
         self.base = load_scenario(fit.base)
         self.points: list[dict] = []
         self.sweeps = 0
+        self.runs, self.run_time_s = 0, 0.0     # the runs used and their wall time (resumed too)
 
     def _overrides(self, values: dict) -> list:
-        assignments = {self.fit.parameters[n].path: self.fit.parameters[n].field_value(v)
-                       for n, v in values.items()}
-        return override_texts(self.base, assignments) if assignments else []
+        return fitted_overrides(self.fit, self.base, values)
 
     def evaluate(self, fixed: dict, varied: dict, controllers) -> list[dict]:
         """One sweep: the product of ``varied`` ({name: values}) and ``controllers`` with the
-        parameters of ``fixed`` set; returns one point {values, cells} per product element."""
-        scenario = load_scenario(self.fit.base, overrides=self._overrides(fixed))
+        parameters of ``fixed`` set (and the varied ones at their start in the swept scenario's
+        base, so that the sweep's folder does not depend on the fit's base file); returns one
+        point {values, cells} per product element."""
+        starts = {n: self.fit.parameters[n].start for n in varied}
+        scenario = load_scenario(self.fit.base, overrides=self._overrides({**fixed, **starts}))
         params = [self.fit.parameters[n] for n in varied]
         grid = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is None}
         vectors = {p.path: [p.field_value(v) for v in varied[p.name]] for p in params if p.scales is not None}
         grid["controller"] = list(controllers)
-        scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors))
+        scenario = dataclasses.replace(scenario, sweep=SweepConfig(grid=grid, vectors=vectors),
+                                       **only_controllers(scenario, CONTROLLERS))
         self.sweeps += 1
         # named by what it runs, so a repeated fit resumes it and a changed one gets a new folder
         folder = self.out / run_id([base_text(scenario), repr(grid), repr(vectors)])
         result = run_sweep(scenario, folder, executor=self.pool, progress=self.progress)
+        self.runs += len(result.rows)
+        self.run_time_s += sum(r.get("wall_time_s") or 0.0 for r in result.rows)
         prefix = ERROR_PREFIXES[self.fit.errors]
         points = []
         for combo in itertools.product(*[varied[n] for n in varied]):
@@ -252,17 +287,15 @@ class Search:
         J = lambda point: residual(point["cells"], stage.controllers)  # noqa: E731
         grid = {n: list(self.fit.parameters[n].grid) for n in stage.parameters}
         best = min(self.evaluate(fixed, grid, stage.controllers), key=J)
-        step = self.fit.step
-        for _ in range(self.fit.rounds):
+        for round_ in range(self.fit.rounds):
             for name in stage.parameters:
                 p = self.fit.parameters[name]
-                candidates = p.neighbours(best["values"][name], step)
+                candidates = p.neighbours(best["values"][name], self.fit.step, round_)
                 if not candidates:
                     continue
                 others = {k: v for k, v in best["values"].items() if k != name}
                 tried = self.evaluate(others, {name: candidates}, stage.controllers)
                 best = min([best, *tried], key=J)
-            step = math.sqrt(step) if step > 1 else step / 2
         return {**best, "residual": J(best)}
 
 
@@ -282,7 +315,8 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
     pool = process_pool(workers)
     try:
         search = Search(fit, Path(out), pool, progress)
-        values, stages = {}, []
+        values = {name: p.start for name, p in fit.parameters.items()}
+        stages = []
         for stage in fit.stages:
             best = search.stage(stage, values)
             values = dict(best["values"])
@@ -299,7 +333,7 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
         "residual_by_controller": {c: residual(final["cells"], (c,)) for c in CONTROLLERS},
         "points": [{"values": p["values"], "sweep": p["sweep"],
                     "cells": {f"{c}:{k}": v for (c, k), v in p["cells"].items()}} for p in search.points],
-        "sweeps": search.sweeps,
+        "sweeps": search.sweeps, "runs": search.runs, "run_time_s": search.run_time_s,
         "search_time_s": time.perf_counter() - start,
         "parameters": {n: {"path": p.path, "range": [p.low, p.high], "grid": list(p.grid),
                            "reason": p.reason} for n, p in fit.parameters.items()},
@@ -325,7 +359,9 @@ def fit_markdown(report: dict) -> str:
     lines.append("")
     lines.append(f"RMS log residual J = {report['residual']:.3f} over the 12 cells (by column: " + ", ".join(
         f"{COLUMN_TITLES[c]} {v:.3f}" for c, v in report["residual_by_controller"].items()) +
-        f"); {len(report['points'])} points in {report['sweeps']} sweeps, {report['search_time_s'] / 60:.1f} min.")
+        f"); {len(report['points'])} points, {report['runs']} runs of 60 s in {report['sweeps']} sweeps, "
+        f"{report['run_time_s'] / 60:.1f} min of run wall time on one worker (this invocation: "
+        f"{report['search_time_s'] / 60:.1f} min).")
     return "\n".join(lines) + "\n"
 
 
