@@ -12,6 +12,7 @@ Examples:
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import shutil
 import subprocess
@@ -178,12 +179,17 @@ def _paper_column(scenario) -> bool:
     """The paper's Table I is shown beside the results of its experiment only: the CoGiRo
     robot on the shipped pick-and-place (its trajectory, payload and 60 s); the controllers'
     settings may differ (they are what is compared)."""
-    from .config import default_scenario_path
     if scenario.robot.name != "cogiro" or scenario.robot.exit_points:
         return False
+    return (scenario.duration, scenario.trajectory, scenario.payload) == _paper_experiment()
+
+
+@functools.lru_cache(maxsize=1)
+def _paper_experiment() -> tuple:
+    """(duration, trajectory, payload) of the shipped paper scenario, loaded once."""
+    from .config import default_scenario_path
     paper = load_scenario(default_scenario_path())
-    return (scenario.duration == paper.duration and scenario.trajectory == paper.trajectory
-            and scenario.payload == paper.payload)
+    return paper.duration, paper.trajectory, paper.payload
 
 
 def _paper_note(scenario) -> str:
