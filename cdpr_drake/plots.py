@@ -139,8 +139,8 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
     for value, text in ((low, "t_min"), (high, "t_max")):
         axes[0].axhline(value, color="k", ls="--", lw=1.0)
         axes[0].annotate(f"{text} = {value:g} N", (0.01, value), xycoords=("axes fraction", "data"),
-                         xytext=(0, 3 if text == "t_min" else -3), textcoords="offset points",
-                         va="bottom" if text == "t_min" else "top", fontsize=8)
+                         xytext=(0, -2 if text == "t_min" else 2), textcoords="offset points",
+                         va="top" if text == "t_min" else "bottom", fontsize=8)  # outside the data
     finite = tensions[np.isfinite(tensions)]
     span = [min(low, finite.min()), max(high, finite.max())] if finite.size else [low, high]
     pad = 0.05 * (span[1] - span[0])
