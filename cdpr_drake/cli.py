@@ -12,6 +12,7 @@ Examples:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import os
 import shutil
@@ -20,7 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from . import plots, report
 from .config import ScenarioError, dump_scenario, load_scenario
@@ -178,18 +178,24 @@ def _controller_names(scenario, names, option: str = "--controller") -> list:
 def _paper_column(scenario) -> bool:
     """The paper's Table I is shown beside the results of its experiment only: the CoGiRo
     robot on the shipped pick-and-place (its trajectory, payload and 60 s); the controllers'
-    settings may differ (they are what is compared)."""
+    settings and the plant may differ (they are what is compared), and so may the pallet's
+    transfer duration, which the paper does not give."""
     if scenario.robot.name != "cogiro" or scenario.robot.exit_points:
         return False
-    return (scenario.duration, scenario.trajectory, scenario.payload) == _paper_experiment()
+    return _experiment(scenario) == _paper_experiment()
+
+
+def _experiment(scenario) -> tuple:
+    """(duration, trajectory, payload without its transfer duration) of a scenario."""
+    return (scenario.duration, scenario.trajectory,
+            dataclasses.replace(scenario.payload, transition=None))
 
 
 @functools.lru_cache(maxsize=1)
 def _paper_experiment() -> tuple:
-    """(duration, trajectory, payload) of the shipped paper scenario, loaded once."""
+    """`_experiment` of the shipped paper scenario, loaded once."""
     from .config import default_scenario_path
-    paper = load_scenario(default_scenario_path())
-    return paper.duration, paper.trajectory, paper.payload
+    return _experiment(load_scenario(default_scenario_path()))
 
 
 def _paper_note(scenario) -> str:
@@ -197,7 +203,7 @@ def _paper_note(scenario) -> str:
     if _paper_column(scenario) or scenario.robot.name != "cogiro" or scenario.robot.exit_points:
         return ""
     return ("(no 'paper' column: the paper's Table I is for its 60 s pick-and-place; this "
-            "scenario's duration, trajectory or payload differ)")
+            "scenario's duration, trajectory or payload (mass, COM, pick and drop times) differ)")
 
 
 def _status_line(m: dict, out) -> str:

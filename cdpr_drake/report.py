@@ -143,18 +143,21 @@ def table_i(results: dict, *, estimated: bool = False, paper: bool = True) -> st
     names = [n for n in ("pd", "feedforward", "adaptive") if n in results] + [
         n for n in results if n not in ("pd", "feedforward", "adaptive")]
     prefix = "est_" if estimated else ""
-    width = 26 if paper else 16
-    head = f"{'error type':<20}" + "".join(f"{COLUMN_TITLES.get(n, n):>{width}}" for n in names)
-    lines = [head, f"{'':<20}" + "".join(f"{'sim':>13}{'paper':>13}" if paper else f"{'sim':>16}"
+    titles = [COLUMN_TITLES.get(n, n) for n in names]
+    # a sub-column per value (sim, and paper beside it), wide enough for the longest title
+    parts = 2 if paper else 1
+    sub = max(13 if paper else 16, -(-(max(map(len, titles), default=0) + 2) // parts))
+    head = f"{'error type':<20}" + "".join(f"{title:>{parts * sub}}" for title in titles)
+    lines = [head, f"{'':<20}" + "".join(f"{'sim':>{sub}}{'paper':>{sub}}" if paper else f"{'sim':>{sub}}"
                                          for _ in names)]
     for label, key in ROWS:
         cells = ""
         for n in names:
             sim = results[n].get(prefix + key)
             if paper:
-                cells += f"{_fmt(key, sim):>13}{_fmt(key, PAPER_TABLE_I.get(n, {}).get(key)):>13}"
+                cells += f"{_fmt(key, sim):>{sub}}{_fmt(key, PAPER_TABLE_I.get(n, {}).get(key)):>{sub}}"
             else:
-                cells += f"{_fmt(key, sim):>16}"
+                cells += f"{_fmt(key, sim):>{sub}}"
         lines.append(f"{label:<20}" + cells)
     return "\n".join(lines)
 

@@ -353,7 +353,10 @@ def test_an_explicit_empty_mapping_runs_the_defaults(capsys, tmp_path):
 def test_the_paper_column_only_beside_the_paper_experiment(capsys, tmp_path):
     assert cli._paper_column(cli.load_scenario(PAPER))
     assert cli._paper_column(cli.load_scenario(PAPER, overrides=["{controllers: {pd: !JointPDConfig {kp: 40.0}}}"]))
-    for text in ("{duration: 5.0}", "{payload: {mass: 50.0}}"):
+    # the pallet's transfer duration is not the paper's to give; its mass, time and path are
+    assert cli._paper_column(cli.load_scenario(PAPER, overrides=["{payload: {transition: 3.0}}"]))
+    assert cli._paper_column(cli.load_scenario(str(ROOT / "scenarios" / "cogiro_realistic.yaml")))
+    for text in ("{duration: 5.0}", "{payload: {mass: 50.0}}", "{payload: {pick_time: 18.0}}"):
         assert not cli._paper_column(cli.load_scenario(PAPER, overrides=[text])), text
     assert not cli._paper_column(cli.load_scenario(CUBE8))
     code, stdout, _ = run(capsys, "simulate", PAPER, "--scenario-text", "{duration: 0.1}", "--controller", "pd",

@@ -284,3 +284,22 @@ def test_empty_logs_raise_value_error(model):
     logs = {name: (np.zeros(0), np.zeros((0, k))) for name, k in SIZES.items()}
     with pytest.raises(ValueError, match="logs.pose"):
         compute_metrics(model, logs)
+
+
+@pytest.mark.parametrize("paper", [True, False])
+def test_table_i_columns_fit_the_longest_controller_title(paper):
+    """Each value sits under its controller's title however long the titles are: every line
+    of the table has the same length, and each row's values end where their column does."""
+    from cdpr_drake.report import COLUMN_TITLES, table_i
+
+    values = {"max_pte_mm": 12.345, "max_ote_rad": 1e-3, "rms_pte_mm": 1.5, "rms_ote_rad": 2e-4}
+    names = ["pd", "feedforward", "adaptive", "composite"]
+    lines = table_i({n: dict(values) for n in names}, paper=paper).splitlines()
+    assert len({len(line) for line in lines}) == 1
+    head = lines[0]
+    for n in names:                     # each title is preceded by a blank: no two run together
+        assert f" {COLUMN_TITLES.get(n, n)}" in head
+    ends = [head.index(COLUMN_TITLES.get(n, n)) + len(COLUMN_TITLES.get(n, n)) for n in names]
+    row = lines[2]
+    for end in ends:                    # the column's last value ends under its title's end
+        assert row[end - 1] != " " and (end == len(row) or row[end] == " ")
