@@ -23,8 +23,9 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     config       config.*                           the scenario: schema, loading, validation
     experiment   experiment.*                       scenario -> diagram, simulation, sweeps
     interface    the package's __init__, cli,       the command line and the public API;
-                 replay, workspace_results,         the replay, the workspace study and the
-                 fidelity, paper_fit                fidelity study (they run, write and draw)
+                 controller_module, replay,         a user's controller module, the replay,
+                 workspace_results, fidelity,       the workspace study and the fidelity
+                 paper_fit                          study (they run, write and draw)
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ LAYERS = {
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "replay", "workspace_results", "fidelity", "paper_fit"),
+    "interface": ("", "cli", "controller_module", "replay", "workspace_results", "fidelity",
+                  "paper_fit"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
