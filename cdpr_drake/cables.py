@@ -316,15 +316,6 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
 
 # --- numpy API --------------------------------------------------------------------------------------
 
-def per_cable_vector(name: str, value, m: int, *, positive: bool = False) -> np.ndarray:
-    """``value`` (a scalar, or one or m values) as m finite values >= 0 (> 0 if ``positive``),
-    or a ValueError naming ``name``, the value and what is allowed."""
-    values = np.asarray(value, dtype=float)
-    if positive and not np.all(values > 0):
-        raise ValueError(f"{name}: {values.tolist()} given; one value or {m} values > 0 required")
-    return per_cable(name, values.reshape(()) if values.size == 1 else values, m)
-
-
 def winch_direction_rows(value, m: int) -> np.ndarray:
     """The unit directions w_i from each drawing point toward its winch, (m, 3): one direction
     for all or one per drawing point (normalised), or a ValueError naming the field."""
@@ -352,8 +343,8 @@ def lumped_cable_mass(model, pose, elastic: ElasticCables) -> tuple[np.ndarray, 
     drum side's weight acts on the post and the drum, not on the dynamics modelled here."""
     from . import dynamics, kinematics
     m = model.num_cables
-    rho = per_cable_vector("cables.linear_mass", elastic.linear_mass, m)
-    d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
+    rho = per_cable("cables.linear_mass", elastic.linear_mass, m)
+    d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)
     half = 0.5 * rho * kinematics.cable_lengths(model, pose)
     theta = sum((dynamics.body_parameters(half[i], model.attachment_points[i], np.zeros((3, 3)))
                  for i in range(m) if half[i] > 0), np.zeros(10))
@@ -367,12 +358,12 @@ def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFrictio
     to each motor's (`lumped_cable_mass`). L0 of L = L0 - r q is l0 + d: the encoders' l0 - r q
     is then the unstretched chord (the rigid plant's winding law)."""
     m = model.num_cables
-    d = per_cable_vector("cables.drum_side_length", elastic.drum_side_length, m)
+    d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)
     return np.ascontiguousarray(np.column_stack((
         model.attachment_points, model.exit_points, model.reference_lengths + d, model.winch_ratios,
         1.0 / model.winch_ratios, model.motor_inertia + extra_inertia,
-        per_cable_vector("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
-        per_cable_vector("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
+        per_cable("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
+        per_cable("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
 
 
 def _warm_up(m: int = 8) -> None:

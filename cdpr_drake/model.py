@@ -41,15 +41,17 @@ def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
     return a
 
 
-def per_cable(name: str, value, m: int) -> np.ndarray:
-    """``value`` (one value, broadcast, or m values) as m finite values >= 0, one per cable,
-    winch or motor, or a ValueError naming ``name``, the value and what is allowed: the one
-    broadcast of a per-cable coefficient (gains, friction, nominal friction)."""
+def per_cable(name: str, value, m: int, *, positive: bool = False) -> np.ndarray:
+    """``value`` (one value, broadcast, or m values) as m finite values >= 0 (> 0 if
+    ``positive``), one per cable, winch or motor, or a ValueError naming ``name``, the value and
+    what is allowed: the one broadcast of a per-cable coefficient (gains, friction, nominal
+    friction, the elastic cables' constants)."""
     a = np.array(value, dtype=float).ravel()
     if a.size == 1:
         a = np.full(m, a[0])
-    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} values (finite, >= 0) required")
+    if a.shape != (m,) or not np.all(np.isfinite(a)) or np.any(a <= 0 if positive else a < 0):
+        raise ValueError(f"{name} = {np.asarray(value).tolist()!r}; one value or {m} values "
+                         f"(finite, {'>' if positive else '>='} 0) required")
     return a
 
 
