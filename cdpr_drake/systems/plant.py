@@ -400,9 +400,11 @@ class _ElasticDynamics(_Dynamics):
         rows = self._rows
         chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
             kinematics.quaternion_to_rotation(x[3:7]))])
-        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, 10], self._cables[:, 12])
+        column = cable_models.CABLE_COLUMNS.index
+        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, column("EA")],
+                                             self._cables[:, column("drum_side_length")])
         stacked[rows["state"]] = x
-        stacked[rows["motor_angles"]] = (self._cables[:, 6] - L) * self._inv_r
+        stacked[rows["motor_angles"]] = (self._cables[:, column("L0")] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
         if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
                                                  stacked):
