@@ -41,8 +41,8 @@ from .experiment.sweep_results import read_runs_csv
 from .experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
                         only_controllers, read_study_file, study_base)
-from .plots import DPI, _figure
-from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_atomic
+from .plots import _figure, _save
+from .report import COLUMN_TITLES, PAPER_TABLE_I, write_atomic
 
 
 
@@ -269,9 +269,7 @@ def plot_effects(table: EffectTable, path: str | Path) -> None:
     fig.colorbar(image, ax=ax, label="change from the reference run [%] (symmetric log)", shrink=0.8)
     fig.suptitle(f"Table I cells ({table.errors.replace('_', ' ')} errors): change from the rigid "
                  "paper scenario", fontsize=9)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight")  # the long case labels included
-    write_atomic(path, buffer.getvalue())
+    _save(fig, path, tight=True)  # the long case labels included
 
 
 def write_table(table: EffectTable, folder: str | Path) -> list:

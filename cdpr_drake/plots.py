@@ -38,9 +38,12 @@ def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.
     return fig
 
 
-def _save(fig, path: Path) -> None:
+def _save(fig, path: Path, *, tight: bool = False) -> None:
+    """The figure as a PNG at ``path``, written atomically; ``tight`` crops to what is drawn
+    (labels longer than the fixed margins included)."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)  # a Figure without pyplot renders with Agg
+    # a Figure without pyplot renders with Agg
+    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight" if tight else None)
     write_atomic(path, buffer.getvalue())
 
 
