@@ -344,7 +344,7 @@ def compare_errors(runs: dict, path: Path, events=()) -> None:
     """The true position and orientation tracking errors (|p_d - p| [mm], the angle of Q_d^T Q
     [mrad], as Table I) of every controller of ``runs`` ({name: logs}) over time."""
     from .metrics import rotation_angles
-    fig = _figure(10, 6, right=1.6, hspace=0.1)
+    fig = _figure(10, 6, right=2.1, hspace=0.1)
     axes = fig.subplots(2, 1, sharex=True)
     t = None
     for name, logs in runs.items():
