@@ -2,8 +2,9 @@
 
 Simulates the adaptive 60 s pick-and-place once, then writes its logs in memory (no disk) as
 .npz at every logged sample (1 ms) and at every 5th (5 ms, the default), float64 and float32,
-stored and deflated at zlib levels 1 and 6, and signals.csv; median of 3 timings each, and
-the size. float32 halves the size but is not the run any more (7 digits of a 3 m position
+every member stored, every member deflated at zlib levels 1 and 6, and (the default,
+`report.NPZ_DEFLATE_RATIO`) only the members a sample of which deflates by 1.5x or more, and
+signals.csv; median of 3 timings each, and the size. float32 halves the size but is not the run any more (7 digits of a 3 m position
 leave 0.3 um, and the tracking errors are differences of such positions); float64 keeps the
 logged values bitwise.
 
@@ -37,19 +38,21 @@ def main() -> None:
     run = simulate(scenario, controller="adaptive")
     print(f"adaptive {scenario.duration:g} s: {len(run.logs['pose'][0])} samples of "
           f"{sum(v.shape[1] for _, v in run.logs.values())} columns, simulated in {run.wall_time_s:.1f} s\n")
-    print(f"{'samples':>8} {'dtype':>8} {'zlib':>5} {'MB':>7} {'write s':>8}")
+    print(f"{'samples':>8} {'dtype':>8} {'zlib':>5} {'members':>9} {'MB':>7} {'write s':>8}")
     for full in (True, False):
         rows = report.saved_rows(len(run.logs["pose"][0]), scenario.logging_period, full=full)
         for dtype in (np.float64, np.float32):
             arrays = {}
             for name, (t, values) in run.logs.items():
                 arrays[f"{name}_t"], arrays[name] = t[rows], values[rows].astype(dtype)
-            for level in (0, 1, 6):
-                seconds, data = median_time(lambda: report.npz_bytes(arrays, level))
-                print(f"{len(rows):>8} {np.dtype(dtype).name:>8} {level:>5} {len(data) / 1e6:>7.2f} {seconds:>8.3f}")
+            for level, ratio, members in ((0, 0.0, "none"), (1, 0.0, "all"), (6, 0.0, "all"),
+                                          (report.NPZ_COMPRESSION, report.NPZ_DEFLATE_RATIO, "sampled")):
+                seconds, data = median_time(lambda: report.npz_bytes(arrays, level, ratio))
+                print(f"{len(rows):>8} {np.dtype(dtype).name:>8} {level:>5} {members:>9} "
+                      f"{len(data) / 1e6:>7.2f} {seconds:>8.3f}")
         picked = {name: (t[rows], values[rows]) for name, (t, values) in run.logs.items()}
         seconds, text = median_time(lambda: report.signals_csv(picked))
-        print(f"{len(rows):>8} {'csv':>8} {'-':>5} {len(text) / 1e6:>7.2f} {seconds:>8.3f}")
+        print(f"{len(rows):>8} {'csv':>8} {'-':>5} {'-':>9} {len(text) / 1e6:>7.2f} {seconds:>8.3f}")
     print()
 
 

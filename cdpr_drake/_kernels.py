@@ -20,21 +20,21 @@ numpy (``error_model="numpy"``: x / 0 gives inf or nan, no exception); no fast-m
 match the same formulas written with numpy to ~1e-15 relative (the order of a few sums differs).
 
 ``cache=True``: compiled once per machine into ``__pycache__`` (see benchmarks/README.md for the
-first-call compile time); later processes load the machine code in milliseconds. The cache is
-kept valid across files by `_cache.invalidate_stale` over `COMPILED_SOURCES`, before anything
-is compiled.
+first-call compile time); later processes load the machine code of a kernel at its first call,
+in milliseconds, so a process loads only the kernels it calls (a run loads its ~20 of the 68
+before its timer starts: `experiment.simulation.load_kernels`). The cache is kept valid across
+files by `_cache.invalidate_stale` over `COMPILED_SOURCES`, before anything is compiled.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import numba
 import numpy as np
 
-from . import _cache, layouts
+from . import _cache
 from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
                       CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
                       MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
@@ -1447,142 +1447,3 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, s
         return 1
     state[:] = s
     return 0
-
-
-# --- compile (or load) everything at import ---------------------------------------------------------
-
-def _arguments(m: int) -> SimpleNamespace:
-    """Arrays of every shape the kernels take (writable C-contiguous float64, as the package passes)."""
-    rng = np.random.default_rng(0)
-    v3, v6, v10, vm = (rng.normal(size=k) for k in (3, 6, 10, m))
-    M3 = np.eye(3) + 0.1 * rng.normal(size=(3, 3))
-    b = 0.5 * rng.normal(size=(m, 3))
-    a = 3.0 * rng.normal(size=(m, 3))
-    pose = np.r_[0.0, 0.0, 1.0, 0.1, 0.1, 0.1]
-    x = np.r_[pose[0:3], 1.0, 0.0, 0.0, 0.0, v6]
-    ones = np.ones(m)
-    lengths, q, qd, out_m = (np.empty(m) for _ in range(4))
-    qb, unit = np.empty((m, 3)), np.empty((m, 3))
-    jac, rows = np.empty((m, 6)), np.empty((1, m))
-    o3, o4, o6, o10 = np.empty(3), np.empty(4), np.empty(6), np.empty(10)
-    S3, S6, Y, L = np.empty((3, 3)), np.empty((6, 6)), np.empty((6, 10)), np.empty((3, 6))
-    Yq = np.empty((m, 2 * m))
-    return SimpleNamespace(**{name: value for name, value in locals().items() if name != "m"})
-
-
-def _warm_up_equations(d) -> None:
-    """The kernels of the equations (`kinematics`, `dynamics`, `projection`)."""
-    m = d.b.shape[0]
-    rng, v3, v6, v10, vm, M3, b, a = d.rng, d.v3, d.v6, d.v10, d.vm, d.M3, d.b, d.a
-    pose, x, ones, lengths, q, out_m, qb, unit = d.pose, d.x, d.ones, d.lengths, d.q, d.out_m, d.qb, d.unit
-    jac, rows, o3, o4, o6, o10, S3, S6 = d.jac, d.rows, d.o3, d.o4, d.o6, d.o10, d.S3, d.S6
-    Y, L, Yq = d.Y, d.L, d.Yq
-    lu_solve(np.eye(6) + 0.1 * rng.normal(size=(6, 6)), np.ones((6, 3)))
-    lu_solve_vector(np.eye(6), np.ones(6))
-    cross_into(v3, v3, o3)
-    mat3_vec_into(M3, v3, o3)
-    skew_into(v3, S3)
-    rotation_into(v3, S3)
-    euler_rate_matrix_into(v3, S3)
-    euler_rate_matrix_derivative_into(v3, v3, S3)
-    cable_geometry_into(b, a, v3, M3, qb, lengths, unit, jac)
-    lengths_into(b, a, v3, M3, lengths)
-    wrench_matrix_into(b, a, pose, np.empty((6, m)))
-    jacobian_dot_twist_into(qb, unit, lengths, v6, out_m)
-    motor_angles_into(ones, ones, lengths, q)
-    motor_angles_rows_into(ones, ones, rows, rows)
-    lengths_from_motor_angles_rows_into(ones, ones, rows, rows)
-    forward_kinematics_into(b, a, lengths, pose, 1e-6, 1e-6, 30, o6)
-    euler_from_rotation_into(M3, o3)
-    quaternion_to_rotation_into(x[3:7].copy(), S3)
-    quaternion_rate_into(x[3:7].copy(), v3, o4)
-    quaternion_step_into(x[3:7].copy(), v3, o4)
-    inertia_from_h_into(v6, S3)
-    h_from_inertia_into(M3, o6)
-    to_base_frame_into(v10, M3, o10)
-    mass_matrix_into(v10, S6)
-    coriolis_wrench_into(v10, v6, v6, o6)
-    gravity_wrench_into(v10, 9.81, o6)
-    inverse_dynamics_into(v10, v6, v6, v6, 9.81, o6)
-    h_map_into(v3, L)
-    platform_regressor_into(v6, v6, v6, 9.81, Y)
-    friction_torque_into(vm, ones, ones, 1000.0, out_m)
-    friction_slope_into(vm, ones, ones, 1000.0, out_m)
-    friction_into(vm, ones, ones, 1000.0, np.empty(2 * m))
-    friction_regressor_into(vm, 1000.0, Yq)
-    projected_rate_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, ones[0:10] if m >= 10 else np.ones(10), o10)
-    projected_step_into(v10, v10, v10, v10 - 1.0, v10 + 1.0, np.ones(10), 5e-4, o10)
-
-
-def _warm_up_plant_and_references(d) -> None:
-    """The plant's, the trajectory's and the tension distribution's kernels."""
-    m = d.b.shape[0]
-    v6, v10, vm, b, a, pose, x, ones = d.v6, d.v10, d.vm, d.b, d.a, d.pose, d.x, d.ones
-    q, qd, out_m, unit, jac, o6, S3, S6 = d.q, d.qd, d.out_m, d.unit, d.jac, d.o6, d.S3, d.S6
-    capstan = np.ascontiguousarray(np.column_stack((unit, ones)))
-    capstan_into(unit, ones, ones, 1e-3, unit, vm, q, qd)
-    plant_acceleration_into(b, a, ones, ones, capstan, 1e-3, v10, x, vm, vm, v6, 9.81, o6, out_m)
-    plant_outputs_into(b, a, ones, ones, ones, x, q, qd, o6)
-    plant = layouts.plant_layout(m)
-    sensor = np.r_[0.0, 1.0, 1.0, 0.0, vm]
-    plant_step_into(np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, unit, ones))),
-                    np.r_[9.81, 5e-4, 0.0, v10, 1e-3], sensor, 1, plant.offsets(layouts.PLANT_FIELDS),
-                    v10, vm, np.ones(2 * m), v6, plant.stack(state=x))
-    tension_sensors_into(sensor, 1, vm, vm, out_m)
-    encoder_shift_into(np.r_[vm, vm], 1e-3, np.zeros(4 * m))
-    desired = layouts.desired_layout(m)
-    desired_rows = desired.offsets(layouts.DESIRED_FIELDS)
-    joint_references_into(b, a, ones, ones, pose, v6, v6, desired_rows, np.empty(desired.size))
-    minimum_jerk(0.5)
-    times, starts, deltas = np.array([0.0, 1.0]), np.array([pose, pose + 0.1]), np.full((1, 6), 0.1)
-    trajectory_into(times, starts, deltas, np.array([True]), 0.5, o6, np.empty(6), np.empty(6))
-    desired_into(times, starts, deltas, np.array([True]), 0.5, b, a, ones, ones, desired_rows,
-                 np.empty(desired.size))
-    gram_into(jac, S6)
-    add_weighted_gram_into(jac, ones, 1.0, S6)
-    poses = np.vstack((pose, pose))
-    rotation_rows_into(poses[:, 3:6].copy(), np.empty((2, 3, 3)))
-    estimated_pose_error_rows_into(b, a, ones, poses, np.ones((2, m)), np.zeros((2, m)), np.empty((2, 6)))
-    partition_solve_into(np.eye(6, m) + 0.1, v6, np.arange(6), m - 2, m - 1, np.empty((3, 6)), S3)
-
-
-def _warm_up_controllers(d) -> None:
-    """The controllers' kernels, the fused updates among them."""
-    m = d.b.shape[0]
-    v6, v10, vm, b, a, pose, ones, lengths = d.v6, d.v10, d.vm, d.b, d.a, d.pose, d.ones, d.lengths
-    out_m, qb, unit, jac, rows, o6, S3 = d.out_m, d.qb, d.unit, d.jac, d.rows, d.o6, d.S3
-    cables = np.ascontiguousarray(np.column_stack((b, a, ones, ones, ones, ones, ones)))
-    fk = np.array([1e-6, 1e-6, 30.0])
-    nt = 2 * m + 10
-    bounds = np.vstack((np.ones(nt), -np.ones(nt), np.ones(nt), np.ones(nt)))
-    settings = np.array([10.0, 1000.0, 9.81, 1.0, 5e-4])
-    measure_into(b, a, ones, ones, vm, 1e-6, 1e-6, 30, pose.copy(), pose.copy(), S3, qb, lengths,
-                 unit, jac)
-    pinv_r_into(jac, ones, np.empty((6, m)))
-    pd_wrench_into(jac, ones, ones, ones, vm, vm, o6)
-    adaptive_law_into(np.empty((6, m)), ones, vm, vm, vm, vm, v6, v6, np.zeros(nt), 10.0, 1000.0,
-                      9.81, True, o6, out_m, np.empty(nt))
-    inputs = layouts.measured_layout(m)
-    measured = inputs.stack(motor_angles=vm, motor_speeds=vm)
-    inputs = inputs.offsets(layouts.MEASURED_FIELDS)
-    state = layouts.controller_layout(m)
-    rows = state.offsets(layouts.CONTROLLER_FIELDS)
-    joint_pd_update_into(cables, fk, inputs, rows, measured, state.stack(pose_estimate=pose, pose_before=pose))
-    feedforward_update_into(cables, fk, inputs, rows, v10, ones, ones, 1000.0, 9.81, measured,
-                            state.stack(pose_estimate=pose, pose_before=pose))
-    adaptive = layouts.controller_layout(m, (("parameter_estimates", nt),))
-    adaptive_update_into(cables, fk, inputs, adaptive.offsets(layouts.ADAPTIVE_FIELDS), bounds, settings,
-                         measured, adaptive.stack(pose_estimate=pose, pose_before=pose))
-
-
-def _warm_up(m: int = 8) -> None:
-    """Calls every kernel once with the argument types the package uses (writable C-contiguous
-    float64 arrays, Python floats and ints), so that compiling (first run on a machine) or
-    loading the cached machine code happens at import, never inside a timed control loop or a
-    test with a deadline."""
-    d = _arguments(m)
-    _warm_up_equations(d)
-    _warm_up_plant_and_references(d)
-    _warm_up_controllers(d)
-
-_warm_up()

@@ -741,29 +741,3 @@ def distribute_many_into(W, F, cols, bounds, eps, out, worst, status):
         if st != OK and st != EMPTY:
             rare += 1
     return rare
-
-
-def _warm_up(m: int = 8) -> None:
-    """Calls every kernel once with the argument types `tension` uses (C-contiguous float64
-    arrays, an int64 ``cols``, Python floats, ints and bools), so that compiling (first run on a
-    machine) or loading the cached machine code happens at import, not in a control loop."""
-    n = m - 2
-    W = np.eye(n, m) + 0.1
-    f = np.ones(n)
-    cols = np.arange(m)
-    bounds = np.vstack((np.zeros(m), np.full(m, 10.0)))
-    work = np.empty((m, 5))
-    verts = np.empty((vertex_capacity(m), 2))
-    out = np.empty(m)
-    polygon_into(W, f, cols, bounds, 1e-9, True, work, verts, out)
-    distribute_polygon(W, f, cols, bounds[0].copy(), bounds[1].copy(), -1.0)
-    distribute_many_into(W[None], f[None], cols, bounds, 1e-9, out[None].copy(), np.empty(1),
-                         np.empty(1, dtype=np.int64))
-    polygon_into(W, -10.0 * f, cols, bounds, 1e-9, True, work, verts, out)   # the LP
-    partition_into(W, f, cols, bounds, work)
-    k, _, _ = walk_into(work, 1e-9, 4.0, 0.0, 0.0, 1.0, 0.0, False, -1, verts)
-    finish_into(work, bounds, verts, max(k, 1), out)
-    tensions_into(work, bounds, 0.0, 0.0, out)
-
-
-_warm_up()

@@ -364,26 +364,3 @@ def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFrictio
         1.0 / model.winch_ratios, model.motor_inertia + extra_inertia,
         per_cable("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
         per_cable("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
-
-
-def _warm_up(m: int = 8) -> None:
-    """Calls the elastic kernels once with the argument types the plant uses, so that compiling
-    (first run on a machine) or loading the cached machine code happens at import (as
-    `_kernels._warm_up` does for the others)."""
-    from . import layouts
-    ones = np.ones(m)
-    b = np.column_stack((0.5 * np.cos(np.arange(m)), 0.5 * np.sin(np.arange(m)), np.zeros(m)))
-    a = 5.0 * b + np.array([0.0, 0.0, 5.0])
-    constants = np.ascontiguousarray(np.column_stack((
-        b, a, 6.0 * ones, 0.02 * ones, 50.0 * ones, 0.03 * ones, 5e5 * ones, 1e-2 * ones, ones,
-        np.tile([0.0, 0.0, -1.0], (m, 1)), 0.2 * ones)))
-    layout = layouts.elastic_plant_layout(m)
-    rows = layout.offsets(layouts.ELASTIC_FIELDS)
-    s = layout.stack(state=np.r_[0.0, 0.0, 1.0, 1.0, np.zeros(9)])
-    sensor = np.r_[0.0, 1.0, 1.0, 0.0, np.zeros(m)]
-    settings = np.r_[9.81, 5e-4, 1e-3, 90.0, np.zeros(3), 10.0, 10.0, 10.0, np.zeros(3)]
-    elastic_outputs_into(constants, 1e-3, sensor, 0, rows, s)
-    elastic_step_into(constants, settings, sensor, 1, rows, np.zeros(10), ones, np.zeros(2 * m), np.zeros(6), s)
-
-
-_warm_up()

@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -65,7 +66,8 @@ PARALLEL_PLOTS_DURATION = 10.0
 
 
 def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False,
-            full_logs: bool = False, csv: bool = False, module: ControllerModule | None = None) -> dict:
+            full_logs: bool = False, csv: bool = False, module: ControllerModule | None = None,
+            curves: dict | None = None) -> dict:
     """Simulates one controller and writes its results folder; returns its metrics.
 
     The folder: ``metrics.json`` (with ``status``, ``reason`` and ``partial``: true when the run
@@ -78,9 +80,9 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     (`replay.record_replay`). Metrics and plots are computed from every logged sample.
     With ``module`` (``--controller-module``) the controller is a fresh instance of the user's
     class, named ``name``; scenario.yaml then keeps the scenario's own controller and says so.
+    With ``curves`` (a dict), ``curves[name]`` is set to the run's `plots.compare_curves`.
     """
-    import dataclasses
-
+    from .config import build_model
     from .experiment import simulate
     start = time.perf_counter()
     try:  # before simulating: a folder that cannot be written would lose the run
@@ -89,7 +91,11 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         raise CliError(f"--out {str(out)!r}: cannot create the results folder ({e.strerror or e})") from None
     print(f"{name}: simulating {scenario.duration:g} s ...", file=sys.stderr, flush=True)
     bar = Progress(name, scenario.duration, progress)
-    painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
+    model = build_model(scenario)
+    m, figures = model.num_cables, plots.RunFigures.of(scenario, model, name)
+    painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0,
+                            warm_up=plots.run_jobs(figures, plots.sample_logs(
+                                m, 2 * m + 10 if _adaptive(scenario, name) else None, scenario.duration), None))
     try:
         # progress reports (and Ctrl-C checks between AdvanceTo calls) at least 50 times a run
         run = simulate(scenario, controller=module.instance(scenario) if module else name,
@@ -116,7 +122,9 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     have_logs = bool(run.logs) and len(run.logs["pose"][0]) > 0
     written = []
     if have_logs:
-        painter.draw(plots.run_jobs(plots.RunFigures.of(scenario, run.handles.model, name), run.logs, out))
+        painter.draw(plots.run_jobs(figures, run.logs, out))
+        if curves is not None:
+            curves[name] = plots.compare_curves(run.logs, m)
         samples = report.write_logs(out, run.logs, logging_period=scenario.logging_period,
                                     full=full_logs, csv=csv)
         written.append(f"logs.npz ({samples} samples{', signals.csv' if csv else ''})")
@@ -137,6 +145,13 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     print(f"{name}: wrote metrics.json, {', '.join(written)} in "
           f"{time.perf_counter() - simulated:.1f} s", file=sys.stderr, flush=True)
     return metrics
+
+
+def _adaptive(scenario, name: str) -> bool:
+    """Whether the scenario's controller ``name`` estimates parameters (2m + 10 of them, Fig.
+    10); False for a user's module (not known before it runs)."""
+    from .config import DualSpaceAdaptiveConfig
+    return isinstance(scenario.controllers.get(name), DualSpaceAdaptiveConfig)
 
 
 def _load(args) -> "object":
@@ -242,21 +257,23 @@ def cmd_compare(args) -> int:
             raise CliError(f"--controller-module {module.spec}: its name {module.name!r} is one of the "
                            "scenario's controllers; give the instance another name (set_name)")
         names.append(module.name)
-    results = {}
-    painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0)
+    results, curves = {}, {}
+    painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0,
+                            warm_up=compare_jobs(scenario, None, {
+                                n: plots.sample_curves(scenario.duration, _adaptive(scenario, n)) for n in names}))
     try:
         for name in names:
             mine = module if module is not None and name == module.name else None
             results[name] = run_one(scenario, name, out / name, progress=sys.stderr.isatty(),
                                     meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv,
-                                    module=mine)
+                                    module=mine, curves=curves)
             if results[name]["status"] == "interrupted":  # Ctrl-C stops the comparison, not one run
                 break
     except BaseException:
         painter.finish()  # nothing to draw: stops the helper process
         raise
     report.write_json(out / "compare.json", results)
-    painter.draw(compare_jobs(scenario, out, [n for n in results if (out / n / "logs.npz").is_file()]))
+    painter.draw(compare_jobs(scenario, out, curves))
     figures = painter.finish()
     paper = _paper_column(scenario)
     title = "Table I analogue (true pose errors" + (
@@ -284,18 +301,18 @@ def cmd_compare(args) -> int:
     return _exit_code(r["status"] for r in results.values())
 
 
-def compare_jobs(scenario, out: Path, names: list) -> list:
+def compare_jobs(scenario, out: Path | None, curves: dict) -> list:
     """The `plots.Painter` job of compare_errors.png and compare_mass_estimates.png of the runs
-    ``names`` under ``out`` (read from their logs.npz); none without a run."""
+    ``curves`` ({name: `plots.compare_curves`}) into ``out``; none without a run."""
     from .config import DualSpaceFeedforwardConfig, build_model
-    if not names:
+    if not curves:
         return []
     model = build_model(scenario)
     nominal = {name: (c.nominal.mass if c.nominal.mass is not None else model.platform_mass)
                for name, c in scenario.controllers.items()
-               if isinstance(c, DualSpaceFeedforwardConfig) and name in names}
-    return [(["compare_errors.png", "compare_mass_estimates.png"], plots.write_compare_figures,
-             (out, names, plots.payload_events(scenario), nominal, model.platform_mass))]
+               if isinstance(c, DualSpaceFeedforwardConfig) and name in curves}
+    return [(["compare_errors.png", "compare_mass_estimates.png"], plots.compare_figures,
+             (curves, out, plots.payload_events(scenario), nominal, model.platform_mass))]
 
 
 #: Graph formats `render_graph` writes (DOT always; the others through Graphviz's `dot`).
@@ -500,7 +517,7 @@ def output_options(p) -> None:
     """--full-logs and --csv of the commands that write results folders."""
     p.add_argument("--full-logs", action="store_true",
                    help="logs.npz with every logged sample (every logging_period, 1 ms by default; "
-                        "~41 MB for a 60 s run) instead of one every 5 ms (~9 MB); metrics and "
+                        "~55 MB for a 60 s adaptive run) instead of one every 5 ms (~12 MB); metrics and "
                         "plots always use every sample")
     p.add_argument("--csv", action="store_true",
                    help="also write signals.csv (time, pose, desired pose, tensions, torques) at "
@@ -624,7 +641,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Runs the command line and returns its exit code; every error becomes one line on stderr
-    (set CDPR_DRAKE_TRACEBACK=1 to see the traceback of an unexpected one)."""
+    (set CDPR_DRAKE_TRACEBACK=1 to see the traceback of an unexpected one). Called without
+    ``argv`` (the ``cdpr-drake`` program), the process ends here (`_exit`)."""
+    if argv is None:
+        _exit(_main(None))
+    return _main(argv)
+
+
+def _exit(code: int) -> None:
+    """Ends the process with ``code`` once every result is written (stdout and stderr flushed,
+    no other thread running), without the interpreter's teardown: freeing Drake's, numba's and
+    LLVM's objects one by one takes 0.25-0.4 s and writes nothing."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if threading.active_count() == 1:
+        os._exit(code)
+    sys.exit(code)
+
+
+def _main(argv) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage error (2, argparse printed why)
@@ -658,4 +693,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

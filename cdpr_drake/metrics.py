@@ -30,6 +30,12 @@ def rotation_angles(pose_desired: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(c, -1.0, 1.0))
 
 
+def pose_errors(logs: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(PTE [mm], OTE [rad]) of every logged sample: |p_d - p| and `rotation_angles`, true pose."""
+    pose, pose_d = logs["pose"][1], logs["pose_desired"][1]
+    return 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1), rotation_angles(pose_d, pose)
+
+
 def max_rms(values: np.ndarray) -> tuple[float, float]:
     """(max |v|, RMS of v) of a 1-D array of error magnitudes."""
     values = np.asarray(values, dtype=float)
@@ -59,11 +65,9 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
     ``logs`` maps signal names (`experiment.diagram.LOGGED_SIGNALS`) to (times (N,), values (N, k)).
     """
     t, pose = logs["pose"]
-    _, pose_d = logs["pose_desired"]
     if not (np.all(np.isfinite(pose)) and len(t)):
         raise ValueError("logs.pose: empty or non-finite; the run blew up before any valid sample")
-    pte_mm = 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1)
-    ote = rotation_angles(pose_d, pose)
+    pte_mm, ote = pose_errors(logs)
     est_pos, est_ori = estimated_errors(model, pose, logs["q_desired"][1], logs["q"][1])
     out = {}
     out["max_pte_mm"], out["rms_pte_mm"] = max_rms(pte_mm)

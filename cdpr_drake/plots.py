@@ -16,6 +16,7 @@ import os
 import pickle
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -38,13 +39,15 @@ def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.
     return fig
 
 
-def _save(fig, path: Path, *, tight: bool = False) -> None:
-    """The figure as a PNG at ``path``, written atomically; ``tight`` crops to what is drawn
-    (labels longer than the fixed margins included)."""
+def _save(fig, path: Path | None, *, tight: bool = False) -> None:
+    """The figure as a PNG at ``path``, written atomically (rendered only, with ``path`` None:
+    a `Painter`'s warm-up); ``tight`` crops to what is drawn (labels longer than the fixed
+    margins included)."""
     buffer = io.BytesIO()
     # a Figure without pyplot renders with Agg
     fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight" if tight else None)
-    write_atomic(path, buffer.getvalue())
+    if path is not None:
+        write_atomic(path, buffer.getvalue())
 
 
 def _title(name: str) -> str:
@@ -169,14 +172,15 @@ def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.nda
     return com / np.maximum(theta[:, 2 * m], 1e-9)[:, None]
 
 
-def parameter_estimates(logs: dict, num_cables: int, truth: dict, path: Path, events=()) -> None:
-    """Fig. 10: estimated mass, COM (platform frame) and per-winch friction, true values dashed.
+def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dict, path: Path,
+                        events=()) -> None:
+    """Fig. 10: estimated mass, COM (platform frame, ``com`` (N, 3): `com_in_platform_frame`)
+    and per-winch friction, true values dashed.
 
     ``truth`` holds arrays over the log's times: "mass" (N,), "com" (N, 3), "dry" (m,), "viscous" (m,).
     """
     t, theta = logs["parameter_estimates"]
     m = num_cables
-    com = com_in_platform_frame(logs["pose"][1], theta, m)
     fig = _figure(12, 7, right=1.2, wspace=0.45, hspace=0.1)
     axes = fig.subplots(2, 2, sharex=True)
     axes[0, 0].plot(t, theta[:, 2 * m], label="estimate")
@@ -241,23 +245,54 @@ class RunFigures:
         return {"mass": mass, "com": com, "dry": self.true_dry, "viscous": self.true_viscous}
 
 
-def run_jobs(figures: RunFigures, logs: dict, out: Path) -> list:
+#: The figures in the order a `Painter` deals them out: the k-th goes to helper k mod n, so a
+#: helper draws the figures it warmed up on (`sample_logs`) whichever the run has.
+FIGURES = ("tracking_errors.png", "parameter_estimates.png", "cable_tensions.png", "motor_torques.png")
+
+
+def run_jobs(figures: RunFigures, logs: dict, out: Path | None) -> list:
     """The figures of one run as `Painter` jobs (file names, function, arguments), each with
-    the signals it reads only; the most costly first."""
+    the signals it reads only, in the order of `FIGURES`; rendered only with ``out`` None. The
+    COM in the platform frame is computed here (compiled kinematics), so that the helpers
+    import matplotlib only."""
     name, events = figures.name, figures.events
-    pick = lambda *keys: {k: logs[k] for k in keys}  # noqa: E731
+    path = {file: out / file if out is not None else None for file in FIGURES}
+
+    def pick(*keys):
+        return {k: logs[k] for k in keys}
+
     jobs = [(["tracking_errors.png"], tracking_errors,
-             (name, pick("pose", "pose_desired", "twist", "twist_desired"), out / "tracking_errors.png", events))]
+             (name, pick("pose", "pose_desired", "twist", "twist_desired"), path["tracking_errors.png"], events))]
     if "parameter_estimates" in logs:
+        m = len(figures.tension_min)
+        com = com_in_platform_frame(logs["pose"][1], logs["parameter_estimates"][1], m)
         jobs.append((["parameter_estimates.png"], parameter_estimates,
-                     (pick("parameter_estimates", "pose"), len(figures.tension_min), figures.truth(logs),
-                      out / "parameter_estimates.png", events)))
+                     (pick("parameter_estimates"), com, m, figures.truth(logs),
+                      path["parameter_estimates.png"], events)))
     jobs.append((["cable_tensions.png"], cable_tensions,
                  (name, pick("tensions"), figures.tension_min, figures.tension_max,
-                  out / "cable_tensions.png", events)))
+                  path["cable_tensions.png"], events)))
     jobs.append((["motor_torques.png"], motor_torques,
-                 (name, pick("motor_torque"), out / "motor_torques.png", events)))
+                 (name, pick("motor_torque"), path["motor_torques.png"], events)))
     return jobs
+
+
+def sample_logs(num_cables: int, parameters: int | None, duration: float) -> dict:
+    """Three samples over [0, ``duration``] of each signal the figures read (``parameters``
+    estimates, none with None): a `Painter`'s helpers draw them while the simulation runs,
+    which loads the fonts and lays out the titles, labels and legends once (~0.5 s of the
+    1.4 s the first drawing of the four figures costs)."""
+    t = np.linspace(0.0, duration, 3)
+
+    def ramp(columns):
+        return np.outer(np.linspace(0.0, 1.0, 3), np.arange(1.0, columns + 1.0))
+
+    logs = {key: (t, ramp(k)) for key, k in (
+        ("pose", 6), ("pose_desired", 6), ("twist", 6), ("twist_desired", 6),
+        ("tensions", num_cables), ("motor_torque", num_cables), ("payload", 10))}
+    if parameters is not None:
+        logs["parameter_estimates"] = (t, ramp(parameters))
+    return logs
 
 
 def _run(jobs) -> list:
@@ -269,19 +304,30 @@ def _run(jobs) -> list:
     return names
 
 
+def _deal(jobs: list, helpers: int) -> list:
+    """``jobs`` shared out among ``helpers``: a job of `FIGURES` to helper (its index mod
+    ``helpers``), any other in turn."""
+    shares = [[] for _ in range(helpers)]
+    for k, job in enumerate(jobs):
+        first = job[0][0]
+        shares[(FIGURES.index(first) if first in FIGURES else k) % helpers].append(job)
+    return shares
+
+
 class Painter:
     """Draws figures, in this process or in ``workers`` separate ones.
 
-    With workers, each Python process is started at once (``python -m cdpr_drake.plots``) and
-    imports matplotlib while the simulation runs; `draw` deals the jobs out to them (pickled
-    through their stdin) and returns at once, so the figures are drawn on the other core while
-    this process writes logs.npz and metrics.json; `finish` waits and returns the file names.
-    A helper runs in its own session (a Ctrl-C in the terminal reaches this process only, which
-    then still gets its figures) and exits when its stdin closes. With ``workers=0`` `finish`
-    draws here.
+    With workers, each Python process is started at once (``python -m cdpr_drake.plots``),
+    imports matplotlib and draws its share (`_deal`) of the ``warm_up`` jobs (the same figures
+    on `sample_logs`, rendered, not written) while the simulation runs; `draw` deals the jobs
+    out to them (pickled through their stdin) and returns at once, so the figures are drawn on
+    the other core while this process writes logs.npz and metrics.json; `finish` waits and
+    returns the file names. A helper runs in its own session (a Ctrl-C in the terminal reaches
+    this process only, which then still gets its figures) and exits when its stdin closes.
+    With ``workers=0`` `finish` draws here.
     """
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, warm_up: list = ()):
         self.jobs = None
         root = str(Path(__file__).resolve().parent.parent)
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
@@ -290,22 +336,35 @@ class Painter:
             [sys.executable, "-m", "cdpr_drake.plots"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
             for _ in range(workers)]
+        self._send(list(warm_up))
 
-    def draw(self, jobs: list) -> None:
-        self.jobs = list(jobs)
-        for k, process in enumerate(self.processes):
-            stdin, process.stdin = process.stdin, None  # `communicate` then only reads
+    def _send(self, jobs: list, last: bool = False) -> None:
+        if not self.processes:
+            return
+        for process, share in zip(self.processes, _deal(jobs, len(self.processes))):
             try:
-                pickle.dump(self.jobs[k::len(self.processes)], stdin, protocol=pickle.HIGHEST_PROTOCOL)
-                stdin.close()
+                pickle.dump(share, process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                process.stdin.flush()
+                if last:
+                    process.stdin.close()
             except BrokenPipeError:  # it died: `finish` says why
                 pass
+            if last:
+                process.stdin = None  # `communicate` then only reads
+
+    def draw(self, jobs: list) -> None:
+        """Deals ``jobs`` out; returns at once (a thread feeds a helper still warming up)."""
+        self.jobs = list(jobs)
+        self._sender = threading.Thread(target=self._send, args=(self.jobs, True))
+        self._sender.start()
 
     def finish(self) -> list:
         """The file names drawn; raises RuntimeError with a helper's last error line. Without
         a `draw`, stops the helpers."""
         if not self.processes:
             return _run(self.jobs) if self.jobs is not None else []
+        if self.jobs is not None:
+            self._sender.join()
         names, errors = [], []
         for process in self.processes:
             if self.jobs is None:
@@ -321,38 +380,55 @@ class Painter:
 
 
 def _painter_main() -> None:
-    """A `Painter`'s helper process: pickled jobs from stdin, the file names on stdout."""
+    """A `Painter`'s helper process: two lists of pickled jobs from stdin, the warm-up (drawn,
+    nothing written) and the figures (their file names on stdout)."""
     import matplotlib.figure  # noqa: F401  (the import is what runs during the simulation)
+    _run(pickle.load(sys.stdin.buffer))
     jobs = pickle.load(sys.stdin.buffer)
     sys.stdout.write(" ".join(_run(jobs)))
 
 
-def write_compare_figures(out: Path, names: list, events, nominal: dict, platform_mass: float) -> None:
-    """`compare_errors` and `compare_mass_estimates` of the runs ``names``, from
-    ``out/NAME/logs.npz``; the true mass is the platform's plus the first run's payload."""
-    runs = {}
-    for name in names:
-        with np.load(out / name / "logs.npz") as data:
-            runs[name] = {key[:-2]: (data[key], data[key[:-2]]) for key in data.files if key.endswith("_t")}
-    compare_errors(runs, out / "compare_errors.png", events)
-    t, payload = runs[names[0]]["payload"]
-    compare_mass_estimates(runs, nominal, (t, platform_mass + payload[:, 0]),
-                           out / "compare_mass_estimates.png", events)
+def compare_curves(logs: dict, num_cables: int) -> dict:
+    """What the comparison figures need of one run, from every logged sample (compiled
+    kinematics: computed in the run's process): "pose_errors" (times, PTE [mm], OTE [rad],
+    `metrics.pose_errors`), "mass" (times, the mass estimate, row 2m of the parameter
+    estimates; None without them), "payload_mass" (times, the carried payload's mass)."""
+    from .metrics import pose_errors
+    mass = None
+    if "parameter_estimates" in logs:
+        times, theta = logs["parameter_estimates"]
+        mass = (times, theta[:, 2 * num_cables])
+    return {"pose_errors": (logs["pose"][0], *pose_errors(logs)), "mass": mass,
+            "payload_mass": (logs["payload"][0], logs["payload"][1][:, 0])}
 
 
-def compare_errors(runs: dict, path: Path, events=()) -> None:
+def sample_curves(duration: float, estimates: bool) -> dict:
+    """`compare_curves` of three samples over [0, ``duration``] (a `Painter`'s warm-up)."""
+    t = np.linspace(0.0, duration, 3)
+    return {"pose_errors": (t, t, 1e-3 * t), "mass": (t, t) if estimates else None,
+            "payload_mass": (t, t)}
+
+
+def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platform_mass: float) -> None:
+    """`compare_errors` and `compare_mass_estimates` of the runs ``curves`` ({name:
+    `compare_curves`}) into ``out`` (rendered only with None); the true mass is the
+    platform's plus the first run's payload."""
+    compare_errors(curves, out / "compare_errors.png" if out is not None else None, events)
+    t, payload = next(iter(curves.values()))["payload_mass"]
+    compare_mass_estimates(curves, nominal, (t, platform_mass + payload),
+                           out / "compare_mass_estimates.png" if out is not None else None, events)
+
+
+def compare_errors(curves: dict, path: Path | None, events=()) -> None:
     """The true position and orientation tracking errors (|p_d - p| [mm], the angle of Q_d^T Q
-    [mrad], as Table I) of every controller of ``runs`` ({name: logs}) over time."""
-    from .metrics import rotation_angles
+    [mrad], as Table I) of every controller of ``curves`` ({name: `compare_curves`}) over time."""
     fig = _figure(10, 6, right=2.1, hspace=0.1)
     axes = fig.subplots(2, 1, sharex=True)
     t = None
-    for name, logs in runs.items():
-        t, pose = logs["pose"]
-        pose_d = logs["pose_desired"][1]
-        axes[0].plot(t, 1e3 * np.linalg.norm(pose_d[:, 0:3] - pose[:, 0:3], axis=1), lw=0.9,
-                     label=_title(name))
-        axes[1].plot(t, 1e3 * rotation_angles(pose_d, pose), lw=0.9, label=_title(name))
+    for name, run in curves.items():
+        t, pte_mm, ote = run["pose_errors"]
+        axes[0].plot(t, pte_mm, lw=0.9, label=_title(name))
+        axes[1].plot(t, 1e3 * ote, lw=0.9, label=_title(name))
     axes[0].set_ylabel("position error PTE [mm]")
     axes[1].set_ylabel("orientation error OTE [mrad]")
     axes[1].set_xlabel("time [s]")
@@ -364,21 +440,20 @@ def compare_errors(runs: dict, path: Path, events=()) -> None:
     _save(fig, path)
 
 
-def compare_mass_estimates(runs: dict, nominal: dict, truth, path: Path, events=()) -> None:
-    """The mass each controller works with over time: the estimate of an adaptive one (row 2m of
-    its parameter estimates), the fixed nominal mass of a model-based one (``nominal``: {name:
-    kg}); ``truth`` = (times, true mass)."""
+def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:
+    """The mass each controller works with over time: the estimate of an adaptive one
+    (``curves[name]["mass"]``), the fixed nominal mass of a model-based one (``nominal``:
+    {name: kg}); ``truth`` = (times, true mass)."""
     fig = _figure(10, 4, right=2.6)
     ax = fig.subplots()
     t = truth[0]
     ax.plot(*truth, "k--", lw=1.2, label="truth")
-    for name, logs in runs.items():
-        if "parameter_estimates" in logs:
-            times, theta = logs["parameter_estimates"]
-            m = logs["tensions"][1].shape[1]
-            ax.plot(times, theta[:, 2 * m], lw=1.0, label=f"{_title(name)} (estimate)")
+    for k, (name, run) in enumerate(curves.items()):  # each controller in its compare_errors colour
+        if run["mass"] is not None:
+            ax.plot(*run["mass"], lw=1.0, color=f"C{k}", label=f"{_title(name)} (estimate)")
         elif name in nominal:
-            ax.plot([t[0], t[-1]], [nominal[name]] * 2, lw=1.0, label=f"{_title(name)} (nominal, fixed)")
+            ax.plot([t[0], t[-1]], [nominal[name]] * 2, lw=1.0, color=f"C{k}",
+                    label=f"{_title(name)} (nominal, fixed)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("platform + payload mass [kg]")
     _finish_time_axes([ax], t)

@@ -14,6 +14,7 @@ import os
 import re
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -69,12 +70,16 @@ def write_json(path: Path, data: dict) -> None:
 
 
 #: Default spacing of the samples kept in logs.npz and signals.csv [s]: every 5 ms holds a 60 s
-#: run in ~9 MB (every logged sample, 1 ms by default: ~41 MB) and still resolves the 1 s pick
-#: and drop transients; `write_logs(full=True)` keeps every sample.
+#: adaptive run in ~12 MB (every logged sample, 1 ms by default: ~55 MB) and still resolves the
+#: 1 s pick and drop transients; `write_logs(full=True)` keeps every sample.
 SAVED_PERIOD = 5e-3
-#: zlib level of logs.npz: level 1 compresses these float64 logs as well as numpy's default 6
-#: (41.2 vs 41.4 MB for a 60 s run) in half the time (1.2 vs 2.3 s); benchmarks/results_io.py.
+#: zlib level of the deflated members of logs.npz: level 1 compresses these float64 logs as well
+#: as numpy's default 6 in half the time (benchmarks/results_io.py).
 NPZ_COMPRESSION = 1
+#: A member of logs.npz is deflated only when a sample of it shrinks at least this much (times,
+#: counters, the desired trajectory, the payload: 2-200x); measured signals (1.1-1.4x) are
+#: stored, since deflating them costs ~20 ms per MB for a fifth of their size.
+NPZ_DEFLATE_RATIO = 1.5
 
 
 def saved_rows(count: int, logging_period: float, *, full: bool = False) -> np.ndarray:
@@ -85,13 +90,28 @@ def saved_rows(count: int, logging_period: float, *, full: bool = False) -> np.n
     return rows if count == 0 or rows[-1] == count - 1 else np.append(rows, count - 1)
 
 
-def npz_bytes(arrays: dict, level: int = NPZ_COMPRESSION) -> bytes:
-    """An ``np.load``-able .npz of ``arrays`` (NAME.npy members), deflated at zlib ``level``."""
+def _deflate_ratio(data, pieces: int = 8, size: int = 4096) -> float:
+    """How much zlib (level `NPZ_COMPRESSION`) shrinks ``pieces`` blocks of ``size`` bytes spread
+    evenly over ``data`` (all of it when shorter)."""
+    if len(data) > pieces * size:
+        step = len(data) // pieces
+        data = b"".join(data[k * step:k * step + size] for k in range(pieces))
+    return len(data) / max(1, len(zlib.compress(data, NPZ_COMPRESSION)))
+
+
+def npz_bytes(arrays: dict, level: int = NPZ_COMPRESSION, min_ratio: float = NPZ_DEFLATE_RATIO) -> bytes:
+    """An ``np.load``-able .npz of ``arrays`` (NAME.npy members): each member deflated at zlib
+    ``level`` when a sample of it shrinks by ``min_ratio`` or more (0: every member), else
+    stored (every member with ``level`` 0)."""
     buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED, compresslevel=level) as archive:
+    with zipfile.ZipFile(buffer, "w") as archive:
         for name, value in arrays.items():
-            with archive.open(name + ".npy", "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+            data = member.getbuffer()
+            deflate = level > 0 and (min_ratio <= 0 or _deflate_ratio(data) >= min_ratio)
+            archive.writestr(name + ".npy", data, compresslevel=level,
+                             compress_type=zipfile.ZIP_DEFLATED if deflate else zipfile.ZIP_STORED)
     return buffer.getvalue()
 
 

@@ -6,6 +6,7 @@ up to the stop are always returned, and the metrics say which it was and why.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -87,6 +88,24 @@ def _round_up(period: float) -> str:
     return f"{period:g}"
 
 
+def _simulator(scenario: Scenario, diagram) -> Simulator:
+    simulator = Simulator(diagram)
+    if scenario.plant.time_step == 0:
+        ApplySimulatorConfig(scenario.simulator, simulator)
+    return simulator
+
+
+def load_kernels(scenario: Scenario, diagram) -> None:
+    """Simulates two control periods of ``diagram`` in a throwaway Context, so that every
+    compiled kernel the run calls is loaded from numba's cache (compiled, on a new machine)
+    now, not inside the timed run; the systems keep their state in the Context, so the run is
+    unchanged. A failure here is the run's to report."""
+    with contextlib.suppress(Exception):  # the run meets it again and says why
+        simulator = _simulator(scenario, diagram)
+        simulator.Initialize()
+        simulator.AdvanceTo(min(scenario.duration, 2 * scenario.control_period))
+
+
 def simulate(scenario: Scenario, *, controller: str | System | None = None,
              progress: Optional[Callable[[float, float], None]] = None, chunk: float = 1.0,
              keep_diagram: bool = False) -> RunResult:
@@ -97,9 +116,8 @@ def simulate(scenario: Scenario, *, controller: str | System | None = None,
     handles = make_diagram(scenario, controller=controller)
     if handles.logger is not None:
         check_log_memory(scenario, handles.logger.get_input_port().size())
-    simulator = Simulator(handles.diagram)
-    if scenario.plant.time_step == 0:
-        ApplySimulatorConfig(scenario.simulator, simulator)
+    load_kernels(scenario, handles.diagram)
+    simulator = _simulator(scenario, handles.diagram)
     status, reason = "complete", ""
     start = time.perf_counter()
     try:
