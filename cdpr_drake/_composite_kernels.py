@@ -18,11 +18,16 @@ import math
 import numpy as np
 
 from ._kernels import (_jit, _part, adaptive_finish_into, adaptive_sample_into, mat_vec_into,
-                       platform_regressor_into, wrench_matrix_into)
+                       platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
-                      MEASURED_TENSIONS, Z_ERROR, Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR,
-                      Z_FILTERED_MOTOR_WRENCH, Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST,
-                      Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED, Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
+                      MEASURED_TENSIONS, Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR,
+                      Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR, Z_FILTERED_MOTOR_WRENCH,
+                      Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST, Z_FILTERED_WRENCH, Z_QDOT_BEFORE,
+                      Z_STARTED, Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
+
+#: ``capstan[0]`` of the kernels below: where the tension sensors sit, as the sign s of the
+#: capstan term (`prediction_error`, "The capstan"); 0: the drawing-point friction is not estimated.
+CAPSTAN_OFF, CAPSTAN_DRUM, CAPSTAN_PLATFORM = 0.0, -1.0, 1.0
 
 
 @_jit
@@ -36,9 +41,38 @@ def low_pass(filtered, value, beta, started):
 
 
 @_jit
+def capstan_wrench_into(W, winch_directions, inv_r, v0, sign, mu, qdot, tensions, loss, g, dg):
+    """The capstan term of the prediction (`prediction_error`, "The capstan") at the wrench
+    matrix W (6 x m, its top rows the unit vectors from each B_i toward A_i): per cable the wrap
+    angle beta_i = pi - acos(w_i . u_i) (u_i = -W[0:3, i], from A_i toward B_i;
+    `_kernels.wrap_angle`, the plant's), the smooth sign sigma_i = tanh(r_i q_dot_i / v0) and
+    x_i = beta_i sigma_i, then
+
+        loss_i = s (exp(s mu x_i) - 1) t_meas,i,      g = W loss,
+        dg / dmu = W (x_i exp(s mu x_i) t_meas,i),
+
+    s = ``sign``: -1 with the sensors at the drum (the platform gets t = t_meas e^(-mu x)),
+    +1 at the platform (the winch works against t_drum = t_meas e^(mu x)). Writes ``loss`` (m),
+    ``g`` and ``dg`` (6)."""
+    m = tensions.shape[0]
+    for k in range(6):
+        g[k] = 0.0
+        dg[k] = 0.0
+    for i in range(m):
+        x = wrap_angle(winch_directions[i, 0], winch_directions[i, 1], winch_directions[i, 2],
+                       -W[0, i], -W[1, i], -W[2, i]) * math.tanh(qdot[i] / (inv_r[i] * v0))
+        e = math.exp(sign * mu * x)
+        loss[i] = sign * (e - 1.0) * tensions[i]
+        slope = x * e * tensions[i]
+        for k in range(6):
+            g[k] += W[k, i] * loss[i]
+            dg[k] += W[k, i] * slope
+
+
+@_jit
 def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, tensions, twist,
                          qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
-                         phi):
+                         capstan, winch_directions, crows, loss, phi):
     """One sample of the prediction errors of composite adaptation, in place on the prediction
     state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon (`prediction_error` docstring).
 
@@ -54,6 +88,13 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     ``W_platform`` = W(x_{k-1}), ``W_drive`` = W(x_{k-2}) (6 x m); ``wrench_held``,
     ``feedforward_held``: the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next
     sample. ``theta`` = [theta_q (2m); theta_x (10)]. Writes eps = [eps_q; eps_x] (12) into z.
+
+    With the drawing-point friction estimated (``capstan`` = [s, v0], s != 0; theta has the
+    estimate mu as its entry 2m + 10; ``crows``: the first rows of `layouts.CAPSTAN_FIELDS` in
+    z), the equation the sensors leave inexact gets the capstan term (`capstan_wrench_into`,
+    at the W of that equation, with q_dot_k): s = -1 (drum) eps_x -= H[g], s = +1 (platform)
+    eps_q -= H[g], and phi[2m + 10] = H[dg / dmu]^T eps of those rows; ``loss`` (m) receives
+    the per-cable loss. ``winch_directions`` (m x 3): the unit w_i toward each winch.
     """
     m = tensions.shape[0]
     started = z[zrows[Z_STARTED]] != 0.0
@@ -109,6 +150,22 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
             z[viscous] = low_pass(z[viscous], p * qdot[i], beta, started)
             predicted += z[dry] * theta[i] + z[viscous] * theta[m + i]
         eps[k] = z[fu + k] - predicted
+    # the capstan column, in the rows of the equation the sensors leave inexact
+    side = capstan[0]
+    if side != CAPSTAN_OFF:
+        W_capstan = W_platform if side == CAPSTAN_DRUM else W_drive
+        first = 6 if side == CAPSTAN_DRUM else 0
+        g, dg = np.empty(6), np.empty(6)
+        capstan_wrench_into(W_capstan, winch_directions, inv_r, capstan[1], side, theta[n + 10],
+                            qdot, tensions, loss, g, dg)
+        cw, cr = crows[Z_CAPSTAN_WRENCH], crows[Z_CAPSTAN_REGRESSOR]
+        acc = 0.0
+        for k in range(6):
+            z[cw + k] = low_pass(z[cw + k], g[k], beta, started)
+            z[cr + k] = low_pass(z[cr + k], dg[k], beta, started)
+            eps[first + k] -= z[cw + k]
+            acc += z[cr + k] * eps[first + k]
+        phi[n + 10] = acc
     # phi = Y_f^T eps, block diagonal: [H[P Y_q]^T eps_q; Y_f,x^T eps_x]
     for j in range(n):
         acc = 0.0
@@ -131,8 +188,8 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 
 @_jit
-def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, measured,
-                          state):
+def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan,
+                          winch_directions, crows, measured, state):
     """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
     `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
     (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
@@ -140,7 +197,9 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
 
     ``inputs``: offsets of `layouts.COMPOSITE_INPUT_FIELDS` in ``measured``; ``rows``, ``zrows``:
     of `layouts.ADAPTIVE_FIELDS` and `layouts.PREDICTION_FIELDS` in the state; ``bounds``,
-    ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m)).
+    ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m));
+    ``capstan``, ``winch_directions``, ``crows`` as `prediction_step_into` (the estimate mu, when
+    there is one, is the last of the 2m + 11 estimates: its tracking direction is 0).
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -160,17 +219,24 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                                                       f_ff, tau_ff, phi)
     if not ok:
         return 1
+    for j in range(2 * m + 10, n):
+        phi[j] = 0.0
     qdot = _part(measured, inputs, MEASURED_QDOT, m).copy()
     twist = np.empty(6)
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
+    loss = np.empty(m)
     prediction_step_into(s, zrows, W_platform, W_drive, cables[:, 8], composite[3:3 + m],
                          _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
                          wrench_held, feedforward_held, theta, settings[1], settings[2],
-                         composite[1], composite[2], settings[4], phi_c)
+                         composite[1], composite[2], settings[4], capstan, winch_directions, crows,
+                         loss, phi_c)
     for j in range(n):
         phi[j] += composite[0] * phi_c[j]
+    if capstan[0] != CAPSTAN_OFF:   # the motors also pay the predicted loss: tau_ff += R loss
+        for i in range(m):
+            tau_ff[i] += cables[i, 7] * loss[i]
     if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:
         return 1
     state[:] = s
@@ -196,7 +262,8 @@ def _warm_up(m: int = 8) -> None:
                           adaptive.offsets(layouts.ADAPTIVE_FIELDS),
                           adaptive.offsets(layouts.PREDICTION_FIELDS), bounds,
                           np.array([10.0, 1000.0, 9.81, 1.0, 5e-4]), np.r_[1e-3, 0.9, 200.0, ones],
-                          np.zeros(inputs.size), state)
+                          np.array([CAPSTAN_OFF, 1e-3]), np.tile([0.0, 0.0, -1.0], (m, 1)),
+                          np.zeros(2, dtype=np.int64), np.zeros(inputs.size), state)
 
 
 _warm_up()

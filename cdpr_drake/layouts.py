@@ -198,3 +198,10 @@ def prediction_parts(num_cables: int) -> tuple:
     """(name, size) of the prediction state's parts, in the order of `PREDICTION_FIELDS`."""
     m = int(num_cables)
     return tuple(zip(PREDICTION_FIELDS, (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)))
+
+
+#: With the drawing-point friction estimated (`prediction_error`, "The capstan"), the prediction
+#: state adds the filtered capstan wrench H[g(mu_hat)] and its regressor column H[dg / d mu].
+CAPSTAN_FIELDS = ("filtered_capstan_wrench", "filtered_capstan_regressor")
+Z_CAPSTAN_WRENCH, Z_CAPSTAN_REGRESSOR = (CAPSTAN_FIELDS.index(name) for name in CAPSTAN_FIELDS)
+CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)

@@ -39,7 +39,7 @@ def nominal(model):
 
 
 #: The scenario's default prediction settings, as the diagram builder makes them.
-DEFAULT = composite_gains(DualSpaceCompositeAdaptiveConfig())
+DEFAULT = composite_gains(DualSpaceCompositeAdaptiveConfig(), 8)
 
 
 def composite(model, nominal, **kwargs):

@@ -5,13 +5,13 @@ loaded scenario into a diagram."""
 
 from .loading import default_scenario_path, dump_scenario, load_scenario
 from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
-                       DualSpaceFeedforwardConfig, FrictionConfig, JointPDConfig,
-                       NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
+                       DualSpaceFeedforwardConfig, DrawingPointFrictionEstimateConfig, FrictionConfig,
+                       JointPDConfig, NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
                        WaypointConfig)
 from .validation import build_model, first_infeasible_point, validate_scenario
 
 __all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
-           "DualSpaceFeedforwardConfig", "FrictionConfig", "JointPDConfig",
+           "DualSpaceFeedforwardConfig", "DrawingPointFrictionEstimateConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",
            "first_infeasible_point", "load_scenario", "validate_scenario"]

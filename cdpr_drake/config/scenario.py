@@ -192,6 +192,28 @@ class DualSpaceAdaptiveConfig:
 
 
 @dataclasses.dataclass
+class DrawingPointFrictionEstimateConfig:
+    """The composite controller's estimate of the capstan friction at the drawing points (one
+    mu shared by all; `systems.composite.CapstanEstimate`, `prediction_error` "The capstan")."""
+
+    # Where the tension sensors sit, "drum" or "platform": must be plant.tension_sensors.at.
+    sensors_at: str = "drum"
+    # Adaptation gain Gamma_mu of the prediction term (mu is not in the tracking term).
+    gamma: float = 2e-3
+    # Projection bounds [a, b] of mu: a >= 0 (a capstan only dissipates); 0.5 is above dry steel
+    # rope on steel (0.1-0.4), so no physical eyelet sits on the upper bound.
+    bounds: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.5])
+    # Boundary layer delta of the smooth projection (mu stays in [a - delta, b + delta]).
+    delta: float = 0.01
+    # Initial estimate: frictionless drawing points (the 26-parameter model's belief).
+    initial: float = 0.0
+    # The believed unit directions from each drawing point toward its winch (one or one per cable).
+    winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
+    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding.
+    sliding_speed: float = 1.0e-3
+
+
+@dataclasses.dataclass
 class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
     """Dual-space adaptive with composite adaptation from the cable-tension sensors (beyond the
     paper; `systems.composite`, `prediction_error`): the adaptive controller's fields (the same
@@ -202,6 +224,9 @@ class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
     kappa: float = 2e-3
     # Bandwidth a [rad/s] of the low-pass H(s) = a / (s + a) on both sides of the prediction.
     bandwidth: float = 30.0
+    # The capstan friction at the drawing points as a 27th estimate mu (beyond the 26 of eq. 17,
+    # 23): a DrawingPointFrictionEstimateConfig; None (default): not estimated.
+    drawing_point_friction: Optional[DrawingPointFrictionEstimateConfig] = None
 
 
 # The composite entry before its base class: the YAML writer tags a value with the first

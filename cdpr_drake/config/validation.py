@@ -11,6 +11,7 @@ from typing import Optional
 import numpy as np
 
 from .. import dynamics, kinematics, tension
+from ..cables import winch_direction_rows
 from ..model import CdprModel, ModelError, cogiro, per_cable
 from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
@@ -240,6 +241,34 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                 refuse(f"controllers.{name}.kappa", c.kappa, "a finite weight >= 0 required (0: the adaptive law)")
             if not (math.isfinite(c.bandwidth) and c.bandwidth > 0):
                 refuse(f"controllers.{name}.bandwidth", c.bandwidth, "a positive filter bandwidth a [rad/s] required")
+            if c.drawing_point_friction is not None:
+                _check_capstan_estimate(c.drawing_point_friction, scenario, m, source,
+                                        f"controllers.{name}.drawing_point_friction", refuse)
+
+
+def _check_capstan_estimate(c, scenario: Scenario, m: int, source: str, field: str, refuse) -> None:
+    """A composite controller's drawing-point friction estimate (`DrawingPointFrictionEstimateConfig`)."""
+    at = scenario.plant.tension_sensors.at
+    if c.sensors_at != at:
+        refuse(f"{field}.sensors_at", c.sensors_at, f"where the sensors are, plant.tension_sensors.at = {at!r} "
+               "(the side decides which equation the capstan term corrects)")
+    for key in ("gamma", "delta", "initial", "sliding_speed"):
+        if not math.isfinite(getattr(c, key)):
+            refuse(f"{field}.{key}", getattr(c, key), "a finite number required")
+    if not c.gamma >= 0:
+        refuse(f"{field}.gamma", c.gamma, "a gain >= 0 required")
+    if not (c.delta > 0 and c.sliding_speed > 0):
+        refuse(f"{field}.delta/sliding_speed", (c.delta, c.sliding_speed), "positive values required")
+    bounds = list(c.bounds)
+    if len(bounds) != 2 or not all(math.isfinite(v) for v in bounds) or not 0 <= bounds[0] <= bounds[1]:
+        refuse(f"{field}.bounds", bounds, "[a, b] with 0 <= a <= b required (a friction coefficient: "
+               "a capstan only dissipates)")
+    if not bounds[0] <= c.initial <= bounds[1]:
+        refuse(f"{field}.initial", c.initial, f"a value in bounds {bounds} required")
+    try:
+        winch_direction_rows(c.winch_directions[0] if len(c.winch_directions) == 1 else c.winch_directions, m)
+    except ValueError as e:
+        raise ScenarioError(f"{source}: {field}.winch_directions: {str(e).split(': ', 1)[1]}") from None
 
 
 def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:

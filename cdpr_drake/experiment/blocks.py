@@ -9,13 +9,14 @@ from __future__ import annotations
 from pydrake.systems.framework import System
 
 from .. import payload as payload_module
+from ..cables import winch_direction_rows
 from ..calibration import true_model
 from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                       DualSpaceFeedforwardConfig, JointPDConfig, Scenario, ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch
 from ..model import CdprModel
 from ..systems.adaptive import AdaptationGains, DualSpaceAdaptive
-from ..systems.composite import CompositeGains, DualSpaceCompositeAdaptive
+from ..systems.composite import CapstanEstimate, CompositeGains, DualSpaceCompositeAdaptive
 from ..systems.controller import JointPD, PdGains
 from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
 from ..trajectory import Trajectory, Waypoint
@@ -40,7 +41,7 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
         return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
     if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class
         return DualSpaceCompositeAdaptive(
-            model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config),
+            model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config, m),
             gains=gains, period=period, initial_pose=initial_pose)
     if isinstance(config, DualSpaceAdaptiveConfig):
         return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
@@ -69,9 +70,17 @@ def plant_parameters(scenario: Scenario, model: CdprModel) -> tuple[CdprModel, d
         tension_sensors=plant.tension_sensors)
 
 
-def composite_gains(config: DualSpaceCompositeAdaptiveConfig) -> CompositeGains:
-    """The prediction term's settings of a composite controller entry."""
-    return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth))
+def composite_gains(config: DualSpaceCompositeAdaptiveConfig, m: int) -> CompositeGains:
+    """The prediction term's settings of a composite controller entry, with its drawing-point
+    friction estimate when it has one (the winch directions broadcast to the m drawing points)."""
+    friction = config.drawing_point_friction
+    capstan = None if friction is None else CapstanEstimate(
+        sensors_at=friction.sensors_at, gamma=float(friction.gamma), lower=float(friction.bounds[0]),
+        upper=float(friction.bounds[1]), delta=float(friction.delta), initial=float(friction.initial),
+        winch_directions=winch_direction_rows(friction.winch_directions if len(friction.winch_directions) != 1
+                                              else friction.winch_directions[0], m),
+        sliding_speed=float(friction.sliding_speed))
+    return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth), capstan=capstan)
 
 
 def scenario_trajectory(scenario: Scenario) -> Trajectory:

@@ -14,6 +14,54 @@ from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
 
 
+#: Where the tension sensors can sit (`tension_sensors.SENSOR_LOCATIONS`), and the sign s of
+#: the capstan term each gives (`prediction_error`, "The capstan").
+CAPSTAN_SIGNS = {"drum": _composite_kernels.CAPSTAN_DRUM, "platform": _composite_kernels.CAPSTAN_PLATFORM}
+
+
+@dataclasses.dataclass(frozen=True)
+class CapstanEstimate:
+    """The drawing-point friction coefficient mu as one more estimate (`prediction_error`, "The
+    capstan"): one mu shared by every drawing point, the entry 2m + 10 of theta, adapted by the
+    prediction term with gain ``gamma`` through the same smooth projection as the others, onto
+    [``lower``, ``upper``] with boundary layer ``delta``, from ``initial``.
+
+    ``sensors_at``: where the tension sensors sit ("drum" or "platform"), which decides the
+    equation the capstan term enters; ``winch_directions`` (m x 3, unit): from each drawing
+    point toward its winch; ``sliding_speed`` v0 [m/s] of the smooth sign tanh(r q_dot / v0).
+    """
+
+    sensors_at: str
+    gamma: float
+    lower: float
+    upper: float
+    delta: float
+    initial: float
+    winch_directions: np.ndarray
+    sliding_speed: float
+
+    def validated(self, m: int) -> "CapstanEstimate":
+        if self.sensors_at not in CAPSTAN_SIGNS:
+            raise ValueError(f"drawing_point_friction.sensors_at: {self.sensors_at!r} given; one of "
+                             f"{', '.join(CAPSTAN_SIGNS)} required")
+        values = (self.gamma, self.lower, self.upper, self.delta, self.initial, self.sliding_speed)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"drawing_point_friction: gamma, bounds, delta, initial, sliding_speed = "
+                             f"{values} given; finite values required")
+        if not (self.gamma >= 0 and 0 <= self.lower <= self.initial <= self.upper and self.delta > 0
+                and self.sliding_speed > 0):
+            raise ValueError(f"drawing_point_friction: gamma {self.gamma!r}, bounds "
+                             f"[{self.lower!r}, {self.upper!r}], initial {self.initial!r}, delta "
+                             f"{self.delta!r}, sliding_speed {self.sliding_speed!r} given; gamma >= 0, "
+                             "0 <= lower <= initial <= upper (a capstan only dissipates), delta > 0 "
+                             "and sliding_speed > 0 required")
+        w = np.asarray(self.winch_directions, dtype=float)
+        if w.shape != (m, 3) or not np.allclose(np.linalg.norm(w, axis=1), 1.0):
+            raise ValueError(f"drawing_point_friction.winch_directions: {w.tolist()} given; {m} unit "
+                             "3-vectors required")
+        return self
+
+
 @dataclasses.dataclass(frozen=True)
 class CompositeGains:
     """Composite-adaptation settings (`prediction_error`).
@@ -30,6 +78,8 @@ class CompositeGains:
 
     kappa: float
     bandwidth: float
+    # The drawing-point friction as a 27th estimate (`CapstanEstimate`); None: the 26 of eq. 17, 23.
+    capstan: CapstanEstimate | None = None
 
     def validated(self) -> "CompositeGains":
         if not (math.isfinite(self.kappa) and self.kappa >= 0):
@@ -48,18 +98,32 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         theta_dot = Proj(Gamma (Y^T s + kappa Y_f^T eps)).
 
     Extra input port ``measured_tensions`` (m, the cable-tension sensors). Extra output ports:
-    ``parameter_estimates`` (2m + 10) and the parts of the prediction state
-    (`layouts.PREDICTION_FIELDS`), among them ``prediction_error`` = [eps_q; eps_x].
+    ``parameter_estimates`` (2m + 10; 2m + 11 with ``composite.capstan``, mu last) and the parts
+    of the prediction state (`layouts.PREDICTION_FIELDS`, then `layouts.CAPSTAN_FIELDS` with
+    ``composite.capstan``), among them ``prediction_error`` = [eps_q; eps_x].
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
                  composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None):
         super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose)
+        m = model.num_cables
         self.composite = composite.validated()
-        self._prediction_parts = layouts.prediction_parts(model.num_cables)
+        self._prediction_parts = layouts.prediction_parts(m)
         beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
         self._composite = np.concatenate(([self.composite.kappa, beta, rate],
                                           model.motor_inertia)).astype(np.float64)
+        capstan = self.composite.capstan
+        if capstan is None:
+            self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0])
+            self._winch_directions = np.zeros((m, 3))
+        else:   # mu: the estimate 2m + 10, with its gain, bounds and boundary layer
+            capstan.validated(m)
+            self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed])
+            self._winch_directions = np.ascontiguousarray(capstan.winch_directions, dtype=np.float64)
+            self._theta0 = np.append(self._theta0, capstan.initial)
+            self.bounds = np.ascontiguousarray(np.column_stack((self.bounds, [
+                capstan.gamma, capstan.lower, capstan.upper, capstan.delta])), dtype=np.float64)
+            self._prediction_parts += layouts.CAPSTAN_PARTS
 
     def extra_inputs(self) -> dict:
         return {"measured_tensions": self.model.num_cables}
@@ -78,10 +142,14 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
+        capstan, winch_directions = self._capstan, self._winch_directions
+        crows = (constants.state.offsets(layouts.CAPSTAN_FIELDS) if self.composite.capstan is not None
+                 else np.zeros(len(layouts.CAPSTAN_FIELDS), dtype=np.int64))
 
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
-                                                        composite, measured, state) != 0:
+                                                        composite, capstan, winch_directions, crows,
+                                                        measured, state) != 0:
                 tensions = measured[tension_rows]
                 if not np.all(np.isfinite(tensions)):
                     raise ValueError(f"measured_tensions: {tensions.tolist()} read; finite tensions "
