@@ -19,7 +19,7 @@ import numpy as np
 
 from ._kernels import (_jit, _part, adaptive_finish_into, adaptive_sample_into, mat_vec_into,
                        platform_regressor_into, wrench_matrix_into)
-from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
+from .layouts import (COL_A, COL_B, COL_INV_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
                       MEASURED_TENSIONS, Z_ERROR, Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR,
                       Z_FILTERED_MOTOR_WRENCH, Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST,
                       Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED, Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
@@ -149,8 +149,8 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     # the held poses x_{k-1}, x_{k-2} and outputs, before the sample advances them
     W_platform = np.empty((6, m))
     W_drive = np.empty((6, m))
-    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], _part(s, rows, CTRL_POSE, 6).copy(), W_platform)
-    wrench_matrix_into(cables[:, 0:3], cables[:, 3:6], _part(s, rows, CTRL_POSE_BEFORE, 6).copy(), W_drive)
+    wrench_matrix_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], _part(s, rows, CTRL_POSE, 6).copy(), W_platform)
+    wrench_matrix_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], _part(s, rows, CTRL_POSE_BEFORE, 6).copy(), W_drive)
     wrench_held = _part(s, rows, CTRL_WRENCH, 6).copy()
     feedforward_held = _part(s, rows, CTRL_FEEDFORWARD, m).copy()
     f_ff = np.empty(6)
@@ -165,7 +165,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
-    prediction_step_into(s, zrows, W_platform, W_drive, cables[:, 8], composite[3:3 + m],
+    prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
                          _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
                          wrench_held, feedforward_held, theta, settings[1], settings[2],
                          composite[1], composite[2], settings[4], phi_c)

@@ -35,7 +35,8 @@ import numba
 import numpy as np
 
 from . import _cache, layouts
-from .layouts import (CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
+from .layouts import (COL_A, COL_B, COL_INV_R, COL_KD, COL_KP, COL_L0, COL_MOTOR_INERTIA, COL_R,
+                      COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
                       CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
                       MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
                       MEASURED_TWIST_D, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK,
@@ -969,8 +970,8 @@ def plant_step_into(cables, settings, sensor, sample, rows, payload, tau, fricti
     ``cables`` (m, 14) = [b (3), a (3), l0, r, 1/r, I_m, w (3), mu] (w, mu: `capstan_into`);
     ``settings`` = [g, h, slack tolerance, theta_platform (10), v0]."""
     m = cables.shape[0]
-    b, a = cables[:, 0:3], cables[:, 3:6]
-    l0, r, inv_r, im = cables[:, 6], cables[:, 7], cables[:, 8], cables[:, 9]
+    b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
+    l0, r, inv_r, im = cables[:, COL_L0], cables[:, COL_R], cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
     gravity, h, slack_tolerance = settings[0], settings[1], settings[2]
     theta_platform = settings[3:13]
     x = _part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
@@ -990,7 +991,7 @@ def plant_step_into(cables, settings, sensor, sample, rows, payload, tau, fricti
     ratio_slope = np.empty(m)
     A = np.empty((6, 6))
     dv = np.empty(6)
-    plant_linear_system_into(b, a, inv_r, im, cables[:, 10:14], settings[13], theta_body, x, tau,
+    plant_linear_system_into(b, a, inv_r, im, cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4], settings[13], theta_body, x, tau,
                              tau_f, external, gravity, JR, jdx, ratio, ratio_slope, A, dv)
     for p in range(6):
         dv[p] *= h
@@ -1324,7 +1325,7 @@ def _controller_measure(cables, fk, inputs, rows, measured, s):
     qb = np.empty((m, 3))
     lengths = np.empty(m)
     unit = np.empty((m, 3))
-    converged = measure_into(cables[:, 0:3], cables[:, 3:6], cables[:, 6], cables[:, 7], q, fk[0],
+    converged = measure_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], cables[:, COL_L0], cables[:, COL_R], q, fk[0],
                              fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
                              _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac)
     if not converged:
@@ -1339,7 +1340,7 @@ def _controller_measure(cables, fk, inputs, rows, measured, s):
 def _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s):
     """f = f_PD + f_ff (eq. 12) into the wrench rows of the stacked state ``s``."""
     wrench = _part(s, rows, CTRL_WRENCH, 6)
-    pd_wrench_into(jac, cables[:, 8], cables[:, 9], cables[:, 10], e_q, edot_q, wrench)
+    pd_wrench_into(jac, cables[:, COL_INV_R], cables[:, COL_KP], cables[:, COL_KD], e_q, edot_q, wrench)
     for k in range(6):
         wrench[k] += f_ff[k]
 
@@ -1372,7 +1373,7 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
     theta = np.empty(10)
     to_base_frame_into(theta_body, Q, theta)
     to_x = np.empty((6, m))
-    ok = pinv_r_into(jac, cables[:, 7], to_x)
+    ok = pinv_r_into(jac, cables[:, COL_R], to_x)
     twist = np.empty(6)
     mat_vec_into(to_x, qdot, twist)
     f_ff = np.empty(6)
@@ -1397,9 +1398,9 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
     theta = _part(s, rows, CTRL_ESTIMATES, phi.shape[0])
     _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     to_x = np.empty((6, m))
-    if not pinv_r_into(jac, cables[:, 7], to_x):
+    if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
-    adaptive_law_into(to_x, cables[:, 7], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
+    adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
                       settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
     return jac, e_q, edot_q, to_x, True
 

@@ -67,7 +67,8 @@ import numpy as np
 
 from . import _kernels
 from ._kernels import _jit
-from .layouts import (PLANT_CABLE_STRETCH, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
+from .layouts import (COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN, COL_L0,
+                      COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
                       PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE,
                       PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
 from .model import per_cable
@@ -119,11 +120,6 @@ class DrawingPointFriction:
             np.full(num_cables, float(self.coefficient)))))
 
 
-#: Columns of the per-cable constants of the elastic kernels (one row per cable).
-CABLE_COLUMNS = ("b_x", "b_y", "b_z", "a_x", "a_y", "a_z", "L0", "r", "inv_r", "motor_inertia",
-                 "EA", "damping", "drum_side_length", "w_x", "w_y", "w_z", "mu")
-
-
 # --- compiled kernels ------------------------------------------------------------------------------
 
 @_jit
@@ -149,21 +145,22 @@ def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_dru
     m = cables.shape[0]
     ok = True
     for i in range(m):
-        r = cables[i, 7]
-        L = cables[i, 6] - r * q[i]
+        r = cables[i, COL_R]
+        L = cables[i, COL_L0] - r * q[i]
         if not L > 0.0:
             ok = False
-        s = lengths[i] + cables[i, 12] - L
+        s = lengths[i] + cables[i, COL_DRUM_SIDE] - L
         sd = r * qdot[i]
         for j in range(6):
             sd += jac[i, j] * twist[j]
-        ti, ki, ci = cable_tension(cables[i, 10], cables[i, 11], L, s, sd)
+        ti, ki, ci = cable_tension(cables[i, COL_EA], cables[i, COL_DAMPING], L, s, sd)
         stretch[i] = s
         t[i] = ti
         k[i] = ki
         c[i] = ci
         dt_dq[i] = r * (ki + ti / L)
-    _kernels.capstan_into(cables[:, 13:16], cables[:, 16], cables[:, 7], v0, unit, qdot, ratio,
+    _kernels.capstan_into(cables[:, COL_ELASTIC_CAPSTAN:COL_ELASTIC_CAPSTAN + 3],
+                          cables[:, COL_ELASTIC_CAPSTAN + 3], cables[:, COL_R], v0, unit, qdot, ratio,
                           ratio_slope)
     for i in range(m):
         t_drum[i] = ratio[i] * t[i]
@@ -175,7 +172,7 @@ def _geometry(cables, x):
     """(Q, l, u, J) of eq. 2-3 at the platform state x = [p, quaternion, ...]."""
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
-    _, lengths, unit, jac = _kernels.cable_geometry(cables[:, 0:3], cables[:, 3:6], x[0:3], Q)
+    _, lengths, unit, jac = _kernels.cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], x[0:3], Q)
     return Q, lengths, unit, jac
 
 
@@ -189,12 +186,12 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     (`_kernels.tension_sensors_into` with ``sensor``), the stretch, pose, twist and slack count
     are written at the new state (`elastic_outputs_into`).
 
-    ``cables`` (m, 17) per `CABLE_COLUMNS`; ``settings`` = [g, h, v0, theta_platform (10)];
+    ``cables`` (m, 17) per `layouts.ELASTIC_CABLES`; ``settings`` = [g, h, v0, theta_platform (10)];
     ``friction`` = [tau_f; d tau_f / d q_dot] (2m) of the winches at the step's start. Returns
     False (``s`` unchanged) if the new state is not finite, a cable is wound in beyond its
     length or the step's matrix is singular."""
     m = cables.shape[0]
-    r, im = cables[:, 7], cables[:, 9]
+    r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
     gravity, h, v0 = settings[0], settings[1], settings[2]
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
@@ -353,17 +350,18 @@ def lumped_cable_mass(model, pose, elastic: ElasticCables) -> tuple[np.ndarray, 
 
 def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFriction = DrawingPointFriction(),
                     extra_inertia=0.0) -> np.ndarray:
-    """The (m, 17) per-cable constants of the elastic kernels (`CABLE_COLUMNS`) of ``model`` with
+    """The (m, 17) per-cable constants of the elastic kernels (`layouts.ELASTIC_CABLES`) of ``model`` with
     the cables ``elastic``, the drawing points ``friction`` and ``extra_inertia`` [kg m^2] added
-    to each motor's (`lumped_cable_mass`). L0 of L = L0 - r q is l0 + d: the encoders' l0 - r q
+    to each motor's (`lumped_cable_mass`). Its l0 column holds L0 = l0 + d of L = L0 - r q: the encoders' l0 - r q
     is then the unstretched chord (the rigid plant's winding law)."""
     m = model.num_cables
     d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)
-    return np.ascontiguousarray(np.column_stack((
-        model.attachment_points, model.exit_points, model.reference_lengths + d, model.winch_ratios,
-        1.0 / model.winch_ratios, model.motor_inertia + extra_inertia,
-        per_cable("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
-        per_cable("cables.damping", elastic.damping, m), d, friction.columns(m))), dtype=np.float64)
+    return ELASTIC_CABLES.columns(
+        m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths + d,
+        r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, motor_inertia=model.motor_inertia + extra_inertia,
+        EA=per_cable("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
+        damping=per_cable("cables.damping", elastic.damping, m), drum_side_length=d,
+        capstan=friction.columns(m))
 
 
 def _warm_up(m: int = 8) -> None:
@@ -374,9 +372,10 @@ def _warm_up(m: int = 8) -> None:
     ones = np.ones(m)
     b = np.column_stack((0.5 * np.cos(np.arange(m)), 0.5 * np.sin(np.arange(m)), np.zeros(m)))
     a = 5.0 * b + np.array([0.0, 0.0, 5.0])
-    constants = np.ascontiguousarray(np.column_stack((
-        b, a, 6.0 * ones, 0.02 * ones, 50.0 * ones, 0.03 * ones, 5e5 * ones, 1e-2 * ones, ones,
-        np.tile([0.0, 0.0, -1.0], (m, 1)), 0.2 * ones)))
+    constants = ELASTIC_CABLES.columns(
+        m, b=b, a=a, l0=6.0 * ones, r=0.02 * ones, inv_r=50.0 * ones, motor_inertia=0.03 * ones,
+        EA=5e5 * ones, damping=1e-2 * ones, drum_side_length=ones,
+        capstan=np.column_stack((np.tile([0.0, 0.0, -1.0], (m, 1)), 0.2 * ones)))
     layout = layouts.elastic_plant_layout(m)
     rows = layout.offsets(layouts.ELASTIC_FIELDS)
     s = layout.stack(state=np.r_[0.0, 0.0, 1.0, 1.0, np.zeros(9)])

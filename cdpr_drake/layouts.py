@@ -73,6 +73,21 @@ class Layout:
             out[self.rows[name]] = value
         return out
 
+    def columns(self, num_rows: int, **values) -> np.ndarray:
+        """The (num_rows, size) float64 array whose columns of part ``name`` hold ``values[name]``
+        (a vector of num_rows for a one-column part, else (num_rows, part size)): every part given,
+        each exactly once."""
+        if sorted(values) != sorted(self.rows):
+            raise ValueError(f"columns: {sorted(values)} given; exactly the parts {list(self.rows)} required")
+        out = np.empty((int(num_rows), self.size))
+        for name, rows in self.rows.items():
+            block = np.asarray(values[name], dtype=float)
+            width = rows.stop - rows.start
+            if block.shape not in ((num_rows, width),) + (((num_rows,),) if width == 1 else ()):
+                raise ValueError(f"columns: {name} has shape {block.shape}; {num_rows} rows of {width} required")
+            out[:, rows] = block.reshape(num_rows, width)
+        return np.ascontiguousarray(out)
+
     def split(self, vector) -> dict:
         """name -> its rows of ``vector`` (views)."""
         return {name: vector[rows] for name, rows in self.rows.items()}
@@ -120,6 +135,28 @@ def elastic_plant_layout(num_cables: int) -> Layout:
     """The elastic-cable plant's one state group (`cables`): the rigid plant's parts, where
     ``motor_angles`` and ``motor_speeds`` are integrated state, and ``cable_stretch``."""
     return plant_layout(num_cables).extended(("cable_stretch", int(num_cables)))
+
+
+# --- the per-cable constants of the compiled plants and controllers -----------------------------
+
+#: The columns of the per-cable constants (one row a cable) that each compiled block takes as
+#: one float64 array, packed by `Layout.columns`: a head every block shares (attachment point b
+#: and exit point a, the cable length at q = 0 (the rigid chord l0; the elastic plant's unstretched
+#: L0 = l0 + d), the winch ratio r and 1 / r), then the block's own:
+#: the controllers' PD gains; the plants' motor inertia and drawing-point capstan (`capstan_into`:
+#: the winch direction w (3) and mu); the elastic plant's axial stiffness EA, damping ratio and
+#: drum-side length too (`cables`). The kernels index the columns with the ``COL_*`` constants.
+CABLE_HEAD = (("b", 3), ("a", 3), ("l0", 1), ("r", 1), ("inv_r", 1))
+CONTROLLER_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("kd", 1)))
+RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", 4)))
+ELASTIC_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("EA", 1), ("damping", 1),
+                                      ("drum_side_length", 1), ("capstan", 4)))
+COL_B, COL_A, COL_L0, COL_R, COL_INV_R = (ELASTIC_CABLES.rows[name].start for name, _ in CABLE_HEAD)
+COL_KP, COL_KD = CONTROLLER_CABLES.rows["kp"].start, CONTROLLER_CABLES.rows["kd"].start
+COL_MOTOR_INERTIA = ELASTIC_CABLES.rows["motor_inertia"].start      # the same in RIGID_CABLES
+COL_RIGID_CAPSTAN = RIGID_CABLES.rows["capstan"].start
+COL_EA, COL_DAMPING, COL_DRUM_SIDE, COL_ELASTIC_CAPSTAN = (
+    ELASTIC_CABLES.rows[name].start for name in ("EA", "damping", "drum_side_length", "capstan"))
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------

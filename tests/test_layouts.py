@@ -174,3 +174,45 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     assert written["fk_failures"][0] == 2.0
     if kind == "adaptive":
         assert not np.array_equal(written["parameter_estimates"], theta)   # the estimates moved
+
+
+def test_columns_pack_each_named_part_and_refuse_a_wrong_one():
+    layout = Layout((("b", 3), ("r", 1)))
+    packed = layout.columns(2, b=[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], r=[7.0, 8.0])
+    np.testing.assert_array_equal(packed, [[1, 2, 3, 7], [4, 5, 6, 8]])
+    assert packed.flags.c_contiguous and packed.dtype == np.float64
+    with pytest.raises(ValueError, match=r"exactly the parts \['b', 'r'\]"):
+        layout.columns(2, b=np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="r has shape"):
+        layout.columns(2, b=np.zeros((2, 3)), r=np.zeros(3))
+
+
+def test_cable_columns_share_their_head_and_the_kernels_constants_name_them():
+    head = [name for name, _ in layouts.CABLE_HEAD]
+    for layout in (layouts.CONTROLLER_CABLES, layouts.RIGID_CABLES, layouts.ELASTIC_CABLES):
+        assert layout.names[:len(head)] == tuple(head)
+        assert [layout.rows[name].start for name in head] == [
+            layouts.COL_B, layouts.COL_A, layouts.COL_L0, layouts.COL_R, layouts.COL_INV_R]
+    assert layouts.RIGID_CABLES.rows["motor_inertia"] == layouts.ELASTIC_CABLES.rows["motor_inertia"]
+    assert layouts.ELASTIC_CABLES.size == 17 and layouts.RIGID_CABLES.size == 14
+
+
+def test_the_blocks_pack_the_model_into_the_named_columns(model):
+    from cdpr_drake.cables import DrawingPointFriction, ElasticCables, cable_constants
+    from cdpr_drake.systems.controller import JointPD, PdGains
+    from cdpr_drake.systems.plant import CdprPlant
+    controller = JointPD(model, gains=PdGains(kp=3.0, kd=0.5))
+    packed = controller._cables
+    np.testing.assert_array_equal(packed[:, layouts.COL_A:layouts.COL_A + 3], model.exit_points)
+    np.testing.assert_array_equal(packed[:, layouts.COL_L0], model.reference_lengths)
+    np.testing.assert_array_equal(packed[:, layouts.COL_KD], 0.5)
+    rigid = CdprPlant(model, drawing_point_friction=DrawingPointFriction(coefficient=0.1))._leaf._cables
+    np.testing.assert_array_equal(rigid[:, layouts.COL_B:layouts.COL_B + 3], model.attachment_points)
+    np.testing.assert_array_equal(rigid[:, layouts.COL_MOTOR_INERTIA], model.motor_inertia)
+    np.testing.assert_array_equal(rigid[:, layouts.COL_RIGID_CAPSTAN + 3], 0.1)
+    elastic = cable_constants(model, ElasticCables([4e5], [0.01], [2.0]))
+    np.testing.assert_array_equal(elastic[:, layouts.COL_L0], model.reference_lengths + 2.0)
+    np.testing.assert_array_equal(elastic[:, layouts.COL_EA], 4e5)
+    np.testing.assert_array_equal(elastic[:, layouts.COL_DAMPING], 0.01)
+    np.testing.assert_array_equal(elastic[:, layouts.COL_DRUM_SIDE], 2.0)
+    np.testing.assert_array_equal(elastic[:, layouts.COL_R], model.winch_ratios)

@@ -171,10 +171,10 @@ class CdprController(Diagram):
         self.kp = per_cable("gains.kp", gains.kp, m)
         self.kd = per_cable("gains.kd", gains.kd, m)
         pose0 = np.array(model.reference_pose if initial_pose is None else initial_pose, dtype=float)
-        # constants of the compiled updates: [b (3), a (3), l0, r, 1/r, K_p, K_d] per cable
-        self._cables = np.ascontiguousarray(np.column_stack((
-            model.attachment_points, model.exit_points, model.reference_lengths, model.winch_ratios,
-            1.0 / model.winch_ratios, self.kp, self.kd)), dtype=np.float64)
+        # constants of the compiled updates, one row a cable
+        self._cables = layouts.CONTROLLER_CABLES.columns(
+            m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths,
+            r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=self.kp, kd=self.kd)
         self._fk = np.array([kinematics.FK_STEP_TOLERANCE, FK_RESIDUAL_TOLERANCE,
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
         extra_inputs = law.extra_inputs()
@@ -260,8 +260,8 @@ class CdprController(Diagram):
         """f_PD = W R^-1 (K_p e_q + K_d e_q_dot), eq. 12."""
         out = np.empty(6)
         f64 = _kernels.as_f64
-        _kernels.pd_wrench_into(f64(sample.geometry.jacobian), self._cables[:, 8].copy(),
-                                self._cables[:, 9].copy(), self._cables[:, 10].copy(),
+        _kernels.pd_wrench_into(f64(sample.geometry.jacobian), self._cables[:, layouts.COL_INV_R].copy(),
+                                self._cables[:, layouts.COL_KP].copy(), self._cables[:, layouts.COL_KD].copy(),
                                 f64(sample.e_q), f64(sample.edot_q), out)
         return out
 

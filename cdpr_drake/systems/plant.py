@@ -235,8 +235,9 @@ class _Dynamics(LeafSystem):
     def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
         """The state group before the first step: the platform at rest at x0 with ``t_rest``."""
         # the constants of `_kernels.plant_step_into`, packed: one argument each
-        self._cables = np.ascontiguousarray(np.column_stack((
-            self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._capstan)), dtype=np.float64)
+        self._cables = layouts.RIGID_CABLES.columns(
+            self.model.num_cables, b=self._b, a=self._a, l0=self._l0, r=self._r, inv_r=self._inv_r,
+            motor_inertia=self._im, capstan=self._capstan)
         self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform, self._v0]
         stacked = np.zeros(self.layout.size)
         rows = self._rows
@@ -400,11 +401,10 @@ class _ElasticDynamics(_Dynamics):
         rows = self._rows
         chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
             kinematics.quaternion_to_rotation(x[3:7]))])
-        column = cable_models.CABLE_COLUMNS.index
-        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, column("EA")],
-                                             self._cables[:, column("drum_side_length")])
+        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, layouts.COL_EA],
+                                             self._cables[:, layouts.COL_DRUM_SIDE])
         stacked[rows["state"]] = x
-        stacked[rows["motor_angles"]] = (self._cables[:, column("L0")] - L) * self._inv_r
+        stacked[rows["motor_angles"]] = (self._cables[:, layouts.COL_L0] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
         if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
                                                  stacked):
