@@ -90,7 +90,7 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     ``feedforward_held``: the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next
     sample. ``theta`` = [theta_q (2m); theta_x (10)]. Writes eps = [eps_q; eps_x] (12) into z.
 
-    With the drawing-point friction estimated (``capstan`` = [s, v0], s != 0; theta has the
+    With the drawing-point friction estimated (``capstan`` = [s, v0, compensate], s != 0; theta has the
     estimate mu as its entry 2m + 10; ``crows``: the first rows of `layouts.CAPSTAN_FIELDS` in
     z), the equation the sensors leave inexact gets the capstan term (`capstan_wrench_into`,
     at the W of that equation, with q_dot_k): s = -1 (drum) eps_x -= H[g], s = +1 (platform)
@@ -200,7 +200,8 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     of `layouts.ADAPTIVE_FIELDS` and `layouts.PREDICTION_FIELDS` in the state; ``bounds``,
     ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m));
     ``capstan``, ``winch_directions``, ``crows`` as `prediction_step_into` (the estimate mu, when
-    there is one, is the last of the 2m + 11 estimates: its tracking direction is 0).
+    there is one, is the last of the 2m + 11 estimates: its tracking direction is 0); with
+    ``capstan[2]`` != 0 the motors also pay the loss the prediction found: tau_ff += R loss.
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -235,7 +236,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                          loss, phi_c)
     for j in range(n):
         phi[j] += composite[0] * phi_c[j]
-    if capstan[0] != CAPSTAN_OFF:   # the motors also pay the predicted loss: tau_ff += R loss
+    if capstan[0] != CAPSTAN_OFF and capstan[2] != 0.0:   # the motors pay the predicted loss
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]
     if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:
@@ -263,7 +264,7 @@ def _warm_up(m: int = 8) -> None:
                           adaptive.offsets(layouts.ADAPTIVE_FIELDS),
                           adaptive.offsets(layouts.PREDICTION_FIELDS), bounds,
                           np.array([10.0, 1000.0, 9.81, 1.0, 5e-4]), np.r_[1e-3, 0.9, 200.0, ones],
-                          np.array([CAPSTAN_OFF, 1e-3]), np.tile([0.0, 0.0, -1.0], (m, 1)),
+                          np.array([CAPSTAN_OFF, 1e-3, 0.0]), np.tile([0.0, 0.0, -1.0], (m, 1)),
                           np.zeros(2, dtype=np.int64), np.zeros(inputs.size), state)
 
 

@@ -51,8 +51,47 @@ Y_f,x) (`systems.composite`). The velocities are the encoders' (x_dot = -J^+ R q
 rigid plant the winch friction of the step is linearised at q_dot_{k-1}, which Y_q(q_dot_k)
 matches to O(T) except where the steep tanh(mu q_dot) crosses zero.
 
+The capstan (beyond the 26 parameters: `systems.composite.CapstanEstimate`). A cable turns
+through the angle beta_i at its drawing point A_i and slides over it at r_i q_dot_i; the
+plant's capstan law (`cables`) is t_drum,i = t_i exp(mu beta_i sigma_i), sigma_i =
+tanh(r_i q_dot_i / v0), beta_i = pi - acos(w_i . u_i) (w_i toward the winch, u_i toward B_i).
+A sensor reads one side; the equation of the other side is then off by the loss:
+
+- sensors at the drum (t_meas = t_drum): the winch equation above is exact; the platform gets
+  t = t_meas e^(-mu x), x_i = beta_i sigma_i, so
+      W t_meas = Y_x theta_x + g(mu),   g = W ((1 - e^(-mu x)) t_meas);
+- sensors at the platform (t_meas = t): the platform equation is exact; the winch pulls
+  against t_drum = t_meas e^(mu x), so
+      u = P Y_q theta_q + g(mu),        g = W ((e^(mu x) - 1) t_meas);
+
+both g = W loss, loss_i = s (e^(s mu x_i) - 1) t_meas,i = t_drum,i - t_i, s = -1 (drum) or +1
+(platform), and dg / dmu = W (x_i e^(s mu x_i) t_meas,i). To first order g = mu W (beta sigma
+t_meas): one more regressor column, linear in mu (t_drum ~ t (1 + mu beta sigma)). Its error,
+at most sum_i |W_ki| t_i (mu x_i)^2 e^(mu |x_i|) / 2, is (mu beta)^2 / 2 ~ 1.2 % of a sliding
+cable's tension at CoGiRo's fitted mu = 0.08 and beta ~ 1.9 rad (~10 N a cable, five times
+the sensors' noise), 11 % at mu = 0.25; so the exponential is kept exactly and mu is adapted
+along its linearisation at the estimate: the prediction subtracts H[g(mu_hat)] and the column
+is H[dg / dmu (mu_hat)] (for a constant mu_hat the filter of the exact term, so eps = 0 with
+the true mu; the direction Y_f^T eps of a linear model, locally). sigma is smoothed as the
+plant's (v0 the scenario's sliding_speed): the sliding's sign through 0 is C^inf, like the
+winch friction's tanh(mu q_dot); at rest sigma = 0, the column vanishes and the estimate holds.
+W, beta and the timing are those of the equation the term enters (W(x_{k-1}) at the drum,
+W(x_{k-2}) at the platform), sigma at q_dot_k.
+
+One mu is shared by the drawing points: they are one kind of eyelet, and one column is excited
+by any motion that slides cables, whereas 8 (one each) beside the 10 theta_x on the 6 rows of
+the platform equation would be separable only by a rich motion. With the sensors at the
+platform the term is in the winch equation, where it is nearly collinear with the dry friction
+(r_i mu beta_i t_i sigma_i against F_s,i tanh(mu q_dot_i): both odd in the speed, apart by the
+slowly varying factor beta_i t_i): mu and F_s are then told apart only as the tensions change.
+With the sensors at the drum it is in the platform equation, which has no friction term.
+
+The motors pay the loss (``compensate``): tau_ff += R loss, so that the platform gets the
+tension the distribution chose. mu has no tracking term (its torque regressor, built from the
+readings, is what the prediction measures directly).
+
 The arithmetic is the compiled kernel `cdpr_drake._composite_kernels.prediction_step_into`;
-the state's parts are `layouts.PREDICTION_FIELDS`.
+the state's parts are `layouts.PREDICTION_FIELDS` (and `layouts.CAPSTAN_FIELDS`).
 """
 
 from __future__ import annotations

@@ -79,12 +79,13 @@ def test_ports(model, nominal):
 
 # --- the prediction error is exactly zero with the true parameters -----------------------------
 
-def play(model, system, context, rng, samples, part):
+def play(model, system, context, rng, samples, part, sensors=None):
     """Steps ``system`` over a random motion whose measured tensions are exactly those of the
     plant equations with the controller's (fixed) estimates as the truth: the platform's
-    (``part`` = "platform") or the winch's ("winch"); returns the prediction errors and the
-    filtered measured side per sample."""
-    theta = outputs(system, context)["parameter_estimates"]
+    (``part`` = "platform") or the winch's ("winch"); ``sensors(tensions, pose_held,
+    pose_before, q_dot)`` turns them into the readings (default: read as they are); returns the
+    prediction errors and the filtered measured side per sample."""
+    theta = outputs(system, context)["parameter_estimates"][:26]   # without a capstan estimate
     r = model.winch_ratios
     pose, qdot = POSE.copy(), rng.uniform(-0.5, 0.5, 8)
     history = [held(system, context)[0]] * 2        # outputs before the first sample
@@ -116,7 +117,8 @@ def play(model, system, context, rng, samples, part):
             tensions = (tau_m - friction - model.motor_inertia * (qdot - qdot_before) / T) / r
         system.GetInputPort("motor_angles").FixValue(context, q)
         system.GetInputPort("motor_speeds").FixValue(context, qdot)
-        fix_tensions(system, context, tensions)
+        fix_tensions(system, context, tensions if sensors is None else
+                     sensors(tensions, out["pose_estimate"], pose_before, qdot))
         after = step(system, context)
         np.testing.assert_array_equal(after["pose_estimate"], fk.pose)
         errors.append(after["prediction_error"])

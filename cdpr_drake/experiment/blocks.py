@@ -79,7 +79,7 @@ def composite_gains(config: DualSpaceCompositeAdaptiveConfig, m: int) -> Composi
         upper=float(friction.bounds[1]), delta=float(friction.delta), initial=float(friction.initial),
         winch_directions=winch_direction_rows(friction.winch_directions if len(friction.winch_directions) != 1
                                               else friction.winch_directions[0], m),
-        sliding_speed=float(friction.sliding_speed))
+        sliding_speed=float(friction.sliding_speed), compensate=bool(friction.compensate))
     return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth), capstan=capstan)
 
 

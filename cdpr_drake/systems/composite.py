@@ -28,7 +28,8 @@ class CapstanEstimate:
 
     ``sensors_at``: where the tension sensors sit ("drum" or "platform"), which decides the
     equation the capstan term enters; ``winch_directions`` (m x 3, unit): from each drawing
-    point toward its winch; ``sliding_speed`` v0 [m/s] of the smooth sign tanh(r q_dot / v0).
+    point toward its winch; ``sliding_speed`` v0 [m/s] of the smooth sign tanh(r q_dot / v0);
+    ``compensate``: the joint feedforward also pays the predicted loss.
     """
 
     sensors_at: str
@@ -39,6 +40,8 @@ class CapstanEstimate:
     initial: float
     winch_directions: np.ndarray
     sliding_speed: float
+    # The motors also pay the loss the prediction finds, tau_ff += R loss (`prediction_error`).
+    compensate: bool = True
 
     def validated(self, m: int) -> "CapstanEstimate":
         if self.sensors_at not in CAPSTAN_SIGNS:
@@ -114,11 +117,12 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
                                           model.motor_inertia)).astype(np.float64)
         capstan = self.composite.capstan
         if capstan is None:
-            self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0])
+            self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0, 0.0])
             self._winch_directions = np.zeros((m, 3))
         else:   # mu: the estimate 2m + 10, with its gain, bounds and boundary layer
             capstan.validated(m)
-            self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed])
+            self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed,
+                                      1.0 if capstan.compensate else 0.0])
             self._winch_directions = np.ascontiguousarray(capstan.winch_directions, dtype=np.float64)
             self._theta0 = np.append(self._theta0, capstan.initial)
             self.bounds = np.ascontiguousarray(np.column_stack((self.bounds, [

@@ -1,0 +1,230 @@
+"""The drawing-point friction estimate of composite adaptation (`prediction_error`, "The capstan";
+`systems.composite.CapstanEstimate`): its term and regressor column against the capstan law of
+the plant computed here independently, finite differences in mu, the motors' compensation, the
+estimate's convergence in closed loop and its projection, and the scenario's checks.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cdpr_drake import _composite_kernels, _kernels
+from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario
+from cdpr_drake.experiment.simulation import simulate
+from cdpr_drake.systems.composite import CapstanEstimate, CompositeGains
+
+from test_composite import DEFAULT, NO_ADAPTATION, composite, fix_tensions, nominal, play, wrench  # noqa: F401
+from test_controllers import POSE, moving_inputs, outputs, pinned, rot, step
+
+MU = 0.2          # the plant's coefficient in these tests
+V0 = 1e-3         # m/s, the plant's default sliding speed
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def estimate(sensors_at, **fields):
+    """A CapstanEstimate with the plant's winch directions (straight down) and sliding speed."""
+    values = dict(sensors_at=sensors_at, gamma=0.0, lower=0.0, upper=0.5, delta=0.01, initial=MU,
+                  winch_directions=np.tile(DOWN, (8, 1)), sliding_speed=V0)
+    return CapstanEstimate(**{**values, **fields})
+
+
+def with_capstan(model, nominal, capstan, adaptation=NO_ADAPTATION, kappa=DEFAULT.kappa):
+    return composite(model, nominal, adaptation=adaptation,
+                     composite=CompositeGains(kappa=kappa, bandwidth=DEFAULT.bandwidth, capstan=capstan))
+
+
+def capstan_ratio(model, pose, qdot, mu=MU):
+    """t_drum / t = exp(mu beta sigma) of the plant's capstan law (`cables` docstring), written
+    out: u from A_i toward B_i, beta = pi - acos(w . u), sigma = tanh(r q_dot / v0)."""
+    vec = pose[0:3] + model.attachment_points @ rot(pose[3:6]).T - model.exit_points
+    u = vec / np.linalg.norm(vec, axis=1)[:, None]
+    beta = np.pi - np.arccos(np.clip(u @ DOWN, -1.0, 1.0))
+    ratio = np.exp(mu * beta * np.tanh(model.winch_ratios * qdot / V0))
+    # the plant's own kernel (`_kernels.capstan_into`, called by the elastic plant's step) agrees
+    plant, slope = np.empty(8), np.empty(8)
+    _kernels.capstan_into(np.tile(DOWN, (8, 1)), np.full(8, mu), model.winch_ratios.copy(), V0,
+                          np.ascontiguousarray(u), np.asarray(qdot, dtype=float).copy(), plant, slope)
+    np.testing.assert_allclose(ratio, plant, rtol=1e-14)
+    return ratio
+
+
+# --- the term and its column, on the kernel ------------------------------------------------------
+
+@pytest.mark.parametrize("at", ["drum", "platform"])
+def test_capstan_term_and_column_against_the_capstan_law(at, model, rng):
+    """At a pose with every cable sliding: g(mu) = W (t_drum - t) exactly (the exponential kept,
+    to 1e-9 relative), dg / dmu equals central differences of g (h = 1e-6, to 1e-7 relative),
+    and the first-order model mu dg(0) = mu W (beta sigma t) is off by the stated
+    linearisation error, at most sum_i |W_ki| t_i (mu x_i)^2 e^(mu |x_i|) / 2."""
+    W = np.ascontiguousarray(wrench(POSE, model))
+    qdot = rng.choice([-1.0, 1.0], 8) * rng.uniform(0.05, 0.5, 8)
+    readings = rng.uniform(200.0, 2000.0, 8)
+    sign = _composite_kernels.CAPSTAN_DRUM if at == "drum" else _composite_kernels.CAPSTAN_PLATFORM
+    inv_r = 1.0 / model.winch_ratios
+    w = np.tile(DOWN, (8, 1))
+
+    def term(mu):
+        loss, g, dg = np.empty(8), np.empty(6), np.empty(6)
+        _composite_kernels.capstan_wrench_into(W, w, inv_r, V0, sign, mu, qdot, readings, loss, g, dg)
+        return loss, g, dg
+
+    ratio = capstan_ratio(model, POSE, qdot)
+    # drum: the platform gets t = reading / ratio; platform: the winch pulls t_drum = reading ratio
+    drum_minus_platform = readings * (1.0 - 1.0 / ratio) if at == "drum" else readings * (ratio - 1.0)
+    loss, g, dg = term(MU)
+    np.testing.assert_allclose(loss, drum_minus_platform, rtol=1e-12)
+    np.testing.assert_allclose(g, W @ drum_minus_platform, rtol=1e-9, atol=1e-9)
+    assert np.abs(g).max() > 100.0
+    h = 1e-6
+    np.testing.assert_allclose(dg, (term(MU + h)[1] - term(MU - h)[1]) / (2 * h), rtol=1e-7, atol=1e-6)
+    x = np.log(ratio) / MU                               # beta sigma
+    first_order = MU * (W @ (x * readings))
+    np.testing.assert_allclose(term(0.0)[2], W @ (x * readings), rtol=1e-12, atol=1e-9)
+    bound = np.abs(W) @ (readings * (MU * x) ** 2 * np.exp(MU * np.abs(x)) / 2)
+    error = np.abs(g - first_order)
+    assert np.all(error <= bound) and error.max() > 0.1 * bound.max()   # the bound is not loose
+
+
+# --- through the controller ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("at, part", [("drum", "platform"), ("platform", "winch")])
+def test_prediction_error_vanishes_with_the_true_mu(at, part, model, nominal):
+    """Readings of the capstan plant (sensors at the drum: the platform equation is the one
+    they leave inexact; at the platform: the winch equation), the estimates held at the truth
+    (mu = 0.2): eps of that equation is 0 to 1e-9 at every sample of a random motion, though the
+    filtered capstan term is hundreds of newtons; the estimate at mu +- h gives eps differing by
+    -/+ h times the column the controller outputs (to 1e-6 relative: exact up to O(h^2))."""
+    def sensors(tensions, pose_held, pose_before, qdot):
+        if at == "drum":     # W(x_{k-1}) t = Y_x theta_x; the sensor reads t e^(mu beta sigma)
+            return tensions * capstan_ratio(model, pose_held, qdot)
+        return tensions / capstan_ratio(model, pose_before, qdot)   # reads t_drum e^(-mu beta sigma)
+
+    rows = slice(6, 12) if part == "platform" else slice(0, 6)
+    runs = {}
+    for mu in (MU, MU - 1e-5, MU + 1e-5):
+        system = with_capstan(model, nominal, estimate(at, initial=mu))
+        context = pinned(system, **moving_inputs(model, np.random.default_rng(3)))
+        errors, _ = play(model, system, context, np.random.default_rng(4), 40, part, sensors=sensors)
+        runs[mu] = errors[:, rows], system, context
+    errors, system, context = runs[MU]
+    assert np.abs(errors).max() < 1e-9
+    assert np.abs(outputs(system, context)["filtered_capstan_wrench"]).max() > 100.0
+    column = outputs(system, context)["filtered_capstan_regressor"]
+    difference = (runs[MU + 1e-5][0][-1] - runs[MU - 1e-5][0][-1]) / 2e-5
+    np.testing.assert_allclose(difference, -column, rtol=1e-6, atol=1e-6)
+    assert np.abs(column).max() > 100.0
+
+
+def test_the_motors_pay_the_predicted_loss(model, nominal, rng):
+    """One update from pinned inputs with every estimate held: the joint feedforward with the
+    capstan estimate is the one without plus R (t_drum - t), t = reading e^(-mu beta sigma) at
+    the held pose and the measured speeds (sensors at the drum); with ``compensate`` off, none."""
+    inputs = moving_inputs(model, rng)
+    readings = rng.uniform(200.0, 2000.0, 8)
+    feedforward = {}
+    for label, capstan in (("off", None), ("on", estimate("drum")),
+                           ("estimate only", estimate("drum", compensate=False))):
+        system = with_capstan(model, nominal, capstan)
+        context = pinned(system, **inputs)
+        pose_held = outputs(system, context)["pose_estimate"]
+        fix_tensions(system, context, readings)
+        feedforward[label] = step(system, context)["joint_feedforward"]
+    ratio = capstan_ratio(model, pose_held, inputs["motor_speeds"])
+    loss = readings * (1.0 - 1.0 / ratio)
+    np.testing.assert_allclose(feedforward["on"] - feedforward["off"], model.winch_ratios * loss,
+                               rtol=1e-9, atol=1e-9)
+    assert np.abs(model.winch_ratios * loss).min() > 0.1
+    np.testing.assert_array_equal(feedforward["estimate only"], feedforward["off"])
+
+
+def test_projection_keeps_mu_in_its_boundary_layer(model, nominal, rng):
+    """Readings no capstan explains (every cable at 4000 N, then at 0) with a gain 500 x the
+    default's over 1500 updates: mu stays in [a - delta, b + delta] = [-0.01, 0.51] at every
+    update and is pushed into the layer past a bound."""
+    capstan = estimate("drum", gamma=1.0, initial=0.1)
+    system = with_capstan(model, nominal, capstan, kappa=0.2)
+    inputs = moving_inputs(model, rng)
+    reached = []
+    for load in (4000.0, 0.0):
+        context = pinned(system, **inputs)
+        fix_tensions(system, context, np.full(8, load))
+        for _ in range(1500):
+            mu = step(system, context)["parameter_estimates"][26]
+            assert capstan.lower - capstan.delta <= mu <= capstan.upper + capstan.delta
+        reached.append(mu)
+    assert max(reached) > capstan.upper or min(reached) < capstan.lower, reached
+
+
+# --- closed loop ---------------------------------------------------------------------------------
+
+SLOW = """
+trajectory:
+  - {time: 0.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
+  - {time: 0.5, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
+  - {time: 2.0, pose: [0.1, 0.0, 1.1, 0.0, 0.0, 0.0]}
+  - {time: 3.5, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
+  - {time: 4.0, pose: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}
+payload: {mass: 0.0}
+plant: {drawing_point_friction: {coefficient: 0.2}, tension_sensors: {at: drum}}
+controllers:
+  composite: !DualSpaceCompositeAdaptiveConfig
+    drawing_point_friction: {sensors_at: drum}
+controller: composite
+duration: 4.0
+"""
+
+
+def test_mu_converges_on_a_slow_motion_and_holds_still_at_rest(model):
+    """Rigid plant, capstan mu = 0.2 at every drawing point, sensors at the drum, the platform
+    held 0.5 s then moved 0.14 m and back over 3 s (cable speeds <= ~0.1 m/s): mu_hat, from 0,
+    does not move while the cables are at rest (no sliding, no information), is within 3 % of
+    0.2 from 1.5 s to the end, and moves by < 0.005 over the final 0.4 s of rest."""
+    run = simulate(load_scenario(None, overrides=[SLOW]), controller="composite")
+    assert run.status == "complete", run.reason
+    assert run.metrics["td_failures"] == 0 and run.metrics["slack_events"] == 0
+    t, theta = run.logs["parameter_estimates"]
+    mu = theta[:, 26]
+    assert np.abs(mu[t < 0.5]).max() < 1e-6
+    assert np.abs(mu[t >= 1.5] - 0.2).max() < 0.03 * 0.2
+    assert np.ptp(mu[t >= 3.6]) < 0.005
+
+
+def test_option_with_its_gain_zero_from_zero_is_the_composite_law_bitwise(model):
+    """0.5 s of the paper scenario: the composite entry estimating mu with gain 0 from 0 (so the
+    term and the compensation are exactly 0) logs exactly what the entry without the option
+    logs, and its 27th estimate stays 0."""
+    on = ("{duration: 0.5, controllers: {composite: !DualSpaceCompositeAdaptiveConfig "
+          "{drawing_point_friction: {sensors_at: platform, gamma: 0.0}}}}")
+    runs = [simulate(load_scenario(default_scenario_path(), overrides=[text]), controller="composite").logs
+            for text in ("{duration: 0.5}", on)]
+    off, with_option = runs
+    for signal in ("pose", "twist", "wrench_command", "motor_torque", "tensions", "prediction_error"):
+        np.testing.assert_array_equal(with_option[signal][1], off[signal][1], err_msg=signal)
+    np.testing.assert_array_equal(with_option["parameter_estimates"][1][:, :26], off["parameter_estimates"][1])
+    assert np.all(with_option["parameter_estimates"][1][:, 26] == 0.0)
+
+
+# --- bad settings ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fields, named", [
+    ("{sensors_at: drum}", "sensors_at"),                 # the paper plant's sensors are at the platform
+    ("{sensors_at: platform, bounds: [-0.1, 0.5]}", "bounds"),
+    ("{sensors_at: platform, bounds: [0.3, 0.1], initial: 0.2}", "bounds"),
+    ("{sensors_at: platform, initial: 0.7}", "initial"),
+    ("{sensors_at: platform, gamma: -1.0}", "gamma"),
+    ("{sensors_at: platform, delta: 0.0}", "delta"),
+    ("{sensors_at: platform, winch_directions: [[0.0, 0.0, 0.0]]}", "winch_directions"),
+])
+def test_bad_estimate_settings_are_refused_naming_the_field(fields, named):
+    text = ("{controllers: {composite: !DualSpaceCompositeAdaptiveConfig "
+            f"{{drawing_point_friction: {fields}}}}}}}")
+    with pytest.raises(ScenarioError, match=f"controllers.composite.drawing_point_friction.*{named}"):
+        load_scenario(default_scenario_path(), overrides=[text])
+
+
+@pytest.mark.parametrize("field, value", [("sensors_at", "middle"), ("lower", -0.1), ("initial", 0.6),
+                                          ("gamma", float("nan")), ("sliding_speed", 0.0)])
+def test_bad_capstan_estimate_raises(field, value, model, nominal):
+    with pytest.raises(ValueError, match="drawing_point_friction"):
+        with_capstan(model, nominal, dataclasses.replace(estimate("drum"), **{field: value}))
