@@ -381,13 +381,17 @@ def test_step_is_stable_from_soft_to_stiff_cables(model, axial_stiffness):
 
 # --- the plant system ----------------------------------------------------------------------------
 
-def test_elastic_plant_starts_in_static_equilibrium(model):
+@pytest.mark.parametrize("homing", ["under_load", "unstretched"])
+def test_elastic_plant_starts_in_static_equilibrium(model, homing):
     """CdprPlant with elastic cables at an off-centre pose, held by R t0 (its own initial
-    tensions): the platform and the winches stay at rest (|v| < 1e-6 over 0.1 s); the stretch
-    is t L / EA, and the encoders read the rigid q plus the stretch over r."""
+    tensions): the platform and the winches stay at rest (|v| < 1e-6 over 0.1 s), each cable
+    stretched by s0 = (l + d) t0 / (EA + t0) whichever the homing (`homing`). Homed under load,
+    the encoders read the rigid angles of the pose, so the forward kinematics of l0 - r q (the
+    controllers' lengths) is the pose to 1e-9 m; zeroed at the unstretched lengths, they read
+    the rigid q plus the stretch over r."""
     EA = 5e5
     elastic = cables.ElasticCables([EA], [2e-3], [DRUM_SIDE])
-    plant = CdprPlant(model, initial_pose=OFF_CENTRE, cables=elastic)
+    plant = CdprPlant(model, initial_pose=OFF_CENTRE, cables=elastic, encoder_homing=homing)
     simulator = Simulator(plant)
     context = simulator.get_mutable_context()
     t0 = plant.GetOutputPort("tensions").Eval(context).copy()
@@ -395,10 +399,17 @@ def test_elastic_plant_starts_in_static_equilibrium(model):
     plant.GetInputPort("motor_torque").FixValue(context, model.winch_ratios * t0)
     plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
     q = plant.GetOutputPort("motor_angles").Eval(context)
-    L = model.reference_lengths + DRUM_SIDE - model.winch_ratios * q
-    np.testing.assert_allclose(plant.GetOutputPort("cable_stretch").Eval(context), t0 * L / EA, rtol=1e-9)
+    chords = np.linalg.norm(model.exit_points - (
+        OFF_CENTRE[0:3] + model.attachment_points @ kinematics.rotation(OFF_CENTRE[3:6]).T), axis=1)
+    s0 = (chords + DRUM_SIDE) * t0 / (EA + t0)
+    np.testing.assert_allclose(plant.GetOutputPort("cable_stretch").Eval(context), s0, rtol=1e-9)
     rigid_q = kinematics.motor_angles(model, kinematics.cable_lengths(model, OFF_CENTRE))
-    np.testing.assert_allclose(q - rigid_q, t0 * L / EA / model.winch_ratios, rtol=1e-9)
+    if homing == "under_load":
+        np.testing.assert_allclose(q, rigid_q, rtol=0, atol=1e-12)
+        fk = kinematics.forward_kinematics(model, model.reference_lengths - model.winch_ratios * q, HOME)
+        assert np.abs(fk.pose - OFF_CENTRE).max() < 1e-9
+    else:
+        np.testing.assert_allclose(q - rigid_q, s0 / model.winch_ratios, rtol=1e-9)
     worst = 0.0
     for t in np.arange(1, 201) * STEP:
         simulator.AdvanceTo(t)
@@ -406,6 +417,30 @@ def test_elastic_plant_starts_in_static_equilibrium(model):
                     np.abs(plant.GetOutputPort("motor_speeds").Eval(context)).max())
     assert worst < 1e-6
     np.testing.assert_allclose(plant.GetOutputPort("pose").Eval(context), OFF_CENTRE, rtol=0, atol=1e-9)
+
+
+def test_the_homing_moves_the_encoder_readings_by_a_constant_only(model):
+    """The same elastic plant homed under load and at the unstretched lengths, driven by the
+    same torques (R t0 plus a 2 N m step on every winch) for 0.2 s: the platform moves the same
+    to 1e-12 m and the readings differ by the constant -s0 / r of the start (`homing`: only
+    L0 of L = L0 - r q changes, the dynamics see L and q_dot)."""
+    elastic = cables.ElasticCables([5e5], [1e-2], [DRUM_SIDE])
+    runs = {}
+    for homing in ("under_load", "unstretched"):
+        plant = CdprPlant(model, initial_pose=OFF_CENTRE, cables=elastic, encoder_homing=homing)
+        simulator = Simulator(plant)
+        context = simulator.get_mutable_context()
+        t0 = plant.GetOutputPort("tensions").Eval(context).copy()
+        s0 = plant.GetOutputPort("cable_stretch").Eval(context).copy()
+        plant.GetInputPort("motor_torque").FixValue(context, model.winch_ratios * t0 + 2.0)
+        plant.GetInputPort("friction").FixValue(context, np.zeros(2 * M_CABLES))
+        simulator.AdvanceTo(0.2)
+        runs[homing] = (plant.GetOutputPort("pose").Eval(context).copy(),
+                        plant.GetOutputPort("motor_angles").Eval(context).copy(), s0)
+    (pose_h, q_h, s0), (pose_u, q_u, _) = runs["under_load"], runs["unstretched"]
+    assert np.abs(pose_u - OFF_CENTRE).max() > 1e-3          # it moved
+    assert np.abs(pose_h - pose_u).max() < 1e-12
+    np.testing.assert_allclose(q_h - q_u, -s0 / model.winch_ratios, rtol=1e-9, atol=1e-12)
 
 
 def test_rigid_plant_capstan_ratio_while_hauling_in_and_paying_out(model):

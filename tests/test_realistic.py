@@ -48,22 +48,28 @@ def test_stiff_cables_give_the_rigid_plants_table_i():
 
 
 def test_halving_the_step_of_the_realistic_plant_changes_table_i_by_less_than_one_percent():
-    """The realistic scenario's first 10 s (start-up, rest, the 6 s move to A), adaptive
-    controller: the plant at 0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every
-    Table I metric, true and estimated, moves by < 1 %. Measured: <= 0.08 %."""
+    """The realistic scenario's first 10 s (rest, the 6 s move to A), adaptive controller: the
+    plant at 0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every Table I metric,
+    true and estimated, moves by < 1 %, except the estimated maximum OTE: < 2 % (measured 1.2 %
+    for a 3.8e-4 rad peak at 9.24 s, the start of a move, where the capstan's sign
+    tanh(r q_dot / v0), v0 = 1 mm/s, switches within ~4 plant steps; 0.36 % without the
+    drawing-point friction). Measured: <= 0.13 % on the other seven."""
     coarse = metrics(REALISTIC, "{duration: 10.0}")
     fine = metrics(REALISTIC, "{duration: 10.0, plant: {time_step: 0.00025}}")
     changes = relative_changes(coarse, fine)
+    assert changes.pop("est_max_ote_rad") < 0.02
     assert max(changes.values()) < 0.01, changes
 
 
-def test_the_encoders_see_the_stretch_as_an_offset():
-    """Realistic plant, first 2 s (the rest at home): each cable stretched by ~8 mm, the true
-    platform hangs ~2 cm low (about J^+ delta_l: the stretch the encoders cannot see) while the
-    controller's estimate, the forward kinematics of the encoders, is within 1 mm of the
-    reference; its least-squares fit (residual ~0.3 mm: stretch and calibration errors) is
-    accepted at every sample (`systems.controller.FK_RESIDUAL_TOLERANCE`)."""
-    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 2.0}"]), controller="adaptive")
+def test_unhomed_encoders_see_the_stretch_as_an_offset():
+    """Realistic plant with the encoders zeroed at the unstretched lengths (`homing`), first
+    2 s (the rest at home): each cable stretched by ~8 mm, the true platform hangs ~2 cm low
+    (about J^+ delta_l: the stretch the encoders cannot see) while the controller's estimate,
+    the forward kinematics of the encoders, is within 1 mm of the reference; its least-squares
+    fit (residual ~0.3 mm: stretch and calibration errors) is accepted at every sample
+    (`systems.controller.FK_RESIDUAL_TOLERANCE`)."""
+    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 2.0, plant: {encoder_homing: unstretched}}"]),
+                      controller="adaptive")
     _, pose = result.logs["pose"]
     _, desired = result.logs["pose_desired"]
     _, estimate = result.logs["pose_estimate"]

@@ -17,7 +17,7 @@ The layers, bottom up (a module may import its own layer and those its layer lis
                  _polygon, projection, trajectory,
                  payload, workspace, cables,
                  tension_sensors, calibration,
-                 prediction_error
+                 homing, prediction_error
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
@@ -40,7 +40,7 @@ LAYERS = {
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "tension_problem", "tension_qp", "_polygon",
              "projection", "trajectory", "payload", "workspace", "cables", "tension_sensors",
-             "calibration", "prediction_error"),
+             "calibration", "homing", "prediction_error"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),

@@ -82,6 +82,11 @@ class PlantConfig:
     tension_sensors: TensionSensors = dataclasses.field(default_factory=TensionSensors)
     # The truth's exit and attachment points off the controllers' model (`calibration.GeometryError`).
     geometry_error: GeometryError = dataclasses.field(default_factory=GeometryError)
+    # Where the encoders' zero is (`homing`): under_load (homed at the initial pose under its
+    # static load: the readings start at its rigid angles) or unstretched (zeroed at the
+    # unstretched lengths: an elastic cable's static stretch reads as an offset). Rigid cables:
+    # the same.
+    encoder_homing: str = "under_load"
 
 
 @dataclasses.dataclass

@@ -297,12 +297,14 @@ def _refuse_text(source: str, text: str):
 
 def validate_plant(plant, model: CdprModel, *, refuse) -> None:
     """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
-    geometry error) by building their parameters; ``refuse(text)`` (which raises) gets the
+    geometry error, encoder homing) by building their parameters; ``refuse(text)`` (which raises) gets the
     message of the first bad field, which names it."""
     from ..cables import ElasticCables, cable_constants
     from ..calibration import true_model
+    from ..homing import check_homing
     m = model.num_cables
     try:
+        check_homing(plant.encoder_homing)
         plant.drawing_point_friction.columns(m)
         plant.tension_sensors.vector(m)
         truth = true_model(model, plant.geometry_error)

@@ -66,7 +66,7 @@ def plant_parameters(scenario: Scenario, model: CdprModel) -> tuple[CdprModel, d
     plant = scenario.plant
     return true_model(model, plant.geometry_error), dict(
         time_step=plant.time_step, cables=plant.cables, drawing_point_friction=plant.drawing_point_friction,
-        tension_sensors=plant.tension_sensors)
+        tension_sensors=plant.tension_sensors, encoder_homing=plant.encoder_homing)
 
 
 def composite_gains(config: DualSpaceCompositeAdaptiveConfig) -> CompositeGains:

@@ -32,7 +32,9 @@ Richer truths than the controllers' model (each off by default; `cables` and
 - ``cables=ElasticCables(...)``: unilateral spring-damper cables with the winches as bodies of
   their own (state x, q, q_dot; `cables.elastic_step_into`, discrete only). The plant starts
   in static equilibrium at the initial pose with the tensions of the tension distribution
-  (each cable pre-stretched, q to match), so held by R t0 nothing moves;
+  (each cable pre-stretched, q to match), so held by R t0 nothing moves; its encoders are homed
+  there (``encoder_homing``, `homing`: by default under that load, so the readings start at the
+  rigid angles of the initial pose);
 - ``drawing_point_friction``: the capstan law t_drum = t e^(mu beta sigma) at the drawing
   points, with either cable model (the winch works against t_drum, the platform gets t);
 - ``tension_sensors``: the ``measured_tensions`` output (bias, seeded noise, quantisation;
@@ -48,7 +50,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.primitives import Demultiplexer
 
-from .. import _kernels, cables as cable_models, dynamics, kinematics, layouts, tension
+from .. import _kernels, cables as cable_models, dynamics, homing, kinematics, layouts, tension
 from ..cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..model import CdprModel
 from ..tension_sensors import TensionSensors, measure
@@ -89,6 +91,11 @@ class CdprPlant(Diagram):
     [w x y z]; p_dot; omega]) and, with elastic cables, ``cable_stretch`` (m): one port for each
     part of `layouts.plant_layout` (`layouts.elastic_plant_layout`).
 
+    ``encoder_homing`` (elastic cables; `homing.ENCODER_HOMINGS`): ``under_load`` (default)
+    zeroes the encoders at the static start so that they read the rigid angles of the initial
+    pose, ``unstretched`` at the unstretched lengths (each then reads its static stretch); rigid
+    cables do not stretch, both are their l0 at the reference pose.
+
     Inside: the equations are one leaf system (``dynamics``); with ``time_step > 0`` its one
     state group (`layouts.plant_layout`) goes through a C++ Demultiplexer (``outputs``) to the ports
     (module docstring). The Diagram is the block users connect; its context's discrete state
@@ -98,8 +105,10 @@ class CdprPlant(Diagram):
     def __init__(self, model: CdprModel, *, time_step: float = 5e-4, initial_pose=None,
                  cables: RigidCables | ElasticCables = RigidCables(),
                  drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
-                 tension_sensors: TensionSensors = TensionSensors(), name: str = "cdpr_plant"):
+                 tension_sensors: TensionSensors = TensionSensors(), encoder_homing: str = "under_load",
+                 name: str = "cdpr_plant"):
         super().__init__()
+        homing.check_homing(encoder_homing)
         if not (np.isfinite(time_step) and time_step >= 0):
             raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive period required")
         if isinstance(cables, ElasticCables) and not time_step > 0:
@@ -114,7 +123,7 @@ class CdprPlant(Diagram):
         leaf_type = _ElasticDynamics if isinstance(cables, ElasticCables) else _Dynamics
         self._leaf = leaf = builder.AddNamedSystem("dynamics", leaf_type(
             model, self.time_step, initial_pose, cables=cables, friction=drawing_point_friction,
-            sensors=tension_sensors))
+            sensors=tension_sensors, encoder_homing=encoder_homing))
         for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
             builder.ExportInput(leaf.GetInputPort(port_name), port_name)
         self.layout = layout = leaf.layout
@@ -151,9 +160,11 @@ class _Dynamics(LeafSystem):
     """The plant's equations: the ports of `CdprPlant`; with ``time_step > 0`` ONE output
     ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
 
-    def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors):
+    def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors,
+                 encoder_homing: str = "under_load"):
         super().__init__()
         self.model = model
+        self._homing = encoder_homing
         self.time_step = time_step
         m = model.num_cables
         self.layout = layout = self._layout(m)
@@ -387,24 +398,34 @@ class _ElasticDynamics(_Dynamics):
 
     def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
         """The static start (`cables.equilibrium_lengths`): at rest at x0, each cable stretched by
-        its rest tension, q chosen to match."""
+        its rest tension, q chosen to match; the encoders homed there (`homing`: L0 of
+        L = L0 - r q)."""
         self._cables = cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
         self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
+        chords, L = self._static_lengths(x0, t_rest)
+        column = cable_models.CABLE_COLUMNS.index
+        self._cables[:, column("L0")] = homing.drum_lengths_at_zero(
+            self._homing, self._l0, self._cables[:, column("drum_side_length")], chords, L)
         stacked = np.zeros(self.layout.size)
         self._place(stacked, x0, t_rest)
         return stacked
+
+    def _static_lengths(self, x, t_rest):
+        """(chords l(x), unstretched lengths L off the drums) of the platform at rest at the
+        state x carrying ``t_rest``."""
+        chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
+            kinematics.quaternion_to_rotation(x[3:7]))])
+        column = cable_models.CABLE_COLUMNS.index
+        return chords, cable_models.equilibrium_lengths(
+            chords, t_rest, self._cables[:, column("EA")], self._cables[:, column("drum_side_length")])
 
     def _place(self, stacked, x, t_rest):
         """Writes x (at rest: its twist is kept), the static-start q (q_dot = 0) for the
         tensions ``t_rest``, and the outputs at that state, into the stacked state group."""
         rows = self._rows
-        chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
-            kinematics.quaternion_to_rotation(x[3:7]))])
-        column = cable_models.CABLE_COLUMNS.index
-        L = cable_models.equilibrium_lengths(chords, t_rest, self._cables[:, column("EA")],
-                                             self._cables[:, column("drum_side_length")])
+        L = self._static_lengths(x, t_rest)[1]
         stacked[rows["state"]] = x
-        stacked[rows["motor_angles"]] = (self._cables[:, column("L0")] - L) * self._inv_r
+        stacked[rows["motor_angles"]] = (self._cables[:, cable_models.CABLE_COLUMNS.index("L0")] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
         if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
                                                  stacked):

@@ -1,0 +1,67 @@
+"""The encoders homed under load at the elastic static start (`cdpr_drake.homing`), in the
+realistic experiment: what the controllers read at t = 0, and the start-up it gives.
+
+Independent reference: the controllers' own forward kinematics (`kinematics.forward_kinematics`
+with the nominal model) of the lengths l0 - r q the encoders give, against the initial pose.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_drake import kinematics
+from cdpr_drake.config import ScenarioError, load_scenario
+from cdpr_drake.experiment import make_diagram, simulate
+
+REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
+
+
+def controller_pose(model, q, guess):
+    """The controllers' forward kinematics of the encoder angles q (nominal geometry)."""
+    return kinematics.forward_kinematics(model, model.reference_lengths - model.winch_ratios * q, guess).pose
+
+
+def test_homed_encoders_read_the_initial_pose_at_the_static_start():
+    """`scenarios/cogiro_realistic.yaml` (elastic cables stretched ~8 mm, 2-3 mm geometry
+    errors): at t = 0 the plant's motor angles, as the controllers' forward kinematics reads
+    them, are the initial pose to 1e-9 m (and rad); the 20-bit encoders' quantised reading of
+    the first sample after the start is within their resolution (r 2 pi / 2^20 = 1.3e-7 m of
+    cable). Zeroed at the unstretched lengths instead, the same start reads centimetres off."""
+    scenario = load_scenario(REALISTIC)
+    pose0 = np.asarray(scenario.trajectory[0].pose, dtype=float)
+    handles = make_diagram(scenario, log=False)
+    plant = handles.diagram.GetSubsystemByName("cdpr_plant")
+    context = handles.diagram.CreateDefaultContext()
+    q0 = plant.GetOutputPort("motor_angles").Eval(plant.GetMyContextFromRoot(context))
+    assert np.abs(plant.GetOutputPort("cable_stretch").Eval(plant.GetMyContextFromRoot(context))).min() > 5e-3
+    assert np.abs(controller_pose(handles.model, q0, pose0 + 0.01) - pose0).max() < 1e-9
+
+    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 0.002}"]), controller="pd")
+    q_read = result.logs["q_measured"][1]
+    assert np.abs(controller_pose(handles.model, q_read[-1], pose0) - pose0).max() < 1e-6
+
+    unhomed = load_scenario(REALISTIC, overrides=["{plant: {encoder_homing: unstretched}}"])
+    handles = make_diagram(unhomed, log=False)
+    plant = handles.diagram.GetSubsystemByName("cdpr_plant")
+    context = handles.diagram.CreateDefaultContext()
+    q0 = plant.GetOutputPort("motor_angles").Eval(plant.GetMyContextFromRoot(context))
+    assert np.linalg.norm(controller_pose(handles.model, q0, pose0)[0:3] - pose0[0:3]) > 5e-3
+
+
+@pytest.mark.parametrize("controller", ["pd", "feedforward", "adaptive"])
+def test_the_homed_realistic_start_has_no_td_failure(controller):
+    """The first 100 ms of the realistic experiment, homed under load: no TD failure, no slack
+    cable, no forward-kinematics failure (zeroed at the unstretched lengths, every controller
+    has 31-63 TD failures from 2 ms on: README, "A realistic plant")."""
+    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 0.1}"]), controller=controller)
+    assert result.status == "complete", result.reason
+    assert result.metrics["td_failures"] == 0
+    assert result.metrics["slack_events"] == 0
+    assert result.metrics["fk_failures"] == 0
+
+
+def test_an_unknown_homing_is_refused_naming_the_field():
+    with pytest.raises(ScenarioError, match=r"plant\.encoder_homing: 'at_rest' given; one of "
+                                            r"under_load, unstretched allowed"):
+        load_scenario(REALISTIC, overrides=["{plant: {encoder_homing: at_rest}}"])
