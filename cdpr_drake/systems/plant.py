@@ -246,8 +246,9 @@ class _Dynamics(LeafSystem):
     def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
         """The state group before the first step: the platform at rest at x0 with ``t_rest``."""
         # the constants of `_kernels.plant_step_into`, packed: one argument each
-        self._cables = np.ascontiguousarray(np.column_stack((
-            self._b, self._a, self._l0, self._r, self._inv_r, self._im, self._capstan)), dtype=np.float64)
+        self._cables = layouts.RIGID_CABLES.columns(
+            self.model.num_cables, b=self._b, a=self._a, l0=self._l0, r=self._r, inv_r=self._inv_r,
+            motor_inertia=self._im, capstan=self._capstan)
         self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform, self._v0]
         stacked = np.zeros(self.layout.size)
         rows = self._rows
@@ -403,9 +404,8 @@ class _ElasticDynamics(_Dynamics):
         self._cables = cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
         self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
         chords, L = self._static_lengths(x0, t_rest)
-        column = cable_models.CABLE_COLUMNS.index
-        self._cables[:, column("L0")] = homing.drum_lengths_at_zero(
-            self._homing, self._l0, self._cables[:, column("drum_side_length")], chords, L)
+        self._cables[:, layouts.COL_L0] = homing.drum_lengths_at_zero(
+            self._homing, self._l0, self._cables[:, layouts.COL_DRUM_SIDE], chords, L)
         stacked = np.zeros(self.layout.size)
         self._place(stacked, x0, t_rest)
         return stacked
@@ -415,9 +415,8 @@ class _ElasticDynamics(_Dynamics):
         state x carrying ``t_rest``."""
         chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
             kinematics.quaternion_to_rotation(x[3:7]))])
-        column = cable_models.CABLE_COLUMNS.index
         return chords, cable_models.equilibrium_lengths(
-            chords, t_rest, self._cables[:, column("EA")], self._cables[:, column("drum_side_length")])
+            chords, t_rest, self._cables[:, layouts.COL_EA], self._cables[:, layouts.COL_DRUM_SIDE])
 
     def _place(self, stacked, x, t_rest):
         """Writes x (at rest: its twist is kept), the static-start q (q_dot = 0) for the
@@ -425,7 +424,7 @@ class _ElasticDynamics(_Dynamics):
         rows = self._rows
         L = self._static_lengths(x, t_rest)[1]
         stacked[rows["state"]] = x
-        stacked[rows["motor_angles"]] = (self._cables[:, cable_models.CABLE_COLUMNS.index("L0")] - L) * self._inv_r
+        stacked[rows["motor_angles"]] = (self._cables[:, layouts.COL_L0] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
         if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
                                                  stacked):
