@@ -82,6 +82,11 @@ class PlantConfig:
     tension_sensors: TensionSensors = dataclasses.field(default_factory=TensionSensors)
     # The truth's exit and attachment points off the controllers' model (`calibration.GeometryError`).
     geometry_error: GeometryError = dataclasses.field(default_factory=GeometryError)
+    # Where the encoders' zero is (`homing`): under_load (homed at the initial pose under its
+    # static load: the readings start at its rigid angles) or unstretched (zeroed at the
+    # unstretched lengths: an elastic cable's static stretch reads as an offset). Rigid cables:
+    # the same.
+    encoder_homing: str = "under_load"
 
 
 @dataclasses.dataclass
@@ -192,6 +197,31 @@ class DualSpaceAdaptiveConfig:
 
 
 @dataclasses.dataclass
+class DrawingPointFrictionEstimateConfig:
+    """The composite controller's estimate of the capstan friction at the drawing points (one
+    mu shared by all; `systems.composite.CapstanEstimate`, `prediction_error` "The capstan")."""
+
+    # Where the tension sensors sit, "drum" or "platform": must be plant.tension_sensors.at.
+    sensors_at: str = "drum"
+    # Adaptation gain Gamma_mu of the prediction term (mu is not in the tracking term).
+    gamma: float = 2e-3
+    # Projection bounds [a, b] of mu: a >= 0 (a capstan only dissipates); 0.5 is above dry steel
+    # rope on steel (0.1-0.4), so no physical eyelet sits on the upper bound.
+    bounds: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.5])
+    # Boundary layer delta of the smooth projection (mu stays in [a - delta, b + delta]).
+    delta: float = 0.01
+    # Initial estimate: frictionless drawing points (the 26-parameter model's belief).
+    initial: float = 0.0
+    # The believed unit directions from each drawing point toward its winch (one or one per cable).
+    winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
+    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding.
+    sliding_speed: float = 1.0e-3
+    # The joint feedforward also pays the loss the prediction finds (tau_ff += R loss); false:
+    # mu is only estimated (the other estimates then fit a model without the loss in the torques).
+    compensate: bool = True
+
+
+@dataclasses.dataclass
 class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
     """Dual-space adaptive with composite adaptation from the cable-tension sensors (beyond the
     paper; `systems.composite`, `prediction_error`): the adaptive controller's fields (the same
@@ -202,6 +232,9 @@ class DualSpaceCompositeAdaptiveConfig(DualSpaceAdaptiveConfig):
     kappa: float = 2e-3
     # Bandwidth a [rad/s] of the low-pass H(s) = a / (s + a) on both sides of the prediction.
     bandwidth: float = 30.0
+    # The capstan friction at the drawing points as a 27th estimate mu (beyond the 26 of eq. 17,
+    # 23): a DrawingPointFrictionEstimateConfig; None (default): not estimated.
+    drawing_point_friction: Optional[DrawingPointFrictionEstimateConfig] = None
 
 
 # The composite entry before its base class: the YAML writer tags a value with the first
