@@ -34,7 +34,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from . import _cache, layouts
+from . import _cache
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_KD, COL_KP, COL_L0, COL_MOTOR_INERTIA, COL_R,
                       COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
                       CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
