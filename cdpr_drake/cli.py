@@ -420,6 +420,7 @@ def cmd_sweep(args) -> int:
     from .experiment.sweep_results import format_summary
     from .experiment.sweep_runner import dask_executor, default_workers, run_sweep
     scenario = _load(args)
+    module = ControllerModule.load(args.controller_module, scenario) if args.controller_module else None
     client = None
     try:
         if args.scheduler:
@@ -435,7 +436,7 @@ def cmd_sweep(args) -> int:
         print(f"sweep: {runs} runs on {where}; results in {args.out}", file=sys.stderr)
         result = run_sweep(scenario, args.out, executor=executor, workers=args.workers,
                            isolate=client is not None, retry_failed=args.retry_failed,
-                           progress=sys.stderr.isatty())
+                           progress=sys.stderr.isatty(), controller_module=module)
     except SweepError as e:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
         return 2
@@ -610,6 +611,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on a Dask cluster, e.g. tcp://host:8786 (needs cdpr-drake[dask])")
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-run the runs recorded as failed (complete ones are always kept)")
+    controller_module_option(p, " simulated by every run (its file imported by each worker)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("workspace", help="the wrench-feasible workspace on a grid: volume, margin "

@@ -21,8 +21,10 @@ class ControllerModule:
     (`CONTRACT`, sizes for m cables), checked before anything runs.
     """
 
-    def __init__(self, spec: str, cls, name: str):
+    def __init__(self, spec: str, cls, name: str, path: Path):
         self.spec, self.cls, self.name = spec, cls, name
+        #: FILE.py:ClassName with FILE's absolute path: what a sweep's workers load
+        self.absolute_spec = f"{path.resolve()}:{cls.__name__}"
 
     @classmethod
     def load(cls, spec: str, scenario) -> "ControllerModule":
@@ -48,7 +50,7 @@ class ControllerModule:
                              if isinstance(v, type) and v.__module__ == module_name)
             raise ControllerModuleError(f"--controller-module {spec!r}: {path} has no class {class_name!r}; "
                            f"its classes: {', '.join(classes) or 'none'}")
-        loaded = cls(spec, found, class_name)
+        loaded = cls(spec, found, class_name, Path(path))
         loaded.name = loaded.instance(scenario).get_name() or class_name
         return loaded
 

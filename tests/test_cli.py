@@ -14,6 +14,7 @@
 - examples/custom_controller.py runs (0.2 s) and its controller beats the plain joint PD.
 """
 
+import csv
 import json
 import os
 import runpy
@@ -485,3 +486,42 @@ def test_sweep_figure_axes_have_units():
     assert axis_label("payload.com[0]") == "payload.com[0] [m]"
     assert axis_label("controllers.adaptive.nominal.dry") == "controllers.adaptive.nominal.dry [N m]"
     assert axis_label("plant.friction.viscous") == "plant.friction.viscous [N m s/rad]"
+
+
+SWEEP_FILE = str(ROOT / "scenarios" / "cogiro_payload_sweep.yaml")
+#: Two runs of 0.1 s: payload.mass 0 and 110 kg, no controller axis.
+TWO_MASSES = '{duration: 0.1, sweep: {grid: {"payload.com[0]": [], payload.mass: [0.0, 110.0], controller: []}}}'
+
+
+def test_sweep_runs_a_controller_module_in_its_workers(capsys, tmp_path):
+    """Every run of the sweep simulates the user's class, imported by the worker process from
+    its file, with the same metrics as `simulate --controller-module` of that run; the folder
+    records the class, and resuming it without the module is refused."""
+    out = tmp_path / "sweep"
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", TWO_MASSES, "--workers", "1",
+                          "--controller-module", EXAMPLE, "--out", out)
+    assert code == 0, stderr
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert [r["controller"] for r in rows] == ["gravity_pd", "gravity_pd"]
+    assert [r["status"] for r in rows] == ["complete", "complete"]
+    assert (out / "scenario.yaml").read_text().startswith(
+        f"# controller: {ROOT / 'examples' / 'custom_controller.py'}:GravityCompensatedPD (--controller-module")
+    code, _, _ = run(capsys, "simulate", SWEEP_FILE, "--scenario-text", "{duration: 0.1, payload: {mass: 110.0}}",
+                     "--controller-module", EXAMPLE, "--out", tmp_path / "one")
+    one = metrics_of(tmp_path / "one")
+    heavy = next(r for r in rows if float(r["payload.mass"]) == 110.0)
+    for key in ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "max_tension_n"):
+        assert float(heavy[key]) == pytest.approx(one[key], rel=1e-12), key
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", TWO_MASSES, "--workers", "1",
+                          "--out", out)
+    assert code == 2 and "holds runs of another controller" in stderr
+
+
+@pytest.mark.parametrize("text, spec, needle", [
+    (TWO_MASSES, "nowhere.py:Thing", "no such file 'nowhere.py'"),
+    ("{duration: 0.1}", EXAMPLE, "the sweep cannot vary `controller`"),  # the file's grid does
+])
+def test_sweep_refuses_a_bad_controller_module_before_running(capsys, tmp_path, text, spec, needle):
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", text, "--workers", "1",
+                          "--controller-module", spec, "--out", tmp_path)
+    assert code == 2 and needle in stderr and not (tmp_path / "runs.csv").exists()

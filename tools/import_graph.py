@@ -21,11 +21,12 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     results      metrics, report, plots             metrics of logs, files, figures
     systems      systems.*                          the Drake blocks
     config       config.*                           the scenario: schema, loading, validation
-    experiment   experiment.*                       scenario -> diagram, simulation, sweeps
-    interface    the package's __init__, cli,       the command line and the public API;
-                 controller_module, replay,         a user's controller module, the replay,
-                 workspace_results, fidelity,       the workspace study and the fidelity
-                 paper_fit                          study (they run, write and draw)
+    experiment   experiment.*, controller_module    scenario -> diagram, simulation, sweeps;
+                                                    a user's controller module (sweep workers
+                                                    import it)
+    interface    the package's __init__, cli,       the command line and the public API; the
+                 replay, workspace_results,         replay, the workspace study and the
+                 fidelity, paper_fit                fidelity study (they run, write and draw)
 """
 
 from __future__ import annotations
@@ -44,9 +45,8 @@ LAYERS = {
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
-    "experiment": ("experiment", "experiment.*"),
-    "interface": ("", "cli", "controller_module", "replay", "workspace_results", "fidelity",
-                  "paper_fit"),
+    "experiment": ("experiment", "experiment.*", "controller_module"),
+    "interface": ("", "cli", "replay", "workspace_results", "fidelity", "paper_fit"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from ..config import ScenarioError, dump_scenario, load_scenario
+from ..controller_module import ControllerModule
 from ..config.sweep import RunSpec, SweepError, base_text, expand, resolve, swept_paths
 from ..report import write_atomic
 from .simulation import simulate
@@ -38,8 +39,10 @@ from .sweep_results import (FINISHED, METRIC_COLUMNS, plot_summary, read_runs_cs
 
 # --- one run, in a worker --------------------------------------------------------------------
 
-def run_task(base: str, overrides: list[str]) -> dict:
-    """Simulates one run from YAML texts; never raises: a failure is a row with its reason."""
+def run_task(base: str, overrides: list[str], controller_module: str | None = None) -> dict:
+    """Simulates one run from YAML texts, with the scenario's controller or the class of
+    ``controller_module`` (FILE.py:ClassName, FILE an absolute path: imported here, in the
+    worker); never raises: a failure is a row with its reason."""
     start = time.perf_counter()
     row = {"status": "failed", "reason": "", "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
@@ -48,7 +51,10 @@ def run_task(base: str, overrides: list[str]) -> dict:
         except ScenarioError as e:
             row["reason"] = f"scenario refused: {e}"
         else:
-            result = simulate(scenario, controller=scenario.controller)
+            controller = scenario.controller
+            if controller_module is not None:
+                controller = ControllerModule.load(controller_module, scenario).instance(scenario)
+            result = simulate(scenario, controller=controller)
             row.update({k: result.metrics.get(k) for k in METRIC_COLUMNS})
             row.update(status=result.status, reason=result.reason, controller=result.controller)
     except Exception as e:  # anything else is this run's failure, not the sweep's
@@ -70,12 +76,13 @@ def _worker_environment() -> dict:
     return {**SINGLE_THREADED, **os.environ}
 
 
-def run_task_isolated(base: str, overrides: list[str]) -> dict:
+def run_task_isolated(base: str, overrides: list[str], controller_module: str | None = None) -> dict:
     """`run_task` in a fresh Python subprocess (frees the run's memory, survives a crash)."""
     start = time.perf_counter()
     code = "from cdpr_drake.experiment.sweep_runner import _isolated_main; _isolated_main()"
+    task = {"base": base, "overrides": overrides, "controller_module": controller_module}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          input=json.dumps({"base": base, "overrides": overrides}),
+                          input=json.dumps(task),
                           env=_worker_environment())
     for line in reversed(proc.stdout.splitlines()):
         if line.startswith(_ROW_MARK):
@@ -88,7 +95,7 @@ def run_task_isolated(base: str, overrides: list[str]) -> dict:
 
 def _isolated_main() -> None:
     task = json.loads(sys.stdin.read())
-    row = run_task(task["base"], task["overrides"])
+    row = run_task(task["base"], task["overrides"], task["controller_module"])
     sys.stdout.write("\n" + _ROW_MARK + json.dumps(row) + "\n")
     sys.stdout.flush()
 
@@ -280,8 +287,13 @@ class SweepResult:
         return all(r["status"] == "complete" for r in self.rows) and len(self.rows) > 0
 
 
-def _check_resume(out: Path, base: str) -> None:
-    """Refuses to mix the runs of two different base scenarios in one folder."""
+#: The first line of a sweep folder's scenario.yaml when every run simulates a user's class.
+_MODULE_HEADER = "# controller: {} (--controller-module: every run simulates this class)\n"
+
+
+def _check_resume(out: Path, base: str, header: str) -> None:
+    """Refuses to mix the runs of two different base scenarios, or of two controllers (the
+    scenario's, a --controller-module's: ``header``), in one folder."""
     previous = out / "scenario.yaml"
     if not (out / "runs.csv").is_file() or not previous.is_file():
         return
@@ -292,29 +304,46 @@ def _check_resume(out: Path, base: str) -> None:
     if old != base:
         raise SweepError(f"{out} holds runs of a different base scenario ({previous}); "
                          "use another --out folder, or delete it to start over")
+    lines = previous.read_text().splitlines(keepends=True)
+    old_header = lines[0] if lines and lines[0].startswith("# controller: ") else ""
+    if old_header != header:
+        were = old_header[len("# controller: "):].split(" (")[0] if old_header else "the scenario's"
+        raise SweepError(f"{out} holds runs of another controller ({were}); use another --out "
+                         "folder, or delete it to start over")
 
 
 def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
               workers: int | None = None, max_tasks_per_child: int = 4, isolate: bool = False,
               retry_failed: bool = False, progress: bool | None = None,
-              on_row: Optional[Callable[[dict], None]] = None) -> SweepResult:
+              on_row: Optional[Callable[[dict], None]] = None,
+              controller_module: ControllerModule | None = None) -> SweepResult:
     """Runs ``scenario.sweep`` and writes its results folder ``out``; resumes a previous run.
 
     ``executor``: any concurrent.futures.Executor (left open); default a `process_pool` of
     ``workers`` (closed at the end). Runs already recorded in ``out/runs.csv`` as complete or
     failed are skipped (failed ones re-run with ``retry_failed``). ``isolate`` simulates each
     run in a subprocess of the worker. ``progress``: a bar on stderr (default: when a TTY).
+    With ``controller_module``, every run simulates that class (its name in the controller
+    column; a sweep over ``controller`` is refused); the workers import its file by its
+    absolute path.
     """
     out = Path(out)
     specs = expand(scenario)
     paths = swept_paths(scenario.sweep)
+    if controller_module is not None and "controller" in paths:
+        raise SweepError(f"--controller-module {controller_module.spec}: every run simulates that "
+                         "class, so the sweep cannot vary `controller`; drop the axis "
+                         "(--scenario-text '{sweep: {grid: {controller: []}}}')")
     base = base_text(scenario)
-    _check_resume(out, base)
+    module = controller_module.absolute_spec if controller_module is not None else None
+    header = _MODULE_HEADER.format(module) if module else ""
+    _check_resume(out, base, header)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "scenario.yaml", dump_scenario(scenario))
+    write_atomic(out / "scenario.yaml", header + dump_scenario(scenario))
 
     def row_of(spec: RunSpec, result: dict) -> dict:
-        controller = spec.inputs.get("controller", scenario.controller)
+        controller = (controller_module.name if controller_module is not None
+                      else spec.inputs.get("controller", scenario.controller))
         return {**result, "run_id": spec.run_id, "index": spec.index, "inputs": spec.inputs,
                 **{p: spec.inputs[p] for p in paths}, "controller": controller,
                 "overrides": spec.overrides}
@@ -333,7 +362,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
     futures = {}
     try:
         bar()
-        futures = {executor.submit(task, base, s.overrides): s for s in todo}
+        futures = {executor.submit(task, base, s.overrides, module): s for s in todo}
         for future in cf.as_completed(futures):
             spec = futures[future]
             try:
