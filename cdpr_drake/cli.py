@@ -15,8 +15,6 @@ import argparse
 import dataclasses
 import functools
 import os
-import shutil
-import subprocess
 import sys
 import threading
 import time
@@ -26,6 +24,7 @@ from pathlib import Path
 from . import plots, report
 from .config import ScenarioError, dump_scenario, load_scenario
 from .controller_module import ControllerModule, ControllerModuleError
+from .graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -96,10 +95,16 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0,
                             warm_up=plots.run_jobs(figures, plots.sample_logs(
                                 m, 2 * m + 10 if _adaptive(scenario, name) else None, scenario.duration), None))
+
+    def draw(logs):  # the figures go to their helpers before the metrics are computed
+        if _have_logs(logs):
+            painter.draw(plots.run_jobs(figures, logs, out))
+
     try:
         # progress reports (and Ctrl-C checks between AdvanceTo calls) at least 50 times a run
         run = simulate(scenario, controller=module.instance(scenario) if module else name,
-                       progress=bar, keep_diagram=True, chunk=min(1.0, scenario.duration / 50))
+                       progress=bar, keep_diagram=True, chunk=min(1.0, scenario.duration / 50),
+                       on_logs=draw)
     except BaseException:
         painter.finish()  # nothing to draw: stops the helper process
         raise
@@ -119,10 +124,9 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
                    duration_s=scenario.duration)
     if module is not None:
         metrics["controller_module"] = module.spec
-    have_logs = bool(run.logs) and len(run.logs["pose"][0]) > 0
+    have_logs = _have_logs(run.logs)
     written = []
     if have_logs:
-        painter.draw(plots.run_jobs(figures, run.logs, out))
         if curves is not None:
             curves[name] = plots.compare_curves(run.logs, m)
         samples = report.write_logs(out, run.logs, logging_period=scenario.logging_period,
@@ -145,6 +149,10 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     print(f"{name}: wrote metrics.json, {', '.join(written)} in "
           f"{time.perf_counter() - simulated:.1f} s", file=sys.stderr, flush=True)
     return metrics
+
+
+def _have_logs(logs: dict) -> bool:
+    return bool(logs) and len(logs["pose"][0]) > 0
 
 
 def _adaptive(scenario, name: str) -> bool:
@@ -313,57 +321,6 @@ def compare_jobs(scenario, out: Path | None, curves: dict) -> list:
                if isinstance(c, DualSpaceFeedforwardConfig) and name in curves}
     return [(["compare_errors.png", "compare_mass_estimates.png"], plots.compare_figures,
              (curves, out, plots.payload_events(scenario), nominal, model.platform_mass))]
-
-
-#: Graph formats `render_graph` writes (DOT always; the others through Graphviz's `dot`).
-GRAPH_FORMATS = (".dot", ".svg", ".png", ".pdf")
-
-
-class GraphRender:
-    """Writes ``out`` (.dot, .svg, .png or .pdf) and the .dot beside it. The .dot at once; the
-    other formats through Graphviz's ``dot``, started at once as a separate process (so a
-    results folder's SVG renders while the logs and plots are written) and collected by
-    `finish`. An SVG records the hash of its DOT (`report.svg_with_source`)."""
-
-    def __init__(self, dot_text: str, out: Path):
-        out = Path(out)
-        if out.suffix not in GRAPH_FORMATS:
-            raise CliError(f"--out {str(out)!r}: unknown graph format {out.suffix or '(none)'!r}; "
-                           f"one of {', '.join(GRAPH_FORMATS)}")
-        self.dot_text, self.out, self.process = dot_text, out, None
-        report.write_atomic(out.with_suffix(".dot"), dot_text)
-        self.missing = out.suffix != ".dot" and shutil.which("dot") is None
-        if out.suffix != ".dot" and not self.missing:
-            self.process = subprocess.Popen(["dot", f"-T{out.suffix[1:]}"], stdin=subprocess.PIPE,
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-
-    def finish(self) -> str:
-        """Waits for Graphviz and writes its output; returns what was written, for the user.
-        Raises `GraphvizMissing` when ``dot`` is needed and not installed, `CliError` when it fails."""
-        out = self.out
-        if self.missing:
-            raise GraphvizMissing(
-                f"wrote {out.with_suffix('.dot')} but not {out.name}: {out.suffix} needs Graphviz's "
-                "`dot` program, not found (Debian/Ubuntu: apt-get install graphviz; macOS: brew "
-                "install graphviz)")
-        if self.process is None:
-            return f"wrote {out}"
-        stdout, stderr = self.process.communicate(self.dot_text.encode())
-        if self.process.returncode != 0:
-            raise CliError(f"Graphviz `dot -T{out.suffix[1:]}` failed: "
-                           f"{' '.join(stderr.decode(errors='replace').split())[:300]}")
-        rendered = report.svg_with_source(stdout, self.dot_text) if out.suffix == ".svg" else stdout
-        report.write_atomic(out, rendered)
-        return f"wrote {out} and {out.with_suffix('.dot')}"
-
-
-class GraphvizMissing(Exception):
-    """A graph format other than DOT was asked for and Graphviz's ``dot`` is not installed."""
-
-
-def render_graph(dot_text: str, out: Path) -> str:
-    """`GraphRender` of ``dot_text`` to ``out``, waited for."""
-    return GraphRender(dot_text, out).finish()
 
 
 def diagram_dot(scenario, controller: str | None, block: str | None = None) -> str:
@@ -671,7 +628,7 @@ def _main(argv) -> int:
     except ScenarioError as e:
         print(f"cdpr-drake: scenario refused: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except (CliError, ControllerModuleError) as e:
+    except (CliError, ControllerModuleError, GraphError) as e:
         print(f"cdpr-drake: {e}", file=sys.stderr)
         return EXIT_USAGE
     except GraphvizMissing as e:

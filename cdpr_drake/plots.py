@@ -18,6 +18,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -86,81 +87,130 @@ def _finish_time_axes(axes, t) -> None:
         ax.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1e-3)
 
 
-def tracking_errors(name: str, logs: dict, path: Path, events=()) -> None:
+#: Frames of the figures a `Painter`'s helper drew on its warm-up, by `_frame` key.
+_FRAMES: dict = {}
+
+
+def _frame(key: tuple, path: Path | None, build):
+    """The frame of a figure (Figure, axes and empty lines, labels, legends, events: all that
+    does not depend on the data) for ``key``: the one kept by the warm-up drawing of the same
+    figure, else ``build()``; kept when drawn without a ``path`` (a warm-up). Drawing the data
+    into a kept frame skips its construction, and its tick and text layouts are done: 30 % of
+    a figure's cost, with the same PNG bytes."""
+    frame = _FRAMES.pop(key, None) or build()
+    if path is not None:
+        return frame
+    _FRAMES[key] = frame
+    return frame
+
+
+def _set_data(frame, t, columns_of_axes) -> None:
+    """Puts each column of ``columns_of_axes`` (per axes: an (N, k) array) into the axes'
+    lines, in order, and rescales each axes' y range to its data."""
+    for ax, lines, values in zip(frame.axes, frame.lines, columns_of_axes):
+        for k, line in enumerate(lines):
+            line.set_data(t, values[:, k])
+        ax.relim()
+        ax.autoscale_view(scalex=False)
+
+
+def _time_frame(width: float, height: float, rows: int, columns: int, t_range, events, **margins):
+    """A frame of ``rows`` x ``columns`` time axes over ``t_range`` sharing x, events shaded
+    (named on the top row), time labelled on the bottom row; ``frame.lines`` per axes, empty."""
+    fig = _figure(width, height, **margins)
+    grid = np.atleast_2d(fig.subplots(rows, columns, sharex=True))
+    axes = list(grid.ravel())
+    _finish_time_axes(axes, t_range)
+    _mark_events(grid[0], events)
+    for row in grid[1:]:
+        _mark_events(row, events, label_top=False)
+    for ax in grid[-1]:
+        ax.set_xlabel("time [s]")
+    return SimpleNamespace(fig=fig, axes=axes, lines=[[] for _ in axes])
+
+
+def _add_lines(frame, k: int, labels, **style) -> list:
+    """Empty lines labelled ``labels`` in axes ``k`` of ``frame``; returns them."""
+    lines = [frame.axes[k].plot([], [], label=label, **style)[0] for label in labels]
+    frame.lines[k].extend(lines)
+    return lines
+
+
+def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None:
     """Figs. 6, 7, 9: position and orientation errors (o_d - o, the Euler angles) of P on top,
     their rates below (linear and angular velocity errors, base frame), true values."""
     t, pose = logs["pose"]
-    _, pose_d = logs["pose_desired"]
-    _, twist = logs["twist"]
-    _, twist_d = logs["twist_desired"]
-    e, de = pose_d - pose, twist_d - twist
-    fig = _figure(11, 6, wspace=0.22, hspace=0.12)
-    axes = fig.subplots(2, 2, sharex=True)
-    rows = ((axes[0, 0], 1e3 * e[:, 0:3], ("e_x", "e_y", "e_z"), "position error [mm]"),
-            (axes[0, 1], 1e3 * e[:, 3:6], ("e_phi", "e_theta", "e_psi"), "orientation error [mrad]"),
-            (axes[1, 0], 1e3 * de[:, 0:3], ("de_x", "de_y", "de_z"), "velocity error [mm/s]"),
-            (axes[1, 1], 1e3 * de[:, 3:6], ("de_wx", "de_wy", "de_wz"), "angular velocity error [mrad/s]"))
-    for ax, values, labels, ylabel in rows:
-        for k, label in enumerate(labels):
-            ax.plot(t, values[:, k], lw=0.9, label=label)
-        ax.set_ylabel(ylabel)
-        ax.legend(loc="upper right", ncol=3, fontsize=8)
-    _finish_time_axes(axes.ravel(), t)
-    _mark_events(axes[0], events)
-    _mark_events(axes[1], events, label_top=False)
-    for ax in axes[1]:
-        ax.set_xlabel("time [s]")
-    fig.suptitle(f"Tracking errors in operational space (true pose): {_title(name)}")
-    _save(fig, path)
+    e, de = logs["pose_desired"][1] - pose, logs["twist_desired"][1] - logs["twist"][1]
+
+    def build():
+        frame = _time_frame(11, 6, 2, 2, (t[0], t[-1]), events, wspace=0.22, hspace=0.12)
+        for k, (labels, ylabel) in enumerate((
+                (("e_x", "e_y", "e_z"), "position error [mm]"),
+                (("e_phi", "e_theta", "e_psi"), "orientation error [mrad]"),
+                (("de_x", "de_y", "de_z"), "velocity error [mm/s]"),
+                (("de_wx", "de_wy", "de_wz"), "angular velocity error [mrad/s]"))):
+            _add_lines(frame, k, labels, lw=0.9)
+            frame.axes[k].set_ylabel(ylabel)
+            frame.axes[k].legend(loc="upper right", ncol=3, fontsize=8)
+        frame.fig.suptitle(f"Tracking errors in operational space (true pose): {_title(name)}")
+        return frame
+
+    frame = _frame(("tracking_errors", name, tuple(events), t[0], t[-1]), path, build)
+    _set_data(frame, t, (1e3 * e[:, 0:3], 1e3 * e[:, 3:6], 1e3 * de[:, 0:3], 1e3 * de[:, 3:6]))
+    _save(frame.fig, path)
 
 
-def motor_torques(name: str, logs: dict, path: Path, events=()) -> None:
+def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
     """Fig. 8: the control input signals tau_m, one curve per winch."""
     t, tau = logs["motor_torque"]
-    fig = _figure(9, 4, right=1.1)
-    ax = fig.subplots()
-    for i in range(tau.shape[1]):
-        ax.plot(t, tau[:, i], lw=0.8, label=f"winch {i + 1}")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("motor torque tau_m [N m]")
-    _finish_time_axes([ax], t)
-    _mark_events([ax], events)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    ax.set_title(f"Control input signals: {_title(name)}")
-    _save(fig, path)
+
+    def build():
+        frame = _time_frame(9, 4, 1, 1, (t[0], t[-1]), events, right=1.1)
+        ax = frame.axes[0]
+        _add_lines(frame, 0, [f"winch {i + 1}" for i in range(tau.shape[1])], lw=0.8)
+        ax.set_ylabel("motor torque tau_m [N m]")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        ax.set_title(f"Control input signals: {_title(name)}")
+        return frame
+
+    frame = _frame(("motor_torques", name, tuple(events), t[0], t[-1], tau.shape[1]), path, build)
+    _set_data(frame, t, (tau,))
+    _save(frame.fig, path)
 
 
-def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, path: Path,
+def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, path: Path | None,
                    events=()) -> None:
     """The cable tensions t_i (true, of the rigid-cable plant) against the limits [t_min, t_max]
     the tension distribution keeps them in: the whole range on the left (the margins), the
     tensions' own range on the right."""
     t, tensions = logs["tensions"]
-    fig = _figure(11, 4.2, right=1.1, top=0.65, wspace=0.22)
-    axes = fig.subplots(1, 2, sharex=True)
     low, high = float(np.min(t_min)), float(np.max(t_max))
-    for ax in axes:
-        for i in range(tensions.shape[1]):
-            ax.plot(t, tensions[:, i], lw=0.8, label=f"cable {i + 1}")
-    for value, text in ((low, "t_min"), (high, "t_max")):
-        axes[0].axhline(value, color="k", ls="--", lw=1.0)
-        axes[0].annotate(f"{text} = {value:g} N", (0.01, value), xycoords=("axes fraction", "data"),
-                         xytext=(0, -2 if text == "t_min" else 2), textcoords="offset points",
-                         va="top" if text == "t_min" else "bottom", fontsize=8)  # outside the data
+
+    def build():
+        frame = _time_frame(11, 4.2, 1, 2, (t[0], t[-1]), events, right=1.1, top=0.65, wspace=0.22)
+        axes = frame.axes
+        for k in range(2):
+            _add_lines(frame, k, [f"cable {i + 1}" for i in range(tensions.shape[1])], lw=0.8)
+            axes[k].set_ylabel("cable tension [N]")
+        for value, text in ((low, "t_min"), (high, "t_max")):
+            axes[0].axhline(value, color="k", ls="--", lw=1.0)
+            axes[0].annotate(f"{text} = {value:g} N", (0.01, value), xycoords=("axes fraction", "data"),
+                             xytext=(0, -2 if text == "t_min" else 2), textcoords="offset points",
+                             va="top" if text == "t_min" else "bottom", fontsize=8)  # outside the data
+        axes[0].set_title("within the limits", fontsize=10)
+        axes[1].set_title("zoomed on the tensions", fontsize=10)
+        axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        frame.fig.suptitle(f"Cable tensions: {_title(name)}")
+        return frame
+
+    frame = _frame(("cable_tensions", name, tuple(events), t[0], t[-1], tensions.shape[1], low, high),
+                   path, build)
+    _set_data(frame, t, (tensions, tensions))
     finite = tensions[np.isfinite(tensions)]
     span = [min(low, finite.min()), max(high, finite.max())] if finite.size else [low, high]
     pad = 0.05 * (span[1] - span[0])
-    axes[0].set_ylim(span[0] - pad, span[1] + pad)
-    axes[0].set_title("within the limits", fontsize=10)
-    axes[1].set_title("zoomed on the tensions", fontsize=10)
-    for ax in axes:
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("cable tension [N]")
-    _finish_time_axes(axes, t)
-    _mark_events(axes, events)
-    axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    fig.suptitle(f"Cable tensions: {_title(name)}")
-    _save(fig, path)
+    frame.axes[0].set_ylim(span[0] - pad, span[1] + pad)
+    _save(frame.fig, path)
 
 
 def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
@@ -172,7 +222,7 @@ def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.nda
     return com / np.maximum(theta[:, 2 * m], 1e-9)[:, None]
 
 
-def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dict, path: Path,
+def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dict, path: Path | None,
                         events=()) -> None:
     """Fig. 10: estimated mass, COM (platform frame, ``com`` (N, 3): `com_in_platform_frame`)
     and per-winch friction, true values dashed.
@@ -181,34 +231,34 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
     """
     t, theta = logs["parameter_estimates"]
     m = num_cables
-    fig = _figure(12, 7, right=1.2, wspace=0.45, hspace=0.1)
-    axes = fig.subplots(2, 2, sharex=True)
-    axes[0, 0].plot(t, theta[:, 2 * m], label="estimate")
-    axes[0, 0].plot(t, truth["mass"], "k--", label="truth")
-    axes[0, 0].set_ylabel("mass [kg]")
-    axes[0, 0].legend(loc="upper left", fontsize=8)
-    for k, axis in enumerate("xyz"):
-        line, = axes[0, 1].plot(t, com[:, k], label=f"delta_{axis}")
-        axes[0, 1].plot(t, truth["com"][:, k], "--", color=line.get_color())
-    axes[0, 1].set_ylabel("COM from P, platform frame [m]")
-    axes[0, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
-                      title="dashed: truth", title_fontsize=8)
-    for i in range(m):
-        line, = axes[1, 0].plot(t, theta[:, i], lw=0.8, label=f"winch {i + 1}")
-        axes[1, 0].axhline(truth["dry"][i], ls="--", lw=0.6, color=line.get_color())
-        line, = axes[1, 1].plot(t, theta[:, m + i], lw=0.8, label=f"winch {i + 1}")
-        axes[1, 1].axhline(truth["viscous"][i], ls="--", lw=0.6, color=line.get_color())
-    axes[1, 0].set_ylabel("dry friction F_s [N m]")
-    axes[1, 1].set_ylabel("viscous friction F_v [N m s/rad]")
-    axes[1, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
-                      title="dashed: truth", title_fontsize=8)
-    _finish_time_axes(axes.ravel(), t)
-    _mark_events(axes[0], events)
-    _mark_events(axes[1], events, label_top=False)
-    for ax in axes[1]:
-        ax.set_xlabel("time [s]")
-    fig.suptitle("Parameter estimations (dashed: truth)")
-    _save(fig, path)
+    dry, viscous = tuple(truth["dry"]), tuple(truth["viscous"])
+
+    def build():
+        frame = _time_frame(12, 7, 2, 2, (t[0], t[-1]), events, right=1.2, wspace=0.45, hspace=0.1)
+        axes = frame.axes
+        _add_lines(frame, 0, ["estimate"])
+        _add_lines(frame, 0, ["truth"], color="k", ls="--")
+        axes[0].set_ylabel("mass [kg]")
+        axes[0].legend(loc="upper left", fontsize=8)
+        for line in _add_lines(frame, 1, [f"delta_{axis}" for axis in "xyz"]):
+            _add_lines(frame, 1, [None], ls="--", color=line.get_color())  # its truth, unlabelled
+        axes[1].set_ylabel("COM from P, platform frame [m]")
+        axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                       title="dashed: truth", title_fontsize=8)
+        for k, values, ylabel in ((2, dry, "dry friction F_s [N m]"),
+                                  (3, viscous, "viscous friction F_v [N m s/rad]")):
+            for i, line in enumerate(_add_lines(frame, k, [f"winch {i + 1}" for i in range(m)], lw=0.8)):
+                axes[k].axhline(values[i], ls="--", lw=0.6, color=line.get_color())
+            axes[k].set_ylabel(ylabel)
+        axes[3].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                       title="dashed: truth", title_fontsize=8)
+        frame.fig.suptitle("Parameter estimations (dashed: truth)")
+        return frame
+
+    frame = _frame(("parameter_estimates", tuple(events), t[0], t[-1], m, dry, viscous), path, build)
+    _set_data(frame, t, (np.column_stack((theta[:, 2 * m], truth["mass"])), np.column_stack((com, truth["com"])),
+                         theta[:, 0:m], theta[:, m:2 * m]))
+    _save(frame.fig, path)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -422,45 +472,55 @@ def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platf
 def compare_errors(curves: dict, path: Path | None, events=()) -> None:
     """The true position and orientation tracking errors (|p_d - p| [mm], the angle of Q_d^T Q
     [mrad], as Table I) of every controller of ``curves`` ({name: `compare_curves`}) over time."""
-    fig = _figure(10, 6, right=2.1, hspace=0.1)
-    axes = fig.subplots(2, 1, sharex=True)
-    t = None
-    for name, run in curves.items():
-        t, pte_mm, ote = run["pose_errors"]
-        axes[0].plot(t, pte_mm, lw=0.9, label=_title(name))
-        axes[1].plot(t, 1e3 * ote, lw=0.9, label=_title(name))
-    axes[0].set_ylabel("position error PTE [mm]")
-    axes[1].set_ylabel("orientation error OTE [mrad]")
-    axes[1].set_xlabel("time [s]")
-    if t is not None:
-        _finish_time_axes(axes, t)
-    _mark_events(axes, events)
-    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
-    fig.suptitle("Tracking errors of the controllers (true pose)")
-    _save(fig, path)
+    t = next(iter(curves.values()))["pose_errors"][0]
+
+    def build():
+        frame = _time_frame(10, 6, 2, 1, (t[0], t[-1]), events, right=2.1, hspace=0.1)
+        for k, ylabel in enumerate(("position error PTE [mm]", "orientation error OTE [mrad]")):
+            _add_lines(frame, k, [_title(name) for name in curves], lw=0.9)
+            frame.axes[k].set_ylabel(ylabel)
+        frame.axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+        frame.fig.suptitle("Tracking errors of the controllers (true pose)")
+        return frame
+
+    frame = _frame(("compare_errors", tuple(curves), tuple(events), t[0], t[-1]), path, build)
+    for k, scale in ((0, 1.0), (1, 1e3)):
+        for line, run in zip(frame.lines[k], curves.values()):
+            line.set_data(run["pose_errors"][0], scale * run["pose_errors"][k + 1])
+        frame.axes[k].relim()
+        frame.axes[k].autoscale_view(scalex=False)
+    _save(frame.fig, path)
 
 
 def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:
     """The mass each controller works with over time: the estimate of an adaptive one
     (``curves[name]["mass"]``), the fixed nominal mass of a model-based one (``nominal``:
-    {name: kg}); ``truth`` = (times, true mass)."""
-    fig = _figure(10, 4, right=2.6)
-    ax = fig.subplots()
+    {name: kg}); ``truth`` = (times, true mass). Each controller in its `compare_errors` colour."""
     t = truth[0]
-    ax.plot(*truth, "k--", lw=1.2, label="truth")
-    for k, (name, run) in enumerate(curves.items()):  # each controller in its compare_errors colour
-        if run["mass"] is not None:
-            ax.plot(*run["mass"], lw=1.0, color=f"C{k}", label=f"{_title(name)} (estimate)")
-        elif name in nominal:
-            ax.plot([t[0], t[-1]], [nominal[name]] * 2, lw=1.0, color=f"C{k}",
-                    label=f"{_title(name)} (nominal, fixed)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("platform + payload mass [kg]")
-    _finish_time_axes([ax], t)
-    _mark_events([ax], events)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
-    ax.set_title("Mass of the loaded platform: truth and each controller's model")
-    _save(fig, path)
+    shown = {k: name for k, (name, run) in enumerate(curves.items())
+             if run["mass"] is not None or name in nominal}
+
+    def build():
+        frame = _time_frame(10, 4, 1, 1, (t[0], t[-1]), events, right=2.6)
+        ax = frame.axes[0]
+        _add_lines(frame, 0, ["truth"], color="k", ls="--", lw=1.2)
+        for k, name in shown.items():
+            kind = "estimate" if curves[name]["mass"] is not None else "nominal, fixed"
+            _add_lines(frame, 0, [f"{_title(name)} ({kind})"], lw=1.0, color=f"C{k}")
+        ax.set_ylabel("platform + payload mass [kg]")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+        ax.set_title("Mass of the loaded platform: truth and each controller's model")
+        return frame
+
+    kinds = tuple((name, curves[name]["mass"] is not None) for name in shown.values())
+    frame = _frame(("compare_mass_estimates", kinds, tuple(events), t[0], t[-1]), path, build)
+    frame.lines[0][0].set_data(*truth)
+    for line, name in zip(frame.lines[0][1:], shown.values()):
+        mass = curves[name]["mass"]
+        line.set_data(*(mass if mass is not None else ([t[0], t[-1]], [nominal[name]] * 2)))
+    frame.axes[0].relim()
+    frame.axes[0].autoscale_view(scalex=False)
+    _save(frame.fig, path)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import cli
+from cdpr_drake import cli, graph_files
 
 ROOT = Path(__file__).resolve().parent.parent
 STATIC_HOLD = str(ROOT / "scenarios" / "static_hold.yaml")
@@ -235,7 +235,7 @@ def test_diagram_writes_dot_and_svg(capsys, tmp_path):
 def test_diagram_without_graphviz_fails_naming_what_to_install(capsys, monkeypatch, tmp_path):
     """`diagram --out x.png` without Graphviz: the .dot is written, the exit code is 1 and the
     one-line message names the program and the package; a results folder still completes."""
-    monkeypatch.setattr(cli.shutil, "which", lambda name: None)
+    monkeypatch.setattr(graph_files.shutil, "which", lambda name: None)
     code, stdout, stderr = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g.png")
     assert code == cli.EXIT_FAILED and (tmp_path / "g.dot").is_file() and not (tmp_path / "g.png").exists()
     assert stderr.count("\n") == 1 and "needs Graphviz's `dot` program, not found" in stderr

@@ -24,9 +24,10 @@ The layers, bottom up (a module may import its own layer and those its layer lis
     experiment   experiment.*, controller_module    scenario -> diagram, simulation, sweeps;
                                                     a user's controller module (sweep workers
                                                     import it)
-    interface    the package's __init__, cli,       the command line and the public API; the
-                 replay, workspace_results,         replay, the workspace study and the
-                 fidelity, paper_fit                fidelity study (they run, write and draw)
+    interface    the package's __init__, cli,       the command line and the public API; its
+                 graph_files, replay,               graph files, the replay, the workspace
+                 workspace_results, fidelity,       study and the fidelity study (they run,
+                 paper_fit                          write and draw)
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ LAYERS = {
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
     "experiment": ("experiment", "experiment.*", "controller_module"),
-    "interface": ("", "cli", "replay", "workspace_results", "fidelity", "paper_fit"),
+    "interface": ("", "cli", "graph_files", "replay", "workspace_results", "fidelity", "paper_fit"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {

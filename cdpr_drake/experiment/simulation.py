@@ -108,10 +108,12 @@ def load_kernels(scenario: Scenario, diagram) -> None:
 
 def simulate(scenario: Scenario, *, controller: str | System | None = None,
              progress: Optional[Callable[[float, float], None]] = None, chunk: float = 1.0,
-             keep_diagram: bool = False) -> RunResult:
+             keep_diagram: bool = False, on_logs: Optional[Callable[[dict], None]] = None) -> RunResult:
     """Simulates ``scenario`` with the named controller (or a user's System).
 
-    ``progress(sim_time, wall_time)`` is called after every ``chunk`` seconds of simulated time.
+    ``progress(sim_time, wall_time)`` is called after every ``chunk`` seconds of simulated time,
+    ``on_logs(logs)`` once the run has stopped, before its metrics are computed (the command
+    line hands the figures to their helper processes there).
     """
     handles = make_diagram(scenario, controller=controller)
     if handles.logger is not None:
@@ -136,6 +138,8 @@ def simulate(scenario: Scenario, *, controller: str | System | None = None,
     context = simulator.get_context()
     sim_time = context.get_time()
     logs = handles.logs(context)
+    if on_logs is not None:
+        on_logs(logs)
     try:
         metrics = compute_metrics(handles.model, logs)
     except ValueError as e:
