@@ -6,7 +6,7 @@ figure (the Fig. 10 analogue of both controllers):
     python examples/composite_adaptation.py paper       # Table I scenario: errors, convergence, figure
     python examples/composite_adaptation.py hold        # 120 s static holds with imperfect sensors
     python examples/composite_adaptation.py trade       # kappa and the filter bandwidth
-    python examples/composite_adaptation.py realistic   # cogiro_realistic.yaml, sensor on either side
+    python examples/composite_adaptation.py realistic   # cogiro_realistic.yaml, sensor on either side, with/without mu
 
 Every run is a scenario (a shipped file plus YAML overrides) simulated by `simulate`; the
 sensors' noise, bias and quantisation are the plant's (`plant.tension_sensors`), seeded.
@@ -19,11 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake.cables import lumped_cable_mass
+from cdpr_drake.config import build_model, default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
 
 SCENARIOS = default_scenario_path().parent
-MASS = 16                  # row of m in theta = [F_s (8), F_v (8), m, m d (3), h (6)]
+MASS = 16                  # row of m in theta = [F_s (8), F_v (8), m, m d (3), h (6), (mu)]
+MU = 26                    # row of the drawing-point friction estimate, when there is one
 PLATFORM = 91.058          # kg, CoGiRo's CAD platform
 LOADED = PLATFORM + 110.0  # kg, with the pallet
 
@@ -153,19 +155,49 @@ def trade() -> None:
               f"{paper_run.metrics['rms_pte_mm']:>14.2f}{settled:>+20.2f}{spread:>21.3f}")
 
 
+#: The realistic runs: (label, sensor side, controller, the composite entry's change, the
+#: drawing-point friction coefficient of the plant (None: the file's)).
+REALISTIC = (("adaptive", "drum", "adaptive", "{}", None),
+             ("composite, 26 estimates", "drum", "composite", "{drawing_point_friction: null}", None),
+             ("composite, 26 estimates", "platform", "composite", "{drawing_point_friction: null}", None),
+             ("composite + mu (the file's)", "drum", "composite", "{}", None),
+             ("composite + mu", "platform", "composite", "{drawing_point_friction: {sensors_at: platform}}", None),
+             ("composite + mu, not compensated", "drum", "composite",
+              "{drawing_point_friction: {sensors_at: drum, compensate: false}}", None),
+             ("composite + mu, v0 = 5 mm/s", "drum", "composite",
+              "{drawing_point_friction: {sensors_at: drum, sliding_speed: 0.005}}", None),
+             ("composite + mu, v0 = 0.2 mm/s", "drum", "composite",
+              "{drawing_point_friction: {sensors_at: drum, sliding_speed: 0.0002}}", None),
+             ("composite + mu, kappa 5e-4", "drum", "composite", "{kappa: 0.0005}", None),
+             ("adaptive, plant mu = 0", "drum", "adaptive", "{}", 0.0),
+             ("composite + mu, plant mu = 0", "drum", "composite", "{}", 0.0))
+
+
 def realistic() -> None:
-    """cogiro_realistic.yaml: adaptive and composite, the sensor at the drum or at the platform."""
-    for at in ("drum", "platform"):
-        scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml",
-                                 overrides=[f"{{plant: {{tension_sensors: {{at: {at}}}}}}}"])
-        for name in (("adaptive", "composite") if at == "drum" else ("composite",)):
-            r = run(scenario, name)
-            m, (t, theta) = r.metrics, r.logs["parameter_estimates"]
-            carried = theta[(t >= 25.0) & (t < 40.0), MASS].mean()
-            print(f"{name:10} sensors at {at:9} est. max/RMS PTE {m['est_max_pte_mm']:.2f}/{m['est_rms_pte_mm']:.2f} mm, "
-                  f"true {m['max_pte_mm']:.2f}/{m['rms_pte_mm']:.2f} mm, est. RMS OTE {m['est_rms_ote_rad']:.2e}, "
-                  f"TD failures {m['td_failures']}, slack {m['slack_events']}, mass carried 25-40 s "
-                  f"{carried:.1f} kg (truth {LOADED:.1f}), final {theta[-1, MASS]:.1f} kg")
+    """cogiro_realistic.yaml: adaptive and composite, with and without the drawing-point
+    friction estimate mu, the sensor at the drum or at the platform."""
+    print(f"{'':36}{'sensors':>9}{'est. max/RMS PTE':>18}{'true max/RMS PTE':>18}{'est. max/RMS OTE':>20}"
+          f"{'TD':>4}{'slack':>6}{'carried':>9}{'final':>7}{'mu 20-60 s':>12}{'mu end':>8}")
+    for label, at, name, entry, mu in REALISTIC:
+        friction = "" if mu is None else f", drawing_point_friction: {{coefficient: {mu}}}"
+        scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml", overrides=[
+            f"{{plant: {{tension_sensors: {{at: {at}}}{friction}}}}}",
+            f"{{controllers: {{composite: !DualSpaceCompositeAdaptiveConfig {entry}}}}}"])
+        r = run(scenario, name)
+        m, (t, theta) = r.metrics, r.logs["parameter_estimates"]
+        carried = theta[(t >= 25.0) & (t < 40.0), MASS].mean()
+        estimate = (f"{theta[t >= 20.0, MU].mean():>12.4f}{theta[-1, MU]:>8.4f}" if theta.shape[1] > MU
+                    else f"{'-':>12}{'-':>8}")
+        print(f"{label:36}{at:>9}{m['est_max_pte_mm']:>9.2f}/{m['est_rms_pte_mm']:<8.3f}"
+              f"{m['max_pte_mm']:>9.1f}/{m['rms_pte_mm']:<8.1f}"
+              f"{m['est_max_ote_rad']:>10.2e}/{m['est_rms_ote_rad']:<9.2e}{m['td_failures']:>4}"
+              f"{m['slack_events']:>6}{carried:>9.1f}{theta[-1, MASS]:>7.1f}{estimate}")
+    scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml")
+    model = build_model(scenario)
+    cable = lumped_cable_mass(model, scenario.trajectory[0].pose, scenario.plant.cables)[0][0]
+    print(f"truth: {LOADED + cable:.1f} kg carried, {PLATFORM + cable:.1f} kg at the end (with "
+          f"the {cable:.2f} kg of cable lumped on the platform); "
+          f"mu = {scenario.plant.drawing_point_friction.coefficient}")
 
 
 def main() -> None:

@@ -92,6 +92,15 @@ controllers:
     <<: *table_ii             # the adaptive controller, its estimates also driven by the
     kappa: 0.002              # prediction error of the measured tensions (weight kappa)
     bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
+    drawing_point_friction:   # the capstan mu as a 27th estimate (README, "The drawing-point friction")
+      sensors_at: drum        # where plant.tension_sensors are
+      gamma: 0.002
+      bounds: [0.0, 0.5]      # mu >= 0: a capstan only dissipates; 0.5: above dry steel on steel
+      delta: 0.01
+      initial: 0.0            # frictionless drawing points, the 26-parameter model's belief
+      winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's
+      sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
+      compensate: true        # the motors pay the predicted loss, tau_ff += R (t_drum - t)
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon
