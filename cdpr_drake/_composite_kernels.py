@@ -8,7 +8,8 @@ the projection are implemented there once.
 
 The prediction state is read through ``zrows``, the first row of each part of
 `layouts.PREDICTION_FIELDS` in the vector ``z`` that holds it (`layouts.Layout.offsets`): the
-controller's whole stacked state, or a vector of its own (`prediction_error.prediction_step`).
+controller's whole stacked state. Each kernel loads (or compiles) at its first call, as those of
+`_kernels` (a run calls them before its timer: `experiment.simulation.load_kernels`).
 """
 
 from __future__ import annotations
@@ -243,29 +244,3 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
         return 1
     state[:] = s
     return 0
-
-
-def _warm_up(m: int = 8) -> None:
-    """Compiles (or loads) the kernels at import with the package's argument types (as
-    `_kernels._warm_up`), never inside a timed loop."""
-    from . import layouts
-    adaptive = layouts.controller_layout(m, (("parameter_estimates", 2 * m + 10),)
-                                         + layouts.prediction_parts(m))
-    inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
-    ones = np.ones(m)
-    b = np.ascontiguousarray(np.column_stack((np.eye(m, 3), np.eye(m, 3) * 3.0 + 1.0)))
-    cables = np.ascontiguousarray(np.column_stack((b, ones, ones, ones, ones, ones)))
-    state = np.zeros(adaptive.size)
-    state[adaptive.rows["pose_estimate"]] = state[adaptive.rows["pose_before"]] = [0, 0, 1, 0, 0, 0]
-    bounds = np.vstack((np.ones(2 * m + 10), -np.ones(2 * m + 10), np.ones(2 * m + 10),
-                        np.ones(2 * m + 10)))
-    composite_update_into(cables, np.array([1e-6, 1e-6, 30.0]),
-                          inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS),
-                          adaptive.offsets(layouts.ADAPTIVE_FIELDS),
-                          adaptive.offsets(layouts.PREDICTION_FIELDS), bounds,
-                          np.array([10.0, 1000.0, 9.81, 1.0, 5e-4]), np.r_[1e-3, 0.9, 200.0, ones],
-                          np.array([CAPSTAN_OFF, 1e-3, 0.0]), np.tile([0.0, 0.0, -1.0], (m, 1)),
-                          np.zeros(2, dtype=np.int64), np.zeros(inputs.size), state)
-
-
-_warm_up()
