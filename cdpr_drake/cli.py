@@ -593,7 +593,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an orientation [rad] every position must hold (repeatable; default 0 0 0)")
     p.add_argument("--slice", type=float, action="append", metavar="Z",
                    help="height [m] of a slice PNG (repeatable; default the path's heights)")
-    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="local worker processes, 1 or more (default: one per CPU)")
     p.set_defaults(func=cmd_workspace)
     return parser
 

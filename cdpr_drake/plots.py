@@ -151,7 +151,8 @@ def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None
                 (("de_wx", "de_wy", "de_wz"), "angular velocity error [mrad/s]"))):
             _add_lines(frame, k, labels, lw=0.9)
             frame.axes[k].set_ylabel(ylabel)
-            frame.axes[k].legend(loc="upper right", ncol=3, fontsize=8)
+            # below the row of event names at the top edge (which it would hide)
+            frame.axes[k].legend(loc="upper right", bbox_to_anchor=(1.0, 0.93), ncol=3, fontsize=8)
         frame.fig.suptitle(f"Tracking errors in operational space (true pose): {_title(name)}")
         return frame
 

@@ -374,11 +374,32 @@ def test_sweep_help_describes_it_and_the_developer_command_is_gone(capsys):
     assert code == 2 and "invalid choice" in stderr
 
 
+@pytest.mark.parametrize("command", ["sweep", "workspace"])
 @pytest.mark.parametrize("workers", ["-1", "0", "two"])
-def test_sweep_workers_below_one_is_a_usage_error(capsys, tmp_path, workers):
-    code, _, stderr = run(capsys, "sweep", STATIC_HOLD, "--out", tmp_path, "--workers", workers)
+def test_workers_below_one_is_a_usage_error(capsys, tmp_path, command, workers):
+    code, _, stderr = run(capsys, command, STATIC_HOLD, "--out", tmp_path, "--workers", workers)
     assert code == 2 and "argument --workers" in stderr and "a whole number >= 1 required" in stderr
     assert "internal error" not in stderr
+
+
+def test_every_shipped_scenario_and_study_is_listed_in_the_readme():
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Scenarios"):]
+    section = section[:section.index("\n## ", 1)]
+    for path in sorted((ROOT / "scenarios").rglob("*.yaml")):
+        assert f"`{path.relative_to(ROOT / 'scenarios')}`" in section, path.name
+
+
+def test_meshcat_writes_a_replay_coloured_over_the_run_tensions(capsys, tmp_path):
+    """--meshcat adds replay.html to the results folder; its legend gives this run's tension
+    range (metrics.json's min and max tension) and where t_min and t_max lie."""
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.1}",
+                          "--meshcat", "--out", tmp_path)
+    assert code == 0 and "replay.html" in stderr
+    html, metrics = (tmp_path / "replay.html").read_text(), metrics_of(tmp_path)
+    assert (f"cable tension {metrics['min_tension_n']:.0f} N" in html
+            and f"{metrics['max_tension_n']:.0f} N (this run's range)" in html)
+    assert "t_min = 0 N (below the scale)" in html and "t_max = 5000 N (above the scale)" in html
 
 
 # --- --controller-module: a user's class from a file ------------------------------------------

@@ -191,8 +191,8 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
                     ax.set_xticks(xs, labels, rotation=20, fontsize=7)
         if j == 0:
             axes[0][j].legend(fontsize=8)
-    fig.suptitle(f"{len(rows)} runs; per controller the median (line) and the range (band between "
-                 "dashed lines) over the other swept values", fontsize=10)
+    fig.suptitle(f"{len(rows)} runs; per controller: the median (line) and the range\n"
+                 "(band between dashed lines) over the other swept values", fontsize=10)
     _save(fig, path)
     return True
 
