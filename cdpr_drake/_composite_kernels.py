@@ -21,7 +21,7 @@ import numpy as np
 from ._kernels import (_jit, _part, adaptive_finish_into, adaptive_sample_into, mat_vec_into,
                        platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
-                      CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_TENSIONS,
+                      CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
                       Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR, Z_FEEDFORWARD_BEFORE,
                       Z_FILTERED_FRICTION_REGRESSOR, Z_FILTERED_MOTOR_WRENCH, Z_FILTERED_REGRESSOR,
                       Z_FILTERED_TWIST, Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED, Z_TWIST_BEFORE,
@@ -74,7 +74,7 @@ def capstan_wrench_into(W, winch_directions, inv_r, v0, sign, mu, qdot, tensions
 @_jit
 def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, tensions, twist,
                          qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
-                         capstan, winch_directions, crows, loss, phi):
+                         capstan, winch_directions, crows, phi):
     """One sample of the prediction errors of composite adaptation, in place on the prediction
     state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon (`prediction_error` docstring).
 
@@ -95,8 +95,8 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     estimate mu as its entry 2m + 10; ``crows``: the first rows of `layouts.CAPSTAN_FIELDS` in
     z), the equation the sensors leave inexact gets the capstan term (`capstan_wrench_into`,
     at the W of that equation, with q_dot_k): s = -1 (drum) eps_x -= H[g], s = +1 (platform)
-    eps_q -= H[g], and phi[2m + 10] = H[dg / dmu]^T eps of those rows; ``loss`` (m) receives
-    the per-cable loss. ``winch_directions`` (m x 3): the unit w_i toward each winch.
+    eps_q -= H[g], and phi[2m + 10] = H[dg / dmu]^T eps of those rows. ``winch_directions``
+    (m x 3): the unit w_i toward each winch.
     """
     m = tensions.shape[0]
     started = z[zrows[Z_STARTED]] != 0.0
@@ -157,7 +157,7 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     if side != CAPSTAN_OFF:
         W_capstan = W_platform if side == CAPSTAN_DRUM else W_drive
         first = 6 if side == CAPSTAN_DRUM else 0
-        g, dg = np.empty(6), np.empty(6)
+        loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
         capstan_wrench_into(W_capstan, winch_directions, inv_r, capstan[1], side, theta[n + 10],
                             qdot, tensions, loss, g, dg)
         cw, cr = crows[Z_CAPSTAN_WRENCH], crows[Z_CAPSTAN_REGRESSOR]
@@ -202,7 +202,8 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m));
     ``capstan``, ``winch_directions``, ``crows`` as `prediction_step_into` (the estimate mu, when
     there is one, is the last of the 2m + 11 estimates: its tracking direction is 0); with
-    ``capstan[2]`` != 0 the motors also pay the loss the prediction found: tau_ff += R loss.
+    ``capstan[2]`` != 0 the motors also pay the loss, tau_ff += R loss (`capstan_wrench_into`
+    with mu_hat, at the pose estimate x_k, the desired speeds q_dot_d and the latest readings).
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -229,15 +230,22 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
-    loss = np.empty(m)
     prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
                          _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
                          wrench_held, feedforward_held, theta, settings[1], settings[2],
                          composite[1], composite[2], settings[4], capstan, winch_directions, crows,
-                         loss, phi_c)
+                         phi_c)
     for j in range(n):
         phi[j] += composite[0] * phi_c[j]
-    if capstan[0] != CAPSTAN_OFF and capstan[2] != 0.0:   # the motors pay the predicted loss
+    if capstan[0] != CAPSTAN_OFF and capstan[2] != 0.0:   # the motors pay the loss
+        W_now = np.empty((6, m))
+        for i in range(m):
+            for k in range(6):
+                W_now[k, i] = -jac[i, k]
+        loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
+        capstan_wrench_into(W_now, winch_directions, cables[:, COL_INV_R], capstan[1], capstan[0],
+                            theta[n - 1], _part(measured, inputs, MEASURED_QDOT_D, m).copy(),
+                            _part(measured, inputs, MEASURED_TENSIONS, m).copy(), loss, g, dg)
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]
     if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:

@@ -87,8 +87,11 @@ slowly varying factor beta_i t_i): mu and F_s are then told apart only as the te
 With the sensors at the drum it is in the platform equation, which has no friction term.
 
 The motors pay the loss (``compensate``): tau_ff += R loss, so that the platform gets the
-tension the distribution chose. mu has no tracking term (its torque regressor, built from the
-readings, is what the prediction measures directly).
+tension the distribution chose, with loss_i from mu_hat and the latest readings at the pose
+estimate x_k and the desired speeds q_dot_d (a feedforward: its sliding direction anticipates a
+reversal and carries no encoder noise, as the winch friction's Y_q(q_dot_r)). mu has no
+tracking term (its torque regressor, built from the readings, is what the prediction measures
+directly).
 
 The arithmetic is the compiled kernel `cdpr_drake._composite_kernels.prediction_step_into`;
 the state's parts are `layouts.PREDICTION_FIELDS` (and `layouts.CAPSTAN_FIELDS`).

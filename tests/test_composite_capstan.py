@@ -116,10 +116,11 @@ def test_prediction_error_vanishes_with_the_true_mu(at, part, model, nominal):
     assert np.abs(column).max() > 100.0
 
 
-def test_the_motors_pay_the_predicted_loss(model, nominal, rng):
+def test_the_motors_pay_the_loss(model, nominal, rng):
     """One update from pinned inputs with every estimate held: the joint feedforward with the
     capstan estimate is the one without plus R (t_drum - t), t = reading e^(-mu beta sigma) at
-    the held pose and the measured speeds (sensors at the drum); with ``compensate`` off, none."""
+    the sample's pose estimate and the desired speeds (sensors at the drum); with
+    ``compensate`` off, none."""
     inputs = moving_inputs(model, rng)
     readings = rng.uniform(200.0, 2000.0, 8)
     feedforward = {}
@@ -127,10 +128,10 @@ def test_the_motors_pay_the_predicted_loss(model, nominal, rng):
                            ("estimate only", estimate("drum", compensate=False))):
         system = with_capstan(model, nominal, capstan)
         context = pinned(system, **inputs)
-        pose_held = outputs(system, context)["pose_estimate"]
         fix_tensions(system, context, readings)
-        feedforward[label] = step(system, context)["joint_feedforward"]
-    ratio = capstan_ratio(model, pose_held, inputs["motor_speeds"])
+        after = step(system, context)
+        feedforward[label] = after["joint_feedforward"]
+    ratio = capstan_ratio(model, after["pose_estimate"], inputs["qdot_desired"])
     loss = readings * (1.0 - 1.0 / ratio)
     np.testing.assert_allclose(feedforward["on"] - feedforward["off"], model.winch_ratios * loss,
                                rtol=1e-9, atol=1e-9)
