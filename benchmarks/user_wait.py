@@ -5,8 +5,8 @@ Measures from the outside, as a user would with a stopwatch, the process wall ti
 - ``cdpr-drake simulate scenarios/cogiro_pick_and_place.yaml --controller adaptive --out DIR``
   against the ``wall_time_s`` (the simulation alone) its metrics.json records: target <= 1.25x;
 - ``cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out DIR`` (what ``make demo`` runs,
-  warm: the environment exists and the kernels are compiled) against the sum of its three
-  runs' ``wall_time_s``: target <= 1.3x;
+  warm: the environment exists and the kernels are compiled) against the sum of its runs'
+  ``wall_time_s`` (the scenario's four controllers): target <= 1.3x;
 
 and the size of each results folder (target <= 20 MB for a 60 s run). Both commands run
 ``--repeats`` times, alternating, after one unmeasured warm-up (numba's cache, the OS's file
@@ -70,16 +70,16 @@ def main(argv=None) -> None:
             rows.append((process_one, wall(one), process_many, sum(wall(many / n) for n in names),
                          size_mb(one), max(size_mb(many / n) for n in names), size_mb(many)))
         print(f"\n{'':4}{'simulate s':>11}{'its sim s':>10}{'ratio':>7}   {'compare s':>10}"
-              f"{'3 sims s':>9}{'ratio':>7}   {'folder MB':>9}{'largest of compare':>19}{'compare MB':>11}")
+              f"{'its sims s':>11}{'ratio':>7}   {'folder MB':>9}{'largest of compare':>19}{'compare MB':>11}")
         for k, (p1, s1, p3, s3, f1, f3, fall) in enumerate(rows):
-            print(f"{k:<4}{p1:>11.2f}{s1:>10.2f}{p1 / s1:>7.3f}   {p3:>10.2f}{s3:>9.2f}{p3 / s3:>7.3f}"
+            print(f"{k:<4}{p1:>11.2f}{s1:>10.2f}{p1 / s1:>7.3f}   {p3:>10.2f}{s3:>11.2f}{p3 / s3:>7.3f}"
                   f"   {f1:>9.1f}{f3:>19.1f}{fall:>11.1f}")
         r = np.array(rows)
         print(f"{'med':<4}{np.median(r[:, 0]):>11.2f}{np.median(r[:, 1]):>10.2f}"
-              f"{np.median(r[:, 0] / r[:, 1]):>7.3f}   {np.median(r[:, 2]):>10.2f}{np.median(r[:, 3]):>9.2f}"
+              f"{np.median(r[:, 0] / r[:, 1]):>7.3f}   {np.median(r[:, 2]):>10.2f}{np.median(r[:, 3]):>11.2f}"
               f"{np.median(r[:, 2] / r[:, 3]):>7.3f}   {np.median(r[:, 4]):>9.1f}{np.median(r[:, 5]):>19.1f}"
               f"{np.median(r[:, 6]):>11.1f}")
-        print("targets: simulate <= 1.25x its simulation; compare <= 1.3x its three simulations; "
+        print("targets: simulate <= 1.25x its simulation; compare <= 1.3x its simulations; "
               "a 60 s folder <= 20 MB")
         print(describe().split(";")[0])  # the load average after the runs
     finally:
