@@ -170,7 +170,10 @@ REALISTIC = (("adaptive", "drum", "adaptive", "{}", None),
               "{drawing_point_friction: {sensors_at: drum, sliding_speed: 0.0002}}", None),
              ("composite + mu, kappa 5e-4", "drum", "composite", "{kappa: 0.0005}", None),
              ("adaptive, plant mu = 0", "drum", "adaptive", "{}", 0.0),
-             ("composite + mu, plant mu = 0", "drum", "composite", "{}", 0.0))
+             ("composite + mu, plant mu = 0", "drum", "composite", "{}", 0.0),
+             ("adaptive, plant mu = 0.25", "drum", "adaptive", "{}", 0.25),
+             ("composite, 26 est., plant mu = 0.25", "drum", "composite", "{drawing_point_friction: null}", 0.25),
+             ("composite + mu, plant mu = 0.25", "drum", "composite", "{}", 0.25))
 
 
 def realistic() -> None:
