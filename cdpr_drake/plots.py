@@ -406,8 +406,9 @@ class Painter:
     def draw(self, jobs: list) -> None:
         """Deals ``jobs`` out; returns at once (a thread feeds a helper still warming up)."""
         self.jobs = list(jobs)
-        self._sender = threading.Thread(target=self._send, args=(self.jobs, True))
-        self._sender.start()
+        if self.processes:
+            self._sender = threading.Thread(target=self._send, args=(self.jobs, True))
+            self._sender.start()
 
     def finish(self) -> list:
         """The file names drawn; raises RuntimeError with a helper's last error line. Without
