@@ -237,10 +237,10 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
     def build():
         frame = _time_frame(12, 7, 2, 2, (t[0], t[-1]), events, right=1.2, wspace=0.45, hspace=0.1)
         axes = frame.axes
+        # no legend (the title says dashed is the truth): it would hide the curves
         _add_lines(frame, 0, ["estimate"])
         _add_lines(frame, 0, ["truth"], color="k", ls="--")
         axes[0].set_ylabel("mass [kg]")
-        axes[0].legend(loc="upper left", fontsize=8)
         for line in _add_lines(frame, 1, [f"delta_{axis}" for axis in "xyz"]):
             _add_lines(frame, 1, [None], ls="--", color=line.get_color())  # its truth, unlabelled
         axes[1].set_ylabel("COM from P, platform frame [m]")
