@@ -74,6 +74,8 @@ class Study:
     controllers: tuple
     errors: str
     cases: tuple
+    #: override texts layered on the base before each case's (e.g. the fitted values)
+    overrides: tuple = ()
 
 
 def load_study(path: str | Path) -> Study:
@@ -108,9 +110,9 @@ def load_study(path: str | Path) -> Study:
 
 
 def case_scenario(study: Study, case: Case):
-    """The base scenario with ``case``'s text layered on, holding and swept over the study's
+    """The base scenario with the study's overrides and ``case``'s text layered on, holding and swept over the study's
     controllers only (ScenarioError naming the text if the scenario refuses it)."""
-    scenario = load_scenario(study.base, overrides=[case.text] if case.text.strip() else [])
+    scenario = load_scenario(study.base, overrides=[*study.overrides, *([case.text] if case.text.strip() else [])])
     missing = [c for c in study.controllers if c not in scenario.controllers]
     if missing:
         raise StudyError(f"controllers: {missing} are not controllers of {study.base} "
@@ -294,7 +296,7 @@ def main(argv=None) -> int:
     """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--mass-study STUDY]
     [--table DIR] [--workers N]``: the ablation; with ``--fit`` the fit to Table I
     (`paper_fit`) and the held-out checks of its result; with ``--mass-study`` the unloaded
-    mass estimate of each of that study's cases."""
+    mass estimate of each of that study's cases (on the fitted robot when there is a fit)."""
     parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
     parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
     parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): fit to Table I")
@@ -330,9 +332,13 @@ def main(argv=None) -> int:
             print(paper_fit.held_out_markdown(held))
             print(f"fit and held-out: {time.perf_counter() - start:.0f} s", file=sys.stderr)
         if mass_study is not None:
-            run_study(mass_study, Path(args.out) / "mass", workers=args.workers, progress=True)
-            text = mass_markdown(case_column(mass_study, Path(args.out) / "mass", "final_mass_estimate_kg",
-                                             "adaptive"))
+            mass_out = Path(args.out) / "mass"
+            if fit is not None:   # the candidates on the calibrated robot: the fit's values, a folder each
+                overrides = tuple(paper_fit.fitted_overrides(fit, load_scenario(fit.base), report["values"]))
+                mass_study = dataclasses.replace(mass_study, overrides=overrides)
+                mass_out = mass_out / run_id(list(overrides))[:8]
+            run_study(mass_study, mass_out, workers=args.workers, progress=True)
+            text = mass_markdown(case_column(mass_study, mass_out, "final_mass_estimate_kg", "adaptive"))
             write_atomic(folder / "mass_estimates.md", text)
             print(text)
         print(f"study: {time.perf_counter() - start:.0f} s", file=sys.stderr)

@@ -1,7 +1,8 @@
 # Held out, not fitted: the adaptive controller's estimate of the unloaded platform at the end
 # of the run (after the drop; the paper, Section V-C: 150 kg for 93 kg, "may be due to
 # non-modeled frictions induced by the drawing point eyelets"), on the calibrated CoGiRo and
-# with each candidate explanation changed. Run by `make fidelity`.
+# with each candidate explanation changed. Run by `make fidelity`, which layers the fit's values
+# on the base first (the candidates then run on the robot just fitted, in a folder of their own).
 base: ../cogiro_realistic.yaml
 controllers: [adaptive]
 errors: encoder_estimate

@@ -27,7 +27,7 @@ parameters:
     reason: "rope on a bearing pulley (~0.04) up to rope on a steel ring (~0.16) or an eyelet, 0.25 being what a 150 kg unloaded estimate would need; 0.3 allows a dry eyelet"
   - name: transfer duration
     path: payload.transition
-    grid: [0.5, 2.0]
+    grid: [0.3, 1.0, 3.0]
     range: [0.3, 3.0]
     log: true
     start: 1.0              # the paper scenario's, until the second stage fits it
