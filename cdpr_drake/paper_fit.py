@@ -5,7 +5,10 @@ The objective is the RMS log residual over the cells of a stage's controllers,
     J = sqrt( (1 / N) sum_cells log(c_sim / c_paper)^2 ),
 
 so a factor 2 too large and a factor 2 too small weigh the same and J = log(1.5) = 0.405 is
-"every cell within a factor 1.5 on average". A fit file
+"every cell within a factor 1.5 on average". A point whose runs count a TD failure, a slack cable
+or a failed forward kinematics (the controllers' pose estimate frozen: the encoder lengths fit
+no rigid pose to 1 cm RMS, e.g. soft cables under the pallet) is refused, J = inf: the paper's
+robot ran the task without them, so such a plant is not that robot whatever its cells. A fit file
 (``scenarios/studies/cogiro_table_i_fit.yaml``) names each parameter (a scenario field path; or
 a factor on a vector field, ``scales``), its grid, its physically plausible range and the
 reason for that range, and the stages: first the
@@ -222,6 +225,21 @@ def residual(values: dict, controllers) -> float:
     return math.sqrt(sum(x * x for x in logs) / len(logs))
 
 
+#: The failure counts that refuse a fit point (module docstring), as runs.csv names them.
+FAILURE_COLUMNS = ("td_failures", "slack_events", "fk_failures")
+
+
+def failures(rows: list[dict]) -> dict:
+    """{failure column: its sum over ``rows``} (`FAILURE_COLUMNS`; a run not complete counts in
+    its cells, which are NaN)."""
+    return {k: int(sum(r.get(k) or 0 for r in rows)) for k in FAILURE_COLUMNS}
+
+
+def admissible_residual(point: dict, controllers) -> float:
+    """`residual` of a point's cells over ``controllers``, inf when its runs count a failure."""
+    return math.inf if any(point["failures"].values()) else residual(point["cells"], controllers)
+
+
 def ratios(values: dict) -> dict:
     """{(controller, metric): sim / paper} of every cell in ``values``."""
     return {cell: v / PAPER_TABLE_I[cell[0]][cell[1]] for cell, v in values.items()}
@@ -277,14 +295,15 @@ class Search:
             rows = [r for r in result.rows if all(
                 _same(r["inputs"][self.fit.parameters[n].path], self.fit.parameters[n].field_value(v))
                 for n, v in values.items())]
-            point = {"values": {**fixed, **values}, "cells": cell_values(rows, prefix), "sweep": folder.name}
+            point = {"values": {**fixed, **values}, "cells": cell_values(rows, prefix), "sweep": folder.name,
+                     "failures": failures(rows)}
             points.append(point)
             self.points.append(point)
         return points
 
     def stage(self, stage: Stage, fixed: dict) -> dict:
         """Grid then coordinate refinement of ``stage``; returns the best values (with ``fixed``)."""
-        J = lambda point: residual(point["cells"], stage.controllers)  # noqa: E731
+        J = lambda point: admissible_residual(point, stage.controllers)  # noqa: E731
         grid = {n: list(self.fit.parameters[n].grid) for n in stage.parameters}
         best = min(self.evaluate(fixed, grid, stage.controllers), key=J)
         for round_ in range(self.fit.rounds):
@@ -331,7 +350,8 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
         "ratios": {f"{c}:{k}": v for (c, k), v in ratios(final["cells"]).items()},
         "residual": residual(final["cells"], CONTROLLERS),
         "residual_by_controller": {c: residual(final["cells"], (c,)) for c in CONTROLLERS},
-        "points": [{"values": p["values"], "sweep": p["sweep"],
+        "failures": final["failures"],
+        "points": [{"values": p["values"], "sweep": p["sweep"], "failures": p["failures"],
                     "cells": {f"{c}:{k}": v for (c, k), v in p["cells"].items()}} for p in search.points],
         "sweeps": search.sweeps, "runs": search.runs, "run_time_s": search.run_time_s,
         "search_time_s": time.perf_counter() - start,
@@ -357,11 +377,13 @@ def fit_markdown(report: dict) -> str:
             f"{report['cells'][f'{c}:{key}']:.3g} / {PAPER_TABLE_I[c][key]:.3g} = "
             f"{report['ratios'][f'{c}:{key}']:.2f}" for c in CONTROLLERS) + " |")
     lines.append("")
+    refused = sum(any(p["failures"].values()) for p in report["points"])
     lines.append(f"RMS log residual J = {report['residual']:.3f} over the 12 cells (by column: " + ", ".join(
         f"{COLUMN_TITLES[c]} {v:.3f}" for c, v in report["residual_by_controller"].items()) +
         f"); {len(report['points'])} points, {report['runs']} runs of 60 s in {report['sweeps']} sweeps, "
         f"{report['run_time_s'] / 60:.1f} min of run wall time on one worker (this invocation: "
-        f"{report['search_time_s'] / 60:.1f} min).")
+        f"{report['search_time_s'] / 60:.1f} min); {refused} of the points refused for a failure; the "
+        "fitted runs' " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in report["failures"].items()) + ".")
     return "\n".join(lines) + "\n"
 
 

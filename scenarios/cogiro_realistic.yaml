@@ -18,9 +18,9 @@ plant:
     # EA [N]. SOURCED: CoGiRo's cable sheet (cdpr_drake/data/cogiro.yaml): 4 mm non-rotating
     # steel rope, metallic cross-section 8.2051e-6 m^2, Young's modulus 17-120 GPa (uncertain),
     # i.e. EA 1.4e5-9.8e5 N. FITTED TO TABLE I within that range (docs/fidelity/fit.md: the
-    # no-feedforward and feedforward columns): EA = 4.375e5 N (E = 53 GPa; k = EA / L ~ 29 kN/m
-    # for 15 m of cable).
-    axial_stiffness: [4.375e5]
+    # no-feedforward and feedforward columns, which barely depend on it: J 0.273 here, 0.28 at
+    # 4.4e5 N): EA = 1.5625e5 N (E = 19 GPa, near the soft end; k = EA / L ~ 10 kN/m for 15 m).
+    axial_stiffness: [1.5625e5]
     # beta [s], c = beta k. ASSUMED: damping ratio beta w / 2 ~ 10 % at the 3-4 Hz cable modes
     # (rope, pulleys, belt and drive together). With 5e-3 s (~5 %) the paid-out cables oscillate
     # at 3.6 Hz under the capstan coupling and go slack (README, "A realistic plant").
@@ -77,9 +77,9 @@ controllers:
       mu: 1000.0
     gamma_dry: 0.5
     gamma_viscous: 0.0001
-    # Table II's Gamma_x x 44.4, FITTED TO TABLE I in [1, 44.4] (the adaptive column), at the end
-    # of its range: the printed s_x = J^+ s_q (1/r = 44.4) in effect.
-    gamma_x: [5328.0, 444.0, 444.0, 444.0, 44400.0, 44400.0, 44400.0, 44400.0, 44400.0, 44400.0]
+    # Table II's Gamma_x x 1.6, FITTED TO TABLE I in [1, 44.4] (the adaptive column; 1: the
+    # unit-consistent s_x = J^+ R s_q, 44.4: the printed s_x = J^+ s_q in effect).
+    gamma_x: [192.0, 16.0, 16.0, 16.0, 1600.0, 1600.0, 1600.0, 1600.0, 1600.0, 1600.0]
     dry_bounds: [0.0, 5.0]
     viscous_bounds: [0.0, 0.03]
     lower_x: [0.0, -250.0, -250.0, -250.0, -150.0, -150.0, -150.0, -150.0, -150.0, -150.0]

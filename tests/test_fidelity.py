@@ -1,5 +1,5 @@
 """Tests of the fidelity study: the study file, the table arithmetic, and the shipped table
-against a re-run of two of its runs."""
+against a re-run of two of its rows."""
 
 import math
 from pathlib import Path
@@ -75,25 +75,33 @@ def test_changes_of_every_cell_are_percent_of_the_reference():
     assert lines[3].split("|")[3].strip() == f"{100 * (PAPER_TABLE_I['pd']['max_pte_mm'] - 2) / 2:+.0f}"
 
 
-def test_shipped_table_matches_a_rerun_of_two_of_its_runs(study):
-    """The rigid PD run and the 2-sample-delay PD run at the full 60 s (~10-20 s): the shipped
-    cells to 1e-9 and the delay's change computed from the two re-runs. (Two runs, not two
-    whole rows of 3 controllers each: that would cost 6 runs, more than this suite's budget.)"""
+def test_shipped_table_matches_a_rerun_of_two_of_its_rows(study):
+    """Two whole rows of the shipped ablation table (docs/fidelity/ablation.csv, the README's),
+    re-run at the full 60 s: the reference row (the rigid paper scenario) and the drawing-point
+    friction at mu 0.16, each for the three controllers (6 runs of the rigid plant, ~40 s).
+    Every one of the 2 x 12 shipped cells equals the re-run's to 1e-9, and each shipped change
+    is 100 (case - rigid) / rigid of the re-run values. The elastic rows cost ~2x a run each
+    and are checked by the same code path, not re-run here."""
     errors, shipped = fidelity.read_table_csv(SHIPPED)
-    prefix = fidelity.ERROR_PREFIXES[errors]
     by_id = {c.case_id: c for c in study.cases}
+    rows = ("rigid_paper_scenario", "drawing_point_friction_mu_0_16")
     values = {}
-    for case_id in ("rigid_paper_scenario", "sensor_delay_2_samples"):
+    for case_id in rows:
         scenario = fidelity.case_scenario(study, by_id[case_id])
-        run = simulate(scenario, controller="pd")
-        assert run.status == "complete"
-        values[case_id] = {key: run.metrics[prefix + key] for _, key in ROWS}
-    for _, key in ROWS:
-        rigid, delayed = values["rigid_paper_scenario"][key], values["sensor_delay_2_samples"][key]
-        assert shipped[("rigid_paper_scenario", "pd", key)] == pytest.approx((rigid, 0.0), rel=1e-9, abs=1e-12)
-        value, change = shipped[("sensor_delay_2_samples", "pd", key)]
-        assert value == pytest.approx(delayed, rel=1e-9)
-        assert change == pytest.approx(100 * (delayed - rigid) / rigid, rel=1e-6, abs=1e-9)
+        runs = []
+        for controller in study.controllers:
+            run = simulate(scenario, controller=controller)
+            assert run.status == "complete"
+            runs.append({"controller": controller, "status": run.status, **run.metrics})
+        values[case_id] = fidelity.cell_values(runs, fidelity.ERROR_PREFIXES[errors])
+    assert len(values[rows[1]]) == 12
+    change = fidelity.changes(values[rows[1]], values[rows[0]])
+    for cell, value in values[rows[1]].items():
+        rigid = values[rows[0]][cell]
+        assert shipped[(rows[0], *cell)] == pytest.approx((rigid, 0.0), rel=1e-9, abs=1e-12)
+        assert shipped[(rows[1], *cell)][0] == pytest.approx(value, rel=1e-9)
+        assert shipped[(rows[1], *cell)][1] == pytest.approx(change[cell], rel=1e-6, abs=1e-9)
+        assert abs(change[cell]) > 1.0           # friction moves every cell (> 1 %)
 
 
 # --- the fit to Table I ------------------------------------------------------------------------
@@ -111,6 +119,13 @@ def test_residual_is_the_rms_log_ratio_and_zero_at_the_paper():
     off[("adaptive", "rms_pte_mm")] = math.nan                 # a failed run is never the best
     assert paper_fit.residual(off, ("adaptive",)) == math.inf
     assert paper_fit.ratios(off)[("pd", "max_pte_mm")] == pytest.approx(2.0)
+    # a point whose runs count a TD, slack or forward-kinematics failure is refused
+    point = {"cells": paper, "failures": {"td_failures": 0, "slack_events": 0, "fk_failures": 0}}
+    assert paper_fit.admissible_residual(point, fidelity.CONTROLLERS) == 0.0
+    point["failures"]["fk_failures"] = 1
+    assert paper_fit.admissible_residual(point, fidelity.CONTROLLERS) == math.inf
+    rows = [{"td_failures": 2, "slack_events": None, "fk_failures": 5}, {"td_failures": 1, "fk_failures": 0}]
+    assert paper_fit.failures(rows) == {"td_failures": 3, "slack_events": 0, "fk_failures": 5}
 
 
 def test_refinement_candidates_stay_in_the_range():
