@@ -18,9 +18,11 @@ plant:
     # EA [N]. SOURCED: CoGiRo's cable sheet (cdpr_drake/data/cogiro.yaml): 4 mm non-rotating
     # steel rope, metallic cross-section 8.2051e-6 m^2, Young's modulus 17-120 GPa (uncertain),
     # i.e. EA 1.4e5-9.8e5 N. FITTED TO TABLE I within that range (docs/fidelity/fit.md: the
-    # no-feedforward and feedforward columns, which barely depend on it: J 0.273 here, 0.28 at
-    # 4.4e5 N): EA = 1.5625e5 N (E = 19 GPa, near the soft end; k = EA / L ~ 10 kN/m for 15 m).
-    axial_stiffness: [1.5625e5]
+    # no-feedforward and feedforward columns, which barely depend on it: their J is 0.283 at
+    # 2.5e5 N, 0.291 at 4e5 N, 0.296 at 7e5 N; 1.56e5 N, J 0.273, was refused: the controllers'
+    # forward kinematics fails under the pallet): EA = 2.5e5 N (E = 30 GPa; k = EA / L ~ 17 kN/m
+    # for 15 m of cable).
+    axial_stiffness: [2.5e5]
     # beta [s], c = beta k. ASSUMED: damping ratio beta w / 2 ~ 10 % at the 3-4 Hz cable modes
     # (rope, pulleys, belt and drive together). With 5e-3 s (~5 %) the paid-out cables oscillate
     # at 3.6 Hz under the capstan coupling and go slack (README, "A realistic plant").
@@ -56,7 +58,7 @@ payload:                      # the pallet, carried by the crane fork under the 
   box: [1.2, 0.8, 0.3]        # m, uniform box inertia at the COM
   pick_time: 19.0             # s (t1); the lift takes `transition`
   drop_time: 40.0             # s (t2)
-  transition: 3.0             # s. FITTED TO TABLE I in [0.3, 3] (the adaptive column), at the end of its range
+  transition: 0.3             # s. FITTED TO TABLE I in [0.3, 3] (the adaptive column), at the end of its range
 controllers:
   pd: !JointPDConfig                # Table I "no feedforward"
     kp: 30.0
@@ -77,9 +79,9 @@ controllers:
       mu: 1000.0
     gamma_dry: 0.5
     gamma_viscous: 0.0001
-    # Table II's Gamma_x x 1.6, FITTED TO TABLE I in [1, 44.4] (the adaptive column; 1: the
+    # Table II's Gamma_x x 4.125, FITTED TO TABLE I in [1, 44.4] (the adaptive column; 1: the
     # unit-consistent s_x = J^+ R s_q, 44.4: the printed s_x = J^+ s_q in effect).
-    gamma_x: [192.0, 16.0, 16.0, 16.0, 1600.0, 1600.0, 1600.0, 1600.0, 1600.0, 1600.0]
+    gamma_x: [495.0, 41.25, 41.25, 41.25, 4125.0, 4125.0, 4125.0, 4125.0, 4125.0, 4125.0]
     dry_bounds: [0.0, 5.0]
     viscous_bounds: [0.0, 0.03]
     lower_x: [0.0, -250.0, -250.0, -250.0, -150.0, -150.0, -150.0, -150.0, -150.0, -150.0]

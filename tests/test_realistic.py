@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_drake.config import default_scenario_path, load_scenario
+from cdpr_drake import kinematics
+from cdpr_drake.config import build_model, default_scenario_path, load_scenario
 from cdpr_drake.experiment import simulate
 
 REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
@@ -48,34 +49,37 @@ def test_stiff_cables_give_the_rigid_plants_table_i():
 
 
 def test_halving_the_step_of_the_realistic_plant_changes_table_i_by_less_than_one_percent():
-    """The realistic scenario's first 10 s (rest, the 6 s move to A), adaptive controller: the
-    plant at 0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every Table I metric,
-    true and estimated, moves by < 1 %, except the estimated maximum OTE: < 2 % (measured 1.2 %
-    for a 3.8e-4 rad peak at 9.24 s, the start of a move, where the capstan's sign
-    tanh(r q_dot / v0), v0 = 1 mm/s, switches within ~4 plant steps; 0.36 % without the
-    drawing-point friction). Measured: <= 0.13 % on the other seven."""
-    coarse = metrics(REALISTIC, "{duration: 10.0}")
-    fine = metrics(REALISTIC, "{duration: 10.0, plant: {time_step: 0.00025}}")
+    """The realistic scenario's whole 60 s run (its Table I), adaptive controller: the plant at
+    0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every Table I metric, true and
+    estimated, moves by < 1 %. Measured: <= 0.12 % (the estimated max PTE). A shorter window is
+    no proxy: in the first 10 s alone the estimated max OTE, a 6.5e-4 rad peak at the start of
+    a move where the capstan's sign tanh(r q_dot / v0), v0 = 1 mm/s, switches within a few
+    plant steps, moves by 8.8 % (0.36 % without the drawing-point friction)."""
+    coarse = metrics(REALISTIC)
+    fine = metrics(REALISTIC, "{plant: {time_step: 0.00025}}")
     changes = relative_changes(coarse, fine)
-    assert changes.pop("est_max_ote_rad") < 0.02
     assert max(changes.values()) < 0.01, changes
 
 
 def test_unhomed_encoders_see_the_stretch_as_an_offset():
     """Realistic plant with the encoders zeroed at the unstretched lengths (`homing`), first
-    2 s (the rest at home): each cable stretched by ~8 mm, the true platform hangs ~2 cm low
-    (about J^+ delta_l: the stretch the encoders cannot see) while the controller's estimate,
-    the forward kinematics of the encoders, is within 1 mm of the reference; its least-squares
-    fit (residual ~0.3 mm: stretch and calibration errors) is accepted at every sample
-    (`systems.controller.FK_RESIDUAL_TOLERANCE`)."""
-    result = simulate(load_scenario(REALISTIC, overrides=["{duration: 2.0, plant: {encoder_homing: unstretched}}"]),
-                      controller="adaptive")
+    2 s (the rest at home): each cable stretched by (l + d) t / (EA + t) (~18 mm at the file's
+    EA, to 2 %: l the chords at home, the truth's geometry errors are mm), the true platform
+    hangs 1-5 stretches low (about J^+ delta_l: the stretch the encoders cannot see; measured
+    2.5) while the controller's estimate, the forward kinematics of the encoders, is within
+    1 mm of the reference; its least-squares fit (residual ~0.3 mm: stretch and calibration
+    errors) is accepted at every sample (`systems.controller.FK_RESIDUAL_TOLERANCE`)."""
+    scenario = load_scenario(REALISTIC, overrides=["{duration: 2.0, plant: {encoder_homing: unstretched}}"])
+    result = simulate(scenario, controller="adaptive")
     _, pose = result.logs["pose"]
     _, desired = result.logs["pose_desired"]
     _, estimate = result.logs["pose_estimate"]
-    sag = desired[-1, 2] - pose[-1, 2]
-    assert 0.005 < sag < 0.05                    # cm, not um or m (EA = 5e5 N, ~365 N a cable)
+    cables = scenario.plant.cables
+    chords = kinematics.cable_lengths(build_model(scenario), desired[-1])
+    t = result.logs["tensions"][1][-1]
     stretch = result.logs["cable_stretch"][1][-1]
-    assert np.all((0.005 < stretch) & (stretch < 0.015))
+    np.testing.assert_allclose(stretch, (chords + cables.drum_side_length[0]) * t / (cables.axial_stiffness[0] + t),
+                               rtol=0.02)
+    assert 1.0 < (desired[-1, 2] - pose[-1, 2]) / stretch.mean() < 5.0
     assert np.linalg.norm(estimate[-1, 0:3] - desired[-1, 0:3]) < 1e-3
     assert result.metrics["fk_failures"] == 0
