@@ -14,6 +14,7 @@
 - examples/custom_controller.py runs (0.2 s) and its controller beats the plain joint PD.
 """
 
+import csv
 import json
 import os
 import runpy
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import cli
+from cdpr_drake import cli, graph_files
 
 ROOT = Path(__file__).resolve().parent.parent
 STATIC_HOLD = str(ROOT / "scenarios" / "static_hold.yaml")
@@ -234,7 +235,7 @@ def test_diagram_writes_dot_and_svg(capsys, tmp_path):
 def test_diagram_without_graphviz_fails_naming_what_to_install(capsys, monkeypatch, tmp_path):
     """`diagram --out x.png` without Graphviz: the .dot is written, the exit code is 1 and the
     one-line message names the program and the package; a results folder still completes."""
-    monkeypatch.setattr(cli.shutil, "which", lambda name: None)
+    monkeypatch.setattr(graph_files.shutil, "which", lambda name: None)
     code, stdout, stderr = run(capsys, "diagram", STATIC_HOLD, "--out", tmp_path / "g.png")
     assert code == cli.EXIT_FAILED and (tmp_path / "g.dot").is_file() and not (tmp_path / "g.png").exists()
     assert stderr.count("\n") == 1 and "needs Graphviz's `dot` program, not found" in stderr
@@ -373,11 +374,32 @@ def test_sweep_help_describes_it_and_the_developer_command_is_gone(capsys):
     assert code == 2 and "invalid choice" in stderr
 
 
+@pytest.mark.parametrize("command", ["sweep", "workspace"])
 @pytest.mark.parametrize("workers", ["-1", "0", "two"])
-def test_sweep_workers_below_one_is_a_usage_error(capsys, tmp_path, workers):
-    code, _, stderr = run(capsys, "sweep", STATIC_HOLD, "--out", tmp_path, "--workers", workers)
+def test_workers_below_one_is_a_usage_error(capsys, tmp_path, command, workers):
+    code, _, stderr = run(capsys, command, STATIC_HOLD, "--out", tmp_path, "--workers", workers)
     assert code == 2 and "argument --workers" in stderr and "a whole number >= 1 required" in stderr
     assert "internal error" not in stderr
+
+
+def test_every_shipped_scenario_and_study_is_listed_in_the_readme():
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Scenarios"):]
+    section = section[:section.index("\n## ", 1)]
+    for path in sorted((ROOT / "scenarios").rglob("*.yaml")):
+        assert f"`{path.relative_to(ROOT / 'scenarios')}`" in section, path.name
+
+
+def test_meshcat_writes_a_replay_coloured_over_the_run_tensions(capsys, tmp_path):
+    """--meshcat adds replay.html to the results folder; its legend gives this run's tension
+    range (metrics.json's min and max tension) and where t_min and t_max lie."""
+    code, _, stderr = run(capsys, "simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.1}",
+                          "--meshcat", "--out", tmp_path)
+    assert code == 0 and "replay.html" in stderr
+    html, metrics = (tmp_path / "replay.html").read_text(), metrics_of(tmp_path)
+    assert (f"cable tension {metrics['min_tension_n']:.0f} N" in html
+            and f"{metrics['max_tension_n']:.0f} N (this run's range)" in html)
+    assert "t_min = 0 N (below the scale)" in html and "t_max = 5000 N (above the scale)" in html
 
 
 # --- --controller-module: a user's class from a file ------------------------------------------
@@ -485,3 +507,42 @@ def test_sweep_figure_axes_have_units():
     assert axis_label("payload.com[0]") == "payload.com[0] [m]"
     assert axis_label("controllers.adaptive.nominal.dry") == "controllers.adaptive.nominal.dry [N m]"
     assert axis_label("plant.friction.viscous") == "plant.friction.viscous [N m s/rad]"
+
+
+SWEEP_FILE = str(ROOT / "scenarios" / "cogiro_payload_sweep.yaml")
+#: Two runs of 0.1 s: payload.mass 0 and 110 kg, no controller axis.
+TWO_MASSES = '{duration: 0.1, sweep: {grid: {"payload.com[0]": [], payload.mass: [0.0, 110.0], controller: []}}}'
+
+
+def test_sweep_runs_a_controller_module_in_its_workers(capsys, tmp_path):
+    """Every run of the sweep simulates the user's class, imported by the worker process from
+    its file, with the same metrics as `simulate --controller-module` of that run; the folder
+    records the class, and resuming it without the module is refused."""
+    out = tmp_path / "sweep"
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", TWO_MASSES, "--workers", "1",
+                          "--controller-module", EXAMPLE, "--out", out)
+    assert code == 0, stderr
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert [r["controller"] for r in rows] == ["gravity_pd", "gravity_pd"]
+    assert [r["status"] for r in rows] == ["complete", "complete"]
+    assert (out / "scenario.yaml").read_text().startswith(
+        f"# controller: {ROOT / 'examples' / 'custom_controller.py'}:GravityCompensatedPD (--controller-module")
+    code, _, _ = run(capsys, "simulate", SWEEP_FILE, "--scenario-text", "{duration: 0.1, payload: {mass: 110.0}}",
+                     "--controller-module", EXAMPLE, "--out", tmp_path / "one")
+    one = metrics_of(tmp_path / "one")
+    heavy = next(r for r in rows if float(r["payload.mass"]) == 110.0)
+    for key in ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "max_tension_n"):
+        assert float(heavy[key]) == pytest.approx(one[key], rel=1e-12), key
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", TWO_MASSES, "--workers", "1",
+                          "--out", out)
+    assert code == 2 and "holds runs of another controller" in stderr
+
+
+@pytest.mark.parametrize("text, spec, needle", [
+    (TWO_MASSES, "nowhere.py:Thing", "no such file 'nowhere.py'"),
+    ("{duration: 0.1}", EXAMPLE, "the sweep cannot vary `controller`"),  # the file's grid does
+])
+def test_sweep_refuses_a_bad_controller_module_before_running(capsys, tmp_path, text, spec, needle):
+    code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", text, "--workers", "1",
+                          "--controller-module", spec, "--out", tmp_path)
+    assert code == 2 and needle in stderr and not (tmp_path / "runs.csv").exists()
