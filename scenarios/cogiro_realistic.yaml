@@ -94,7 +94,7 @@ controllers:
     <<: *table_ii             # the adaptive controller, its estimates also driven by the
     kappa: 0.002              # prediction error of the measured tensions (weight kappa)
     bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
-    drawing_point_friction:   # the capstan mu as a 27th estimate (README, "The drawing-point friction")
+    drawing_point_friction:   # the capstan mu as a 27th estimate (README, "Composite adaptation")
       sensors_at: drum        # where plant.tension_sensors are
       gamma: 0.002
       bounds: [0.0, 0.5]      # mu >= 0: a capstan only dissipates; 0.5: above dry steel on steel
