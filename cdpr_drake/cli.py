@@ -12,6 +12,7 @@ Examples:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import functools
 import os
@@ -612,8 +613,9 @@ def _exit(code: int) -> None:
     """Ends the process with ``code`` once every result is written (stdout and stderr flushed,
     no other thread running), without the interpreter's teardown: freeing Drake's, numba's and
     LLVM's objects one by one takes 0.25-0.4 s and writes nothing."""
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError):  # e.g. `| head` closed the pipe: nothing more to say
+            stream.flush()
     if threading.active_count() == 1:
         os._exit(code)
     sys.exit(code)
