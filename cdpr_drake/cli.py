@@ -65,6 +65,18 @@ class Progress:
 PARALLEL_PLOTS_DURATION = 10.0
 
 
+def _figure_helpers(scenario, wanted: int) -> int:
+    """How many `plots.Painter` helper processes a run of ``scenario`` starts: ``wanted`` when
+    the run is long enough and a core is free beside the simulation's (it is single-threaded),
+    else none: on one core the helpers would only take their imports and warm-up drawings
+    (~1.7 s of CPU) from the simulation."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return wanted if scenario.duration >= PARALLEL_PLOTS_DURATION and cores > 1 else 0
+
+
 def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = False,
             full_logs: bool = False, csv: bool = False, module: ControllerModule | None = None,
             curves: dict | None = None) -> dict:
@@ -93,7 +105,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     bar = Progress(name, scenario.duration, progress)
     model = build_model(scenario)
     m, figures = model.num_cables, plots.RunFigures.of(scenario, model, name)
-    painter = plots.Painter(workers=2 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0,
+    painter = plots.Painter(workers=_figure_helpers(scenario, 2),
                             warm_up=plots.run_jobs(figures, plots.sample_logs(
                                 m, 2 * m + 10 if _adaptive(scenario, name) else None, scenario.duration), None))
 
@@ -267,7 +279,7 @@ def cmd_compare(args) -> int:
                            "scenario's controllers; give the instance another name (set_name)")
         names.append(module.name)
     results, curves = {}, {}
-    painter = plots.Painter(workers=1 if scenario.duration >= PARALLEL_PLOTS_DURATION else 0,
+    painter = plots.Painter(workers=_figure_helpers(scenario, 1),
                             warm_up=compare_jobs(scenario, None, {
                                 n: plots.sample_curves(scenario.duration, _adaptive(scenario, n)) for n in names}))
     try:

@@ -118,7 +118,7 @@ def _time_frame(width: float, height: float, rows: int, columns: int, t_range, e
     """A frame of ``rows`` x ``columns`` time axes over ``t_range`` sharing x, events shaded
     (named on the top row), time labelled on the bottom row; ``frame.lines`` per axes, empty."""
     fig = _figure(width, height, **margins)
-    grid = np.atleast_2d(fig.subplots(rows, columns, sharex=True))
+    grid = fig.subplots(rows, columns, sharex=True, squeeze=False)
     axes = list(grid.ravel())
     _finish_time_axes(axes, t_range)
     _mark_events(grid[0], events)

@@ -546,3 +546,14 @@ def test_sweep_refuses_a_bad_controller_module_before_running(capsys, tmp_path, 
     code, _, stderr = run(capsys, "sweep", SWEEP_FILE, "--scenario-text", text, "--workers", "1",
                           "--controller-module", spec, "--out", tmp_path)
     assert code == 2 and needle in stderr and not (tmp_path / "runs.csv").exists()
+
+
+def test_figure_helpers_only_beside_a_free_core(monkeypatch):
+    """A long run draws its figures in helper processes when a core is free beside the
+    simulation; on one core (or for a short run) it draws them itself, after the run."""
+    from cdpr_drake.config import load_scenario
+    long_run, short_run = (load_scenario(PAPER, overrides=[f"{{duration: {d}}}"]) for d in (60.0, 5.0))
+    monkeypatch.setattr(cli.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    assert cli._figure_helpers(long_run, 2) == 2 and cli._figure_helpers(short_run, 2) == 0
+    monkeypatch.setattr(cli.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert cli._figure_helpers(long_run, 2) == 0
