@@ -104,14 +104,28 @@ def _frame(key: tuple, path: Path | None, build):
     return frame
 
 
-def _set_data(frame, t, columns_of_axes) -> None:
+def _autoscale_y(ax, *values) -> None:
+    """Rescales ``ax``'s y range to the finite ``values`` (arrays; with matplotlib's margins):
+    their extremes by numpy, which `Axes.relim` would find walking every line's path (~10 % of
+    a figure's drawing)."""
+    finite = [v[np.isfinite(v)] for v in (np.asarray(v, dtype=float) for v in values)]
+    finite = [v for v in finite if v.size]
+    if not finite:
+        return
+    low, high = min(float(v.min()) for v in finite), max(float(v.max()) for v in finite)
+    ax.ignore_existing_data_limits = True
+    ax.update_datalim([(ax.get_xlim()[0], low), (ax.get_xlim()[1], high)], updatex=False)
+    ax.autoscale_view(scalex=False)
+
+
+def _set_data(frame, t, columns_of_axes, extra=None) -> None:
     """Puts each column of ``columns_of_axes`` (per axes: an (N, k) array) into the axes'
-    lines, in order, and rescales each axes' y range to its data."""
-    for ax, lines, values in zip(frame.axes, frame.lines, columns_of_axes):
-        for k, line in enumerate(lines):
-            line.set_data(t, values[:, k])
-        ax.relim()
-        ax.autoscale_view(scalex=False)
+    lines, in order, and rescales each axes' y range to its data and to its ``extra`` values
+    (per axes, e.g. the levels of its horizontal lines)."""
+    for k, (ax, lines, values) in enumerate(zip(frame.axes, frame.lines, columns_of_axes)):
+        for j, line in enumerate(lines):
+            line.set_data(t, values[:, j])
+        _autoscale_y(ax, values, *(extra[k] if extra else ()))
 
 
 def _time_frame(width: float, height: float, rows: int, columns: int, t_range, events, **margins):
@@ -258,7 +272,7 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
 
     frame = _frame(("parameter_estimates", tuple(events), t[0], t[-1], m, dry, viscous), path, build)
     _set_data(frame, t, (np.column_stack((theta[:, 2 * m], truth["mass"])), np.column_stack((com, truth["com"])),
-                         theta[:, 0:m], theta[:, m:2 * m]))
+                         theta[:, 0:m], theta[:, m:2 * m]), extra=((), (), (dry,), (viscous,)))
     _save(frame.fig, path)
 
 
@@ -487,10 +501,10 @@ def compare_errors(curves: dict, path: Path | None, events=()) -> None:
 
     frame = _frame(("compare_errors", tuple(curves), tuple(events), t[0], t[-1]), path, build)
     for k, scale in ((0, 1.0), (1, 1e3)):
-        for line, run in zip(frame.lines[k], curves.values()):
-            line.set_data(run["pose_errors"][0], scale * run["pose_errors"][k + 1])
-        frame.axes[k].relim()
-        frame.axes[k].autoscale_view(scalex=False)
+        values = [scale * run["pose_errors"][k + 1] for run in curves.values()]
+        for line, run, v in zip(frame.lines[k], curves.values(), values):
+            line.set_data(run["pose_errors"][0], v)
+        _autoscale_y(frame.axes[k], *values)
     _save(frame.fig, path)
 
 
@@ -520,8 +534,7 @@ def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None
     for line, name in zip(frame.lines[0][1:], shown.values()):
         mass = curves[name]["mass"]
         line.set_data(*(mass if mass is not None else ([t[0], t[-1]], [nominal[name]] * 2)))
-    frame.axes[0].relim()
-    frame.axes[0].autoscale_view(scalex=False)
+    _autoscale_y(frame.axes[0], *(line.get_ydata() for line in frame.lines[0]))
     _save(frame.fig, path)
 
 
