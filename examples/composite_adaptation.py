@@ -169,6 +169,7 @@ REALISTIC = (("adaptive", "drum", "adaptive", "{}", None),
              ("composite + mu, v0 = 0.2 mm/s", "drum", "composite",
               "{drawing_point_friction: {sensors_at: drum, sliding_speed: 0.0002}}", None),
              ("composite + mu, kappa 5e-4", "drum", "composite", "{kappa: 0.0005}", None),
+             ("composite + mu, a = 10 rad/s", "drum", "composite", "{bandwidth: 10.0}", None),
              ("adaptive, plant mu = 0", "drum", "adaptive", "{}", 0.0),
              ("composite + mu, plant mu = 0", "drum", "composite", "{}", 0.0),
              ("adaptive, plant mu = 0.25", "drum", "adaptive", "{}", 0.25),
@@ -180,7 +181,8 @@ def realistic() -> None:
     """cogiro_realistic.yaml: adaptive and composite, with and without the drawing-point
     friction estimate mu, the sensor at the drum or at the platform."""
     print(f"{'':36}{'sensors':>9}{'est. max/RMS PTE':>18}{'true max/RMS PTE':>18}{'est. max/RMS OTE':>20}"
-          f"{'TD':>4}{'slack':>6}{'carried':>9}{'final':>7}{'mu 20-60 s':>12}{'mu end':>8}")
+          f"{'TD':>4}{'slack':>6}{'carried':>9}{'std':>6}{'final':>7}{'mu 20-60 s':>12}{'mu end':>8}")
+    peaks = {}
     for label, at, name, entry, mu in REALISTIC:
         friction = "" if mu is None else f", drawing_point_friction: {{coefficient: {mu}}}"
         scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml", overrides=[
@@ -189,15 +191,29 @@ def realistic() -> None:
         r = run(scenario, name)
         m, (t, theta) = r.metrics, r.logs["parameter_estimates"]
         carried = theta[(t >= 25.0) & (t < 40.0), MASS].mean()
+        after_lift = theta[(t >= 20.0) & (t < 30.0), MASS]
+        ringing = after_lift.std()
+        if label.endswith("(the file's)"):
+            true_mu = scenario.plant.drawing_point_friction.coefficient
+            near = np.abs(theta[:, MU] - true_mu) <= 0.1 * true_mu
+            held = {s: theta[np.searchsorted(t, s), MU] for s in (20.0, 40.0)}
+            tracking = (f"{label}: mu within 10 % of {true_mu} first at {t[np.flatnonzero(near)[0]]:.2f} s; "
+                        f"{held[20.0]:.3f} at 20 s, {held[40.0]:.3f} at 40 s")
+        if label.endswith("(the file's)") or "kappa" in label:
+            spectrum = np.abs(np.fft.rfft(after_lift - after_lift.mean()))
+            peaks[label] = np.fft.rfftfreq(after_lift.size, t[1] - t[0])[np.argmax(spectrum)]
         estimate = (f"{theta[t >= 20.0, MU].mean():>12.4f}{theta[-1, MU]:>8.4f}" if theta.shape[1] > MU
                     else f"{'-':>12}{'-':>8}")
         print(f"{label:36}{at:>9}{m['est_max_pte_mm']:>9.2f}/{m['est_rms_pte_mm']:<8.3f}"
               f"{m['max_pte_mm']:>9.1f}/{m['rms_pte_mm']:<8.1f}"
               f"{m['est_max_ote_rad']:>10.2e}/{m['est_rms_ote_rad']:<9.2e}{m['td_failures']:>4}"
-              f"{m['slack_events']:>6}{carried:>9.1f}{theta[-1, MASS]:>7.1f}{estimate}")
+              f"{m['slack_events']:>6}{carried:>9.1f}{ringing:>6.1f}{theta[-1, MASS]:>7.1f}{estimate}")
     scenario = load_scenario(SCENARIOS / "cogiro_realistic.yaml")
     model = build_model(scenario)
     cable = lumped_cable_mass(model, scenario.trajectory[0].pose, scenario.plant.cables)[0][0]
+    print(tracking)
+    for label, peak in peaks.items():
+        print(f"{label}: the mass estimate's spectrum over 20-30 s peaks at {peak:.2f} Hz")
     print(f"truth: {LOADED + cable:.1f} kg carried, {PLATFORM + cable:.1f} kg at the end (with "
           f"the {cable:.2f} kg of cable lumped on the platform); "
           f"mu = {scenario.plant.drawing_point_friction.coefficient}")
