@@ -42,7 +42,7 @@ LAYERS = {
     "model": ("model",),
     "math": ("kinematics", "dynamics", "tension", "tension_problem", "tension_qp", "_polygon",
              "projection", "trajectory", "payload", "workspace", "cables", "tension_sensors",
-             "calibration", "homing", "prediction_error"),
+             "calibration", "homing", "prediction_error", "vibration"),
     "results": ("metrics", "report", "plots"),
     "systems": ("systems", "systems.*"),
     "config": ("config", "config.*"),
