@@ -100,7 +100,7 @@ controllers:
     drawing_point_friction:   # the capstan mu as a 27th estimate (README, "Composite adaptation")
       sensors_at: drum        # where plant.tension_sensors are
       gamma: 0.002
-      bounds: [0.0, 0.5]      # mu >= 0: a capstan only dissipates; 0.5: above dry steel on steel
+      bounds: [0.0, 0.5]      # mu >= 0: a capstan only dissipates; 0.5: about dry steel on steel. ASSUMED
       delta: 0.01
       initial: 0.0            # frictionless drawing points, the 26-parameter model's belief
       winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's

@@ -205,8 +205,8 @@ class DrawingPointFrictionEstimateConfig:
     sensors_at: str = "drum"
     # Adaptation gain Gamma_mu of the prediction term (mu is not in the tracking term).
     gamma: float = 2e-3
-    # Projection bounds [a, b] of mu: a >= 0 (a capstan only dissipates); 0.5 is above dry steel
-    # rope on steel (0.1-0.4), so no physical eyelet sits on the upper bound.
+    # Projection bounds [a, b] of mu: a >= 0 (a capstan only dissipates); 0.5, about dry steel
+    # sliding on steel (assumed: no drawing point rubs harder), so an estimate on b means a wrong model.
     bounds: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.5])
     # Boundary layer delta of the smooth projection (mu stays in [a - delta, b + delta]).
     delta: float = 0.01
