@@ -105,7 +105,7 @@ controllers:
       initial: 0.0            # frictionless drawing points, the 26-parameter model's belief
       winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's
       sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
-      compensate: true        # the motors pay the predicted loss, tau_ff += R (t_drum - t)
+      compensate: true        # the motors pay the loss, tau_ff += R (t_drum - t)
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

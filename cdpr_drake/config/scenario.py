@@ -216,8 +216,8 @@ class DrawingPointFrictionEstimateConfig:
     winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
     # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding.
     sliding_speed: float = 1.0e-3
-    # The joint feedforward also pays the loss the prediction finds (tau_ff += R loss); false:
-    # mu is only estimated (the other estimates then fit a model without the loss in the torques).
+    # The joint feedforward also pays the capstan loss (tau_ff += R (t_drum - t) at mu_hat and the
+    # desired speeds); false: mu is only estimated.
     compensate: bool = True
 
 

@@ -29,7 +29,7 @@ class CapstanEstimate:
     ``sensors_at``: where the tension sensors sit ("drum" or "platform"), which decides the
     equation the capstan term enters; ``winch_directions`` (m x 3, unit): from each drawing
     point toward its winch; ``sliding_speed`` v0 [m/s] of the smooth sign tanh(r q_dot / v0);
-    ``compensate``: the joint feedforward also pays the predicted loss.
+    ``compensate``: the joint feedforward also pays the loss.
     """
 
     sensors_at: str
@@ -40,7 +40,8 @@ class CapstanEstimate:
     initial: float
     winch_directions: np.ndarray
     sliding_speed: float
-    # The motors also pay the loss the prediction finds, tau_ff += R loss (`prediction_error`).
+    # The motors also pay the capstan loss, tau_ff += R loss at mu_hat, the latest readings and
+    # the desired speeds (`prediction_error`, "The capstan").
     compensate: bool = True
 
     def validated(self, m: int) -> "CapstanEstimate":
