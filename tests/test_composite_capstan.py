@@ -229,3 +229,21 @@ def test_bad_estimate_settings_are_refused_naming_the_field(fields, named):
 def test_bad_capstan_estimate_raises(field, value, model, nominal):
     with pytest.raises(ValueError, match="drawing_point_friction"):
         with_capstan(model, nominal, dataclasses.replace(estimate("drum"), **{field: value}))
+
+
+def test_on_the_realistic_file_the_estimate_beats_the_adaptive_law():
+    """The shipped cogiro_realistic.yaml (sensors at the drum, mu = 0.08), its first 25 s (start,
+    first motions, the lift): the composite entry, which estimates mu, tracks with < 0.6 times
+    the adaptive law's RMS error of the encoder estimate (measured 0.45 here; 0.59 over the
+    whole 60 s, the README's table), ends
+    with mu_hat within 10 % of the plant's, and has no TD failure or slack cable."""
+    scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml",
+                             overrides=["{duration: 25.0}"])
+    assert scenario.controllers["composite"].drawing_point_friction.sensors_at == "drum"
+    runs = {name: simulate(scenario, controller=name) for name in ("adaptive", "composite")}
+    for run in runs.values():
+        assert run.status == "complete", run.reason
+        assert run.metrics["td_failures"] == 0 and run.metrics["slack_events"] == 0
+    assert runs["composite"].metrics["est_rms_pte_mm"] < 0.6 * runs["adaptive"].metrics["est_rms_pte_mm"]
+    mu = scenario.plant.drawing_point_friction.coefficient
+    assert abs(runs["composite"].logs["parameter_estimates"][1][-1, 26] - mu) < 0.1 * mu
