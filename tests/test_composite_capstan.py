@@ -235,8 +235,8 @@ def test_on_the_realistic_file_the_estimate_beats_the_adaptive_law():
     """The shipped cogiro_realistic.yaml (sensors at the drum, mu = 0.08), its first 25 s (start,
     first motions, the lift): the composite entry, which estimates mu, tracks with < 0.6 times
     the adaptive law's RMS error of the encoder estimate (measured 0.45 here; 0.59 over the
-    whole 60 s, the README's table), ends
-    with mu_hat within 10 % of the plant's, and has no TD failure or slack cable."""
+    whole 60 s, the README's table), ends with mu_hat within 10 % of the plant's, and has no TD
+    failure or slack cable."""
     scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml",
                              overrides=["{duration: 25.0}"])
     assert scenario.controllers["composite"].drawing_point_friction.sensors_at == "drum"
