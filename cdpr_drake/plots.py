@@ -310,9 +310,10 @@ class RunFigures:
         return {"mass": mass, "com": com, "dry": self.true_dry, "viscous": self.true_viscous}
 
 
-#: The figures in the order a `Painter` deals them out: the k-th goes to helper k mod n, so a
-#: helper draws the figures it warmed up on (`sample_logs`) whichever the run has.
-FIGURES = ("tracking_errors.png", "parameter_estimates.png", "cable_tensions.png", "motor_torques.png")
+#: The per-run figures, and the relative cost of drawing each (CPU of the four of a 60 s run:
+#: 0.33, 0.39, 0.26, 0.14 s) by which a `Painter` shares them out.
+FIGURES = {"tracking_errors.png": 3, "parameter_estimates.png": 4, "cable_tensions.png": 2,
+           "motor_torques.png": 1}
 
 
 def run_jobs(figures: RunFigures, logs: dict, out: Path | None) -> list:
@@ -370,12 +371,14 @@ def _run(jobs) -> list:
 
 
 def _deal(jobs: list, helpers: int) -> list:
-    """``jobs`` shared out among ``helpers``: a job of `FIGURES` to helper (its index mod
-    ``helpers``), any other in turn."""
-    shares = [[] for _ in range(helpers)]
-    for k, job in enumerate(jobs):
-        first = job[0][0]
-        shares[(FIGURES.index(first) if first in FIGURES else k) % helpers].append(job)
+    """``jobs`` shared out among ``helpers``, the costliest first (`FIGURES`; any other job
+    costs 2), each to the helper with the least so far: the same jobs always go to the same
+    helpers, so a helper draws the figures it warmed up on."""
+    shares, loads = [[] for _ in range(helpers)], [0] * helpers
+    for job in sorted(jobs, key=lambda job: -FIGURES.get(job[0][0], 2)):
+        k = loads.index(min(loads))
+        shares[k].append(job)
+        loads[k] += FIGURES.get(job[0][0], 2)
     return shares
 
 

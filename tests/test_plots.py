@@ -62,3 +62,14 @@ def test_a_helper_that_fails_says_why_and_one_never_used_stops(tmp_path):
         painter.finish()
     idle = plots.Painter(1)
     assert idle.finish() == [] and idle.processes[0].returncode is not None
+
+
+def test_helpers_share_the_figures_by_cost_the_same_way_every_time():
+    """The costliest figure first, each to the least loaded helper: with Fig. 10 the two
+    helpers get 5 and 5 (of `FIGURES`' costs), without it 3 and 3 (in turn: 5 and 1)."""
+    jobs = [([name], None, ()) for name in plots.FIGURES]
+    for names in (jobs, [j for j in jobs if j[0] != ["parameter_estimates.png"]]):
+        shares = plots._deal(names, 2)
+        loads = [sum(plots.FIGURES[j[0][0]] for j in share) for share in shares]
+        assert max(loads) - min(loads) == 0 and sum(len(s) for s in shares) == len(names)
+        assert [[j[0] for j in s] for s in plots._deal(list(names), 2)] == [[j[0] for j in s] for s in shares]
