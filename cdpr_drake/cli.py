@@ -146,6 +146,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
                                     full=full_logs, csv=csv)
         written.append(f"logs.npz ({samples} samples{', signals.csv' if csv else ''})")
     report.write_json(out / "metrics.json", metrics)  # before the plots: a plot error loses nothing
+    _paper_experiment()  # for the Table I printed next, loaded while the figures are drawn
     written.append(f"{len(painter.finish())} plots")
     if meshcat and have_logs:  # --meshcat: a 3-D replay that opens offline in a browser
         from .replay import record_replay

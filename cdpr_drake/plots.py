@@ -450,11 +450,14 @@ class Painter:
 
 def _painter_main() -> None:
     """A `Painter`'s helper process: two lists of pickled jobs from stdin, the warm-up (drawn,
-    nothing written) and the figures (their file names on stdout)."""
+    nothing written) and the figures (their file names on stdout). It ends without the
+    interpreter's teardown (~0.1 s with matplotlib loaded), which the run would wait for."""
     import matplotlib.figure  # noqa: F401  (the import is what runs during the simulation)
     _run(pickle.load(sys.stdin.buffer))
     jobs = pickle.load(sys.stdin.buffer)
     sys.stdout.write(" ".join(_run(jobs)))
+    sys.stdout.flush()
+    os._exit(0)
 
 
 def compare_curves(logs: dict, num_cables: int) -> dict:
