@@ -489,6 +489,25 @@ def test_the_readme_controller_runs_as_written(capsys, tmp_path):
     assert mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]
 
 
+def test_the_readme_sweep_section_runs_as_written(capsys, tmp_path):
+    """The `sweep` block of the README ("Sweeps and Monte Carlo"), copied into a scenario file
+    on the paper scenario, is accepted by `cdpr-drake sweep` (its axes do not overlap); an
+    override shrinks each axis to one value and the random draws to one sample: one run."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Sweeps and Monte Carlo"):]
+    block = section[section.index("```yaml\n") + len("```yaml\n"):]
+    (tmp_path / "swept.yaml").write_text(f"{Path(PAPER).read_text()}\n{block[:block.index('```')]}")
+    shrink = ('{duration: 0.05, sweep: {grid: {payload.mass: [0.0], "payload.com[0]": [0.0], '
+              'controller: [adaptive]}, vectors: {controllers.adaptive.nominal.dry: [[1.5]]}, '
+              'random: {samples: 1}}}')
+    code, _, stderr = run(capsys, "sweep", tmp_path / "swept.yaml", "--scenario-text", shrink,
+                          "--workers", "1", "--out", tmp_path / "runs")
+    assert code == 0 and "sweep: 1 runs on 1 local worker processes" in stderr
+    row, = csv.DictReader((tmp_path / "runs" / "runs.csv").open())
+    assert row["status"] == "complete" and row["controllers.adaptive.nominal.dry"] == "[1.5]"
+    assert 1.5 <= float(row["plant.friction.dry"]) <= 2.5
+
+
 def test_a_sweep_override_drops_an_axis_with_an_empty_list(capsys, tmp_path):
     """The file's grid is payload.mass x payload.com[0] x controller (45 runs); an override
     merges axis by axis, and [] drops one: here one run is left."""
