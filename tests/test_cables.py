@@ -58,7 +58,7 @@ class Rig:
         chords = kinematics.cable_lengths(model, pose)
         L = cables.equilibrium_lengths(chords, self.t0, axial_stiffness, DRUM_SIDE)
         self.s[self.rows["state"]] = initial_state(pose)
-        self.s[self.rows["motor_angles"]] = (self.constants[:, 6] - L) / model.winch_ratios
+        self.s[self.rows["motor_angles"]] = (self.constants[:, layouts.COL_L0] - L) / model.winch_ratios
         self.settings = np.r_[model.gravity, step, V0, dynamics.body_parameters(
             model.platform_mass, model.platform_com, model.platform_inertia)]
         self.tau = model.winch_ratios * self.t0
@@ -87,7 +87,7 @@ class Rig:
         self.refresh()
 
     def unstretched(self):
-        return self.constants[:, 6] - self.model.winch_ratios * self["motor_angles"]
+        return self.constants[:, layouts.COL_L0] - self.model.winch_ratios * self["motor_angles"]
 
 
 @pytest.fixture(scope="module")
