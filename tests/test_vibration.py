@@ -28,6 +28,12 @@ def platform_theta(model):
         model.platform_mass, model.platform_com, model.platform_inertia), np.eye(3))
 
 
+def most_vertical(modes) -> int:
+    """The mode whose platform motion is most along z."""
+    return int(np.argmax([abs(modes.shapes[2, i]) / np.linalg.norm(modes.shapes[0:6, i])
+                          for i in range(len(modes.frequencies))]))
+
+
 def test_without_the_pd_the_modes_are_the_cables_alone(model):
     """K_p = K_d = 0, beta = 0: the platform on its cables with the motors free, undamped; its
     most vertical mode is the one `test_cables` simulates at EA = 5e5 N (5.496 Hz linearised
@@ -37,8 +43,7 @@ def test_without_the_pd_the_modes_are_the_cables_alone(model):
                                        damping=0.0, drum_side_length=DRUM_SIDE, kp=0.0, kd=0.0)
     assert len(free.frequencies) == model.num_cables          # rank of B^T diag(k) B
     np.testing.assert_allclose(free.damping_ratios, 0.0, atol=1e-9)
-    vertical = int(np.argmax([abs(free.shapes[2, i]) / np.linalg.norm(free.shapes[0:6, i])
-                              for i in range(len(free.frequencies))]))
+    vertical = most_vertical(free)
     assert abs(free.frequencies[vertical] - 5.496) < 0.002
     held = vibration.closed_loop_modes(model, HOME, platform_theta(model), rig.t0, axial_stiffness=5e5,
                                        damping=BETA, drum_side_length=DRUM_SIDE, kp=KP, kd=KD)
@@ -47,13 +52,12 @@ def test_without_the_pd_the_modes_are_the_cables_alone(model):
     assert np.all(held.damping_ratios > 0) and np.all(np.diff(held.frequencies) >= 0)
 
 
-def test_slowest_vertical_mode_matches_the_plant_step_under_a_joint_pd(model):
+def test_most_vertical_mode_matches_the_plant_step_under_a_joint_pd(model):
     rig = Rig(model, axial_stiffness=EA, damping=BETA)
     modes = vibration.closed_loop_modes(model, HOME, platform_theta(model), rig.t0, axial_stiffness=EA,
                                         damping=BETA, drum_side_length=DRUM_SIDE, kp=KP, kd=KD)
     n = 6 + model.num_cables
-    vertical = int(np.argmax([abs(modes.shapes[2, i]) / np.linalg.norm(modes.shapes[0:6, i])
-                              for i in range(len(modes.frequencies))]))
+    vertical = most_vertical(modes)
     shape = modes.shapes[:, vertical]
     shape = shape / shape[n + 2]                          # real, unit z velocity at t = 0
     rig.kick(0.005 * shape[n:n + 6].real, qdot=0.005 * shape[n + 6:].real)
