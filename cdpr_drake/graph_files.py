@@ -28,7 +28,7 @@ class GraphRender:
         out = Path(out)
         if out.suffix not in GRAPH_FORMATS:
             raise GraphError(f"--out {str(out)!r}: unknown graph format {out.suffix or '(none)'!r}; "
-                           f"one of {', '.join(GRAPH_FORMATS)}")
+                             f"one of {', '.join(GRAPH_FORMATS)}")
         self.dot_text, self.out, self.process = dot_text, out, None
         report.write_atomic(out.with_suffix(".dot"), dot_text)
         self.missing = out.suffix != ".dot" and shutil.which("dot") is None
@@ -50,7 +50,7 @@ class GraphRender:
         stdout, stderr = self.process.communicate(self.dot_text.encode())
         if self.process.returncode != 0:
             raise GraphError(f"Graphviz `dot -T{out.suffix[1:]}` failed: "
-                           f"{' '.join(stderr.decode(errors='replace').split())[:300]}")
+                             f"{' '.join(stderr.decode(errors='replace').split())[:300]}")
         rendered = report.svg_with_source(stdout, self.dot_text) if out.suffix == ".svg" else stdout
         report.write_atomic(out, rendered)
         return f"wrote {out} and {out.with_suffix('.dot')}"
