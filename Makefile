@@ -28,7 +28,7 @@ diagrams: $(BIN)/cdpr-drake
 # by run) and rewrites docs/fidelity/ (ablation.csv/.md/.png, fit.md/.json, held_out.md,
 # mass_estimates.md). WORKERS=2 on an idle 2-core machine.
 fidelity: $(BIN)/cdpr-drake
-	$(BIN)/python -m cdpr_drake.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
+	$(BIN)/python -m cdpr_drake.studies.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
 		--fit scenarios/studies/cogiro_table_i_fit.yaml --mass-study scenarios/studies/cogiro_150kg.yaml \
 		--table docs/fidelity --workers $(or $(WORKERS),1)
 

@@ -30,7 +30,7 @@ def median_time(function, repeats: int = 3):
 
 
 def main() -> None:
-    from cdpr_drake import report
+    from cdpr_drake.results import report
     from cdpr_drake.config import default_scenario_path, load_scenario
     from cdpr_drake.experiment.simulation import simulate
     print(describe())

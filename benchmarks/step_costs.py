@@ -21,7 +21,7 @@ import numpy as np
 
 from machine import describe  # benchmarks/machine.py (this script's directory)
 
-from cdpr_drake.cables import DrawingPointFriction, ElasticCables
+from cdpr_drake.truth.cables import DrawingPointFriction, ElasticCables
 from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.systems.plant import CdprPlant

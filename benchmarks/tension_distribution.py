@@ -38,7 +38,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from machine import describe  # noqa: E402  (benchmarks/machine.py, this script's directory)
-from cdpr_drake import cogiro, tension, tension_qp  # noqa: E402
+from cdpr_drake import cogiro, tension  # noqa: E402
+from cdpr_drake.tension import qp as tension_qp  # noqa: E402
 from cdpr_drake.dynamics import gravity_wrench, platform_parameters  # noqa: E402
 from cdpr_drake.kinematics import rotation, wrench_matrix  # noqa: E402
 

@@ -36,7 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from machine import describe  # noqa: E402  (benchmarks/machine.py, this script's directory)
 
-from cdpr_drake import cogiro, tension, workspace, workspace_results  # noqa: E402
+from cdpr_drake import cogiro, tension, workspace  # noqa: E402
+from cdpr_drake.studies import workspace_results  # noqa: E402
 from cdpr_drake.experiment.sweep_runner import process_pool  # noqa: E402
 from cdpr_drake.kinematics import wrench_matrix  # noqa: E402
 
@@ -59,7 +60,7 @@ def rate(checks: int, seconds: float) -> str:
 
 
 def convergence_figure(steps, volumes: dict, path: Path) -> None:
-    from cdpr_drake.plots import _figure, _save
+    from cdpr_drake.results.plots import _figure, _save
     fig = _figure(6.4, 4.0)
     ax = fig.add_subplot()
     for mass, v in volumes.items():

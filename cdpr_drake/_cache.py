@@ -23,7 +23,8 @@ STAMP_NAME = "compiled_sources.sha256"
 
 
 def sources_digest(package_dir: Path, modules) -> str:
-    """sha256 over the names and contents of the modules ``modules`` of ``package_dir``."""
+    """sha256 over the names and contents of the modules ``modules`` of ``package_dir`` (paths
+    relative to it without ``.py``, e.g. ``"tension/_polygon"``)."""
     digest = hashlib.sha256()
     for name in modules:
         path = Path(package_dir) / f"{name}.py"
@@ -36,8 +37,8 @@ def sources_digest(package_dir: Path, modules) -> str:
 
 
 def invalidate_stale(package_dir: Path, modules) -> bool:
-    """Deletes numba's cached code (``__pycache__/MODULE.*.nbi`` and ``.nbc``) of every module of
-    ``modules`` when the sources' digest differs from the recorded one, then records it.
+    """Deletes numba's cached code (``__pycache__/MODULE.*.nbi`` and ``.nbc`` beside each module)
+    of every module of ``modules`` when the sources' digest differs from the recorded one, then records it.
     Returns whether anything was invalidated. A cache folder that cannot be written is left
     alone (numba then compiles in memory or uses its own user-wide cache)."""
     cache = Path(package_dir) / "__pycache__"
@@ -51,7 +52,8 @@ def invalidate_stale(package_dir: Path, modules) -> bool:
     try:
         cache.mkdir(exist_ok=True)
         for name in modules:
-            for path in cache.glob(f"{name}.*.nb[ic]"):
+            source = Path(package_dir) / name
+            for path in (source.parent / "__pycache__").glob(f"{source.name}.*.nb[ic]"):
                 path.unlink(missing_ok=True)
         stamp.write_text(current)
     except OSError:

@@ -22,10 +22,10 @@ import time
 from pathlib import Path
 
 
-from . import plots, report
+from .results import plots, report
 from .config import ScenarioError, dump_scenario, load_scenario
-from .controller_module import ControllerModule, ControllerModuleError
-from .graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
+from .experiment.controller_module import ControllerModule, ControllerModuleError
+from .results.graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -149,7 +149,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     _paper_experiment()  # for the Table I printed next, loaded while the figures are drawn
     written.append(f"{len(painter.finish())} plots")
     if meshcat and have_logs:  # --meshcat: a 3-D replay that opens offline in a browser
-        from .replay import record_replay
+        from .experiment.replay import record_replay
         record_replay(run.handles.model, run.logs, out / "replay.html",
                       pallet_size=scenario.payload.box)
         written.append("replay.html")
@@ -425,7 +425,8 @@ def cmd_sweep(args) -> int:
 def cmd_workspace(args) -> int:
     """The wrench-feasible workspace of the scenario's robot (`workspace_results.run`), for
     the platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
-    from . import workspace, workspace_results
+    from . import workspace
+    from .studies import workspace_results
     from .config import build_model
     from .experiment.sweep_runner import default_workers
     scenario = _load(args)

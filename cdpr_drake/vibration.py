@@ -37,7 +37,8 @@ import dataclasses
 
 import numpy as np
 
-from . import cables, dynamics, kinematics
+from .truth import cables
+from . import dynamics, kinematics
 from .model import CdprModel, per_cable
 
 

@@ -62,7 +62,8 @@ import time
 
 import numpy as np
 
-from . import _polygon, tension
+from .tension import _polygon
+from . import tension
 from ._kernels import _jit, lu_factor, lu_substitute, rotation_into, wrench_matrix_into
 
 # per-pose status of margins_into

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_drake.cables import lumped_cable_mass
+from cdpr_drake.truth.cables import lumped_cable_mass
 from cdpr_drake.config import build_model, default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
 

@@ -24,7 +24,7 @@ from pydrake.systems.framework import LeafSystem
 from cdpr_drake import dynamics, kinematics
 from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.layouts import desired_layout
-from cdpr_drake.report import table_i
+from cdpr_drake.results.report import table_i
 from cdpr_drake.config import default_scenario_path, load_scenario, validate_scenario
 from cdpr_drake.experiment.simulation import simulate
 

@@ -49,7 +49,7 @@ plant:
     resolution: 0.5           # N. ASSUMED
     seed: 7
   # ASSUMED: the encoders homed at the initial pose under its static load, as a real robot is
-  # (cdpr_drake/homing.py; `unstretched` reads each cable's static stretch as an offset).
+  # (cdpr_drake/truth/homing.py; `unstretched` reads each cable's static stretch as an offset).
   encoder_homing: under_load
   geometry_error:             # ASSUMED: 2-5 mm calibration errors (the issue's range)
     exit_points_std: 0.003    # m, each coordinate of each A_i (pulley exit points move with the cable)

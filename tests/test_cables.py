@@ -1,4 +1,4 @@
-"""Tests of the elastic cables and the drawing points (`cdpr_drake.cables`): Drake's free body on
+"""Tests of the elastic cables and the drawing points (`cdpr_drake.truth.cables`): Drake's free body on
 8 LinearSpringDampers, energy, the vertical mode against the linearised model, the static
 stretch, the capstan ratio, slack cables, the static start and the stability of the step.
 
@@ -15,10 +15,11 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearSpringDamper, RotationalInertia, SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from cdpr_drake import _kernels, cables, dynamics, kinematics, layouts, tension
+from cdpr_drake import _kernels, dynamics, kinematics, layouts, tension
+from cdpr_drake.truth import cables
 from cdpr_drake.model import cogiro
 from cdpr_drake.systems.plant import CdprPlant, initial_state
-from cdpr_drake.tension_sensors import TensionSensors
+from cdpr_drake.truth.tension_sensors import TensionSensors
 from test_plant import FreeBody, reference_jacobian
 
 M_CABLES = 8

@@ -1,11 +1,11 @@
-"""Tests of the calibration errors (`cdpr_drake.calibration`): the truth's exit and attachment
+"""Tests of the calibration errors (`cdpr_drake.truth.calibration`): the truth's exit and attachment
 points, seeded and explicit, the homing at the reference pose, and refused fields."""
 
 import numpy as np
 import pytest
 
 from cdpr_drake import kinematics
-from cdpr_drake.calibration import GeometryError, true_model
+from cdpr_drake.truth.calibration import GeometryError, true_model
 from cdpr_drake.model import cogiro
 
 M = 8

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import cli, graph_files
+from cdpr_drake import cli
+from cdpr_drake.results import graph_files
 
 ROOT = Path(__file__).resolve().parent.parent
 STATIC_HOLD = str(ROOT / "scenarios" / "static_hold.yaml")

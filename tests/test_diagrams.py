@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from cdpr_drake import cli, report
+from cdpr_drake import cli
+from cdpr_drake.results import report
 from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.config import default_scenario_path, load_scenario
 

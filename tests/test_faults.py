@@ -49,7 +49,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from cdpr_drake import cli, report
+from cdpr_drake import cli
+from cdpr_drake.results import report
 from cdpr_drake.config import faults
 from cdpr_drake.experiment.diagram import LOGGED_SIGNALS, make_diagram
 from cdpr_drake.config import DualSpaceAdaptiveConfig, ScenarioError, default_scenario_path, load_scenario

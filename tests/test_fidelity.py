@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from cdpr_drake import fidelity
-from cdpr_drake.report import PAPER_TABLE_I, ROWS
+from cdpr_drake.studies import fidelity
+from cdpr_drake.results.report import PAPER_TABLE_I, ROWS
 from cdpr_drake.experiment import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -107,7 +107,7 @@ def test_shipped_table_matches_a_rerun_of_two_of_its_rows(study):
 # --- the fit to Table I ------------------------------------------------------------------------
 
 def test_residual_is_the_rms_log_ratio_and_zero_at_the_paper():
-    from cdpr_drake import paper_fit
+    from cdpr_drake.studies import paper_fit
     paper = {(c, k): PAPER_TABLE_I[c][k] for c in fidelity.CONTROLLERS for _, k in ROWS}
     assert paper_fit.residual(paper, fidelity.CONTROLLERS) == 0.0
     # one cell 2x too large and one 2x too small among the 8 of two columns: sqrt(2 log(2)^2 / 8)
@@ -129,7 +129,7 @@ def test_residual_is_the_rms_log_ratio_and_zero_at_the_paper():
 
 
 def test_refinement_candidates_stay_in_the_range():
-    from cdpr_drake import paper_fit
+    from cdpr_drake.studies import paper_fit
     ea = paper_fit.Parameter("EA", "plant.x", (5e5,), 2e5, 2e6, log=True)
     assert ea.neighbours(5e5, 4.0, 1) == [2.5e5, 1e6]            # round 1: sqrt(4)
     assert ea.neighbours(2e6, 2.0, 0) == [1e6]                   # the upper end is clipped away
@@ -147,7 +147,7 @@ def test_fit_points_are_the_runs_of_their_values(tmp_path):
     """A 2 x 2 grid (an integer delay and a factor on the vector Gamma_x) on a 1 s pick: each
     point's cells are those of a direct simulation with its values, the fit keeps the point of
     least J, and the final values are re-run for the three controllers."""
-    from cdpr_drake import paper_fit
+    from cdpr_drake.studies import paper_fit
     from cdpr_drake.config import load_scenario
     text = (ROOT / "scenarios" / "cogiro_payload_sweep.yaml").read_text()
     (tmp_path / "short.yaml").write_text(text.replace("duration: 5.0", "duration: 1.0"))

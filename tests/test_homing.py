@@ -1,4 +1,4 @@
-"""The encoders homed under load at the elastic static start (`cdpr_drake.homing`), in the
+"""The encoders homed under load at the elastic static start (`cdpr_drake.truth.homing`), in the
 realistic experiment: what the controllers read at t = 0, and the start-up it gives.
 
 Independent reference: the controllers' own forward kinematics (`kinematics.forward_kinematics`

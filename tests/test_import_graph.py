@@ -30,6 +30,10 @@ def test_every_import_goes_down_the_layers(edges):
                    if name.startswith("systems") for target in targets)
 
 
+def test_the_docs_print_the_tools_layer_table():
+    assert import_graph.layer_table() in (ROOT / "docs" / "architecture.md").read_text()
+
+
 def test_the_tool_finds_a_planted_cycle_and_an_upward_import(tmp_path):
     pkg = tmp_path / "cdpr_drake"
     (pkg / "systems").mkdir(parents=True)

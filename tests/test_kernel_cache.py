@@ -53,7 +53,7 @@ def test_editing_a_callee_invalidates_its_callers_cache(tmp_path):
 
 
 def test_every_module_with_kernels_is_a_watched_source():
-    compiling = {path.stem for path in PACKAGE.rglob("*.py")
+    compiling = {path.relative_to(PACKAGE).with_suffix("").as_posix() for path in PACKAGE.rglob("*.py")
                  if re.search(r"\b_jit\b|\bnumba\.njit\b", path.read_text())}
     assert compiling <= set(_kernels.COMPILED_SOURCES), compiling - set(_kernels.COMPILED_SOURCES)
     assert "layouts" in _kernels.COMPILED_SOURCES    # its part indices are frozen into the kernels

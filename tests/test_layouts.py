@@ -198,7 +198,7 @@ def test_cable_columns_share_their_head_and_the_kernels_constants_name_them():
 
 
 def test_the_blocks_pack_the_model_into_the_named_columns(model):
-    from cdpr_drake.cables import DrawingPointFriction, ElasticCables, cable_constants
+    from cdpr_drake.truth.cables import DrawingPointFriction, ElasticCables, cable_constants
     from cdpr_drake.systems.controller import JointPD, PdGains
     from cdpr_drake.systems.plant import CdprPlant
     controller = JointPD(model, gains=PdGains(kp=3.0, kd=0.5))

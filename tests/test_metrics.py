@@ -7,8 +7,8 @@ import pytest
 
 from cdpr_drake import kinematics
 from cdpr_drake.experiment.diagram import LOGGED_SIGNALS
-from cdpr_drake.metrics import (METRIC_KEYS, compute_metrics, estimated_errors, max_rms,
-                                rotation_angles)
+from cdpr_drake.results.metrics import (METRIC_KEYS, compute_metrics, estimated_errors, max_rms,
+                                        rotation_angles)
 from cdpr_drake.model import cogiro
 
 N = 1000          # samples; a multiple of 4, so a sine sampled over one period hits its peak
@@ -290,7 +290,7 @@ def test_empty_logs_raise_value_error(model):
 def test_table_i_columns_fit_the_longest_controller_title(paper):
     """Each value sits under its controller's title however long the titles are: every line
     of the table has the same length, and each row's values end where their column does."""
-    from cdpr_drake.report import COLUMN_TITLES, table_i
+    from cdpr_drake.results.report import COLUMN_TITLES, table_i
 
     values = {"max_pte_mm": 12.345, "max_ote_rad": 1e-3, "rms_pte_mm": 1.5, "rms_ote_rad": 2e-4}
     names = ["pd", "feedforward", "adaptive", "composite"]

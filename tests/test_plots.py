@@ -4,7 +4,8 @@ helper processes of `Painter` drawing the very same files as this process."""
 import numpy as np
 import pytest
 
-from cdpr_drake import kinematics, plots
+from cdpr_drake import kinematics
+from cdpr_drake.results import plots
 from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
 

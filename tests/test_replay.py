@@ -1,4 +1,4 @@
-"""Tests of the 3-D replay (cdpr_drake.replay) and of its headless-browser check (tools/)."""
+"""Tests of the 3-D replay (cdpr_drake.experiment.replay) and of its headless-browser check (tools/)."""
 
 import base64
 import os
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cdpr_drake import kinematics
-from cdpr_drake.replay import ReplayError, record_replay, sample_frames, tension_colors
+from cdpr_drake.experiment.replay import ReplayError, record_replay, sample_frames, tension_colors
 
 REPO = Path(__file__).resolve().parent.parent
 CHECK_REPLAY = REPO / "tools" / "check_replay.py"

@@ -7,7 +7,7 @@ import zipfile
 
 import numpy as np
 
-from cdpr_drake import report
+from cdpr_drake.results import report
 
 
 def arrays(rng):

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cdpr_drake import _polygon, tension, tension_qp
+from cdpr_drake.tension import _polygon, distribution, qp as tension_qp
+from cdpr_drake import tension
 from cdpr_drake.dynamics import gravity_wrench, platform_parameters
 from cdpr_drake.kinematics import rotation, wrench_matrix
 
@@ -194,7 +195,7 @@ def todays_lp(W, f, t_min, t_max):
     on the partition basis' strips: (s, lambda_x, lambda_y)."""
     tp, N = tension.particular_and_null_space(W, f)
     work = np.column_stack((N, t_min - tp, t_max - tp, tp))
-    lx, ly, s = tension._min_max_violation(work)
+    lx, ly, s = distribution._min_max_violation(work)
     return s, lx, ly
 
 

@@ -1,4 +1,4 @@
-"""Tests of the cable-tension sensors (`cdpr_drake.tension_sensors`) and the plant's
+"""Tests of the cable-tension sensors (`cdpr_drake.truth.tension_sensors`) and the plant's
 ``drum_tensions`` / ``measured_tensions`` outputs: ideal by default, seeded noise reproducible and
 of the stated statistics, bias and quantisation as specified, and the drum-side reading.
 """
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from cdpr_drake import _kernels
-from cdpr_drake.cables import DrawingPointFriction
+from cdpr_drake.truth.cables import DrawingPointFriction
 from cdpr_drake.model import cogiro
 from cdpr_drake.systems.plant import CdprPlant
-from cdpr_drake.tension_sensors import TensionSensors, measure
+from cdpr_drake.truth.tension_sensors import TensionSensors, measure
 
 M = 8
 POSE = np.array([0.4, -0.3, 1.6, 0.02, -0.01, 0.03])

@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import cli, tension, workspace, workspace_results
+from cdpr_drake import cli, tension, workspace
+from cdpr_drake.tension import distribution
+from cdpr_drake.studies import workspace_results
 from cdpr_drake.dynamics import body_parameters, gravity_wrench, platform_parameters, to_base_frame
 from cdpr_drake.kinematics import rotation, wrench_matrix
 from cdpr_drake.model import CdprModel
@@ -42,7 +44,7 @@ def lp_margin(W, f, t_min=0.0, t_max=T_MAX):
     """The capacity margin of one wrench by the numpy enumeration of the min-max LP."""
     tp, N = tension.particular_and_null_space(W, f)
     work = np.column_stack((N, t_min - tp, t_max - tp, tp))
-    return -tension._min_max_violation(work)[2]
+    return -distribution._min_max_violation(work)[2]
 
 
 def test_static_wrench_is_minus_the_gravity_wrench(model):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Opens a replay.html (cdpr_drake.replay) in headless Chromium and checks that it rendered.
+"""Opens a replay.html (cdpr_drake.experiment.replay) in headless Chromium and checks that it rendered.
 
     python tools/check_replay.py results/pd/replay.html --screenshot replay.png
 

@@ -7,27 +7,9 @@ Reads every module's imports (at the top and inside functions; not those under
 modules, and prints the elementary cycles of that graph and each import that `LAYERS` does not
 allow. Exit status 1 when there is either.
 
-The layers, bottom up (a module may import its own layer and those its layer lists):
-
-    kernels      layouts, _cache, _kernels,         the compiled per-sample math, its cache
-                 _composite_kernels                 guard, the rows of every stacked vector
-    model        model                              the robot's data
-    math         kinematics, dynamics, tension,     the paper's equations and the plant's
-                 tension_problem, tension_qp,       options (no Drake systems)
-                 _polygon, projection, trajectory,
-                 payload, workspace, cables,
-                 tension_sensors, calibration,
-                 homing, prediction_error
-    results      metrics, report, plots             metrics of logs, files, figures
-    systems      systems.*                          the Drake blocks
-    config       config.*                           the scenario: schema, loading, validation
-    experiment   experiment.*, controller_module    scenario -> diagram, simulation, sweeps;
-                                                    a user's controller module (sweep workers
-                                                    import it)
-    interface    the package's __init__, cli,       the command line and the public API; its
-                 graph_files, replay,               graph files, the replay, the workspace
-                 workspace_results, fidelity,       study and the fidelity study (they run,
-                 paper_fit                          write and draw)
+The layers, bottom up, are `LAYERS` (a module may import its own layer and those `ALLOWED`
+lists for it). `docs/architecture.md` prints the same table (`layer_table()`;
+tests/test_import_graph.py fails when the two differ).
 """
 
 from __future__ import annotations
@@ -36,18 +18,24 @@ import ast
 import sys
 from pathlib import Path
 
-#: layer -> the modules in it (a name ending in ".*": every module of that subpackage).
+#: layer -> (the modules in it, what they are). A name ending in ".*": every module of that
+#: subpackage.
 LAYERS = {
-    "kernels": ("layouts", "_cache", "_kernels", "_composite_kernels"),
-    "model": ("model",),
-    "math": ("kinematics", "dynamics", "tension", "tension_problem", "tension_qp", "_polygon",
-             "projection", "trajectory", "payload", "workspace", "cables", "tension_sensors",
-             "calibration", "homing", "prediction_error", "vibration"),
-    "results": ("metrics", "report", "plots"),
-    "systems": ("systems", "systems.*"),
-    "config": ("config", "config.*"),
-    "experiment": ("experiment", "experiment.*", "controller_module"),
-    "interface": ("", "cli", "graph_files", "replay", "workspace_results", "fidelity", "paper_fit"),
+    "kernels": (("layouts", "_cache", "_kernels", "_composite_kernels"),
+                "the compiled per-sample math, its cache guard, the rows of every stacked vector"),
+    "model": (("model",), "the robot's data (`CdprModel`)"),
+    "math": (("kinematics", "dynamics", "trajectory", "payload", "projection", "prediction_error",
+              "vibration", "workspace", "tension", "tension.*", "truth", "truth.*"),
+             "the paper's equations, the tension distribution and the plant's truth models "
+             "(no Drake systems)"),
+    "results": (("results", "results.*"), "metrics of logs, figures, results files, Table I, DOT files"),
+    "systems": (("systems", "systems.*"), "the Drake blocks, one a file"),
+    "config": (("config", "config.*"), "the scenario: schema, loading, validation, faults, sweeps"),
+    "experiment": (("experiment", "experiment.*"),
+                   "scenario -> blocks -> diagram -> simulation, sweeps, a user's controller module, "
+                   "the 3-D replay"),
+    "studies": (("studies", "studies.*"), "long experiments over many runs with typed study files"),
+    "interface": (("", "cli"), "the command line and the package's public names"),
 }
 #: layer -> the other layers its modules may import.
 ALLOWED = {
@@ -58,9 +46,21 @@ ALLOWED = {
     "systems": ("math", "model", "kernels"),
     "config": ("math", "model"),
     "experiment": ("config", "systems", "results", "math", "model", "kernels"),
-    "interface": ("experiment", "config", "systems", "results", "math", "model", "kernels"),
+    "studies": ("experiment", "config", "systems", "results", "math", "model", "kernels"),
+    "interface": ("studies", "experiment", "config", "systems", "results", "math", "model", "kernels"),
 }
 
+
+def layer_table() -> str:
+    """`LAYERS` and `ALLOWED` as the Markdown table of docs/architecture.md, top layer first."""
+    def names(members):
+        shown = [m for m in members if f"{m}.*" not in members]      # a package: its folder
+        return ", ".join("`__init__`" if not m else f"`{m.replace('.*', '/')}`" for m in shown)
+    rows = ["| layer | modules | what | may import |", "|---|---|---|---|"]
+    for layer in reversed(list(LAYERS)):
+        members, what = LAYERS[layer]
+        rows.append(f"| {layer} | {names(members)} | {what} | {', '.join(ALLOWED[layer]) or 'nothing of the package'} |")
+    return "\n".join(rows) + "\n"
 
 def module_names(root: Path) -> dict:
     """Dotted module name relative to the package ("" for its __init__) -> file."""
@@ -154,7 +154,7 @@ def elementary_cycles(edges: dict) -> list:
 
 
 def layer_of(name: str) -> str | None:
-    for layer, members in LAYERS.items():
+    for layer, (members, _) in LAYERS.items():
         for member in members:
             if name == member or (member.endswith(".*") and name.startswith(member[:-1])):
                 return layer

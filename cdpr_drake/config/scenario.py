@@ -16,9 +16,9 @@ from typing import Optional, Union
 
 from pydrake.systems.analysis import SimulatorConfig
 
-from ..cables import DrawingPointFriction, ElasticCables, RigidCables
-from ..calibration import GeometryError
-from ..tension_sensors import TensionSensors
+from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
+from ..truth.calibration import GeometryError
+from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
 from ..model import CONTROL_PERIOD
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place

@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 
 from .. import dynamics, kinematics, tension
-from ..cables import winch_direction_rows
+from ..truth.cables import winch_direction_rows
 from ..model import CdprModel, ModelError, cogiro, per_cable
 from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
@@ -328,9 +328,9 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
     """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
     geometry error, encoder homing) by building their parameters; ``refuse(text)`` (which raises) gets the
     message of the first bad field, which names it."""
-    from ..cables import ElasticCables, cable_constants
-    from ..calibration import true_model
-    from ..homing import check_homing
+    from ..truth.cables import ElasticCables, cable_constants
+    from ..truth.calibration import true_model
+    from ..truth.homing import check_homing
     m = model.num_cables
     try:
         check_homing(plant.encoder_homing)

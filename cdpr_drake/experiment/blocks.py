@@ -9,8 +9,8 @@ from __future__ import annotations
 from pydrake.systems.framework import System
 
 from .. import payload as payload_module
-from ..cables import winch_direction_rows
-from ..calibration import true_model
+from ..truth.cables import winch_direction_rows
+from ..truth.calibration import true_model
 from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                       DualSpaceFeedforwardConfig, JointPDConfig, Scenario, ScenarioError)
 from ..config.validation import adaptation_vectors, per_winch

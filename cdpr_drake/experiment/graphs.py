@@ -16,7 +16,7 @@ import re
 
 from pydrake.systems.framework import Diagram
 
-from .. import report
+from ..results import report
 
 _MODULE_PATH = re.compile(r"\b(?:cdpr_drake|pydrake)\.(?:\w+\.)*(?=\w)")
 

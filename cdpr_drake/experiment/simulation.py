@@ -17,7 +17,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import System
 
 from ..config import Scenario, ScenarioError
-from ..metrics import compute_metrics
+from ..results.metrics import compute_metrics
 from .diagram import DiagramHandles, make_diagram
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import _figure, _save
-from ..report import COLUMN_TITLES, write_atomic, write_json
+from ..results.plots import _figure, _save
+from ..results.report import COLUMN_TITLES, write_atomic, write_json
 
 #: Metrics kept per run (runs.csv columns), in order.
 METRIC_COLUMNS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "est_max_pte_mm",

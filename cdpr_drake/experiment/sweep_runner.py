@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from ..config import ScenarioError, dump_scenario, load_scenario
-from ..controller_module import ControllerModule
+from .controller_module import ControllerModule
 from ..config.sweep import RunSpec, SweepError, base_text, expand, resolve, swept_paths
-from ..report import write_atomic
+from ..results.report import write_atomic
 from .simulation import simulate
 from .sweep_results import (FINISHED, METRIC_COLUMNS, plot_summary, read_runs_csv, summarize,
                             write_runs_csv, write_summary)

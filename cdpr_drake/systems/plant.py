@@ -50,10 +50,11 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.primitives import Demultiplexer
 
-from .. import _kernels, cables as cable_models, dynamics, homing, kinematics, layouts, tension
-from ..cables import DrawingPointFriction, ElasticCables, RigidCables
+from .. import _kernels, dynamics, kinematics, layouts, tension
+from ..truth import cables as cable_models, homing
+from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..model import CdprModel
-from ..tension_sensors import TensionSensors, measure
+from ..truth.tension_sensors import TensionSensors, measure
 
 
 _X = layouts.PLATFORM_STATE.rows

@@ -24,7 +24,8 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import AffineSystem, Demultiplexer
 
-from .. import _kernels, tension, tension_qp
+from .. import _kernels, tension
+from ..tension import qp as tension_qp
 from ..model import CONTROL_PERIOD, CdprModel
 
 

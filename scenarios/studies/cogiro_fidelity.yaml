@@ -3,7 +3,7 @@
 # (as --scenario-text) layered on `base`, run for every controller; each of the 12 cells is
 # reported as its change from the rigid run [%]. Run it and write the table and figure with
 #   make fidelity
-# (python -m cdpr_drake.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity
+# (python -m cdpr_drake.studies.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity
 #  --table docs/fidelity; resumes case by case, run by run).
 base: ../cogiro_pick_and_place.yaml
 controllers: [pd, feedforward, adaptive]

@@ -1,5 +1,5 @@
 # Fitting the parameters the seed paper (Lamaury et al., IROS 2013) does not give to its Table I:
-# minimise J = RMS over the cells of log(sim / paper) (cdpr_drake/paper_fit.py), first the plant
+# minimise J = RMS over the cells of log(sim / paper) (cdpr_drake/studies/paper_fit.py), first the plant
 # on the no-feedforward and feedforward columns (no adaptation gain enters them), then the task
 # and the adaptation on the adaptive column with the plant fixed. Every parameter is set in
 # every run (its `start`, the first guess, until its stage), so the result does not depend on

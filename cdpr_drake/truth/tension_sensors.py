@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from . import _kernels
+from .. import _kernels
 
 #: Where a sensor can sit.
 SENSOR_LOCATIONS = ("platform", "drum")

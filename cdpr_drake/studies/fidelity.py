@@ -34,15 +34,15 @@ from pathlib import Path
 import numpy as np
 
 from . import paper_fit
-from .config import ScenarioError, load_scenario
-from .config.scenario import SweepConfig
-from .config.sweep import SweepError, run_id
-from .experiment.sweep_results import read_runs_csv
-from .experiment.sweep_runner import process_pool, run_sweep
+from ..config import ScenarioError, load_scenario
+from ..config.scenario import SweepConfig
+from ..config.sweep import SweepError, run_id
+from ..experiment.sweep_results import read_runs_csv
+from ..experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
                         only_controllers, read_study_file, study_base)
-from .plots import _figure, _save
-from .report import COLUMN_TITLES, PAPER_TABLE_I, write_atomic
+from ..results.plots import _figure, _save
+from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, write_atomic
 
 
 
@@ -293,11 +293,11 @@ def mass_markdown(rows: list) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m cdpr_drake.fidelity STUDY --out DIR [--fit FIT] [--mass-study STUDY]
+    """``python -m cdpr_drake.studies.fidelity STUDY --out DIR [--fit FIT] [--mass-study STUDY]
     [--table DIR] [--workers N]``: the ablation; with ``--fit`` the fit to Table I
     (`paper_fit`) and the held-out checks of its result; with ``--mass-study`` the unloaded
     mass estimate of each of that study's cases (on the fitted robot when there is a fit)."""
-    parser = argparse.ArgumentParser(prog="python -m cdpr_drake.fidelity", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m cdpr_drake.studies.fidelity", description=__doc__.split("\n\n")[0])
     parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
     parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): fit to Table I")
     parser.add_argument("--mass-study", help="a study file of the adaptive controller's unloaded mass "

@@ -65,13 +65,14 @@ import math
 
 import numpy as np
 
-from . import _kernels
-from ._kernels import _jit
-from .layouts import (COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN, COL_L0,
-                      COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
-                      PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE,
-                      PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE)
-from .model import per_cable
+from .. import _kernels
+from .._kernels import _jit
+from ..layouts import (COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN,
+                       COL_L0, COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH,
+                       PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
+                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
+                       PLANT_TWIST, PLATFORM_STATE_SIZE)
+from ..model import per_cable
 
 @dataclasses.dataclass
 class RigidCables:
@@ -338,7 +339,7 @@ def lumped_cable_mass(model, pose, elastic: ElasticCables) -> tuple[np.ndarray, 
     body parameters, eq. 23, (10,)); the other half and the drum side's rho_i d_i move with the
     winch at r q_dot, so each adds rho_i (l_i / 2 + d_i) r_i^2 to the motor inertia ((m,)). The
     drum side's weight acts on the post and the drum, not on the dynamics modelled here."""
-    from . import dynamics, kinematics
+    from .. import dynamics, kinematics
     m = model.num_cables
     rho = per_cable("cables.linear_mass", elastic.linear_mass, m)
     d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)

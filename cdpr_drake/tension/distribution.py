@@ -115,10 +115,11 @@ import typing
 
 import numpy as np
 
-from . import _kernels, _polygon
+from .. import _kernels
+from . import _polygon
 from ._polygon import _PARALLEL
-from .tension_problem import TensionResult, check_bounds, max_violation, prepare
-from .tension_qp import qp_for
+from .problem import TensionResult, check_bounds, max_violation, prepare
+from .qp import qp_for
 
 METHODS = ("polygon", "qp", "brute_force")
 

@@ -35,13 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import build_model, load_scenario
-from .config.scenario import SweepConfig
-from .config.sweep import base_text, override_texts, run_id
-from .experiment import simulate
-from .experiment.sweep_runner import process_pool, run_sweep
-from .metrics import estimated_errors
-from .report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
+from ..config import build_model, load_scenario
+from ..config.scenario import SweepConfig
+from ..config.sweep import base_text, override_texts, run_id
+from ..experiment import simulate
+from ..experiment.sweep_runner import process_pool, run_sweep
+from ..results.metrics import estimated_errors
+from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
 
 
 #: Table I's controllers in its column order.

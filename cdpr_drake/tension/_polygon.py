@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from ._kernels import _jit, partition_solve_into
+from .._kernels import _jit, partition_solve_into
 
 # status codes of polygon_into
 OK = 0            # feasible: out holds the tensions, verts[:k] the polygon

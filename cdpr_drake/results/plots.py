@@ -231,7 +231,7 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
 def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
     """delta = Q^T (m d) / m of each sample: the COM estimate from P in the platform frame, from
     the base-frame first moment m d (rows 2m+1..2m+3 of theta, eq. 23) and the mass (row 2m)."""
-    from .kinematics import rotations
+    from ..kinematics import rotations
     first_moment = theta[:, 2 * m + 1:2 * m + 4]
     com = np.einsum("nji,nj->ni", rotations(pose[:, 3:6]), first_moment)
     return com / np.maximum(theta[:, 2 * m], 1e-9)[:, None]
@@ -293,7 +293,7 @@ class RunFigures:
 
     @classmethod
     def of(cls, scenario, model, name: str) -> "RunFigures":
-        from .model import per_cable
+        from ..model import per_cable
         m, friction = model.num_cables, scenario.plant.friction
         return cls(name, tuple(payload_events(scenario)), np.asarray(model.tension_min),
                    np.asarray(model.tension_max), float(model.platform_mass),
@@ -385,7 +385,7 @@ def _deal(jobs: list, helpers: int) -> list:
 class Painter:
     """Draws figures, in this process or in ``workers`` separate ones.
 
-    With workers, each Python process is started at once (``python -m cdpr_drake.plots``),
+    With workers, each Python process is started at once (``python -m cdpr_drake.results.plots``),
     imports matplotlib and draws its share (`_deal`) of the ``warm_up`` jobs (the same figures
     on `sample_logs`, rendered, not written) while the simulation runs; `draw` deals the jobs
     out to them (pickled through their stdin) and returns at once, so the figures are drawn on
@@ -401,7 +401,7 @@ class Painter:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             p for p in (root, os.environ.get("PYTHONPATH")) if p))
         self.processes = [subprocess.Popen(
-            [sys.executable, "-m", "cdpr_drake.plots"], stdin=subprocess.PIPE,
+            [sys.executable, "-m", "cdpr_drake.results.plots"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
             for _ in range(workers)]
         self._send(list(warm_up))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .workspace import RequiredWrenches, WorkspaceResult, analyze, feasible, static_wrench
+from ..workspace import RequiredWrenches, WorkspaceResult, analyze, feasible, static_wrench
 
 #: Below this many pose-wrench checks (~10 s on one core) `run` does not start a pool: a
 #: worker process takes 1-3 s to start.
@@ -24,7 +24,7 @@ def write_tables(result: WorkspaceResult, out) -> None:
     row per pose done: x y z phi theta psi, margin [N], largest payload [kg], feasible)."""
     from pathlib import Path
 
-    from .report import write_atomic
+    from ..results.report import write_atomic
     out = Path(out)
     x, y, z = result.axes
     arrays = dict(x=x, y=y, z=z, orientations=result.orientations, margin_n=result.margin,
@@ -54,7 +54,7 @@ def write_tables(result: WorkspaceResult, out) -> None:
 
 def path_positions(scenario, period: float = 0.1) -> np.ndarray:
     """(k, 3) positions of P along the scenario's desired trajectory, every ``period`` s."""
-    from .trajectory import Trajectory, Waypoint
+    from ..trajectory import Trajectory, Waypoint
     trajectory = Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
     times = np.arange(trajectory.start_time, trajectory.end_time + 1e-9, period)
     return np.array([trajectory.evaluate(float(t))[0][:3] for t in times])
@@ -76,7 +76,7 @@ def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> Non
     """A horizontal slice (``result`` of one z) as a PNG heat map of the capacity margin:
     infeasible positions grey, the exit points as triangles, the path's ground track dashed
     and its part at this height solid."""
-    from .plots import _figure, _save
+    from ..results.plots import _figure, _save
     x, y, z = result.axes
     margin = result.margin[:, :, 0].T
     feasible = result.feasible[:, :, 0].T
@@ -125,8 +125,8 @@ def write_point_cloud(model, result: WorkspaceResult, path, file, *, title: str)
     from pydrake.math import RigidTransform
     from pydrake.perception import BaseField, Fields, PointCloud
 
-    from .replay import headless_meshcat, view_frame
-    from .report import write_atomic
+    from ..experiment.replay import headless_meshcat, view_frame
+    from ..results.report import write_atomic
     x, y, z = result.axes
     grid = np.stack(np.meshgrid(x, y, z, indexing="ij"), axis=-1)
     keep = result.feasible
@@ -180,9 +180,9 @@ def run(model, out, *, path=None, slices=None, progress: bool = False, workers: 
     then hold what was done)."""
     from pathlib import Path
 
-    from .experiment.sweep_runner import process_pool
-    from .report import write_json
-    from .workspace import frame_box, grid_axes
+    from ..experiment.sweep_runner import process_pool
+    from ..results.report import write_json
+    from ..workspace import frame_box, grid_axes
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: {workers!r} given; an integer >= 1 required")
     out = Path(out)

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .model import CdprModel
+from ..model import CdprModel
 
 
 @dataclasses.dataclass

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tension_problem import TensionResult, max_violation, prepare
+from .problem import TensionResult, max_violation, prepare
 
 
 class QpTensionDistribution:

@@ -31,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kinematics, report
-from .model import CdprModel
+from .. import kinematics
+from ..results import report
+from ..model import CdprModel
 
 #: Signals `record_replay` reads (RunResult.logs names); "payload" is optional.
 REQUIRED_SIGNALS = ("pose", "tensions")
@@ -387,11 +388,11 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
 
 
 def main(argv=None) -> int:
-    """Times a replay of a simulated scenario: python -m cdpr_drake.replay SCENARIO OUT.html."""
+    """Times a replay of a simulated scenario: python -m cdpr_drake.experiment.replay SCENARIO OUT.html."""
     import argparse
 
-    from .config import load_scenario
-    from .experiment import simulate
+    from ..config import load_scenario
+    from . import simulate
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("scenario")
     parser.add_argument("out")

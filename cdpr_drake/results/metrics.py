@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _kernels as _k
-from . import kinematics
-from .model import CdprModel
+from .. import _kernels as _k
+from .. import kinematics
+from ..model import CdprModel
 
 #: Keys of a metrics dict, in report order.
 METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",

@@ -58,7 +58,7 @@ class ControllerModule:
         """A new instance for one diagram (a System belongs to one), its ports checked."""
         from pydrake.systems.framework import System
 
-        from .config import build_model
+        from ..config import build_model
         model = build_model(scenario)
         try:
             system = self.cls(model, period=scenario.control_period,
@@ -77,7 +77,7 @@ class ControllerModule:
 def contract_ports(m: int) -> dict:
     """The controller port contract (`systems.controller`) for m cables: ("input" | "output",
     port name) -> size."""
-    from .layouts import desired_layout
+    from ..layouts import desired_layout
     return {("input", "motor_angles"): m, ("input", "motor_speeds"): m,
             ("input", "desired"): desired_layout(m).size,
             ("output", "wrench_command"): 6, ("output", "joint_feedforward"): m,
