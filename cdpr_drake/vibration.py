@@ -25,10 +25,42 @@ first-order system [[0, I], [-M_bar^-1 K_bar, -M_bar^-1 D_bar]] give each oscill
 frequency |Im lambda| / 2 pi and damping ratio -Re lambda / |lambda|.
 
 Neglected, each small at CoGiRo's values: the geometric stiffness t_i / l_i of the cables'
-rotation (~30 N/m against ~1.7e4 N/m), the lumped cable mass, the winch friction's slope, the
+rotation (~30 N/m against ~1.7e4 N/m), the part t_i / L_i of the tension's slope in the paid-out
+length (dt/dq = r (k + t / L), ~0.3 % of k), the lumped cable mass, the winch friction's slope, the
 capstan coupling, and the dual-space feedforward (a function of the desired trajectory, not of
 the state). `tests/test_vibration.py` checks the frequency and the damping ratio against the
 elastic plant's own step under a per-step joint PD.
+
+State space (`Linearisation.state_space`, for control design; docs/studies/damping.md). With
+the motor torque perturbation u (m) on the winch rows, M_bar z_ddot + D_bar z_dot + K_bar z =
+S u, S = [0; I_m] (eq. V1), and the state x = [z; z_dot] (2n, n = 6 + m):
+
+    x_dot = A x + B u,   A = [[0, I], [-M_bar^-1 K_bar, -M_bar^-1 D_bar]],  B = [0; M_bar^-1 S]   (V2)
+    y = C x:  the platform-side tensions dt = diag(k) B z + diag(beta k) B z_dot (t = k s + c s_dot),
+              the motor angles dq, the motor speeds dq_dot, the platform pose dx        (V3)
+
+(`output_layout`). The matrices are built from the model, not differenced from the plant's
+discrete step: that step is linearly implicit in the dry friction tanh(mu q_dot) and the
+capstan's tanh(r q_dot / v0), whose slopes at rest (2000 N m s/rad for F_s = 2 N m) would
+dominate a finite difference about a static pose although a ringing of millimetres slides
+through them; the model's matrices are the linearisation this module's modes already are, in
+continuous time, so that any sampling can be chosen after.
+
+The sampled loop (`sampled_loop`). The diagram closes the PD in discrete time: the encoders
+read the plant's state one period late (``encoder_delay`` samples), the controller's output is
+its state (one more period), and a damping block's output likewise. With the plant sampled by a
+zero-order hold at the period h,
+
+    x_{k+1} = Phi x_k + Gamma u_k,   Phi = e^{A h},  Gamma = int_0^h e^{A s} ds B     (V4)
+
+(A, B of eq. V2 without the PD: K_p = K_d = 0), the encoder register e (the last
+``encoder_delay`` readings [dq; dq_dot]), the controller's held torque
+p_{k+1} = -K_p dq_read,k - K_d dq_dot_read,k, and u_k = p_k + w_k + v_k with w the damping
+block's held torque (`active_damping`, eq. D3) and v the input left for a user's design:
+
+    X_{k+1} = A_d X_k + B_d v_k,   X = [x; e; p; f; w]                                 (V5)
+
+Its eigenvalues z give the modes by lambda = ln(z) / h (`sampled_modes`).
 """
 
 from __future__ import annotations
@@ -38,7 +70,8 @@ import dataclasses
 import numpy as np
 
 from .truth import cables
-from . import dynamics, kinematics
+from . import dynamics, kinematics, tension
+from .layouts import Layout
 from .model import CdprModel, per_cable
 
 
@@ -53,13 +86,55 @@ class Modes:
     shapes: np.ndarray
 
 
-def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
-                      drum_side_length, kp, kd) -> Modes:
-    """The modes of M_bar z_ddot + D_bar z_dot + K_bar z = 0 (module docstring) at ``pose``
-    with the base-frame inertial parameters ``theta`` (eq. 22-23, platform and payload) and
-    the rest ``tensions`` t; ``axial_stiffness`` EA [N], ``damping`` beta [s] (c = beta k),
-    ``drum_side_length`` d [m], joint PD gains ``kp`` [N m/rad], ``kd`` [N m s/rad] (one value
-    or one per cable each)."""
+def output_layout(num_cables: int) -> Layout:
+    """The rows of y (eq. V3): ``tensions``, ``motor_angles``, ``motor_speeds`` (m each), ``pose`` (6)."""
+    m = int(num_cables)
+    return Layout((("tensions", m), ("motor_angles", m), ("motor_speeds", m), ("pose", 6)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Linearisation:
+    """The elastic robot held by its joint PD, linearised about a static pose (eq. V1):
+    ``mass`` M_bar, ``damper`` D_bar, ``stiffness`` K_bar (n x n, n = 6 + m, the PD's K_p and
+    K_d included), the stretch map ``cables`` B = [J, R] (m x n) and each cable's stiffness
+    ``k`` = EA / L and damping ``c`` = beta k (m each)."""
+
+    mass: np.ndarray
+    damper: np.ndarray
+    stiffness: np.ndarray
+    cables: np.ndarray
+    k: np.ndarray
+    c: np.ndarray
+
+    def state_space(self) -> tuple:
+        """(A, B, C, D) of eq. V2-V3: the state [z; z_dot] (2n), the input u (m), the outputs y
+        (rows: `output_layout`), D = 0."""
+        n, m = self.mass.shape[0], self.cables.shape[0]
+        a = np.zeros((2 * n, 2 * n))
+        a[:n, n:] = np.eye(n)
+        a[n:, :n] = -np.linalg.solve(self.mass, self.stiffness)
+        a[n:, n:] = -np.linalg.solve(self.mass, self.damper)
+        torque = np.zeros((n, m))
+        torque[6:, :] = np.eye(m)
+        b = np.zeros((2 * n, m))
+        b[n:] = np.linalg.solve(self.mass, torque)
+        layout = output_layout(m)
+        rows = layout.rows
+        c = np.zeros((layout.size, 2 * n))
+        c[rows["tensions"], :n] = self.k[:, None] * self.cables
+        c[rows["tensions"], n:] = self.c[:, None] * self.cables
+        c[rows["motor_angles"], 6:n] = np.eye(m)
+        c[rows["motor_speeds"], n + 6:] = np.eye(m)
+        c[rows["pose"], 0:6] = np.eye(6)
+        return a, b, c, np.zeros((layout.size, m))
+
+
+def linearise(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
+              drum_side_length, kp, kd) -> Linearisation:
+    """M_bar, D_bar, K_bar and B of eq. V1 (module docstring) at ``pose`` with the base-frame
+    inertial parameters ``theta`` (eq. 22-23, platform and payload) and the rest ``tensions``
+    t; ``axial_stiffness`` EA [N], ``damping`` beta [s] (c = beta k), ``drum_side_length`` d
+    [m], joint PD gains ``kp`` [N m/rad], ``kd`` [N m s/rad] (one value or one per cable each)."""
     m = model.num_cables
     ea = per_cable("axial_stiffness", axial_stiffness, m, positive=True)
     beta = per_cable("damping", damping, m)
@@ -76,13 +151,127 @@ def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffnes
     stiffness[6:, 6:] += np.diag(per_cable("kp", kp, m))
     damper = B.T @ ((beta * k)[:, None] * B)
     damper[6:, 6:] += np.diag(per_cable("kd", kd, m))
-    system = np.zeros((2 * n, 2 * n))
-    system[:n, n:] = np.eye(n)
-    system[n:, :n] = -np.linalg.solve(mass, stiffness)
-    system[n:, n:] = -np.linalg.solve(mass, damper)
-    values, vectors = np.linalg.eig(system)
+    return Linearisation(mass, damper, stiffness, B, k, beta * k)
+
+
+def at_rest(model: CdprModel, pose, body_parameters, elastic: cables.ElasticCables, *, kp, kd) -> Linearisation:
+    """`linearise` with the platform at rest at ``pose`` carrying ``body_parameters`` (platform
+    frame, eq. 23: platform and payload), each cable at the tension distribution's rest
+    tension (W t = -f_g), the cables ``elastic``, the PD gains ``kp``, ``kd``."""
+    pose = np.asarray(pose, dtype=float)
+    theta = dynamics.to_base_frame(np.asarray(body_parameters, dtype=float), kinematics.rotation(pose[3:6]))
+    rest = tension.distribute(kinematics.wrench_matrix(model, pose), -dynamics.gravity_wrench(theta, model.gravity),
+                              model.tension_min, model.tension_max,
+                              "polygon" if model.num_cables == 8 else "qp").tensions
+    return linearise(model, pose, theta, rest, axial_stiffness=elastic.axial_stiffness, damping=elastic.damping,
+                     drum_side_length=elastic.drum_side_length, kp=kp, kd=kd)
+
+
+def modes(a) -> Modes:
+    """The oscillatory modes of x_dot = A x (eigenvalues with Im lambda > 0), slowest first."""
+    values, vectors = np.linalg.eig(a)
     # rigid-body directions (motors free) are eigenvalues 0 to rounding: not modes
     oscillating = np.flatnonzero(values.imag > 1e-6 * np.abs(values).max())
     order = oscillating[np.argsort(values[oscillating].imag)]
     lam = values[order]
     return Modes(lam.imag / (2.0 * np.pi), -lam.real / np.abs(lam), vectors[:, order])
+
+
+def sampled_modes(a_d, period: float) -> Modes:
+    """The oscillatory modes of X_{k+1} = A_d X_k sampled every ``period`` s: lambda = ln(z) / h
+    for each eigenvalue z off the real axis (Im z > 0, below the Nyquist frequency)."""
+    values, vectors = np.linalg.eig(a_d)
+    keep = np.flatnonzero((values.imag > 1e-12) & (np.abs(values) > 0))
+    lam = np.log(values[keep]) / period
+    order = np.argsort(lam.imag)
+    lam = lam[order]
+    return Modes(lam.imag / (2.0 * np.pi), -lam.real / np.abs(lam), vectors[:, keep[order]])
+
+
+def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
+                      drum_side_length, kp, kd) -> Modes:
+    """The modes of M_bar z_ddot + D_bar z_dot + K_bar z = 0 (module docstring; the arguments
+    of `linearise`)."""
+    return modes(linearise(model, pose, theta, tensions, axial_stiffness=axial_stiffness, damping=damping,
+                           drum_side_length=drum_side_length, kp=kp, kd=kd).state_space()[0])
+
+
+def expm(a) -> np.ndarray:
+    """e^A by scaling and squaring: A / 2^s with a norm <= 1/2, its Taylor series to 1e-17, then
+    squared s times."""
+    a = np.asarray(a, dtype=float)
+    norm = np.abs(a).sum(axis=1).max() if a.size else 0.0
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    scaled = a / 2.0 ** squarings
+    out = np.eye(a.shape[0])
+    term = np.eye(a.shape[0])
+    for j in range(1, 20):     # 0.5^20 / 20! < 1e-24
+        term = term @ scaled / j
+        out = out + term
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
+def zero_order_hold(a, b, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) of eq. V4: x_dot = A x + B u with u held over each ``period``, from the
+    exponential of [[A, B], [0, 0]] h (Van Loan)."""
+    a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.asarray(b, dtype=float).reshape(len(a), -1)
+    nx, nu = b.shape
+    big = np.zeros((nx + nu, nx + nu))
+    big[:nx, :nx] = a
+    big[:nx, nx:] = b
+    e = expm(big * period)
+    return e[:nx, :nx], e[:nx, nx:]
+
+
+def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratios, encoder_delay: int,
+                 feedback=None) -> tuple:
+    """(A_d, B_d, C_d, D_d) of eq. V5: ``open_loop`` (`linearise` with kp = kd = 0) sampled at
+    ``period`` (eq. V4), its joint PD ``kp``, ``kd`` closed through ``encoder_delay`` samples
+    of encoder delay and the controller's one-period hold, and the damping law ``feedback``
+    (an `active_damping.TensionFeedback`; None: none) through its own hold. The input is a
+    torque added to the motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k;
+    the state X = [x; e; p; f; w] (module docstring)."""
+    m = open_loop.cables.shape[0]
+    a, b, c, _ = open_loop.state_space()
+    phi, gamma = zero_order_hold(a, b, period)
+    nx = a.shape[0]
+    delay = int(encoder_delay)
+    kp, kd = per_cable("kp", kp, m), per_cable("kd", kd, m)
+    r = np.asarray(winch_ratios, dtype=float)
+    if feedback is None:
+        af, bf, cf, df, speed_gain = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)), 0.0
+    else:
+        (af, bf, cf, df), speed_gain = feedback.discrete(period), feedback.speed_gain
+    nf = af.shape[0]
+    parts = Layout((("x", nx), ("e", 2 * m * delay), ("p", m), ("f", nf * m), ("w", m)))
+    rows = parts.rows
+    ad = np.zeros((parts.size, parts.size))
+    ad[rows["x"], rows["x"]] = phi
+    ad[rows["x"], rows["p"]] = gamma
+    ad[rows["x"], rows["w"]] = gamma
+    rows_y = output_layout(m).rows
+    measured = np.vstack((c[rows_y["motor_angles"]], c[rows_y["motor_speeds"]]))   # [dq; dq_dot] of x
+    read = np.zeros((2 * m, parts.size))           # what the controller reads at sample k
+    if delay:
+        e0 = rows["e"].start
+        read[:, e0:e0 + 2 * m] = np.eye(2 * m)     # the oldest reading
+        for j in range(delay - 1):                 # the register shifts towards its head
+            ad[e0 + 2 * m * j:e0 + 2 * m * (j + 1), e0 + 2 * m * (j + 1):e0 + 2 * m * (j + 2)] = np.eye(2 * m)
+        ad[rows["e"].stop - 2 * m:rows["e"].stop, rows["x"]] = measured
+    else:
+        read[:, rows["x"]] = measured
+    ad[rows["p"], :] = -np.hstack((np.diag(kp), np.diag(kd))) @ read
+    tensions = np.zeros((m, parts.size))
+    tensions[:, rows["x"]] = c[rows_y["tensions"]]
+    eye = np.eye(m)
+    ad[rows["f"], :] += np.kron(eye, bf) @ tensions
+    ad[rows["f"], rows["f"]] += np.kron(eye, af)
+    ad[rows["w"], :] += r[:, None] * (np.kron(eye, df) @ tensions) - speed_gain * read[m:]
+    ad[rows["w"], rows["f"]] += r[:, None] * np.kron(eye, cf)
+    bd = np.zeros((parts.size, m))
+    bd[rows["x"]] = gamma
+    cd = np.zeros((c.shape[0], parts.size))
+    cd[:, rows["x"]] = c
+    return ad, bd, cd, np.zeros((c.shape[0], m))
