@@ -23,6 +23,7 @@ from pathlib import Path
 
 
 from .results import plots, report
+from .results.metrics import RING_DOWN_HORIZON
 from .config import ScenarioError, dump_scenario, load_scenario
 from .experiment.controller_module import ControllerModule, ControllerModuleError
 from .results.graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
@@ -312,6 +313,11 @@ def cmd_compare(args) -> int:
         f"{r['status']}{' at t = %.2f s' % r['sim_time_s'] if r['status'] != 'complete' else ''}, "
         f"{r['wall_time_s']:.1f} s wall"
         + (f", final mass estimate {r['final_mass_estimate_kg']:.1f} kg" if "final_mass_estimate_kg" in r else "")
+        + (f", mass estimate std {r['mass_estimate_std_after_pick_kg']:.1f} kg (pick + 1-11 s)"
+           if "mass_estimate_std_after_pick_kg" in r else "")
+        + "".join(f", ring-down after the {key.removeprefix('ring_down_').removesuffix('_s').replace('_', ' ')} "
+                  + (f"> {RING_DOWN_HORIZON:g} s" if value is None else f"{value:.2f} s")
+                  for key, value in r.items() if key.startswith("ring_down_"))
         for n, r in results.items())
     skipped = [n for n in names if n not in results]
     if skipped:
@@ -333,7 +339,7 @@ def compare_jobs(scenario, out: Path | None, curves: dict) -> list:
     nominal = {name: (c.nominal.mass if c.nominal.mass is not None else model.platform_mass)
                for name, c in scenario.controllers.items()
                if isinstance(c, DualSpaceFeedforwardConfig) and name in curves}
-    return [(["compare_errors.png", "compare_mass_estimates.png"], plots.compare_figures,
+    return [(["compare_errors.png", "compare_ring_down.png", "compare_mass_estimates.png"], plots.compare_figures,
              (curves, out, plots.payload_events(scenario), nominal, model.platform_mass))]
 
 

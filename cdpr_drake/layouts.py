@@ -157,6 +157,10 @@ COL_MOTOR_INERTIA = ELASTIC_CABLES.rows["motor_inertia"].start      # the same i
 COL_RIGID_CAPSTAN = RIGID_CABLES.rows["capstan"].start
 COL_EA, COL_DAMPING, COL_DRUM_SIDE, COL_ELASTIC_CAPSTAN = (
     ELASTIC_CABLES.rows[name].start for name in ("EA", "damping", "drum_side_length", "capstan"))
+#: The tension-damping block's (`systems.tension_damping`): the head, the PD's K_p and the
+#: believed capstan.
+DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
+COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------
@@ -191,6 +195,29 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
     m = int(num_cables)
     desired = desired_layout(m) if desired is None else desired
     return Layout((("motor_angles", m), ("motor_speeds", m)) + desired.parts)
+
+
+#: The tension-damping block's stacked input (`systems.tension_damping`), the parts of it its
+#: kernel reads, and the parts of its one state group it writes: the held torque, the held
+#: shift of the desired motor angles (rows of a ``desired`` vector, added to the trajectory's),
+#: each cable's filter state.
+DAMPING_INPUTS = ("measured_tensions", "motor_speeds", "desired")
+DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired")
+DAMPING_FIELDS = ("damping_torque", "q_desired", "filter")
+
+
+def damping_inputs_layout(num_cables: int) -> Layout:
+    """The tension-damping block's stacked input [measured tensions; q_dot; desired] (the
+    desired vector's parts by their names, `desired_layout`)."""
+    m = int(num_cables)
+    return Layout((("measured_tensions", m), ("motor_speeds", m)) + desired_layout(m).parts)
+
+
+def damping_layout(num_cables: int, filter_order: int) -> Layout:
+    """The tension-damping block's state group [held torque (m); desired shift (the parts of
+    `desired_layout`); filter (m x filter_order)]."""
+    m = int(num_cables)
+    return Layout((("damping_torque", m),) + desired_layout(m).parts + (("filter", m * int(filter_order)),))
 
 
 #: Parts of every controller's state group the fused updates read and write: the held outputs,

@@ -225,14 +225,25 @@ def zero_order_hold(a, b, period: float) -> tuple[np.ndarray, np.ndarray]:
     return e[:nx, :nx], e[:nx, nx:]
 
 
+def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int) -> Layout:
+    """The parts of the sampled loop's state X (eq. V5): ``x`` [z; z_dot] (2(6 + m)), ``e`` the
+    encoder register (2m a sample of delay, oldest first), ``p`` the controller's held torque
+    (m), ``f`` the damping filters (m x n_f, one cable after the other), ``h`` the damping
+    block's held reference shift delta q (m), ``w`` its held torque (m)."""
+    m = int(num_cables)
+    return Layout((("x", 2 * (6 + m)), ("e", 2 * m * int(encoder_delay)), ("p", m),
+                   ("f", m * int(filter_order)), ("h", m), ("w", m)))
+
+
 def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratios, encoder_delay: int,
                  feedback=None) -> tuple:
     """(A_d, B_d, C_d, D_d) of eq. V5: ``open_loop`` (`linearise` with kp = kd = 0) sampled at
     ``period`` (eq. V4), its joint PD ``kp``, ``kd`` closed through ``encoder_delay`` samples
     of encoder delay and the controller's one-period hold, and the damping law ``feedback``
-    (an `active_damping.TensionFeedback`; None: none) through its own hold. The input is a
-    torque added to the motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k;
-    the state X = [x; e; p; f; w] (module docstring)."""
+    (an `active_damping.TensionFeedback`, eq. D3: its reference shift read by the PD, its torque
+    added, both through the block's hold; None: none). The input is a torque added to the
+    motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k; the state X:
+    `sampled_parts`."""
     m = open_loop.cables.shape[0]
     a, b, c, _ = open_loop.state_space()
     phi, gamma = zero_order_hold(a, b, period)
@@ -244,8 +255,7 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
         af, bf, cf, df, speed_gain = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)), 0.0
     else:
         (af, bf, cf, df), speed_gain = feedback.discrete(period), feedback.speed_gain
-    nf = af.shape[0]
-    parts = Layout((("x", nx), ("e", 2 * m * delay), ("p", m), ("f", nf * m), ("w", m)))
+    parts = sampled_parts(m, delay, af.shape[0])
     rows = parts.rows
     ad = np.zeros((parts.size, parts.size))
     ad[rows["x"], rows["x"]] = phi
@@ -262,14 +272,18 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
         ad[rows["e"].stop - 2 * m:rows["e"].stop, rows["x"]] = measured
     else:
         read[:, rows["x"]] = measured
+    # the PD on the errors to the shifted references: -K_p (dq - delta q) - K_d dq_dot
     ad[rows["p"], :] = -np.hstack((np.diag(kp), np.diag(kd))) @ read
+    ad[rows["p"], rows["h"]] += np.diag(kp)
     tensions = np.zeros((m, parts.size))
     tensions[:, rows["x"]] = c[rows_y["tensions"]]
     eye = np.eye(m)
     ad[rows["f"], :] += np.kron(eye, bf) @ tensions
     ad[rows["f"], rows["f"]] += np.kron(eye, af)
-    ad[rows["w"], :] += r[:, None] * (np.kron(eye, df) @ tensions) - speed_gain * read[m:]
-    ad[rows["w"], rows["f"]] += r[:, None] * np.kron(eye, cf)
+    scale = (r / kp)[:, None] if feedback is not None else np.zeros((m, 1))
+    ad[rows["h"], :] += scale * (np.kron(eye, df) @ tensions)
+    ad[rows["h"], rows["f"]] += scale * np.kron(eye, cf)
+    ad[rows["w"], :] -= speed_gain * read[m:]
     bd = np.zeros((parts.size, m))
     bd[rows["x"]] = gamma
     cd = np.zeros((c.shape[0], parts.size))

@@ -93,7 +93,7 @@ controllers:
     delta_q: 0.001
     delta_x: 0.1
     s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
-  composite: !DualSpaceCompositeAdaptiveConfig   # beyond the paper (README, "Composite adaptation")
+  composite: &composite !DualSpaceCompositeAdaptiveConfig   # beyond the paper (README, "Composite adaptation")
     <<: *table_ii             # the adaptive controller, its estimates also driven by the
     kappa: 0.002              # prediction error of the measured tensions (weight kappa)
     bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
@@ -106,6 +106,18 @@ controllers:
       winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's
       sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
       compensate: true        # the motors pay the loss, tau_ff += R (t_drum - t)
+  # The adaptive and composite controllers with active damping of the ringing from the tension
+  # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults).
+  adaptive+damping: !DualSpaceAdaptiveConfig
+    <<: *table_ii
+    damping: &damping
+      drawing_point_friction: # believed (identified on the robot): the plant's; the sensors are at the drum
+        coefficient: 0.08
+        winch_directions: [[0.0, 0.0, -1.0]]
+        sliding_speed: 0.001
+  composite+damping: !DualSpaceCompositeAdaptiveConfig
+    <<: *composite
+    damping: *damping
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

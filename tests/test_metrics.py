@@ -303,3 +303,28 @@ def test_table_i_columns_fit_the_longest_controller_title(paper):
     row = lines[2]
     for end in ends:                    # the column's last value ends under its title's end
         assert row[end - 1] != " " and (end == len(row) or row[end] == " ")
+
+
+def test_ring_down_time_of_a_damped_sinusoid_after_a_load_step():
+    """A tension that steps with the carried fraction and rings at 1.4 Hz decaying as
+    e^(-sigma t): the ring-down time is the envelope's ln(10) / sigma from its first peak, to
+    within half a period (|sin| reaches the 10 % level between its peaks); one that does not
+    decay within the horizon is None; the events are the pick and the drop."""
+    from cdpr_drake.results.metrics import RING_DOWN_HORIZON, payload_events, ring_down_times
+    dt = 1e-3
+    t = np.arange(0.0, 40.0, dt)
+    mass = 110.0 * (np.clip((t - 10.0) / 0.3, 0, 1) - np.clip((t - 25.0) / 0.3, 0, 1))
+    assert [name for name, _ in payload_events(t, mass)] == ["pick", "drop"]
+    assert abs(payload_events(t, mass)[0][1] - 10.0) < 2 * dt
+    w = 2 * np.pi * 1.4
+    tensions = np.empty((t.size, 2))
+    for i, sigma in enumerate((2.0, 0.05)):
+        ring = np.where(t > 10.3, np.exp(-sigma * (t - 10.3)) * np.sin(w * (t - 10.3)), 0.0)
+        ring += np.where(t > 25.3, np.exp(-sigma * (t - 25.3)) * np.sin(w * (t - 25.3)), 0.0)
+        tensions[:, i] = 400.0 + 135.0 * mass / 110.0 + 60.0 * ring
+    fast = ring_down_times(t, tensions[:, :1], mass)
+    for event in ("pick", "drop"):
+        assert abs(fast[event].time - np.log(10.0) / 2.0) < 0.5 / 1.4, fast[event].time
+        assert 0.3 * 60.0 < fast[event].peaks[0] < 60.0    # the band-passed first swing
+    assert ring_down_times(t, tensions, mass)["pick"].time is None      # the second cable rings on
+    assert RING_DOWN_HORIZON > np.log(10.0) / 2.0

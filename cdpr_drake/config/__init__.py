@@ -4,13 +4,13 @@ sections), its loading from YAML (`config.loading`) and its validation, once, at
 loaded scenario into a diagram."""
 
 from .loading import default_scenario_path, dump_scenario, load_scenario
-from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+from .scenario import (ControllerConfig, DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                        DualSpaceFeedforwardConfig, DrawingPointFrictionEstimateConfig, FrictionConfig,
                        JointPDConfig, NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
                        WaypointConfig)
 from .validation import build_model, first_infeasible_point, validate_scenario
 
-__all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
+__all__ = ["ControllerConfig", "DampingConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
            "DualSpaceFeedforwardConfig", "DrawingPointFrictionEstimateConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",

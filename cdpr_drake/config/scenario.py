@@ -130,6 +130,31 @@ class NominalConfig:
     mu: float = FRICTION_MU
 
 
+@dataclasses.dataclass
+class DampingConfig:
+    """Active damping of the cable-motor mode from the tension sensors (`active_damping`, eq.
+    D2): a shift of each motor's reference from its cable's measured tension and a torque from
+    its encoder speed, by a block of its own (`systems.tension_damping`). The defaults were designed on the
+    linearised CoGiRo of scenarios/cogiro_realistic.yaml (docs/studies/damping.md)."""
+
+    # a_t [-]: the motor's reference pays out (as a torque of r a_t per newton through the PD)
+    # when its cable's tension rises above its recent level.
+    tension_gain: float = 6.0
+    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds).
+    high_pass: float = 0.2
+    # b [s]: the gain of the tension's rate (a torque of r b per N/s).
+    rate_gain: float = 0.1
+    # f_f [Hz]: the corner of the second-order low-pass on the tension (bounds the sensor noise
+    # passed to the torque).
+    bandwidth: float = 13.0
+    # k_v [N m s/rad]: joint damping about the desired motor speed.
+    speed_gain: float = 6.0
+    # The believed capstan friction at the drawing points (coefficient, winch directions,
+    # sliding speed; `truth.cables.DrawingPointFriction`); coefficient 0: none. With the tension
+    # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.
+    drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+
+
 #: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]
 #: and K_d [N m s / rad] per motor.
 PAPER_KP = 30.0
@@ -153,6 +178,8 @@ class DualSpaceFeedforwardConfig:
     kd: float = PAPER_KD
     # The nominal model of the feedforward terms.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
+    # Active damping from the tension sensors (a DampingConfig); None (default): none.
+    damping: Optional[DampingConfig] = None
 
 
 @dataclasses.dataclass
@@ -194,6 +221,8 @@ class DualSpaceAdaptiveConfig:
     delta_x: float = 0.1
     # "as_printed" (s_x = J^+ s_q, the text) or "unit_consistent" (s_x = J^+ R s_q).
     s_x_form: str = "unit_consistent"
+    # Active damping from the tension sensors (a DampingConfig); None (default): none.
+    damping: Optional[DampingConfig] = None
 
 
 @dataclasses.dataclass

@@ -10,14 +10,16 @@ from typing import Optional
 
 import numpy as np
 
-from .. import dynamics, kinematics, tension
-from ..truth.cables import winch_direction_rows
+from .. import dynamics, kinematics, tension, vibration
+from ..active_damping import TensionFeedback
+from ..truth.cables import ElasticCables, winch_direction_rows
 from ..model import CdprModel, ModelError, cogiro, per_cable
 from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
-from .faults import validate_faults
+from .faults import sensors_enabled, validate_faults
 from ..dynamics import S_X_FORMS
-from .scenario import DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig, Scenario, ScenarioError
+from .scenario import (DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig, Scenario,
+                       ScenarioError)
 
 
 #: Scenario names of the CdprModel fields that differ (for messages).
@@ -134,6 +136,9 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     _check_run(scenario, model, source, refuse)
     _check_payload(scenario.payload, refuse)
     _check_controllers(scenario, model.num_cables, source, refuse)
+    for name, c in scenario.controllers.items():
+        if getattr(c, "damping", None) is not None:
+            _check_damping(scenario, model, name, c, refuse)
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     _check_workspace(scenario, model, source)
     return model
@@ -269,6 +274,62 @@ def _check_capstan_estimate(c, scenario: Scenario, m: int, source: str, field: s
         winch_direction_rows(c.winch_directions[0] if len(c.winch_directions) == 1 else c.winch_directions, m)
     except ValueError as e:
         raise ScenarioError(f"{source}: {field}.winch_directions: {str(e).split(': ', 1)[1]}") from None
+
+
+def damping_feedback(damping: DampingConfig) -> TensionFeedback:
+    """The gains of eq. D2 (`active_damping`) of a controller entry's damping section."""
+    return TensionFeedback(tension_gain=float(damping.tension_gain), high_pass=float(damping.high_pass),
+                           rate_gain=float(damping.rate_gain), bandwidth=float(damping.bandwidth),
+                           speed_gain=float(damping.speed_gain))
+
+
+def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
+    """A controller entry's tension damping (`DampingConfig`): finite gains, corners between 0
+    and the Nyquist frequency, a believed capstan friction, and, on elastic cables, a stable
+    linearised loop (`vibration.sampled_loop`, with the PD, the encoder delay and the
+    holds of the diagram) with the platform at rest at the trajectory's first pose and, with a
+    payload, loaded at the pose of the pick."""
+    field = f"controllers.{name}.damping"
+    d = c.damping
+    for key in ("tension_gain", "high_pass", "rate_gain", "bandwidth", "speed_gain"):
+        if not math.isfinite(getattr(d, key)):
+            refuse(f"{field}.{key}", getattr(d, key), "a finite number required")
+    if not np.all(np.asarray(c.kp, dtype=float) > 0):
+        refuse(f"controllers.{name}.kp", c.kp, "K_p > 0 with damping (its yield moves the PD's reference: "
+               "delta q = r G(s) t / K_p)")
+    nyquist = 0.5 / scenario.control_period
+    for key in ("high_pass", "bandwidth"):
+        if not 0 < getattr(d, key) < nyquist:
+            refuse(f"{field}.{key}", getattr(d, key), f"a corner frequency in (0, {nyquist:g}) Hz required "
+                   "(below the control loop's Nyquist frequency)")
+    try:
+        d.drawing_point_friction.columns(model.num_cables)
+    except ValueError as e:
+        refuse(f"{field}.{str(e).split(':', 1)[0]}", "", str(e).split(": ", 1)[1])
+    cables = scenario.plant.cables
+    if not isinstance(cables, ElasticCables):   # no compliance to linearise (docs/studies/damping.md)
+        return
+    law = damping_feedback(d)
+    p = scenario.payload
+    body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    trajectory = Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
+    cases = [("at the first pose", trajectory.evaluate(0.0)[0], body)]
+    if p.mass > 0:
+        cases.append((f"with the {p.mass:g} kg payload at t = {p.pick_time:g} s",
+                      trajectory.evaluate(float(p.pick_time))[0],
+                      body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()))
+    delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
+    for where, pose, parameters in cases:
+        open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
+        a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
+                                       winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law)
+        z = np.linalg.eigvals(a)
+        worst = z[np.argmax(np.abs(z))]
+        if not np.abs(worst) < 1.0:
+            frequency = abs(np.angle(worst)) / (2 * math.pi * scenario.control_period)
+            refuse(field, dataclasses.asdict(d), f"gains whose linearised loop is stable; {where} it is not "
+                   f"(an eigenvalue of modulus {abs(worst):.4f} at {frequency:.2f} Hz: "
+                   "docs/studies/damping.md says how the gains were chosen)")
 
 
 def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:

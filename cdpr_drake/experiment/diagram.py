@@ -6,6 +6,9 @@
     one logger (`SignalLog`): true pose/twist, references, encoders, tensions, torques, estimates
     faults (config.faults.FaultConfig, only when enabled): Encoders between the plant and the
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
+    tension damping (a controller entry's ``damping``, only when set): TensionDamping from the
+    plant's measured_tensions, the encoders' speeds and the desired vector, its reference shift
+    added to the controller's desired input (an Adder ``shifted_desired``), its torque to MotorTorque
 
 Every system and port is named; the controller is chosen by name from the scenario or replaced
 by any System (LeafSystem or Diagram) with the controller port contract (see `systems.controller`).
@@ -17,11 +20,12 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import Saturation, VectorLogSink
+from pydrake.systems.primitives import Adder, Saturation, VectorLogSink
 
 from .. import kinematics, layouts
 from ..config import Scenario, ScenarioError, build_model
 from ..config.faults import pulse_enabled, sensors_enabled
+from ..config.validation import damping_feedback
 from ..model import CdprModel
 from ..systems.disturbance import WrenchPulse
 from ..systems.friction import WinchFriction
@@ -29,6 +33,7 @@ from ..systems.motor_torque import MotorTorque
 from ..systems.payload_schedule import PayloadSchedule
 from ..systems.plant import CdprPlant
 from ..systems.sensors import Encoders
+from ..systems.tension_damping import TensionDamping
 from ..systems.tension_distribution import TensionDistribution
 from ..systems.trajectory_source import TrajectorySource
 from .blocks import (friction_coefficients, make_controller, plant_parameters, scenario_payload,
@@ -139,7 +144,17 @@ def _add_blocks(builder, scenario: Scenario, model: CdprModel, trajectory, initi
     blocks["controller"] = ctrl
     blocks["tension_distribution"] = add("tension_distribution", TensionDistribution(
         model, method=scenario.tension_method, period=scenario.control_period))
-    blocks["motor_torque"] = add("motor_torque", MotorTorque(model.winch_ratios))
+    damping = None if isinstance(controller, System) else getattr(scenario.controllers[name], "damping", None)
+    blocks["motor_torque"] = add("motor_torque", MotorTorque(
+        model.winch_ratios, added=("damping_torque",) if damping is not None else ()))
+    if damping is not None:
+        plant = blocks["cdpr_plant"]
+        blocks["tension_damping"] = add("tension_damping", TensionDamping(
+            model, damping_feedback(damping), kp=scenario.controllers[name].kp, period=scenario.control_period,
+            sensors_at=scenario.plant.tension_sensors.at,
+            drawing_point_friction=damping.drawing_point_friction,
+            initial_tensions=plant.GetOutputPort("measured_tensions").Eval(plant.CreateDefaultContext())))
+        blocks["shifted_desired"] = add("shifted_desired", Adder(2, layouts.desired_layout(m).size))
     return blocks, name
 
 
@@ -166,13 +181,25 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
         connect(plant.GetOutputPort("motor_speeds"), sensed.GetInputPort("motor_speeds"))
     connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
     connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
-    connect(blocks["trajectory"].GetOutputPort("desired"), ctrl.GetInputPort("desired"))
+    desired = blocks["trajectory"].GetOutputPort("desired")
+    if "tension_damping" in blocks:     # the trajectory's references shifted by the damping's yield
+        shifted = blocks["shifted_desired"]
+        connect(desired, shifted.get_input_port(0))
+        connect(blocks["tension_damping"].GetOutputPort("desired_shift"), shifted.get_input_port(1))
+        desired = shifted.get_output_port()
+    connect(desired, ctrl.GetInputPort("desired"))
     if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
         connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
     connect(td.GetOutputPort("tensions"), torque.GetInputPort("tensions"))
     connect(ctrl.GetOutputPort("joint_feedforward"), torque.GetInputPort("joint_feedforward"))
+    if "tension_damping" in blocks:
+        damping = blocks["tension_damping"]
+        connect(plant.GetOutputPort("measured_tensions"), damping.GetInputPort("measured_tensions"))
+        connect(sensed.GetOutputPort("motor_speeds"), damping.GetInputPort("motor_speeds"))
+        connect(blocks["trajectory"].GetOutputPort("desired"), damping.GetInputPort("desired"))
+        connect(damping.GetOutputPort("damping_torque"), torque.GetInputPort("damping_torque"))
     applied = torque.GetOutputPort("motor_torque")
     if faults.torque_limit is not None:
         limit = np.full(m, float(faults.torque_limit))
@@ -197,6 +224,8 @@ def _add_log(builder, scenario: Scenario, model: CdprModel, blocks: dict):
     signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in blocks})
     if plant.HasOutputPort("cable_stretch"):       # elastic cables
         signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
+    if "tension_damping" in blocks:
+        signals["damping_torque"] = ("tension_damping", "damping_torque")
     for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
         if ctrl.HasOutputPort(port_name):
             signals[port_name] = ("controller", port_name)

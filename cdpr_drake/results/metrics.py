@@ -4,9 +4,20 @@ PTE is the position tracking error |p_d - p| of P [mm]; OTE the orientation trac
 angle of the rotation Q_d^T Q [rad]. Both from the true pose, and, separately, from the paper's
 own estimate e_x = J^+ R e_q (Section V-B; -J^+ R e_q with the winding sign of eq. 1), which is
 all the real robot could measure.
+
+The ring-down after each payload event (`ring_down_times`, docs/studies/damping.md): of each
+cable's true tension over [t_e - 1 s, t_e + 8 s] around the event's start t_e, the quasi-static
+response is removed (a least-squares fit c_0 + c_1 phi(t) of the carried fraction phi of the
+payload, from the logged payload mass), the rest band-passed to 0.5-3 Hz (second-order
+Butterworth high- and low-pass, each run forward and backward: no phase shift); the ring-down
+time is how long after its largest excursion after t_e (the first peak) the band-passed tension
+last reaches 10 % of that peak, the longest over the cables; None when it has not decayed
+within the 8 s.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -52,6 +63,94 @@ def estimated_errors(model: CdprModel, pose: np.ndarray, q_desired: np.ndarray, 
         _k.as_f64(model.attachment_points), _k.as_f64(model.exit_points), _k.as_f64(model.winch_ratios),
         _k.as_f64(pose), _k.as_f64(q_desired), _k.as_f64(q), e_x)
     return np.linalg.norm(e_x[:, 0:3], axis=1), np.linalg.norm(e_x[:, 3:6], axis=1)
+
+
+#: The ringing's band [Hz], the horizon after each payload event [s] and the decay level of
+#: `ring_down_times` (module docstring).
+RING_DOWN_BAND = (0.5, 3.0)
+RING_DOWN_HORIZON = 8.0
+RING_DOWN_LEVEL = 0.1
+#: The window after the pick [s] over which the mass estimate's standard deviation is reported
+#: (20-30 s on the pick-and-place's pick at 19 s: the ringing the composite estimate reads as mass).
+MASS_RINGING_WINDOW = (1.0, 11.0)
+
+
+def payload_events(times: np.ndarray, mass: np.ndarray) -> list:
+    """(name, start [s]) of each change of the carried payload mass: "pick" where it starts to
+    rise, "drop" where it starts to fall (numbered "pick 2", ... when repeated)."""
+    step = np.sign(np.diff(mass))
+    starts = np.flatnonzero((step != 0) & (np.r_[0.0, step[:-1]] != step))
+    events, seen = [], {}
+    for k in starts:
+        name = "pick" if step[k] > 0 else "drop"
+        seen[name] = seen.get(name, 0) + 1
+        events.append((name if seen[name] == 1 else f"{name} {seen[name]}", float(times[k])))
+    return events
+
+
+def _biquad(x: np.ndarray, b, a) -> np.ndarray:
+    """y_k = b0 x_k + b1 x_k-1 + b2 x_k-2 - a1 y_k-1 - a2 y_k-2 along axis 0, from rest."""
+    y = np.empty_like(x)
+    x1 = x2 = y1 = y2 = np.zeros(x.shape[1:])
+    for k in range(x.shape[0]):
+        y[k] = b[0] * x[k] + b[1] * x1 + b[2] * x2 - a[1] * y1 - a[2] * y2
+        x1, x2, y1, y2 = x[k], x1, y[k], y1
+    return y
+
+
+def band_pass(x: np.ndarray, sample_period: float, low: float, high: float) -> np.ndarray:
+    """``x`` (along axis 0) through second-order Butterworth high-pass at ``low`` and low-pass at
+    ``high`` [Hz] (bilinear transform, pre-warped), each run forward and backward."""
+    for corner, high_pass in ((low, True), (high, False)):
+        c = np.tan(np.pi * corner * sample_period)
+        norm = 1.0 / (1.0 + np.sqrt(2.0) * c + c * c)
+        a = (1.0, 2.0 * (c * c - 1.0) * norm, (1.0 - np.sqrt(2.0) * c + c * c) * norm)
+        b = (norm, -2.0 * norm, norm) if high_pass else (c * c * norm, 2.0 * c * c * norm, c * c * norm)
+        x = _biquad(_biquad(x, b, a)[::-1], b, a)[::-1]
+    return x
+
+
+@dataclasses.dataclass(frozen=True)
+class RingDown:
+    """One payload event's ring-down (module docstring): ``time`` [s] (None: not decayed within
+    the horizon), the event's ``start`` [s], the band-passed tensions ``banded`` (N, m) at
+    ``times`` over [start - 1 s, start + horizon] and each cable's first ``peaks`` [N]."""
+
+    time: float | None
+    start: float
+    times: np.ndarray
+    banded: np.ndarray
+    peaks: np.ndarray
+
+
+def ring_down_times(times: np.ndarray, tensions: np.ndarray, mass: np.ndarray) -> dict:
+    """{event name: `RingDown`} of each payload event of a run's true ``tensions`` (N, m) at
+    ``times``; ``mass`` the carried payload mass at ``times``."""
+    out = {}
+    if not mass.max() > 0:
+        return out
+    fraction = mass / mass.max()
+    dt = float(np.median(np.diff(times)))
+    stride = max(1, int(round(5e-3 / dt)))      # the 0.5-3 Hz band needs no more than 200 Hz
+    for name, start in payload_events(times, mass):
+        # filtered over 2 s more on each side, so that the window's ends see no filter start-up
+        padded = np.flatnonzero((times >= start - 3.0) & (times <= start + RING_DOWN_HORIZON + 2.0))[::stride]
+        t, y = times[padded], tensions[padded]
+        inside = (t >= start - 1.0) & (t <= start + RING_DOWN_HORIZON)
+        basis = np.column_stack((np.ones(t.size), fraction[padded]))
+        residual = y - basis @ np.linalg.lstsq(basis[inside], y[inside], rcond=None)[0]
+        banded = band_pass(residual, dt * stride, *RING_DOWN_BAND)[inside]
+        t = t[inside]
+        after = t >= start
+        magnitude = np.abs(banded[after])
+        first = np.argmax(magnitude, axis=0)
+        peaks = magnitude[first, np.arange(y.shape[1])]
+        last = np.array([np.flatnonzero(magnitude[:, i] >= RING_DOWN_LEVEL * peaks[i]).max()
+                         for i in range(y.shape[1])])
+        decayed = np.all(last < magnitude.shape[0] - 1)
+        ring = float(np.max(t[after][last] - t[after][first])) if decayed else None
+        out[name] = RingDown(ring, start, t, banded, peaks)
+    return out
 
 
 def _first_time(times: np.ndarray, mask: np.ndarray):
@@ -101,8 +200,16 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         applied = logs["motor_torque_applied"][1]
         out["max_abs_applied_torque_nm"] = float(np.abs(applied).max())
         out["saturated_samples"] = int(np.count_nonzero(np.any(applied != commanded, axis=1)))
+    payload_t, payload = logs["payload"]
+    for name, ring in ring_down_times(tt, tensions, np.interp(tt, payload_t, payload[:, 0])).items():
+        out[f"ring_down_{name.replace(' ', '_')}_s"] = ring.time
     if "parameter_estimates" in logs:
-        theta = logs["parameter_estimates"][1]
+        te, theta = logs["parameter_estimates"]
         mass_col = 2 * model.num_cables
         out["final_mass_estimate_kg"] = float(theta[-1, mass_col])
+        picks = [start for name, start in payload_events(payload_t, payload[:, 0]) if name == "pick"]
+        if picks:
+            after = (te >= picks[0] + MASS_RINGING_WINDOW[0]) & (te <= picks[0] + MASS_RINGING_WINDOW[1])
+            if np.any(after):
+                out["mass_estimate_std_after_pick_kg"] = float(np.std(theta[after, mass_col]))
     return out

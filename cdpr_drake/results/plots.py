@@ -464,21 +464,29 @@ def compare_curves(logs: dict, num_cables: int) -> dict:
     """What the comparison figures need of one run, from every logged sample (compiled
     kinematics: computed in the run's process): "pose_errors" (times, PTE [mm], OTE [rad],
     `metrics.pose_errors`), "mass" (times, the mass estimate, row 2m of the parameter
-    estimates; None without them), "payload_mass" (times, the carried payload's mass)."""
-    from .metrics import pose_errors
+    estimates; None without them), "payload_mass" (times, the carried payload's mass),
+    "ring_down" ({event: (time since its start, the largest band-passed tension over the cables
+    relative to its first peak, the ring-down time)}, `metrics.ring_down_times`)."""
+    from .metrics import pose_errors, ring_down_times
     mass = None
     if "parameter_estimates" in logs:
         times, theta = logs["parameter_estimates"]
         mass = (times, theta[:, 2 * num_cables])
+    t, tensions = logs["tensions"]
+    payload_t, payload = logs["payload"]
+    events = ring_down_times(t, tensions, np.interp(t, payload_t, payload[:, 0]))
+    # per event: time since its start, the largest |band-passed tension| / first peak over the cables
+    ring = {name: (r.times - r.start, np.max(np.abs(r.banded) / r.peaks, axis=1), r.time)
+            for name, r in events.items()}
     return {"pose_errors": (logs["pose"][0], *pose_errors(logs)), "mass": mass,
-            "payload_mass": (logs["payload"][0], logs["payload"][1][:, 0])}
+            "payload_mass": (payload_t, payload[:, 0]), "ring_down": ring}
 
 
 def sample_curves(duration: float, estimates: bool) -> dict:
     """`compare_curves` of three samples over [0, ``duration``] (a `Painter`'s warm-up)."""
     t = np.linspace(0.0, duration, 3)
     return {"pose_errors": (t, t, 1e-3 * t), "mass": (t, t) if estimates else None,
-            "payload_mass": (t, t)}
+            "payload_mass": (t, t), "ring_down": {"pick": (t, 1.0 + t, 1.0)}}
 
 
 def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platform_mass: float) -> None:
@@ -486,6 +494,7 @@ def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platf
     `compare_curves`}) into ``out`` (rendered only with None); the true mass is the
     platform's plus the first run's payload."""
     compare_errors(curves, out / "compare_errors.png" if out is not None else None, events)
+    compare_ring_down(curves, out / "compare_ring_down.png" if out is not None else None)
     t, payload = next(iter(curves.values()))["payload_mass"]
     compare_mass_estimates(curves, nominal, (t, platform_mass + payload),
                            out / "compare_mass_estimates.png" if out is not None else None, events)
@@ -512,6 +521,34 @@ def compare_errors(curves: dict, path: Path | None, events=()) -> None:
             line.set_data(run["pose_errors"][0], v)
         _autoscale_y(frame.axes[k], *values)
     _save(frame.fig, path)
+
+
+def compare_ring_down(curves: dict, path: Path | None) -> None:
+    """The ringing after each payload event (`metrics.ring_down_times`): per controller, the
+    largest 0.5-3 Hz band-passed cable tension relative to its first peak against the time since
+    the event's start, one panel per event, log scale, the 10 % level dashed; the legend gives
+    each ring-down time."""
+    from .metrics import RING_DOWN_LEVEL
+    names = sorted({event for run in curves.values() for event in run["ring_down"]})
+    if not names:
+        return
+    fig = _figure(5.0 * len(names) + 2.4, 4.0, right=2.6)
+    axes = fig.subplots(1, len(names), sharey=True, squeeze=False)[0]
+    for ax, event in zip(axes, names):
+        for k, (name, run) in enumerate(curves.items()):
+            if event in run["ring_down"]:
+                t, level, ring = run["ring_down"][event]
+                label = f"{_title(name)}: {'> horizon' if ring is None else f'{ring:.2f} s'}"
+                ax.semilogy(t, np.maximum(level, 1e-3), lw=1.0, color=f"C{k}", label=label)
+        ax.axhline(RING_DOWN_LEVEL, color="k", ls="--", lw=0.8)
+        ax.set_ylim(1e-2, 2.0)
+        ax.set_xlabel(f"time since the {event} [s]")
+        ax.set_title(f"after the {event}")
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=8, **({"loc": "upper left", "bbox_to_anchor": (1.01, 1.0)} if ax is axes[-1] else {}))
+    axes[0].set_ylabel("0.5-3 Hz tension / its first peak")
+    fig.suptitle("Ring-down of the cable tensions (the largest over the cables)")
+    _save(fig, path)
 
 
 def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:

@@ -1,0 +1,162 @@
+"""Active damping of the cable-motor mode from the tension sensors (docs/studies/damping.md).
+
+The slow ringing of the elastic CDPR held by its joint PD (`vibration`) is the platform on each
+cable's spring k = EA / L in series with the motor held by the PD, whose joint stiffness
+a = K_p / r^2 (5.9e4 N/m on CoGiRo) exceeds k (~1.7e4 N/m). A joint of stiffness a and damping
+c in series with the spring k stores and dissipates, at the angular frequency w, as the complex
+stiffness k (a + i c w) / (k + a + i c w), whose loss factor is
+
+    eta = k c w / (a (k + a) + (c w)^2),   largest at c w = sqrt(a (k + a)):
+    eta_max = k / (2 sqrt(a (k + a)))                                                   (D1)
+
+0.13 at CoGiRo's a / k = 3.5, a damping ratio eta / 2 ~ 0.06 however K_d is chosen. A damping
+ratio of 0.3 needs a joint softer than the cable at the mode (eta_max = 0.6 at a = 0.47 k),
+which the PD cannot be without losing its static stiffness. The tension sensor makes the joint
+yield to its cable in a band only, by moving the PD's reference: each motor's desired angle
+and speed get
+
+    delta q_i = (r_i / K_p,i) G(s) t_i,
+    G(s) = [-a_t s / (s + w_l) + b s] w_f^2 / (s^2 + sqrt(2) w_f s + w_f^2),           (D2)
+
+and its torque  delta tau_i = k_v (q_dot_d,i - q_dot_i),  with t_i the measured tension. The PD
+then adds K_p delta q = r G(s) t (the desired speed is left as it is: a reference rate
+d/dt delta q would feed the sensors' noise through G's high-frequency gain to the PD's K_d and to
+the friction feedforward's tanh(mu q_dot_d)): the tension gain a_t (a
+torque of r_i a_t per newton) pays out cable when the tension rises above its recent level, a
+high-pass of corner w_l = 2 pi f_l (so the static stiffness stays the PD's); above w_l the
+joint seen from the cable is the PD's divided by 1 + a_t. Moved through the reference, the
+yield is no error to the controller: neither its PD wrench, its tension distribution nor its
+adaptation law fight it (a torque added behind the PD was cancelled by the PD's own, through
+tensions far outside [t_min, t_max]). The speed gain k_v [N m s/rad] adds joint damping about
+the desired speed (the c of eq. D1), the rate gain b [s] a term in the tension's rate, and the
+second-order Butterworth low-pass of corner w_f = 2 pi f_f bounds the sensor noise passed to
+the motors. G has no static gain: at rest nothing changes.
+
+Sampled (eq. D3): G in controllable canonical form (A_c, B_c, C_c, D_c), sampled by a
+zero-order hold at the control period h (`vibration.zero_order_hold`), f_{k+1} = A_f f_k +
+B_f t_k; the reference shift and the torque computed at sample k are output from sample k + 1
+(the block's outputs are its state, like the controllers'):
+
+    delta q_{k+1} = R K_p^-1 (C_f f_k + D_f t_k),   delta tau_{k+1} = k_v (q_dot_d - q_dot)_k   (D3)
+
+With the sensors at the drum (eq. D4) each reading is first divided by the believed capstan
+ratio exp(mu beta_i sigma_i) (`truth.cables`; beta_i at the desired pose, sigma_i from the
+encoder speed): the law sees the platform-side tension, the one of the cable's spring. Without
+it the capstan's jump of 2 mu beta t at each reversal of the winch is a relay in the loop.
+
+`vibration.sampled_loop` closes eq. D3 with those delays around the linearised robot; the
+gains of `config.scenario.DampingConfig` were chosen there (docs/studies/damping.md).
+
+The compiled kernel (`tension_damping_into`) follows the conventions of `_kernels`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import _kernels, vibration
+from ._kernels import _jit
+from .layouts import COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KP, COL_R
+
+#: The damping ratio of eq. D2's low-pass (second-order Butterworth).
+LOW_PASS_DAMPING = 1.0 / math.sqrt(2.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class TensionFeedback:
+    """The gains of eq. D2: ``tension_gain`` a_t [-], ``high_pass`` f_l [Hz], ``rate_gain`` b
+    [s], ``bandwidth`` f_f [Hz] of the low-pass, ``speed_gain`` k_v [N m s/rad]."""
+
+    tension_gain: float
+    high_pass: float
+    rate_gain: float
+    bandwidth: float
+    speed_gain: float
+
+    def transfer(self) -> tuple[np.ndarray, np.ndarray]:
+        """(numerator, denominator) of G(s) (eq. D2), highest power first."""
+        wl, wf = 2.0 * math.pi * self.high_pass, 2.0 * math.pi * self.bandwidth
+        yield_part = np.array([-self.tension_gain, 0.0])
+        rate_part = np.polymul([self.rate_gain, 0.0], [1.0, wl])
+        numerator = np.polyadd(yield_part, rate_part) * wf * wf
+        denominator = np.polymul([1.0, wl], [1.0, 2.0 * LOW_PASS_DAMPING * wf, wf * wf])
+        return numerator, denominator
+
+    def continuous(self) -> tuple:
+        """(A_c, B_c, C_c, D_c) of G(s) in controllable canonical form."""
+        numerator, denominator = self.transfer()
+        numerator, denominator = numerator / denominator[0], denominator / denominator[0]
+        n = denominator.size - 1
+        numerator = np.r_[np.zeros(n + 1 - numerator.size), numerator]
+        d = numerator[0]
+        a = np.zeros((n, n))
+        a[0, :] = -denominator[1:]
+        a[1:, :-1] = np.eye(n - 1)
+        b = np.zeros((n, 1))
+        b[0, 0] = 1.0
+        return a, b, (numerator[1:] - d * denominator[1:])[None, :], np.array([[d]])
+
+    def discrete(self, period: float) -> tuple:
+        """(A_f, B_f, C_f, D_f) of eq. D3: G sampled by a zero-order hold at ``period``."""
+        a, b, c, d = self.continuous()
+        phi, gamma = vibration.zero_order_hold(a, b, period)
+        return phi, gamma, c, d
+
+    def packed(self, period: float) -> np.ndarray:
+        """[[A_f, B_f], [C_f, D_f]], (n_f + 1) square: the ``filt`` of `tension_damping_into`."""
+        a, b, c, d = self.discrete(period)
+        return np.ascontiguousarray(np.block([[a, b], [c, d]]))
+
+    def rest_state(self, period: float, tensions) -> np.ndarray:
+        """The filter state f = (I - A_f)^-1 B_f t of each cable at rest under ``tensions``
+        (m x n_f, one row a cable): where eq. D3 starts, so that nothing moves at t = 0."""
+        a, b, _, _ = self.discrete(period)
+        unit = np.linalg.solve(np.eye(a.shape[0]) - a, b[:, 0])
+        return np.outer(np.asarray(tensions, dtype=float), unit)
+
+
+@_jit
+def tension_damping_into(filt, cables, settings, inputs, rows, u, s):
+    """One sample of eq. D3-D4 for every cable, in place on the block's stacked state ``s``
+    (parts at ``rows`` = [delta tau (m), delta q (m), f (m n_f, one cable's n_f after the
+    other)]) from its stacked input ``u`` (parts at ``inputs``: measured tensions,
+    motor speeds, desired motor speeds, desired pose). ``filt`` = `TensionFeedback.packed`;
+    ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the believed capstan); ``settings`` = [k_v,
+    v0, sensors at the drum (1) or the platform (0)]."""
+    m = cables.shape[0]
+    nf = filt.shape[0] - 1
+    t0, v0, d0, p0 = inputs[0], inputs[1], inputs[2], inputs[3]
+    w0, q0, f0 = rows[0], rows[1], rows[2]
+    r = cables[:, COL_R]
+    y = np.empty(m)
+    for i in range(m):
+        y[i] = u[t0 + i]
+    if settings[2] > 0.0:
+        Q = np.empty((3, 3))
+        _kernels.rotation_into(u[p0 + 3:p0 + 6], Q)
+        _, _, unit, _ = _kernels.cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3],
+                                                u[p0:p0 + 3], Q)
+        ratio, slope = np.empty(m), np.empty(m)
+        _kernels.capstan_into(cables[:, COL_DAMPING_CAPSTAN:COL_DAMPING_CAPSTAN + 3],
+                              cables[:, COL_DAMPING_CAPSTAN + 3], r, settings[1], unit, u[v0:v0 + m],
+                              ratio, slope)
+        for i in range(m):
+            y[i] /= ratio[i]
+    old = np.empty(nf)
+    for i in range(m):
+        base = f0 + i * nf
+        for j in range(nf):
+            old[j] = s[base + j]
+        out = filt[nf, nf] * y[i]
+        for j in range(nf):
+            out += filt[nf, j] * old[j]
+        for j in range(nf):
+            acc = filt[j, nf] * y[i]
+            for col in range(nf):
+                acc += filt[j, col] * old[col]
+            s[base + j] = acc
+        s[q0 + i] = r[i] / cables[i, COL_DAMPING_KP] * out
+        s[w0 + i] = settings[0] * (u[d0 + i] - u[v0 + i])

@@ -1,0 +1,77 @@
+"""Designing damping gains on the linearised elastic CoGiRo with Drake's LQR tools.
+
+The robot of scenarios/cogiro_realistic.yaml, at rest where it picks the pallet (loaded) and
+where it drops it (unloaded), linearised (`cdpr_drake.vibration`, eq. V1-V5) and exported as
+Drake LinearSystems (`cdpr_drake.systems.elastic_linearisation`). Prints the slowest modes of
+
+- the continuous loop held by the joint PD (the modes `vibration.closed_loop_modes` gives);
+- the sampled loop as the diagram closes it (the PD through the encoder delay and the holds);
+- that loop with the shipped tension damping (`config.scenario.DampingConfig`'s gains);
+- that loop with a state feedback designed by `DiscreteTimeLinearQuadraticRegulator` on the
+  sampled LinearSystem (Q on the platform's velocity, R on the added torque): what full state
+  knowledge would allow, the reference an output feedback (an observer on the tensions and
+  encoders) would aim at;
+
+    python examples/design_damping.py [--r-weight 1e-6]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
+
+from cdpr_drake import dynamics, vibration
+from cdpr_drake.config import build_model, default_scenario_path, load_scenario
+from cdpr_drake.config.faults import sensors_enabled
+from cdpr_drake.config.scenario import DampingConfig
+from cdpr_drake.config.validation import damping_feedback
+from cdpr_drake.experiment.blocks import scenario_trajectory
+from cdpr_drake.payload import pallet
+from cdpr_drake.systems.elastic_linearisation import continuous_system, sampled_system
+
+
+def slowest(modes: vibration.Modes, count: int = 3) -> str:
+    """The ``count`` slowest modes as 'f Hz (zeta)'."""
+    return ", ".join(f"{f:.2f} Hz ({z:.3f})" for f, z in zip(modes.frequencies[:count], modes.damping_ratios[:count]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--r-weight", type=float, default=1e-6, help="R = r I on the torque [1 / (N m)^2]")
+    args = parser.parse_args()
+    scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml")
+    model = build_model(scenario)
+    period, gains = scenario.control_period, scenario.controllers["adaptive"]
+    delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
+    trajectory = scenario_trajectory(scenario)
+    p = scenario.payload
+    body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    cases = (("at the pick, loaded", trajectory.evaluate(p.pick_time)[0],
+              body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()),
+             ("at the drop, unloaded", trajectory.evaluate(p.drop_time)[0], body))
+    law = damping_feedback(DampingConfig())
+    m = model.num_cables
+    for where, pose, parameters in cases:
+        held = vibration.at_rest(model, pose, parameters, scenario.plant.cables, kp=gains.kp, kd=gains.kd)
+        print(f"{where}, pose {np.round(pose[0:3], 2).tolist()} m")
+        print(f"  continuous, joint PD:     {slowest(vibration.modes(continuous_system(held).A()))}")
+        open_loop = vibration.at_rest(model, pose, parameters, scenario.plant.cables, kp=0.0, kd=0.0)
+        loop = dict(period=period, kp=gains.kp, kd=gains.kd, winch_ratios=model.winch_ratios, encoder_delay=delay)
+        sampled = sampled_system(open_loop, **loop)
+        print(f"  sampled, joint PD:        {slowest(vibration.sampled_modes(sampled.A(), period))}")
+        damped = sampled_system(open_loop, **loop, feedback=law)
+        print(f"  + tension damping:        {slowest(vibration.sampled_modes(damped.A(), period))}")
+        # LQR on the sampled loop: penalise the platform's velocity (rows of x's z_dot part)
+        n = 6 + m
+        weight = np.zeros(sampled.num_states())
+        weight[n:n + 6] = 1.0
+        K, _ = DiscreteTimeLinearQuadraticRegulator(sampled.A(), sampled.B(), np.diag(weight),
+                                                    args.r_weight * np.eye(m))
+        lqr = vibration.sampled_modes(sampled.A() - sampled.B() @ K, period)
+        print(f"  + LQR state feedback:     {slowest(lqr)}  (R = {args.r_weight:g} I)")
+
+
+if __name__ == "__main__":
+    main()
