@@ -1,12 +1,15 @@
-# Two entry points (see README): `make demo` runs the CoGiRo comparison, `make test` the tests.
-# Each creates the virtual environment .venv when it is missing, with the versions pinned in
-# constraints.txt (those the README's figures were measured with).
+# Two entry points (see README): `make demo` runs the CoGiRo comparison, `make test` the tests;
+# `make docs` builds the documentation site. Each creates the virtual environment .venv when it
+# is missing, with the versions pinned in constraints.txt (those the documented figures were
+# measured with). `make demo SCENARIO_TEXT='{duration: 10.0}'` layers an override on the scenario.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 RESULTS ?= results/cogiro_pick_and_place
+SCENARIO_TEXT ?=
+SITE ?= site
 
-.PHONY: demo test diagrams benchmarks fidelity clean
+.PHONY: demo test docs docs-env diagrams benchmarks fidelity clean
 
 $(BIN)/cdpr-drake: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -15,10 +18,23 @@ $(BIN)/cdpr-drake: pyproject.toml constraints.txt
 	touch $@
 
 demo: $(BIN)/cdpr-drake
-	$(BIN)/cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out $(RESULTS)
+	$(BIN)/cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out $(RESULTS) \
+		$(if $(SCENARIO_TEXT),--scenario-text '$(SCENARIO_TEXT)')
 
 test: $(BIN)/cdpr-drake
 	$(BIN)/python -m pytest
+
+# The `docs` extra (MkDocs, Material, mkdocstrings, the notebook tools): `make test` does not
+# install it (its tests then skip, naming it); .ci/run does, through `make docs-env`.
+$(BIN)/mkdocs: $(BIN)/cdpr-drake
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,docs]'
+	touch $@
+
+docs-env: $(BIN)/mkdocs
+
+# The site of docs/ (mkdocs.yml) into $(SITE), refusing every warning (a broken link, a missing page).
+docs: $(BIN)/mkdocs
+	$(BIN)/mkdocs build --strict --site-dir $(SITE)
 
 diagrams: $(BIN)/cdpr-drake
 	$(BIN)/python tools/update_diagrams.py
@@ -33,4 +49,4 @@ fidelity: $(BIN)/cdpr-drake
 		--table docs/fidelity --workers $(or $(WORKERS),1)
 
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results $(SITE)

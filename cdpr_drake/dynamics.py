@@ -12,7 +12,7 @@ C(x, x_dot) factorisation (used for the reference-velocity form of eq. 30):
 
 It reproduces eq. 8 (C x_dot = [m w x (w x d); w x H w]) and makes M_dot - 2C skew-symmetric,
 the property on which a Slotine-Li style adaptive law (paper's ref. [14]) rests; a factorisation
-that only reproduces C x_dot (e.g. [m[w][w]d ; [w]H]) does not have it.
+that only reproduces C x_dot (e.g. `[m[w][w]d ; [w]H]`) does not have it.
 
 Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels`; the
 functions here convert their arguments and call it (numpy on 3-vectors and 6 x 10 matrices is

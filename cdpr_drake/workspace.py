@@ -170,7 +170,7 @@ def margins_into(b, a, poses, platform, load_com, gravity, masses, dynamic, orde
     the partition t = t_p + N lambda for the first usable free pair of ``orders`` (ONE
     6 x 6 LU, its right-hand sides the free cables' columns, f(x, 0), f(x, 1) - f(x, 0)
     and the corners), then per corner and mass the min-max LP (margin) and per corner the
-    payload LP. Writes margin[i] [N], payload[i] [kg] (NaN when some corner is infeasible
+    payload LP. Writes `margin[i]` [N], `payload[i]` [kg] (NaN when some corner is infeasible
     for every mass) and status[i] (POSE_*)."""
     m = b.shape[0]
     K = dynamic.shape[0]

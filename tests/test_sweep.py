@@ -326,3 +326,27 @@ def test_scheduler_without_distributed_says_what_to_install(monkeypatch, tmp_pat
     monkeypatch.setattr(builtins, "__import__", no_distributed)
     with pytest.raises(SweepError, match=r"pip install 'cdpr-drake\[dask\]'"):
         sweep_runner.dask_executor("tcp://127.0.0.1:1")
+
+
+def test_summary_plot_gives_no_column_to_a_single_valued_axis(tmp_path):
+    """An axis narrowed to one value (e.g. by an override) is run but not plotted: the figure of
+    a sweep over (mass, com[0] = 0) is the figure of the sweep over mass alone, and a second
+    varying axis widens it."""
+    from matplotlib import image
+    from cdpr_drake.experiment.sweep_results import plot_summary
+
+    def rows(coms):
+        return [{"index": i, "status": "complete", "controller": "pd",
+                 "inputs": {"payload.mass": mass, "payload.com[0]": com},
+                 "max_pte_mm": 1.0 + mass / 100 + com, "rms_pte_mm": 0.5, "max_ote_rad": 1e-3,
+                 "max_tension_n": 900.0 + mass}
+                for i, (mass, com) in enumerate((m, c) for m in (0.0, 110.0, 300.0) for c in coms)]
+
+    widths = {}
+    for name, coms, paths in (("mass", [0.0], ["payload.mass"]),
+                              ("mass, one com", [0.0], ["payload.mass", "payload.com[0]", "controller"]),
+                              ("mass, two coms", [0.0, 0.3], ["payload.mass", "payload.com[0]"])):
+        assert plot_summary(rows(coms), paths, tmp_path / f"{name}.png")
+        widths[name] = image.imread(str(tmp_path / f"{name}.png")).shape[1]
+    assert widths["mass, one com"] == widths["mass"] < widths["mass, two coms"]
+    assert not plot_summary(rows([0.0]), ["payload.com[0]", "controller"], tmp_path / "none.png")

@@ -109,6 +109,7 @@ class PayloadConfig:
 class WaypointConfig:
     """A pose to reach at a time (joined to the next by a minimum-jerk segment)."""
 
+    # Time at which P is at the pose [s].
     time: float = 0.0
     # [x y z phi theta psi], base frame [m, rad].
     pose: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 6)
@@ -149,6 +150,7 @@ class JointPDConfig:
 class DualSpaceFeedforwardConfig:
     """Dual-space feedforward, Fig. 3 (Table I, second column)."""
 
+    # K_p [N m / rad] and K_d [N m s / rad] per motor of the joint PD (Section V-C).
     kp: float = PAPER_KP
     kd: float = PAPER_KD
     # The nominal model of the feedforward terms.
@@ -173,6 +175,7 @@ class DualSpaceAdaptiveConfig:
     overshoots (see the README's Table I).
     """
 
+    # K_p [N m / rad] and K_d [N m s / rad] per motor of the joint PD (Section V-C).
     kp: float = PAPER_KP
     kd: float = PAPER_KD
     # Initial estimates: the nominal model.
@@ -189,7 +192,9 @@ class DualSpaceAdaptiveConfig:
         default_factory=lambda: [0.0, -250.0, -250.0, -250.0] + [-150.0] * 6)
     upper_x: list[float] = dataclasses.field(
         default_factory=lambda: [600.0, 250.0, 250.0, 50.0] + [150.0] * 6)
+    # lambda_0 [1/s] of lambda = lambda_0 / (1 + |e_q|), the reference velocities' gain (Section IV).
     lambda0: float = 10.0
+    # Boundary layers delta_q, delta_x of the smooth projection (eq. 19, 31; Table II).
     delta_q: float = 0.001
     delta_x: float = 0.1
     # "as_printed" (s_x = J^+ s_q, the text) or "unit_consistent" (s_x = J^+ R s_q).

@@ -150,8 +150,9 @@ def axis_label(param: str) -> str:
 
 def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     """Each metric of `PLOTTED` against each swept parameter but the controller: per controller
-    the median over the other parameters (line) and their range (band). False if nothing to plot."""
-    params = [p for p in paths if p != "controller"]
+    the median over the other parameters (line) and their range (band). A parameter that takes
+    one value in ``rows`` gets no column (nothing varies along it). False if nothing to plot."""
+    params = [p for p in paths if p != "controller" and len({_cell(r["inputs"][p]) for r in rows}) > 1]
     done = [r for r in rows if r["status"] == "complete"]
     if not params or not done:
         return False
