@@ -303,7 +303,7 @@ def cmd_compare(args) -> int:
     if _paper_note(scenario):
         title += "\n" + _paper_note(scenario)
     text = (title + "\n" + report.table_i(results, paper=paper)
-            + "\n\nThe paper's own estimate e_x = J^+ R e_q (all the real robot could measure)\n"
+            + "\n\nThe paper's own estimate e_x = -J^+ R e_q (all the real robot could measure)\n"
             + report.table_i(results, estimated=True, paper=paper) + "\n")
     extra = "\n".join(
         f"{n:<12} TD failures {r.get('td_failures')}, slack samples {r.get('slack_events')}, "

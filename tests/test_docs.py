@@ -215,7 +215,8 @@ def test_notebook_is_paired_and_runs(tmp_path):
     text = jupytext.read(NOTEBOOK)
     assert [(c.cell_type, c.source) for c in paired.cells] == [(c.cell_type, c.source) for c in text.cells], \
         "realistic_plant.ipynb and .md differ: jupytext --sync docs/tutorials/realistic_plant.md"
-    parameters = next(c for c in text.cells if "parameters" in c.metadata.get("tags", []))
+    parameters = next(c for c in text.cells if c.cell_type == "code")    # the settings' cell
+    assert "duration = " in parameters.source
     parameters.source = re.sub(r"duration = [\d.]+", "duration = 3.0", parameters.source)
     folder = workspace(tmp_path)
     env_before = dict(os.environ)

@@ -167,7 +167,7 @@ def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None
             frame.axes[k].set_ylabel(ylabel)
             # below the row of event names at the top edge (which it would hide)
             frame.axes[k].legend(loc="upper right", bbox_to_anchor=(1.0, 0.93), ncol=3, fontsize=8)
-        frame.fig.suptitle(f"Tracking errors in operational space (true pose): {_title(name)}")
+        frame.fig.suptitle(f"Tracking errors e = desired - actual, operational space (true pose): {_title(name)}")
         return frame
 
     frame = _frame(("tracking_errors", name, tuple(events), t[0], t[-1]), path, build)

@@ -13,7 +13,8 @@ the controllers and the cases; a case is one scenario override text, layered on 
 cases on one shared process pool), in its own folder ``OUT/<case id>_<hash of its text>/``, so a study resumes
 case by case and run by run, and a case added (or edited) later runs alone.
 
-The paper measured no pose: its errors are the encoder estimate e_x = J^+ R e_q (Section V-B).
+The paper measured no pose: its errors are the encoder estimate e_x = -J^+ R e_q (Section V-B's
+J^+ R e_q with the winding sign of eq. 1).
 Once cables stretch, that estimate and the true pose error differ, so the study says which of
 the two it tabulates (``errors``).
 """
