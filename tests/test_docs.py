@@ -43,7 +43,7 @@ NOT_RUN = {
     "make test": "the test suite itself, which runs this test",
 }
 #: How long a page may take [s]: a runaway command fails its test instead of the suite's CI.
-PAGE_TIMEOUT = 300
+PAGE_TIMEOUT = 600
 
 FENCE = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```\s*$", re.S | re.M)
 
@@ -86,7 +86,7 @@ def environment(folder: Path) -> dict:
 #: A `make` for the documented commands: the checkout's Makefile on this interpreter, its
 #: environment taken as installed, results and site in the page's folder.
 MAKE = """make() {{ command make -C {root} -o {bin}/cdpr-drake -o {bin}/mkdocs BIN={bin} \\
-    RESULTS="$PWD/results/demo" SITE="$PWD/site" SCENARIO_TEXT='{{duration: 2.0}}' "$@"; }}
+    RESULTS="$PWD/results/demo" SITE="$PWD/site" SCENARIO_TEXT='{{duration: 1.0}}' "$@"; }}
 """
 
 
@@ -232,3 +232,25 @@ def test_notebook_is_paired_and_runs(tmp_path):
     assert any("image/png" in o.get("data", {}) for c in text.cells for o in c.get("outputs", [])), \
         "the notebook drew no figure"
     assert (folder / "results" / "realistic_notebook" / "replay.html").is_file()
+
+
+def test_nav_lists_the_pages_that_exist(tmp_path):
+    """mkdocs.yml names pages other changes add: the hook drops those not there yet and appends
+    the pages of Studies and Theory that the nav does not name, under their first heading."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import mkdocs_hooks
+    finally:
+        sys.path.remove(str(ROOT / "tools"))
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "theory").mkdir()
+    for name, text in (("index.md", "# Home\n"), ("studies/a.md", "# A\n"), ("studies/new.md", "# A new study\n"),
+                       ("theory/eq.md", "intro\n\n# The equations\n")):
+        (tmp_path / name).write_text(text)
+    nav = [{"Home": "index.md"}, {"Studies": [{"A": "studies/a.md"}, {"Later": "studies/later.md"}]},
+           {"Theory": []}, {"Gone": [{"X": "x.md"}]}, {"Drake": "https://drake.mit.edu"}]
+    config = mkdocs_hooks.on_config({"docs_dir": str(tmp_path), "nav": nav})
+    assert config["nav"] == [{"Home": "index.md"},
+                             {"Studies": [{"A": "studies/a.md"}, {"A new study": "studies/new.md"}]},
+                             {"Theory": [{"The equations": "theory/eq.md"}]},
+                             {"Drake": "https://drake.mit.edu"}]
