@@ -1,11 +1,7 @@
 """cdpr-drake: build, simulate and compare controllers of cable-driven parallel robots on Drake.
 
-Public API: `cogiro()`, `CdprModel`, `load_scenario()`, `make_diagram()`, `simulate()`; the
-math (`kinematics`, `dynamics`, `tension`, `projection`), the LeafSystems (`systems`), the
-scenario (`config`) and the experiment (`experiment`) are importable packages and modules.
-Every name here is imported when first used, so that a module which needs none of them (the
-figures' helper processes, `plots`) starts without the compiled kernels or Drake.
-"""
+Public API: `cogiro()`, `CdprModel`, `load_scenario()`, `make_diagram()`, `simulate()`, each
+imported when first used (a module needing none of them starts without the kernels or Drake)."""
 
 __all__ = ["CdprModel", "ModelError", "cogiro", "load_scenario", "make_diagram", "simulate"]
 

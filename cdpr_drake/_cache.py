@@ -1,16 +1,12 @@
 """Keeping numba's on-disk cache of the compiled kernels valid across files.
 
-numba's ``cache=True`` stores each kernel's machine code in ``__pycache__`` and reuses it while
-the kernel's OWN source file is unchanged (its modification time and size). A kernel compiled
-together with kernels of another file (a callee inlined from `_kernels` into `_polygon`) or with
-another file's constants (the part indices of `layouts`, frozen at compile time) would keep its
-stale machine code after an edit of that other file. So the package lists every source its
-compiled code depends on (`_kernels.COMPILED_SOURCES`), and `invalidate_stale`, called before
-any kernel is compiled or loaded, compares the content hash of all of them with the one
-recorded beside the cache: when it differs it deletes the cached machine code of all of them,
-so they are compiled again from the current sources (20-60 s, once), and records the new hash.
-An edit of any listed file invalidates the cache of every compiled module: simple, and only a
-developer editing the kernels pays it.
+numba's ``cache=True`` reuses a kernel's machine code while the kernel's OWN source file is
+unchanged, but a kernel compiled with another file's callees (`_kernels` inlined into `_polygon`)
+or constants (the indices of `layouts`, frozen at compile time) would keep stale machine code
+after an edit of that file. So `invalidate_stale`, before any kernel is compiled or loaded,
+compares the content hash of every source in `_kernels.COMPILED_SOURCES` with the one recorded
+beside the cache and, when it differs, deletes the cached machine code of all of them (compiled
+again once) and records the new hash.
 """
 
 from __future__ import annotations

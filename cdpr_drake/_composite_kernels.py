@@ -28,7 +28,8 @@ from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDF
                       Z_WRENCH_BEFORE)
 
 #: ``capstan[0]`` of the kernels below: where the tension sensors sit, as the sign s of the
-#: capstan term (`prediction_error`, "The capstan"); 0: the drawing-point friction is not estimated.
+#: capstan term (docs/theory/prediction_error.md, (P10)-(P12)); 0: the drawing-point friction is
+#: not estimated.
 CAPSTAN_OFF, CAPSTAN_DRUM, CAPSTAN_PLATFORM = 0.0, -1.0, 1.0
 
 
@@ -44,8 +45,8 @@ def low_pass(filtered, value, beta, started):
 
 @_jit
 def capstan_wrench_into(W, winch_directions, inv_r, v0, sign, mu, qdot, tensions, loss, g, dg):
-    """The capstan term of the prediction (`prediction_error`, "The capstan") at the wrench
-    matrix W (6 x m, its top rows the unit vectors from each B_i toward A_i): per cable the wrap
+    """The capstan term of the prediction (docs/theory/prediction_error.md, (P10)-(P12)) at the
+    wrench matrix W (6 x m, its top rows the unit vectors from each B_i toward A_i): per cable the wrap
     angle beta_i = pi - acos(w_i . u_i) (u_i = -W[0:3, i], from A_i toward B_i;
     `_kernels.wrap_angle`, the plant's), the smooth sign sigma_i = tanh(r_i q_dot_i / v0) and
     x_i = beta_i sigma_i, then
@@ -76,7 +77,7 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
                          qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
                          capstan, winch_directions, crows, phi):
     """One sample of the prediction errors of composite adaptation, in place on the prediction
-    state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon (`prediction_error` docstring).
+    state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon ((P9) of docs/theory/prediction_error.md).
 
     Platform (eq. 6, 21), over the plant step that ended at this sample:
         W(x_{k-1}) t_k = Y_x(x_dot_{k-1}, x_ddot) theta_x,  x_ddot = (x_dot_k - x_dot_{k-1}) / T;

@@ -6,10 +6,9 @@ systems (`systems.plant`, the controllers, `systems.trajectory_source`, `systems
 call the same kernels through a few fused per-sample kernels at the end of this module, which
 only compose them: one compiled call per sample and system, no equation written twice.
 
-Why: the arrays of a CDPR sample are tiny (8 cables, 6 DOF), where a numpy call costs 1-3 us of
-overhead for nanoseconds of arithmetic; the 2 kHz loop makes ~60 of them per sample and system.
-Compiled, a cable geometry costs ~0.3 us, a forward kinematics ~1 us, the whole adaptive update
-a few us (figures in benchmarks/README.md).
+Why: the arrays of a CDPR sample are tiny (8 cables, 6 DOF), where a numpy call's overhead
+dwarfs its nanoseconds of arithmetic, and the 2 kHz loop makes dozens of them per sample and
+system (the figures, compiled and not: benchmarks/README.md).
 
 Conventions. Every array argument is float64 and C-contiguous (the numpy-facing wrappers
 convert); outputs are written into arrays given by the caller (``*_into``), so a system can
@@ -579,7 +578,7 @@ def mass_matrix_into(theta, M):
 
 @_jit
 def coriolis_wrench_into(theta, twist, reference_twist, out):
-    """C(x, x_dot) x_r (`dynamics` module docstring): force -(omega x m d) x omega_r, torque
+    """C(x, x_dot) x_r (docs/theory/dynamics.md (D2)): force -(omega x m d) x omega_r, torque
     (1/2)(omega x H omega_r - H (omega x omega_r) + omega_r x H omega). With x_r = x_dot it is
     exactly eq. 8, [omega x (omega x m d); omega x H omega] (the two forms agree bitwise)."""
     w = twist[3:6]
@@ -740,7 +739,7 @@ def friction_regressor_into(qdot, mu, Y):
 
 @_jit
 def projected_rate_into(theta, phi, gamma, lower, upper, delta, out):
-    """theta_dot of Khalil's smooth projection (eq. 19, 31; `projection` module docstring)."""
+    """theta_dot of Khalil's smooth projection (eq. 19, 31; docs/theory/projection.md (K1))."""
     for i in range(theta.shape[0]):
         t, f = theta[i], phi[i]
         rate = gamma[i] * f

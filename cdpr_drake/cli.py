@@ -61,7 +61,7 @@ class Progress:
 
 
 #: Runs at least this long [s] draw their figures in a second process (`plots.Painter`), which
-#: imports matplotlib during the simulation: ~1 s of CPU a short run would wait for.
+#: imports matplotlib during the simulation: CPU a short run would wait for (benchmarks/README.md).
 PARALLEL_PLOTS_DURATION = 10.0
 
 
@@ -69,7 +69,7 @@ def _figure_helpers(scenario, wanted: int) -> int:
     """How many `plots.Painter` helper processes a run of ``scenario`` starts: ``wanted`` when
     the run is long enough and a core is free beside the simulation's (it is single-threaded),
     else none: on one core the helpers would only take their imports and warm-up drawings
-    (~1.7 s of CPU) from the simulation."""
+    from the simulation."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -626,7 +626,7 @@ def main(argv=None) -> int:
 def _exit(code: int) -> None:
     """Ends the process with ``code`` once every result is written (stdout and stderr flushed,
     no other thread running), without the interpreter's teardown: freeing Drake's, numba's and
-    LLVM's objects one by one takes 0.25-0.4 s and writes nothing."""
+    LLVM's objects one by one takes a noticeable time (benchmarks/user_wait.py) and writes nothing."""
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError):  # e.g. `| head` closed the pipe: nothing more to say
             stream.flush()

@@ -1,22 +1,9 @@
 """Dynamics of a CDPR (seed paper, Section II-B/C and IV), on compiled kernels.
 
-Platform parameters follow eq. 23, expressed in the base frame as in the paper:
-theta_x = [m, m u, m v, m w, h_xx, h_yy, h_zz, h_xy, h_xz, h_yz], with d = [u v w] = PG in the
-base frame and H = Q I_G Q^T - m [d]x[d]x the inertia at P written with products of inertia
-as in eq. 22. Because every pose dependence lives in theta_x, the regressor Y_x (eq. 21-29)
-depends on velocities and accelerations only.
-
-C(x, x_dot) factorisation (used for the reference-velocity form of eq. 30):
-
-    C = [[0, -m [omega x d]x], [0, (1/2)([omega]x H - H [omega]x - [H omega]x)]]
-
-It reproduces eq. 8 (C x_dot = [m w x (w x d); w x H w]) and makes M_dot - 2C skew-symmetric,
-the property on which a Slotine-Li style adaptive law (paper's ref. [14]) rests; a factorisation
-that only reproduces C x_dot (e.g. [m[w][w]d ; [w]H]) does not have it.
-
-Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels`; the
-functions here convert their arguments and call it (numpy on 3-vectors and 6 x 10 matrices is
-call-overhead bound).
+The platform parameters theta_x of eq. 23 in the base frame (the regressor Y_x of eq. 21-29 then
+depends on velocities and accelerations only) and the factorisation of C that makes M_dot - 2C
+skew-symmetric: docs/theory/dynamics.md, (D1)-(D2). Each equation is one kernel of
+`cdpr_drake._kernels`; the functions here convert their arguments and call it.
 """
 
 from __future__ import annotations
@@ -46,7 +33,7 @@ def skew(v) -> np.ndarray:
 
 
 def cross3(a, b) -> np.ndarray:
-    """a x b of 3-vectors, written out: ``np.cross`` costs ~40 us a call on 3-vectors."""
+    """a x b of 3-vectors, written out (``np.cross`` is slow on 3-vectors: benchmarks/README.md)."""
     out = np.empty(3)
     _k.cross_into(_f64(a), _f64(b), out)
     return out
@@ -135,7 +122,7 @@ def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = 
     ``twist`` = x_dot gives the velocity of the C factor; ``reference_twist`` = x_r (eq. 30,
     default x_dot) what C multiplies; ``twist_dot`` the acceleration (x_ddot, or x_r_dot).
     Columns as eq. 24 (acceleration), 26-28 (velocity, with A(w) = w w^T - |w|^2 I, the
-    corrected eq. 27) and 29 (gravity). Pose-independent: see the module docstring.
+    corrected eq. 27) and 29 (gravity). Pose-independent: docs/theory/dynamics.md (D1).
     """
     twist = _f64(twist)
     reference = twist if reference_twist is None else _f64(reference_twist)

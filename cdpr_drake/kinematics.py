@@ -5,9 +5,8 @@ twist = [p_dot; omega] with omega in the base frame; l = l0 - r q (the winch win
 as q grows, so R q_dot = -J twist).
 
 Each equation is implemented once, as a compiled kernel of `cdpr_drake._kernels` (numba);
-the functions here convert their arguments, allocate the results and call it. (numpy on
-8 x 3 arrays is call-overhead bound: `cable_geometry` written with numpy calls costs ~17 us,
-the kernel ~0.3 us plus ~1.5 us of this wrapper.)
+the functions here convert their arguments, allocate the results and call it (numpy on 8 x 3
+arrays is call-overhead bound: benchmarks/README.md, "Figures the code rests on").
 """
 
 from __future__ import annotations

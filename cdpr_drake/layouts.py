@@ -237,7 +237,7 @@ def prediction_parts(num_cables: int) -> tuple:
     return tuple(zip(PREDICTION_FIELDS, (1, 6, m, 6, m, 6, 60, 6, 6, 12 * m, 12)))
 
 
-#: With the drawing-point friction estimated (`prediction_error`, "The capstan"), the prediction
+#: With the drawing-point friction estimated (docs/theory/prediction_error.md, "The capstan"), the prediction
 #: state adds the filtered capstan wrench H[g(mu_hat)] and its regressor column H[dg / d mu].
 CAPSTAN_FIELDS = ("filtered_capstan_wrench", "filtered_capstan_regressor")
 Z_CAPSTAN_WRENCH, Z_CAPSTAN_REGRESSOR = (CAPSTAN_FIELDS.index(name) for name in CAPSTAN_FIELDS)

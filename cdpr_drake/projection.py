@@ -1,22 +1,9 @@
 """Khalil's smooth parameter projection (seed paper, eq. 19 and 31; ref. [15], Lee & Khalil 1997).
 
-The printed eq. 19 and 31 are garbled; this module implements the projection from its
-definition. For each parameter i with bounds a_i <= b_i, gain gamma_i >= 0 and boundary
-layer delta_i > 0, the adapted rate is
-
-    gamma_i phi_i                              if a_i < theta_i < b_i,
-                                               or theta_i >= b_i and phi_i <= 0,
-                                               or theta_i <= a_i and phi_i >= 0;
-    gamma_i (1 + (b_i - theta_i)/delta_i) phi_i  if theta_i >= b_i and phi_i > 0;
-    gamma_i (1 + (theta_i - a_i)/delta_i) phi_i  if theta_i <= a_i and phi_i < 0.
-
-It equals the plain gradient law inside the bounds, is continuous in theta (the factor is 1 at
-the bound), lets the estimate move inward at full gain, and scales outward motion down to
-zero at b + delta (a - delta), so [a - delta, b + delta] is invariant in continuous time.
-
-The arithmetic is the compiled kernel `cdpr_drake._kernels.projected_rate_into` (and
-``projected_step_into``); every argument is vectorised over the parameters. ``gamma``, ``lower``, ``upper``
-and ``delta`` may each be a scalar (shared by all parameters) or have the shape of ``theta``.
+The gradient law inside the bounds [a_i, b_i], outward motion scaled down to zero at b + delta (a
+- delta), continuous in theta: (K1)-(K2) of docs/theory/projection.md, from the definition (the
+printed equations are garbled). The arithmetic is `_kernels.projected_rate_into` (and
+``projected_step_into``); ``gamma``, ``lower``, ``upper``, ``delta``: a scalar or theta's shape.
 """
 
 from __future__ import annotations
@@ -83,7 +70,7 @@ def projected_rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
         lower, upper: bounds a_i <= b_i (an infinite bound leaves that side free).
         delta: boundary-layer widths delta_i > 0.
 
-    Returns the rate, shape of ``theta``. Raises ValueError on bad input (see module docstring).
+    Returns the rate (K1), shape of ``theta``. Raises ValueError naming a bad argument.
     """
     return _rate(*_validated(theta, phi, gamma, lower, upper, delta))
 
@@ -103,12 +90,8 @@ def _rate(theta, phi, gamma, lower, upper, delta) -> np.ndarray:
 
 
 def projected_step(theta, phi, gamma, lower, upper, delta, dt) -> np.ndarray:
-    """Explicit Euler step of eq. 19 / 31, clamped: clip(theta + dt rate, a - delta, b + delta).
-
-    The clamp is not in the paper: in discrete time a step taken from just inside b + delta
-    can overshoot the continuous-time invariant set by O(dt); clamping keeps the estimate in
-    [a - delta, b + delta], the set the continuous law guarantees.
-    """
+    """Explicit Euler step of eq. 19 / 31, clamped to [a - delta, b + delta], the set the
+    continuous law keeps (K2 of docs/theory/projection.md; the clamp is not in the paper)."""
     step = _array("dt", dt, None)
     if step.ndim != 0 or not step > 0 or not math.isfinite(step):
         raise ValueError(f"dt: {dt!r} given; a scalar step dt > 0 required")

@@ -4,14 +4,9 @@ A `Trajectory` joins consecutive `Waypoint`s by quintic minimum-jerk segments, e
 velocity and acceleration at both ends: the whole is C^2, and two equal consecutive poses give
 a rest. Each pose coordinate, the Euler angles included, follows the quintic; the twist and
 acceleration returned speak the paper's convention, omega = S(o) o_dot and
-omega_dot = S_dot o_dot + S o_ddot (eq. 4).
-
-`pick_and_place()` is the task of Fig. 5: 0 -> A -> B (pick at t1 = 19 s) -> C (drop at
-t2 = 40 s) -> D -> 0. The paper draws the path but prints no coordinates or timing; those
-here are chosen to fit CoGiRo's workspace and the events of Section V-B.
-
-The evaluation is the compiled kernel `_kernels.trajectory_into` (the trajectory source reads
-it at 2 kHz); `Trajectory.segments` hands its arrays to other kernels.
+omega_dot = S_dot o_dot + S o_ddot (eq. 4). `pick_and_place()` is the task of Fig. 5 (the paper
+prints no coordinates or timing; those here fit CoGiRo's workspace and Section V-B's events).
+The evaluation is the compiled kernel `_kernels.trajectory_into`.
 """
 
 from __future__ import annotations

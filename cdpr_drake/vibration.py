@@ -1,34 +1,10 @@
 """Vibration modes of the elastic CDPR held by its joint PD: why a realistic run rings.
 
-After the pick and the drop, a run on elastic cables (`scenarios/cogiro_realistic.yaml`) rings
-at ~1.4 Hz for 10-15 s in the true pose, the tensions and the estimates. That is neither a
-cable mode alone (the platform on its cables with the motors free: 2.7-5.8 Hz) nor a mode of
-the rigid model: it is the platform on each cable's spring k_i = EA_i / L_i in series with the
-motor held by the PD's joint stiffness K_p, whose length stiffness K_p / r_i^2 (5.9e4 N/m for
-CoGiRo's K_p = 30 N m / rad, r = 22.5 mm) is of the cable's order (~1.7e4 N/m for 15 m).
-
-Linearised about a static pose x0 (the platform at rest, each cable carrying its rest tension
-t_i), in the coordinates z = [dx (6: dp and the small rotation dphi, base frame); dq (m)]:
-
-    stretch rate      s_dot = J x_dot + R q_dot        (s = l + d - L, L = L0 - r q: `cables`)
-    M_bar z_ddot + D_bar z_dot + K_bar z = 0,
-    M_bar = blockdiag(M(theta), I_m),
-    K_bar = B^T diag(k) B + blockdiag(0, K_p),   D_bar = B^T diag(beta k) B + blockdiag(0, K_d),
-    B = [J, R],  k_i = EA_i / L_i,  L_i = (l_i + d_i) / (1 + t_i / EA_i),
-
-with J the Jacobian of eq. 3, R = diag(r), M(theta) of eq. 7 (platform and payload) and each
-motor held by its PD about its static torque: tau = tau_0 - K_p dq - K_d dq_dot (eq. 12 with
-e_q = -dq, its wrench returned to the motors by a tension distribution that passes it
-through: R W^+ W R^-1 K_p, which on the platform's modes is K_p; the two null-space
-directions of W then only change the internal tensions). The eigenvalues lambda of the
-first-order system [[0, I], [-M_bar^-1 K_bar, -M_bar^-1 D_bar]] give each oscillatory mode's
-frequency |Im lambda| / 2 pi and damping ratio -Re lambda / |lambda|.
-
-Neglected, each small at CoGiRo's values: the geometric stiffness t_i / l_i of the cables'
-rotation (~30 N/m against ~1.7e4 N/m), the lumped cable mass, the winch friction's slope, the
-capstan coupling, and the dual-space feedforward (a function of the desired trajectory, not of
-the state). `tests/test_vibration.py` checks the frequency and the damping ratio against the
-elastic plant's own step under a per-step joint PD.
+The platform on each cable's spring k_i = EA_i / L_i in series with the motor held by the PD's
+joint stiffness K_p (eq. 12), linearised about a static pose: M_bar z_ddot + D_bar z_dot + K_bar z
+= 0 in z = [dx; dq], with M(theta) of eq. 7 and J of eq. 3. Derived, with what it neglects, in
+docs/theory/vibration.md, (V1)-(V6); `tests/test_vibration.py` checks it against the elastic
+plant's own step.
 """
 
 from __future__ import annotations
@@ -55,7 +31,7 @@ class Modes:
 
 def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
                       drum_side_length, kp, kd) -> Modes:
-    """The modes of M_bar z_ddot + D_bar z_dot + K_bar z = 0 (module docstring) at ``pose``
+    """The modes of (V2)-(V6) of docs/theory/vibration.md at ``pose``
     with the base-frame inertial parameters ``theta`` (eq. 22-23, platform and payload) and
     the rest ``tensions`` t; ``axial_stiffness`` EA [N], ``damping`` beta [s] (c = beta k),
     ``drum_side_length`` d [m], joint PD gains ``kp`` [N m/rad], ``kd`` [N m s/rad] (one value

@@ -199,7 +199,8 @@ class DualSpaceAdaptiveConfig:
 @dataclasses.dataclass
 class DrawingPointFrictionEstimateConfig:
     """The composite controller's estimate of the capstan friction at the drawing points (one
-    mu shared by all; `systems.composite.CapstanEstimate`, `prediction_error` "The capstan")."""
+    mu shared by all; `systems.composite.CapstanEstimate`, docs/theory/prediction_error.md,
+    "The capstan")."""
 
     # Where the tension sensors sit, "drum" or "platform": must be plant.tension_sensors.at.
     sensors_at: str = "drum"

@@ -1,6 +1,4 @@
-"""The experiment: a loaded scenario turned into a Drake Diagram (`experiment.blocks`,
-`experiment.diagram`), simulated (`experiment.simulation`) and swept (`experiment.sweep_runner`,
-`experiment.sweep_results`)."""
+"""The experiment: a scenario turned into a Drake Diagram, simulated and swept."""
 
 from .diagram import LOGGED_SIGNALS, DiagramHandles, make_diagram
 from .simulation import RunResult, simulate

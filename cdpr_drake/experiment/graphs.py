@@ -1,14 +1,7 @@
-"""Graphs of a built diagram that a person can read: the paper's blocks at the top level, and
-the inside of each block as a graph of its own.
-
-`top_level_dot` is Drake's `GetGraphvizString(max_depth=1)`: the blocks (trajectory,
-controller, tension distribution, motor torque, plant, winch friction, payload, log, and the
-fault blocks when enabled) with their named ports, each a box, none of their plumbing.
-`block_dots` gives, for every block that is itself a Diagram (the plant, the controller, the
-tension distribution, ...), the graph of its inside. Class names are shown without their module
-path; Drake's ids and edge order are normalised (`report.normalize_dot`) so that the same code
-always exports the same text.
-"""
+"""Graphs of a built diagram that a person can read: the paper's blocks at the top level (Drake's
+`GetGraphvizString(max_depth=1)`: named ports, no plumbing), and the inside of each block that is
+a Diagram as a graph of its own; class names without their module path, ids and edge order
+normalised (`report.normalize_dot`), so that the same code always exports the same text."""
 
 from __future__ import annotations
 

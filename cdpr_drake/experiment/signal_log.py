@@ -2,7 +2,7 @@
 
 One input port per logged output port (named ``SYSTEM.PORT``), stacked by a C++ Multiplexer
 into ONE VectorLogSink (``sink``): one C++ publish event per logging period instead of one per
-signal (19 sinks cost ~9 us per 0.5 ms sample at 1 ms, one ~1 us).
+signal (the costs of both: benchmarks/README.md, "Figures the code rests on").
 """
 
 from __future__ import annotations

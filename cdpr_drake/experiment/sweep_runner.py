@@ -66,9 +66,8 @@ def run_task(base: str, overrides: list[str], controller_module: str | None = No
 _ROW_MARK = "CDPR_SWEEP_ROW "
 
 #: Environment of the worker processes: numpy's BLAS single-threaded (unless set otherwise).
-#: OpenBLAS's spare thread spin-waits after each of the many tiny matrix calls of a run:
-#: measured here, a 1 s run took 0.83 s of CPU with it and 0.63 s without, and 2 workers on
-#: 2 cores sped a sweep up only 1.28x as each worker kept ~1.3 cores busy.
+#: OpenBLAS's spare thread spin-waits after each of the many tiny matrix calls of a run, so a
+#: worker keeps more than one core busy (benchmarks/README.md, "Figures the code rests on").
 SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -113,8 +112,8 @@ class RecyclingProcessPool(cf.Executor):
 
     Why not that argument: CPython 3.11 to 3.14 deadlock with it when tasks are queued
     (gh-115634: the idle-worker semaphore keeps a stale token, a worker exiting at its limit is
-    not replaced, and once none is left the queue waits forever; measured here on 3.11.7: a
-    sweep stopped after 2 x 4 runs). Here each slot runs one task at a time, so a slot's
+    not replaced, and once none is left the queue waits forever; benchmarks/README.md says how
+    it showed here). Here each slot runs one task at a time, so a slot's
     executor never holds a backlog, and recycling is an executor replaced, not a worker
     respawned. A worker that dies (segfault, OOM kill) breaks only its own slot: the one task
     it was running gets BrokenProcessPool, the slot is replaced, the others go on.

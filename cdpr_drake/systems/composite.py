@@ -15,15 +15,15 @@ from .feedforward import NominalDynamics
 
 
 #: Where the tension sensors can sit (`tension_sensors.SENSOR_LOCATIONS`), and the sign s of
-#: the capstan term each gives (`prediction_error`, "The capstan").
+#: the capstan term each gives (docs/theory/prediction_error.md, "The capstan").
 CAPSTAN_SIGNS = {"drum": _composite_kernels.CAPSTAN_DRUM, "platform": _composite_kernels.CAPSTAN_PLATFORM}
 
 
 @dataclasses.dataclass(frozen=True)
 class CapstanEstimate:
-    """The drawing-point friction coefficient mu as one more estimate (`prediction_error`, "The
-    capstan"): one mu shared by every drawing point, the entry 2m + 10 of theta, adapted by the
-    prediction term with gain ``gamma`` through the same smooth projection as the others, onto
+    """The drawing-point friction coefficient mu as one more estimate
+    (docs/theory/prediction_error.md, "The capstan"): one mu shared by every drawing point, the
+    entry 2m + 10 of theta, adapted by the prediction term with gain ``gamma`` through the same smooth projection as the others, onto
     [``lower``, ``upper``] with boundary layer ``delta``, from ``initial``.
 
     ``sensors_at``: where the tension sensors sit ("drum" or "platform"), which decides the
@@ -41,7 +41,7 @@ class CapstanEstimate:
     winch_directions: np.ndarray
     sliding_speed: float
     # The motors also pay the capstan loss, tau_ff += R loss at mu_hat, the latest readings and
-    # the desired speeds (`prediction_error`, "The capstan").
+    # the desired speeds (docs/theory/prediction_error.md, "The capstan").
     compensate: bool = True
 
     def validated(self, m: int) -> "CapstanEstimate":

@@ -20,8 +20,9 @@ A user's own controller with these ports can replace any of them in
 Inside, a controller is a small Diagram: a C++ Multiplexer stacks the three inputs into the
 one input of a leaf system (``control_law``), whose one discrete state group
 (`layouts.controller_layout`, rows `CdprController.state_rows`) holds the outputs and the
-law's own state, split into the output ports by a C++ Demultiplexer. At 2 kHz every Python call into Drake costs ~1.5 us, more than the
-arithmetic behind it; this way an update reads one input and opens one writable view.
+law's own state, split into the output ports by a C++ Demultiplexer. At 2 kHz every Python
+call into Drake costs more than the arithmetic behind it (benchmarks/drake_call_costs.py); this
+way an update reads one input and opens one writable view.
 
 The extension point is a `ControlLaw`, handed to `CdprController` complete (composition: the
 controller reads it once, in its constructor, so nothing depends on the order attributes are
@@ -50,9 +51,8 @@ from ..model import CONTROL_PERIOD, CdprModel, per_cable
 #: The RMS length residual [m] up to which the controllers take the least-squares forward
 #: kinematics as their pose estimate (the other settings: `kinematics.forward_kinematics`'s). A
 #: real robot's encoder lengths never fit its model exactly (cable stretch, calibration errors:
-#: 0.3 mm median, 3.2 mm at worst on `scenarios/cogiro_realistic.yaml`, where the 1e-6 m of
-#: `kinematics.FK_RESIDUAL_TOLERANCE` rejected every sample and froze the estimate); rigid cables
-#: and the exact model fit to ~1e-12 m. Above it (lengths no pose comes near) the last estimate is
+#: the residuals of `scenarios/cogiro_realistic.yaml` are in benchmarks/README.md, far above
+#: `kinematics.FK_RESIDUAL_TOLERANCE`). Above it (lengths no pose comes near) the last estimate is
 #: held and the failure counted.
 FK_RESIDUAL_TOLERANCE = 1e-2
 

@@ -24,8 +24,8 @@ the outputs are discrete state written by that step (functions of the integrated
 with it; `set_platform_state` keeps them consistent), all in ONE state group
 (`layouts.plant_layout`)
 that Drake's C++ Demultiplexer splits into the named ports: reading them is C++, not a Python
-call (each Python output callback costs ~3-5 us, more than its arithmetic), and the step opens
-one writable view of the state (each costs ~1.5 us) instead of seven.
+call (a Python output callback costs more than its arithmetic, benchmarks/drake_call_costs.py),
+and the step opens one writable view of the state instead of seven.
 
 Richer truths than the controllers' model (each off by default; `cables` and
 `tension_sensors` derive their equations):

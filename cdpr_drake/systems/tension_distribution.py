@@ -8,9 +8,9 @@ Output ports:
     ``feasible`` (1)   1.0 if t is admissible, else 0.0
     ``failures`` (1)   running count of control periods whose result was infeasible
 
-Inside (the block runs at 2 kHz, and each Python callback Drake makes costs ~3 us, more than
-the polygon method itself): ONE Python output port of a leaf system computes [t; feasible]
-from the two inputs, and only from them (its prerequisites), so the distribution is computed
+Inside (the block runs at 2 kHz, and each Python callback Drake makes costs more than the
+polygon method itself, benchmarks/drake_call_costs.py): ONE Python output port of a leaf system
+computes [t; feasible] from the two inputs, and only from them (its prerequisites), so the distribution is computed
 once per change of its inputs (once per control period behind the discrete controller), not
 at every integrator stage, nor when time or state change. Drake's C++ Demultiplexer splits it
 into ``tensions`` and ``feasible``; the failure count (the paper's "TD failure") is the

@@ -5,7 +5,7 @@ controller reads: x_d = [x y z phi theta psi], x_dot_d = [p_dot; omega], x_ddot_
 [p_ddot; omega_dot], q_d = (l0 - l(x_d)) / r (eq. 1-2) and q_dot_d = -J(x_d) x_dot_d / r
 (eq. 3). One port rather than five, as Drake's own controllers take one ``desired_state``:
 the vector is read at 2 kHz, and each port a controller reads costs it a call into Drake
-(~0.6 us, more than the arithmetic behind it).
+(more than the arithmetic behind it: benchmarks/drake_call_costs.py).
 """
 
 from __future__ import annotations

@@ -1,13 +1,6 @@
-"""Tension distribution (seed paper, eq. 9): cable tensions t in [t_min, t_max] with W t = f.
-
-- `distribution`: `distribute`, `distribute_many` and the per-sample `PolygonDistribution`
-  (the polygon centroid of the paper's ref. [7], the QP, a brute-force reference);
-- `problem`: the problem's data and its result (`TensionResult`, bounds checks);
-- `qp`: the minimum-norm QP on Drake's solvers;
-- `_polygon`: the compiled polygon walk.
-
-The names a caller needs are importable from here.
-"""
+"""Tension distribution (eq. 9; docs/theory/tension_distribution.md): `distribution` (`distribute`,
+the per-sample `PolygonDistribution`), `problem` (`TensionResult`, the checks), `qp` and the
+compiled walk `_polygon`; the names a caller needs are importable from here."""
 
 from .distribution import (METHODS, PolygonDistribution, distribute, distribute_many,
                            particular_and_null_space)

@@ -3,9 +3,9 @@ paper's ref. [7]): the partition basis, the edge walk, the centroid and the tens
 best effort of an empty polygon (the min-max violation LP, `lp3_into`, which also gives the
 workspace's capacity margin and largest payload).
 
-`tension` holds the method's description (its module docstring: the walk, the start, the
-degenerate cases, the best effort) and the numpy reference paths (brute force, the min-max
-violation LP over every vertex); this module is the one implementation of the common path,
+docs/theory/tension_distribution.md holds the method's description (the walk, the start, the
+degenerate cases, the best effort); `tension.distribution` the numpy reference paths (brute
+force, the min-max violation LP over every vertex); this module is the one implementation of the common path,
 called by `tension.distribute`, `tension.distribute_many`, `workspace` and, as one compiled
 call per sample, by `tension.PolygonDistribution.into`.
 
@@ -191,7 +191,7 @@ def _edge_direction(work, j, upper):
 @_jit
 def walk_into(work, eps, scale, vx, vy, dx, dy, on_line, line, verts):
     """Edge walk of the feasible polygon of eq. 9 in lambda space (ref. [7] Section 3; the
-    `tension` module docstring, "The walk").
+    docs/theory/tension_distribution.md, "The walk").
 
     ``work``: the strips, rows (n_jx, n_jy, lo_j, hi_j, ...). ``scale``: max_j |n_j|_1 (or a
     bound of it). Start: the point (vx, vy) and the direction (dx, dy); on_line=True: a point on
@@ -577,8 +577,8 @@ def _strip_rows(work, A, r):
 
 @_jit
 def min_max_violation_from(work, bounds, basis):
-    """The best effort of an empty polygon (`tension` module docstring): lambda minimising the
-    largest bound violation s = max_j max(lo_j - n_j . lambda, n_j . lambda - hi_j), an LP in
+    """The best effort of an empty polygon ((T6) of docs/theory/tension_distribution.md): lambda
+    minimising the largest bound violation s = max_j max(lo_j - n_j . lambda, n_j . lambda - hi_j), an LP in
     (lambda, s) (rows: `_strip_rows`) solved by `lp3_into`, from ``basis`` (3 rows; updated
     to the optimal one: any basis is dual feasible again for other lo, hi with the same N).
     When it is not dual feasible (basis[0] < 0, or refused), the dual starts at y = 1/2 on the

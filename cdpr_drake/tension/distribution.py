@@ -1,109 +1,13 @@
 """Tension distribution (seed paper, eq. 9 and Section III): admissible cable tensions t with W t = f.
 
-Convention: ``W t = wrench``, W the n x m wrench matrix of `kinematics.wrench_matrix` (W = -J^T),
-so the static-equilibrium wrench is ``wrench = -f_g``. Bounds ``t_min <= t <= t_max`` are scalars
-or (m,) arrays and must be finite.
-
-Methods of `distribute`:
-
-``"polygon"`` (the paper's ref. [7]; Gouttefarde, Lamaury, Reichert, Bruckmann, IEEE T-RO 2015,
-Section 3), for m = n + 2 cables. t = t_p + N lambda with lambda in R^2; each cable i gives a
-strip ``lo_i <= n_i . lambda <= hi_i`` (lo_i = t_min,i - t_p,i, hi_i = t_max,i - t_p,i, n_i row
-i of N). The feasible polygon, their intersection, is found by walking its edges and the
-tensions are taken at its area centroid (shoelace formula over every edge, the closing one
-included). The centroid is affine-invariant, so the answer does not depend on the choice of t_p
-and N (tested with other free cables, an SVD basis, a shifted t_p and permuted cables).
-
-    The walk. On a line the walk moves so that the line's own strip lies on its left
-    (counter-clockwise). The next vertex is the nearest crossing ahead with another cable's
-    *relevant* line: the far line of a strip the point is in (leaving it), or the near line of
-    a strip it is outside of (entering it); the walk switches to that line. A zero-length step
-    is taken when the point is already on a line it is about to leave (degenerate vertex).
-    Along the walk the number of satisfied strips never decreases: a strip is left only at its
-    boundary, where the walk turns left and stays in it. Between two increases the walk goes
-    around the boundary of the region of the satisfied strips, so it either enters a new strip
-    before its accumulated turn reaches 2 pi, or that region misses some strip and the feasible
-    set is empty. Once all m strips are satisfied the walk is on the polygon's boundary and
-    goes around it once; it stops when it takes again the line it entered the boundary on (a
-    line holds one edge of a convex polygon), or after a turn of 2 pi. At most m increases,
-    each within O(m) steps of O(m) work: no iteration to convergence, no enumeration of line
-    pairs.
-
-    The start: the walk starts from the min-norm solution (the paper's W^+ f, lambda_0 from a
-    2 x 2 system), kept inside the strips of the two free cables, with a first ray along
-    +lambda_1 onto the boundary. On the CoGiRo cases W^+ f is admissible 99.9 % of the time, so
-    the walk takes k + 1 passes over the cables for a k-gon (median 5, p95 6). (With an
-    explicit ``basis`` it starts at the crossing of two lower-bound lines instead.)
-
-    Degenerate cases: parallel lines never cross (|n_j . d| below 1e-13 of the scale counts
-    as parallel, which also makes a row of N that is zero up to rounding a pure in/out test);
-    a vertex on several lines is walked through with zero-length steps; a polygon reduced to a
-    segment (t_min = t_max on one cable, or a strip thinner than the tolerance) or to a point
-    gives the segment's midpoint or the point (when twice the area is below 1e-9 times the
-    squared extent, the length-weighted centroid of the boundary is used instead of the area
-    centroid: a segment's midpoint). Should the walk ever exceed its step bound (never
-    observed in the tests and the fuzzing), the brute-force polygon answers and
-    ``used_fallback`` says so.
-
-``"qp"``: any m. ``min ||t - t_mid||^2 s.t. W t = f, t_min <= t <= t_max`` (t_mid the middle of
-the bounds) with a solver shipped with Drake (Clarabel by default, or OSQP), in a program built
-once (`QpTensionDistribution`) whose coefficients are updated per call.
-
-For a control loop, `PolygonDistribution` (fixed bounds) gives bitwise the tensions and the
-verdict of ``distribute(..., "polygon")`` in one compiled call per sample, written into an array.
-
-``"brute_force"``: m = n + 2; all crossings of the 2m bound lines in lambda space, the feasible
-ones ordered by angle around their mean, then the same centroid. The reference of the tests.
-
-Infeasible wrenches: ``feasible=False`` always flags the answer, and ``tensions`` is then a
-best effort that still satisfies W t = f exactly: the t minimising the largest bound violation
-``max_i max(t_min,i - t_i, t_i - t_max,i)``, an LP in (lambda, s): min s subject to
-``lo_i - s <= n_i . lambda <= hi_i + s``. For polygon it is solved in the same compiled call as
-the walk (`_polygon.min_max_violation`: the simplex method on its dual, 2m columns and 3 rows,
-started at y = 1/2 on the two lines of one cable, a certificate of optimality at the end: a
-handful of pivots, ~2 us); for brute_force by today's reference, all vertices of the 3-D
-problem in numpy (every triple of the 2m constraints, ~0.3 ms); for qp a Clarabel LP. (The
-same LP gives the workspace's capacity margin, `workspace`.) ``max_violation`` reports that
-largest violation (its optimal value is the same for all methods). A wrench matrix
-of rank < n gives ``status="rank_deficient"`` and the least-squares tensions clipped to the
-bounds (W t = f cannot hold then).
-
-Feasibility tolerance: a bound may be exceeded by ``tolerance`` (default 1e-9 times the largest
-bound magnitude, >= 1e-9 N); in particular a polygon whose optimal largest violation is below it
-(a point, within rounding) is feasible. The tensions of a feasible polygon/brute_force result are
-then put on their bounds (a change below the tolerance), so feasible means t_min <= t <= t_max.
-
-Speed. The paper's point is a TD fast enough for a 2 kHz loop. `PolygonDistribution.into`, the
-control loop's entry point (fixed bounds, reused buffers), runs the whole common path (the
-finiteness test, the partition solve, the start, the walk, the centroid, the tensions and their
-bounds) in ONE compiled call, `_polygon.polygon_into`: a median of ~2 us a call from (W, f),
-~1.6 us of it in the kernel (~1 us the partition solve, ~0.5 us the walk, centroid and
-tensions). `distribute` runs the same kernel inside `_polygon.distribute_polygon`, which also
-checks the bounds, computes the tolerance and allocates the results (~5 us with the
-`TensionResult`, 11-18x faster than Drake's OSQP on a reused program; it was ~12 us with
-those steps in numpy). An infeasible wrench costs ~3-4 us in ``into`` and ~6-8 us in
-`distribute` (0.4-0.7 ms when the LP was numpy). `distribute_many` runs the kernel in one
-compiled loop over a stack (~1.2-1.5 us a feasible case). Measured numbers:
-``benchmarks/tension_distribution.py``. What it took:
-
-* No pseudo-inverse and no SVD (30 us and 18 us alone in numpy). W = [W1 W2] with W1 the n
-  columns of the non-free cables: ONE n x n solve with an n x 3 right-hand side [f, W2] gives
-  t_p = [W1^-1 f; 0] and N = [W1^-1 W2; -I], a valid null-space basis, and the 3 x 3 Gram
-  product of its result the start W^+ f (`_kernels.partition_solve_into`, LU with partial
-  pivoting). The free cables default to the last two, which keeps cond(W1) <= 21 over the
-  CoGiRo test workspace (the worst pairs reach 7e4); any pair can be chosen (``free_cables``),
-  and a singular or badly conditioned W1 falls back to the SVD basis.
-* The walk, the centroid and the tensions are compiled (numba, `_polygon`) over arrays: the
-  strips as an (m, 5) array, the vertices written into a preallocated buffer. Each pass over
-  the cables is ~10 scalar operations per cable, where Python floats took ~1.7 us a pass and
-  each numpy call on an 8-vector costs 1-2 us. No fast-math, so every result is the IEEE-754
-  value of the operations as written (`_polygon`, "Floating point").
-* Starting at W^+ f instead of a corner of the free cables' box cut the passes from a mean of
-  7.0 (p95 11, max 21) to 5.3 (p95 6, max 9); entering the polygon does not repeat the pass;
-  the walk ends on line identity instead of walking back to the first vertex.
-* The rare outcomes stay numpy here and are `distribute`'s even when `into` is called: the
-  brute-force fallback, the SVD basis, and the numpy LP should the compiled one ever end
-  without a certificate (``used_fallback`` then says so; never observed in the tests).
+``W t = wrench`` with W of `kinematics.wrench_matrix` (W = -J^T) and finite bounds ``t_min <= t
+<= t_max``. `distribute` offers ``"polygon"`` (m = n + 2, the paper's ref. [7]: the edge walk of
+the feasible polygon in the null space and its centroid, compiled in `_polygon`), ``"qp"`` (any
+m, a solver shipped with Drake) and ``"brute_force"`` (the tests' reference); an infeasible
+wrench gets a flagged best effort minimising the largest bound violation, W t = f still exact.
+`PolygonDistribution.into` is the control loop's entry point (one compiled call a sample).
+Derived, with the start, the degenerate cases and the tolerance, in
+docs/theory/tension_distribution.md, (T1)-(T6); measured speeds in benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -327,7 +231,7 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
     else:
         polygon = verts[:k].copy() if status == _polygon.OK else None
     if polygon is None:
-        # the compiled LP for polygon, today's numpy enumeration for brute_force (the
+        # the compiled LP for polygon, the numpy enumeration for brute_force (the
         # reference) and whenever the compiled one gives no certificate
         ok = False
         if method == "polygon" and status != _polygon.UNSOLVED:
@@ -406,7 +310,7 @@ def _polygon_fast(W, wrench, t_min, t_max, free_cables, tolerance):
 
 def distribute(W, wrench, t_min, t_max, method: str = "polygon", *, free_cables=None, basis=None,
                tolerance: float | None = None) -> TensionResult:
-    """Tension distribution of eq. 9: admissible t with ``W t = wrench`` (module docstring).
+    """Tension distribution of eq. 9: admissible t with ``W t = wrench`` (docs/theory/tension_distribution.md).
 
     Args:
         W: (n, m) wrench matrix (`kinematics.wrench_matrix`).
@@ -470,8 +374,9 @@ def distribute_many(W, wrenches, t_min, t_max, method: str = "polygon", *, free_
     Returns:
         A `TensionBatch` (tensions (N, m), feasible (N,), max_violation (N,)). For polygon
         (m = n + 2) the cases run in one compiled loop (`_polygon.distribute_many_into`), and
-        its tensions are bitwise those of `distribute`; the rare outcomes (module docstring)
-        are `distribute`'s own. Other methods call `distribute` case by case (qp for m != n + 2).
+        its tensions are bitwise those of `distribute`; the rare outcomes
+        (docs/theory/tension_distribution.md) are `distribute`'s own. Other methods call
+        `distribute` case by case (qp for m != n + 2).
     """
     Ws = _stack("W", W, 3)
     F = _stack("wrenches", wrenches, 2)

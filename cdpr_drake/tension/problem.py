@@ -1,6 +1,5 @@
-"""The tension distribution problem (eq. 9): W t = f with t_min <= t <= t_max, its inputs
-checked once and its outcome, `TensionResult`, shared by every method (`tension`'s polygon
-and brute force, `tension_qp`'s QP) and by the workspace analysis."""
+"""The tension distribution problem (eq. 9): W t = f with t_min <= t <= t_max, its inputs checked
+once and its outcome, `TensionResult`, shared by every method and by the workspace analysis."""
 
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ class TensionResult:
 
     Attributes:
         tensions: (m,) cable tensions [N]. If ``feasible`` is False, a flagged best effort
-            (module docstring): W t = f holds, the bounds do not.
+            ((T6) of docs/theory/tension_distribution.md): W t = f holds, the bounds do not.
         feasible: whether ``tensions`` satisfies W t = f and the bounds (within ``tolerance``).
         method: "polygon", "qp" or "brute_force".
         status: "ok"; "empty" (no admissible tensions); "rank_deficient" (rank W < n);

@@ -16,8 +16,8 @@ class QpTensionDistribution:
     updates coefficients (``UpdateCoefficients`` of the equality constraint and of the cost,
     ``set_bounds`` of the box) and calls the solver, so repeated calls cost the solve alone.
     ``solver``: "clarabel" (default; an interior-point method with an infeasibility
-    certificate) or "osqp". Infeasible problems get the best effort of the module docstring
-    from a second prebuilt program (an LP, Clarabel).
+    certificate) or "osqp". Infeasible problems get the best effort (T6) of
+    docs/theory/tension_distribution.md from a second prebuilt program (an LP, Clarabel).
     """
 
     def __init__(self, num_cables: int, num_dofs: int = 6, *, solver: str = "clarabel"):

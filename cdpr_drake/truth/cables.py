@@ -1,62 +1,11 @@
 """Elastic cables and the drawing points: the cable model of the realistic plant.
 
-Cable i runs from its winch drum over the drawing point A_i (the exit point a_i of eq. 2) to the
-platform attachment point B_i. Its parts, for the motor angle q_i and the pose x:
-
-- unstretched length off the drum  L_i = L0_i - r_i q_i          (eq. 1's winding sign, l = l0 - r q)
-- stretched length                 l_i(x) + d_i                  (chord of eq. 2 + drum-side length d_i)
-- stretch                          s_i = l_i(x) + d_i - L_i
-- stretch rate                     s_dot_i = J_i x_dot + r_i q_dot_i   (eq. 3; d_i is fixed)
-- axial stiffness                  k_i = EA_i / L_i              (a bar of length L_i: softer paid out)
-- damping                          c_i = beta_i k_i              (stiffness-proportional: a mode of
-                                   angular frequency w gets the damping ratio beta w / 2)
-- tension (platform side)          t_i = k_i s_i + c_i s_dot_i   if s_i > 0 and that is > 0, else 0
-
-A slack cable (s_i <= 0) carries exactly 0, and the damper never pulls: it can lower the
-tension to 0 but never below (a rope cannot push), and it acts on a taut cable only.
-
-Drawing-point friction (capstan law at the eyelet or pulley at A_i):
-
-    t_drum,i = t_i exp(mu beta_i sigma_i),   sigma_i = tanh(r_i q_dot_i / v0)
-
-beta_i is the angle the cable turns through at A_i: pi minus the angle between the unit
-direction w_i from A_i toward its winch (``winch_directions``, default -z, straight down a post)
-and the unit direction u_i from A_i toward B_i (eq. 3's u_i): beta_i = pi - acos(w_i . u_i).
-sigma_i is a smooth sign of the sliding through the eyelet: +1 while the winch hauls cable in
-(q_dot > 0: the drum side is the tight side), -1 while it pays out, C^inf through 0 so that the
-implicit step can linearise it; v0 [m/s] is the cable speed below which the sliding is not fully
-developed (tanh(1) = 0.76 at r q_dot = v0). The winch (eq. 10) then works against t_drum:
-I_m q_ddot = tau - tau_f - r t_drum, while the platform gets t (W t of eq. 6). The loss
-r q_dot (t_drum - t) >= 0 is the power the eyelet dissipates.
-
-Static start (`equilibrium_lengths`): at the pose x0 with the tensions t0 of the tension
-distribution (W t0 = -f_g), each cable is pre-stretched by its tension: t0 = EA s / L with
-s = l + d - L gives L = (l(x0) + d) / (1 + t0 / EA) and q = (L0 - L) / r. Held by the torques
-tau = R t0 (the friction is 0 at rest) the platform and the winches are then at rest exactly.
-
-The step (`elastic_step_into`). Generalised velocities v = [x_dot (6); q_dot (m)], mass matrix
-blockdiag(M(x), I_m). The cable springs are stiff (k r^2 / I_m and J^T K J / M reach kHz at
-EA = 1e9 N), the dry friction and the capstan's smooth sign are steep in q_dot: an explicit
-step at 0.5 ms is unstable there, substeps would cost their number in calls. So the step is
-linearly implicit, one linear solve and no iteration: with F the forces at the step's start,
-K = dF/d(position) of the springs and D = dF/dv of the dampers, the winch friction (its slope
-input) and the capstan,
-
-    (blockdiag(M, I_m) - h D - h^2/4 K) dv = h F + h^2/2 K v,     position += h (v + dv/2).
-
-The spring terms are trapezoidal (the average of the start and linearised end forces): A-stable
-and, for a linear spring, free of numerical damping, so the energy test holds over thousands of
-steps and the stiff modes stay bounded at any step. The damping and friction terms are backward
-Euler (h D): L-stable, so a stiff damped mode or the steep tanh of the friction decays instead
-of ringing (the trapezoidal factor of a mode with h lambda >> 1 tends to -1). K keeps J^T diag(k)
-J and its winch couplings (dt/dq = r (k + t / L)); the geometric stiffness t (I - u u^T) / l,
-~1e-3 of k, stays explicit. The winch rows are diagonal, so they are eliminated (Schur
-complement): one 6 x 6 solve, S dx_dot = rhs with S = M + sum_i w_i J_i^T J_i, as cheap as the
-rigid plant's step. When k -> inf, S tends to the rigid plant's M + JR^T (I_m + h F'(q_dot)) JR:
-the rigid limit is the rigid step.
-
-The compiled kernels (``*_into``) follow the conventions of `_kernels` (float64 C-contiguous
-arrays, outputs into caller arrays, no BLAS); the numpy functions below them are the API.
+Each cable is a unilateral spring-damper from its drum over its drawing point A_i to B_i
+(stretch s = l(x) + d - L with L = L0 - r q, eq. 1-3; t = k s + c s_dot, k = EA / L, c = beta k,
+never negative), the drawing point a capstan t_drum = t exp(mu beta sigma); the plant steps
+platform and winches (eq. 6-10) linearly implicitly, one 6 x 6 solve a step. Derived in
+docs/theory/cables.md, (C1)-(C12). The compiled kernels (``*_into``) follow the conventions of
+`_kernels`; the numpy functions beside them are the API.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -81,8 +30,8 @@ class RigidCables:
 
 @dataclasses.dataclass
 class ElasticCables:
-    """Unilateral spring-damper cables along their chords (module docstring); each list holds
-    one value for every cable or one per cable."""
+    """Unilateral spring-damper cables along their chords (docs/theory/cables.md, (C1)-(C7));
+    each list holds one value for every cable or one per cable."""
 
     # EA [N]: axial stiffness of the rope (Young's modulus times the metallic cross-section);
     # k_i = EA / L_i, L_i the unstretched length off the drum.
@@ -97,7 +46,7 @@ class ElasticCables:
 
 @dataclasses.dataclass
 class DrawingPointFriction:
-    """The capstan law at each drawing point (module docstring); off with coefficient 0."""
+    """The capstan law at each drawing point (docs/theory/cables.md, (C8)-(C9)); off with coefficient 0."""
 
     # mu: friction coefficient of the cable on its eyelet or pulley (t_drum = t e^(mu beta sigma)).
     coefficient: float = 0.0
@@ -125,9 +74,9 @@ class DrawingPointFriction:
 
 @_jit
 def cable_tension(EA, beta, L, s, s_dot):
-    """The tension law of one cable (module docstring): (t, k, c) with k = EA / L, c = beta k,
-    t = k s + c s_dot when s > 0 and that is > 0; else (0, 0, 0), the derivatives of a slack
-    cable (t = 0 whatever the state nearby)."""
+    """The tension law of one cable ((C7) of docs/theory/cables.md): (t, k, c) with k = EA / L,
+    c = beta k, t = k s + c s_dot when s > 0 and that is > 0; else (0, 0, 0), the derivatives of
+    a slack cable (t = 0 whatever the state nearby)."""
     k = EA / L
     c = beta * k
     f = k * s + c * s_dot
@@ -180,7 +129,7 @@ def _geometry(cables, x):
 @_jit
 def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, friction, external, s):
     """One step of the elastic plant (`systems.plant`): platform (eq. 6-8) and winches (eq. 10)
-    coupled by the cable springs, linearly implicit (module docstring, "The step"), on the
+    coupled by the cable springs, linearly implicit ((C11)-(C12) of docs/theory/cables.md), on the
     stacked state ``s`` whose parts start at ``rows``
     (`layouts.elastic_plant_layout(m).offsets(layouts.ELASTIC_FIELDS)`): the platform's x, q and
     q_dot are integrated; t, t_drum, the sensors' reading of plant sample ``sample``
@@ -328,7 +277,8 @@ def winch_direction_rows(value, m: int) -> np.ndarray:
 
 def equilibrium_lengths(chords, tensions, axial_stiffness, drum_side_length) -> np.ndarray:
     """L_i = (l_i + d_i) / (1 + t_i / EA_i): the unstretched lengths off the drums that carry
-    the tensions t_i at the chords l_i (t = EA s / L, s = l + d - L; module docstring)."""
+    the tensions t_i at the chords l_i (t = EA s / L, s = l + d - L; (C10) of
+    docs/theory/cables.md)."""
     chords = np.asarray(chords, dtype=float)
     return (chords + drum_side_length) / (1.0 + np.asarray(tensions, dtype=float) / axial_stiffness)
 

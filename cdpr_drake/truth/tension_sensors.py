@@ -1,19 +1,9 @@
 """Cable-tension sensors: what a force sensor on each cable reads (biased, noisy, quantised).
 
-CoGiRo measures every cable's tension (the paper's t_max = 5000 N is its force sensors' range).
-The plant's ``measured_tensions`` output is, for cable i at plant sample k (time k h),
-
-    t_meas,i = quantum floor((t_i + bias_i + std n_i,k) / quantum + 1/2)   (none if quantum = 0)
-
-with t_i the tension where the sensor sits: ``platform`` (at the attachment point B_i, the
-tension the platform gets) or ``drum`` (between winch and drawing point: the tension the winch
-works against, t_drum = t exp(mu beta sigma) with drawing-point friction). n_i,k ~ N(0, 1) is a
-function of (seed, k, i) alone: a counter-based generator (SplitMix64 finaliser of the three
-integers, then Box-Muller), so the same sample always reads the same noise however often and
-from whichever context it is evaluated, with no generator state in the system, like the encoder
-noise of `systems.sensors` (which draws numpy's default_rng((seed, k)) per sample: too slow
-inside the plant's compiled step). The kernels: `_kernels.standard_normal` and
-`_kernels.tension_sensors_into`, called by the plant's step.
+The plant's ``measured_tensions``: t_meas,i = quantum floor((t_i + bias_i + std n_i,k) / quantum +
+1/2) at plant sample k, t_i on the platform side or at the drum, n_i,k ~ N(0, 1) a function of
+(seed, k, i) alone; docs/theory/tension_sensors.md, (S1). The kernels: `_kernels.standard_normal`
+and `_kernels.tension_sensors_into`, called by the plant's step.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -30,8 +20,8 @@ SENSOR_LOCATIONS = ("platform", "drum")
 
 @dataclasses.dataclass
 class TensionSensors:
-    """The force sensors of the cables (module docstring). The defaults read the platform-side
-    tension exactly."""
+    """The force sensors of the cables ((S1) of docs/theory/tension_sensors.md). The defaults
+    read the platform-side tension exactly."""
 
     # Where the sensor sits: "platform" (at B_i) or "drum" (between winch and drawing point).
     at: str = "platform"
