@@ -1,4 +1,8 @@
-"""Shared fixtures of the math-core tests (fixtures only)."""
+"""Shared fixtures of the tests, and the `requires_program` marker of the tests that run a
+program outside the Python environment."""
+
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -31,3 +35,53 @@ def random_pose(rng):
         return rng.uniform(low, high)
 
     return draw
+
+
+#: Programs outside the Python environment that tests run: marker name -> (Debian package,
+#: the names it may have on PATH). `.ci/run` installs the packages.
+PROGRAMS = {
+    "dot": ("graphviz", ("dot",)),
+    "chromium": ("chromium", ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")),
+}
+#: Set (to anything) to fail, instead of skip, a test whose program is missing: CI has them all.
+REQUIRE_PROGRAMS = "CDPR_DRAKE_REQUIRE_PROGRAMS"
+
+
+def find_program(name: str) -> str | None:
+    """The path of program ``name`` of `PROGRAMS` (any of its names), None when not on PATH."""
+    return next((p for p in map(shutil.which, PROGRAMS[name][1]) if p), None)
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "requires_program(name): the test runs the program NAME (a key of "
+        "conftest.PROGRAMS); skipped, naming it and its Debian package, when it is not on PATH")
+
+
+def _missing(item) -> str | None:
+    """Why ``item`` cannot run here: the first program of its `requires_program` marks that is not
+    on PATH, named with its Debian package; None when it can."""
+    for mark in item.iter_markers("requires_program"):
+        (name,) = mark.args
+        if find_program(name) is None:
+            return f"needs the program `{name}`, not on PATH (Debian: apt-get install {PROGRAMS[name][0]})"
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    """A test whose program is missing is skipped (as a skip mark: before any fixture runs, and
+    listed by -rs under its own name) unless `REQUIRE_PROGRAMS` is set."""
+    if os.environ.get(REQUIRE_PROGRAMS):
+        return
+    for item in items:
+        reason = _missing(item)
+        if reason:
+            item.add_marker(pytest.mark.skip(reason=reason))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """With `REQUIRE_PROGRAMS` set, a test whose program is missing fails before its fixtures."""
+    reason = _missing(item) if os.environ.get(REQUIRE_PROGRAMS) else None
+    if reason:
+        pytest.fail(f"{reason}; {REQUIRE_PROGRAMS} is set")

@@ -18,7 +18,6 @@ import csv
 import json
 import os
 import runpy
-import shutil
 import signal
 import subprocess
 import sys
@@ -30,6 +29,7 @@ import pytest
 
 from cdpr_drake import cli
 from cdpr_drake.results import graph_files
+from conftest import find_program
 
 ROOT = Path(__file__).resolve().parent.parent
 STATIC_HOLD = str(ROOT / "scenarios" / "static_hold.yaml")
@@ -39,7 +39,7 @@ SHORT = "{duration: 0.3}"
 METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "td_failures",
                "slack_events", "min_tension_n", "max_tension_n", "sim_time_s", "wall_time_s")
 TIMING_KEYS = ("wall_time_s", "total_wall_time_s", "real_time_factor")
-HAVE_DOT = shutil.which("dot") is not None
+HAVE_DOT = find_program("dot") is not None
 
 
 def run(capsys, *argv):
@@ -225,12 +225,18 @@ def test_unexpected_error_is_one_line_with_a_hint(capsys, monkeypatch, tmp_path)
     assert "CDPR_DRAKE_TRACEBACK=1" in stderr and "Traceback" not in stderr
 
 
+def test_diagram_writes_dot(capsys, tmp_path):
+    code, stdout, _ = run(capsys, "diagram", STATIC_HOLD, "--controller", "pd", "--out", tmp_path / "pd.dot")
+    assert code == 0 and "wrote" in stdout
+    assert (tmp_path / "pd.dot").read_text().startswith("digraph _1 {")
+
+
+@pytest.mark.requires_program("dot")
 def test_diagram_writes_dot_and_svg(capsys, tmp_path):
     code, stdout, _ = run(capsys, "diagram", STATIC_HOLD, "--controller", "pd", "--out", tmp_path / "pd.svg")
-    assert code == 0
+    assert code == 0 and "wrote" in stdout
     assert (tmp_path / "pd.dot").read_text().startswith("digraph _1 {")
-    assert (tmp_path / "pd.svg").is_file() == HAVE_DOT
-    assert "wrote" in stdout
+    assert b"<svg" in (tmp_path / "pd.svg").read_bytes()
 
 
 def test_diagram_without_graphviz_fails_naming_what_to_install(capsys, monkeypatch, tmp_path):

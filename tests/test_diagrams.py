@@ -14,7 +14,6 @@ readable.
 """
 
 import re
-import shutil
 from pathlib import Path
 
 import pytest
@@ -74,7 +73,6 @@ def test_shipped_svgs_exist_and_were_rendered_from_the_shipped_dots(exported):
             f"{svg} was not rendered from {name}.dot; {HOW_TO_FIX}"
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz `dot` not installed (CI installs it)")
 def test_the_top_level_fits_a_laptop_screen():
     for name in cli.SHIPPED_DIAGRAM_CONTROLLERS:
         svg = (DIAGRAMS / f"{name}.svg").read_text()
@@ -83,7 +81,7 @@ def test_the_top_level_fits_a_laptop_screen():
         assert width >= 8 * 72      # scaled to the screen, not shrunk to a stamp
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz `dot` not installed (CI installs it)")
+@pytest.mark.requires_program("dot")
 def test_current_dot_renders_to_svg(exported, tmp_path):
     out = tmp_path / "pd.svg"
     message = cli.render_graph(exported["pd"], out)

@@ -32,10 +32,25 @@ CALLER = ("import numba\n\nfrom .callee import offset\n\n\n@numba.njit(cache=Tru
 
 
 def run(root: Path, guard: bool) -> float:
-    env = {**os.environ, "GUARD": "1" if guard else "0", "PYTHONPATH": str(root)}
+    """shifted(1.0) in a fresh interpreter whose environment is this one's without any numba or
+    Python setting another test (or the caller's shell) may have left (NUMBA_CACHE_DIR would move
+    the cache away from the folder the guard cleans, NUMBA_DISABLE_JIT skip it), and which writes
+    no bytecode: a stale .pyc of the edited callee would otherwise run its old code."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "PYTHON"))}
+    env.update(GUARD="1" if guard else "0", PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1",
+               PYTHONHASHSEED="0")
     out = subprocess.run([sys.executable, "-c", "from pkg.caller import shifted; print(shifted(1.0))"],
-                         capture_output=True, text=True, env=env, check=True)
+                         capture_output=True, text=True, env=env, cwd=root, check=True)
     return float(out.stdout.split()[-1])
+
+
+def edit(path: Path, text: str) -> None:
+    """Writes ``text`` (of another size) with a modification time 10 s after the old one: numba's
+    cache (and Python's) keys a source on its size and mtime, which a fast edit could repeat."""
+    before = path.stat()
+    assert len(text.encode()) != before.st_size
+    path.write_text(text)
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns + 10_000_000_000))
 
 
 def test_editing_a_callee_invalidates_its_callers_cache(tmp_path):
@@ -46,10 +61,10 @@ def test_editing_a_callee_invalidates_its_callers_cache(tmp_path):
     (pkg / "callee.py").write_text(CALLEE.format(value="1.0"))
     assert run(tmp_path, guard=True) == 4.0                       # compiled and cached
     assert list((pkg / "__pycache__").glob("caller.*.nbc"))
-    (pkg / "callee.py").write_text(CALLEE.format(value="2.0"))    # the callee only
+    edit(pkg / "callee.py", CALLEE.format(value="20.0"))          # the callee only
     assert run(tmp_path, guard=False) == 4.0                      # numba alone: stale
-    assert run(tmp_path, guard=True) == 6.0                       # the guard: recompiled
-    assert run(tmp_path, guard=True) == 6.0                       # and cached again
+    assert run(tmp_path, guard=True) == 42.0                      # the guard: recompiled
+    assert run(tmp_path, guard=True) == 42.0                      # and cached again
 
 
 def test_every_module_with_kernels_is_a_watched_source():

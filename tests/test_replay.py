@@ -3,7 +3,6 @@
 import base64
 import os
 import re
-import shutil
 import struct
 import subprocess
 import sys
@@ -256,12 +255,7 @@ def test_refuses_bad_arguments(model, tmp_path, kwargs, message):
     assert isinstance(ReplayError("x"), ValueError)
 
 
-CHROMIUM = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)),
-                None)
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on PATH (Debian: apt-get install "
-                    "chromium); the headless-browser check of replay.html is skipped")
+@pytest.mark.requires_program("chromium")
 def test_replay_renders_in_headless_chromium(short_replay, tmp_path):
     _, path = short_replay
     shot = tmp_path / "replay.png"
@@ -272,8 +266,7 @@ def test_replay_renders_in_headless_chromium(short_replay, tmp_path):
     assert shot.stat().st_size > 10_000
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on PATH (Debian: apt-get install "
-                    "chromium); the headless-browser check of replay.html is skipped")
+@pytest.mark.requires_program("chromium")
 def test_browser_check_fails_a_page_that_draws_nothing(tmp_path):
     page = tmp_path / "blank.html"
     page.write_text('<html><body><div id="cdpr-legend"></div>'
@@ -286,8 +279,7 @@ def test_browser_check_fails_a_page_that_draws_nothing(tmp_path):
     assert "no three.js <canvas>" in done.stdout and "blank" in done.stdout
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on PATH (Debian: apt-get install "
-                    "chromium); the headless-browser check of replay.html is skipped")
+@pytest.mark.requires_program("chromium")
 @pytest.mark.parametrize("prop, expected", [("material.color", "blue"), ("color", "red")])
 def test_meshcat_keyframes_material_color_but_not_color(tmp_path, prop, expected):
     """The colour track record_replay relies on: a red box keyframed blue from frame 0.

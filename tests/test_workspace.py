@@ -2,7 +2,6 @@
 the largest payload against independent LPs, the grid, its files, Ctrl-C, the pool, the CLI."""
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -205,8 +204,7 @@ def test_run_writes_every_output(run_folder):
     assert 'id="cdpr-legend"' in (tmp_path / "workspace.html").read_text()
 
 
-@pytest.mark.skipif(shutil.which("chromium") is None, reason="no Chromium on PATH (Debian: "
-                    "apt-get install chromium); the headless-browser check is skipped")
+@pytest.mark.requires_program("chromium")
 def test_point_cloud_renders_in_headless_chromium(run_folder, tmp_path):
     """workspace.html through the replay's browser check (tools/check_replay.py): no console
     error, Meshcat's canvas and the legend in the DOM, a screenshot with the coloured cloud."""
