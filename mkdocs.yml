@@ -70,4 +70,5 @@ nav:
       - Sagging cables: studies/sagging_cables.md
       - Speed and waiting: studies/performance.md
   - Architecture: architecture.md
-  - Theory: []             # every page of docs/theory/, appended by tools/mkdocs_hooks.py
+  - Theory:                # and every other page of docs/theory/, appended by tools/mkdocs_hooks.py
+      - theory/index.md

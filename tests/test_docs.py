@@ -18,13 +18,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+from conftest import find_program
 
 from cdpr_drake.config.faults import FaultConfig
 from cdpr_drake.config.scenario import DualSpaceCompositeAdaptiveConfig, Scenario
@@ -178,19 +178,14 @@ def test_site_builds_strict(built_site):
     assert (site / "tutorials" / "realistic_plant.ipynb").is_file()
 
 
-CHROMIUM = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome")
-                 if shutil.which(b)), None)
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on PATH (Debian: apt-get install "
-                    "chromium); the headless-browser check of the site's front page is skipped")
+@pytest.mark.requires_program("chromium")
 def test_front_page_renders_in_chromium(built_site, tmp_path):
     done, site = built_site
     if done.returncode != 0:
         pytest.skip("the site did not build (test_site_builds_strict says why)")
     shot = tmp_path / "front.png"
     with tempfile.TemporaryDirectory() as profile:
-        subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={profile}",
+        subprocess.run([find_program("chromium"), "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={profile}",
                         "--hide-scrollbars", f"--screenshot={shot}", "--window-size=1280,900",
                         (site / "index.html").as_uri()], capture_output=True, timeout=120)
     assert shot.is_file(), "Chromium wrote no screenshot"
