@@ -27,8 +27,6 @@ markdown_extensions:
   - pymdownx.snippets:
       check_paths: true
   - pymdownx.highlight
-  - pymdownx.arithmatex:
-      generic: true
 plugins:
   - search
   - mkdocstrings:
