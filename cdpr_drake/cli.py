@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace, plan.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -7,6 +7,7 @@ Examples:
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
     cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
+    cdpr-drake plan scenarios/cogiro_pick_and_place.yaml --out results/plan --margin 100
 """
 
 from __future__ import annotations
@@ -176,7 +177,7 @@ def _adaptive(scenario, name: str) -> bool:
     return isinstance(scenario.controllers.get(name), DualSpaceAdaptiveConfig)
 
 
-def _load(args) -> "object":
+def _load(args, validate: bool = True) -> "object":
     """The scenario of ``args``; an empty file is refused (it would run every default)."""
     try:
         text = Path(args.scenario).read_text()
@@ -187,7 +188,7 @@ def _load(args) -> "object":
         raise ScenarioError(f"{args.scenario}: the file sets no field (it is empty or only "
                             "comments); write `{}` in it to run the built-in defaults, the "
                             "paper's 60 s pick-and-place")
-    return load_scenario(args.scenario, overrides=args.scenario_text or ())
+    return load_scenario(args.scenario, overrides=args.scenario_text or (), validate=validate)
 
 
 class CliError(Exception):
@@ -457,6 +458,21 @@ def cmd_workspace(args) -> int:
     return EXIT_INTERRUPTED if summary["partial"] else 0
 
 
+def cmd_plan(args) -> int:
+    """The scenario's path retimed to the robot's limits (`studies.plan`)."""
+    from .planning import PlanError
+    from .studies import plan
+    options = {k: getattr(args, k) for k in ("margin", "grid", "rest") if getattr(args, k) is not None}
+    try:
+        result = plan.plan(plan.validated(_load(args, validate=False)), **options)
+    except (PlanError, ModuleNotFoundError) as e:
+        raise CliError(f"plan: {e}") from None
+    files = plan.write(result, args.out)
+    print(plan.summary(result), end="")
+    print(f"wrote {', '.join(files)} to {args.out}")
+    return 0 if result.verification.infeasible == 0 else EXIT_FAILED
+
+
 DESCRIPTION = """\
 Simulate and compare controllers of cable-driven parallel robots (CDPR) with Drake.
 
@@ -611,6 +627,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="local worker processes, 1 or more (default: one per CPU)")
     p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser("plan", help="retime the scenario's path to the robot's limits (shortest "
+                                    "minimum-jerk moves, the time-optimal bound)",
+                       description="Keeps the scenario's path and retimes each move: the shortest "
+                                   "minimum-jerk duration with every cable in [t_min + margin, "
+                                   "t_max - margin] and the motors within their limits, the "
+                                   "time-optimal bound (TOPP-RA), the binding constraint, checked "
+                                   "on a 10x finer grid. Writes scenario.yaml (the planned "
+                                   "scenario), plan.json, summary.txt, tensions.png and "
+                                   "phase_plane.png to DIR; needs the plan extra (toppra).")
+    common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p.add_argument("--margin", type=float, metavar="N", help="tension margin off both bounds "
+                                                             "[N] (default 100)")
+    p.add_argument("--grid", type=int, metavar="K", help="grid intervals a move (default 200)")
+    p.add_argument("--rest", type=float, metavar="S",
+                   help="every rest's duration [s] (default: the scenario's rests kept)")
+    p.set_defaults(func=cmd_plan)
     return parser
 
 

@@ -75,6 +75,8 @@ class CdprModel:
         reference_pose: pose at which q = 0; sets l0 of the winding law l = l0 - r q.
         gravity: g [m/s^2], along -z of the base frame.
         name: a label for reports.
+        motor_torque_limit: (m,) the largest |tau_m| of eq. 10 a motor gives [N m] (inf: none).
+        motor_speed_limit: (m,) the largest |q_dot| of a motor [rad/s] (inf: none).
     """
 
     exit_points: np.ndarray
@@ -90,6 +92,8 @@ class CdprModel:
         default_factory=lambda: np.array(COGIRO_HOME_POSE))
     gravity: float = GRAVITY
     name: str = "cdpr"
+    motor_torque_limit: np.ndarray = np.inf
+    motor_speed_limit: np.ndarray = np.inf
     #: l0 of l = l0 - r q (eq. 1 with the winding sign of the README's "Modelling choices"): the
     #: cable lengths at `reference_pose`.
     reference_lengths: np.ndarray = dataclasses.field(init=False, repr=False)
@@ -110,6 +114,15 @@ class CdprModel:
             set_(key, checked_array(key, v, (m,)))
         if np.any(self.winch_ratios <= 0):
             raise ModelError(f"winch_ratios: {self.winch_ratios.tolist()} given; each r_i > 0 required")
+        for key in ("motor_torque_limit", "motor_speed_limit"):
+            try:
+                limit = np.array(np.broadcast_to(np.asarray(getattr(self, key), dtype=float), (m,)))
+            except (TypeError, ValueError):
+                limit = np.full(m, np.nan)           # refused just below, naming the field
+            if not np.all(limit > 0):                # NaN fails too; inf: no limit
+                raise ModelError(f"{key}: {getattr(self, key)!r} given; one or {m} values > 0 "
+                                 "(inf: no limit) required")
+            set_(key, limit)
         if np.any(self.motor_inertia < 0):
             raise ModelError(f"motor_inertia: {self.motor_inertia.tolist()} given; >= 0 required")
         if np.any(self.tension_min < 0) or np.any(self.tension_min > self.tension_max):
@@ -178,6 +191,8 @@ class CdprModel:
                 platform_com=platform["com"],
                 platform_inertia=products_to_tensor(printed),
                 name=name,
+                motor_torque_limit=float(winch.get("torque_limit", np.inf)),
+                motor_speed_limit=float(winch.get("speed_limit", np.inf)),
             )
         except KeyError as e:
             raise ModelError(f"model data: missing field {e}; see cdpr_drake/data/cogiro.yaml") from None

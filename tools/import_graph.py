@@ -25,9 +25,10 @@ LAYERS = {
                 "the compiled per-sample math, its cache guard, the rows of every stacked vector"),
     "model": (("model",), "the robot's data (`CdprModel`)"),
     "math": (("kinematics", "dynamics", "trajectory", "payload", "projection", "prediction_error",
-              "vibration", "workspace", "tension", "tension.*", "truth", "truth.*"),
-             "the paper's equations, the tension distribution and the plant's truth models "
-             "(no Drake systems)"),
+              "vibration", "workspace", "tension", "tension.*", "truth", "truth.*", "planning",
+              "planning.*"),
+             "the paper's equations, the tension distribution, the plant's truth models and "
+             "the path planner's constraints (no Drake systems)"),
     "results": (("results", "results.*"), "metrics of logs, figures, results files, Table I, DOT files"),
     "systems": (("systems", "systems.*"), "the Drake blocks, one a file"),
     "config": (("config", "config.*"), "the scenario: schema, loading, validation, faults, sweeps"),
