@@ -11,7 +11,7 @@ RESULTS ?= results/cogiro_pick_and_place
 $(BIN)/cdpr-drake: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,plan]'
 	touch $@
 
 demo: $(BIN)/cdpr-drake
