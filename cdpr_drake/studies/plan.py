@@ -157,6 +157,30 @@ def _moved(t: float, scenario, times, transition: float, rest: float | None) -> 
     return times[k] + (t - w[k].time) * scale
 
 
+def plan_moves(scenario, model, *, margin: float, grid: int) -> list[MovePlan]:
+    """The planner itself (what `benchmarks/plan.py` times): per move the path checked at rest in
+    the robot's box, then the shortest minimum-jerk duration and the time-optimal bound with the
+    margin (`planning.PlanError` naming the move, the point and the constraint)."""
+    moves = moves_of(scenario, model)
+    nominal = _nominal(scenario)
+    friction = dict(viscous=nominal.viscous, dry=nominal.dry)
+    unbounded = planning.Limits.of(model, margin=0.0, **friction)
+    limits = planning.Limits.of(model, margin=margin, **friction)
+    plans = []
+    for move in moves:
+        # the path itself first (the robot's box), then with the margin: which one fails
+        outside = planning.SegmentPath(model, move.start, move.end, move.theta_body, unbounded)
+        planning.check_at_rest(outside, outside.rows(np.linspace(0.0, 1.0, grid + 1)),
+                               f"{move.name} leaves the wrench-feasible workspace")
+        path = planning.SegmentPath(model, move.start, move.end, move.theta_body, limits)
+        name = f"{move.name} with --margin {margin:g} N"
+        retiming = planning.shortest_minimum_jerk(path, grid, name=name)
+        planned = math.ceil(retiming.duration / DURATION_STEP - 1e-9) * DURATION_STEP
+        bound = planning.time_optimal(path, grid, name=name)
+        plans.append(MovePlan(move, retiming, round(planned, 6), bound, None))
+    return plans
+
+
 def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
          rest: float | None = None, convex_check: bool = True) -> Plan:
     """The plan of ``scenario`` (module docstring); raises `planning.PlanError` naming the
@@ -177,23 +201,10 @@ def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
             f"--margin {margin:g} N: the tension box [t_min + margin, t_max - margin] = "
             f"[{lo[j]:g}, {hi[j]:g}] N of cable {j + 1} is empty; a margin <= "
             f"{0.5 * (model.tension_max[j] - model.tension_min[j]):g} N required")
-    moves = moves_of(scenario, model)
+    plans = plan_moves(scenario, model, margin=margin, grid=grid)
     nominal = _nominal(scenario)
     friction = dict(viscous=nominal.viscous, dry=nominal.dry)
-    unbounded = planning.Limits.of(model, margin=0.0, **friction)
     limits = planning.Limits.of(model, margin=margin, **friction)
-    plans = []
-    for move in moves:
-        # the path itself first (the robot's box), then with the margin: which one fails
-        outside = planning.SegmentPath(model, move.start, move.end, move.theta_body, unbounded)
-        planning.check_at_rest(outside, outside.rows(np.linspace(0.0, 1.0, grid + 1)),
-                               f"{move.name} leaves the wrench-feasible workspace")
-        path = planning.SegmentPath(model, move.start, move.end, move.theta_body, limits)
-        name = f"{move.name} with --margin {margin:g} N"
-        retiming = planning.shortest_minimum_jerk(path, grid, name=name)
-        planned = math.ceil(retiming.duration / DURATION_STEP - 1e-9) * DURATION_STEP
-        bound = planning.time_optimal(path, grid, name=name)
-        plans.append(MovePlan(move, retiming, round(planned, 6), bound, None))
     planned_at = time.perf_counter()
     if convex_check:
         plans = [dataclasses.replace(p, convex=planning.time_optimal_convex(
