@@ -81,6 +81,7 @@ class Plan:
     margin: float
     grid: int
     verification: planning.Verification
+    rest: float | None                  # every rest's duration [s], None: the scenario's kept
     wall_time_s: dict
 
 
@@ -228,7 +229,7 @@ def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
     verification = planning.verify(model, trajectory, checks, margin=margin, mu=nominal.mu,
                                    samples_per_move=CHECK_REFINEMENT * grid, **friction)
     done = time.perf_counter()
-    return Plan(planned_scenario, scenario, plans, float(margin), grid, verification,
+    return Plan(planned_scenario, scenario, plans, float(margin), grid, verification, rest,
                 {"plan": planned_at - started, "convex_check": checked_at - planned_at,
                  "verification": done - checked_at})
 
@@ -262,8 +263,9 @@ def summary(result: Plan) -> str:
     bound = sum(p.time_optimal.duration for p in result.moves)
     lines = [f"Planned with a margin of {result.margin:g} N off both tension bounds, "
              f"{result.grid} grid intervals a move; the cycle {result.shipped.duration:g} s -> "
-             f"{result.scenario.duration:g} s (the rests kept"
-             f"{'' if True else ''}).", "",
+             f"{result.scenario.duration:g} s ("
+             + ("the rests kept" if result.rest is None else f"every rest {result.rest:g} s")
+             + ").", "",
              f"{'move':<6}{'carried':>9}{'shipped':>10}{'min-jerk':>10}{'planned':>10}"
              f"{'optimal':>10}{'check':>10}   binding (minimum jerk: where)"]
     for p in result.moves:
@@ -284,7 +286,8 @@ def summary(result: Plan) -> str:
               f"  infeasible in the planned box [t_min + margin, t_max - margin]: {v.infeasible}",
               f"  infeasible in the robot's box [t_min, t_max]: {v.infeasible_robot_box}",
               f"  smallest margin of the planned tensions: {v.smallest_margin:.1f} N (move "
-              f"{v.worst[0] + 1}, t = {v.worst[1]:.3f} s)",
+              f"{next(p.move.number for p in result.moves if p.move.index == v.worst[0])}, "
+              f"t = {v.worst[1]:.3f} s)",
               f"  smallest margin of the robot-box tensions: {v.smallest_margin_robot_box:.1f} N",
               f"  peak motor torque {v.peak_torque:.1f} N m ({v.torque_over} samples over the "
               f"limit), peak motor speed {v.peak_speed:.1f} rad/s ({v.speed_over} over)", "",
