@@ -242,25 +242,16 @@ def path_rows_into(W, A, B, G, lp, lpp, lo, hi, cap, kin, subsets, others, ra, r
                     c_ = -cG
                     for e in range(q):
                         j = others[sub, e]
-                        torque = (choice >> e) & 1
-                        if p[e] >= 0.0:
-                            if torque:
-                                c_ += p[e] * cap[j]
-                                a_ -= p[e] * kin[j] * lp[i, j]
-                                b_ -= p[e] * kin[j] * lpp[i, j]
-                                kinds[i, row, e] = TORQUE_MAX
-                            else:
-                                c_ += p[e] * hi[j]
-                                kinds[i, row, e] = TENSION_MAX
+                        upper = p[e] >= 0.0        # the cable's upper bound enters the facet
+                        if (choice >> e) & 1:
+                            # p h_j (upper) or p g_j = p (h_j - 2 cap_j) (lower): +-|p| cap_j
+                            c_ += abs(p[e]) * cap[j]
+                            a_ -= p[e] * kin[j] * lp[i, j]
+                            b_ -= p[e] * kin[j] * lpp[i, j]
+                            kinds[i, row, e] = TORQUE_MAX if upper else TORQUE_MIN
                         else:
-                            if torque:
-                                c_ -= p[e] * cap[j]      # g_j = h_j - 2 cap_j
-                                a_ -= p[e] * kin[j] * lp[i, j]
-                                b_ -= p[e] * kin[j] * lpp[i, j]
-                                kinds[i, row, e] = TORQUE_MIN
-                            else:
-                                c_ += p[e] * lo[j]
-                                kinds[i, row, e] = TENSION_MIN
+                            c_ += p[e] * (hi[j] if upper else lo[j])
+                            kinds[i, row, e] = TENSION_MAX if upper else TENSION_MIN
                     ra[i, row] = a_
                     rb[i, row] = b_
                     rc[i, row] = c_
