@@ -14,7 +14,7 @@ SITE ?= site
 $(BIN)/cdpr-drake: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,plan]'
 	touch $@
 
 demo: $(BIN)/cdpr-drake
@@ -27,7 +27,7 @@ test: $(BIN)/cdpr-drake
 # The `docs` extra (MkDocs, Material, mkdocstrings, the notebook tools): `make test` does not
 # install it (its tests then skip, naming it); .ci/run does, through `make docs-env`.
 $(BIN)/mkdocs: $(BIN)/cdpr-drake
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,docs]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,plan,docs]'
 	touch $@
 
 docs-env: $(BIN)/mkdocs
