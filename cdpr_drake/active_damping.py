@@ -1,53 +1,18 @@
-"""Active damping of the cable-motor mode from the tension sensors (docs/studies/damping.md).
+"""Active damping of the cable-motor mode from the tension sensors.
 
-The slow ringing of the elastic CDPR held by its joint PD (`vibration`) is the platform on each
-cable's spring k = EA / L in series with the motor held by the PD, whose joint stiffness
-a = K_p / r^2 (5.9e4 N/m on CoGiRo) exceeds k (~1.7e4 N/m). A joint of stiffness a and damping
-c in series with the spring k stores and dissipates, at the angular frequency w, as the complex
-stiffness k (a + i c w) / (k + a + i c w), whose loss factor is
+The PD alone cannot damp the platform on its cables (eq. D1: a joint stiffer than the cable
+caps the loss factor at k / (2 sqrt(a (k + a))), a damping ratio of ~0.06 on CoGiRo). Each
+motor's reference yields to its cable's measured tension in a band and its speed is damped
+about the desired one (eq. D2):
 
-    eta = k c w / (a (k + a) + (c w)^2),   largest at c w = sqrt(a (k + a)):
-    eta_max = k / (2 sqrt(a (k + a)))                                                   (D1)
+    delta q_i = (r_i / K_p,i) G(s) t_i,   delta tau_i = k_v (q_dot_d,i - q_dot_i),
+    G(s) = [-a_t s / (s + w_l) + b s] w_f^2 / (s^2 + sqrt(2) w_f s + w_f^2);
 
-0.13 at CoGiRo's a / k = 3.5, a damping ratio eta / 2 ~ 0.06 however K_d is chosen. A damping
-ratio of 0.3 needs a joint softer than the cable at the mode (eta_max = 0.6 at a = 0.47 k),
-which the PD cannot be without losing its static stiffness. The tension sensor makes the joint
-yield to its cable in a band only, by moving the PD's reference: each motor's desired angle
-and speed get
-
-    delta q_i = (r_i / K_p,i) G(s) t_i,
-    G(s) = [-a_t s / (s + w_l) + b s] w_f^2 / (s^2 + sqrt(2) w_f s + w_f^2),           (D2)
-
-and its torque  delta tau_i = k_v (q_dot_d,i - q_dot_i),  with t_i the measured tension. The PD
-then adds K_p delta q = r G(s) t (the desired speed is left as it is: a reference rate
-d/dt delta q would feed the sensors' noise through G's high-frequency gain to the PD's K_d and to
-the friction feedforward's tanh(mu q_dot_d)): the tension gain a_t (a
-torque of r_i a_t per newton) pays out cable when the tension rises above its recent level, a
-high-pass of corner w_l = 2 pi f_l (so the static stiffness stays the PD's); above w_l the
-joint seen from the cable is the PD's divided by 1 + a_t. Moved through the reference, the
-yield is no error to the controller: neither its PD wrench, its tension distribution nor its
-adaptation law fight it (a torque added behind the PD was cancelled by the PD's own, through
-tensions far outside [t_min, t_max]). The speed gain k_v [N m s/rad] adds joint damping about
-the desired speed (the c of eq. D1), the rate gain b [s] a term in the tension's rate, and the
-second-order Butterworth low-pass of corner w_f = 2 pi f_f bounds the sensor noise passed to
-the motors. G has no static gain: at rest nothing changes.
-
-Sampled (eq. D3): G in controllable canonical form (A_c, B_c, C_c, D_c), sampled by a
-zero-order hold at the control period h (`vibration.zero_order_hold`), f_{k+1} = A_f f_k +
-B_f t_k; the reference shift and the torque computed at sample k are output from sample k + 1
-(the block's outputs are its state, like the controllers'):
-
-    delta q_{k+1} = R K_p^-1 (C_f f_k + D_f t_k),   delta tau_{k+1} = k_v (q_dot_d - q_dot)_k   (D3)
-
-With the sensors at the drum (eq. D4) each reading is first divided by the believed capstan
-ratio exp(mu beta_i sigma_i) (`truth.cables`; beta_i at the desired pose, sigma_i from the
-encoder speed): the law sees the platform-side tension, the one of the cable's spring. Without
-it the capstan's jump of 2 mu beta t at each reversal of the winch is a relay in the loop.
-
-`vibration.sampled_loop` closes eq. D3 with those delays around the linearised robot; the
-gains of `config.scenario.DampingConfig` were chosen there (docs/studies/damping.md).
-
-The compiled kernel (`tension_damping_into`) follows the conventions of `_kernels`.
+sampled by a zero-order hold, output one period late (eq. D3); drum-side readings divided by
+the believed capstan ratio exp(mu beta sigma) first (eq. D4). Moved through the reference, the
+yield is no error to the controller's PD, tension distribution or adaptation.
+Derivation, design and measurements: docs/studies/damping.md; `vibration.sampled_loop` closes
+the law around the linearised robot. The kernel follows the conventions of `_kernels`.
 """
 
 from __future__ import annotations
