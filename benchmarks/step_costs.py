@@ -129,11 +129,43 @@ def main() -> None:
                 sctx.SetTime(t[0])
                 source.GetOutputPort("desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
+    damped = damping_rows(args.samples)
+    rows += damped
     print(describe())
     print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
+    adaptive, damping = (np.median(us) for _, us in damped)
+    print(f"damped adaptive update (controller + tension damping) / adaptive update (medians): "
+          f"{(adaptive + damping) / adaptive:.2f}")
+
+
+def _pinned_update(system, root, time: float):
+    """The discrete update of ``system`` on a context of its own with its inputs pinned at their
+    values in the running diagram's ``root`` context at ``time``."""
+    ctx = system.GetMyContextFromRoot(root)
+    pinned = system.CreateDefaultContext()
+    pinned.SetTime(time)
+    for i in range(system.num_input_ports()):
+        system.get_input_port(i).FixValue(pinned, system.get_input_port(i).Eval(ctx).copy())
+
+    def update():
+        pinned.SetTime(pinned.get_time())  # invalidate caches, as a new sample does
+        system.EvalUniquePeriodicDiscreteUpdate(pinned)
+    return update
+
+
+def damping_rows(samples: int) -> list:
+    """The adaptive controller's update and the tension-damping block's (drum sensors, the
+    believed capstan divided out) in scenarios/cogiro_realistic.yaml's adaptive+damping at 25 s."""
+    scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml")
+    diagram = make_diagram(scenario, controller="adaptive+damping", log=False).diagram
+    root = diagram.CreateDefaultContext()
+    root.SetTime(25.0)
+    return [(f"realistic adaptive+damping: {name}", _time(_pinned_update(diagram.GetSubsystemByName(name), root, 25.0),
+                                                          samples))
+            for name in ("controller", "tension_damping")]
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ from pathlib import Path
 
 
 from .results import plots, report
-from .results.metrics import RING_DOWN_HORIZON
 from .config import ScenarioError, dump_scenario, load_scenario
 from .experiment.controller_module import ControllerModule, ControllerModuleError
 from .results.graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
@@ -317,7 +316,7 @@ def cmd_compare(args) -> int:
         + (f", mass estimate std {r['mass_estimate_std_after_pick_kg']:.1f} kg (pick + 1-11 s)"
            if "mass_estimate_std_after_pick_kg" in r else "")
         + "".join(f", ring-down after the {key.removeprefix('ring_down_').removesuffix('_s').replace('_', ' ')} "
-                  + (f"> {RING_DOWN_HORIZON:g} s" if value is None else f"{value:.2f} s")
+                  + ("not within the rest" if value is None else f"{value:.2f} s")
                   for key, value in r.items() if key.startswith("ring_down_"))
         for n, r in results.items())
     skipped = [n for n in names if n not in results]

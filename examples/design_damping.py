@@ -6,7 +6,8 @@ Drake LinearSystems (`cdpr_drake.systems.elastic_linearisation`). Prints the slo
 
 - the continuous loop held by the joint PD (the modes `vibration.closed_loop_modes` gives);
 - the sampled loop as the diagram closes it (the PD through the encoder delay and the holds);
-- that loop with the shipped tension damping (`config.scenario.DampingConfig`'s gains);
+- that loop with the tension damping of the file's adaptive+damping entry (its K_d and
+  `config.scenario.DampingConfig`'s gains);
 - that loop with a state feedback designed by `DiscreteTimeLinearQuadraticRegulator` on the
   sampled LinearSystem (Q on the platform's velocity, R on the added torque): what full state
   knowledge would allow, the reference an output feedback (an observer on the tensions and
@@ -25,16 +26,18 @@ from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
 from cdpr_drake import dynamics, vibration
 from cdpr_drake.config import build_model, default_scenario_path, load_scenario
 from cdpr_drake.config.faults import sensors_enabled
-from cdpr_drake.config.scenario import DampingConfig
 from cdpr_drake.config.validation import damping_feedback
 from cdpr_drake.experiment.blocks import scenario_trajectory
 from cdpr_drake.payload import pallet
 from cdpr_drake.systems.elastic_linearisation import continuous_system, sampled_system
 
 
-def slowest(modes: vibration.Modes, count: int = 3) -> str:
-    """The ``count`` slowest modes as 'f Hz (zeta)'."""
-    return ", ".join(f"{f:.2f} Hz ({z:.3f})" for f, z in zip(modes.frequencies[:count], modes.damping_ratios[:count]))
+def slowest(modes: vibration.Modes, count: int = 3, below: float = 15.0) -> str:
+    """The ``count`` slowest modes as 'f Hz (zeta)', and the least damped one below ``below`` Hz."""
+    low = np.flatnonzero(modes.frequencies < below)
+    worst = low[np.argmin(modes.damping_ratios[low])]
+    return (", ".join(f"{f:.2f} Hz ({z:.3f})" for f, z in zip(modes.frequencies[:count], modes.damping_ratios[:count]))
+            + f"; least damped below {below:g} Hz: {modes.frequencies[worst]:.2f} Hz ({modes.damping_ratios[worst]:.3f})")
 
 
 def main() -> None:
@@ -44,6 +47,7 @@ def main() -> None:
     scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml")
     model = build_model(scenario)
     period, gains = scenario.control_period, scenario.controllers["adaptive"]
+    damped_entry = scenario.controllers["adaptive+damping"]      # K_d raised with the damping
     delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
     trajectory = scenario_trajectory(scenario)
     p = scenario.payload
@@ -51,7 +55,7 @@ def main() -> None:
     cases = (("at the pick, loaded", trajectory.evaluate(p.pick_time)[0],
               body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()),
              ("at the drop, unloaded", trajectory.evaluate(p.drop_time)[0], body))
-    law = damping_feedback(DampingConfig())
+    law = damping_feedback(damped_entry.damping)
     m = model.num_cables
     for where, pose, parameters in cases:
         held = vibration.at_rest(model, pose, parameters, scenario.plant.cables, kp=gains.kp, kd=gains.kd)
@@ -61,8 +65,8 @@ def main() -> None:
         loop = dict(period=period, kp=gains.kp, kd=gains.kd, winch_ratios=model.winch_ratios, encoder_delay=delay)
         sampled = sampled_system(open_loop, **loop)
         print(f"  sampled, joint PD:        {slowest(vibration.sampled_modes(sampled.A(), period))}")
-        damped = sampled_system(open_loop, **loop, feedback=law)
-        print(f"  + tension damping:        {slowest(vibration.sampled_modes(damped.A(), period))}")
+        damped = sampled_system(open_loop, **dict(loop, kd=damped_entry.kd), feedback=law)
+        print(f"  + tension damping, K_d {damped_entry.kd:g}: {slowest(vibration.sampled_modes(damped.A(), period))}")
         # LQR on the sampled loop: penalise the platform's velocity (rows of x's z_dot part)
         n = 6 + m
         weight = np.zeros(sampled.num_states())

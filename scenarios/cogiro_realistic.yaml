@@ -107,9 +107,11 @@ controllers:
       sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
       compensate: true        # the motors pay the loss, tau_ff += R (t_drum - t)
   # The adaptive and composite controllers with active damping of the ringing from the tension
-  # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults).
+  # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults, with
+  # the joint damping K_d they were designed with).
   adaptive+damping: !DualSpaceAdaptiveConfig
     <<: *table_ii
+    kd: 7.0
     damping: &damping
       drawing_point_friction: # believed (identified on the robot): the plant's; the sensors are at the drum
         coefficient: 0.08
@@ -117,6 +119,7 @@ controllers:
         sliding_speed: 0.001
   composite+damping: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
+    kd: 7.0
     damping: *damping
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)

@@ -25,6 +25,7 @@ from test_cables import HOME, STEP, Rig
 from test_vibration import BETA, DRUM_SIDE, EA, KD, KP, platform_theta
 
 LAW = damping_feedback(DampingConfig())      # the shipped gains
+KD_DAMPED = 7.0                              # the joint damping they were designed with
 REALISTIC = "scenarios/cogiro_realistic.yaml"
 
 
@@ -116,14 +117,14 @@ def modal_state(rig, model, q0, register, held_pd, filt_state, held_shift, held_
 
 
 def test_damped_ring_down_matches_the_sampled_linearisation(model):
-    """The slowest mode of the damped loop (the shipped gains, a one-sample encoder delay),
+    """The slowest mode of the damped loop (the shipped gains and K_d, a one-sample encoder delay),
     started along its eigenvector on the elastic plant's step: frequency within 2 %, damping
     ratio within 10 % of the eigenvalue's (fitted to the modal coordinate's log over 1.5 s)."""
     m = model.num_cables
     rig = Rig(model, axial_stiffness=EA, damping=BETA)
     open_loop = vibration.linearise(model, HOME, platform_theta(model), rig.t0, axial_stiffness=EA, damping=BETA,
                                     drum_side_length=DRUM_SIDE, kp=0.0, kd=0.0)
-    a, *_ = vibration.sampled_loop(open_loop, period=STEP, kp=KP, kd=KD, winch_ratios=model.winch_ratios,
+    a, *_ = vibration.sampled_loop(open_loop, period=STEP, kp=KP, kd=KD_DAMPED, winch_ratios=model.winch_ratios,
                                    encoder_delay=1, feedback=LAW)
     values, vectors = np.linalg.eig(a)
     modes = vibration.sampled_modes(a, STEP)
@@ -158,7 +159,7 @@ def test_damped_ring_down_matches_the_sampled_linearisation(model):
                                       held_shift, s[state.rows["damping_torque"]], parts))
         rig.tau = tau0 + held_pd + s[state.rows["damping_torque"]]
         q_read, qdot_read = register[:m], register[m:]
-        new_pd = -KP * (q_read - held_shift) - KD * qdot_read
+        new_pd = -KP * (q_read - held_shift) - KD_DAMPED * qdot_read
         u = inputs.stack(measured_tensions=rig["measured_tensions"], motor_speeds=qdot_read, pose_desired=HOME)
         tension_damping_into(filt, cables, settings, reads, srows, u, s)
         register = np.r_[rig["motor_angles"] - q0, rig["motor_speeds"]]
@@ -182,7 +183,7 @@ def test_damped_ring_down_matches_the_sampled_linearisation(model):
     ("{damping: {bandwidth: 1500.0}}", "controllers.adaptive+damping.damping.bandwidth"),
     ("{damping: {high_pass: 0.0}}", "controllers.adaptive+damping.damping.high_pass"),
     ("{damping: {rate_gain: 1.0}}", "controllers.adaptive+damping.damping = "),       # unstable loop
-    ("{damping: {speed_gain: -3.0}}", "controllers.adaptive+damping.damping = "),     # unstable loop
+    ("{damping: {speed_gain: -8.0}}", "controllers.adaptive+damping.damping = "),     # K_d + k_v < 0
     ("{damping: {drawing_point_friction: {coefficient: -0.1}}}", "controllers.adaptive+damping.damping.drawing_point_friction.coefficient"),
 ])
 def test_bad_damping_is_refused_at_load_naming_the_field(text, field):
@@ -209,6 +210,9 @@ def test_the_block_is_wired_only_when_asked(model):
     assert damped.GetSubsystemByName("motor_torque").num_input_ports() == 3
     simulator = Simulator(damped)
     simulator.AdvanceTo(0.02)
-    _, torque = handles.logs(simulator.get_context())["damping_torque"]
-    # at rest only the encoders' speed quantisation moves it
-    assert np.abs(torque).max() < 0.5
+    block = damped.GetSubsystemByName("tension_damping")
+    shift = block.GetOutputPort("desired_shift").Eval(block.GetMyContextFromRoot(simulator.get_context()))
+    rows = layouts.desired_layout(8).rows
+    # at rest only the sensors' noise (2 N) moves the reference: r |G| / K_p <= 0.006 rad per N
+    assert 0 < np.abs(shift[rows["q_desired"]]).max() < 0.05
+    assert not np.any(np.delete(shift, np.r_[rows["q_desired"]]))

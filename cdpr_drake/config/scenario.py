@@ -134,9 +134,10 @@ class NominalConfig:
 @dataclasses.dataclass
 class DampingConfig:
     """Active damping of the cable-motor mode from the tension sensors (`active_damping`, eq.
-    D2): a shift of each motor's reference from its cable's measured tension and a torque from
-    its encoder speed, by a block of its own (`systems.tension_damping`). The defaults were designed on the
-    linearised CoGiRo of scenarios/cogiro_realistic.yaml (docs/studies/damping.md)."""
+    D2): a shift of each motor's reference from its cable's measured tension, by a block of its
+    own (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
+    scenarios/cogiro_realistic.yaml with the controller's kd raised to 7 N m s/rad
+    (docs/studies/damping.md)."""
 
     # a_t [-]: the motor's reference pays out (as a torque of r a_t per newton through the PD)
     # when its cable's tension rises above its recent level.
@@ -148,8 +149,10 @@ class DampingConfig:
     # f_f [Hz]: the corner of the second-order low-pass on the tension (bounds the sensor noise
     # passed to the torque).
     bandwidth: float = 13.0
-    # k_v [N m s/rad]: joint damping about the desired motor speed.
-    speed_gain: float = 6.0
+    # k_v [N m s/rad]: joint damping about the desired motor speed, as a torque beside the PD's.
+    # Leave 0 and raise the controller's kd instead (7 with these gains): a torque beside the
+    # PD makes the PD fight it through tensions outside [t_min, t_max] (docs/studies/damping.md).
+    speed_gain: float = 0.0
     # The believed capstan friction at the drawing points (coefficient, winch directions,
     # sliding speed; `truth.cables.DrawingPointFriction`); coefficient 0: none. With the tension
     # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.

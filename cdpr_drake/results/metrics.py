@@ -6,13 +6,14 @@ own estimate e_x = J^+ R e_q (Section V-B; -J^+ R e_q with the winding sign of e
 all the real robot could measure.
 
 The ring-down after each payload event (`ring_down_times`, docs/studies/damping.md): of each
-cable's true tension over [t_e - 1 s, t_e + 8 s] around the event's start t_e, the quasi-static
+cable's true tension over [t_e - 1 s, t_e + T] around the event's start t_e (T: 8 s or, sooner,
+until the desired motion starts again: the rest that follows the event), the quasi-static
 response is removed (a least-squares fit c_0 + c_1 phi(t) of the carried fraction phi of the
 payload, from the logged payload mass), the rest band-passed to 0.5-3 Hz (second-order
 Butterworth high- and low-pass, each run forward and backward: no phase shift); the ring-down
 time is how long after its largest excursion after t_e (the first peak) the band-passed tension
 last reaches 10 % of that peak, the longest over the cables; None when it has not decayed
-within the 8 s.
+within T.
 """
 
 from __future__ import annotations
@@ -123,20 +124,24 @@ class RingDown:
     peaks: np.ndarray
 
 
-def ring_down_times(times: np.ndarray, tensions: np.ndarray, mass: np.ndarray) -> dict:
+def ring_down_times(times: np.ndarray, tensions: np.ndarray, mass: np.ndarray, moving=None) -> dict:
     """{event name: `RingDown`} of each payload event of a run's true ``tensions`` (N, m) at
-    ``times``; ``mass`` the carried payload mass at ``times``."""
+    ``times``; ``mass`` the carried payload mass and ``moving`` (None: never) whether the
+    desired pose moves, at ``times``."""
     out = {}
     if not mass.max() > 0:
         return out
     fraction = mass / mass.max()
     dt = float(np.median(np.diff(times)))
     stride = max(1, int(round(5e-3 / dt)))      # the 0.5-3 Hz band needs no more than 200 Hz
+    moving = np.zeros(times.size, dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
     for name, start in payload_events(times, mass):
+        again = np.flatnonzero(moving & (times > start))
+        horizon = min(RING_DOWN_HORIZON, times[again[0]] - start) if again.size else RING_DOWN_HORIZON
         # filtered over 2 s more on each side, so that the window's ends see no filter start-up
-        padded = np.flatnonzero((times >= start - 3.0) & (times <= start + RING_DOWN_HORIZON + 2.0))[::stride]
+        padded = np.flatnonzero((times >= start - 3.0) & (times <= start + horizon + 2.0))[::stride]
         t, y = times[padded], tensions[padded]
-        inside = (t >= start - 1.0) & (t <= start + RING_DOWN_HORIZON)
+        inside = (t >= start - 1.0) & (t <= start + horizon)
         basis = np.column_stack((np.ones(t.size), fraction[padded]))
         residual = y - basis @ np.linalg.lstsq(basis[inside], y[inside], rcond=None)[0]
         banded = band_pass(residual, dt * stride, *RING_DOWN_BAND)[inside]
@@ -151,6 +156,12 @@ def ring_down_times(times: np.ndarray, tensions: np.ndarray, mass: np.ndarray) -
         ring = float(np.max(t[after][last] - t[after][first])) if decayed else None
         out[name] = RingDown(ring, start, t, banded, peaks)
     return out
+
+
+def moving_desired(logs: dict, times: np.ndarray) -> np.ndarray:
+    """Whether the desired pose moves (a twist above 1e-9) at ``times``."""
+    t, twist = logs["twist_desired"]
+    return np.interp(times, t, np.linalg.norm(twist, axis=1)) > 1e-9
 
 
 def _first_time(times: np.ndarray, mask: np.ndarray):
@@ -201,7 +212,8 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         out["max_abs_applied_torque_nm"] = float(np.abs(applied).max())
         out["saturated_samples"] = int(np.count_nonzero(np.any(applied != commanded, axis=1)))
     payload_t, payload = logs["payload"]
-    for name, ring in ring_down_times(tt, tensions, np.interp(tt, payload_t, payload[:, 0])).items():
+    for name, ring in ring_down_times(tt, tensions, np.interp(tt, payload_t, payload[:, 0]),
+                                      moving_desired(logs, tt)).items():
         out[f"ring_down_{name.replace(' ', '_')}_s"] = ring.time
     if "parameter_estimates" in logs:
         te, theta = logs["parameter_estimates"]

@@ -467,14 +467,14 @@ def compare_curves(logs: dict, num_cables: int) -> dict:
     estimates; None without them), "payload_mass" (times, the carried payload's mass),
     "ring_down" ({event: (time since its start, the largest band-passed tension over the cables
     relative to its first peak, the ring-down time)}, `metrics.ring_down_times`)."""
-    from .metrics import pose_errors, ring_down_times
+    from .metrics import moving_desired, pose_errors, ring_down_times
     mass = None
     if "parameter_estimates" in logs:
         times, theta = logs["parameter_estimates"]
         mass = (times, theta[:, 2 * num_cables])
     t, tensions = logs["tensions"]
     payload_t, payload = logs["payload"]
-    events = ring_down_times(t, tensions, np.interp(t, payload_t, payload[:, 0]))
+    events = ring_down_times(t, tensions, np.interp(t, payload_t, payload[:, 0]), moving_desired(logs, t))
     # per event: time since its start, the largest |band-passed tension| / first peak over the cables
     ring = {name: (r.times - r.start, np.max(np.abs(r.banded) / r.peaks, axis=1), r.time)
             for name, r in events.items()}
