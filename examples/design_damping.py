@@ -13,12 +13,13 @@ Drake LinearSystems (`cdpr_drake.systems.elastic_linearisation`). Prints the slo
   knowledge would allow, the reference an output feedback (an observer on the tensions and
   encoders) would aim at;
 
-    python examples/design_damping.py [--r-weight 1e-6]
+    python examples/design_damping.py [--r-weight 1e-6] [--ea-scale 1.0]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 from pydrake.systems.controllers import DiscreteTimeLinearQuadraticRegulator
@@ -43,8 +44,12 @@ def slowest(modes: vibration.Modes, count: int = 3, below: float = 15.0) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--r-weight", type=float, default=1e-6, help="R = r I on the torque [1 / (N m)^2]")
+    parser.add_argument("--ea-scale", type=float, default=1.0,
+                        help="the cables' true EA over the file's (the gains stay: robustness)")
     args = parser.parse_args()
     scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml")
+    cables = dataclasses.replace(scenario.plant.cables, axial_stiffness=[
+        args.ea_scale * v for v in scenario.plant.cables.axial_stiffness])
     model = build_model(scenario)
     period, gains = scenario.control_period, scenario.controllers["adaptive"]
     damped_entry = scenario.controllers["adaptive+damping"]      # K_d raised with the damping
@@ -58,10 +63,10 @@ def main() -> None:
     law = damping_feedback(damped_entry.damping)
     m = model.num_cables
     for where, pose, parameters in cases:
-        held = vibration.at_rest(model, pose, parameters, scenario.plant.cables, kp=gains.kp, kd=gains.kd)
+        held = vibration.at_rest(model, pose, parameters, cables, kp=gains.kp, kd=gains.kd)
         print(f"{where}, pose {np.round(pose[0:3], 2).tolist()} m")
         print(f"  continuous, joint PD:     {slowest(vibration.modes(continuous_system(held).A()))}")
-        open_loop = vibration.at_rest(model, pose, parameters, scenario.plant.cables, kp=0.0, kd=0.0)
+        open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
         loop = dict(period=period, kp=gains.kp, kd=gains.kd, winch_ratios=model.winch_ratios, encoder_delay=delay)
         sampled = sampled_system(open_loop, **loop)
         print(f"  sampled, joint PD:        {slowest(vibration.sampled_modes(sampled.A(), period))}")

@@ -138,10 +138,12 @@ def ring_down_times(times: np.ndarray, tensions: np.ndarray, mass: np.ndarray, m
     for name, start in payload_events(times, mass):
         again = np.flatnonzero(moving & (times > start))
         horizon = min(RING_DOWN_HORIZON, times[again[0]] - start) if again.size else RING_DOWN_HORIZON
-        # filtered over 2 s more on each side, so that the window's ends see no filter start-up
+        # filtered over 2 s more on each side, so that the window's ends see no filter start-up;
+        # after the window the tensions are held (the motion that follows leaks into no sample)
         padded = np.flatnonzero((times >= start - 3.0) & (times <= start + horizon + 2.0))[::stride]
-        t, y = times[padded], tensions[padded]
+        t, y = times[padded], tensions[padded].copy()
         inside = (t >= start - 1.0) & (t <= start + horizon)
+        y[t > start + horizon] = y[np.flatnonzero(inside)[-1]]
         basis = np.column_stack((np.ones(t.size), fraction[padded]))
         residual = y - basis @ np.linalg.lstsq(basis[inside], y[inside], rcond=None)[0]
         banded = band_pass(residual, dt * stride, *RING_DOWN_BAND)[inside]

@@ -529,7 +529,7 @@ def compare_ring_down(curves: dict, path: Path | None) -> None:
     the event's start, one panel per event, log scale, the 10 % level dashed; the legend gives
     each ring-down time."""
     from .metrics import RING_DOWN_LEVEL
-    names = sorted({event for run in curves.values() for event in run["ring_down"]})
+    names = list(dict.fromkeys(event for run in curves.values() for event in run["ring_down"]))
     if not names:
         return
     fig = _figure(5.0 * len(names) + 2.4, 4.0, right=2.6)
@@ -538,7 +538,7 @@ def compare_ring_down(curves: dict, path: Path | None) -> None:
         for k, (name, run) in enumerate(curves.items()):
             if event in run["ring_down"]:
                 t, level, ring = run["ring_down"][event]
-                label = f"{_title(name)}: {'> horizon' if ring is None else f'{ring:.2f} s'}"
+                label = f"{_title(name)}: {'not within the rest' if ring is None else f'{ring:.2f} s'}"
                 ax.semilogy(t, np.maximum(level, 1e-3), lw=1.0, color=f"C{k}", label=label)
         ax.axhline(RING_DOWN_LEVEL, color="k", ls="--", lw=0.8)
         ax.set_ylim(1e-2, 2.0)
