@@ -8,7 +8,7 @@ the believed capstan ratio), the encoders' speeds and the trajectory's desired m
 pose (eq. D2-D4 of `active_damping`). Its outputs are its state, one period late, like the
 controllers': `vibration.sampled_loop` counts that hold.
 
-Inside, like the controllers: a C++ Multiplexer stacks the three inputs into one leaf whose one
+Inside, like the controllers (their leaf): a C++ Multiplexer stacks the three inputs into one leaf whose one
 discrete state group (`layouts.damping_layout`: the held torque, then the filter states) is
 updated by ONE compiled call a sample (`active_damping.tension_damping_into`), and a C++
 Demultiplexer exports the torque and the shift.
@@ -17,7 +17,7 @@ Demultiplexer exports the torque and the shift.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import layouts
@@ -25,6 +25,7 @@ from ..active_damping import TensionFeedback, tension_damping_into
 from ..model import CdprModel, per_cable
 from ..truth.cables import DrawingPointFriction
 from ..truth.tension_sensors import SENSOR_LOCATIONS
+from .controller import _ControlLaw   # the controllers' leaf: one input, one state group, one update
 
 
 class TensionDamping(Diagram):
@@ -68,7 +69,7 @@ class TensionDamping(Diagram):
 
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("inputs", Multiplexer([m, m, layouts.desired_layout(m).size]))
-        leaf = builder.AddNamedSystem("damping_law", _DampingLaw(
+        leaf = builder.AddNamedSystem("damping_law", _ControlLaw(
             inputs.size, state.stack(filter=law.rest_state(self.period, initial_tensions).ravel()),
             self.period, update))
         desired = layouts.desired_layout(m).size
@@ -81,19 +82,3 @@ class TensionDamping(Diagram):
         builder.ExportOutput(split.get_output_port(1), "desired_shift")
         builder.BuildInto(self)
         self.set_name(name)
-
-
-class _DampingLaw(LeafSystem):
-    """The block's leaf: input the stacked measurements, ONE discrete state group updated every
-    ``period`` by ``update(input, state)`` in place, output that state."""
-
-    def __init__(self, num_inputs: int, initial_state: np.ndarray, period: float, update):
-        super().__init__()
-        self._input = self.DeclareVectorInputPort("measured", num_inputs)
-        self._apply = update
-        index = self.DeclareDiscreteState(initial_state)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareStateOutputPort("state", index)
-
-    def _update(self, context, discrete_state):
-        self._apply(self._input.Eval(context), discrete_state.get_mutable_value(0))
