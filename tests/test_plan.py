@@ -241,3 +241,17 @@ def test_study_moves_of_the_shipped_path():
     moves = plan_study.moves_of(scenario, cogiro())
     assert [m.carried_kg for m in moves] == [0.0, 0.0, 110.0, 0.0, 0.0]
     assert [m.shipped for m in moves] == [6.0, 5.0, 10.0, 4.0, 8.0]
+
+
+def test_rests_set_by_option_carry_the_pick_and_the_drop():
+    """With every rest 2 s, the pick keeps its place in its rest in proportion (the lift, 1 s,
+    still inside it): B's rest was 14-21 s with the lift at 19-20 s, 5 of the 6 s a lift can
+    start in; the drop's 40 s, in 31-42 s, was 9 of 10."""
+    scenario = load_scenario(SCENARIO)
+    durations = {1: 1.0, 3: 1.0, 5: 1.0, 7: 1.0, 9: 1.0}         # the five moves, 1 s each
+    times = plan_study._retimed_times(scenario, durations, 2.0)
+    assert np.diff(times).tolist() == [2.0, 1.0] * 5 + [2.0]
+    pick = plan_study._moved(19.0, scenario, times, 1.0, 2.0)
+    drop = plan_study._moved(40.0, scenario, times, 1.0, 2.0)
+    assert pick - times[4] == pytest.approx(5.0 / 6.0)
+    assert drop - times[6] == pytest.approx(0.9)

@@ -188,11 +188,10 @@ def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
     move, the point and the constraint, or ScenarioError, before anything is written."""
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
         raise planning.PlanError(f"--margin {margin!r}: a finite number of newtons >= 0 required")
-    if rest is not None and not (math.isfinite(rest) and rest >= scenario.payload.transition
-                                 if scenario.payload.mass > 0 else rest >= 0):
-        need = scenario.payload.transition if scenario.payload.mass > 0 else 0.0
-        raise planning.PlanError(f"--rest {rest!r}: a duration >= {need:g} s required (a rest "
-                                 "holds the pick or the drop, payload.transition)")
+    need = scenario.payload.transition if scenario.payload.mass > 0 else 0.0
+    if rest is not None and not (math.isfinite(rest) and rest >= need):
+        raise planning.PlanError(f"--rest {rest!r}: a finite duration >= {need:g} s required (a "
+                                 "rest holds the pick or the drop, payload.transition)")
     started = time.perf_counter()
     model = build_model(scenario)
     lo, hi = model.tension_min + margin, model.tension_max - margin
@@ -216,8 +215,8 @@ def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
     transition = scenario.payload.transition
     payload = dataclasses.replace(
         scenario.payload,
-        pick_time=_moved(scenario.payload.pick_time, scenario, times, transition, rest),
-        drop_time=_moved(scenario.payload.drop_time, scenario, times, transition, rest))
+        pick_time=round(_moved(scenario.payload.pick_time, scenario, times, transition, rest), 6),
+        drop_time=round(_moved(scenario.payload.drop_time, scenario, times, transition, rest), 6))
     waypoints = [dataclasses.replace(w, time=round(t, 6)) for w, t in zip(scenario.trajectory, times)]
     tail = scenario.duration - scenario.trajectory[-1].time
     planned_scenario = dataclasses.replace(scenario, trajectory=waypoints, payload=payload,
