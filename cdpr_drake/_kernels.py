@@ -47,7 +47,7 @@ from .layouts import (COL_A, COL_B, COL_INV_R, COL_KD, COL_KP, COL_L0, COL_MOTOR
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
 #: kernels freeze at compile time. An edit of any of them recompiles them all (`_cache`).
 COMPILED_SOURCES = ("layouts", "_kernels", "_composite_kernels", "tension/_polygon", "truth/cables",
-                    "workspace")
+                    "truth/catenary", "workspace")
 _cache.invalidate_stale(Path(__file__).parent, COMPILED_SOURCES)
 
 _jit = numba.njit(cache=True, error_model="numpy")

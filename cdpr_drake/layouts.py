@@ -120,6 +120,13 @@ PLANT_STATE, PLANT_TENSIONS, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE,
 #: The elastic-cable plant's kernels read these too (`cables`): q and q_dot are then state.
 ELASTIC_FIELDS = PLANT_FIELDS + ("cable_stretch",)
 PLANT_CABLE_STRETCH = ELASTIC_FIELDS.index("cable_stretch")
+#: The catenary plant's kernels read these too (`truth.catenary`): each cable's last solution
+#: (H, V) at A, Newton's warm start, and the solver's running counts (iterations, the most in
+#: one solve, failures).
+CATENARY_FIELDS = ELASTIC_FIELDS + ("catenary_solution", "solver_iterations", "solver_max_iterations",
+                                    "solver_failures")
+PLANT_CATENARY, PLANT_SOLVER_ITERATIONS, PLANT_SOLVER_MAX_ITERATIONS, PLANT_SOLVER_FAILURES = (
+    CATENARY_FIELDS.index(name) for name in CATENARY_FIELDS[len(ELASTIC_FIELDS):])
 
 
 def plant_layout(num_cables: int) -> Layout:
@@ -135,6 +142,14 @@ def elastic_plant_layout(num_cables: int) -> Layout:
     """The elastic-cable plant's one state group (`cables`): the rigid plant's parts, where
     ``motor_angles`` and ``motor_speeds`` are integrated state, and ``cable_stretch``."""
     return plant_layout(num_cables).extended(("cable_stretch", int(num_cables)))
+
+
+def catenary_plant_layout(num_cables: int) -> Layout:
+    """The catenary plant's one state group (`truth.catenary`): the elastic plant's parts, then
+    ``catenary_solution`` (m x (H, V)) and the solver's counts, each a port too."""
+    m = int(num_cables)
+    return elastic_plant_layout(m).extended(("catenary_solution", 2 * m), ("solver_iterations", 1),
+                                            ("solver_max_iterations", 1), ("solver_failures", 1))
 
 
 # --- the per-cable constants of the compiled plants and controllers -----------------------------
@@ -157,6 +172,33 @@ COL_MOTOR_INERTIA = ELASTIC_CABLES.rows["motor_inertia"].start      # the same i
 COL_RIGID_CAPSTAN = RIGID_CABLES.rows["capstan"].start
 COL_EA, COL_DAMPING, COL_DRUM_SIDE, COL_ELASTIC_CAPSTAN = (
     ELASTIC_CABLES.rows[name].start for name in ("EA", "damping", "drum_side_length", "capstan"))
+#: The catenary plant's constants add each cable's weight per unstretched length w = rho g [N/m].
+CATENARY_CABLES = ELASTIC_CABLES.extended(("weight", 1))
+COL_WEIGHT = CATENARY_CABLES.rows["weight"].start
+
+#: `truth.catenary.span_into`'s output: Irvine's projections (X, Z) of a span, their derivatives
+#: in (H, V, L_s) (dX/dV = dZ/dH), T_A, T_B and the integral of T over the unstretched arc.
+SPAN = Layout((("X", 1), ("Z", 1), ("dX_dH", 1), ("dX_dV", 1), ("dZ_dV", 1), ("dX_dL", 1), ("dZ_dL", 1),
+               ("T_A", 1), ("T_B", 1), ("tension_integral", 1)))
+(SPAN_X, SPAN_Z, SPAN_DX_DH, SPAN_DX_DV, SPAN_DZ_DV, SPAN_DX_DL, SPAN_DZ_DL, SPAN_T_A, SPAN_T_B,
+ SPAN_TENSION_INTEGRAL) = (SPAN.rows[name].start for name in SPAN.names)
+SPAN_SIZE = SPAN.size
+#: One cable's row of `truth.catenary.end_forces_into` (and of the plant's per-cable work): the
+#: force on the platform at B and its stiffness dF_B/dB (3 x 3, row-major) and dF_B/dL, the
+#: tensions at A and B with their gradients in B and L, the unit tangents at A and B (into the
+#: cable), the stretched arc and unstretched length of the span; then the plant's: the damped
+#: force on the platform and winch tension, and whether each end is taut (1) or held at 0 by the
+#: damper (0).
+CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), ("tension_a", 1),
+                       ("tension_a_position", 3), ("tension_a_length", 1), ("tension_b", 1),
+                       ("tension_b_position", 3), ("tension_b_length", 1), ("tangent_a", 3), ("tangent_b", 3),
+                       ("arc_length", 1), ("span_length", 1), ("platform_force", 3), ("winch_tension", 1),
+                       ("active_b", 1), ("active_a", 1)))
+(CE_FORCE, CE_STIFFNESS, CE_LENGTH_STIFFNESS, CE_TENSION_A, CE_TENSION_A_POSITION, CE_TENSION_A_LENGTH,
+ CE_TENSION_B, CE_TENSION_B_POSITION, CE_TENSION_B_LENGTH, CE_TANGENT_A, CE_TANGENT_B, CE_ARC, CE_SPAN,
+ CE_PLATFORM_FORCE, CE_WINCH_TENSION, CE_ACTIVE_B, CE_ACTIVE_A) = (CATENARY_END.rows[name].start
+                                                                   for name in CATENARY_END.names)
+CATENARY_END_SIZE = CATENARY_END.size
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------

@@ -96,6 +96,18 @@ class ElasticCables:
 
 
 @dataclasses.dataclass
+class ElasticCatenaryCables(ElasticCables):
+    """Elastic cables that sag: Irvine's elastic catenary per cable, in the vertical plane
+    through A_i and B_i (`catenary`). The fields of `ElasticCables`; the linear mass is the
+    catenary's weight w = rho g per length (not lumped on the platform; on the winches as
+    `lumped_cable_mass`'s inertia)."""
+
+    # rho [kg/m]: the cable's mass per length (CoGiRo's 4 mm steel rope: 0.064); 0 gives the
+    # straight elastic cable.
+    linear_mass: list[float] = dataclasses.field(default_factory=lambda: [0.064])
+
+
+@dataclasses.dataclass
 class DrawingPointFriction:
     """The capstan law at each drawing point (module docstring); off with coefficient 0."""
 
@@ -248,17 +260,34 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
         for j in range(6):
             jdx += jac[i, j] * rhs[j]
         dq[i] = (bq[i] - e[i] * f_of[i] * jdx) / a_of[i]
-    # trapezoidal positions with the new velocities
+    new = s.copy()
+    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok):
+        return False
+    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
+        return False
+    s[:] = new
+    return True
+
+
+@_jit
+def advance_into(x, q, qdot, dv, dq, h, rows, new):
+    """The positions and velocities of a linearly implicit step (module docstring, "The step")
+    written into the stacked state ``new``: velocity += (dv, dq), position += h (velocity +
+    change / 2) (the attitude by `_kernels.quaternion_step_into`). False (``new`` unchanged) if
+    they are not finite."""
+    m = q.shape[0]
+    twist = x[7:13]
     x_new = np.empty(PLATFORM_STATE_SIZE)
     mid = np.empty(6)
     for j in range(6):
-        mid[j] = h * (twist[j] + 0.5 * rhs[j])
-        x_new[7 + j] = twist[j] + rhs[j]
+        mid[j] = h * (twist[j] + 0.5 * dv[j])
+        x_new[7 + j] = twist[j] + dv[j]
     for j in range(3):
         x_new[j] = x[j] + mid[j]
     _kernels.quaternion_step_into(x[3:7], mid[3:6], x_new[3:7])
     q_new = np.empty(m)
     qdot_new = np.empty(m)
+    ok = True
     for i in range(m):
         q_new[i] = q[i] + h * (qdot[i] + 0.5 * dq[i])
         qdot_new[i] = qdot[i] + dq[i]
@@ -269,13 +298,9 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
             ok = False
     if not ok:
         return False
-    new = s.copy()
     _kernels._part(new, rows, PLANT_STATE, PLATFORM_STATE_SIZE)[:] = x_new
     _kernels._part(new, rows, PLANT_MOTOR_ANGLES, m)[:] = q_new
     _kernels._part(new, rows, PLANT_MOTOR_SPEEDS, m)[:] = qdot_new
-    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
-        return False
-    s[:] = new
     return True
 
 
