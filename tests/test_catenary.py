@@ -19,7 +19,10 @@ from pydrake.systems.analysis import Simulator
 
 from cdpr_drake import kinematics, layouts
 from cdpr_drake.model import cogiro
+from cdpr_drake.systems.plant import CdprPlant
 from cdpr_drake.truth import catenary
+from cdpr_drake.truth.cables import ElasticCatenaryCables
+from test_plant import FreeBody
 
 EA = 2.5e5          # N, the realistic scenario's
 RHO = 0.064         # kg/m, CoGiRo's 4 mm steel rope
@@ -270,3 +273,163 @@ def test_newton_converges_from_cold_and_warm_starts():
     assert worst_cold <= 10
     assert worst_warm <= 3
 
+
+# --- the catenary plant -----------------------------------------------------------------------------
+
+OFF_CENTRE = np.array([1.5, -1.0, 2.0, 0.05, -0.03, 0.1])
+KICK = np.array([0.002, -0.0015, 0.005, 0.002, -0.0015, 0.001])   # [m/s, rad/s]
+
+
+def catenary_plant(model, *, damping=1e-2, drum_side=5.0, pose=OFF_CENTRE, step=5e-4):
+    """A CdprPlant with catenary cables at ``pose``, its simulator and context, held by the
+    winch tensions of its static start (tau = R T_A: no drawing-point friction, at rest)."""
+    cables = ElasticCatenaryCables([EA], [damping], [drum_side], [RHO])
+    plant = CdprPlant(model, initial_pose=pose, cables=cables, time_step=step)
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    hold = model.winch_ratios * plant.GetOutputPort("drum_tensions").Eval(context)
+    plant.GetInputPort("motor_torque").FixValue(context, hold)
+    plant.GetInputPort("friction").FixValue(context, np.zeros(2 * model.num_cables))
+    return plant, simulator, context, hold
+
+
+def port(plant, context, name):
+    return plant.GetOutputPort(name).Eval(context).copy()
+
+
+def test_catenary_plant_starts_in_static_equilibrium():
+    """At an off-centre pose, 5 m drum sides: the initial tensions at B are those of
+    `catenary.statics` (to 1e-9), whose tangents hold the platform's weight (sum of T_B u_B and
+    their moments = the weight's, written out here, to 1e-9 of it), and held by R T_A the
+    platform and winches stay at rest: |v| < 1e-6 over 0.1 s, no solver failure."""
+    model = cogiro()
+    plant, simulator, context, _ = catenary_plant(model)
+    t0 = port(plant, context, "tensions")
+    cables = ElasticCatenaryCables([EA], [1e-2], [5.0], [RHO])
+    static = catenary.statics(model, OFF_CENTRE, cables)
+    np.testing.assert_allclose(t0, static.tensions, rtol=1e-9)
+    Q = kinematics.rotation(OFF_CENTRE[3:6])
+    forces = static.tensions[:, None] * static.tangents
+    weight = np.array([0.0, 0.0, -model.platform_mass * model.gravity])
+    total = np.r_[forces.sum(axis=0), np.cross(model.attachment_points @ Q.T, forces).sum(axis=0)]
+    expected = -np.r_[weight, np.cross(Q @ model.platform_com, weight)]
+    np.testing.assert_allclose(total, expected, rtol=0, atol=1e-9 * model.platform_mass * model.gravity)
+    assert np.all(static.chord_angles > 0.0) and np.all(static.sags > 0.0)
+    worst = 0.0
+    for t in np.arange(1, 201) * 5e-4:
+        simulator.AdvanceTo(t)
+        worst = max(worst, np.abs(port(plant, context, "twist")).max(),
+                    np.abs(port(plant, context, "motor_speeds")).max())
+    assert worst < 1e-6
+    assert port(plant, context, "solver_failures")[0] == 0
+
+
+def cable_energy(model, plant, context):
+    """The potential energy of the catenary spans (no drum side): strain int T^2 / (2 EA) ds =
+    [H^2 L + L (V^2 + V V_B + V_B^2) / 3] / (2 EA) and weight int w z ds = w z_B L +
+    (int T ds - T_B L) + w (V_B L^2 / 2 + w L^3 / 6) / EA (z(s) = z_B + (T(s) - T_B) / w +
+    (V_B s + w s^2 / 2) / EA), int T ds of `span_into` (written out here for the rest)."""
+    y = port(plant, context, "catenary_solution").reshape(-1, 2)
+    L = plant._leaf._cables[:, layouts.COL_L0] - model.winch_ratios * port(plant, context, "motor_angles")
+    x = plant.platform_state(context)
+    zb = x[2] + (kinematics.quaternion_to_rotation(x[3:7]) @ model.attachment_points.T)[2]
+    total = 0.0
+    span = np.empty(layouts.SPAN.size)
+    for (H, V), Li, z in zip(y, L, zb):
+        VB = V - W * Li
+        catenary.span_into(H, V, Li, W, EA, span)
+        TB = math.hypot(H, VB)
+        total += (H * H * Li + Li * (V * V + V * VB + VB * VB) / 3.0) / (2.0 * EA)
+        total += W * z * Li + (span[layouts.SPAN_TENSION_INTEGRAL] - TB * Li) + W * (VB * Li ** 2 / 2 + W * Li ** 3 / 6) / EA
+    return total
+
+
+def energy_run(damping, steps=2000):
+    """Winches locked (I_m = 1e12 kg m^2), no drum side: the platform kicked, the energy
+    (platform kinetic and gravity, Drake's free body; the catenaries' strain and weight,
+    `cable_energy`; the locked winches' kinetic and -tau q) minus its value after the kick."""
+    model = cogiro(motor_inertia=1e12)
+    plant, simulator, context, hold = catenary_plant(model, damping=damping, drum_side=0.0)
+    body = FreeBody(model)
+    plant.set_platform_state(context, OFF_CENTRE, KICK)
+
+    def energy():
+        x = plant.platform_state(context)
+        qdot = port(plant, context, "motor_speeds")
+        return (body.energy(x[0:3], kinematics.quaternion_to_rotation(x[3:7]), x[7:13])
+                + cable_energy(model, plant, context) + 0.5 * np.sum(model.motor_inertia * qdot ** 2)
+                - hold @ port(plant, context, "motor_angles"))
+
+    first = energy()
+    out = []
+    for k in range(1, steps + 1):
+        simulator.AdvanceTo(k * 5e-4)
+        out.append(energy() - first)
+    kick = body.energy(OFF_CENTRE[0:3], kinematics.rotation(OFF_CENTRE[3:6]), KICK) - \
+        body.energy(OFF_CENTRE[0:3], kinematics.rotation(OFF_CENTRE[3:6]), np.zeros(6))
+    return np.array(out), kick
+
+
+def test_catenary_energy_is_conserved_without_damping():
+    """No damping, a kick: |E - E0| <= 0.1 % of the kick's kinetic energy over 1 s (the
+    catenaries' energy from their own closed form, so this checks F_B = -dU/dB too)."""
+    drift, kick = energy_run(0.0)
+    assert kick > 1e-3
+    assert np.abs(drift).max() < 1e-3 * kick
+
+
+def test_catenary_damping_never_adds_energy():
+    """With damping 1e-2 s the energy never increases (step by step, to 1e-9 of the kick) and
+    falls by much of the kick in 1 s."""
+    drift, kick = energy_run(1e-2)
+    assert np.all(np.diff(drift) <= 1e-9 * kick)
+    assert drift[-1] < -0.3 * kick
+
+
+def test_halving_the_catenary_step_converges_at_second_order():
+    """Undamped, kicked (platform and winches free): the platform's path over 0.25 s at h = 0.5,
+    0.25 and 0.125 ms: the difference between successive halvings shrinks by 3-5x (the
+    trapezoidal step's second order), and is below 1e-6 m at 0.5 ms."""
+    model = cogiro()
+    paths = []
+    for step in (5e-4, 2.5e-4, 1.25e-4):
+        plant, simulator, context, _ = catenary_plant(model, damping=0.0, step=step)
+        plant.set_platform_state(context, OFF_CENTRE, KICK)
+        path = []
+        for t in np.arange(1, 51) * 5e-3:
+            simulator.AdvanceTo(t)
+            path.append(plant.platform_state(context)[0:3])
+        paths.append(np.array(path))
+    coarse = np.abs(paths[0] - paths[1]).max()
+    fine = np.abs(paths[1] - paths[2]).max()
+    assert coarse < 1e-6
+    assert 3.0 < coarse / fine < 5.0
+
+
+def test_a_paid_out_cable_hangs_is_counted_and_retensions():
+    """Cable 0 paid out by 2 m at the static start, its winch held by the start's torque: over
+    the first 0.5 s it hangs, its tension at B falls toward the weight of its dip, below its
+    span's weight w L_s ~ 8 N (counted in slack_cables) but stays > 0 (its own weight keeps it
+    taut); the winch winds it back until it snaps taut (> 1000 N; rebounding, the damper may
+    hold it at 0, never below); the state stays finite and the solver never fails. Measured:
+    3.9 N at the lowest while hanging; 8 Newton iterations at the most."""
+    model = cogiro()
+    plant, simulator, context, _ = catenary_plant(model)
+    state = context.get_mutable_discrete_state(0)
+    value = state.get_value().copy()
+    value[plant.layout.rows["motor_angles"].start] -= 2.0 / model.winch_ratios[0]
+    state.SetFromVector(value)
+    slack, hanging, lowest, highest = 0, np.inf, np.inf, 0.0
+    for k in range(1, 3001):
+        simulator.AdvanceTo(k * 5e-4)
+        t = port(plant, context, "tensions")[0]
+        if k <= 1000:
+            hanging = min(hanging, t)
+        lowest, highest = min(lowest, t), max(highest, t)
+        slack += port(plant, context, "slack_cables")[0] >= 1
+    assert slack > 10
+    assert 0.0 < hanging < W * 10.0
+    assert lowest >= 0.0
+    assert highest > 1000.0
+    assert np.all(np.isfinite(plant.platform_state(context)))
+    assert port(plant, context, "solver_failures")[0] == 0

@@ -35,6 +35,10 @@ Richer truths than the controllers' model (each off by default; `cables` and
   (each cable pre-stretched, q to match), so held by R t0 nothing moves; its encoders are homed
   there (``encoder_homing``, `homing`: by default under that load, so the readings start at the
   rigid angles of the initial pose);
+- ``cables=ElasticCatenaryCables(...)``: elastic cables that sag under their own weight, one
+  elastic catenary per cable solved each step (`catenary`); the same state plus each cable's
+  last solution and the solver's counts (ports ``catenary_solution``, ``solver_iterations``,
+  ``solver_max_iterations``, ``solver_failures``), slack counted where T_B < w L_s;
 - ``drawing_point_friction``: the capstan law t_drum = t e^(mu beta sigma) at the drawing
   points, with either cable model (the winch works against t_drum, the platform gets t);
 - ``tension_sensors``: the ``measured_tensions`` output (bias, seeded noise, quantisation;
@@ -51,8 +55,8 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import Demultiplexer
 
 from .. import _kernels, dynamics, kinematics, layouts, tension
-from ..truth import cables as cable_models, homing
-from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
+from ..truth import cables as cable_models, catenary, homing
+from ..truth.cables import DrawingPointFriction, ElasticCables, ElasticCatenaryCables, RigidCables
 from ..model import CdprModel
 from ..truth.tension_sensors import TensionSensors, measure
 
@@ -104,7 +108,7 @@ class CdprPlant(Diagram):
     """
 
     def __init__(self, model: CdprModel, *, time_step: float = 5e-4, initial_pose=None,
-                 cables: RigidCables | ElasticCables = RigidCables(),
+                 cables: RigidCables | ElasticCables | ElasticCatenaryCables = RigidCables(),
                  drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
                  tension_sensors: TensionSensors = TensionSensors(), encoder_homing: str = "under_load",
                  name: str = "cdpr_plant"):
@@ -116,12 +120,15 @@ class CdprPlant(Diagram):
             raise ValueError(f"time_step: {time_step!r} given with elastic cables; a positive step "
                              "required (the elastic plant is discrete; 0 gives the rigid continuous model)")
         if not isinstance(cables, (RigidCables, ElasticCables)):
-            raise ValueError(f"cables: {cables!r} given; RigidCables() or ElasticCables(...) required")
+            raise ValueError(f"cables: {cables!r} given; RigidCables(), ElasticCables(...) or "
+                             "ElasticCatenaryCables(...) required")
         self.model = model
         self.time_step = float(time_step)
         self.cables = cables
         builder = DiagramBuilder()
-        leaf_type = _ElasticDynamics if isinstance(cables, ElasticCables) else _Dynamics
+        # the one branch point of the cable models: the leaf whose step and state group they need
+        leaf_type = (_CatenaryDynamics if isinstance(cables, ElasticCatenaryCables) else
+                     _ElasticDynamics if isinstance(cables, ElasticCables) else _Dynamics)
         self._leaf = leaf = builder.AddNamedSystem("dynamics", leaf_type(
             model, self.time_step, initial_pose, cables=cables, friction=drawing_point_friction,
             sensors=tension_sensors, encoder_homing=encoder_homing))
@@ -192,7 +199,8 @@ class _Dynamics(LeafSystem):
             model.platform_mass, model.platform_com, model.platform_inertia)
         if isinstance(cables, ElasticCables):   # the cables' mass, lumped at their ends
             lumps, self._extra_inertia = cable_models.lumped_cable_mass(model, pose0, cables)
-            self._theta_platform = self._theta_platform + lumps
+            if self._lumps_on_platform:
+                self._theta_platform = self._theta_platform + lumps
 
         self._tau_port = self.DeclareVectorInputPort("motor_torque", m)
         self._friction_port = self.DeclareVectorInputPort("friction", 2 * m)
@@ -229,6 +237,8 @@ class _Dynamics(LeafSystem):
                                      prerequisites_of_calc={self.all_sources_ticket(), self.time_ticket()})
 
     _fields = layouts.PLANT_FIELDS
+    #: Elastic cables: half of each chord's mass on the platform (`cables.lumped_cable_mass`).
+    _lumps_on_platform = True
 
     @staticmethod
     def _layout(m):
@@ -402,7 +412,7 @@ class _ElasticDynamics(_Dynamics):
         """The static start (`cables.equilibrium_lengths`): at rest at x0, each cable stretched by
         its rest tension, q chosen to match; the encoders homed there (`homing`: L0 of
         L = L0 - r q)."""
-        self._cables = cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
+        self._cables = self._constants(cables)
         self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
         chords, L = self._static_lengths(x0, t_rest)
         self._cables[:, layouts.COL_L0] = homing.drum_lengths_at_zero(
@@ -410,6 +420,10 @@ class _ElasticDynamics(_Dynamics):
         stacked = np.zeros(self.layout.size)
         self._place(stacked, x0, t_rest)
         return stacked
+
+    def _constants(self, cables) -> np.ndarray:
+        """The per-cable constants of the step kernel (`layouts.ELASTIC_CABLES`)."""
+        return cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
 
     def _static_lengths(self, x, t_rest):
         """(chords l(x), unstretched lengths L off the drums) of the platform at rest at the
@@ -427,10 +441,13 @@ class _ElasticDynamics(_Dynamics):
         stacked[rows["state"]] = x
         stacked[rows["motor_angles"]] = (self._cables[:, layouts.COL_L0] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
-        if not cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets,
-                                                 stacked):
+        if not self._write_outputs(stacked):
             raise ValueError(f"{self.GetSystemPathname()}: a cable's unstretched length is <= 0 at the "
                              "initial pose; shorter drum_side_length or another pose required")
+
+    def _write_outputs(self, stacked) -> bool:
+        """The outputs at the state in ``stacked`` (`cables.elastic_outputs_into`)."""
+        return cable_models.elastic_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets, stacked)
 
     def set_platform_state(self, context, pose, twist=np.zeros(6)):
         """Puts the platform at ``pose`` with ``twist`` and the winches at the static start of
@@ -439,3 +456,53 @@ class _ElasticDynamics(_Dynamics):
         stacked = context.get_discrete_state(self._state_index).get_value().copy()
         self._place(stacked, x, self.rest_tensions(x))
         context.get_mutable_discrete_state().set_value(self._state_index, stacked)
+
+
+class _CatenaryDynamics(_ElasticDynamics):
+    """The elastic plant with cables that sag (`catenary`): its state group
+    (`layouts.catenary_plant_layout`) adds each cable's last solution and the solver's counts;
+    the static start is the catenaries' (`catenary.statics`: the rest tensions at B with the
+    tangents' wrench matrix, each L carrying its tension, `catenary.length_for_tension`)."""
+
+    _fields = layouts.CATENARY_FIELDS
+    _kernel = staticmethod(catenary.catenary_step_into)
+    _lumps_on_platform = False           # the catenary carries the cable's weight
+
+    def __init__(self, model, time_step, initial_pose, *, cables, **options):
+        self._catenary_cables = cables
+        super().__init__(model, time_step, initial_pose, cables=cables, **options)
+
+    @staticmethod
+    def _layout(m):
+        return layouts.catenary_plant_layout(m)
+
+    def rest_tensions(self, x) -> np.ndarray:
+        """The tensions at B of the platform at rest at the state x (`catenary.statics`)."""
+        return catenary.statics(self.model, self._pose_of(x), self._catenary_cables).tensions
+
+    @staticmethod
+    def _pose_of(x):
+        return np.r_[x[0:3], kinematics.euler_from_rotation(kinematics.quaternion_to_rotation(x[3:7]))]
+
+    def _constants(self, cables) -> np.ndarray:
+        return catenary.catenary_constants(self.model, cables, self._friction, self._extra_inertia)
+
+    def _static_lengths(self, x, t_rest):
+        """(chords l(x), the L off the drums whose catenaries carry ``t_rest`` at B)."""
+        geo = kinematics.cable_geometry(self.model, self._pose_of(x))
+        c = self._cables
+        L = [catenary.length_for_tension(self.model.exit_points[i], x[0:3] + geo.qb[i], t_rest[i],
+                                         c[i, layouts.COL_DRUM_SIDE], c[i, layouts.COL_EA],
+                                         c[i, layouts.COL_WEIGHT])[0] for i in range(self.model.num_cables)]
+        return geo.lengths, np.array(L)
+
+    def _write_outputs(self, stacked) -> bool:
+        """The catenaries solved from their cold starts at the state in ``stacked`` and the
+        outputs there (`catenary.catenary_outputs_into`); the solver's counts start at 0."""
+        rows = self._rows
+        stacked[rows["catenary_solution"]] = 0.0       # (0, 0) is no solution: the cold start
+        ok = catenary.catenary_outputs_into(self._cables, self._v0, self._sensor, 0, self._offsets, stacked,
+                                            np.zeros(3))
+        for name in ("solver_iterations", "solver_max_iterations", "solver_failures"):
+            stacked[rows[name]] = 0.0
+        return ok
