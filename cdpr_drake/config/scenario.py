@@ -16,7 +16,7 @@ from typing import Optional, Union
 
 from pydrake.systems.analysis import SimulatorConfig
 
-from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
+from ..truth.cables import DrawingPointFriction, ElasticCables, ElasticCatenaryCables, RigidCables
 from ..truth.calibration import GeometryError
 from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
@@ -73,9 +73,10 @@ class PlantConfig:
     time_step: float = 5e-4
     # True winch friction.
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
-    # The cables: !RigidCables {} (the paper's model) or !ElasticCables {axial_stiffness, damping,
-    # drum_side_length} (`cables.ElasticCables`; needs time_step > 0).
-    cables: Union[RigidCables, ElasticCables] = dataclasses.field(default_factory=RigidCables)
+    # The cables: !RigidCables {} (the paper's model), !ElasticCables {axial_stiffness, damping,
+    # drum_side_length, linear_mass} (`cables.ElasticCables`; needs time_step > 0) or
+    # !ElasticCatenaryCables {the same} (they sag: `catenary`; needs time_step > 0).
+    cables: Union[RigidCables, ElasticCables, ElasticCatenaryCables] = dataclasses.field(default_factory=RigidCables)
     # Capstan friction at the drawing points (`cables.DrawingPointFriction`); off: coefficient 0.
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
     # The cable force sensors behind the plant's measured_tensions (`tension_sensors.TensionSensors`).

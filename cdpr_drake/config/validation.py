@@ -328,7 +328,8 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
     """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
     geometry error, encoder homing) by building their parameters; ``refuse(text)`` (which raises) gets the
     message of the first bad field, which names it."""
-    from ..truth.cables import ElasticCables, cable_constants
+    from ..truth.cables import ElasticCables, ElasticCatenaryCables, cable_constants
+    from ..truth.catenary import catenary_constants
     from ..truth.calibration import true_model
     from ..truth.homing import check_homing
     m = model.num_cables
@@ -339,9 +340,11 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
         truth = true_model(model, plant.geometry_error)
         if isinstance(plant.cables, ElasticCables):
             if not plant.time_step > 0:
-                raise ValueError(f"time_step: {plant.time_step!r} given with cables: !ElasticCables; a "
-                                 "positive step required (the elastic plant is discrete)")
-            cable_constants(truth, plant.cables, plant.drawing_point_friction)
+                raise ValueError(f"time_step: {plant.time_step!r} given with cables: "
+                                 f"!{type(plant.cables).__name__}; a positive step required (the elastic "
+                                 "plant is discrete)")
+            constants = catenary_constants if isinstance(plant.cables, ElasticCatenaryCables) else cable_constants
+            constants(truth, plant.cables, plant.drawing_point_friction)
     except ValueError as e:
         refuse(str(e).removeprefix("plant."))
 

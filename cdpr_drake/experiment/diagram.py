@@ -197,6 +197,9 @@ def _add_log(builder, scenario: Scenario, model: CdprModel, blocks: dict):
     signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in blocks})
     if plant.HasOutputPort("cable_stretch"):       # elastic cables
         signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
+    for port_name in ("solver_iterations", "solver_max_iterations", "solver_failures"):   # catenaries
+        if plant.HasOutputPort(port_name):
+            signals[port_name] = ("cdpr_plant", port_name)
     for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
         if ctrl.HasOutputPort(port_name):
             signals[port_name] = ("controller", port_name)

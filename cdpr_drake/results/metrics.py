@@ -95,6 +95,10 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         stretch = logs["cable_stretch"][1]
         out["min_cable_stretch_mm"] = float(1e3 * stretch.min())
         out["max_cable_stretch_mm"] = float(1e3 * stretch.max())
+    if "solver_failures" in logs:    # catenary cables: Newton's running counts (`truth.catenary`)
+        out["plant_solver_failures"] = int(logs["solver_failures"][1][-1, 0])
+        out["plant_solver_iterations"] = int(logs["solver_iterations"][1][-1, 0])
+        out["plant_solver_max_iterations"] = int(logs["solver_max_iterations"][1][-1, 0])
     commanded = logs["motor_torque"][1]
     out["max_abs_torque_nm"] = float(np.abs(commanded).max())
     if "motor_torque_applied" in logs:  # a torque limit is on: what reached the motors
