@@ -3,8 +3,9 @@
 Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
 regressors and adaptation included), the tension distribution block, the plant's discrete
 step and its continuous derivative (the ``time_step: 0`` model at the same state and inputs),
-the trajectory source and the winch friction; the elastic-cable plant's step (default
-ElasticCables, capstan mu = 0.25) with the same inputs, and its ratio to the rigid step.
+the trajectory source and the winch friction; the elastic-cable plants' steps (default
+ElasticCables and ElasticCatenaryCables, capstan mu = 0.25) with the same inputs, the straight
+one's ratio to the rigid step and the catenary's to the straight one.
 Inputs: those of the CoGiRo pick-and-place diagram's default context at t = 25 s (references of the transfer, pallet carried; the platform
 at its initial state). "FixValue + Eval" rows include fixing a new input value (which forces
 the recompute), costlier than the port reads of a running diagram.
@@ -21,7 +22,7 @@ import numpy as np
 
 from machine import describe  # benchmarks/machine.py (this script's directory)
 
-from cdpr_drake.truth.cables import DrawingPointFriction, ElasticCables
+from cdpr_drake.truth.cables import DrawingPointFriction, ElasticCables, ElasticCatenaryCables
 from cdpr_drake.config import default_scenario_path, load_scenario
 from cdpr_drake.experiment.diagram import make_diagram
 from cdpr_drake.systems.plant import CdprPlant
@@ -82,22 +83,27 @@ def main() -> None:
                 pctx.SetTime(pctx.get_time())  # invalidate the per-state cache like a real step
                 plant.EvalUniquePeriodicDiscreteUpdate(pctx)
             rows.append(("plant discrete step", _time(plant_step, args.samples)))
-            # the elastic-cable plant (the realistic scenario's cables and drawing points), same
-            # inputs, at its static start at the rigid plant's pose
-            elastic = CdprPlant(handles.model, initial_pose=plant.GetOutputPort("pose").Eval(proot),
-                                cables=ElasticCables(), drawing_point_friction=DrawingPointFriction(0.25))
-            ectx = elastic.CreateDefaultContext()
-            for i in range(plant.num_input_ports()):
-                port = plant.get_input_port(i)
-                if port.HasValue(proot):
-                    elastic.get_input_port(i).FixValue(ectx, port.Eval(proot).copy())
+            # the elastic-cable plants (straight and sagging: ElasticCables, ElasticCatenaryCables
+            # defaults; capstan mu = 0.25), same inputs, at their static starts at the rigid
+            # plant's pose
+            cable_us = {}
+            for label, cables in (("elastic cables", ElasticCables()),
+                                  ("catenary cables", ElasticCatenaryCables())):
+                elastic = CdprPlant(handles.model, initial_pose=plant.GetOutputPort("pose").Eval(proot),
+                                    cables=cables, drawing_point_friction=DrawingPointFriction(0.25))
+                ectx = elastic.CreateDefaultContext()
+                for i in range(plant.num_input_ports()):
+                    port = plant.get_input_port(i)
+                    if port.HasValue(proot):
+                        elastic.get_input_port(i).FixValue(ectx, port.Eval(proot).copy())
 
-            def elastic_step():
-                ectx.SetTime(ectx.get_time())
-                elastic.EvalUniquePeriodicDiscreteUpdate(ectx)
-            elastic_us = _time(elastic_step, args.samples)
-            rows.append(("plant discrete step, elastic cables", elastic_us))
-            ratio = np.median(elastic_us) / np.median(rows[-2][1])
+                def elastic_step(elastic=elastic, ectx=ectx):
+                    ectx.SetTime(ectx.get_time())
+                    elastic.EvalUniquePeriodicDiscreteUpdate(ectx)
+                cable_us[label] = _time(elastic_step, args.samples)
+                rows.append((f"plant discrete step, {label}", cable_us[label]))
+            ratio = np.median(cable_us["elastic cables"]) / np.median(rows[-3][1])
+            sag_ratio = np.median(cable_us["catenary cables"]) / np.median(cable_us["elastic cables"])
             # the continuous model (time_step 0), same state and inputs: one derivative call
             continuous = CdprPlant(handles.model, time_step=0.0)
             cctx = continuous.CreateDefaultContext()
@@ -134,6 +140,7 @@ def main() -> None:
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
+    print(f"catenary / elastic plant step (medians): {sag_ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -205,7 +205,7 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     length or the step's matrix is singular."""
     m = cables.shape[0]
     r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
-    gravity, h, v0 = settings[0], settings[1], settings[2]
+    h, v0 = settings[1], settings[2]
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
     qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
@@ -216,20 +216,7 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     ok = elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k,
                              c, dt_dq, e, de)
-    theta_body = np.empty(10)
-    for j in range(10):
-        theta_body[j] = settings[3 + j] + payload[j]
-    theta = np.empty(10)
-    _kernels.to_base_frame_into(theta_body, Q, theta)
-    S = np.empty((6, 6))
-    _kernels.mass_matrix_into(theta, S)
-    cor = np.empty(6)
-    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
-    fg = np.empty(6)
-    _kernels.gravity_wrench_into(theta, gravity, fg)
-    rhs = np.empty(6)
-    for p in range(6):
-        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    S, rhs = platform_system(settings, payload, Q, twist, external)
     # per cable: the winch row, eliminated into the 6 x 6 system (Schur complement)
     weight = np.empty(m)
     f_of = np.empty(m)
@@ -267,6 +254,29 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
         return False
     s[:] = new
     return True
+
+
+@_jit
+def platform_system(settings, payload, Q, twist, external):
+    """(M, h (f_g - C x_dot + f_ext)) of the platform (eq. 6-8) with the payload's parameters
+    added (``settings`` = [g, h, v0, theta_platform (10)], as `elastic_step_into`'s): the
+    mass-matrix block and the platform rows' right side of a linearly implicit step."""
+    gravity, h = settings[0], settings[1]
+    theta_body = np.empty(10)
+    for j in range(10):
+        theta_body[j] = settings[3 + j] + payload[j]
+    theta = np.empty(10)
+    _kernels.to_base_frame_into(theta_body, Q, theta)
+    S = np.empty((6, 6))
+    _kernels.mass_matrix_into(theta, S)
+    cor = np.empty(6)
+    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
+    fg = np.empty(6)
+    _kernels.gravity_wrench_into(theta, gravity, fg)
+    rhs = np.empty(6)
+    for p in range(6):
+        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    return S, rhs
 
 
 @_jit
@@ -322,6 +332,19 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
                              _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), t, drum,
                              _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), k, c, dt_dq, e, de)
     _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
+    pose_outputs_into(x, Q, rows, s)
+    count = 0
+    for i in range(m):
+        if not t[i] > 0.0:
+            count += 1
+    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
+    return ok
+
+
+@_jit
+def pose_outputs_into(x, Q, rows, s):
+    """The pose [p; Euler angles of Q] and twist outputs of the platform state x (rotation Q)
+    into the stacked state ``s`` (parts at ``rows``)."""
     pose = _kernels._part(s, rows, PLANT_POSE, 6)
     twist = _kernels._part(s, rows, PLANT_TWIST, 6)
     for j in range(3):
@@ -329,12 +352,6 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
     _kernels.euler_from_rotation_into(Q, pose[3:6])
     for j in range(6):
         twist[j] = x[7 + j]
-    count = 0
-    for i in range(m):
-        if not t[i] > 0.0:
-            count += 1
-    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
-    return ok
 
 
 # --- numpy API --------------------------------------------------------------------------------------

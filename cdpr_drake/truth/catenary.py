@@ -106,7 +106,7 @@ import typing
 import numpy as np
 
 from .. import _kernels
-from .cables import advance_into
+from .cables import advance_into, platform_system, pose_outputs_into
 from .._kernels import _jit
 from ..layouts import (CATENARY_END_SIZE, CE_ACTIVE_A, CE_ACTIVE_B, CE_FORCE,
                        CE_LENGTH_STIFFNESS, CE_PLATFORM_FORCE, CE_SPAN, CE_STIFFNESS, CE_ARC, CE_TANGENT_A,
@@ -114,9 +114,9 @@ from ..layouts import (CATENARY_END_SIZE, CE_ACTIVE_A, CE_ACTIVE_B, CE_FORCE,
                        CE_TENSION_B_LENGTH, CE_TENSION_B_POSITION, CE_WINCH_TENSION, COL_A, COL_B, COL_DAMPING,
                        COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN, COL_L0, COL_MOTOR_INERTIA, COL_R, COL_WEIGHT,
                        PLANT_CABLE_STRETCH, PLANT_CATENARY, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
-                       PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_SOLVER_FAILURES,
+                       PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_SLACK, PLANT_SOLVER_FAILURES,
                        PLANT_SOLVER_ITERATIONS, PLANT_SOLVER_MAX_ITERATIONS, PLANT_STATE, PLANT_TENSIONS,
-                       PLANT_TWIST, PLATFORM_STATE_SIZE, SPAN_SIZE, SPAN_DX_DH, SPAN_DX_DL, SPAN_DX_DV, SPAN_DZ_DL,
+                       PLATFORM_STATE_SIZE, SPAN_SIZE, SPAN_DX_DH, SPAN_DX_DL, SPAN_DX_DV, SPAN_DZ_DL,
                        SPAN_DZ_DV, SPAN_T_A, SPAN_T_B, SPAN_TENSION_INTEGRAL, SPAN_X, SPAN_Z)
 
 #: Newton iterations (each with its line search) before a solve is called failed.
@@ -392,7 +392,7 @@ def catenary_step_into(cables, settings, sensor, sample, rows, payload, tau, fri
     step's matrix is singular; a catenary that fails to solve is counted, not refused."""
     m = cables.shape[0]
     r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
-    gravity, h, v0 = settings[0], settings[1], settings[2]
+    h, v0 = settings[1], settings[2]
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
     qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
@@ -405,20 +405,7 @@ def catenary_step_into(cables, settings, sensor, sample, rows, payload, tau, fri
     ok = catenary_cables_into(cables, v0, x, q, qdot, y, end, t, t_drum, stretch, e, de, counts)
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
-    theta_body = np.empty(10)
-    for j in range(10):
-        theta_body[j] = settings[3 + j] + payload[j]
-    theta = np.empty(10)
-    _kernels.to_base_frame_into(theta_body, Q, theta)
-    S = np.empty((6, 6))
-    _kernels.mass_matrix_into(theta, S)
-    cor = np.empty(6)
-    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
-    fg = np.empty(6)
-    _kernels.gravity_wrench_into(theta, gravity, fg)
-    rhs = np.empty(6)
-    for p in range(6):
-        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    S, rhs = platform_system(settings, payload, Q, twist, external)
     hh4 = 0.25 * h * h
     G = np.empty((3, 6))                 # B_dot = G x_dot: [I, -[c]x], c = Q b_i
     PG = np.empty((3, 6))
@@ -532,13 +519,7 @@ def catenary_outputs_into(cables, v0, sensor, sample, rows, s, counts):
     _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
-    pose = _kernels._part(s, rows, PLANT_POSE, 6)
-    twist = _kernels._part(s, rows, PLANT_TWIST, 6)
-    for j in range(3):
-        pose[j] = x[j]
-    _kernels.euler_from_rotation_into(Q, pose[3:6])
-    for j in range(6):
-        twist[j] = x[7 + j]
+    pose_outputs_into(x, Q, rows, s)
     count = 0
     for i in range(m):
         if not t[i] > cables[i, COL_WEIGHT] * end[i, CE_SPAN]:
