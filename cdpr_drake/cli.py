@@ -422,6 +422,37 @@ def cmd_sweep(args) -> int:
     return 0 if not bad else 1
 
 
+def _sagging_workspace(scenario, model, masses, com, args) -> None:
+    """`catenary.sagging_workspace` on the command's grid (orientation 0): printed and written
+    to DIR/sagging.json."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from .results.report import write_json
+    from .truth import catenary
+    from .truth.cables import ElasticCatenaryCables
+    from .workspace import frame_box, grid_axes
+    if not isinstance(scenario.plant.cables, ElasticCatenaryCables):
+        raise CliError("workspace --sagging: plant.cables must be !ElasticCatenaryCables {...} (its "
+                       "axial_stiffness, drum_side_length and linear_mass make the catenaries)")
+    axes = grid_axes(*frame_box(model), args.step)
+    positions = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
+    result = catenary.sagging_workspace(model, scenario.plant.cables, positions, masses, com)
+    straight, sagging = result["straight"], result["sagging"]
+    summary = {"step_m": args.step, "positions": len(positions), "masses_kg": list(masses),
+               "straight_feasible": int(straight.sum()), "sagging_feasible": int(sagging.sum()),
+               "lost_by_sagging": int((straight & ~sagging).sum()),
+               "max_chord_angle_deg": float(np.degrees(result["max_chord_angle_rad"])),
+               "max_tension_change_n": result["max_tension_change_n"]}
+    write_json(Path(args.out) / "sagging.json", summary)
+    print(f"static workspace at rest, orientation 0, {len(positions)} positions at a {args.step:g} m step: "
+          f"{summary['straight_feasible']} held by straight cables, {summary['sagging_feasible']} by sagging "
+          f"ones (each at least its chord's weight at B); the tangents up to "
+          f"{summary['max_chord_angle_deg']:.2f} deg off the chords, tensions moved up to "
+          f"{summary['max_tension_change_n']:.1f} N")
+
+
 def cmd_workspace(args) -> int:
     """The wrench-feasible workspace of the scenario's robot (`workspace_results.run`), for
     the platform with its payload's mass range and COM, optionally a box of dynamic wrenches."""
@@ -446,6 +477,8 @@ def cmd_workspace(args) -> int:
                                         workers=args.workers or default_workers())
     except ValueError as e:
         raise CliError(f"workspace: {e}") from None
+    if args.sagging:
+        _sagging_workspace(scenario, model, masses, payload.com, args)
     wanted = workspace_results.required_text(required)
     print(f"wrench-feasible workspace of {model.name} ({wanted}): "
           f"{summary['volume_m3']:.1f} m^3, {summary['feasible_positions']} of "
@@ -610,6 +643,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="height [m] of a slice PNG (repeatable; default the path's heights)")
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="local worker processes, 1 or more (default: one per CPU)")
+    p.add_argument("--sagging", action="store_true",
+                   help="also the static workspace (orientation 0, at rest) with sagging cables, the "
+                        "catenaries of the scenario's plant.cables (!ElasticCatenaryCables; "
+                        "catenary.sagging_workspace), against straight ones: sagging.json in DIR (a "
+                        "few ms a position: use a coarse --step, e.g. 1.0)")
     p.set_defaults(func=cmd_workspace)
     return parser
 

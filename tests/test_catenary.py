@@ -433,3 +433,16 @@ def test_a_paid_out_cable_hangs_is_counted_and_retensions():
     assert highest > 1000.0
     assert np.all(np.isfinite(plant.platform_state(context)))
     assert port(plant, context, "solver_failures")[0] == 0
+
+
+def test_sagging_workspace_at_a_central_position_is_the_statics():
+    """At the centre (z = 1 m) the platform is held with straight and with sagging cables, and
+    `sagging_workspace`'s largest tangent-to-chord angle is about `statics`' (to 5 %: its lower
+    bounds w l_i move the polygon's centroid a little), a fraction of a degree."""
+    model = cogiro()
+    cables = ElasticCatenaryCables([EA], [1e-2], [5.0], [RHO])
+    result = catenary.sagging_workspace(model, cables, HOME[None, 0:3], (0.0,), (0.0, 0.0, 0.0))
+    assert result["straight"][0] and result["sagging"][0]
+    static = catenary.statics(model, HOME, cables)
+    assert result["max_chord_angle_rad"] == pytest.approx(static.chord_angles.max(), rel=0.05)
+    assert 0.0 < result["max_chord_angle_rad"] < math.radians(1.0)

@@ -554,21 +554,51 @@ def cable_state(a, b, length, drum_side_length, axial_stiffness, weight, solutio
     return y, row, k
 
 
-def length_for_tension(a, b, tension, drum_side_length, axial_stiffness, weight):
-    """The unstretched length L off the drum whose catenary from A to B has the tension
-    ``tension`` at B (Newton on L with dT_B/dL of (C6), from the straight cable's
-    (l + d) / (1 + t / EA)); (L, (H, V), the `cable_state` row)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    t = float(tension)
-    L = (np.linalg.norm(a - b) + drum_side_length) / (1.0 + t / axial_stiffness)
-    y = None
+@_jit
+def length_for_tension_into(a, b, tension, d, w, EA, y, span, row):
+    """The unstretched length L off the drum whose catenary from A = ``a`` to B = ``b`` has the
+    tension ``tension`` at B: Newton on L with dT_B/dL of (C6), from the straight cable's
+    (l + d) / (1 + t / EA), each L's catenary solved from ``y`` (`solve_cable`: (0, 0) is a
+    cold start). Returns L (``y`` and ``row``, `end_forces_into`'s, at it), -1 if it failed."""
+    dx, dy, Z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    X = math.sqrt(dx * dx + dy * dy)
+    L = (math.sqrt(X * X + Z * Z) + d) / (1.0 + tension / EA)
+    counts = np.zeros(3)
     for _ in range(MAX_ITERATIONS):
-        y, row, _ = cable_state(a, b, L, drum_side_length, axial_stiffness, weight, y)
-        change = (row[CE_TENSION_B] - t) / row[CE_TENSION_B_LENGTH]
+        if not (L > 0.0 and solve_cable(X, Z, L, d, w, EA, y, span, counts)):
+            return -1.0
+        end_forces_into(a, b, L, d, w, EA, y, span, row)
+        change = (row[CE_TENSION_B] - tension) / row[CE_TENSION_B_LENGTH]
         L -= change
         if abs(change) <= 1e-14 * L:
-            return L, *cable_state(a, b, L, drum_side_length, axial_stiffness, weight, y)[0:2]
-    raise ValueError(f"catenary: no unstretched length found with tension {t} N at B")
+            if solve_cable(X, Z, L, d, w, EA, y, span, counts):
+                end_forces_into(a, b, L, d, w, EA, y, span, row)
+                return L
+            return -1.0
+    return -1.0
+
+
+@_jit
+def rest_cables_into(a, b, t, d, w, EA, lengths, solutions, rows):
+    """`length_for_tension_into` for every cable i (A_i = a[i], B_i = b[i], tension t[i] at B),
+    from and into ``solutions`` (m x 2); False if one failed."""
+    span = np.empty(SPAN_SIZE)
+    for i in range(a.shape[0]):
+        lengths[i] = length_for_tension_into(a[i], b[i], t[i], d[i], w[i], EA[i], solutions[i], span, rows[i])
+        if lengths[i] < 0.0:
+            return False
+    return True
+
+
+def length_for_tension(a, b, tension, drum_side_length, axial_stiffness, weight):
+    """(L, (H, V), the `cable_state` row) of the catenary from A to B with ``tension`` at B
+    (`length_for_tension_into`), or a ValueError."""
+    y, row = np.zeros(2), np.zeros(CATENARY_END_SIZE)
+    L = length_for_tension_into(_kernels.as_f64(a), _kernels.as_f64(b), float(tension), float(drum_side_length),
+                                float(weight), float(axial_stiffness), y, np.empty(SPAN_SIZE), row)
+    if L < 0.0:
+        raise ValueError(f"catenary: no unstretched length found with tension {tension} N at B")
+    return L, y, row
 
 
 class CableStatics(typing.NamedTuple):
@@ -584,7 +614,6 @@ class CableStatics(typing.NamedTuple):
     lengths: np.ndarray           # (m,) L, unstretched off the drum [m] (span and drum side)
     solutions: np.ndarray         # (m, 2) (H, V) at A [N]
     wrench_matrix: np.ndarray     # (6, m): column i [u_B,i; (Q b_i) x u_B,i], W t = -f_g
-    feasible: bool                # the tension distribution's flag at the last iteration
     iterations: int               # of the fixed point t -> distribute(W(t))
 
 
@@ -605,54 +634,132 @@ def _sag(a, b, row, solution, drum_side_length, axial_stiffness, weight, samples
     return worst
 
 
+def _cable_columns(model, cables):
+    """(d, EA, w) per cable of ``cables`` (`cables.ElasticCatenaryCables`), each a ValueError
+    naming its field if bad."""
+    from ..model import per_cable
+    m = model.num_cables
+    return (per_cable("cables.drum_side_length", cables.drum_side_length, m),
+            per_cable("cables.axial_stiffness", cables.axial_stiffness, m, positive=True),
+            per_cable("cables.linear_mass", cables.linear_mass, m) * model.gravity)
+
+
+def rest_tensions(model, pose, columns, wrench, distribute_into, *, tolerance=1e-9, max_iterations=50):
+    """The fixed point t -> distribute(W(t)) of a pose at rest (`statics`): W's columns
+    [u_B; (Q b) x u_B] the catenaries' tangents at B carrying t at B, from the straight cables'
+    W. ``columns``: (d, EA, w) per cable; ``distribute_into(W, wrench, out)`` writes t and
+    returns its feasibility. Returns (t, L, solutions, rows of `layouts.CATENARY_END`, feasible,
+    iterations, W); where a distribution is infeasible (or a tension cannot be carried: 0 at B
+    needs an endless cable) the pose is infeasible, returned at once."""
+    from .. import kinematics
+    d, EA, w = columns
+    m = model.num_cables
+    geo = kinematics.cable_geometry(model, pose)
+    arm = geo.qb
+    B = np.ascontiguousarray(pose[0:3] + arm)
+    a = _kernels.as_f64(model.exit_points)
+    W = np.ascontiguousarray(-geo.jacobian.T)
+    t, before = np.empty(m), np.full(m, np.nan)
+    lengths, solutions, rows = np.empty(m), np.zeros((m, 2)), np.zeros((m, CATENARY_END_SIZE))
+    for k in range(1, max_iterations + 1):
+        feasible = distribute_into(W, wrench, t)
+        if not (feasible and rest_cables_into(a, B, t, d, w, EA, lengths, solutions, rows)):
+            return t, lengths, solutions, rows, False, k, W
+        tangents = rows[:, CE_TANGENT_B:CE_TANGENT_B + 3]
+        W[0:3] = tangents.T
+        W[3:6] = np.cross(arm, tangents).T
+        if np.abs(t - before).max() <= tolerance * np.abs(t).max():
+            break
+        before = t.copy()
+    return t, lengths, solutions, rows, feasible, k, W
+
+
 def statics(model, pose, cables, *, mass: float = 0.0, com=(0.0, 0.0, 0.0), method: str | None = None,
             tolerance: float = 1e-9, max_iterations: int = 50) -> CableStatics:
     """The catenary cables of ``model`` (per `cables.ElasticCatenaryCables` ``cables``) holding
     the platform (and a payload ``mass`` at ``com``, platform frame) at rest at ``pose``: the
-    tensions at B are the tension distribution of the catenaries' wrench matrix, whose columns
-    are the tangents at B for those tensions; a fixed point t -> distribute(W(t)) from the
-    straight cables' W, to ``tolerance`` of the largest tension. Each cable's L then carries its
-    t at B (`length_for_tension`)."""
+    tensions at B are the tension distribution (``method``, `tension.distribute`) of the
+    catenaries' wrench matrix, whose columns are the tangents at B for those tensions
+    (`rest_tensions`, to ``tolerance`` of the largest tension); each cable's L then carries
+    its t at B (`length_for_tension_into`)."""
     from .. import dynamics, kinematics, tension
-    from ..model import per_cable
-    m = model.num_cables
     pose = np.asarray(pose, dtype=float)
-    geo = kinematics.cable_geometry(model, pose)
+    columns = _cable_columns(model, cables)
+    Q = kinematics.rotation(pose[3:6])
     body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
     if mass:
         body = body + dynamics.body_parameters(mass, np.asarray(com, dtype=float), np.zeros((3, 3)))
-    wrench = -dynamics.gravity_wrench(dynamics.to_base_frame(body, geo.Q), model.gravity)
-    method = method or ("polygon" if m == 8 else "qp")
-    EA = per_cable("cables.axial_stiffness", cables.axial_stiffness, m, positive=True)
-    d = per_cable("cables.drum_side_length", cables.drum_side_length, m)
-    w = per_cable("cables.linear_mass", cables.linear_mass, m) * model.gravity
-    arm = geo.Q @ model.attachment_points.T                          # (3, m): Q b_i
-    B = pose[0:3] + arm.T
-    W = -geo.jacobian.T
-    t = None
-    for k in range(1, max_iterations + 1):
-        result = tension.distribute(W, wrench, model.tension_min, model.tension_max, method)
-        rows = [length_for_tension(model.exit_points[i], B[i], result.tensions[i], d[i], EA[i], w[i])
-                for i in range(m)]
-        tangents = np.array([row[CE_TANGENT_B:CE_TANGENT_B + 3] for _, _, row in rows])
-        W = np.vstack((tangents.T, np.cross(arm.T, tangents).T))
-        done = t is not None and np.abs(result.tensions - t).max() <= tolerance * np.abs(t).max()
-        t = result.tensions
-        if done:
-            break
+    wrench = -dynamics.gravity_wrench(dynamics.to_base_frame(body, Q), model.gravity)
+    method = method or ("polygon" if model.num_cables == 8 else "qp")
+
+    def distribute_into(W, f, out):
+        result = tension.distribute(W, f, model.tension_min, model.tension_max, method)
+        out[:] = result.tensions
+        return result.feasible
+
+    t, lengths, solutions, rows, feasible, k, W = rest_tensions(
+        model, pose, columns, wrench, distribute_into, tolerance=tolerance, max_iterations=max_iterations)
+    if not feasible:
+        raise ValueError(f"catenary.statics: the pose {pose.tolist()} is not held at rest (tensions "
+                         f"{t.tolist()} N for the bounds [{model.tension_min}, {model.tension_max}] N)")
+    B = pose[0:3] + model.attachment_points @ Q.T
     chord = model.exit_points - B
     chords = np.linalg.norm(chord, axis=1)
+    tangents = rows[:, CE_TANGENT_B:CE_TANGENT_B + 3].copy()
     cosines = np.einsum("ij,ij->i", tangents, chord) / chords
+    d, EA, w = columns
     return CableStatics(
-        tensions=np.array([row[CE_TENSION_B] for _, _, row in rows]),
-        tensions_a=np.array([row[CE_TENSION_A] for _, _, row in rows]), tangents=tangents,
-        tangents_a=np.array([row[CE_TANGENT_A:CE_TANGENT_A + 3] for _, _, row in rows]),
-        chord_angles=np.arccos(np.clip(cosines, -1.0, 1.0)), chords=chords,
-        arc_lengths=np.array([row[CE_ARC] for _, _, row in rows]),
-        sags=np.array([_sag(model.exit_points[i], B[i], rows[i][2], rows[i][1], d[i], EA[i], w[i])
-                       for i in range(m)]),
-        lengths=np.array([L for L, _, _ in rows]), solutions=np.array([y for _, y, _ in rows]),
-        wrench_matrix=W, feasible=bool(result.feasible), iterations=k)
+        tensions=rows[:, CE_TENSION_B].copy(), tensions_a=rows[:, CE_TENSION_A].copy(), tangents=tangents,
+        tangents_a=rows[:, CE_TANGENT_A:CE_TANGENT_A + 3].copy(),
+        chord_angles=np.arccos(np.clip(cosines, -1.0, 1.0)), chords=chords, arc_lengths=rows[:, CE_ARC].copy(),
+        sags=np.array([_sag(model.exit_points[i], B[i], rows[i], solutions[i], d[i], EA[i], w[i])
+                       for i in range(model.num_cables)]),
+        lengths=lengths, solutions=solutions, wrench_matrix=W, iterations=k)
+
+
+def sagging_workspace(model, cables, positions, masses, com, *, tolerance=1e-6) -> dict:
+    """The static workspace with sagging cables against straight ones, at ``positions`` (N, 3),
+    orientation 0, for each payload mass of ``masses`` at ``com``: a position is feasible when
+    the tension distribution holds it for every mass, with the straight cables' W and bounds
+    (`workspace.feasible`) or with the catenaries' W (`rest_tensions`, to ``tolerance``) and
+    each cable at least its chord's weight w l_i at B (the plant's slack threshold: a heavy
+    cable cannot carry less than about its weight at its lower end, and there the chord model
+    no longer holds). Returns the two masks and, over the positions feasible both ways, the
+    largest angle between a tangent at B and its chord [rad] and the largest change of a
+    tension from the straight distribution [N]."""
+    from .. import kinematics, tension, workspace
+    positions = np.asarray(positions, dtype=float)
+    poses = np.column_stack((positions, np.zeros((len(positions), 3))))
+    columns = _cable_columns(model, cables)
+    straight = np.ones(len(poses), dtype=bool)
+    sagging = np.ones(len(poses), dtype=bool)
+    angle, change = np.zeros(len(poses)), np.zeros(len(poses))
+    for mass in masses:
+        wrenches = workspace.static_wrench(model, poses, mass, com)
+        straight &= workspace.feasible(model, poses, wrenches)
+        for n, pose in enumerate(poses):
+            geo = kinematics.cable_geometry(model, pose)
+            low = np.maximum(model.tension_min, columns[2] * geo.lengths)
+
+            def distribute_into(W, f, out):
+                result = tension.distribute(W, f, low, model.tension_max, "polygon")
+                out[:] = result.tensions
+                return result.feasible
+
+            t, _, _, rows, feasible, _, _ = rest_tensions(model, pose, columns, wrenches[n], distribute_into,
+                                                          tolerance=tolerance)
+            sagging[n] &= feasible
+            if not (feasible and straight[n]):
+                continue
+            chord = model.exit_points - (pose[0:3] + geo.qb)
+            cosines = np.einsum("ij,ij->i", rows[:, CE_TANGENT_B:CE_TANGENT_B + 3], chord) / geo.lengths[:, None].T[0]
+            angle[n] = max(angle[n], np.arccos(np.clip(cosines, -1.0, 1.0)).max())
+            t_straight = tension.distribute(-geo.jacobian.T, wrenches[n], model.tension_min, model.tension_max,
+                                            "polygon").tensions
+            change[n] = max(change[n], np.abs(t - t_straight).max())
+    both = straight & sagging
+    return {"straight": straight, "sagging": sagging, "max_chord_angle_rad": float(angle[both].max(initial=0.0)),
+            "max_tension_change_n": float(change[both].max(initial=0.0))}
 
 
 def catenary_constants(model, cables, friction, extra_inertia=0.0) -> np.ndarray:
