@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace, plan.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -7,6 +7,7 @@ Examples:
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
     cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
+    cdpr-drake plan scenarios/cogiro_pick_and_place.yaml --out results/plan --margin 100
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ class Progress:
 
 
 #: Runs at least this long [s] draw their figures in a second process (`plots.Painter`), which
-#: imports matplotlib during the simulation: ~1 s of CPU a short run would wait for.
+#: imports matplotlib during the simulation: CPU a short run would wait for (benchmarks/README.md).
 PARALLEL_PLOTS_DURATION = 10.0
 
 
@@ -69,7 +70,7 @@ def _figure_helpers(scenario, wanted: int) -> int:
     """How many `plots.Painter` helper processes a run of ``scenario`` starts: ``wanted`` when
     the run is long enough and a core is free beside the simulation's (it is single-threaded),
     else none: on one core the helpers would only take their imports and warm-up drawings
-    (~1.7 s of CPU) from the simulation."""
+    from the simulation."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -176,7 +177,7 @@ def _adaptive(scenario, name: str) -> bool:
     return isinstance(scenario.controllers.get(name), DualSpaceAdaptiveConfig)
 
 
-def _load(args) -> "object":
+def _load(args, validate: bool = True) -> "object":
     """The scenario of ``args``; an empty file is refused (it would run every default)."""
     try:
         text = Path(args.scenario).read_text()
@@ -187,7 +188,7 @@ def _load(args) -> "object":
         raise ScenarioError(f"{args.scenario}: the file sets no field (it is empty or only "
                             "comments); write `{}` in it to run the built-in defaults, the "
                             "paper's 60 s pick-and-place")
-    return load_scenario(args.scenario, overrides=args.scenario_text or ())
+    return load_scenario(args.scenario, overrides=args.scenario_text or (), validate=validate)
 
 
 class CliError(Exception):
@@ -303,7 +304,7 @@ def cmd_compare(args) -> int:
     if _paper_note(scenario):
         title += "\n" + _paper_note(scenario)
     text = (title + "\n" + report.table_i(results, paper=paper)
-            + "\n\nThe paper's own estimate e_x = J^+ R e_q (all the real robot could measure)\n"
+            + "\n\nThe paper's own estimate e_x = -J^+ R e_q (all the real robot could measure)\n"
             + report.table_i(results, estimated=True, paper=paper) + "\n")
     extra = "\n".join(
         f"{n:<12} TD failures {r.get('td_failures')}, slack samples {r.get('slack_events')}, "
@@ -490,6 +491,21 @@ def cmd_workspace(args) -> int:
     return EXIT_INTERRUPTED if summary["partial"] else 0
 
 
+def cmd_plan(args) -> int:
+    """The scenario's path retimed to the robot's limits (`studies.plan`)."""
+    from .planning import PlanError
+    from .studies import plan
+    options = {k: getattr(args, k) for k in ("margin", "grid", "rest") if getattr(args, k) is not None}
+    try:
+        result = plan.plan(plan.validated(_load(args, validate=False)), **options)
+    except (PlanError, ModuleNotFoundError) as e:
+        raise CliError(f"plan: {e}") from None
+    files = plan.write(result, args.out)
+    print(plan.summary(result), end="")
+    print(f"wrote {', '.join(files)} to {args.out}")
+    return 0 if result.verification.infeasible == 0 else EXIT_FAILED
+
+
 DESCRIPTION = """\
 Simulate and compare controllers of cable-driven parallel robots (CDPR) with Drake.
 
@@ -649,6 +665,24 @@ def build_parser() -> argparse.ArgumentParser:
                         "catenary.sagging_workspace), against straight ones: sagging.json in DIR (a "
                         "few ms a position: use a coarse --step, e.g. 1.0)")
     p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser("plan", help="retime the scenario's path to the robot's limits (shortest "
+                                    "minimum-jerk moves, the time-optimal bound)",
+                       description="Keeps the scenario's path and retimes each move: the shortest "
+                                   "minimum-jerk duration with every cable in [t_min + margin, "
+                                   "t_max - margin] and the motors within their limits, the "
+                                   "time-optimal bound (TOPP-RA), the binding constraint, checked "
+                                   "on a 10x finer grid. Writes scenario.yaml (the planned "
+                                   "scenario), plan.json, summary.txt, tensions.png and "
+                                   "phase_plane.png to DIR; needs the plan extra (toppra).")
+    common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p.add_argument("--margin", type=float, metavar="N", help="tension margin off both bounds "
+                                                             "[N] (default 100)")
+    p.add_argument("--grid", type=int, metavar="K", help="grid intervals a move (default 200)")
+    p.add_argument("--rest", type=float, metavar="S",
+                   help="every rest's duration [s] (default: the scenario's rests kept)")
+    p.set_defaults(func=cmd_plan)
     return parser
 
 
@@ -664,7 +698,7 @@ def main(argv=None) -> int:
 def _exit(code: int) -> None:
     """Ends the process with ``code`` once every result is written (stdout and stderr flushed,
     no other thread running), without the interpreter's teardown: freeing Drake's, numba's and
-    LLVM's objects one by one takes 0.25-0.4 s and writes nothing."""
+    LLVM's objects one by one takes a noticeable time (benchmarks/user_wait.py) and writes nothing."""
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError):  # e.g. `| head` closed the pipe: nothing more to say
             stream.flush()
