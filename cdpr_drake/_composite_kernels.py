@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from ._kernels import (_jit, _part, adaptive_finish_into, adaptive_sample_into, mat_vec_into,
-                       platform_regressor_into, wrap_angle, wrench_matrix_into)
+from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, low_pass,
+                       mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
                       CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
                       Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR, Z_FEEDFORWARD_BEFORE,
@@ -30,16 +30,6 @@ from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDF
 #: ``capstan[0]`` of the kernels below: where the tension sensors sit, as the sign s of the
 #: capstan term (`prediction_error`, "The capstan"); 0: the drawing-point friction is not estimated.
 CAPSTAN_OFF, CAPSTAN_DRUM, CAPSTAN_PLATFORM = 0.0, -1.0, 1.0
-
-
-@_jit
-def low_pass(filtered, value, beta, started):
-    """One sample of H(z) = (1 - beta) / (1 - beta z^-1), the step-invariant discretisation of
-    H(s) = a / (s + a) at period T (beta = exp(-a T)): beta y + (1 - beta) u; ``value`` itself
-    on the first sample (the filter starts at rest at its first input)."""
-    if not started:
-        return value
-    return beta * filtered + (1.0 - beta) * value
 
 
 @_jit
@@ -191,7 +181,7 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 @_jit
 def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan,
-                          winch_directions, crows, measured, state):
+                          winch_directions, crows, believed, stretch, srows, measured, state):
     """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
     `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
     (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
@@ -204,6 +194,9 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     there is one, is the last of the 2m + 11 estimates: its tracking direction is 0); with
     ``capstan[2]`` != 0 the motors also pay the loss, tau_ff += R loss (`capstan_wrench_into`
     with mu_hat, at the pose estimate x_k, the desired speeds q_dot_d and the latest readings).
+    ``believed``, ``stretch``, ``srows``: the stretch model (`_kernels.adaptive_sample_into`; on,
+    ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS`), fed the platform-side tensions:
+    the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum.
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -219,8 +212,18 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     f_ff = np.empty(6)
     tau_ff = np.empty(m)
     phi = np.empty(n)
+    tensions = np.zeros(m)
+    if stretch[STRETCH_ON] != 0.0:
+        tensions = _part(measured, inputs, MEASURED_TENSIONS, m).copy()
+        if capstan[0] == CAPSTAN_DRUM:   # t = t_meas - loss, loss = t_meas (1 - e^(-mu x))
+            loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
+            capstan_wrench_into(W_platform, winch_directions, cables[:, COL_INV_R], capstan[1], capstan[0],
+                                _part(s, rows, CTRL_ESTIMATES, n)[n - 1],
+                                _part(measured, inputs, MEASURED_QDOT, m).copy(), tensions.copy(), loss, g, dg)
+            for i in range(m):
+                tensions[i] -= loss[i]
     jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                      f_ff, tau_ff, phi)
+                                                      f_ff, tau_ff, phi, believed, stretch, srows, tensions)
     if not ok:
         return 1
     for j in range(2 * m + 10, n):

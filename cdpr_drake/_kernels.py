@@ -35,13 +35,15 @@ import numba
 import numpy as np
 
 from . import _cache
-from .layouts import (COL_A, COL_B, COL_INV_R, COL_KD, COL_KP, COL_L0, COL_MOTOR_INERTIA, COL_R,
-                      COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE,
-                      CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
-                      MEASURED_ACCEL_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT, MEASURED_QDOT_D,
-                      MEASURED_TWIST_D, PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK,
-                      PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST, PLATFORM_STATE_SIZE,
-                      PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS)
+from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP,
+                      COL_L0, COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES,
+                      CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH,
+                      DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
+                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
+                      MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
+                      PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
+                      PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
+                      S_FILTERED, S_HOMING, S_STARTED)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1175,18 +1177,26 @@ def partition_solve_into(W, f, cols, a, b, xt, gram):
 @_jit
 def measure_into(b, a, l0, r, q, step_tolerance, residual_tolerance, max_iterations, pose, before,
                  Q, qb, lengths, unit, jac):
-    """The controllers' pose estimate (`CdprController.measure`): forward kinematics of the
-    encoder lengths l0 - r q (eq. 1-2) warm-started at 2 pose - before (the extrapolation of the
-    last two estimates); ``before`` <- the last estimate, ``pose`` <- the new one (kept when FK
-    does not converge), and the cable geometry at it. Returns whether FK converged."""
-    m = q.shape[0]
-    lfk = np.empty(m)
+    """The controllers' pose estimate (`CdprController.measure`): `measure_lengths_into` of the
+    encoder lengths l0 - r q (eq. 1-2). Returns whether FK converged."""
+    lfk = np.empty(q.shape[0])
     lengths_from_motor_angles_into(l0, r, q, lfk)
+    return measure_lengths_into(b, a, lfk, step_tolerance, residual_tolerance, max_iterations, pose,
+                                before, Q, qb, lengths, unit, jac)
+
+
+@_jit
+def measure_lengths_into(b, a, chords, step_tolerance, residual_tolerance, max_iterations, pose,
+                         before, Q, qb, lengths, unit, jac):
+    """Forward kinematics of the cable lengths ``chords`` (eq. 2) warm-started at 2 pose - before
+    (the extrapolation of the last two estimates); ``before`` <- the last estimate, ``pose`` <-
+    the new one (kept when FK does not converge), and the cable geometry at it. Returns whether
+    FK converged."""
     guess = np.empty(6)
     for k in range(6):
         guess[k] = 2.0 * pose[k] - before[k]
     new = np.empty(6)
-    converged, _, _ = forward_kinematics_into(b, a, lfk, guess, step_tolerance, residual_tolerance,
+    converged, _, _ = forward_kinematics_into(b, a, chords, guess, step_tolerance, residual_tolerance,
                                               max_iterations, new)
     for k in range(6):
         before[k] = pose[k]
@@ -1385,20 +1395,30 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 
 @_jit
-def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi):
+def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi,
+                         believed, stretch, srows, tensions):
     """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
-    `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`,
-    -J^+ R, and `adaptive_law_into` with the estimates of ``s`` (f_ff, tau_ff, phi = Y^T s).
-    Returns (J, e_q, e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are
-    then not written)."""
+    `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`
+    (or, with ``stretch`` on, `_stretch_measure` of the platform-side ``tensions``), -J^+ R, and
+    `adaptive_law_into` with the estimates of ``s`` (f_ff, tau_ff, phi = Y^T s). Returns (J, e_q,
+    e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are then not written).
+
+    ``believed`` (m, 2), ``stretch``, ``srows``: the stretch model's constants (`layouts.STRETCH_CABLES`),
+    settings (`STRETCH_SETTINGS`; all 0: off) and the offsets of `layouts.STRETCH_FIELDS` in ``s``."""
     m = cables.shape[0]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
-    qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
     theta = _part(s, rows, CTRL_ESTIMATES, phi.shape[0])
-    _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
     to_x = np.empty((6, m))
+    if stretch[STRETCH_ON] == 0.0:
+        _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
+        qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m).copy()
+    else:
+        jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, believed,
+                                                        stretch, srows, tensions, measured, s)
+        if not ok:
+            return jac, e_q, edot_q, to_x, False
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
@@ -1427,25 +1447,159 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 
 @_jit
-def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state):
+def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch, srows,
+                         measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
     ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
     (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff).
 
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
-    unit-consistent s_x (1) or as printed (0), dt). Returns 0, or 1 (``state`` unchanged) when
-    theta or phi is not finite or J^T J is singular: the caller then takes the validated path
-    on the same state, which raises."""
+    unit-consistent s_x (1) or as printed (0), dt); ``believed``, ``stretch``, ``srows``: the
+    stretch model (`adaptive_sample_into`; on, ``inputs`` are offsets of
+    `layouts.STRETCH_INPUT_FIELDS` and the sensors' readings are taken as the platform-side
+    tensions). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
+    is singular: the caller then takes the validated path on the same state, which raises."""
     m = cables.shape[0]
     s = state.copy()   # written back only on success
     f_ff = np.empty(6)
     tau_ff = np.empty(m)
     phi = np.empty(bounds.shape[1])
+    tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if stretch[STRETCH_ON] != 0.0
+                else np.zeros(m))
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                   f_ff, tau_ff, phi)
+                                                   f_ff, tau_ff, phi, believed, stretch, srows, tensions)
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
                                       rows, s) != 0:
         return 1
     state[:] = s
     return 0
+
+
+# --- stretch-aware kinematics (`stretch`: eq. S1-S8) ------------------------------------------------
+
+#: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
+#: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7.
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate")
+STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE = range(len(STRETCH_SETTINGS))
+
+
+@_jit
+def stretch_of_unstretched(EA, unstretched, tension):
+    """Eq. S1 of `stretch`: s = t L / EA."""
+    return tension * unstretched / EA
+
+
+@_jit
+def stretch_of_stretched(EA, stretched, tension):
+    """Eq. S2 of `stretch`: s = (l + d) t / (EA + t), ``stretched`` = l + d."""
+    return stretched * tension / (EA + tension)
+
+
+@_jit
+def stretched_chords_into(l0, r, EA, d, homing, q, tensions, out):
+    """Eq. S4-S5 of `stretch`: out = l0 - r q - s_h + t L / EA with L = l0 - r q + d - s_h
+    (``homing`` = s_h, ``tensions`` = t, platform side)."""
+    for i in range(q.shape[0]):
+        encoder = l0[i] - r[i] * q[i]
+        out[i] = encoder - homing[i] + stretch_of_unstretched(EA[i], encoder + d[i] - homing[i], tensions[i])
+
+
+@_jit
+def low_pass(filtered, value, beta, started):
+    """One sample of H(z) = (1 - beta) / (1 - beta z^-1), the step-invariant discretisation of
+    H(s) = a / (s + a) at period T (beta = exp(-a T)): beta y + (1 - beta) u; ``value`` itself
+    on the first sample (the filter starts at rest at its first input)."""
+    if not started:
+        return value
+    return beta * filtered + (1.0 - beta) * value
+
+
+@_jit
+def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, accel_d, gravity,
+                            distributed, q_d, qdot_d, homing, filtered, started, q_ref, qdot_ref):
+    """Eq. S6-S8 of `stretch`: the references q_d' = q_d + (s_d - s_h) / r and q_dot_d' = q_dot_d
+    + a (D - H[D]) / r (D = s_d - s_h; ``filtered`` = H[D], advanced here; rate 0 at the first
+    sample), s_d = S2 at the chord l_d = l0 - r q_d under t_d = t_TD + W^+ (f_d - W t_TD) with
+    f_d = Y_x(x_dot_d, x_ddot_d, x_dot_d) theta_x, W^+ = -J (J^T J)^-1, W = -J^T at the pose
+    estimate (``jac``), t_TD = ``distributed``. False if J^T J is singular."""
+    m = q_d.shape[0]
+    Y = np.empty((6, 10))
+    platform_regressor_into(twist_d, accel_d, twist_d, gravity, Y)
+    y = np.empty(6)
+    for k in range(6):
+        acc = 0.0
+        for j in range(10):
+            acc += Y[k, j] * theta_x[j]
+        for i in range(m):
+            acc += jac[i, k] * distributed[i]       # f_d - W t_TD
+        y[k] = acc
+    N = np.empty((6, 6))
+    gram_into(jac, N)
+    if not lu_solve_vector(N, y):
+        return False
+    beta, rate = stretch[STRETCH_BETA], stretch[STRETCH_RATE]
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += jac[i, k] * y[k]
+        t_d = distributed[i] - acc
+        r = cables[i, COL_R]
+        D = stretch_of_stretched(believed[i, COL_BELIEVED_EA],
+                                 cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE],
+                                 t_d) - homing[i]
+        D_dot = rate * (D - filtered[i]) if started else 0.0
+        filtered[i] = low_pass(filtered[i], D, beta, started)
+        q_ref[i] = q_d[i] + D / r
+        qdot_ref[i] = qdot_d[i] + D_dot / r
+    return True
+
+
+@_jit
+def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srows, tensions, measured, s):
+    """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
+    stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
+    the chords of eq. S5 (platform-side ``tensions``); with the reference side on, e_q and
+    e_q_dot against the references of eq. S6-S8 (`stretch_references_into`, the estimates of
+    ``s`` and the gravity ``settings[2]``). Returns (J, e_q, e_q_dot, q_dot_d', ok); ok False
+    if J^T J is singular."""
+    m = cables.shape[0]
+    q = _part(measured, inputs, MEASURED_Q, m)
+    qdot = _part(measured, inputs, MEASURED_QDOT, m)
+    q_d = _part(measured, inputs, MEASURED_Q_D, m)
+    qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
+    l0, r = cables[:, COL_L0], cables[:, COL_R]
+    EA, d = believed[:, COL_BELIEVED_EA], believed[:, COL_BELIEVED_DRUM_SIDE]
+    started = s[srows[S_STARTED]] != 0.0
+    homing = _part(s, srows, S_HOMING, m)
+    if not started and stretch[STRETCH_UNDER_LOAD] != 0.0:
+        for i in range(m):
+            homing[i] = stretch_of_stretched(EA[i], l0[i] - r[i] * q[i] + d[i], tensions[i])
+    chords = np.empty(m)
+    stretched_chords_into(l0, r, EA, d, homing, q, tensions, chords)
+    Q = np.empty((3, 3))
+    jac = np.empty((m, 6))
+    qb = np.empty((m, 3))
+    lengths = np.empty(m)
+    unit = np.empty((m, 3))
+    if not measure_lengths_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], chords, fk[0],
+                                fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
+                                _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac):
+        s[rows[CTRL_FK_FAILURES]] += 1.0
+    q_ref = q_d.copy()
+    qdot_ref = qdot_d.copy()
+    ok = True
+    if stretch[STRETCH_REFERENCE] != 0.0:
+        n = 2 * m
+        ok = stretch_references_into(cables, believed, stretch, jac, _part(s, rows, CTRL_ESTIMATES, n + 10)[n:],
+                                     _part(measured, inputs, MEASURED_TWIST_D, 6),
+                                     _part(measured, inputs, MEASURED_ACCEL_D, 6), settings[2],
+                                     _part(measured, inputs, MEASURED_DISTRIBUTED, m), q_d, qdot_d,
+                                     homing, _part(s, srows, S_FILTERED, m), started, q_ref, qdot_ref)
+    s[srows[S_STARTED]] = 1.0
+    e_q = np.empty(m)
+    edot_q = np.empty(m)
+    for i in range(m):
+        e_q[i] = q_ref[i] - q[i]
+        edot_q[i] = qdot_ref[i] - qdot[i]
+    return jac, e_q, edot_q, qdot_ref, ok

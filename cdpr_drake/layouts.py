@@ -242,3 +242,26 @@ def prediction_parts(num_cables: int) -> tuple:
 CAPSTAN_FIELDS = ("filtered_capstan_wrench", "filtered_capstan_regressor")
 Z_CAPSTAN_WRENCH, Z_CAPSTAN_REGRESSOR = (CAPSTAN_FIELDS.index(name) for name in CAPSTAN_FIELDS)
 CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)
+
+
+# --- stretch-aware kinematics (`stretch`, the adaptive controllers' ``elasticity``) -----------------
+
+#: The believed per-cable constants of the stretch model (`stretch`): the rope's axial stiffness
+#: EA and the drum-side length d, one row a cable.
+STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1)))
+COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE = (STRETCH_CABLES.rows[name].start
+                                           for name in ("EA", "drum_side_length"))
+#: The stretch-aware controller's stacked input adds the tension sensors' readings and the
+#: tension distribution's last output (the internal tensions of eq. S8 of `stretch`).
+STRETCH_INPUT_FIELDS = COMPOSITE_INPUT_FIELDS + ("distributed_tensions",)
+MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
+#: Its own state: a started flag (set at the homing sample), the homing stretch s_h and the
+#: filter H[s_d - s_h] of the reference stretch (eq. S3, S7 of `stretch`).
+STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_reference_stretch")
+S_STARTED, S_HOMING, S_FILTERED = (STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
+
+
+def stretch_parts(num_cables: int) -> tuple:
+    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
+    m = int(num_cables)
+    return tuple(zip(STRETCH_FIELDS, (1, m, m)))

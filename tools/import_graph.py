@@ -25,7 +25,7 @@ LAYERS = {
                 "the compiled per-sample math, its cache guard, the rows of every stacked vector"),
     "model": (("model",), "the robot's data (`CdprModel`)"),
     "math": (("kinematics", "dynamics", "trajectory", "payload", "projection", "prediction_error",
-              "vibration", "workspace", "tension", "tension.*", "truth", "truth.*"),
+              "vibration", "workspace", "stretch", "tension", "tension.*", "truth", "truth.*"),
              "the paper's equations, the tension distribution and the plant's truth models "
              "(no Drake systems)"),
     "results": (("results", "results.*"), "metrics of logs, figures, results files, Table I, DOT files"),

@@ -20,6 +20,7 @@ from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..truth.calibration import GeometryError
 from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
+from ..stretch import CableStretchBelief
 from ..model import CONTROL_PERIOD
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
@@ -194,6 +195,9 @@ class DualSpaceAdaptiveConfig:
     delta_x: float = 0.1
     # "as_printed" (s_x = J^+ s_q, the text) or "unit_consistent" (s_x = J^+ R s_q).
     s_x_form: str = "unit_consistent"
+    # What the controller believes about its cables' stretch (`stretch.CableStretchBelief`: EA,
+    # drum-side length, homing): stretch-aware forward kinematics and references; None: rigid.
+    elasticity: Optional[CableStretchBelief] = None
 
 
 @dataclasses.dataclass

@@ -236,6 +236,12 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                 raise ScenarioError(f"{source}: {e}") from None
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
+            if c.elasticity is not None:   # the stretch model's belief (`stretch.CableStretchBelief`)
+                try:
+                    c.elasticity.columns(m, f"controllers.{name}.elasticity")
+                    c.elasticity.settings(scenario.control_period, f"controllers.{name}.elasticity")
+                except ValueError as e:
+                    raise ScenarioError(f"{source}: {e}") from None
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):
             if not (math.isfinite(c.kappa) and c.kappa >= 0):
                 refuse(f"controllers.{name}.kappa", c.kappa, "a finite weight >= 0 required (0: the adaptive law)")

@@ -42,10 +42,10 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
     if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class
         return DualSpaceCompositeAdaptive(
             model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config, m),
-            gains=gains, period=period, initial_pose=initial_pose)
+            gains=gains, period=period, initial_pose=initial_pose, elasticity=config.elasticity)
     if isinstance(config, DualSpaceAdaptiveConfig):
         return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
-                              period=period, initial_pose=initial_pose)
+                                 period=period, initial_pose=initial_pose, elasticity=config.elasticity)
     raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
 
 

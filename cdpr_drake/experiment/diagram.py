@@ -169,6 +169,8 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
     connect(blocks["trajectory"].GetOutputPort("desired"), ctrl.GetInputPort("desired"))
     if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
         connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
+    if ctrl.HasInputPort("distributed_tensions"):  # a stretch-aware controller (`stretch`, eq. S8)
+        connect(td.GetOutputPort("tensions"), ctrl.GetInputPort("distributed_tensions"))
     connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
     connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
     connect(td.GetOutputPort("tensions"), torque.GetInputPort("tensions"))

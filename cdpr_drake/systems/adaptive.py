@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from .. import _kernels, dynamics, kinematics, layouts, projection
+from ..stretch import STRETCH_OFF, CableStretchBelief
 from ..dynamics import S_X_FORMS
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
@@ -64,15 +65,29 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     (eq. 19, 31) with phi_q = +Y_q^T s_q, phi_x = +Y_x^T s_x: with e = desired - actual, this
     sign reduces the error (the printed minus fits the opposite error convention).
     Extra output port ``parameter_estimates`` (2m + 10).
+
+    With ``elasticity`` (a `stretch.CableStretchBelief`; None: rigid cables, the paper's law) the
+    law is stretch-aware (`stretch`, eq. S1-S8): its forward kinematics fits the chords the
+    encoders and the measured tensions imply (eq. S5), and its motor references wind in the
+    stretch the desired tensions cause (eq. S6-S8). Extra input ports ``measured_tensions``
+    (the sensors, read as the platform-side tensions) and ``distributed_tensions`` (the tension
+    distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS`. Its
+    one path is the compiled update.
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
-                 period: float = CONTROL_PERIOD, initial_pose=None):
+                 period: float = CONTROL_PERIOD, initial_pose=None,
+                 elasticity: CableStretchBelief | None = None):
         self.model = model
         self.nominal = nominal
         self.adaptation = adaptation
         self.period = float(period)
+        self.elasticity = elasticity
         m = model.num_cables
+        if elasticity is None:
+            self.believed, self.stretch = np.zeros((m, layouts.STRETCH_CABLES.size)), STRETCH_OFF.copy()
+        else:
+            self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
         self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
@@ -90,12 +105,30 @@ class DualSpaceAdaptiveLaw(ControlLaw):
                                  dtype=np.float64)
 
     def initial_state(self) -> dict:
-        return {"parameter_estimates": self._theta0}
+        state = {"parameter_estimates": self._theta0}
+        if self.elasticity is not None:
+            state.update({name: np.zeros(size) for name, size in layouts.stretch_parts(self.model.num_cables)})
+        return state
+
+    def extra_inputs(self) -> dict:
+        m = self.model.num_cables
+        return {} if self.elasticity is None else {"measured_tensions": m, "distributed_tensions": m}
+
+    def stretch_rows(self, state: layouts.Layout) -> np.ndarray:
+        """The offsets of `layouts.STRETCH_FIELDS` in the controller's state ``state`` (zeros
+        without ``elasticity``: the kernels do not read them)."""
+        if self.elasticity is None:
+            return np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64)
+        return state.offsets(layouts.STRETCH_FIELDS)
 
     def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
-        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`)."""
+        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`).
+        Refused with ``elasticity``: the stretch-aware sample is the compiled update's."""
+        if self.elasticity is not None:
+            raise ValueError("elasticity: the stretch-aware law has no generic update (compiled=False); "
+                             "its forward kinematics and references are the compiled update's")
         m = self.model.num_cables
         f64 = _kernels.as_f64
         theta = state["parameter_estimates"]
@@ -116,13 +149,29 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         raises the validated error)."""
         cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
                                                  self.settings, constants.generic)
-        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS)
+        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
+        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
+                                          else layouts.STRETCH_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):
-            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, measured, state) != 0:
+            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch,
+                                             srows, measured, state) != 0:
+                if self.elasticity is not None:
+                    refuse_sample(measured[constants.inputs.rows["measured_tensions"]], "stretch-aware update")
                 generic(measured, state)
         return update
+
+
+def refuse_sample(tensions, what: str) -> None:
+    """The error of a sample the compiled update ``what`` could not take and that has no
+    generic path (the composite and stretch-aware laws): the tensions read, or the estimates
+    and J^T J."""
+    if not np.all(np.isfinite(tensions)):
+        raise ValueError(f"measured_tensions: {np.asarray(tensions).tolist()} read; finite tensions "
+                         "[N] required (a failed sensor?)")
+    raise ValueError(f"{what}: non-finite estimates or adaptation direction, or J^T J singular at "
+                     "the pose estimate")
 
 
 class DualSpaceAdaptive(CdprController):
@@ -131,7 +180,7 @@ class DualSpaceAdaptive(CdprController):
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller"):
+                 name: str = "controller", elasticity: CableStretchBelief | None = None):
         super().__init__(model, DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period,
-                                                     initial_pose=initial_pose),
+                                                     initial_pose=initial_pose, elasticity=elasticity),
                          gains=gains, period=period, initial_pose=initial_pose, name=name)

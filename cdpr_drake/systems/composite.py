@@ -9,7 +9,8 @@ import numpy as np
 
 from .. import _composite_kernels, layouts, prediction_error
 from ..model import CdprModel
-from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw
+from ..stretch import CableStretchBelief
+from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw, refuse_sample
 from .controller import CONTROL_PERIOD, CdprController, PdGains
 from .feedforward import NominalDynamics
 
@@ -101,15 +102,18 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
 
         theta_dot = Proj(Gamma (Y^T s + kappa Y_f^T eps)).
 
-    Extra input port ``measured_tensions`` (m, the cable-tension sensors). Extra output ports:
+    Extra input port ``measured_tensions`` (m, the cable-tension sensors; with ``elasticity``
+    also ``distributed_tensions``, `DualSpaceAdaptiveLaw`). Extra output ports:
     ``parameter_estimates`` (2m + 10; 2m + 11 with ``composite.capstan``, mu last) and the parts
     of the prediction state (`layouts.PREDICTION_FIELDS`, then `layouts.CAPSTAN_FIELDS` with
     ``composite.capstan``), among them ``prediction_error`` = [eps_q; eps_x].
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
-                 composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None):
-        super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose)
+                 composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None,
+                 elasticity: CableStretchBelief | None = None):
+        super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose,
+                         elasticity=elasticity)
         m = model.num_cables
         self.composite = composite.validated()
         self._prediction_parts = layouts.prediction_parts(m)
@@ -131,7 +135,7 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
             self._prediction_parts += layouts.CAPSTAN_PARTS
 
     def extra_inputs(self) -> dict:
-        return {"measured_tensions": self.model.num_cables}
+        return {"measured_tensions": self.model.num_cables, **super().extra_inputs()}
 
     def initial_state(self) -> dict:
         state = super().initial_state()
@@ -143,7 +147,9 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         compiled call (`_composite_kernels.composite_update_into`)."""
         cables, fk, bounds, settings, composite = (constants.cables, constants.fk, self.bounds,
                                                    self.settings, self._composite)
-        inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS)
+        inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
+                                          else layouts.STRETCH_INPUT_FIELDS)
+        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
@@ -154,13 +160,8 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
                                                         composite, capstan, winch_directions, crows,
-                                                        measured, state) != 0:
-                tensions = measured[tension_rows]
-                if not np.all(np.isfinite(tensions)):
-                    raise ValueError(f"measured_tensions: {tensions.tolist()} read; finite tensions "
-                                     "[N] required (a failed sensor?)")
-                raise ValueError("composite update: non-finite estimates or adaptation direction, "
-                                 "or J^T J singular at the pose estimate")
+                                                        believed, stretch, srows, measured, state) != 0:
+                refuse_sample(measured[tension_rows], "composite update")
         return update
 
     def feedforward(self, sample, state):
@@ -178,7 +179,8 @@ class DualSpaceCompositeAdaptive(CdprController):
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  composite: CompositeGains, gains: PdGains, period: float = CONTROL_PERIOD,
-                 initial_pose=None, name: str = "controller"):
+                 initial_pose=None, name: str = "controller", elasticity: CableStretchBelief | None = None):
         super().__init__(model, DualSpaceCompositeAdaptiveLaw(
-            model, nominal, adaptation, composite=composite, period=period, initial_pose=initial_pose),
+            model, nominal, adaptation, composite=composite, period=period, initial_pose=initial_pose,
+            elasticity=elasticity),
             gains=gains, period=period, initial_pose=initial_pose, name=name)
