@@ -181,7 +181,8 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 @_jit
 def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan,
-                          winch_directions, crows, believed, stretch, srows, measured, state):
+                          winch_directions, crows, believed, stretch, srows, believed_theta, measured,
+                          state):
     """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
     `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
     (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
@@ -223,7 +224,8 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
             for i in range(m):
                 tensions[i] -= loss[i]
     jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                      f_ff, tau_ff, phi, believed, stretch, srows, tensions)
+                                                      f_ff, tau_ff, phi, believed, stretch, srows, tensions,
+                                                      believed_theta)
     if not ok:
         return 1
     for j in range(2 * m + 10, n):

@@ -43,7 +43,7 @@ from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL
                       MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
                       PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
-                      S_FILTERED, S_HOMING, S_STARTED)
+                      S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1396,7 +1396,7 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 @_jit
 def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi,
-                         believed, stretch, srows, tensions):
+                         believed, stretch, srows, tensions, theta_x):
     """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
     `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`
     (or, with ``stretch`` on, `_stretch_measure` of the platform-side ``tensions``), -J^+ R, and
@@ -1416,7 +1416,7 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
         qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m).copy()
     else:
         jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, believed,
-                                                        stretch, srows, tensions, measured, s)
+                                                        stretch, srows, tensions, theta_x, measured, s)
         if not ok:
             return jac, e_q, edot_q, to_x, False
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
@@ -1448,7 +1448,7 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 @_jit
 def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch, srows,
-                         measured, state):
+                         believed_theta, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
     ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
@@ -1468,7 +1468,8 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
     tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if stretch[STRETCH_ON] != 0.0
                 else np.zeros(m))
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                   f_ff, tau_ff, phi, believed, stretch, srows, tensions)
+                                                   f_ff, tau_ff, phi, believed, stretch, srows, tensions,
+                                                   believed_theta)
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
                                       rows, s) != 0:
         return 1
@@ -1479,9 +1480,11 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
 # --- stretch-aware kinematics (`stretch`: eq. S1-S8) ------------------------------------------------
 
 #: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
-#: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7.
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate")
-STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE = range(len(STRETCH_SETTINGS))
+#: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7, and
+#: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8.
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow")
+STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW = \
+    range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1517,12 +1520,18 @@ def low_pass(filtered, value, beta, started):
 
 @_jit
 def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, accel_d, gravity,
-                            distributed, q_d, qdot_d, homing, filtered, started, q_ref, qdot_ref):
-    """Eq. S6-S8 of `stretch`: the references q_d' = q_d + (s_d - s_h) / r and q_dot_d' = q_dot_d
-    + a (D - H[D]) / r (D = s_d - s_h; ``filtered`` = H[D], advanced here; rate 0 at the first
-    sample), s_d = S2 at the chord l_d = l0 - r q_d under t_d = t_TD + W^+ (f_d - W t_TD) with
-    f_d = Y_x(x_dot_d, x_ddot_d, x_dot_d) theta_x, W^+ = -J (J^T J)^-1, W = -J^T at the pose
-    estimate (``jac``), t_TD = ``distributed``. False if J^T J is singular."""
+                            distributed, tensions, q_d, qdot_d, homing, filtered_tensions,
+                            filtered_model, filtered, started, q_ref, qdot_ref):
+    """Eq. S6-S8 of `stretch`: the references q_d' = q_d + D / r and q_dot_d' = q_dot_d +
+    a (D - H[D]) / r (``filtered`` = H[D], advanced here; rate 0 at the first sample) with
+    D = s_d - s_h, s_d = S2 at the chord l_d = l0 - r q_d under the tensions
+
+        t_d = H_T[t] + t_m - H_T[t_m],   t_m = t_TD + W^+ (f_d - W t_TD),
+
+    ``tensions`` t (platform side) and t_m the model tensions of the desired wrench f_d =
+    Y_x(x_dot_d, x_ddot_d, x_dot_d) theta_x (``theta_x``: the initial estimates), W^+ = -J (J^T
+    J)^-1, W = -J^T at the pose estimate (``jac``), t_TD = ``distributed``; H_T (beta_T) filters
+    ``filtered_tensions`` and ``filtered_model``, advanced here. False if J^T J is singular."""
     m = q_d.shape[0]
     Y = np.empty((6, 10))
     platform_regressor_into(twist_d, accel_d, twist_d, gravity, Y)
@@ -1538,12 +1547,15 @@ def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, ac
     gram_into(jac, N)
     if not lu_solve_vector(N, y):
         return False
-    beta, rate = stretch[STRETCH_BETA], stretch[STRETCH_RATE]
+    beta, rate, slow = stretch[STRETCH_BETA], stretch[STRETCH_RATE], stretch[STRETCH_BETA_SLOW]
     for i in range(m):
         acc = 0.0
         for k in range(6):
             acc += jac[i, k] * y[k]
-        t_d = distributed[i] - acc
+        t_m = distributed[i] - acc
+        filtered_tensions[i] = low_pass(filtered_tensions[i], tensions[i], slow, started)
+        filtered_model[i] = low_pass(filtered_model[i], t_m, slow, started)
+        t_d = filtered_tensions[i] + t_m - filtered_model[i]
         r = cables[i, COL_R]
         D = stretch_of_stretched(believed[i, COL_BELIEVED_EA],
                                  cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE],
@@ -1556,7 +1568,8 @@ def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, ac
 
 
 @_jit
-def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srows, tensions, measured, s):
+def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srows, tensions, theta_x,
+                     measured, s):
     """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
     stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
     the chords of eq. S5 (platform-side ``tensions``); with the reference side on, e_q and
@@ -1590,12 +1603,13 @@ def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srow
     qdot_ref = qdot_d.copy()
     ok = True
     if stretch[STRETCH_REFERENCE] != 0.0:
-        n = 2 * m
-        ok = stretch_references_into(cables, believed, stretch, jac, _part(s, rows, CTRL_ESTIMATES, n + 10)[n:],
+        ok = stretch_references_into(cables, believed, stretch, jac, theta_x,
                                      _part(measured, inputs, MEASURED_TWIST_D, 6),
                                      _part(measured, inputs, MEASURED_ACCEL_D, 6), settings[2],
-                                     _part(measured, inputs, MEASURED_DISTRIBUTED, m), q_d, qdot_d,
-                                     homing, _part(s, srows, S_FILTERED, m), started, q_ref, qdot_ref)
+                                     _part(measured, inputs, MEASURED_DISTRIBUTED, m), tensions, q_d,
+                                     qdot_d, homing, _part(s, srows, S_TENSIONS, m),
+                                     _part(s, srows, S_MODEL_TENSIONS, m), _part(s, srows, S_FILTERED, m),
+                                     started, q_ref, qdot_ref)
     s[srows[S_STARTED]] = 1.0
     e_q = np.empty(m)
     edot_q = np.empty(m)

@@ -493,7 +493,8 @@ def output_options(p) -> None:
                         "~55 MB for a 60 s adaptive run) instead of one every 5 ms (~12 MB); metrics and "
                         "plots always use every sample")
     p.add_argument("--csv", action="store_true",
-                   help="also write signals.csv (time, pose, desired pose, tensions, torques) at "
+                   help="also write signals.csv (time, pose, desired pose, the controller's pose "
+                        "estimate, tensions, torques) at "
                         "the samples of logs.npz")
 
 

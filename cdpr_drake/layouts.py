@@ -255,13 +255,16 @@ COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE = (STRETCH_CABLES.rows[name].start
 #: tension distribution's last output (the internal tensions of eq. S8 of `stretch`).
 STRETCH_INPUT_FIELDS = COMPOSITE_INPUT_FIELDS + ("distributed_tensions",)
 MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
-#: Its own state: a started flag (set at the homing sample), the homing stretch s_h and the
-#: filter H[s_d - s_h] of the reference stretch (eq. S3, S7 of `stretch`).
-STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_reference_stretch")
-S_STARTED, S_HOMING, S_FILTERED = (STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
+#: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
+#: filters H_T of the platform-side tensions and of the model tensions, and the filter H of the
+#: reference stretch (eq. S3, S7-S8 of `stretch`).
+STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
+                  "filtered_reference_stretch")
+S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED = (STRETCH_FIELDS.index(name)
+                                                                 for name in STRETCH_FIELDS)
 
 
 def stretch_parts(num_cables: int) -> tuple:
     """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m)))
+    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m)))

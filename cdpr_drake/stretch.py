@@ -25,27 +25,31 @@ were homed (`truth.homing`). Per cable (docs/studies/true_pose.md derives each s
     (S7)  q_dot_d' = q_dot_d + a (D - H[D]) / r,  D = s_d - s_h: the rate of S6 through the
                                             first-order filter H(s) = a / (s + a) (a dirty
                                             derivative: t_d has no closed-form rate)
-    (S8)  t_d = t_TD + W^+ (f_d - W t_TD),  W^+ = -J (J^T J)^-1: the tensions of the desired
-                                            wrench f_d = Y_x(x_dot_d, x_ddot_d, x_dot_d) theta_x
-                                            (eq. 21 at the desired motion and the current
-                                            estimates), with the internal tensions (the part in
-                                            null(W)) of the tension distribution's last output.
+    (S8)  t_d = H_T[t] + t_m - H_T[t_m],    H_T(s) = 1 / (1 + T_t s): the level of the measured
+                                            platform-side tensions t, slowly, and the changes of
+                                            the model tensions t_m of the desired wrench, fast
+                                            (a complementary filter: H_T + (1 - H_T) = 1);
+          t_m = t_TD + W^+ (f_d - W t_TD),  W^+ = -J (J^T J)^-1, f_d = Y_x(x_dot_d, x_ddot_d,
+                                            x_dot_d) theta_x(0) (eq. 21 at the desired motion,
+                                            the initial estimates), with the internal tensions
+                                            (the part in null(W)) of the tension distribution's
+                                            last output t_TD.
 
 What is available when (sample k): q_k, t_meas,k, the references and theta_k are inputs or state;
 t_TD is the distribution of the wrench held since sample k - 1 (the tension distribution is a
-function of the controller's held outputs: no algebraic loop). S8 takes from it only the part
-the joint PD cannot move (W R^-1 K_p e_q is a wrench: the null-space part of e_q does not
-enter it), so the one-sample delay closes no loop through the PD; the range part comes from
-f_d, which does not depend on the references S6 changes. Feeding back t_TD whole would: its
-range part carries the PD wrench, and a reference change dq_d would return as
-(K_p L / (EA r^2)) dq_d one sample later, a gain of ~3.8 on CoGiRo (K_p = 30 N m / rad,
-r = 0.0225 m, L ~ 16 m, EA = 2.5e5 N).
-
-Assumed: EA from a tensile test of the rope (the stretch is linear in t, no creep, no
-hysteresis); the cables' damping force is not separated from the measured tension (its share,
-beta s_dot with beta = 1e-2 s, is ~1e-5 of the stretch at transfer speeds); the robot homed at
-rest at its first sample (``under_load``), its tension sensors read then as at every sample.
-With EA -> inf every stretch vanishes and the controller is the rigid one (a test checks).
+function of the controller's held outputs: no algebraic loop). Every tension S8 uses is one
+that the joint PD does not set within a sample, because a reference that follows a tension the
+PD sets closes a loop of gain G = K_p L / (EA r^2) (the PD's joint stiffness K_p / r^2 against
+the cable's EA / L; ~3.8 on CoGiRo: K_p = 30 N m / rad, r = 0.0225 m, L ~ 16 m, EA = 2.5e5 N):
+- the range part of t_TD carries the PD wrench: a reference change dq_d returns as G dq_d one
+  sample later (unstable); S8 takes only its internal part, which W R^-1 K_p e_q cannot move;
+- the adapted estimates theta_k: a reference that grows with the mass estimate is read by the
+  adaptation as a tracking error that asks for more mass (the transient e_q of a reference step
+  integrates to G times its size); measured: diverged within 6 s. So t_m uses theta_x(0);
+- the measured tensions: their range part is the platform's wrench M x_ddot + ... - f_g, and
+  G M x_ddot fed to the references is a negative mass; through H_T it is a negative damping
+  G M / T_t, below the closed loop's own D when T_t > G M / D. H_T hands the references the
+  true static load (the pallet, whatever the estimates say) at the rate 1 / T_t.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -79,6 +83,9 @@ class CableStretchBelief:
     reference: bool = True
     # a [rad/s] of the filter H(s) = a / (s + a) of the reference stretch's rate (eq. S7).
     rate_bandwidth: float = 20.0
+    # T_t [s] of the slow filter H_T(s) = 1 / (1 + T_t s) that hands the reference the measured
+    # tensions' level (eq. S8); above the closed loop's 2.8 M / D (docs/studies/true_pose.md).
+    tension_time_constant: float = 3.0
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
         """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
@@ -87,7 +94,7 @@ class CableStretchBelief:
             drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables))
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
-        """[on (1), reference side (1/0), homed under load (1/0), beta, rate] of the compiled
+        """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T] of the compiled
         updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
         step-invariant H(z) of eq. S7; or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
@@ -96,13 +103,16 @@ class CableStretchBelief:
         a = self.rate_bandwidth
         if not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0):
             raise ValueError(f"{field}.rate_bandwidth: {a!r} given; a positive bandwidth [rad/s] required")
+        T = self.tension_time_constant
+        if not (isinstance(T, (int, float)) and math.isfinite(T) and T > 0):
+            raise ValueError(f"{field}.tension_time_constant: {T!r} given; a positive time [s] required")
         beta = math.exp(-a * period)
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
-                         beta, (1.0 - beta) / period], dtype=np.float64)
+                         beta, (1.0 - beta) / period, math.exp(-period / T)], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").
-STRETCH_OFF = np.zeros(5)
+STRETCH_OFF = np.zeros(6)
 
 
 def stretch(axial_stiffness, unstretched_lengths, tensions) -> np.ndarray:

@@ -93,7 +93,7 @@ controllers:
     delta_q: 0.001
     delta_x: 0.1
     s_x_form: unit_consistent # s_x = J^+ R s_q; or as_printed (s_x = J^+ s_q, the text)
-  composite: !DualSpaceCompositeAdaptiveConfig   # beyond the paper (README, "Composite adaptation")
+  composite: &composite !DualSpaceCompositeAdaptiveConfig   # beyond the paper (README, "Composite adaptation")
     <<: *table_ii             # the adaptive controller, its estimates also driven by the
     kappa: 0.002              # prediction error of the measured tensions (weight kappa)
     bandwidth: 30.0           # rad/s, of the low-pass H(s) = a / (s + a) on both sides
@@ -106,6 +106,18 @@ controllers:
       winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's
       sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
       compensate: true        # the motors pay the loss, tau_ff += R (t_drum - t)
+  # Stretch-aware (docs/studies/true_pose.md): the same controllers believing elastic cables,
+  # their forward kinematics on the chords the measured tensions imply and their motor
+  # references winding in the stretch (cdpr_drake/stretch.py). EA and d as the plant's: ASSUMED
+  # known (a tensile test of the rope, the winch positions).
+  adaptive+elastic: !DualSpaceAdaptiveConfig
+    <<: *table_ii
+    elasticity: &belief
+      axial_stiffness: [2.5e5]
+      drum_side_length: [5.0]
+  composite+elastic: !DualSpaceCompositeAdaptiveConfig
+    <<: *composite
+    elasticity: *belief
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

@@ -86,7 +86,7 @@ def test_results_folder_contents(compared):
     _, out = compared
     folder = out / "adaptive"
     expected = {"metrics.json", "logs.npz", "tracking_errors.png", "motor_torques.png", "cable_tensions.png",
-                "parameter_estimates.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
+                "parameter_estimates.png", "pose_estimate.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
     assert expected <= {p.name for p in folder.iterdir()}
     assert "parameter_estimates.png" not in {p.name for p in (out / "pd").iterdir()}
     assert "signals.csv" not in {p.name for p in folder.iterdir()}  # only with --csv
@@ -133,7 +133,11 @@ def test_full_logs_and_csv_keep_every_sample(capsys, tmp_path):
     header = lines[0].split(",")
     assert header[:7] == ["t", "x", "y", "z", "phi", "theta", "psi"] and "t8" in header
     assert len(lines) == 302
-    np.testing.assert_allclose(np.loadtxt(lines[1:], delimiter=",")[:, 1:7], full["pose"], rtol=1e-8, atol=1e-12)
+    body = np.loadtxt(lines[1:], delimiter=",")
+    np.testing.assert_allclose(body[:, 1:7], full["pose"], rtol=1e-8, atol=1e-12)
+    hat = header.index("x_hat")
+    assert header[hat:hat + 6] == ["x_hat", "y_hat", "z_hat", "phi_hat", "theta_hat", "psi_hat"]
+    np.testing.assert_allclose(body[:, hat:hat + 6], full["pose_estimate"], rtol=1e-8, atol=1e-12)
     assert metrics_of(tmp_path / "full") == {**metrics_of(tmp_path / "sparse"), **{
         k: metrics_of(tmp_path / "full")[k] for k in TIMING_KEYS}}  # metrics use every sample either way
 

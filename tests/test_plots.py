@@ -50,7 +50,8 @@ def test_helper_processes_draw_the_same_files(short_run, tmp_path):
         painter = plots.Painter(workers)
         painter.draw(plots.run_jobs(figures, run.logs, out))
         names[workers] = painter.finish()
-    expected = ["tracking_errors.png", "parameter_estimates.png", "cable_tensions.png", "motor_torques.png"]
+    expected = ["tracking_errors.png", "parameter_estimates.png", "cable_tensions.png", "pose_estimate.png",
+                "motor_torques.png"]
     assert names[0] == expected and sorted(names[2]) == sorted(expected)
     for name in expected:
         assert (tmp_path / "workers2" / name).read_bytes() == (tmp_path / "workers0" / name).read_bytes(), name
@@ -67,7 +68,7 @@ def test_a_helper_that_fails_says_why_and_one_never_used_stops(tmp_path):
 
 def test_helpers_share_the_figures_by_cost_the_same_way_every_time():
     """The costliest figure first, each to the least loaded helper: with Fig. 10 the two
-    helpers get 5 and 5 (of `FIGURES`' costs), without it 3 and 3 (in turn: 5 and 1)."""
+    helpers get 6 and 6 (of `FIGURES`' costs), without it 4 and 4."""
     jobs = [([name], None, ()) for name in plots.FIGURES]
     for names in (jobs, [j for j in jobs if j[0] != ["parameter_estimates.png"]]):
         shares = plots._deal(names, 2)

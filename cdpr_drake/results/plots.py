@@ -1,7 +1,7 @@
 """Figures in the manner of the seed paper's Figs. 6-10 (matplotlib's object API, Agg canvas).
 
 Per run: `tracking_errors` (Figs. 6, 7, 9, with the orientation errors beside the position
-errors), `motor_torques` (Fig. 8), `cable_tensions` (with t_min and t_max), and for a controller
+errors), `pose_estimate` (the true pose against the controller's estimate), `motor_torques` (Fig. 8), `cable_tensions` (with t_min and t_max), and for a controller
 that estimates parameters `parameter_estimates` (Fig. 10). Per comparison: `compare_errors` and
 `compare_mass_estimates`, one curve per controller. Every time plot shades the payload's pick
 and drop (`payload_events`). Legends sit outside the axes or at a fixed corner: matplotlib's
@@ -175,6 +175,44 @@ def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None
     _save(frame.fig, path)
 
 
+def pose_estimate(name: str, logs: dict, path: Path | None, events=()) -> None:
+    """Where the platform is against where the controller says it is: per axis (left) the true
+    position's error p - p_d and the pose estimate's p_hat - p_d; on the right the two errors'
+    magnitudes (true PTE, the estimate's PTE) and the estimate's own error |p_hat - p|, the
+    orientation's likewise (the angles of Q_d^T Q and Q_d^T Q_hat)."""
+    from .metrics import rotation_angles
+    t, pose = logs["pose"]
+    desired, estimate = logs["pose_desired"][1], logs["pose_estimate"][1]
+    true_e, est_e = 1e3 * (pose[:, 0:3] - desired[:, 0:3]), 1e3 * (estimate[:, 0:3] - desired[:, 0:3])
+    magnitudes = np.column_stack((np.linalg.norm(true_e, axis=1), np.linalg.norm(est_e, axis=1),
+                                  1e3 * np.linalg.norm(estimate[:, 0:3] - pose[:, 0:3], axis=1)))
+    angles = 1e3 * np.column_stack((rotation_angles(desired, pose), rotation_angles(desired, estimate),
+                                    rotation_angles(estimate, pose)))
+
+    def build():
+        frame = _time_frame(11, 7.5, 3, 2, (t[0], t[-1]), events, wspace=0.22, hspace=0.12)
+        for row, axis in enumerate("xyz"):
+            k = 2 * row
+            _add_lines(frame, k, (f"true {axis} - {axis}_d", f"estimate {axis}_hat - {axis}_d"), lw=0.9)
+            frame.axes[k].set_ylabel(f"{axis} error [mm]")
+            frame.axes[k].legend(loc="upper right", bbox_to_anchor=(1.0, 0.93), ncol=2, fontsize=8)
+        for k, (labels, ylabel) in zip((1, 3), (
+                (("true PTE", "estimate's PTE", "|p_hat - p|"), "position error [mm]"),
+                (("true OTE", "estimate's OTE", "angle(Q_hat, Q)"), "orientation error [mrad]"))):
+            _add_lines(frame, k, labels, lw=0.9)
+            frame.axes[k].set_ylabel(ylabel)
+            frame.axes[k].legend(loc="upper right", bbox_to_anchor=(1.0, 0.93), ncol=3, fontsize=8)
+        frame.axes[5].set_visible(False)
+        frame.fig.suptitle(f"Where the platform is (true pose) and where the controller says: {_title(name)}")
+        return frame
+
+    frame = _frame(("pose_estimate", name, tuple(events), t[0], t[-1]), path, build)
+    _set_data(frame, t, (np.column_stack((true_e[:, 0], est_e[:, 0])), magnitudes,
+                         np.column_stack((true_e[:, 1], est_e[:, 1])), angles,
+                         np.column_stack((true_e[:, 2], est_e[:, 2])), np.zeros((len(t), 0))))
+    _save(frame.fig, path)
+
+
 def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
     """Fig. 8: the control input signals tau_m, one curve per winch."""
     t, tau = logs["motor_torque"]
@@ -313,7 +351,7 @@ class RunFigures:
 #: The per-run figures, and the relative cost of drawing each (CPU of the four of a 60 s run:
 #: 0.33, 0.39, 0.26, 0.14 s) by which a `Painter` shares them out.
 FIGURES = {"tracking_errors.png": 3, "parameter_estimates.png": 4, "cable_tensions.png": 2,
-           "motor_torques.png": 1}
+           "pose_estimate.png": 2, "motor_torques.png": 1}
 
 
 def run_jobs(figures: RunFigures, logs: dict, out: Path | None) -> list:
@@ -338,6 +376,8 @@ def run_jobs(figures: RunFigures, logs: dict, out: Path | None) -> list:
     jobs.append((["cable_tensions.png"], cable_tensions,
                  (name, pick("tensions"), figures.tension_min, figures.tension_max,
                   path["cable_tensions.png"], events)))
+    jobs.append((["pose_estimate.png"], pose_estimate,
+                 (name, pick("pose", "pose_desired", "pose_estimate"), path["pose_estimate.png"], events)))
     jobs.append((["motor_torques.png"], motor_torques,
                  (name, pick("motor_torque"), path["motor_torques.png"], events)))
     return jobs
@@ -354,7 +394,7 @@ def sample_logs(num_cables: int, parameters: int | None, duration: float) -> dic
         return np.outer(np.linspace(0.0, 1.0, 3), np.arange(1.0, columns + 1.0))
 
     logs = {key: (t, ramp(k)) for key, k in (
-        ("pose", 6), ("pose_desired", 6), ("twist", 6), ("twist_desired", 6),
+        ("pose", 6), ("pose_desired", 6), ("pose_estimate", 6), ("twist", 6), ("twist_desired", 6),
         ("tensions", num_cables), ("motor_torque", num_cables), ("payload", 10))}
     if parameters is not None:
         logs["parameter_estimates"] = (t, ramp(parameters))

@@ -134,11 +134,13 @@ def write_logs(folder: Path, logs: dict, *, logging_period: float, full: bool = 
 
 
 def signals_csv(logs: dict) -> str:
-    """CSV text of time, pose, desired pose, tensions and motor torques, one row per sample."""
+    """CSV text of time, pose, desired pose, the controller's pose estimate, tensions and motor
+    torques, one row per sample."""
     t, pose = logs["pose"]
     columns = [("t", t[:, None])]
     for name, labels in (("pose", ("x", "y", "z", "phi", "theta", "psi")),
-                         ("pose_desired", ("x_d", "y_d", "z_d", "phi_d", "theta_d", "psi_d"))):
+                         ("pose_desired", ("x_d", "y_d", "z_d", "phi_d", "theta_d", "psi_d")),
+                         ("pose_estimate", ("x_hat", "y_hat", "z_hat", "phi_hat", "theta_hat", "psi_hat"))):
         columns.append((",".join(labels), logs[name][1]))
     m = logs["tensions"][1].shape[1]
     columns.append((",".join(f"t{i + 1}" for i in range(m)), logs["tensions"][1]))

@@ -114,6 +114,13 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         m = self.model.num_cables
         return {} if self.elasticity is None else {"measured_tensions": m, "distributed_tensions": m}
 
+    def model_theta(self) -> np.ndarray:
+        """The platform parameters of the reference side's model tensions (eq. S8 of `stretch`):
+        the initial estimates theta_x(0), not the adapted ones, whose changes the references
+        would feed back into the adaptation (docs/studies/true_pose.md)."""
+        m = self.model.num_cables
+        return np.ascontiguousarray(self._theta0[2 * m:2 * m + 10])
+
     def stretch_rows(self, state: layouts.Layout) -> np.ndarray:
         """The offsets of `layouts.STRETCH_FIELDS` in the controller's state ``state`` (zeros
         without ``elasticity``: the kernels do not read them)."""
@@ -150,13 +157,14 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
                                                  self.settings, constants.generic)
         believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
+        theta_x = self.model_theta()
         inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):
             if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch,
-                                             srows, measured, state) != 0:
+                                             srows, theta_x, measured, state) != 0:
                 if self.elasticity is not None:
                     refuse_sample(measured[constants.inputs.rows["measured_tensions"]], "stretch-aware update")
                 generic(measured, state)
