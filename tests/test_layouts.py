@@ -9,7 +9,7 @@ into the same named parts (bitwise), so no kernel depends on where a part is sto
 import numpy as np
 import pytest
 
-from cdpr_drake import _kernels, dynamics, kinematics, layouts
+from cdpr_drake import _kernels, dynamics, kinematics, layouts, stretch
 from cdpr_drake.layouts import Layout
 from cdpr_drake.model import cogiro
 from cdpr_drake.systems.plant import initial_state
@@ -123,7 +123,7 @@ def test_desired_vector_parts_in_any_order(model):
     np.testing.assert_allclose(desired["q_desired"], q_d, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("kind", ["joint_pd", "feedforward", "adaptive"])
+@pytest.mark.parametrize("kind", ["joint_pd", "feedforward", "adaptive", "stretch"])
 def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     m = model.num_cables
     rng = np.random.default_rng(7)
@@ -137,14 +137,22 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     values = dict(motor_angles=q, motor_speeds=rng.normal(scale=0.1, size=m), pose_desired=POSE,
                   twist_desired=rng.normal(scale=0.1, size=6), accel_desired=rng.normal(scale=0.1, size=6),
                   q_desired=q + rng.normal(scale=1e-2, size=m), qdot_desired=rng.normal(scale=0.1, size=m))
+    stretching = kind == "stretch"
+    if stretching:   # tensions that a rope of EA = 1e30 N does not stretch: the FK is still of q
+        values.update(measured_tensions=rng.uniform(200.0, 400.0, m), distributed_tensions=rng.uniform(200.0, 400.0, m))
     nt = 2 * m + 10
     theta = np.r_[np.full(m, 1.2), np.full(m, 0.03), dynamics.to_base_frame(
         dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia),
         kinematics.rotation(POSE[3:6]))]
-    extra = (("parameter_estimates", nt),) if kind == "adaptive" else ()
+    adaptive = kind in ("adaptive", "stretch")
+    extra = (("parameter_estimates", nt),) if adaptive else ()
+    extra += layouts.stretch_parts(m) if stretching else ()
     state_values = dict(pose_estimate=POSE, pose_before=POSE, fk_failures=2.0,
-                        **({"parameter_estimates": theta} if kind == "adaptive" else {}))
-    fields = layouts.ADAPTIVE_FIELDS if kind == "adaptive" else layouts.CONTROLLER_FIELDS
+                        **({"parameter_estimates": theta} if adaptive else {}))
+    fields = layouts.ADAPTIVE_FIELDS if adaptive else layouts.CONTROLLER_FIELDS
+    believed = np.column_stack((np.full(m, 1e30), np.full(m, 5.0)))
+    stretch_settings = stretch.CableStretchBelief(axial_stiffness=[1e30]).settings(5e-4) if stretching \
+        else stretch.STRETCH_OFF
     bounds = np.vstack((np.ones(nt), theta - 10.0, theta + 10.0, np.full(nt, 0.01)))
     settings = np.array([10.0, 1000.0, model.gravity, 1.0, 5e-4])
     theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
@@ -152,18 +160,24 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     desired = layouts.desired_layout(m)
     for order in (1, -1):
         inputs = layouts.measured_layout(m, desired.reordered(desired.names[::order]))
+        if stretching:
+            inputs = inputs.extended(("measured_tensions", m), ("distributed_tensions", m))
         inputs = inputs.reordered(inputs.names[::order])
         state = layouts.controller_layout(m, extra)
         state = state.reordered(state.names[::order])
         measured, s = inputs.stack(**values), state.stack(**state_values)
-        args = (cables, fk, inputs.offsets(layouts.MEASURED_FIELDS), state.offsets(fields))
+        args = (cables, fk, inputs.offsets(layouts.STRETCH_INPUT_FIELDS if stretching else layouts.MEASURED_FIELDS),
+                state.offsets(fields))
+        srows = (state.offsets(layouts.STRETCH_FIELDS) if stretching
+                 else np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64))
         if kind == "joint_pd":
             _kernels.joint_pd_update_into(*args, measured, s)
         elif kind == "feedforward":
             assert _kernels.feedforward_update_into(*args, theta_body, np.full(m, 0.03), np.full(m, 1.2),
                                                     1000.0, model.gravity, measured, s)
         else:
-            assert _kernels.adaptive_update_into(*args, bounds, settings, measured, s) == 0
+            assert _kernels.adaptive_update_into(*args, bounds, settings, believed, stretch_settings, srows,
+                                                 np.ascontiguousarray(theta[2 * m:]), measured, s) == 0
         results.append((state, s))
     (first, a), (second, b) = results
     assert first.rows["wrench_command"] != second.rows["wrench_command"]
@@ -172,8 +186,11 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     np.testing.assert_allclose(written["pose_estimate"], true_pose, rtol=0, atol=1e-8)  # FK of q
     np.testing.assert_array_equal(written["pose_before"], POSE)
     assert written["fk_failures"][0] == 2.0
-    if kind == "adaptive":
+    if adaptive:
         assert not np.array_equal(written["parameter_estimates"], theta)   # the estimates moved
+    if stretching:   # homed at this sample; the model tensions' filter started at them
+        assert written["stretch_started"][0] == 1.0
+        np.testing.assert_array_equal(written["filtered_tensions"], values["measured_tensions"])
 
 
 def test_columns_pack_each_named_part_and_refuse_a_wrong_one():
