@@ -3,7 +3,8 @@
 Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
 regressors and adaptation included), the tension distribution block, the plant's discrete
 step and its continuous derivative (the ``time_step: 0`` model at the same state and inputs),
-the trajectory source and the winch friction; the elastic-cable plant's step (default
+the trajectory source and the winch friction; the stretch-aware controllers' updates on the
+realistic scenario beside its adaptive controller's (and their ratios); the elastic-cable plant's step (default
 ElasticCables, capstan mu = 0.25) with the same inputs, and its ratio to the rigid step.
 Inputs: those of the CoGiRo pick-and-place diagram's default context at t = 25 s (references of the transfer, pallet carried; the platform
 at its initial state). "FixValue + Eval" rows include fixing a new input value (which forces
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -129,11 +131,34 @@ def main() -> None:
                 sctx.SetTime(t[0])
                 source.GetOutputPort("desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
+    # the stretch-aware controllers on the realistic file (elastic plant, sensors), beside its
+    # adaptive controller pinned the same way
+    realistic = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml")
+    stretch_rows = {}
+    for name in ("adaptive", "adaptive+elastic", "composite+elastic"):
+        handles = make_diagram(realistic, controller=name, log=False)
+        root = handles.diagram.CreateDefaultContext()
+        root.SetTime(25.0)
+        ctrl = handles.diagram.GetSubsystemByName("controller")
+        ctx = ctrl.GetMyContextFromRoot(root)
+        pinned = ctrl.CreateDefaultContext()
+        pinned.SetTime(25.0)
+        for i in range(ctrl.num_input_ports()):
+            ctrl.get_input_port(i).FixValue(pinned, ctrl.get_input_port(i).Eval(ctx).copy())
+
+        def realistic_update(pinned=pinned, ctrl=ctrl):
+            pinned.SetTime(pinned.get_time())
+            ctrl.EvalUniquePeriodicDiscreteUpdate(pinned)
+        stretch_rows[name] = _time(realistic_update, args.samples)
+        rows.append((f"controller update, realistic: {name}", stretch_rows[name]))
     print(describe())
     print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
+    for name in ("adaptive+elastic", "composite+elastic"):
+        print(f"{name} / adaptive update, realistic (medians): "
+              f"{np.median(stretch_rows[name]) / np.median(stretch_rows['adaptive']):.2f}")
 
 
 if __name__ == "__main__":
