@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from cdpr_drake.config import default_scenario_path, load_scenario  # noqa: E402
 from cdpr_drake.experiment.simulation import simulate  # noqa: E402
+from cdpr_drake.results.metrics import COMPLETED  # noqa: E402
 
 #: The short scenario of tests/test_integration_accuracy.py (an override of the paper's).
 SHORT_SCENARIO = (Path(__file__).resolve().parent.parent / "tests" / "data"
@@ -55,7 +56,7 @@ def measure(scenario_text: list[str], controller: str, repeats: int, label: str)
             scenario = load_scenario(default_scenario_path(), overrides=[*scenario_text, *overrides])
             result = simulate(scenario, controller=controller)
             walls.append(result.wall_time_s)
-            if result.status != "complete":
+            if result.status not in COMPLETED:
                 status = f"{result.status}: {result.reason[:60]}"
             if metrics is None:
                 metrics = result.metrics

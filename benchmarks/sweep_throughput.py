@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from cdpr_drake.config.scenario import SweepConfig  # noqa: E402
 from cdpr_drake.experiment.sweep_runner import run_sweep  # noqa: E402
 from cdpr_drake.config import load_scenario  # noqa: E402
+from cdpr_drake.results.metrics import COMPLETED  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_payload_sweep.yaml"
 MASSES = [0.0, 50.0, 110.0, 200.0, 300.0, 25.0, 75.0, 150.0]
@@ -66,7 +67,7 @@ def measure(scenario, workers: int) -> dict:
         total = time.perf_counter() - start  # run_sweep has shut its pool down: children reaped
     wall = last[-1] - start
     busy, own = machine_busy_s() - busy0, own_cpu_s() - own0
-    bad = [r for r in result.rows if r["status"] != "complete"]
+    bad = [r for r in result.rows if r["status"] not in COMPLETED]
     if bad:
         raise SystemExit(f"benchmark runs failed: {bad[0]['reason']}")
     return {"workers": workers, "runs": len(result.rows), "wall_s": wall,

@@ -59,3 +59,14 @@ def invalidate_stale(package_dir: Path, modules) -> bool:
     except OSError:
         return False
     return True
+
+
+def cold(package_dir: Path, modules) -> bool:
+    """Whether the compiled code of ``modules`` will be compiled rather than loaded: numba has
+    cached none of it yet (no ``MODULE.*.nbi`` index beside any of them), as in a fresh clone or
+    after `invalidate_stale` cleared it."""
+    for name in modules:
+        path = Path(package_dir) / name
+        if any((path.parent / "__pycache__").glob(f"{path.name}.*.nbi")):
+            return False
+    return True

@@ -14,7 +14,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import difflib
 import functools
+import math
 import os
 import sys
 import threading
@@ -26,6 +28,7 @@ from .results import plots, report
 from .config import ScenarioError, dump_scenario, load_scenario
 from .experiment.controller_module import ControllerModule, ControllerModuleError
 from .results.graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
+from .results.metrics import COMPLETED
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
@@ -113,6 +116,9 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         if _have_logs(logs):
             painter.draw(plots.run_jobs(figures, logs, out))
 
+    if kernels_cold():
+        print("cdpr-drake: compiling the kernels once, about a minute (kept for the next runs)",
+              file=sys.stderr, flush=True)
     try:
         # progress reports (and Ctrl-C checks between AdvanceTo calls) at least 50 times a run
         run = simulate(scenario, controller=module.instance(scenario) if module else name,
@@ -133,7 +139,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         resolved = (f"# controller: {module.spec} (--controller-module; not a scenario field: repeat "
                     f"the run with --controller-module {module.spec})\n" + dump_scenario(scenario))
     report.write_atomic(out / "scenario.yaml", resolved)
-    metrics = dict(run.metrics, controller=name, partial=run.status != "complete",
+    metrics = dict(run.metrics, controller=name, partial=run.status not in COMPLETED,
                    duration_s=scenario.duration)
     if module is not None:
         metrics["controller_module"] = module.spec
@@ -165,6 +171,12 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     return metrics
 
 
+def kernels_cold() -> bool:
+    """Whether this run compiles the numba kernels (`_cache.cold`): a minute the first time."""
+    from . import _cache, _kernels
+    return _cache.cold(Path(_kernels.__file__).parent, _kernels.COMPILED_SOURCES)
+
+
 def _have_logs(logs: dict) -> bool:
     return bool(logs) and len(logs["pose"][0]) > 0
 
@@ -187,40 +199,56 @@ def _load(args) -> "object":
         raise ScenarioError(f"{args.scenario}: the file sets no field (it is empty or only "
                             "comments); write `{}` in it to run the built-in defaults, the "
                             "paper's 60 s pick-and-place")
-    return load_scenario(args.scenario, overrides=args.scenario_text or ())
+    scenario = load_scenario(args.scenario, overrides=args.scenario_text or ())
+    from .config import build_model, implausible_values
+    for warning in implausible_values(scenario, build_model(scenario)):
+        print(f"cdpr-drake: warning: {warning}", file=sys.stderr)
+    return scenario
 
 
 class CliError(Exception):
     """A command-line mistake (not the scenario's): one line, exit code 2."""
 
 
-#: Exit codes (also in --help): a run that failed, bad input, Ctrl-C.
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+#: Exit codes (also in --help): a run that failed, bad input, a run that ran to the end with
+#: failures counted (`metrics.FAILURE_COUNTS`), Ctrl-C.
+EXIT_FAILED, EXIT_USAGE, EXIT_WITH_FAILURES, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
 def _exit_code(statuses) -> int:
+    """The worst of the runs' statuses: interrupted, failed, completed with failures, complete."""
     statuses = list(statuses)
     if "interrupted" in statuses:
         return EXIT_INTERRUPTED
-    return 0 if all(s == "complete" for s in statuses) else EXIT_FAILED
+    if any(s not in COMPLETED for s in statuses):
+        return EXIT_FAILED
+    return EXIT_WITH_FAILURES if "complete_with_failures" in statuses else 0
 
 
 def _controller_names(scenario, names, option: str = "--controller") -> list:
     unknown = [n for n in names if n not in scenario.controllers]
     if unknown:
-        raise CliError(f"{option} {unknown[0]!r}: not a controller of the scenario; one of "
+        close = difflib.get_close_matches(unknown[0], list(scenario.controllers), n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise CliError(f"{option} {unknown[0]!r}: not a controller of the scenario; {hint}one of "
                        f"{', '.join(scenario.controllers)}")
     return list(names)
 
 
-def _paper_column(scenario) -> bool:
+def _paper_column(scenario, runs=()) -> bool:
     """The paper's Table I is shown beside the results of its experiment only: the CoGiRo
-    robot on the shipped pick-and-place (its trajectory, payload and 60 s); the controllers'
-    settings and the plant may differ (they are what is compared), and so may the pallet's
-    transfer duration, which the paper does not give."""
+    robot on the shipped pick-and-place (its trajectory, payload and 60 s) run to the end
+    (``runs``: the metrics of the runs shown); the controllers' settings and the plant may
+    differ (they are what is compared), and so may the pallet's transfer duration, which the
+    paper does not give."""
     if scenario.robot.name != "cogiro" or scenario.robot.exit_points:
         return False
-    return _experiment(scenario) == _paper_experiment()
+    return _experiment(scenario) == _paper_experiment() and not _stopped(runs)
+
+
+def _stopped(runs) -> list:
+    """The metrics of the ``runs`` that stopped before the end (interrupted or failed)."""
+    return [m for m in runs if m["status"] not in COMPLETED]
 
 
 def _experiment(scenario) -> tuple:
@@ -236,17 +264,46 @@ def _paper_experiment() -> tuple:
     return _experiment(load_scenario(default_scenario_path()))
 
 
-def _paper_note(scenario) -> str:
+def _paper_note(scenario, runs=()) -> str:
     """Why a CoGiRo run has no paper column (empty when it has one or is another robot)."""
-    if _paper_column(scenario) or scenario.robot.name != "cogiro" or scenario.robot.exit_points:
+    runs = list(runs)
+    if _paper_column(scenario, runs) or scenario.robot.name != "cogiro" or scenario.robot.exit_points:
         return ""
+    if _experiment(scenario) == _paper_experiment():
+        first = _stopped(runs)[0]
+        who = "the run" if len(runs) == 1 else f"the {first['controller']} run"
+        return (f"(no 'paper' column: the paper's Table I is for its whole 60 s pick-and-place; "
+                f"{who} stopped at t = {first['sim_time_s']:.2f} s)")
     return ("(no 'paper' column: the paper's Table I is for its 60 s pick-and-place; this "
             "scenario's duration, trajectory or payload (mass, COM, pick and drop times) differ)")
+
+
+def failure_line(name: str, m: dict) -> str:
+    """One run's failure counts, tension range, status and wall time (`compare`, `simulate`)."""
+    drum = (f" (drum side up to {m['max_drum_tension_n']:.0f} N)"
+            if m.get("max_drum_tension_n", -math.inf) > m.get("max_tension_n", math.inf) else "")
+    stopped = f" at t = {m['sim_time_s']:.2f} s" if m["status"] not in COMPLETED else ""
+    mass = (f", final mass estimate {m['final_mass_estimate_kg']:.1f} kg"
+            if "final_mass_estimate_kg" in m else "")
+    return (f"{name:<12} TD failures {m.get('td_failures')}, slack samples {m.get('slack_events')}, "
+            f"samples over t_max {m.get('overload_events')}, FK failures {m.get('fk_failures')}, "
+            f"tensions [{m.get('min_tension_n', float('nan')):.0f}, {m.get('max_tension_n', float('nan')):.0f}] N"
+            f"{drum}, {m['status']}{stopped}, {m['wall_time_s']:.1f} s wall{mass}")
+
+
+def _warn_failures(name: str, m: dict) -> None:
+    """A warning on stderr when a run that ran to the end counted failures."""
+    if m["status"] == "complete_with_failures":
+        print(f"cdpr-drake: warning: {name} completed with failures ({m['reason']}): its metrics are "
+              "not those of a run that went right (metrics.json: status complete_with_failures; "
+              f"exit code {EXIT_WITH_FAILURES})", file=sys.stderr)
 
 
 def _status_line(m: dict, out) -> str:
     if m["status"] == "complete":
         head = "complete"
+    elif m["status"] == "complete_with_failures":
+        head = f"completed with failures ({m['reason']})"
     else:
         head = (f"{m['status']} at t = {m['sim_time_s']:.2f} s of {m.get('duration_s', float('nan')):.2f} s"
                 f"{': ' + m['reason'] if m['reason'] else ''}; partial results (metrics.json: partial = true)")
@@ -262,9 +319,11 @@ def cmd_simulate(args) -> int:
     name = module.name if module else _controller_names(scenario, [args.controller or scenario.controller])[0]
     metrics = run_one(scenario, name, Path(args.out), progress=sys.stderr.isatty(),
                       meshcat=args.meshcat, full_logs=args.full_logs, csv=args.csv, module=module)
-    print(report.table_i({name: metrics}, paper=_paper_column(scenario)))
-    if _paper_note(scenario):
-        print(_paper_note(scenario))
+    print(report.table_i({name: metrics}, paper=_paper_column(scenario, [metrics])))
+    if _paper_note(scenario, [metrics]):
+        print(_paper_note(scenario, [metrics]))
+    print(failure_line(name, metrics))
+    _warn_failures(name, metrics)
     print("\n" + _status_line(metrics, args.out))
     return _exit_code([metrics["status"]])
 
@@ -297,28 +356,23 @@ def cmd_compare(args) -> int:
     report.write_json(out / "compare.json", results)
     painter.draw(compare_jobs(scenario, out, curves))
     figures = painter.finish()
-    paper = _paper_column(scenario)
+    paper = _paper_column(scenario, results.values())
     title = "Table I analogue (true pose errors" + (
         "; 'paper' = real CoGiRo, Lamaury et al. 2013)" if paper else f"; robot {scenario.robot.name})")
-    if _paper_note(scenario):
-        title += "\n" + _paper_note(scenario)
+    if _paper_note(scenario, results.values()):
+        title += "\n" + _paper_note(scenario, results.values())
     text = (title + "\n" + report.table_i(results, paper=paper)
             + "\n\nThe paper's own estimate e_x = J^+ R e_q (all the real robot could measure)\n"
             + report.table_i(results, estimated=True, paper=paper) + "\n")
-    extra = "\n".join(
-        f"{n:<12} TD failures {r.get('td_failures')}, slack samples {r.get('slack_events')}, "
-        f"samples over t_max {r.get('overload_events')}, "
-        f"tensions [{r.get('min_tension_n', float('nan')):.0f}, {r.get('max_tension_n', float('nan')):.0f}] N, "
-        f"{r['status']}{' at t = %.2f s' % r['sim_time_s'] if r['status'] != 'complete' else ''}, "
-        f"{r['wall_time_s']:.1f} s wall"
-        + (f", final mass estimate {r['final_mass_estimate_kg']:.1f} kg" if "final_mass_estimate_kg" in r else "")
-        for n, r in results.items())
+    extra = "\n".join(failure_line(n, r) for n, r in results.items())
     skipped = [n for n in names if n not in results]
     if skipped:
         extra += f"\nnot run (interrupted): {', '.join(skipped)}"
     report.write_atomic(out / "table_i.txt", text + "\n" + extra + "\n")
     print(text)
     print(extra)
+    for name, r in results.items():
+        _warn_failures(name, r)
     print(f"\nresults in {out} (figures of all controllers: {', '.join(figures)})")
     return _exit_code(r["status"] for r in results.values())
 
@@ -415,7 +469,7 @@ def cmd_sweep(args) -> int:
         if client is not None:
             client.close()
     print(format_summary(result.summary))
-    bad = [r for r in result.rows if r["status"] != "complete"]
+    bad = [r for r in result.rows if r["status"] not in COMPLETED]
     print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
           f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "
           f"{result.wall_time_s / 60:.1f} min; results in {args.out}")
@@ -476,7 +530,9 @@ Long runs show a progress bar on a terminal; Ctrl-C stops cleanly and keeps what
 
 EPILOG = ("examples:" + __doc__.split("Examples:")[1] + """
 exit codes: 0 done; 1 a run failed (or an unexpected error); 2 bad input (scenario or
-arguments); 130 interrupted by Ctrl-C. Run `cdpr-drake COMMAND --help` for a command's options.""")
+arguments); 3 every run ran to the end but one counted failures (TD failures, slack samples,
+samples over t_max, FK failures: metrics.json status complete_with_failures); 130 interrupted
+by Ctrl-C. Run `cdpr-drake COMMAND --help` for a command's options.""")
 
 
 def controller_module_option(p, where: str = "") -> None:

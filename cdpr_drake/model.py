@@ -41,6 +41,17 @@ def checked_array(name: str, value, shape: tuple | None) -> np.ndarray:
     return a
 
 
+#: The metadata key of a scenario field that holds one value per cable (`per_cable_field`).
+PER_CABLE = "per_cable"
+
+
+def per_cable_field(*default: float):
+    """A dataclass field of per-cable values, ``default`` by default: one value (for every
+    cable) or one per cable, read by `per_cable`; a scenario may write the one value as a plain
+    number (`config.loading` reads ``3.0e5`` as ``[3.0e5]``)."""
+    return dataclasses.field(default_factory=lambda: list(default), metadata={PER_CABLE: True})
+
+
 def per_cable(name: str, value, m: int, *, positive: bool = False) -> np.ndarray:
     """``value`` (one value, broadcast, or m values) as m finite values >= 0 (> 0 if
     ``positive``), one per cable, winch or motor, or a ValueError naming ``name``, the value and

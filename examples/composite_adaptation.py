@@ -22,6 +22,7 @@ import numpy as np
 from cdpr_drake.truth.cables import lumped_cable_mass
 from cdpr_drake.config import build_model, default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
+from cdpr_drake.results.metrics import COMPLETED
 
 SCENARIOS = default_scenario_path().parent
 MASS = 16                  # row of m in theta = [F_s (8), F_v (8), m, m d (3), h (6), (mu)]
@@ -39,7 +40,7 @@ def settled_at(t, mass, truth, start, stop, tolerance=0.05):
 
 def run(scenario, name):
     result = simulate(scenario, controller=name)
-    if result.status != "complete":
+    if result.status not in COMPLETED:
         raise SystemExit(f"{name}: {result.status}: {result.reason}")
     return result
 

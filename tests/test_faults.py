@@ -1,8 +1,9 @@
 """Faults and disturbances (`config.faults.FaultConfig`): for each, what must happen, checked.
 
 Every closed-loop run here is short (<= 2 s simulated) and checked by `check_run`: it ends
-"complete", or "failed" with a reason; every logged signal is finite (a blow-up stops the run,
-it never logs NaN); the adaptive estimates stay within Khalil's [a - delta, b + delta].
+"complete", "complete_with_failures" (its failure counts the reason) or "failed" with a
+reason; every logged signal is finite (a blow-up stops the run, it never logs NaN); the
+adaptive estimates stay within Khalil's [a - delta, b + delta].
 
 What the runs showed (CoGiRo at its home pose (0, 0, 1) unless said otherwise; the numbers
 are pinned below with margins):
@@ -329,8 +330,8 @@ def test_payload_heavier_than_the_robot_can_carry(tmp_path):
     scenario = scenario_of(HEAVY, "{faults: {allow_infeasible_trajectory: true}}", duration=1.0)
     metrics = cli.run_one(scenario, "adaptive", tmp_path, progress=False)
     written = json.loads((tmp_path / "metrics.json").read_text())
-    assert written["status"] == "complete" and written["partial"] is False
-    assert written["td_failures"] > 500
+    assert written["status"] == "complete_with_failures" and written["partial"] is False
+    assert written["td_failures"] > 500 and f"{written['td_failures']} TD failures" in written["reason"]
     assert 0.2 < written["first_td_failure_s"] < 0.7
     assert written == json.loads(json.dumps(report._jsonable(metrics)))
     logs = np.load(tmp_path / "logs.npz")
@@ -358,7 +359,8 @@ def test_sudden_payload_drop():
 def test_friction_drift():
     scenario = scenario_of(MOTION, "{faults: {friction_drift_per_s: 0.5}}", duration=1.5)
     run = simulate(scenario, controller="adaptive")
-    check_run(run, scenario)
+    check_run(run, scenario, status="complete_with_failures")       # TD failures as the friction grows
+    assert run.reason == f"{run.metrics['td_failures']} TD failures"
     dry = run.logs["parameter_estimates"][1][:, 0:8]
     # the truth rises from ~2 to ~2.75 N m; the estimates, from 1.2, follow upward
     assert dry[-1].mean() > 1.45
@@ -404,7 +406,7 @@ def test_a_2000_n_upward_pulse_slackens_cables_and_the_adaptive_recovers(tmp_pat
     written = json.loads((tmp_path / "metrics.json").read_text())
     for key in ("td_failures", "first_td_failure_s", "slack_events", "first_slack_s"):
         assert written[key] == metrics[key]
-    assert written["status"] == "complete"
+    assert written["status"] == "complete_with_failures" and written["partial"] is False
     assert written["slack_events"] > 50 and 0.3 <= written["first_slack_s"] < 0.4
     assert written["td_failures"] > 50 and 0.3 <= written["first_td_failure_s"] < 0.4
     logs = np.load(tmp_path / "logs.npz")

@@ -273,3 +273,32 @@ def test_cube8_is_a_custom_qp_robot_carried_with_positive_tensions():
     model = validate_scenario(scenario)
     assert scenario.robot.name != "cogiro" and scenario.tension_method == "qp"
     assert model.tension_min.min() > 0  # every cable taut along the whole trajectory (checked)
+
+
+@pytest.mark.parametrize("section, field, value, where", [
+    ("plant: {cables: !ElasticCables", "axial_stiffness", "3.0e5", lambda s: s.plant.cables),
+    ("plant: {cables: !ElasticCables", "damping", "0.01", lambda s: s.plant.cables),
+    ("plant: {cables: !ElasticCables", "drum_side_length", "5", lambda s: s.plant.cables),
+    ("plant: {friction:", "viscous", "0.02", lambda s: s.plant.friction),
+    ("plant: {tension_sensors:", "bias", "0", lambda s: s.plant.tension_sensors),
+    ("controllers: {adaptive: !DualSpaceAdaptiveConfig {nominal:", "dry", "1.5",
+     lambda s: s.controllers["adaptive"].nominal),
+])
+def test_a_per_cable_field_given_one_number_is_that_value_for_every_cable(section, field, value, where):
+    """`axial_stiffness: 3.0e5` loads as `axial_stiffness: [3.0e5]` (one value for every cable)
+    and the rest of the override as it is written."""
+    closing = "}" * (section.count("{") + 1)
+    realistic = SCENARIO_DIR / "cogiro_realistic.yaml"
+    one = load_scenario(realistic, overrides=[f"{{{section} {{{field}: {value}}}{closing}"])
+    listed = load_scenario(realistic, overrides=[f"{{{section} {{{field}: [{value}]}}{closing}"])
+    assert getattr(where(one), field) == [float(value)]
+    assert dump_scenario(one) == dump_scenario(listed)
+
+
+def test_a_per_cable_field_given_a_wrong_number_or_a_vector_field_given_one_is_refused():
+    with pytest.raises(ScenarioError, match=r"plant\.friction\.viscous = 'x'; a number required"):
+        load_scenario(overrides=["{plant: {friction: {viscous: x}}}"])
+    with pytest.raises(ScenarioError, match=r"payload\.com = 0\.1; a list required"):
+        load_scenario(overrides=["{payload: {com: 0.1}}"])
+    with pytest.raises(ScenarioError, match=r"plant\.friction\.viscous = \[-1\.0\]; one value or 8 values"):
+        load_scenario(overrides=["{plant: {friction: {viscous: -1.0}}}"])

@@ -8,10 +8,10 @@ from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompo
                        DualSpaceFeedforwardConfig, DrawingPointFrictionEstimateConfig, FrictionConfig,
                        JointPDConfig, NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
                        WaypointConfig)
-from .validation import build_model, first_infeasible_point, validate_scenario
+from .validation import build_model, first_infeasible_point, implausible_values, validate_scenario
 
 __all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
            "DualSpaceFeedforwardConfig", "DrawingPointFrictionEstimateConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",
-           "first_infeasible_point", "load_scenario", "validate_scenario"]
+           "first_infeasible_point", "implausible_values", "load_scenario", "validate_scenario"]

@@ -4,6 +4,7 @@ that name the field, then validated once (`config.validation.validate_scenario`)
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import typing
@@ -12,6 +13,7 @@ from typing import Union
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from ..model import PER_CABLE
 from .scenario import RENAMED_TAGS, Scenario, ScenarioError
 from .validation import validate_scenario
 
@@ -79,10 +81,19 @@ def _schema_fields(schema) -> dict | None:
     return None
 
 
-def _check_raw(value, schema, path: str, label: str, current=None) -> None:
+def _per_cable_fields(schema) -> set:
+    """The fields of a dataclass ``schema`` made by `model.per_cable_field`."""
+    if not dataclasses.is_dataclass(schema):
+        return set()
+    return {f.name for f in dataclasses.fields(schema) if f.metadata.get(PER_CABLE)}
+
+
+def _check_raw(value, schema, path: str, label: str, current=None, *, per_cable: bool = False):
     """Refuses, naming the field, what `yaml_load_typed` would refuse with a message that does
     not (an unknown key, a string for a number) or would accept silently but wrongly (an
-    untagged controller entry, which becomes a JointPDConfig). ``current``: the value being overridden."""
+    untagged controller entry, which becomes a JointPDConfig). ``current``: the value being
+    overridden. Returns ``value``, or, for a field of per-cable values (``per_cable``) given one
+    number, that number in a list (the mappings above it updated in place)."""
     def refuse(allowed):
         raise ScenarioError(f"{label}: {path or 'scenario'} = {_short(value)}; {allowed}")
 
@@ -91,20 +102,24 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
     if fields is not None:
         if not isinstance(value, dict):
             refuse(f"a mapping of {schema.__name__} fields required ({', '.join(fields)})")
-        for key, item in value.items():
+        per_cable_fields = _per_cable_fields(schema)
+        for key, item in list(value.items()):
             where = f"{path}.{key}" if path else str(key)
             if key not in fields:
                 close = difflib.get_close_matches(str(key), list(fields), n=1)
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 raise ScenarioError(f"{label}: unknown field {where!r}; {hint}allowed in "
                                     f"{path or 'the top level'}: {', '.join(fields)}")
-            _check_raw(item, fields[key], where, label, getattr(current, key, None))
+            checked = _check_raw(item, fields[key], where, label, getattr(current, key, None),
+                                 per_cable=key in per_cable_fields)
+            if checked is not item:
+                value[key] = checked
     elif origin is Union:
         options = [a for a in args if a is not type(None)]
         if value is None and len(options) < len(args):
             return
         if len(options) == 1:
-            return _check_raw(value, options[0], path, label, current)
+            return _check_raw(value, options[0], path, label, current, per_cable=per_cable)
         if all(_schema_fields(a) is None for a in options):  # untagged, e.g. Union[float, str]
             for option in options:
                 try:
@@ -124,6 +139,9 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
         return _check_raw(value, names[tag] if tag else options[0], path, label,
                           current if type(current) is (names[tag] if tag else options[0]) else None)
     elif origin is list:
+        if per_cable and not isinstance(value, list):
+            _check_raw(value, args[0], path, label)
+            return [value]              # one value for every cable
         if not isinstance(value, list):
             refuse(f"a list required{' (e.g. [0.0, 1.0])' if args and args[0] is float else ''}")
         for i, item in enumerate(value):
@@ -131,9 +149,11 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
     elif origin is dict:
         if not isinstance(value, dict):
             refuse("a mapping required")
-        for key, item in value.items():
-            _check_raw(item, args[1], f"{path}.{key}", label,
-                       current.get(key) if isinstance(current, dict) else None)
+        for key, item in list(value.items()):
+            checked = _check_raw(item, args[1], f"{path}.{key}", label,
+                                 current.get(key) if isinstance(current, dict) else None)
+            if checked is not item:
+                value[key] = checked
     elif schema in (float, int):
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         if isinstance(value, str):  # Drake's reader parses numbers PyYAML keeps as text (1e3)
@@ -148,6 +168,19 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
         refuse("a string required")
     elif schema is bool and not isinstance(value, bool):
         refuse("true or false required")
+    return value
+
+
+def _yaml_text(data) -> str:
+    """``data`` of `_raw_yaml` (with its tags) as YAML text again, for `yaml_load_typed`."""
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        def ignore_aliases(self, data):   # each value written out: no anchors to resolve
+            return True
+
+    Dumper.add_representer(_Tagged, lambda dumper, value: dumper.represent_mapping(f"!{value.tag}", dict(value)))
+    return yaml.dump(data, Dumper=Dumper, sort_keys=False)
 
 
 def load_scenario(filename: str | Path | None = None, *, overrides: list[str] | tuple = (),
@@ -174,7 +207,10 @@ def load_scenario(filename: str | Path | None = None, *, overrides: list[str] | 
         raw = _raw_yaml(label, source)
         if raw is None:  # an empty file or text: nothing to override
             continue
+        given = copy.deepcopy(raw)
         _check_raw(raw, Scenario, "", label, scenario)
+        if raw != given:  # a per-cable field given one number, now in a list: read that text
+            source = _yaml_text(raw)
         try:
             scenario = yaml_load_typed(schema=Scenario, data=source, defaults=scenario)
         except Exception as e:  # what the check above missed, in the YAML reader's words

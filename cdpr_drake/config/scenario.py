@@ -20,7 +20,7 @@ from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..truth.calibration import GeometryError
 from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
-from ..model import CONTROL_PERIOD
+from ..model import CONTROL_PERIOD, per_cable_field
 from ..trajectory import DROP_TIME, PICK_TIME, pick_and_place
 from .faults import FaultConfig
 
@@ -55,12 +55,12 @@ class RobotConfig:
 
 @dataclasses.dataclass
 class FrictionConfig:
-    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot); one value or one per winch."""
+    """Winch friction of eq. 10: F_v q_dot + F_s tanh(mu q_dot)."""
 
-    # Viscous coefficient F_v [N m s / rad].
-    viscous: list[float] = dataclasses.field(default_factory=lambda: [0.02])
-    # Dry coefficient F_s [N m].
-    dry: list[float] = dataclasses.field(default_factory=lambda: [2.0])
+    # Viscous coefficient F_v [N m s / rad]: one value, or one per cable.
+    viscous: list[float] = per_cable_field(0.02)
+    # Dry coefficient F_s [N m]: one value, or one per cable.
+    dry: list[float] = per_cable_field(2.0)
     # mu of tanh(mu q_dot) [s / rad] (the paper's 1000).
     mu: float = FRICTION_MU
 
@@ -124,9 +124,9 @@ class NominalConfig:
 
     # Platform mass [kg]; None: the robot's CAD value (without payload).
     mass: Optional[float] = None
-    # Friction coefficients (a value or one per winch) believed by the controller.
-    viscous: list[float] = dataclasses.field(default_factory=lambda: [0.03])
-    dry: list[float] = dataclasses.field(default_factory=lambda: [1.2])
+    # Friction coefficients believed by the controller: one value, or one per cable.
+    viscous: list[float] = per_cable_field(0.03)
+    dry: list[float] = per_cable_field(1.2)
     mu: float = FRICTION_MU
 
 

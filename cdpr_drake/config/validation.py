@@ -10,7 +10,7 @@ from typing import Optional
 
 import numpy as np
 
-from .. import dynamics, kinematics, tension
+from .. import dynamics, kinematics, prediction_error, tension
 from ..truth.cables import winch_direction_rows
 from ..model import CdprModel, ModelError, cogiro, per_cable
 from ..payload import PayloadSchedule, pallet
@@ -86,13 +86,11 @@ def first_infeasible_point(scenario: Scenario, model: CdprModel, *,
     """
     trajectory = Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory])
     p = scenario.payload
-    schedule = (PayloadSchedule(pallet(mass=p.mass, com=p.com, size=p.box), pick_time=p.pick_time,
-                                drop_time=p.drop_time, transition=p.transition)
-                if p.mass > 0 else None)
+    schedule = _payload_schedule(scenario)
     theta_platform = dynamics.body_parameters(model.platform_mass, model.platform_com,
                                               model.platform_inertia)
     theta_payload = schedule.payload.body_parameters() if schedule else np.zeros(10)
-    method = "polygon" if scenario.tension_method == "brute_force" else scenario.tension_method
+    method = _feasibility_method(scenario)
     # after the last waypoint and the last payload change nothing moves: sample up to there
     changes = [scenario.trajectory[-1].time]
     if schedule:
@@ -107,13 +105,30 @@ def first_infeasible_point(scenario: Scenario, model: CdprModel, *,
         Q = kinematics.rotation(pose[3:6])
         carried = schedule.fraction(float(t)) if schedule else 0.0
         for fraction in ((0.0, 1.0) if 0.0 < carried < 1.0 else (round(carried),)):
-            theta = dynamics.to_base_frame(theta_platform + fraction * theta_payload, Q)
-            wrench = dynamics.inverse_dynamics(theta, twist, accel, gravity=model.gravity)
-            result = tension.distribute(W, wrench, model.tension_min, model.tension_max, method)
+            result = _distribution(model, W, Q, theta_platform + fraction * theta_payload, twist,
+                                   accel, method)
             if not result.feasible:
                 return InfeasiblePoint(float(t), pose, float(fraction), float(result.max_violation),
                                        result.status)
     return None
+
+
+def _payload_schedule(scenario: Scenario) -> Optional[PayloadSchedule]:
+    p = scenario.payload
+    return (PayloadSchedule(pallet(mass=p.mass, com=p.com, size=p.box), pick_time=p.pick_time,
+                            drop_time=p.drop_time, transition=p.transition) if p.mass > 0 else None)
+
+
+def _feasibility_method(scenario: Scenario) -> str:
+    return "polygon" if scenario.tension_method == "brute_force" else scenario.tension_method
+
+
+def _distribution(model: CdprModel, W, Q, theta_body, twist, accel, method: str):
+    """`tension.distribute` of the wrench W t = M x_ddot + C x_dot - f_g (eq. 6, 9) of the body
+    ``theta_body`` (platform frame) at the attitude Q with the robot's bounds."""
+    wrench = dynamics.inverse_dynamics(dynamics.to_base_frame(theta_body, Q), twist, accel,
+                                       gravity=model.gravity)
+    return tension.distribute(W, wrench, model.tension_min, model.tension_max, method)
 
 
 def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> CdprModel:
@@ -122,9 +137,11 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     Checks, in this order: the trajectory's waypoints; the robot (cable count and geometry
     rank, masses, tension range); positive periods and duration, known controller and tension
     method names, the plant; payload timing; the controllers' gains and nominal models; the
-    faults; and that the desired trajectory stays in the wrench-feasible workspace
-    (`first_infeasible_point`). Each message names ``source``, the field, its value and what is
-    allowed.
+    faults; that the desired trajectory stays in the wrench-feasible workspace
+    (`first_infeasible_point`); and that the simulated truth is physically possible: its
+    calibration errors within `MAX_CALIBRATION_FRACTION` of the robot's size, its platform (with
+    the cables' lumped mass) held at rest at the initial pose (`_check_truth`). Each message
+    names ``source``, the field, its value and what is allowed.
     """
     def refuse(field, value, allowed):
         raise ScenarioError(f"{source}: {field} = {value!r}; {allowed}")
@@ -136,6 +153,7 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     _check_controllers(scenario, model.num_cables, source, refuse)
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     _check_workspace(scenario, model, source)
+    _check_truth(scenario, model, source)
     return model
 
 
@@ -185,8 +203,6 @@ def _check_run(scenario: Scenario, model: CdprModel, source: str, refuse) -> Non
         value = getattr(scenario, field)
         if not (math.isfinite(value) and value > 0):
             refuse(field, value, "a positive number of seconds required")
-    if not (math.isfinite(scenario.plant.time_step) and scenario.plant.time_step >= 0):
-        refuse("plant.time_step", scenario.plant.time_step, "0 (continuous) or a positive step required")
     if scenario.controller not in scenario.controllers:
         refuse("controller", scenario.controller, f"one of {sorted(scenario.controllers)}")
     if scenario.tension_method not in tension.METHODS:
@@ -237,10 +253,10 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):
-            if not (math.isfinite(c.kappa) and c.kappa >= 0):
-                refuse(f"controllers.{name}.kappa", c.kappa, "a finite weight >= 0 required (0: the adaptive law)")
-            if not (math.isfinite(c.bandwidth) and c.bandwidth > 0):
-                refuse(f"controllers.{name}.bandwidth", c.bandwidth, "a positive filter bandwidth a [rad/s] required")
+            try:
+                prediction_error.check_composite(c.kappa, c.bandwidth)
+            except ValueError as e:
+                raise ScenarioError(f"{source}: controllers.{name}.{e}") from None
             if c.drawing_point_friction is not None:
                 _check_capstan_estimate(c.drawing_point_friction, scenario, m, source,
                                         f"controllers.{name}.drawing_point_friction", refuse)
@@ -252,19 +268,10 @@ def _check_capstan_estimate(c, scenario: Scenario, m: int, source: str, field: s
     if c.sensors_at != at:
         refuse(f"{field}.sensors_at", c.sensors_at, f"where the sensors are, plant.tension_sensors.at = {at!r} "
                "(the side decides which equation the capstan term corrects)")
-    for key in ("gamma", "delta", "initial", "sliding_speed"):
-        if not math.isfinite(getattr(c, key)):
-            refuse(f"{field}.{key}", getattr(c, key), "a finite number required")
-    if not c.gamma >= 0:
-        refuse(f"{field}.gamma", c.gamma, "a gain >= 0 required")
-    if not (c.delta > 0 and c.sliding_speed > 0):
-        refuse(f"{field}.delta/sliding_speed", (c.delta, c.sliding_speed), "positive values required")
-    bounds = list(c.bounds)
-    if len(bounds) != 2 or not all(math.isfinite(v) for v in bounds) or not 0 <= bounds[0] <= bounds[1]:
-        refuse(f"{field}.bounds", bounds, "[a, b] with 0 <= a <= b required (a friction coefficient: "
-               "a capstan only dissipates)")
-    if not bounds[0] <= c.initial <= bounds[1]:
-        refuse(f"{field}.initial", c.initial, f"a value in bounds {bounds} required")
+    try:
+        prediction_error.check_capstan_estimate(c.gamma, c.bounds, c.delta, c.initial, c.sliding_speed)
+    except ValueError as e:
+        raise ScenarioError(f"{source}: {field}.{e}") from None
     try:
         winch_direction_rows(c.winch_directions[0] if len(c.winch_directions) == 1 else c.winch_directions, m)
     except ValueError as e:
@@ -285,6 +292,104 @@ def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:
             f"(best {bad.max_violation:.1f} N outside the bounds, {bad.status}); move the "
             "waypoints, slow the motion or widen robot.tension_min/tension_max (or set "
             "faults.allow_infeasible_trajectory: true to run it anyway)")
+
+
+#: The largest calibration error (`calibration.GeometryError`: a standard deviation or an
+#: explicit offset) [fraction of the robot's size: the largest distance between two exit points,
+#: or between two attachment points for those]. A calibration is off by millimetres (CoGiRo's
+#: were measured with a laser tracker); beyond this the "truth" is another robot.
+MAX_CALIBRATION_FRACTION = 0.05
+#: Warned about, though valid (`implausible_values`): a calibration error above this [m] and a
+#: drawing-point friction coefficient above `PLAUSIBLE_CAPSTAN_MU` (dry steel on steel ~0.5,
+#: rope on a pulley or an eyelet less).
+PLAUSIBLE_CALIBRATION_ERROR = 0.02
+PLAUSIBLE_CAPSTAN_MU = 1.0
+
+
+def _size(points) -> float:
+    """The largest distance between two of ``points`` (k, 3)."""
+    points = np.asarray(points, dtype=float)
+    return float(np.max(np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)))
+
+
+def _calibration_errors(error, model: CdprModel) -> list:
+    """[(field, value, its size [m], the robot's size it is measured against [m])] of a geometry
+    error: each standard deviation and the largest explicit offset of each point set."""
+    out = []
+    for points, std_field, offsets_field in (
+            (model.exit_points, "exit_points_std", "exit_point_offsets"),
+            (model.attachment_points, "attachment_points_std", "attachment_point_offsets")):
+        size = _size(points)
+        std, offsets = getattr(error, std_field), getattr(error, offsets_field)
+        out.append((std_field, std, float(std), size))
+        if len(offsets):
+            out.append((offsets_field, offsets, float(np.max(np.linalg.norm(np.asarray(offsets, dtype=float),
+                                                                             axis=1))), size))
+    return out
+
+
+def _check_truth(scenario: Scenario, model: CdprModel, source: str) -> None:
+    """A truth that cannot be is refused: a calibration error beyond `MAX_CALIBRATION_FRACTION`
+    of the robot's size, or a platform the truth's cables cannot hold at rest at the initial
+    pose (with the cables' mass lumped on it, `cables.lumped_cable_mass`, and the truth's
+    geometry, `calibration.true_model`): no tensions in [t_min, t_max] carry it, as the tension
+    distribution the plant starts from would find (unless the faults allow an infeasible run)."""
+    from ..truth.cables import ElasticCables, lumped_cable_mass
+    from ..truth.calibration import true_model
+    plant = scenario.plant
+    for field, value, error, size in _calibration_errors(plant.geometry_error, model):
+        if error > MAX_CALIBRATION_FRACTION * size:
+            raise ScenarioError(
+                f"{source}: plant.geometry_error.{field} = {value!r}: a calibration error of "
+                f"{error:g} m; at most {MAX_CALIBRATION_FRACTION:.0%} of the robot's size ({size:.2f} m "
+                f"between its farthest {'exit' if field.startswith('exit') else 'attachment'} points), "
+                f"{MAX_CALIBRATION_FRACTION * size:.3g} m, allowed (a calibration is off by millimetres)")
+    if scenario.faults.allow_infeasible_trajectory:
+        return
+    pose, twist, accel = Trajectory([Waypoint(w.time, w.pose) for w in scenario.trajectory]).evaluate(0.0)
+    schedule = _payload_schedule(scenario)
+    theta = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    if schedule and schedule.fraction(0.0) > 0:
+        theta = theta + schedule.fraction(0.0) * schedule.payload.body_parameters()
+    Q = kinematics.rotation(pose[3:6])
+    truth = true_model(model, plant.geometry_error)
+    lumps = (lumped_cable_mass(truth, pose, plant.cables)[0] if isinstance(plant.cables, ElasticCables)
+             else np.zeros(10))
+    suspects = []   # each part of the truth the controllers' model leaves out, in turn
+    if lumps[0] > 0:
+        suspects.append(("cables.linear_mass", plant.cables.linear_mass, model,
+                         f"with {lumps[0]:.4g} kg of cable lumped on the {theta[0]:.4g} kg platform"))
+    if plant.geometry_error.enabled:
+        suspects.append(("geometry_error", plant.geometry_error, truth,
+                         "with the truth's exit and attachment points (the geometry error)"))
+    for field, value, robot, what in suspects:
+        body = theta + lumps
+        result = _distribution(robot, kinematics.wrench_matrix(robot, pose), Q, body, twist, accel,
+                               _feasibility_method(scenario))
+        if not result.feasible:
+            raise ScenarioError(
+                f"{source}: plant.{field} = {value!r}: the simulated truth cannot hold its platform "
+                f"at rest at the initial pose {[round(float(v), 4) for v in pose]} {what}: no tensions "
+                f"in [{model.tension_min.min():g}, {model.tension_max.max():g}] N carry it (best "
+                f"{result.max_violation:.4g} N outside the bounds, {result.status}); a physically "
+                "possible value required (or faults.allow_infeasible_trajectory: true to run it anyway)")
+
+
+def implausible_values(scenario: Scenario, model: CdprModel) -> list[str]:
+    """Warnings about values that are valid but unlike any real robot (`PLAUSIBLE_CAPSTAN_MU`,
+    `PLAUSIBLE_CALIBRATION_ERROR`), each naming the field, its value and why."""
+    plant, out = scenario.plant, []
+    mu = plant.drawing_point_friction.coefficient
+    if mu > PLAUSIBLE_CAPSTAN_MU:
+        out.append(f"plant.drawing_point_friction.coefficient = {mu!r}: above {PLAUSIBLE_CAPSTAN_MU:g}, "
+                   "more friction than dry steel on steel (~0.5) or any rope on a pulley or eyelet; "
+                   "expect huge drum-side tensions")
+    for field, value, error, _ in _calibration_errors(plant.geometry_error, model):
+        if error > PLAUSIBLE_CALIBRATION_ERROR:
+            out.append(f"plant.geometry_error.{field} = {value!r}: a calibration error of {error:g} m, "
+                       f"above {PLAUSIBLE_CALIBRATION_ERROR * 100:g} cm (a robot's calibration is off by "
+                       "millimetres)")
+    return out
 
 
 def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = "adaptation"):
@@ -328,19 +433,17 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
     """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
     geometry error, encoder homing) by building their parameters; ``refuse(text)`` (which raises) gets the
     message of the first bad field, which names it."""
-    from ..truth.cables import ElasticCables, cable_constants
+    from ..truth.cables import ElasticCables, cable_constants, check_plant_step
     from ..truth.calibration import true_model
     from ..truth.homing import check_homing
     m = model.num_cables
     try:
+        check_plant_step(plant.time_step, plant.cables)
         check_homing(plant.encoder_homing)
         plant.drawing_point_friction.columns(m)
         plant.tension_sensors.vector(m)
         truth = true_model(model, plant.geometry_error)
         if isinstance(plant.cables, ElasticCables):
-            if not plant.time_step > 0:
-                raise ValueError(f"time_step: {plant.time_step!r} given with cables: !ElasticCables; a "
-                                 "positive step required (the elastic plant is discrete)")
             cable_constants(truth, plant.cables, plant.drawing_point_friction)
     except ValueError as e:
         refuse(str(e).removeprefix("plant."))

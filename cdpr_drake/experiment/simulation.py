@@ -1,7 +1,9 @@
 """simulate: runs one scenario with the Drake Simulator and returns its logs and metrics.
 
-A run ends "complete", "interrupted" (Ctrl-C) or "failed" (e.g. a non-finite state); the logs
-up to the stop are always returned, and the metrics say which it was and why.
+A run ends "complete", "complete_with_failures" (to the end, with numerical trouble counted:
+TD failures, slack cables, tensions over t_max or FK failures, `metrics.FAILURE_COUNTS`),
+"interrupted" (Ctrl-C) or "failed" (e.g. a non-finite state); the logs up to the stop are
+always returned, and the metrics say which it was and why.
 """
 
 from __future__ import annotations
@@ -17,13 +19,13 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import System
 
 from ..config import Scenario, ScenarioError
-from ..results.metrics import compute_metrics
+from ..results.metrics import compute_metrics, failures
 from .diagram import DiagramHandles, make_diagram
 
 
 @dataclasses.dataclass
 class RunResult:
-    """One run: status ("complete", "interrupted", "failed"), reason, logs, metrics, timing.
+    """One run: status (one of `metrics.STATUSES`), reason, logs, metrics, timing.
 
     ``logs`` maps signal names to (times (N,), values (N, k)); ``metrics`` is the dict of
     `metrics.compute_metrics` plus status, reason, sim_time_s and wall_time_s.
@@ -146,6 +148,9 @@ def simulate(scenario: Scenario, *, controller: str | System | None = None,
         metrics = {}
         if status == "complete":
             status, reason = "failed", str(e)
+    counted = failures(metrics)
+    if status == "complete" and counted:
+        status, reason = "complete_with_failures", ", ".join(f"{n} {name}" for name, n in counted.items())
     metrics.update(status=status, reason=reason, sim_time_s=sim_time, wall_time_s=wall,
                    real_time_factor=sim_time / wall if wall > 0 else math.inf)
     return RunResult(handles.controller_name, status, reason, logs, metrics, sim_time, wall,

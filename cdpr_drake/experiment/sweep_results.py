@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results.metrics import COMPLETED
 from ..results.plots import _figure, _save
 from ..results.report import COLUMN_TITLES, write_atomic, write_json
 
@@ -21,9 +22,10 @@ METRIC_COLUMNS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad", "est
                   "max_abs_torque_nm", "final_mass_estimate_kg", "sim_time_s")
 _INT_COLUMNS = ("index", "td_failures", "slack_events", "overload_events", "fk_failures")
 
-#: Statuses of a recorded run; "complete" and "failed" runs are skipped when resuming
-#: ("failed" is deterministic: the same scenario fails the same way), the others are re-run.
-FINISHED = ("complete", "failed")
+#: Statuses of a recorded run that are skipped when resuming (`metrics.STATUSES`: those that ran
+#: to the end, and "failed", deterministic: the same scenario fails the same way); the others
+#: (interrupted) are re-run.
+FINISHED = COMPLETED + ("failed",)
 
 
 # --- results ---------------------------------------------------------------------------------
@@ -86,14 +88,14 @@ def summarize(rows: list[dict]) -> dict:
     out = {}
     for name in dict.fromkeys(r["controller"] for r in sorted(rows, key=lambda r: r["index"])):
         mine = [r for r in rows if r["controller"] == name]
-        done = [r for r in mine if r["status"] == "complete"]
+        done = [r for r in mine if r["status"] in COMPLETED]
         entry = {"runs": len(mine), "complete": len(done),
                  "failed": sum(r["status"] == "failed" for r in mine),
                  "not_finished": sum(r["status"] not in FINISHED for r in mine),
                  "runs_with_td_failures": sum((r.get("td_failures") or 0) > 0 for r in done),
                  "runs_with_slack_cables": sum((r.get("slack_events") or 0) > 0 for r in done),
                  "failures": [{"run_id": r["run_id"], "inputs": r["inputs"], "reason": r["reason"]}
-                              for r in mine if r["status"] != "complete"],
+                              for r in mine if r["status"] not in COMPLETED],
                  "metrics": {}}
         for key, worst in WORST.items():
             values = [(r[key], r) for r in done if r.get(key) is not None and math.isfinite(r[key])]
@@ -152,7 +154,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     """Each metric of `PLOTTED` against each swept parameter but the controller: per controller
     the median over the other parameters (line) and their range (band). False if nothing to plot."""
     params = [p for p in paths if p != "controller"]
-    done = [r for r in rows if r["status"] == "complete"]
+    done = [r for r in rows if r["status"] in COMPLETED]
     if not params or not done:
         return False
     fig = _figure(max(6.0, 4.2 * len(params) + 0.6), 10)
@@ -173,7 +175,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
                 x = [v for v in xs if v in by_x]
                 if not x:
                     continue
-                failed = sum(r["status"] != "complete" for r in rows if r["controller"] == name)
+                failed = sum(r["status"] not in COMPLETED for r in rows if r["controller"] == name)
                 color = f"C{c}"
                 ax.plot(x, [np.median(by_x[v]) for v in x], "o-", color=color, ms=4,
                         label=COLUMN_TITLES.get(name, name) + (f" ({failed} failed)" if failed else ""))

@@ -31,6 +31,7 @@ from typing import Callable, Optional
 from ..config import ScenarioError, dump_scenario, load_scenario
 from .controller_module import ControllerModule
 from ..config.sweep import RunSpec, SweepError, base_text, expand, resolve, swept_paths
+from ..results.metrics import COMPLETED
 from ..results.report import write_atomic
 from .simulation import simulate
 from .sweep_results import (FINISHED, METRIC_COLUMNS, plot_summary, read_runs_csv, summarize,
@@ -256,7 +257,7 @@ class RunProgress:
     def __call__(self, row: dict | None = None) -> None:
         if row is not None:
             self.done += 1
-            self.failed += row["status"] != "complete"
+            self.failed += row["status"] not in COMPLETED
         if not self.enabled:
             return
         width, elapsed = 30, time.perf_counter() - self.start
@@ -284,7 +285,7 @@ class SweepResult:
 
     @property
     def complete(self) -> bool:
-        return all(r["status"] == "complete" for r in self.rows) and len(self.rows) > 0
+        return all(r["status"] in COMPLETED for r in self.rows) and len(self.rows) > 0
 
 
 #: The first line of a sweep folder's scenario.yaml when every run simulates a user's class.
@@ -349,7 +350,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
                 "overrides": spec.overrides}
 
     previous = read_runs_csv(out / "runs.csv")
-    keep = FINISHED if not retry_failed else ("complete",)
+    keep = FINISHED if not retry_failed else COMPLETED
     rows = {s.run_id: row_of(s, previous[s.run_id]) for s in specs
             if s.run_id in previous and previous[s.run_id]["status"] in keep}
     todo = [s for s in specs if s.run_id not in rows]

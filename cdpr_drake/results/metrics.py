@@ -22,6 +22,20 @@ METRIC_KEYS = ("max_pte_mm", "rms_pte_mm", "max_ote_rad", "rms_ote_rad",
                "fk_failures", "min_tension_n", "max_tension_n", "max_abs_torque_nm")
 
 
+#: The statuses of a run (`experiment.simulation`); the first two ran to the end.
+STATUSES = ("complete", "complete_with_failures", "interrupted", "failed")
+COMPLETED = STATUSES[:2]
+#: The failure counts of `compute_metrics`, with their names in reports: a run that ends with
+#: any of them non-zero completed with failures.
+FAILURE_COUNTS = {"td_failures": "TD failures", "slack_events": "slack samples",
+                  "overload_events": "samples over t_max", "fk_failures": "FK failures"}
+
+
+def failures(metrics: dict) -> dict:
+    """{name in reports: count} of the non-zero `FAILURE_COUNTS` of ``metrics``."""
+    return {name: metrics[key] for key, name in FAILURE_COUNTS.items() if metrics.get(key)}
+
+
 def rotation_angles(pose_desired: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Angle [rad] of Q(o_d)^T Q(o) for each row of two (N, 6) pose arrays:
     arccos((tr(Q_d^T Q) - 1) / 2), with tr(Q_d^T Q) the sum of the elementwise products."""
@@ -83,8 +97,11 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
     out["fk_failures"] = int(logs["fk_failures"][1][-1, 0])
     tt, tensions = logs["tensions"]
     # the rigid-cable plant applies any tension; above t_max the real cable or winch would not
-    # hold it: samples with at least one cable over its limit (NaN counts, as for slack)
+    # hold it: samples with at least one cable over its limit on the platform side or, past a
+    # drawing point's friction, on the drum side (NaN counts, as for slack)
     over = np.any(~(tensions <= model.tension_max), axis=1)
+    if "drum_tensions" in logs:
+        over |= np.any(~(logs["drum_tensions"][1] <= model.tension_max), axis=1)
     out["overload_events"] = int(np.count_nonzero(over))
     out["first_overload_s"] = _first_time(tt, over)
     out["min_tension_n"] = float(tensions.min())

@@ -38,6 +38,7 @@ from ..config import ScenarioError, load_scenario
 from ..config.scenario import SweepConfig
 from ..config.sweep import SweepError, run_id
 from ..experiment.sweep_results import read_runs_csv
+from ..results.metrics import COMPLETED
 from ..experiment.sweep_runner import process_pool, run_sweep
 from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
                         only_controllers, read_study_file, study_base)
@@ -161,7 +162,7 @@ def case_column(study: Study, out: str | Path, column: str, controller: str) -> 
                 if r["controller"] == controller]
         if not rows:
             raise StudyError(f"{Path(out) / case.folder}: no {controller} run (run the study first)")
-        out_rows.append((case, rows[0].get(column) if rows[0]["status"] == "complete" else None))
+        out_rows.append((case, rows[0].get(column) if rows[0]["status"] in COMPLETED else None))
     return out_rows
 
 

@@ -40,7 +40,7 @@ from ..config.scenario import SweepConfig
 from ..config.sweep import base_text, override_texts, run_id
 from ..experiment import simulate
 from ..experiment.sweep_runner import process_pool, run_sweep
-from ..results.metrics import estimated_errors
+from ..results.metrics import COMPLETED, estimated_errors
 from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
 
 
@@ -92,7 +92,7 @@ def cell_values(rows: list[dict], prefix: str) -> dict:
     """{(controller, metric): value} from one case's sweep rows; NaN for a run not complete."""
     out = {}
     for row in rows:
-        complete = row["status"] == "complete"
+        complete = row["status"] in COMPLETED
         for _, key in ROWS:
             value = row.get(prefix + key)
             if complete and value is None:
@@ -406,7 +406,7 @@ def held_out(scenario, *, settle_mm: float = 1.0, after: float = 5.0) -> dict:
       two windows, and how long after each event it takes to fall below ``settle_mm`` for good.
     """
     run = simulate(scenario, controller="adaptive")
-    if run.status != "complete":
+    if run.status not in COMPLETED:
         raise StudyError(f"held-out run: {run.status} ({run.reason})")
     model = build_model(scenario)
     t, theta = run.logs["parameter_estimates"]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -48,17 +47,11 @@ class CapstanEstimate:
         if self.sensors_at not in CAPSTAN_SIGNS:
             raise ValueError(f"drawing_point_friction.sensors_at: {self.sensors_at!r} given; one of "
                              f"{', '.join(CAPSTAN_SIGNS)} required")
-        values = (self.gamma, self.lower, self.upper, self.delta, self.initial, self.sliding_speed)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"drawing_point_friction: gamma, bounds, delta, initial, sliding_speed = "
-                             f"{values} given; finite values required")
-        if not (self.gamma >= 0 and 0 <= self.lower <= self.initial <= self.upper and self.delta > 0
-                and self.sliding_speed > 0):
-            raise ValueError(f"drawing_point_friction: gamma {self.gamma!r}, bounds "
-                             f"[{self.lower!r}, {self.upper!r}], initial {self.initial!r}, delta "
-                             f"{self.delta!r}, sliding_speed {self.sliding_speed!r} given; gamma >= 0, "
-                             "0 <= lower <= initial <= upper (a capstan only dissipates), delta > 0 "
-                             "and sliding_speed > 0 required")
+        try:
+            prediction_error.check_capstan_estimate(self.gamma, (self.lower, self.upper), self.delta,
+                                                    self.initial, self.sliding_speed)
+        except ValueError as e:
+            raise ValueError(f"drawing_point_friction.{e}") from None
         w = np.asarray(self.winch_directions, dtype=float)
         if w.shape != (m, 3) or not np.allclose(np.linalg.norm(w, axis=1), 1.0):
             raise ValueError(f"drawing_point_friction.winch_directions: {w.tolist()} given; {m} unit "
@@ -86,11 +79,7 @@ class CompositeGains:
     capstan: CapstanEstimate | None = None
 
     def validated(self) -> "CompositeGains":
-        if not (math.isfinite(self.kappa) and self.kappa >= 0):
-            raise ValueError(f"kappa: {self.kappa!r} given; a finite weight >= 0 required")
-        if not (math.isfinite(self.bandwidth) and self.bandwidth > 0):
-            raise ValueError(f"bandwidth: {self.bandwidth!r} given; a positive filter bandwidth "
-                             "a [rad/s] required")
+        prediction_error.check_composite(self.kappa, self.bandwidth)
         return self
 
 

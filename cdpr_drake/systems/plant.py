@@ -110,13 +110,7 @@ class CdprPlant(Diagram):
                  name: str = "cdpr_plant"):
         super().__init__()
         homing.check_homing(encoder_homing)
-        if not (np.isfinite(time_step) and time_step >= 0):
-            raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive period required")
-        if isinstance(cables, ElasticCables) and not time_step > 0:
-            raise ValueError(f"time_step: {time_step!r} given with elastic cables; a positive step "
-                             "required (the elastic plant is discrete; 0 gives the rigid continuous model)")
-        if not isinstance(cables, (RigidCables, ElasticCables)):
-            raise ValueError(f"cables: {cables!r} given; RigidCables() or ElasticCables(...) required")
+        cable_models.check_plant_step(time_step, cables)
         self.model = model
         self.time_step = float(time_step)
         self.cables = cables

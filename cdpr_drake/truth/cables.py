@@ -72,7 +72,7 @@ from ..layouts import (COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELA
                        PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                        PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
                        PLANT_TWIST, PLATFORM_STATE_SIZE)
-from ..model import per_cable
+from ..model import per_cable, per_cable_field
 
 @dataclasses.dataclass
 class RigidCables:
@@ -81,18 +81,27 @@ class RigidCables:
 
 @dataclasses.dataclass
 class ElasticCables:
-    """Unilateral spring-damper cables along their chords (module docstring); each list holds
-    one value for every cable or one per cable."""
+    """Unilateral spring-damper cables along their chords (module docstring)."""
 
     # EA [N]: axial stiffness of the rope (Young's modulus times the metallic cross-section);
-    # k_i = EA / L_i, L_i the unstretched length off the drum.
-    axial_stiffness: list[float] = dataclasses.field(default_factory=lambda: [5.0e5])
+    # k_i = EA / L_i, L_i the unstretched length off the drum. One value, or one per cable.
+    axial_stiffness: list[float] = per_cable_field(5.0e5)
     # beta [s]: stiffness-proportional damping, c_i = beta k_i (damping ratio beta w / 2 at w).
-    damping: list[float] = dataclasses.field(default_factory=lambda: [1.0e-2])
-    # d [m]: cable length from the drum to the drawing point (stretches with the chord).
-    drum_side_length: list[float] = dataclasses.field(default_factory=lambda: [3.0])
+    # One value, or one per cable.
+    damping: list[float] = per_cable_field(1.0e-2)
+    # d [m]: cable length from the drum to the drawing point (stretches with the chord). One
+    # value, or one per cable.
+    drum_side_length: list[float] = per_cable_field(3.0)
     # rho [kg/m]: the cable's mass per length, lumped at its ends (`lumped_cable_mass`); 0: none.
-    linear_mass: list[float] = dataclasses.field(default_factory=lambda: [0.0])
+    # One value, or one per cable.
+    linear_mass: list[float] = per_cable_field(0.0)
+
+    def per_cable(self, num_cables: int) -> dict:
+        """{field: its (m,) values} of the four fields (EA > 0, the others >= 0), or a ValueError
+        naming the bad field."""
+        return {name: per_cable(f"cables.{name}", getattr(self, name), num_cables,
+                                positive=name == "axial_stiffness")
+                for name in ("axial_stiffness", "damping", "drum_side_length", "linear_mass")}
 
 
 @dataclasses.dataclass
@@ -119,6 +128,19 @@ class DrawingPointFriction:
         return np.ascontiguousarray(np.column_stack((
             winch_direction_rows(w[0] if w.shape == (1, 3) else w, num_cables),
             np.full(num_cables, float(self.coefficient)))))
+
+
+def check_plant_step(time_step: float, cables) -> None:
+    """The plant's step [s] for ``cables``: 0 (continuous) or positive, positive for elastic
+    cables (their plant is discrete), ``cables`` one of the two models; else a ValueError naming
+    the field."""
+    if not isinstance(cables, (RigidCables, ElasticCables)):
+        raise ValueError(f"cables: {cables!r} given; RigidCables() or ElasticCables(...) required")
+    if not (math.isfinite(time_step) and time_step >= 0):
+        raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive step [s] required")
+    if isinstance(cables, ElasticCables) and not time_step > 0:
+        raise ValueError(f"time_step: {time_step!r} given with cables: !ElasticCables; a positive step "
+                         "required (the elastic plant is discrete; 0 is the rigid continuous model)")
 
 
 # --- compiled kernels ------------------------------------------------------------------------------
@@ -341,8 +363,8 @@ def lumped_cable_mass(model, pose, elastic: ElasticCables) -> tuple[np.ndarray, 
     drum side's weight acts on the post and the drum, not on the dynamics modelled here."""
     from .. import dynamics, kinematics
     m = model.num_cables
-    rho = per_cable("cables.linear_mass", elastic.linear_mass, m)
-    d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)
+    values = elastic.per_cable(m)
+    rho, d = values["linear_mass"], values["drum_side_length"]
     half = 0.5 * rho * kinematics.cable_lengths(model, pose)
     theta = sum((dynamics.body_parameters(half[i], model.attachment_points[i], np.zeros((3, 3)))
                  for i in range(m) if half[i] > 0), np.zeros(10))
@@ -356,10 +378,10 @@ def cable_constants(model, elastic: ElasticCables, friction: DrawingPointFrictio
     to each motor's (`lumped_cable_mass`). Its l0 column holds L0 = l0 + d of L = L0 - r q: the encoders' l0 - r q
     is then the unstretched chord (the rigid plant's winding law)."""
     m = model.num_cables
-    d = per_cable("cables.drum_side_length", elastic.drum_side_length, m)
+    values = elastic.per_cable(m)
+    d = values["drum_side_length"]
     return ELASTIC_CABLES.columns(
         m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths + d,
         r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, motor_inertia=model.motor_inertia + extra_inertia,
-        EA=per_cable("cables.axial_stiffness", elastic.axial_stiffness, m, positive=True),
-        damping=per_cable("cables.damping", elastic.damping, m), drum_side_length=d,
+        EA=values["axial_stiffness"], damping=values["damping"], drum_side_length=d,
         capstan=friction.columns(m))

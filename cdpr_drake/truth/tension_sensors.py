@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from .. import _kernels
+from ..model import per_cable_field
 
 #: Where a sensor can sit.
 SENSOR_LOCATIONS = ("platform", "drum")
@@ -37,8 +38,8 @@ class TensionSensors:
     at: str = "platform"
     # Standard deviation of the white noise [N]; 0 = none.
     noise_std: float = 0.0
-    # Offset of each reading [N]: one value or one per cable.
-    bias: list[float] = dataclasses.field(default_factory=lambda: [0.0])
+    # Offset of each reading [N]: one value, or one per cable.
+    bias: list[float] = per_cable_field(0.0)
     # The reading's quantum [N]; 0 = no quantisation.
     resolution: float = 0.0
     # Seed of the noise, an integer in [0, 2**53).
