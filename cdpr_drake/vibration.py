@@ -1,66 +1,11 @@
 """Vibration modes of the elastic CDPR held by its joint PD: why a realistic run rings.
 
-After the pick and the drop, a run on elastic cables (`scenarios/cogiro_realistic.yaml`) rings
-at ~1.4 Hz for 10-15 s in the true pose, the tensions and the estimates. That is neither a
-cable mode alone (the platform on its cables with the motors free: 2.7-5.8 Hz) nor a mode of
-the rigid model: it is the platform on each cable's spring k_i = EA_i / L_i in series with the
-motor held by the PD's joint stiffness K_p, whose length stiffness K_p / r_i^2 (5.9e4 N/m for
-CoGiRo's K_p = 30 N m / rad, r = 22.5 mm) is of the cable's order (~1.7e4 N/m for 15 m).
-
-Linearised about a static pose x0 (the platform at rest, each cable carrying its rest tension
-t_i), in the coordinates z = [dx (6: dp and the small rotation dphi, base frame); dq (m)]:
-
-    stretch rate      s_dot = J x_dot + R q_dot        (s = l + d - L, L = L0 - r q: `cables`)
-    M_bar z_ddot + D_bar z_dot + K_bar z = 0,
-    M_bar = blockdiag(M(theta), I_m),
-    K_bar = B^T diag(k) B + blockdiag(0, K_p),   D_bar = B^T diag(beta k) B + blockdiag(0, K_d),
-    B = [J, R],  k_i = EA_i / L_i,  L_i = (l_i + d_i) / (1 + t_i / EA_i),
-
-with J the Jacobian of eq. 3, R = diag(r), M(theta) of eq. 7 (platform and payload) and each
-motor held by its PD about its static torque: tau = tau_0 - K_p dq - K_d dq_dot (eq. 12 with
-e_q = -dq, its wrench returned to the motors by a tension distribution that passes it
-through: R W^+ W R^-1 K_p, which on the platform's modes is K_p; the two null-space
-directions of W then only change the internal tensions). The eigenvalues lambda of the
-first-order system [[0, I], [-M_bar^-1 K_bar, -M_bar^-1 D_bar]] give each oscillatory mode's
-frequency |Im lambda| / 2 pi and damping ratio -Re lambda / |lambda|.
-
-Neglected, each small at CoGiRo's values: the geometric stiffness t_i / l_i of the cables'
-rotation (~30 N/m against ~1.7e4 N/m), the part t_i / L_i of the tension's slope in the paid-out
-length (dt/dq = r (k + t / L), ~0.3 % of k), the lumped cable mass, the winch friction's slope, the
-capstan coupling, and the dual-space feedforward (a function of the desired trajectory, not of
-the state). `tests/test_vibration.py` checks the frequency and the damping ratio against the
-elastic plant's own step under a per-step joint PD.
-
-State space (`Linearisation.state_space`, for control design; docs/studies/damping.md). With
-the motor torque perturbation u (m) on the winch rows, M_bar z_ddot + D_bar z_dot + K_bar z =
-S u, S = [0; I_m] (eq. V1), and the state x = [z; z_dot] (2n, n = 6 + m):
-
-    x_dot = A x + B u,   A = [[0, I], [-M_bar^-1 K_bar, -M_bar^-1 D_bar]],  B = [0; M_bar^-1 S]   (V2)
-    y = C x:  the platform-side tensions dt = diag(k) B z + diag(beta k) B z_dot (t = k s + c s_dot),
-              the motor angles dq, the motor speeds dq_dot, the platform pose dx        (V3)
-
-(`output_layout`). The matrices are built from the model, not differenced from the plant's
-discrete step: that step is linearly implicit in the dry friction tanh(mu q_dot) and the
-capstan's tanh(r q_dot / v0), whose slopes at rest (2000 N m s/rad for F_s = 2 N m) would
-dominate a finite difference about a static pose although a ringing of millimetres slides
-through them; the model's matrices are the linearisation this module's modes already are, in
-continuous time, so that any sampling can be chosen after.
-
-The sampled loop (`sampled_loop`). The diagram closes the PD in discrete time: the encoders
-read the plant's state one period late (``encoder_delay`` samples), the controller's output is
-its state (one more period), and a damping block's output likewise. With the plant sampled by a
-zero-order hold at the period h,
-
-    x_{k+1} = Phi x_k + Gamma u_k,   Phi = e^{A h},  Gamma = int_0^h e^{A s} ds B     (V4)
-
-(A, B of eq. V2 without the PD: K_p = K_d = 0), the encoder register e (the last
-``encoder_delay`` readings [dq; dq_dot]), the controller's held torque
-p_{k+1} = -K_p dq_read,k - K_d dq_dot_read,k, and u_k = p_k + w_k + v_k with w the damping
-block's held torque (`active_damping`, eq. D3) and v the input left for a user's design:
-
-    X_{k+1} = A_d X_k + B_d v_k,   X = [x; e; p; f; w]                                 (V5)
-
-Its eigenvalues z give the modes by lambda = ln(z) / h (`sampled_modes`).
+The platform on each cable's spring k_i = EA_i / L_i in series with the motor held by the PD's
+joint stiffness K_p (eq. 12), linearised about a static pose: M_bar z_ddot + D_bar z_dot + K_bar z
+= S u in z = [dx; dq] (eq. V1, with M(theta) of eq. 7 and J of eq. 3), its state space (eq.
+V2-V3) and the loop sampled as the diagram closes it (eq. V4-V5). Derived, with what it neglects
+and why the matrices come from the model, in docs/theory/vibration.md; `tests/test_vibration.py`
+checks the modes against the elastic plant's own step.
 """
 
 from __future__ import annotations
@@ -131,7 +76,7 @@ class Linearisation:
 
 def linearise(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
               drum_side_length, kp, kd) -> Linearisation:
-    """M_bar, D_bar, K_bar and B of eq. V1 (module docstring) at ``pose`` with the base-frame
+    """M_bar, D_bar, K_bar and B of eq. V1 (docs/theory/vibration.md) at ``pose`` with the base-frame
     inertial parameters ``theta`` (eq. 22-23, platform and payload) and the rest ``tensions``
     t; ``axial_stiffness`` EA [N], ``damping`` beta [s] (c = beta k), ``drum_side_length`` d
     [m], joint PD gains ``kp`` [N m/rad], ``kd`` [N m s/rad] (one value or one per cable each)."""
@@ -190,7 +135,7 @@ def sampled_modes(a_d, period: float) -> Modes:
 
 def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffness, damping,
                       drum_side_length, kp, kd) -> Modes:
-    """The modes of M_bar z_ddot + D_bar z_dot + K_bar z = 0 (module docstring; the arguments
+    """The modes of M_bar z_ddot + D_bar z_dot + K_bar z = 0 (docs/theory/vibration.md, eq. V1; the arguments
     of `linearise`)."""
     return modes(linearise(model, pose, theta, tensions, axial_stiffness=axial_stiffness, damping=damping,
                            drum_side_length=drum_side_length, kp=kp, kd=kd).state_space()[0])
@@ -232,7 +177,7 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
     of encoder delay and the controller's one-period hold, and the damping law ``feedback``
     (an `active_damping.TensionFeedback`; None: none) through its own hold. The input is a
     torque added to the motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k;
-    the state X = [x; e; p; f; w] (module docstring)."""
+    the state X = [x; e; p; f; w] (docs/theory/vibration.md)."""
     m = open_loop.cables.shape[0]
     a, b, c, _ = open_loop.state_space()
     phi, gamma = zero_order_hold(a, b, period)
