@@ -8,6 +8,8 @@ skew-symmetric: docs/theory/dynamics.md, (D1)-(D2). Each equation is one kernel 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _kernels as _k
@@ -150,6 +152,13 @@ def _per_winch_kernel(kernel, qdot, viscous, dry, mu) -> np.ndarray:
     out = np.empty(qdot.shape)
     kernel(qdot.reshape(-1), viscous.reshape(-1), dry.reshape(-1), float(mu), out.reshape(-1))
     return out
+
+
+def check_friction_mu(mu: float) -> float:
+    """``mu`` of tanh(mu q_dot) (eq. 10-11) if it is finite and positive; else a ValueError."""
+    if not (math.isfinite(mu) and mu > 0):
+        raise ValueError(f"mu: {mu!r} given; a positive number [s/rad] required (the paper uses 1000)")
+    return float(mu)
 
 
 def friction_torque(qdot, viscous, dry, mu: float = FRICTION_MU) -> np.ndarray:

@@ -44,8 +44,9 @@ def run(capsys, *argv):
      "the initial pose"),
     ("{plant: {geometry_error: {exit_points_std: 5.0}}}",
      "plant.geometry_error.exit_points_std = 5.0: a calibration error of 5 m; at most 5% of the robot's size"),
-    ("{plant: {geometry_error: {attachment_point_offsets: [[0, 0, 0.2]]}}}",
-     "plant.geometry_error.attachment_point_offsets"),
+    ("{plant: {geometry_error: {exit_points_std: 0, attachment_points_std: 0, attachment_point_offsets: "
+     "[[0, 0, 0.2], [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]}}}",
+     "plant.geometry_error.attachment_point_offsets = [[0.0, 0.0, 0.2], [0.0, 0.0, 0.0]"),
 ])
 def test_an_impossible_truth_is_refused_at_load_naming_the_field(capsys, tmp_path, text, needle):
     code, stdout, stderr = run(capsys, "simulate", REALISTIC, "--scenario-text", text, "--out", tmp_path / "r")
@@ -168,3 +169,15 @@ def test_cold_means_no_cached_index_of_any_compiled_module(tmp_path):
     (tmp_path / "sub" / "__pycache__" / "b.kernel-12.py311.nbi").write_bytes(b"")
     assert not _cache.cold(tmp_path, ("a", "sub/b"))
     assert _cache.cold(tmp_path, ("a",))
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("{plant: {friction: {mu: -1.0}}}", "plant.friction.mu: -1.0 given; a positive number"),
+    ("{controllers: {pd: !JointPDConfig {}, feedforward: !DualSpaceFeedforwardConfig {nominal: {mu: 0.0}}}}",
+     "controllers.feedforward.nominal.mu: 0.0 given; a positive number"),
+    ("{controllers: {composite: !DualSpaceCompositeAdaptiveConfig {kappa: -1.0}}}",
+     "controllers.composite.kappa: -1.0 given; a finite weight >= 0 required"),
+])
+def test_fields_once_checked_only_when_the_blocks_were_built_are_refused_at_load(capsys, tmp_path, text, needle):
+    code, _, stderr = run(capsys, "diagram", PAPER, "--scenario-text", text, "--out", tmp_path / "d.dot")
+    assert code == cli.EXIT_USAGE and "scenario refused" in stderr and needle in stderr, stderr

@@ -13,6 +13,7 @@ import pytest
 from cdpr_drake import kinematics
 from cdpr_drake.config import ScenarioError, load_scenario
 from cdpr_drake.experiment import make_diagram, simulate
+from cdpr_drake.truth.calibration import true_model
 
 REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
 
@@ -49,25 +50,30 @@ def test_homed_encoders_read_the_initial_pose_at_the_static_start():
     assert np.linalg.norm(controller_pose(handles.model, q0, pose0)[0:3] - pose0[0:3]) > 5e-3
 
 
-def test_homed_encoders_read_the_initial_pose_with_the_zero_away_from_it():
+@pytest.mark.parametrize("geometry_error", ["{exit_points_std: 0.0, attachment_points_std: 0.0}", None])
+def test_homed_encoders_read_the_initial_pose_with_the_zero_away_from_it(geometry_error):
     """The under_load homing's term l0 - l(x0) (`homing.drum_lengths_at_zero`) vanishes when the
     reference pose (where q = 0) is the initial pose, as in the shipped file: here q = 0 is at
     [0.5, 0.3, 2.0, 0, 0, 0], 1.2 m from the start, so each encoder reads decimetres of cable
-    at the static start; with no calibration error the controllers' forward kinematics of those
-    readings is the true initial pose to 1e-9 m (a 0.999 on that term moves it by ~0.6 mm)."""
-    scenario = load_scenario(REALISTIC, overrides=[
-        "{robot: {reference_pose: [0.5, 0.3, 2.0, 0.0, 0.0, 0.0]}, "
-        "plant: {geometry_error: {exit_points_std: 0.0, attachment_points_std: 0.0}}}"])
+    at the static start. The forward kinematics of those readings is the true initial pose to
+    1e-9 m: the controllers' (nominal geometry) without calibration error (a 0.999 on that term
+    moves it by ~0.9 mm), the truth's (`calibration.true_model`) with the file's 2-3 mm errors,
+    whose l0 are the truth's chords at the reference pose."""
+    text = "{robot: {reference_pose: [0.5, 0.3, 2.0, 0.0, 0.0, 0.0]}}"
+    if geometry_error:
+        text = text[:-1] + f", plant: {{geometry_error: {geometry_error}}}}}"
+    scenario = load_scenario(REALISTIC, overrides=[text])
     pose0 = np.asarray(scenario.trajectory[0].pose, dtype=float)
     handles = make_diagram(scenario, log=False)
-    model = handles.model
-    assert np.linalg.norm(model.reference_pose[0:3] - pose0[0:3]) > 1.0
+    reader = true_model(handles.model, scenario.plant.geometry_error)
+    assert (reader is handles.model) == bool(geometry_error)
+    assert np.linalg.norm(reader.reference_pose[0:3] - pose0[0:3]) > 1.0
     plant = handles.diagram.GetSubsystemByName("cdpr_plant")
     context = plant.GetMyContextFromRoot(handles.diagram.CreateDefaultContext())
     q0 = plant.GetOutputPort("motor_angles").Eval(context)
-    assert np.abs(model.winch_ratios * q0).max() > 0.1                 # the term is not 0 here
+    assert np.abs(reader.winch_ratios * q0).max() > 0.1                # the term is not 0 here
     assert np.abs(plant.GetOutputPort("cable_stretch").Eval(context)).min() > 5e-3
-    assert np.abs(controller_pose(model, q0, pose0 + 0.01) - pose0).max() < 1e-9
+    assert np.abs(controller_pose(reader, q0, pose0 + 0.01) - pose0).max() < 1e-9
 
 
 @pytest.mark.parametrize("controller", ["pd", "feedforward", "adaptive"])

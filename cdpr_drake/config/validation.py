@@ -215,8 +215,9 @@ def _check_run(scenario: Scenario, model: CdprModel, source: str, refuse) -> Non
     try:
         per_winch(friction.viscous, m, "plant.friction.viscous")
         per_winch(friction.dry, m, "plant.friction.dry")
-    except ScenarioError as e:
-        raise ScenarioError(f"{source}: {e}") from None
+        dynamics.check_friction_mu(friction.mu)
+    except ValueError as e:
+        raise ScenarioError(f"{source}: {'' if isinstance(e, ScenarioError) else 'plant.friction.'}{e}") from None
     validate_plant(scenario.plant, model, refuse=lambda text: _refuse_text(source, text))
 
 
@@ -248,8 +249,10 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
             try:
                 per_winch(nominal.viscous, m, f"controllers.{name}.nominal.viscous")
                 per_winch(nominal.dry, m, f"controllers.{name}.nominal.dry")
-            except ScenarioError as e:
-                raise ScenarioError(f"{source}: {e}") from None
+                dynamics.check_friction_mu(nominal.mu)
+            except ValueError as e:
+                where = "" if isinstance(e, ScenarioError) else f"controllers.{name}.nominal."
+                raise ScenarioError(f"{source}: {where}{e}") from None
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from .. import _kernels
+from .. import _kernels, dynamics
 from ..dynamics import FRICTION_MU
 from ..model import per_cable
 
@@ -26,8 +26,7 @@ class WinchFriction(LeafSystem):
     def __init__(self, num_cables: int, *, viscous, dry, mu: float = FRICTION_MU,
                  drift_per_s: float = 0.0, name: str = "winch_friction"):
         super().__init__()
-        if not (np.isfinite(mu) and mu > 0):
-            raise ValueError(f"mu: {mu!r} given; a positive number required (the paper uses 1000)")
+        dynamics.check_friction_mu(mu)
         self.viscous = per_cable("viscous", viscous, num_cables)
         self.dry = per_cable("dry", dry, num_cables)
         self._viscous = _kernels.as_f64(self.viscous.copy())
