@@ -43,6 +43,12 @@ PROGRAMS = {
     "dot": ("graphviz", ("dot",)),
     "chromium": ("chromium", ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")),
 }
+#: Limits of one headless-browser run of tools/check_replay.py in the tests: Chromium's own
+#: --timeout [ms] (the page is captured once loaded, at the latest then) and the wall-clock limit
+#: of the run [s]. Idle, a run takes seconds; on a 2-core machine shared with other jobs the
+#: browser's start alone took over a minute, so these only stop a browser that hangs.
+BROWSER_WAIT_MS, BROWSER_TIMEOUT_S = 60_000, 400.0
+BROWSER_ARGS = ("--wait-ms", str(BROWSER_WAIT_MS), "--timeout", str(BROWSER_TIMEOUT_S))
 #: Set (to anything) to fail, instead of skip, a test whose program is missing: CI has them all.
 REQUIRE_PROGRAMS = "CDPR_DRAKE_REQUIRE_PROGRAMS"
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from cdpr_drake import kinematics
+from conftest import BROWSER_ARGS, BROWSER_TIMEOUT_S, BROWSER_WAIT_MS
 from cdpr_drake.experiment.replay import ReplayError, record_replay, sample_frames, tension_colors
 
 REPO = Path(__file__).resolve().parent.parent
@@ -259,8 +260,8 @@ def test_refuses_bad_arguments(model, tmp_path, kwargs, message):
 def test_replay_renders_in_headless_chromium(short_replay, tmp_path):
     _, path = short_replay
     shot = tmp_path / "replay.png"
-    done = subprocess.run([sys.executable, str(CHECK_REPLAY), str(path), "--screenshot", str(shot)],
-                          capture_output=True, text=True, timeout=180)
+    done = subprocess.run([sys.executable, str(CHECK_REPLAY), str(path), "--screenshot", str(shot),
+                           *BROWSER_ARGS], capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S + 60)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "check_replay: PASS" in done.stdout
     assert shot.stat().st_size > 10_000
@@ -271,8 +272,8 @@ def test_browser_check_fails_a_page_that_draws_nothing(tmp_path):
     page = tmp_path / "blank.html"
     page.write_text('<html><body><div id="cdpr-legend"></div>'
                     '<script>throw new Error("broken replay")</script></body></html>')
-    done = subprocess.run([sys.executable, str(CHECK_REPLAY), str(page)], capture_output=True,
-                          text=True, timeout=180)
+    done = subprocess.run([sys.executable, str(CHECK_REPLAY), str(page), *BROWSER_ARGS],
+                          capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S + 60)
     assert done.returncode == 1, done.stdout + done.stderr
     assert "check_replay: FAIL" in done.stdout
     assert "Uncaught Error: broken replay" in done.stdout
@@ -307,7 +308,7 @@ def test_meshcat_keyframes_material_color_but_not_color(tmp_path, prop, expected
     page, shot = tmp_path / "box.html", tmp_path / "box.png"
     page.write_text(meshcat.StaticHtml())
     check_replay.run_browser(check_replay.find_browser(None), page, shot, size=(640, 400),
-                             wait_ms=4000, timeout=120)
+                             wait_ms=BROWSER_WAIT_MS, timeout=BROWSER_TIMEOUT_S)
     r, g, b = image.imread(str(shot))[200, 320, :3]
     assert (b > 2 * r) if expected == "blue" else (r > 2 * b), (prop, r, g, b)
 

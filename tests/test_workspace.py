@@ -15,6 +15,7 @@ from cdpr_drake.studies import workspace_results
 from cdpr_drake.dynamics import body_parameters, gravity_wrench, platform_parameters, to_base_frame
 from cdpr_drake.kinematics import rotation, wrench_matrix
 from cdpr_drake.model import CdprModel
+from conftest import BROWSER_ARGS, BROWSER_TIMEOUT_S
 
 T_MAX = 5000.0
 LOAD_COM = (0.0, 0.0, -0.3)
@@ -211,8 +212,8 @@ def test_point_cloud_renders_in_headless_chromium(run_folder, tmp_path):
     out, _, _ = run_folder
     tool = Path(__file__).resolve().parents[1] / "tools" / "check_replay.py"
     done = subprocess.run([sys.executable, str(tool), str(out / "workspace.html"), "--screenshot",
-                           str(tmp_path / "cloud.png")], capture_output=True, text=True,
-                          timeout=180)
+                           str(tmp_path / "cloud.png"), *BROWSER_ARGS], capture_output=True, text=True,
+                          timeout=BROWSER_TIMEOUT_S + 60)
     assert done.returncode == 0 and "check_replay: PASS" in done.stdout, done.stdout + done.stderr
 
 
