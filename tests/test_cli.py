@@ -49,6 +49,12 @@ def run(capsys, *argv):
     return code, captured.out, captured.err
 
 
+def cpu_seconds(pid: int) -> float:
+    """The user + system CPU time [s] a process has used so far (Linux /proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def metrics_of(folder) -> dict:
     return json.loads((Path(folder) / "metrics.json").read_text())
 
@@ -323,7 +329,11 @@ def test_ctrl_c_stops_a_long_run_promptly_and_keeps_its_results(tmp_path):
     try:
         started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
         assert "simulating 100000 s" in started
-        time.sleep(2.0)
+        # 2 s of its CPU time (the diagram built, the kernels loaded, simulating): on a loaded
+        # machine 2 s of wall time can end before it simulates, and Ctrl-C then keeps nothing
+        begun = cpu_seconds(process.pid)
+        while process.poll() is None and cpu_seconds(process.pid) - begun < 2.0:
+            time.sleep(0.05)
         process.send_signal(signal.SIGINT)
         stdout, _ = process.communicate(timeout=60)
     finally:  # never leave a 28-hour run behind
