@@ -336,8 +336,9 @@ def _check_truth(scenario: Scenario, model: CdprModel, source: str) -> None:
     of the robot's size, or a platform the truth's cables cannot hold at rest at the initial
     pose (with the cables' mass lumped on it, `cables.lumped_cable_mass`, and the truth's
     geometry, `calibration.true_model`): no tensions in [t_min, t_max] carry it, as the tension
-    distribution the plant starts from would find (unless the faults allow an infeasible run)."""
-    from ..truth.cables import ElasticCables, lumped_cable_mass
+    distribution the plant starts from would find (unless the faults allow an infeasible run);
+    a catenary (`ElasticCatenaryCables`) carries its cable's weight itself, so none is lumped."""
+    from ..truth.cables import ElasticCables, ElasticCatenaryCables, lumped_cable_mass
     from ..truth.calibration import true_model
     plant = scenario.plant
     for field, value, error, size in _calibration_errors(plant.geometry_error, model):
@@ -356,8 +357,8 @@ def _check_truth(scenario: Scenario, model: CdprModel, source: str) -> None:
         theta = theta + schedule.fraction(0.0) * schedule.payload.body_parameters()
     Q = kinematics.rotation(pose[3:6])
     truth = true_model(model, plant.geometry_error)
-    lumps = (lumped_cable_mass(truth, pose, plant.cables)[0] if isinstance(plant.cables, ElasticCables)
-             else np.zeros(10))
+    lumped = isinstance(plant.cables, ElasticCables) and not isinstance(plant.cables, ElasticCatenaryCables)
+    lumps = lumped_cable_mass(truth, pose, plant.cables)[0] if lumped else np.zeros(10)   # a catenary carries its own
     suspects = []   # each part of the truth the controllers' model leaves out, in turn
     if lumps[0] > 0:
         suspects.append(("cables.linear_mass", plant.cables.linear_mass, model,
@@ -436,7 +437,8 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
     """Checks the plant's richer-truth sections (cables, drawing-point friction, tension sensors,
     geometry error, encoder homing) by building their parameters; ``refuse(text)`` (which raises) gets the
     message of the first bad field, which names it."""
-    from ..truth.cables import ElasticCables, cable_constants, check_plant_step
+    from ..truth.cables import ElasticCables, ElasticCatenaryCables, cable_constants, check_plant_step
+    from ..truth.catenary import catenary_constants
     from ..truth.calibration import true_model
     from ..truth.homing import check_homing
     m = model.num_cables
@@ -447,7 +449,8 @@ def validate_plant(plant, model: CdprModel, *, refuse) -> None:
         plant.tension_sensors.vector(m)
         truth = true_model(model, plant.geometry_error)
         if isinstance(plant.cables, ElasticCables):
-            cable_constants(truth, plant.cables, plant.drawing_point_friction)
+            constants = catenary_constants if isinstance(plant.cables, ElasticCatenaryCables) else cable_constants
+            constants(truth, plant.cables, plant.drawing_point_friction)
     except ValueError as e:
         refuse(str(e).removeprefix("plant."))
 

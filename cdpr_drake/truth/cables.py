@@ -54,6 +54,18 @@ class ElasticCables:
 
 
 @dataclasses.dataclass
+class ElasticCatenaryCables(ElasticCables):
+    """Elastic cables that sag: Irvine's elastic catenary per cable, in the vertical plane
+    through A_i and B_i (`catenary`). The fields of `ElasticCables`; the linear mass is the
+    catenary's weight w = rho g per length (not lumped on the platform; on the winches as
+    `lumped_cable_mass`'s inertia)."""
+
+    # rho [kg/m]: the cable's mass per length (CoGiRo's 4 mm steel rope: 0.064); 0 gives the
+    # straight elastic cable.
+    linear_mass: list[float] = dataclasses.field(default_factory=lambda: [0.064])
+
+
+@dataclasses.dataclass
 class DrawingPointFriction:
     """The capstan law at each drawing point (docs/theory/cables.md, (C8)-(C9)); off with coefficient 0."""
 
@@ -84,12 +96,13 @@ def check_plant_step(time_step: float, cables) -> None:
     cables (their plant is discrete), ``cables`` one of the two models; else a ValueError naming
     the field."""
     if not isinstance(cables, (RigidCables, ElasticCables)):
-        raise ValueError(f"cables: {cables!r} given; RigidCables() or ElasticCables(...) required")
+        raise ValueError(f"cables: {cables!r} given; RigidCables(), ElasticCables(...) or "
+                         "ElasticCatenaryCables(...) required")
     if not (math.isfinite(time_step) and time_step >= 0):
         raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive step [s] required")
     if isinstance(cables, ElasticCables) and not time_step > 0:
-        raise ValueError(f"time_step: {time_step!r} given with cables: !ElasticCables; a positive step "
-                         "required (the elastic plant is discrete; 0 is the rigid continuous model)")
+        raise ValueError(f"time_step: {time_step!r} given with cables: !{type(cables).__name__}; a positive "
+                         "step required (the elastic plant is discrete; 0 is the rigid continuous model)")
 
 
 # --- compiled kernels ------------------------------------------------------------------------------
@@ -164,7 +177,7 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     length or the step's matrix is singular."""
     m = cables.shape[0]
     r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
-    gravity, h, v0 = settings[0], settings[1], settings[2]
+    h, v0 = settings[1], settings[2]
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
     qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
@@ -175,20 +188,7 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     ok = elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k,
                              c, dt_dq, e, de)
-    theta_body = np.empty(10)
-    for j in range(10):
-        theta_body[j] = settings[3 + j] + payload[j]
-    theta = np.empty(10)
-    _kernels.to_base_frame_into(theta_body, Q, theta)
-    S = np.empty((6, 6))
-    _kernels.mass_matrix_into(theta, S)
-    cor = np.empty(6)
-    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
-    fg = np.empty(6)
-    _kernels.gravity_wrench_into(theta, gravity, fg)
-    rhs = np.empty(6)
-    for p in range(6):
-        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    S, rhs = platform_system(settings, payload, Q, twist, external)
     # per cable: the winch row, eliminated into the 6 x 6 system (Schur complement)
     weight = np.empty(m)
     f_of = np.empty(m)
@@ -219,17 +219,57 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
         for j in range(6):
             jdx += jac[i, j] * rhs[j]
         dq[i] = (bq[i] - e[i] * f_of[i] * jdx) / a_of[i]
-    # trapezoidal positions with the new velocities
+    new = s.copy()
+    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok):
+        return False
+    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
+        return False
+    s[:] = new
+    return True
+
+
+@_jit
+def platform_system(settings, payload, Q, twist, external):
+    """(M, h (f_g - C x_dot + f_ext)) of the platform (eq. 6-8) with the payload's parameters
+    added (``settings`` = [g, h, v0, theta_platform (10)], as `elastic_step_into`'s): the
+    mass-matrix block and the platform rows' right side of a linearly implicit step."""
+    gravity, h = settings[0], settings[1]
+    theta_body = np.empty(10)
+    for j in range(10):
+        theta_body[j] = settings[3 + j] + payload[j]
+    theta = np.empty(10)
+    _kernels.to_base_frame_into(theta_body, Q, theta)
+    S = np.empty((6, 6))
+    _kernels.mass_matrix_into(theta, S)
+    cor = np.empty(6)
+    _kernels.coriolis_wrench_into(theta, twist, twist, cor)
+    fg = np.empty(6)
+    _kernels.gravity_wrench_into(theta, gravity, fg)
+    rhs = np.empty(6)
+    for p in range(6):
+        rhs[p] = h * (fg[p] - cor[p] + external[p])
+    return S, rhs
+
+
+@_jit
+def advance_into(x, q, qdot, dv, dq, h, rows, new):
+    """The positions and velocities of a linearly implicit step (module docstring, "The step")
+    written into the stacked state ``new``: velocity += (dv, dq), position += h (velocity +
+    change / 2) (the attitude by `_kernels.quaternion_step_into`). False (``new`` unchanged) if
+    they are not finite."""
+    m = q.shape[0]
+    twist = x[7:13]
     x_new = np.empty(PLATFORM_STATE_SIZE)
     mid = np.empty(6)
     for j in range(6):
-        mid[j] = h * (twist[j] + 0.5 * rhs[j])
-        x_new[7 + j] = twist[j] + rhs[j]
+        mid[j] = h * (twist[j] + 0.5 * dv[j])
+        x_new[7 + j] = twist[j] + dv[j]
     for j in range(3):
         x_new[j] = x[j] + mid[j]
     _kernels.quaternion_step_into(x[3:7], mid[3:6], x_new[3:7])
     q_new = np.empty(m)
     qdot_new = np.empty(m)
+    ok = True
     for i in range(m):
         q_new[i] = q[i] + h * (qdot[i] + 0.5 * dq[i])
         qdot_new[i] = qdot[i] + dq[i]
@@ -240,13 +280,9 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
             ok = False
     if not ok:
         return False
-    new = s.copy()
     _kernels._part(new, rows, PLANT_STATE, PLATFORM_STATE_SIZE)[:] = x_new
     _kernels._part(new, rows, PLANT_MOTOR_ANGLES, m)[:] = q_new
     _kernels._part(new, rows, PLANT_MOTOR_SPEEDS, m)[:] = qdot_new
-    if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
-        return False
-    s[:] = new
     return True
 
 
@@ -268,6 +304,19 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
                              _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), t, drum,
                              _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), k, c, dt_dq, e, de)
     _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
+    pose_outputs_into(x, Q, rows, s)
+    count = 0
+    for i in range(m):
+        if not t[i] > 0.0:
+            count += 1
+    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
+    return ok
+
+
+@_jit
+def pose_outputs_into(x, Q, rows, s):
+    """The pose [p; Euler angles of Q] and twist outputs of the platform state x (rotation Q)
+    into the stacked state ``s`` (parts at ``rows``)."""
     pose = _kernels._part(s, rows, PLANT_POSE, 6)
     twist = _kernels._part(s, rows, PLANT_TWIST, 6)
     for j in range(3):
@@ -275,12 +324,6 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
     _kernels.euler_from_rotation_into(Q, pose[3:6])
     for j in range(6):
         twist[j] = x[7 + j]
-    count = 0
-    for i in range(m):
-        if not t[i] > 0.0:
-            count += 1
-    _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
-    return ok
 
 
 # --- numpy API --------------------------------------------------------------------------------------
