@@ -28,7 +28,8 @@ COMPLETED = STATUSES[:2]
 #: The failure counts of `compute_metrics`, with their names in reports: a run that ends with
 #: any of them non-zero completed with failures.
 FAILURE_COUNTS = {"td_failures": "TD failures", "slack_events": "slack samples",
-                  "overload_events": "samples over t_max", "fk_failures": "FK failures"}
+                  "overload_events": "samples over t_max", "fk_failures": "FK failures",
+                  "plant_solver_failures": "plant solver failures"}
 
 
 def failures(metrics: dict) -> dict:
