@@ -255,6 +255,12 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                 raise ScenarioError(f"{source}: {where}{e}") from None
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
+            if c.elasticity is not None:   # the stretch model's belief (`stretch.CableStretchBelief`)
+                try:
+                    c.elasticity.columns(m, f"controllers.{name}.elasticity")
+                    c.elasticity.settings(scenario.control_period, f"controllers.{name}.elasticity")
+                except ValueError as e:
+                    raise ScenarioError(f"{source}: {e}") from None
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):
             try:
                 prediction_error.check_composite(c.kappa, c.bandwidth)
