@@ -126,7 +126,7 @@ def test_a_drum_side_tension_over_t_max_is_an_overload(model):
     assert compute_metrics(model, logs)["overload_events"] == 0
     metrics = compute_metrics(model, {**logs, "drum_tensions": (t, drum)})
     assert metrics["overload_events"] == 1 and metrics["first_overload_s"] == 0.001
-    assert set(FAILURE_COUNTS) <= set(metrics)
+    assert set(FAILURE_COUNTS) - {"plant_solver_failures"} <= set(metrics)   # that one: catenary plants
 
 
 def test_an_unknown_controller_gets_a_did_you_mean(capsys, tmp_path):
