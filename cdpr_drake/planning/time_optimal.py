@@ -89,6 +89,7 @@ def _tightest(rows: PathRows, u, x) -> np.ndarray:
 
 
 def grid_points(grid: int) -> np.ndarray:
+    """The ``grid`` + 1 equally spaced path parameters of [0, 1] (``grid`` >= 4 intervals)."""
     if not (isinstance(grid, int) and grid >= 4):
         raise ValueError(f"grid: {grid!r} given; an integer >= 4 required")
     return np.linspace(0.0, 1.0, grid + 1)
