@@ -25,8 +25,8 @@ LAYERS = {
                 "the compiled per-sample math, its cache guard, the rows of every stacked vector"),
     "model": (("model",), "the robot's data (`CdprModel`)"),
     "math": (("kinematics", "dynamics", "trajectory", "payload", "projection", "prediction_error",
-              "vibration", "workspace", "tension", "tension.*", "truth", "truth.*", "planning",
-              "planning.*"),
+              "vibration", "workspace", "stretch", "tension", "tension.*", "truth", "truth.*",
+              "planning", "planning.*"),
              "the paper's equations, the tension distribution, the plant's truth models and "
              "the path planner's constraints (no Drake systems)"),
     "results": (("results", "results.*"), "metrics of logs, figures, results files, Table I, DOT files"),
