@@ -106,6 +106,18 @@ controllers:
       winch_directions: [[0.0, 0.0, -1.0]]   # believed: straight down the post, as the plant's
       sliding_speed: 0.001    # m/s, v0 of tanh(r q_dot / v0), as the plant's
       compensate: true        # the motors pay the loss, tau_ff += R (t_drum - t)
+  # Stretch-aware (docs/studies/true_pose.md): the same controllers believing elastic cables,
+  # their forward kinematics on the chords the measured tensions imply and their motor
+  # references winding in the stretch (cdpr_drake/stretch.py). EA and d as the plant's: ASSUMED
+  # known (a tensile test of the rope, the winch positions).
+  adaptive+elastic: !DualSpaceAdaptiveConfig
+    <<: *table_ii
+    elasticity: &belief
+      axial_stiffness: [2.5e5]
+      drum_side_length: [5.0]
+  composite+elastic: !DualSpaceCompositeAdaptiveConfig
+    <<: *composite
+    elasticity: *belief
   # The adaptive and composite controllers with active damping of the ringing from the tension
   # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults, with
   # the joint damping K_d they were designed with).
