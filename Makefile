@@ -25,12 +25,15 @@ diagrams: $(BIN)/cdpr-drake
 
 # The fidelity study (README "Which unmodelled effect moves which Table I cell"): the ablation,
 # the fit to Table I, the held-out checks; runs what is missing in results/fidelity (resumed run
-# by run) and rewrites docs/fidelity/ (ablation.csv/.md/.png, fit.md/.json, held_out.md,
-# mass_estimates.md). WORKERS=2 on an idle 2-core machine.
+# by run) and rewrites docs/fidelity/ (ablation.csv/.md/.png; the 150 kg study runs the fit
+# first: fit.md/.json, held_out.md, then mass_estimates.md). WORKERS=2 on an idle 2-core machine;
+# SCHEDULER=tcp://host:8786 runs on a Dask cluster instead.
+STUDY_WHERE = $(if $(SCHEDULER),--scheduler $(SCHEDULER),--workers $(or $(WORKERS),1))
 fidelity: $(BIN)/cdpr-drake
-	$(BIN)/python -m cdpr_drake.studies.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
-		--fit scenarios/studies/cogiro_table_i_fit.yaml --mass-study scenarios/studies/cogiro_150kg.yaml \
-		--table docs/fidelity --workers $(or $(WORKERS),1)
+	$(BIN)/cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity \
+		--table docs/fidelity $(STUDY_WHERE)
+	$(BIN)/cdpr-drake study scenarios/studies/cogiro_150kg.yaml --out results/fidelity/mass \
+		--table docs/fidelity $(STUDY_WHERE)
 
 clean:
 	rm -rf $(VENV) results

@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace, study.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -7,6 +7,7 @@ Examples:
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
     cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
+    cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity --workers 2
 """
 
 from __future__ import annotations
@@ -24,40 +25,25 @@ from pathlib import Path
 
 from .results import plots, report
 from .config import ScenarioError, dump_scenario, load_scenario
+from .experiment.progress import ProgressBar
 from .experiment.controller_module import ControllerModule, ControllerModuleError
 from .results.graph_files import GraphError, GraphRender, GraphvizMissing, render_graph
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
 
-class Progress:
-    """A one-line progress bar of simulated time and real-time factor (only on a terminal)."""
+class Progress(ProgressBar):
+    """The progress of one run: simulated time and real-time factor (only on a terminal)."""
 
     def __init__(self, label: str, duration: float, enabled: bool):
-        self.label, self.duration, self.enabled = label, duration, enabled
+        super().__init__(f"{label:<12}", enabled)
+        self.duration = duration
         self.digits = 1 if duration >= 10 else 2  # short runs advance by hundredths
 
     def __call__(self, sim_time: float, wall: float) -> None:
-        if not self.enabled:
-            return
-        width = 30
-        done = int(width * sim_time / self.duration)
         rtf = sim_time / wall if wall > 0 else 0.0
-        sys.stderr.write(f"\r{self.label:<12} [{'#' * done}{'.' * (width - done)}] "
-                         f"{sim_time:6.{self.digits}f}/{self.duration:.{self.digits}f} s simulated, "
-                         f"x{rtf:4.2f} real time")
-        sys.stderr.flush()
-        self.open = sim_time < self.duration
-        if not self.open:
-            sys.stderr.write("\n")
-
-    open = False  # a bar is on screen without its end of line
-
-    def finish(self) -> None:
-        """Ends the bar's line (after an interrupted or failed run)."""
-        if self.enabled and self.open:
-            sys.stderr.write("\n")
-            self.open = False
+        self.draw(sim_time, self.duration, f"{sim_time:6.{self.digits}f}/{self.duration:.{self.digits}f} "
+                  f"s simulated, x{rtf:4.2f} real time")
 
 
 #: Runs at least this long [s] draw their figures in a second process (`plots.Painter`), which
@@ -389,37 +375,50 @@ def cmd_sweep(args) -> int:
     """Runs the scenario's `sweep` section (`run_sweep`); resumes a previous run in --out."""
     from .config.sweep import SweepError, expand
     from .experiment.sweep_results import format_summary
-    from .experiment.sweep_runner import dask_executor, default_workers, run_sweep
+    from .experiment.sweep_runner import executor_for, run_sweep
     scenario = _load(args)
     module = ControllerModule.load(args.controller_module, scenario) if args.controller_module else None
-    client = None
     try:
-        if args.scheduler:
-            if args.workers is not None:
-                raise SweepError("--workers is for the local process pool; with --scheduler "
-                                 "the Dask cluster's workers run the sweep")
-            executor, client = dask_executor(args.scheduler)
-        else:
-            executor = None
         runs = len(expand(scenario))
-        where = f"Dask scheduler {args.scheduler}" if client else \
-            f"{args.workers or default_workers()} local worker processes"
-        print(f"sweep: {runs} runs on {where}; results in {args.out}", file=sys.stderr)
-        result = run_sweep(scenario, args.out, executor=executor, workers=args.workers,
-                           isolate=client is not None, retry_failed=args.retry_failed,
-                           progress=sys.stderr.isatty(), controller_module=module)
+        with executor_for(args.workers, args.scheduler) as (executor, isolate):
+            print(f"sweep: {runs} runs on {_where(args)}; results in {args.out}", file=sys.stderr)
+            result = run_sweep(scenario, args.out, executor=executor, isolate=isolate,
+                               retry_failed=args.retry_failed, progress=sys.stderr.isatty(),
+                               controller_module=module)
     except SweepError as e:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
         return 2
-    finally:
-        if client is not None:
-            client.close()
     print(format_summary(result.summary))
     bad = [r for r in result.rows if r["status"] != "complete"]
     print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
           f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "
           f"{result.wall_time_s / 60:.1f} min; results in {args.out}")
     return 0 if not bad else 1
+
+
+def _where(args) -> str:
+    """Where the runs of ``--workers`` / ``--scheduler`` go, for the first line of a command."""
+    from .experiment.sweep_runner import default_workers
+    return (f"Dask scheduler {args.scheduler}" if args.scheduler
+            else f"{args.workers or default_workers()} local worker processes")
+
+
+def cmd_study(args) -> int:
+    """Runs a study file (`studies.runner.run_study_file`); resumes a previous run in --out."""
+    from .config.sweep import SweepError
+    from .studies.runner import run_study_file
+    from .studies.study_file import StudyError
+    print(f"study: {args.study} on {_where(args)}; runs in {args.out}", file=sys.stderr)
+    try:
+        written = run_study_file(args.study, args.out, tables=args.table, workers=args.workers,
+                                 scheduler=args.scheduler, cases=args.cases,
+                                 progress=sys.stderr.isatty())
+    except (StudyError, SweepError) as e:
+        print(f"cdpr-drake: study refused: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    print("\n".join(f"wrote {p}" for p in written) or f"ran the cases {', '.join(args.cases)} (no table: "
+          "not every case ran)")
+    return 0
 
 
 def cmd_workspace(args) -> int:
@@ -486,8 +485,13 @@ def controller_module_option(p, where: str = "") -> None:
                         "examples/custom_controller.py:GravityCompensatedPD")
 
 
-def output_options(p) -> None:
-    """--full-logs and --csv of the commands that write results folders."""
+def output_options(p, out_help: str, replay: str) -> None:
+    """--out, --meshcat, --full-logs and --csv of the commands that write results folders
+    (``out_help``: what DIR holds; ``replay``: where the replay goes)."""
+    p.add_argument("--out", required=True, metavar="DIR", help=out_help)
+    p.add_argument("--meshcat", action="store_true",
+                   help=f"also write {replay}, a 3-D replay of {'each' if 'NAME' in replay else 'the'} "
+                        "run (Meshcat; opens offline)")
     p.add_argument("--full-logs", action="store_true",
                    help="logs.npz with every logged sample (every logging_period, 1 ms by default; "
                         "~55 MB for a 60 s adaptive run) instead of one every 5 ms (~12 MB); metrics and "
@@ -506,6 +510,20 @@ run: the swept values, status, Table I metrics, failure counts), summary.csv/.js
 controller: median and worst case), summary.png and the resolved scenario.yaml. Running the
 same command again resumes: finished runs are kept (--retry-failed re-runs failed ones).
 Example: cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep"""
+
+
+STUDY_DESCRIPTION = """\
+Run a study file: many sweeps of one scenario, and the tables they give. Two kinds, told apart
+by their keys (scenarios/studies/ holds both kinds):
+  an ablation (`cases`): each case is an override text (like --scenario-text) layered on the
+    base scenario and run for every controller; DIR gets one sweep folder per case and the
+    tables ablation.csv/.md/.png (Table I's cells and their change from the first case) or,
+    with `table: final_mass_estimate`, mass_estimates.md; with `fit: FILE` that fit runs first
+    (in DIR/fit) and its values are layered on the base;
+  a fit to Table I (`parameters`, `stages`): grid and coordinate search of the parameters,
+    each stage one or more sweeps in DIR; tables fit.md, fit.json and held_out.md.
+Running the same command again resumes: finished runs are kept, only what is missing runs.
+Example: cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity --workers 2"""
 
 
 def _workers(text: str) -> int:
@@ -541,10 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive; "
                         "beyond it: composite); default: the scenario's `controller` field")
     controller_module_option(p)
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
-    p.add_argument("--meshcat", action="store_true",
-                   help="also write DIR/replay.html, a 3-D replay of the run (Meshcat; opens offline)")
-    output_options(p)
+    output_options(p, "results folder (created)", "DIR/replay.html")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run every controller and print the Table I analogue",
@@ -554,10 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="a subset of the scenario's controllers (default: all)")
     controller_module_option(p, " (compared after the scenario's)")
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder (one subfolder per controller)")
-    p.add_argument("--meshcat", action="store_true",
-                   help="also write DIR/NAME/replay.html, a 3-D replay of each run (Meshcat; opens offline)")
-    output_options(p)
+    output_options(p, "results folder (one subfolder per controller)", "DIR/NAME/replay.html")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("diagram", help="export the block diagram as a graph (DOT; SVG/PNG with Graphviz)",
@@ -585,6 +597,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also re-run the runs recorded as failed (complete ones are always kept)")
     controller_module_option(p, " simulated by every run (its file imported by each worker)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("study", help="run a study file (an ablation of Table I's cells, a fit to Table I) "
+                                     "and write its tables; re-run to resume",
+                       description=STUDY_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("study", metavar="STUDY_FILE",
+                   help="a study file, e.g. scenarios/studies/cogiro_fidelity.yaml")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="runs folder (one sweep folder per case or fit step; an existing one is resumed)")
+    p.add_argument("--table", metavar="DIR", help="where to write the tables (default: --out)")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="local worker processes, 1 or more (default: one per CPU)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster, e.g. tcp://host:8786 (needs cdpr-drake[dask])")
+    p.add_argument("--cases", nargs="+", metavar="ID",
+                   help="an ablation's cases to run (their ids, e.g. sensor_delay_1_sample); no table")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("workspace", help="the wrench-feasible workspace on a grid: volume, margin "
                                          "slices (PNG), a 3-D point cloud (HTML), every pose (CSV)",

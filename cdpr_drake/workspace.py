@@ -57,8 +57,8 @@ import concurrent.futures as cf
 import dataclasses
 import itertools
 import math
-import sys
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -473,33 +473,10 @@ def _chunk_task(b, a, poses, platform, load_com, gravity, masses, corners, bound
     return margin, payload, status
 
 
-class Progress:
-    """A one-line progress bar of positions and checks per minute (only when enabled)."""
-
-    def __init__(self, total: int, per_position: int, enabled: bool):
-        self.total, self.per_position, self.enabled = total, per_position, enabled
-        self.start = time.perf_counter()
-
-    def __call__(self, done: int) -> None:
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self.start
-        rate = done * self.per_position / elapsed * 60 if elapsed > 0 else 0.0
-        left = elapsed / done * (self.total - done) if done else float("nan")
-        width = 30
-        filled = int(width * done / max(self.total, 1))
-        eta = f", ~{left:.0f} s left" if done < self.total and math.isfinite(left) else ""
-        sys.stderr.write(f"\rworkspace [{'#' * filled}{'.' * (width - filled)}] {done}/"
-                         f"{self.total} positions, {rate / 1e6:.1f} M checks/min{eta}   ")
-        if done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0),),
             required: RequiredWrenches = RequiredWrenches(), t_min=None, t_max=None,
             executor: cf.Executor | None = None, chunk: int = 2000,
-            progress: bool = False) -> WorkspaceResult:
+            progress: Callable[[int, int], None] | None = None) -> WorkspaceResult:
     """The wrench-feasible workspace of ``model`` on a grid (module docstring).
 
     Args:
@@ -510,7 +487,7 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         t_min, t_max: bounds [N]; default the model's.
         executor: where the chunks run (e.g. the sweep's process pool, one process a core;
             left open); None: here. chunk: positions per compiled call (and per task).
-        progress: a bar on stderr.
+        progress: called with (positions done, positions in all) as chunks finish.
     Ctrl-C stops it: the result keeps what was done (``interrupted``, ``done``; the chunks
     not started are cancelled, the caller stops its executor's running ones).
     """
@@ -532,7 +509,6 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
     masses = np.unique(np.array([float(x) for x in required.masses]))
     fixed = (platform, np.asarray(required.payload_com, dtype=float), model.gravity, masses,
              required.corners(), bounds)
-    bar = Progress(total, len(O) * required.count, progress)
     starts = range(0, total, chunk)
 
     def poses_of(start):
@@ -547,7 +523,8 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         payload[start:stop] = pl.reshape(-1, len(O))
         done[start:stop] = True
         counts[:] += np.bincount(st, minlength=3)[:3]
-        bar(int(done.sum()))
+        if progress is not None:
+            progress(int(done.sum()), total)
 
     t0 = time.perf_counter()
     interrupted = False
@@ -564,8 +541,6 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         interrupted = True
         for future in futures:
             future.cancel()
-    if progress and interrupted:
-        sys.stderr.write("\n")
     by_orientation = margin.reshape(*shape, len(O))
     with np.errstate(invalid="ignore"):
         return WorkspaceResult(

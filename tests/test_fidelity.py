@@ -2,6 +2,7 @@
 against a re-run of two of its rows."""
 
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -31,7 +32,13 @@ def test_shipped_study_resolves_every_case(study):
 
 
 @pytest.mark.parametrize("text, field", [
-    ("base: cogiro_pick_and_place.yaml\nextra: 1\ncases: []\n", "key = 'extra'"),
+    ("base: cogiro_pick_and_place.yaml\nextra: 1\ncases: []\n", "unknown field 'extra'"),
+    ("base: cogiro_pick_and_place.yaml\ncontrollers: pd\n", "controllers = 'pd'; a list required"),
+    ("base: cogiro_pick_and_place.yaml\ntable: cell\n", "table = 'cell'"),
+    ("base: cogiro_pick_and_place.yaml\ncontrollers: [pd]\ntable: final_mass_estimate\n", "controllers = ['pd']"),
+    ("base: cogiro_pick_and_place.yaml\ncases: [{effect: rigid, level: a, text: 0.5}]\n", "cases[0].text"),
+    ("base: cogiro_pick_and_place.yaml\nfit: none.yaml\ncases: []\n", "fit = 'none.yaml'"),
+    ("base: cogiro_pick_and_place.yaml\ncases: []\nstages: []\n", "`cases` beside"),
     ("base: nowhere.yaml\ncases: []\n", "base = 'nowhere.yaml'"),
     ("base: cogiro_pick_and_place.yaml\nerrors: measured\n", "errors = 'measured'"),
     ("base: cogiro_pick_and_place.yaml\ncases: [{effect: delay, level: '1', text: '{}'}]\n", "cases[0]"),
@@ -43,7 +50,7 @@ def test_bad_study_is_refused_naming_the_field(tmp_path, text, field):
     path = tmp_path
     (path / "cogiro_pick_and_place.yaml").write_text((STUDY.parent.parent / "cogiro_pick_and_place.yaml").read_text())
     (path / "study.yaml").write_text(text)
-    with pytest.raises(fidelity.StudyError, match=field.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(fidelity.StudyError, match=re.escape(field)):
         fidelity.load_study(path / "study.yaml")
 
 
@@ -173,3 +180,50 @@ def test_fit_points_are_the_runs_of_their_values(tmp_path):
     for _, key in ROWS:
         assert points[3]["cells"][f"adaptive:{key}"] == direct[key]
     assert points[3]["cells"]["adaptive:rms_pte_mm"] != points[2]["cells"]["adaptive:rms_pte_mm"]
+
+
+# --- `cdpr-drake study` ---------------------------------------------------------------------------
+
+TINY = ROOT / "tests" / "data" / "tiny_study.yaml"
+
+
+def test_study_command_gives_the_same_table_on_local_workers_and_on_a_dask_cluster(tmp_path):
+    """tests/data/tiny_study.yaml (2 cases x 2 controllers, 0.3 s runs) by `cdpr-drake study`
+    on 2 local worker processes and on a Dask LocalCluster: the same ablation.csv byte for byte,
+    every run complete, the delay's change a real number; run again, it resumes (nothing
+    re-runs) and gives the same table."""
+    from cdpr_drake import cli
+    from cdpr_drake.experiment.sweep_results import read_runs_csv
+    distributed = pytest.importorskip("distributed")
+    local, dask = tmp_path / "local", tmp_path / "dask"
+    assert cli.main(["study", str(TINY), "--out", str(local), "--workers", "2"]) == 0
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        assert cli.main(["study", str(TINY), "--out", str(dask), "--scheduler", cluster.scheduler_address]) == 0
+    table = (local / "ablation.csv").read_text()
+    assert table == (dask / "ablation.csv").read_text()
+    errors, cells = fidelity.read_table_csv(local / "ablation.csv")
+    assert errors == "true_pose" and len(cells) == 2 * 2 * 4
+    study = fidelity.load_study(TINY)
+    for case in study.cases:
+        rows = read_runs_csv(local / case.folder / "runs.csv").values()
+        assert sorted(r["controller"] for r in rows) == ["feedforward", "pd"]
+        assert all(r["status"] == "complete" for r in rows)
+    delay = cells[("sensor_delay_1_sample", "pd", "max_pte_mm")]
+    assert delay[0] > 0 and math.isfinite(delay[1]) and delay[1] != 0.0
+    resumed = fidelity.run_study(study, local, workers=1)
+    assert [(r.ran, r.skipped) for r in resumed.values()] == [(0, 2), (0, 2)]
+    assert fidelity.table_csv(fidelity.effect_table(study, local)) == table
+
+
+def test_study_command_refuses_a_bad_file_with_exit_code_2(tmp_path, capsys):
+    from cdpr_drake import cli
+    (tmp_path / "tiny_study_scenario.yaml").write_text((TINY.parent / "tiny_study_scenario.yaml").read_text())
+    bad = tmp_path / "study.yaml"
+    bad.write_text(TINY.read_text().replace("errors: true_pose", "errors: true_pose\ncontroller: [pd]"))
+    assert cli.main(["study", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "study refused" in err and "unknown field 'controller'" in err and "did you mean 'controllers'" in err
+    assert not (tmp_path / "out").exists()
+    assert cli.main(["study", str(TINY), "--out", str(tmp_path / "out"), "--cases", "nothing"]) == 2
+    assert "--cases 'nothing': not a case of the study" in capsys.readouterr().err

@@ -3,7 +3,7 @@ sections), its loading from YAML (`config.loading`) and its validation, once, at
 (`config.validation`). No Drake systems: the experiment layer (`cdpr_drake.experiment`) turns a
 loaded scenario into a diagram."""
 
-from .loading import default_scenario_path, dump_scenario, load_scenario
+from .loading import default_scenario_path, dump_scenario, load_scenario, load_typed
 from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                        DualSpaceFeedforwardConfig, DrawingPointFrictionEstimateConfig, FrictionConfig,
                        JointPDConfig, NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
@@ -14,4 +14,4 @@ __all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAda
            "DualSpaceFeedforwardConfig", "DrawingPointFrictionEstimateConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",
-           "first_infeasible_point", "load_scenario", "validate_scenario"]
+           "first_infeasible_point", "load_scenario", "load_typed", "validate_scenario"]

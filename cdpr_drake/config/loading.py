@@ -150,6 +150,22 @@ def _check_raw(value, schema, path: str, label: str, current=None) -> None:
         refuse("true or false required")
 
 
+def load_typed(schema, text: str, label: str, *, defaults=None):
+    """The dataclass ``schema`` read from the YAML ``text`` over ``defaults`` (default: the
+    schema's own), as a scenario is read: a syntax error, a repeated or unknown key, a value of
+    the wrong type raise ScenarioError naming ``label`` and the field; an empty text gives the
+    defaults."""
+    defaults = schema() if defaults is None else defaults
+    raw = _raw_yaml(label, text)
+    if raw is None:  # an empty file or text: nothing to override
+        return defaults
+    _check_raw(raw, schema, "", label, defaults)
+    try:
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
+    except Exception as e:  # what the check above missed, in the YAML reader's words
+        raise ScenarioError(f"{label}: {' '.join(str(e).split())}") from None
+
+
 def load_scenario(filename: str | Path | None = None, *, overrides: list[str] | tuple = (),
                   validate: bool = True) -> Scenario:
     """Defaults, then ``filename``, then each YAML text of ``overrides`` (hardware_sim style).
@@ -171,14 +187,7 @@ def load_scenario(filename: str | Path | None = None, *, overrides: list[str] | 
                 source = source.read_text()
             except (OSError, UnicodeDecodeError) as e:
                 raise ScenarioError(f"{label}: cannot be read ({e})") from None
-        raw = _raw_yaml(label, source)
-        if raw is None:  # an empty file or text: nothing to override
-            continue
-        _check_raw(raw, Scenario, "", label, scenario)
-        try:
-            scenario = yaml_load_typed(schema=Scenario, data=source, defaults=scenario)
-        except Exception as e:  # what the check above missed, in the YAML reader's words
-            raise ScenarioError(f"{label}: {' '.join(str(e).split())}") from None
+        scenario = load_typed(Scenario, source, label, defaults=scenario)
     if validate:
         label = str(filename) if filename else "<defaults>"
         if overrides:

@@ -18,6 +18,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..truth.calibration import GeometryError
+from ..truth.homing import ENCODER_HOMINGS
 from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
 from ..model import CONTROL_PERIOD
@@ -70,7 +71,7 @@ class PlantConfig:
     """The simulated truth."""
 
     # Plant step [s]; 0 = continuous model integrated by `simulator` (see CdprPlant's docstring).
-    time_step: float = 5e-4
+    time_step: float = CONTROL_PERIOD
     # True winch friction.
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
     # The cables: !RigidCables {} (the paper's model) or !ElasticCables {axial_stiffness, damping,
@@ -85,8 +86,8 @@ class PlantConfig:
     # Where the encoders' zero is (`homing`): under_load (homed at the initial pose under its
     # static load: the readings start at its rigid angles) or unstretched (zeroed at the
     # unstretched lengths: an elastic cable's static stretch reads as an offset). Rigid cables:
-    # the same.
-    encoder_homing: str = "under_load"
+    # the same. The default is the first of `homing.ENCODER_HOMINGS` (under_load).
+    encoder_homing: str = ENCODER_HOMINGS[0]
 
 
 @dataclasses.dataclass
@@ -215,8 +216,9 @@ class DrawingPointFrictionEstimateConfig:
     initial: float = 0.0
     # The believed unit directions from each drawing point toward its winch (one or one per cable).
     winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
-    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding.
-    sliding_speed: float = 1.0e-3
+    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding; default the plant's
+    # (`cables.DrawingPointFriction.sliding_speed`, 1 mm/s).
+    sliding_speed: float = DrawingPointFriction.sliding_speed
     # The joint feedforward also pays the capstan loss (tau_ff += R (t_drum - t) at mu_hat and the
     # desired speeds); false: mu is only estimated.
     compensate: bool = True

@@ -266,7 +266,7 @@ def _check_capstan_estimate(c, scenario: Scenario, m: int, source: str, field: s
     if not bounds[0] <= c.initial <= bounds[1]:
         refuse(f"{field}.initial", c.initial, f"a value in bounds {bounds} required")
     try:
-        winch_direction_rows(c.winch_directions[0] if len(c.winch_directions) == 1 else c.winch_directions, m)
+        winch_direction_rows(c.winch_directions, m)
     except ValueError as e:
         raise ScenarioError(f"{source}: {field}.winch_directions: {str(e).split(': ', 1)[1]}") from None
 

@@ -77,8 +77,7 @@ def composite_gains(config: DualSpaceCompositeAdaptiveConfig, m: int) -> Composi
     capstan = None if friction is None else CapstanEstimate(
         sensors_at=friction.sensors_at, gamma=float(friction.gamma), lower=float(friction.bounds[0]),
         upper=float(friction.bounds[1]), delta=float(friction.delta), initial=float(friction.initial),
-        winch_directions=winch_direction_rows(friction.winch_directions if len(friction.winch_directions) != 1
-                                              else friction.winch_directions[0], m),
+        winch_directions=winch_direction_rows(friction.winch_directions, m),
         sliding_speed=float(friction.sliding_speed), compensate=bool(friction.compensate))
     return CompositeGains(kappa=float(config.kappa), bandwidth=float(config.bandwidth), capstan=capstan)
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.plots import _figure, _save
+from ..results.plots import new_figure, save_figure
 from ..results.report import COLUMN_TITLES, write_atomic, write_json
 
 #: Metrics kept per run (runs.csv columns), in order.
@@ -155,7 +155,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
     done = [r for r in rows if r["status"] == "complete"]
     if not params or not done:
         return False
-    fig = _figure(max(6.0, 4.2 * len(params) + 0.6), 10)
+    fig = new_figure(max(6.0, 4.2 * len(params) + 0.6), 10)
     axes = fig.subplots(len(PLOTTED), len(params), squeeze=False, sharex="col")
     controllers = list(dict.fromkeys(r["controller"] for r in sorted(rows, key=lambda r: r["index"])))
     for j, param in enumerate(params):
@@ -193,7 +193,7 @@ def plot_summary(rows: list[dict], paths: list[str], path: Path) -> bool:
             axes[0][j].legend(fontsize=8)
     fig.suptitle(f"{len(rows)} runs; per controller: the median (line) and the range\n"
                  "(band between dashed lines) over the other swept values", fontsize=10)
-    _save(fig, path)
+    save_figure(fig, path)
     return True
 
 

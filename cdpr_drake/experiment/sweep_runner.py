@@ -17,6 +17,7 @@ one line per controller) and ``scenario.yaml`` (the resolved scenario, sweep inc
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import dataclasses
 import json
 import math
@@ -32,6 +33,7 @@ from ..config import ScenarioError, dump_scenario, load_scenario
 from .controller_module import ControllerModule
 from ..config.sweep import RunSpec, SweepError, base_text, expand, resolve, swept_paths
 from ..results.report import write_atomic
+from .progress import ProgressBar
 from .simulation import simulate
 from .sweep_results import (FINISHED, METRIC_COLUMNS, plot_summary, read_runs_csv, summarize,
                             write_runs_csv, write_summary)
@@ -243,31 +245,51 @@ def dask_executor(address: str):
     return client.get_executor(pure=False), client
 
 
+@contextlib.contextmanager
+def executor_for(workers: int | None = None, scheduler: str | None = None):
+    """(executor, isolate) of ``--workers N`` (a `process_pool`) or ``--scheduler ADDRESS`` (a
+    Dask client's executor, each run isolated in a subprocess of its worker): the one choice of
+    the commands that run many simulations. Closed at the end; a pool is terminated on an error
+    or Ctrl-C (its running runs are lost, a resumed sweep runs them again)."""
+    if scheduler:
+        if workers is not None:
+            raise SweepError("--workers is for the local process pool; with --scheduler "
+                             "the Dask cluster's workers run the sweep")
+        executor, client = dask_executor(scheduler)
+        try:
+            yield executor, True
+        finally:
+            client.close()
+        return
+    pool = process_pool(workers)
+    try:
+        yield pool, False
+    except BaseException:
+        pool.terminate()
+        raise
+    pool.shutdown(wait=True)
+
+
 # --- the sweep -------------------------------------------------------------------------------
 
-class RunProgress:
-    """A one-line progress bar over runs on stderr (only when enabled, i.e. on a terminal)."""
+class RunProgress(ProgressBar):
+    """The progress of a sweep over its runs (only when enabled, i.e. on a terminal)."""
 
     def __init__(self, total: int, done: int, enabled: bool):
-        self.total, self.done, self.failed, self.enabled = total, done, 0, enabled
+        super().__init__("sweep", enabled)
+        self.total, self.done, self.failed = total, done, 0
         self.start, self.first = time.perf_counter(), done
 
     def __call__(self, row: dict | None = None) -> None:
         if row is not None:
             self.done += 1
             self.failed += row["status"] != "complete"
-        if not self.enabled:
-            return
-        width, elapsed = 30, time.perf_counter() - self.start
-        filled = int(width * self.done / max(self.total, 1))
+        elapsed = time.perf_counter() - self.start
         ran = self.done - self.first
         eta = elapsed / ran * (self.total - self.done) if ran else float("nan")
         eta_text = f", ~{eta / 60:.1f} min left" if math.isfinite(eta) and self.done < self.total else ""
-        sys.stderr.write(f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
-                         f"runs, {self.failed} failed, {elapsed / 60:.1f} min{eta_text}   ")
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        self.draw(self.done, self.total, f"{self.done}/{self.total} runs, {self.failed} failed, "
+                  f"{elapsed / 60:.1f} min{eta_text}   ")
 
 
 @dataclasses.dataclass
@@ -300,7 +322,9 @@ def _check_resume(out: Path, base: str, header: str) -> None:
         old = base_text(load_scenario(previous, validate=False))
     except ScenarioError:
         old = None
-    if old != base:
+    # both read back over the defaults, as the runs are: a mapping the defaults hold more of
+    # (a study's subset of the controllers) merges alike into both
+    if old != base_text(load_scenario(overrides=[base], validate=False)):
         raise SweepError(f"{out} holds runs of a different base scenario ({previous}); "
                          "use another --out folder, or delete it to start over")
     lines = previous.read_text().splitlines(keepends=True)
@@ -392,5 +416,5 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
                        time.perf_counter() - start)
 
 
-__all__ = ["SweepResult", "run_task", "run_task_isolated", "process_pool", "dask_executor", "run_sweep",
+__all__ = ["SweepResult", "run_task", "run_task_isolated", "process_pool", "dask_executor", "executor_for", "run_sweep",
            "RecyclingProcessPool", "RunProgress"]

@@ -28,8 +28,8 @@ DPI = 110
 EVENT_COLOR = "0.85"
 
 
-def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
-            bottom: float = 0.55, top: float = 0.55, wspace: float = 0.25, hspace: float = 0.25):
+def new_figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
+                bottom: float = 0.55, top: float = 0.55, wspace: float = 0.25, hspace: float = 0.25):
     """A Figure of ``width`` x ``height`` inches with fixed margins [in] (room for the labels
     and, on the right, for a legend outside the axes): a constrained layout measures every
     tick label first and cost 40 % of the drawing time."""
@@ -40,7 +40,7 @@ def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.
     return fig
 
 
-def _save(fig, path: Path | None, *, tight: bool = False) -> None:
+def save_figure(fig, path: Path | None, *, tight: bool = False) -> None:
     """The figure as a PNG at ``path``, written atomically (rendered only, with ``path`` None:
     a `Painter`'s warm-up); ``tight`` crops to what is drawn (labels longer than the fixed
     margins included)."""
@@ -131,7 +131,7 @@ def _set_data(frame, t, columns_of_axes, extra=None) -> None:
 def _time_frame(width: float, height: float, rows: int, columns: int, t_range, events, **margins):
     """A frame of ``rows`` x ``columns`` time axes over ``t_range`` sharing x, events shaded
     (named on the top row), time labelled on the bottom row; ``frame.lines`` per axes, empty."""
-    fig = _figure(width, height, **margins)
+    fig = new_figure(width, height, **margins)
     grid = fig.subplots(rows, columns, sharex=True, squeeze=False)
     axes = list(grid.ravel())
     _finish_time_axes(axes, t_range)
@@ -172,7 +172,7 @@ def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None
 
     frame = _frame(("tracking_errors", name, tuple(events), t[0], t[-1]), path, build)
     _set_data(frame, t, (1e3 * e[:, 0:3], 1e3 * e[:, 3:6], 1e3 * de[:, 0:3], 1e3 * de[:, 3:6]))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
@@ -190,7 +190,7 @@ def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
 
     frame = _frame(("motor_torques", name, tuple(events), t[0], t[-1], tau.shape[1]), path, build)
     _set_data(frame, t, (tau,))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, path: Path | None,
@@ -225,7 +225,7 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
     span = [min(low, finite.min()), max(high, finite.max())] if finite.size else [low, high]
     pad = 0.05 * (span[1] - span[0])
     frame.axes[0].set_ylim(span[0] - pad, span[1] + pad)
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
@@ -273,7 +273,7 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
     frame = _frame(("parameter_estimates", tuple(events), t[0], t[-1], m, dry, viscous), path, build)
     _set_data(frame, t, (np.column_stack((theta[:, 2 * m], truth["mass"])), np.column_stack((com, truth["com"])),
                          theta[:, 0:m], theta[:, m:2 * m]), extra=((), (), (dry,), (viscous,)))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -511,7 +511,7 @@ def compare_errors(curves: dict, path: Path | None, events=()) -> None:
         for line, run, v in zip(frame.lines[k], curves.values(), values):
             line.set_data(run["pose_errors"][0], v)
         _autoscale_y(frame.axes[k], *values)
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:
@@ -541,7 +541,7 @@ def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None
         mass = curves[name]["mass"]
         line.set_data(*(mass if mass is not None else ([t[0], t[-1]], [nominal[name]] * 2)))
     _autoscale_y(frame.axes[0], *(line.get_ydata() for line in frame.lines[0]))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 if __name__ == "__main__":

@@ -7,11 +7,12 @@ RMS PTE and OTE of the three paper controllers) is reported as its change from t
 
     change [%] = 100 (c_case - c_rigid) / c_rigid,
 
-per cell c. A study file (``scenarios/studies/cogiro_fidelity.yaml``) names the base scenario,
-the controllers and the cases; a case is one scenario override text, layered on the base as
-``--scenario-text`` is. Each case runs as a sweep over the controllers (`experiment.sweep_runner.run_sweep`, all
-cases on one shared process pool), in its own folder ``OUT/<case id>_<hash of its text>/``, so a study resumes
-case by case and run by run, and a case added (or edited) later runs alone.
+per cell c. A study file (``scenarios/studies/cogiro_fidelity.yaml``, `study_file.AblationFile`)
+names the base scenario, the controllers and the cases; a case is one scenario override text,
+layered on the base as ``--scenario-text`` is. Each case runs as a sweep over the controllers
+(`experiment.sweep_runner.run_sweep`, all cases on one executor: local processes or a Dask
+cluster, `cdpr-drake study`), in its own folder ``OUT/<case id>_<hash of its text>/``, so a
+study resumes case by case and run by run, and a case added (or edited) later runs alone.
 
 The paper measured no pose: its errors are the encoder estimate e_x = J^+ R e_q (Section V-B).
 Once cables stretch, that estimate and the true pose error differ, so the study says which of
@@ -20,11 +21,10 @@ the two it tabulates (``errors``).
 
 from __future__ import annotations
 
-import argparse
+import contextlib
 import csv
 import dataclasses
 import io
-import json
 import math
 import re
 import sys
@@ -33,17 +33,18 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_fit
-from ..config import ScenarioError, load_scenario
+from ..config import load_scenario
 from ..config.scenario import SweepConfig
-from ..config.sweep import SweepError, run_id
+from ..config.sweep import run_id
 from ..experiment.sweep_results import read_runs_csv
-from ..experiment.sweep_runner import process_pool, run_sweep
-from .paper_fit import (CELLS, CONTROLLERS, ERROR_PREFIXES, ROW_LABELS, StudyError, cell_values,
-                        only_controllers, read_study_file, study_base)
-from ..results.plots import _figure, _save
+from ..experiment.sweep_runner import executor_for, run_sweep
+from ..results.plots import new_figure, save_figure
 from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, write_atomic
+from .paper_fit import CELLS, ROW_LABELS, cell_values, only_controllers
+from .study_file import CONTROLLERS, ERROR_PREFIXES, AblationFile, StudyError, read_study_file
 
+#: What an ablation can tabulate (`study_file.AblationFile.table`).
+TABLES = ("cells", "final_mass_estimate")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,37 +77,40 @@ class Study:
     cases: tuple
     #: override texts layered on the base before each case's (e.g. the fitted values)
     overrides: tuple = ()
+    #: a fit file whose fitted values are layered on the base (`overrides`) before the cases run
+    fit: Path | None = None
+    #: what is tabulated, one of `TABLES`
+    table: str = "cells"
 
 
 def load_study(path: str | Path) -> Study:
-    """Reads a study file (see ``scenarios/studies/cogiro_fidelity.yaml``); StudyError on a mistake.
-
-    Fields: ``base`` (a scenario file, relative to the study file), ``controllers`` (names of
-    the base's controllers), ``errors`` (`ERROR_PREFIXES`), ``cases`` (a list of {effect,
-    level, text}; the first the reference, the base itself: ``text: ""``).
-    """
-    raw, refuse = read_study_file(path, ("base", "controllers", "errors", "cases"))
-    base = study_base(path, raw, refuse)
-    controllers = raw.get("controllers", list(CONTROLLERS))
-    if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
-        refuse("controllers", controllers, "a non-empty list of controller names required")
-    errors = raw.get("errors", "encoder_estimate")
-    if errors not in ERROR_PREFIXES:
-        refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
+    """Reads an ablation file (`study_file.AblationFile`, e.g. ``scenarios/studies/cogiro_fidelity.yaml``);
+    StudyError naming a bad field."""
+    study = read_study_file(path, AblationFile)
+    raw = study.data
+    base, errors = study.relative("base", raw.base, "a scenario file"), study.errors()
+    fit = study.relative("fit", raw.fit, "a fit file") if raw.fit else None
+    if not raw.controllers:
+        study.refuse("controllers", raw.controllers, "a non-empty list of controller names required")
+    if raw.table not in TABLES:
+        study.refuse("table", raw.table, f"one of {', '.join(TABLES)} allowed")
+    if raw.table == "final_mass_estimate" and "adaptive" not in raw.controllers:
+        study.refuse("controllers", raw.controllers, "the adaptive controller among them required "
+                     "(table: final_mass_estimate tabulates its estimate)")
     cases = []
-    for k, entry in enumerate(raw.get("cases") or []):
-        if not (isinstance(entry, dict) and set(entry) == {"effect", "level", "text"}
-                and all(isinstance(entry[f], str) for f in entry)):
-            refuse(f"cases[{k}]", entry, "a mapping {effect, level, text} of strings required")
-        cases.append(Case(entry["effect"], entry["level"], entry["text"]))
+    for k, entry in enumerate(raw.cases):
+        if not (entry.effect and entry.level and entry.text is not None):
+            study.refuse(f"cases[{k}]", dataclasses.asdict(entry), "a mapping {effect, level, text} of strings "
+                         "required (effect and level not empty)")
+        cases.append(Case(entry.effect, entry.level, entry.text))
     if not cases or cases[0].text.strip():
-        refuse("cases[0]", cases[0] if cases else None,
-               "the reference first: the base itself, {effect: ..., level: ..., text: \"\"}")
+        study.refuse("cases[0]", dataclasses.asdict(raw.cases[0]) if cases else None,
+                     "the reference first: the base itself, {effect: ..., level: ..., text: \"\"}")
     ids = [c.case_id for c in cases]
     for k, case_id in enumerate(ids):
         if case_id in ids[:k]:
-            refuse(f"cases[{k}]", cases[k], f"its id {case_id!r} repeats an earlier case's")
-    return Study(base, tuple(controllers), errors, tuple(cases))
+            study.refuse(f"cases[{k}]", dataclasses.asdict(raw.cases[k]), f"its id {case_id!r} repeats an earlier case's")
+    return Study(base, tuple(raw.controllers), errors, tuple(cases), fit=fit, table=raw.table)
 
 
 def case_scenario(study: Study, case: Case):
@@ -122,23 +126,26 @@ def case_scenario(study: Study, case: Case):
 
 
 
-def run_study(study: Study, out: str | Path, *, workers: int = 1, cases=None,
-              progress: bool = False) -> dict:
+def run_study(study: Study, out: str | Path, *, workers: int = 1, executor=None, isolate: bool = False,
+              cases=None, progress: bool = False) -> dict:
     """Runs every case (or those of ``cases``, by id) as a sweep into ``out/<case folder>``, all on
-    one process pool of ``workers``; finished runs are skipped. Returns {case id: SweepResult}."""
+    ``executor`` (default: a process pool of ``workers``; ``isolate``: each run in a subprocess
+    of its worker, as on a Dask cluster); finished runs are skipped. Returns {case id: SweepResult}."""
     chosen = [c for c in study.cases if cases is None or c.case_id in cases]
+    unknown = sorted(set(cases or ()) - {c.case_id for c in study.cases})
+    if unknown:
+        raise StudyError(f"--cases {unknown[0]!r}: not a case of the study; one of "
+                         f"{', '.join(c.case_id for c in study.cases)}")
     scenarios = {c.case_id: case_scenario(study, c) for c in chosen}  # refuse before running
-    pool = process_pool(workers)
-    try:
-        results = {}
+    shared = contextlib.nullcontext((executor, isolate)) if executor is not None else executor_for(workers)
+    results = {}
+    with shared as (pool, isolated):
         for case in chosen:
             start = time.perf_counter()
             results[case.case_id] = run_sweep(scenarios[case.case_id], Path(out) / case.folder,
-                                              executor=pool, progress=progress)
+                                              executor=pool, isolate=isolated, progress=progress)
             if progress:
                 print(f"{case.case_id}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
-    finally:
-        pool.shutdown(wait=True)
     return results
 
 
@@ -251,7 +258,7 @@ def plot_effects(table: EffectTable, path: str | Path) -> None:
     rows += [(f"{c.effect}: {c.level}", [ch[cell] for cell in cells])
              for c, ch in zip(table.cases[1:], table.changes[1:])]
     data = np.array([r[1] for r in rows], dtype=float)
-    fig = _figure(1.0 + 0.62 * len(cells) + 2.6, 1.4 + 0.36 * len(rows))
+    fig = new_figure(1.0 + 0.62 * len(cells) + 2.6, 1.4 + 0.36 * len(rows))
     ax = fig.add_subplot()
     norm = SymLogNorm(linthresh=1.0, vmin=-100.0, vmax=100.0, base=10)
     image = ax.imshow(np.clip(np.nan_to_num(data, nan=0.0), -100, 100), cmap="RdBu_r", norm=norm,
@@ -271,7 +278,7 @@ def plot_effects(table: EffectTable, path: str | Path) -> None:
     fig.colorbar(image, ax=ax, label="change from the reference run [%] (symmetric log)", shrink=0.8)
     fig.suptitle(f"Table I cells ({table.errors.replace('_', ' ')} errors): change from the rigid "
                  "paper scenario", fontsize=9)
-    _save(fig, path, tight=True)  # the long case labels included
+    save_figure(fig, path, tight=True)  # the long case labels included
 
 
 def write_table(table: EffectTable, folder: str | Path) -> list:
@@ -290,63 +297,3 @@ def mass_markdown(rows: list) -> str:
     for case, value in rows:
         lines.append(f"| {case.effect}: {case.level} | {'failed' if value is None else f'{value:.1f}'} |")
     return "\n".join(lines) + "\n"
-
-
-def main(argv=None) -> int:
-    """``python -m cdpr_drake.studies.fidelity STUDY --out DIR [--fit FIT] [--mass-study STUDY]
-    [--table DIR] [--workers N]``: the ablation; with ``--fit`` the fit to Table I
-    (`paper_fit`) and the held-out checks of its result; with ``--mass-study`` the unloaded
-    mass estimate of each of that study's cases (on the fitted robot when there is a fit)."""
-    parser = argparse.ArgumentParser(prog="python -m cdpr_drake.studies.fidelity", description=__doc__.split("\n\n")[0])
-    parser.add_argument("study", help="a study file (scenarios/studies/cogiro_fidelity.yaml)")
-    parser.add_argument("--fit", help="a fit file (scenarios/studies/cogiro_table_i_fit.yaml): fit to Table I")
-    parser.add_argument("--mass-study", help="a study file of the adaptive controller's unloaded mass "
-                        "estimate (scenarios/studies/cogiro_150kg.yaml)")
-    parser.add_argument("--out", required=True, help="runs folder (one sweep folder per case; resumed)")
-    parser.add_argument("--table", help="where to write ablation.*, fit.*, held_out.md, mass_estimates.md "
-                        "(default: --out)")
-    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    parser.add_argument("--cases", nargs="+", metavar="ID", help="run only these cases (ids), no table")
-    args = parser.parse_args(argv)
-    folder = Path(args.table or args.out)
-    try:
-        study = load_study(args.study)
-        fit = paper_fit.load_fit(args.fit) if args.fit else None
-        mass_study = load_study(args.mass_study) if args.mass_study else None
-        start = time.perf_counter()
-        run_study(study, args.out, workers=args.workers, cases=args.cases, progress=True)
-        print(f"ablation: {time.perf_counter() - start:.0f} s", file=sys.stderr)
-        if args.cases is None:
-            table = effect_table(study, args.out)
-            for path in write_table(table, folder):
-                print(f"wrote {path}")
-            print(table_markdown(table))
-        if fit is not None:
-            report = paper_fit.run_fit(fit, Path(args.out) / "fit", workers=args.workers, progress=True)
-            write_atomic(folder / "fit.md", paper_fit.fit_markdown(report))
-            write_atomic(folder / "fit.json", json.dumps({k: v for k, v in report.items() if k != "points"},
-                                                        indent=1, default=str))
-            print(paper_fit.fit_markdown(report))
-            held = paper_fit.held_out(paper_fit.fitted_scenario(fit, report["values"]))
-            write_atomic(folder / "held_out.md", paper_fit.held_out_markdown(held))
-            print(paper_fit.held_out_markdown(held))
-            print(f"fit and held-out: {time.perf_counter() - start:.0f} s", file=sys.stderr)
-        if mass_study is not None:
-            mass_out = Path(args.out) / "mass"
-            if fit is not None:   # the candidates on the calibrated robot: the fit's values, a folder each
-                overrides = tuple(paper_fit.fitted_overrides(fit, load_scenario(fit.base), report["values"]))
-                mass_study = dataclasses.replace(mass_study, overrides=overrides)
-                mass_out = mass_out / run_id(list(overrides))[:8]
-            run_study(mass_study, mass_out, workers=args.workers, progress=True)
-            text = mass_markdown(case_column(mass_study, mass_out, "final_mass_estimate_kg", "adaptive"))
-            write_atomic(folder / "mass_estimates.md", text)
-            print(text)
-        print(f"study: {time.perf_counter() - start:.0f} s", file=sys.stderr)
-    except (StudyError, ScenarioError, SweepError) as e:
-        print(f"fidelity: refused: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

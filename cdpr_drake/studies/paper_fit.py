@@ -22,11 +22,13 @@ adaptive column with the plant fixed. A stage is
    factor f (``log: true``; ``refine.step``), by half its grid spacing (linear), by 1
    (integer); the moves shrink to sqrt(f) and half after each round (`Parameter.neighbours`).
 
-All sweeps share one process pool; each is a resumable folder under ``OUT/``.
+All sweeps share one executor (local processes or a Dask cluster, `cdpr-drake study`); each is
+a resumable folder under ``OUT/``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import math
@@ -39,53 +41,17 @@ from ..config import build_model, load_scenario
 from ..config.scenario import SweepConfig
 from ..config.sweep import base_text, override_texts, run_id
 from ..experiment import simulate
-from ..experiment.sweep_runner import process_pool, run_sweep
+from ..experiment.sweep_runner import executor_for, run_sweep
 from ..results.metrics import estimated_errors
 from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, ROWS, write_json
+from .study_file import CONTROLLERS, ERROR_PREFIXES, FitFile, StudyError, read_study_file
 
 
-#: Table I's controllers in its column order.
-CONTROLLERS = ("pd", "feedforward", "adaptive")
-#: The errors a study can tabulate: the paper's encoder estimate or the true pose error.
-ERROR_PREFIXES = {"encoder_estimate": "est_", "true_pose": ""}
 #: Short labels of Table I's rows (`report.ROWS` order).
 ROW_LABELS = {"max_pte_mm": "max PTE", "max_ote_rad": "max OTE", "rms_pte_mm": "RMS PTE",
               "rms_ote_rad": "RMS OTE"}
 #: The 12 cells of Table I as (controller, metric), controller by controller.
 CELLS = tuple((c, key) for c in CONTROLLERS for _, key in ROWS)
-
-
-class StudyError(ValueError):
-    """A study file is refused (the message names the field, the value and what is allowed)."""
-
-
-def read_study_file(path: str | Path, keys: tuple):
-    """(the mapping of a YAML file, refuse(field, value, allowed) raising StudyError) after
-    checking that the file is a mapping with no key outside ``keys``."""
-    import yaml
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise StudyError(f"{path}: cannot be read as YAML ({' '.join(str(e).split())})") from None
-
-    def refuse(field, value, allowed):
-        raise StudyError(f"{path}: {field} = {value!r}; {allowed}")
-
-    if not isinstance(raw, dict):
-        refuse("the file", raw, f"a mapping with keys {', '.join(keys)} required")
-    unknown = sorted(set(raw) - set(keys))
-    if unknown:
-        refuse("key", unknown[0], f"allowed keys: {', '.join(keys)}")
-    return raw, refuse
-
-
-def study_base(path: str | Path, raw: dict, refuse) -> Path:
-    """The ``base`` scenario file of a study or fit file, relative to that file."""
-    base = Path(path).parent / str(raw.get("base", ""))
-    if not base.is_file():
-        refuse("base", raw.get("base"), "a scenario file relative to the study file required")
-    return base
 
 
 def cell_values(rows: list[dict], prefix: str) -> dict:
@@ -171,45 +137,38 @@ class Fit:
 
 
 def load_fit(path: str | Path) -> Fit:
-    """Reads a fit file (module docstring); StudyError naming a bad field."""
-    raw, refuse = read_study_file(path, ("base", "errors", "parameters", "stages", "refine"))
-    base = study_base(path, raw, refuse)
-    errors = raw.get("errors", "encoder_estimate")
-    if errors not in ERROR_PREFIXES:
-        refuse("errors", errors, f"one of {', '.join(ERROR_PREFIXES)} allowed")
+    """Reads a fit file (`study_file.FitFile`; the module docstring); StudyError naming a bad field."""
+    study = read_study_file(path, FitFile)
+    raw = study.data
+    base, errors = study.relative("base", raw.base, "a scenario file"), study.errors()
     parameters = {}
-    fields = {"name", "path", "grid", "range", "log", "integer", "scales", "reason", "start"}
-    for k, p in enumerate(raw.get("parameters") or []):
+    for k, p in enumerate(raw.parameters):
         where = f"parameters[{k}]"
-        if not isinstance(p, dict) or set(p) - fields or not {"name", "path", "grid", "range", "reason"} <= set(p):
-            refuse(where, p, "a mapping with name, path, grid, range, reason (and log, integer, scales, "
-                   "start) required")
-        low, high = p["range"] if isinstance(p["range"], list) and len(p["range"]) == 2 else (None, None)
-        if not (isinstance(low, (int, float)) and isinstance(high, (int, float)) and low <= high
-                and (low > 0 or not p.get("log"))):
-            refuse(f"{where}.range", p["range"], "[low, high] with low <= high (low > 0 when log) required")
-        grid = p["grid"]
-        if not (isinstance(grid, list) and grid and all(isinstance(v, (int, float)) and low <= v <= high
-                                                        for v in grid)):
-            refuse(f"{where}.grid", grid, f"a non-empty list of numbers in the range [{low}, {high}] required")
-        parameters[p["name"]] = Parameter(p["name"], p["path"], tuple(grid), float(low), float(high),
-                                          bool(p.get("log", False)), bool(p.get("integer", False)),
-                                          tuple(p["scales"]) if p.get("scales") else None, str(p["reason"]),
-                                          float(p.get("start", grid[0])))
+        for field in ("name", "path", "reason"):
+            if not getattr(p, field):
+                study.refuse(f"{where}.{field}", getattr(p, field), "a non-empty string required")
+        if p.name in parameters:
+            study.refuse(f"{where}.name", p.name, "a name no other parameter has required")
+        low, high = p.range if len(p.range) == 2 else (None, None)
+        if low is None or not (low <= high and (low > 0 or not p.log)):
+            study.refuse(f"{where}.range", p.range, "[low, high] with low <= high (low > 0 when log) required")
+        if not (p.grid and all(low <= v <= high for v in p.grid)):
+            study.refuse(f"{where}.grid", p.grid, f"a non-empty list of numbers in the range [{low}, {high}] required")
+        parameters[p.name] = Parameter(p.name, p.path, tuple(p.grid), float(low), float(high), p.log, p.integer,
+                                       tuple(p.scales) if p.scales else None, p.reason,
+                                       float(p.grid[0] if p.start is None else p.start))
     stages = []
-    for k, s in enumerate(raw.get("stages") or []):
-        if not (isinstance(s, dict) and set(s) == {"name", "controllers", "parameters"}
-                and set(s["controllers"]) <= set(CONTROLLERS) and set(s["parameters"]) <= set(parameters)):
-            refuse(f"stages[{k}]", s, f"{{name, controllers (of {', '.join(CONTROLLERS)}), parameters "
-                   f"(of {', '.join(parameters)})}} required")
-        stages.append(Stage(s["name"], tuple(s["controllers"]), tuple(s["parameters"])))
+    for k, s in enumerate(raw.stages):
+        if not (s.name and s.controllers and set(s.controllers) <= set(CONTROLLERS) and s.parameters
+                and set(s.parameters) <= set(parameters)):
+            study.refuse(f"stages[{k}]", dataclasses.asdict(s), f"{{name, controllers (of {', '.join(CONTROLLERS)}), "
+                         f"parameters (of {', '.join(parameters)})}} required")
+        stages.append(Stage(s.name, tuple(s.controllers), tuple(s.parameters)))
     if not stages:
-        refuse("stages", raw.get("stages"), "at least one stage required")
-    refine = raw.get("refine") or {}
-    rounds, step = refine.get("rounds", 2), refine.get("step", 1.5)
-    if not (isinstance(rounds, int) and rounds >= 0 and isinstance(step, (int, float)) and step > 0):
-        refuse("refine", refine, "{rounds: an integer >= 0, step: a factor > 0} required")
-    return Fit(base, errors, parameters, tuple(stages), rounds, float(step))
+        study.refuse("stages", [], "at least one stage required")
+    if not (raw.refine.rounds >= 0 and raw.refine.step > 0):
+        study.refuse("refine", dataclasses.asdict(raw.refine), "{rounds: an integer >= 0, step: a factor > 0} required")
+    return Fit(base, errors, parameters, tuple(stages), raw.refine.rounds, float(raw.refine.step))
 
 
 def residual(values: dict, controllers) -> float:
@@ -259,8 +218,8 @@ def fitted_scenario(fit: Fit, values: dict):
 class Search:
     """The runs of one fit: every evaluated point with its cells and J, in order."""
 
-    def __init__(self, fit: Fit, out: Path, pool, progress: bool = False):
-        self.fit, self.out, self.pool, self.progress = fit, Path(out), pool, progress
+    def __init__(self, fit: Fit, out: Path, pool, progress: bool = False, isolate: bool = False):
+        self.fit, self.out, self.pool, self.progress, self.isolate = fit, Path(out), pool, progress, isolate
         self.base = load_scenario(fit.base)
         self.points: list[dict] = []
         self.sweeps = 0
@@ -285,7 +244,7 @@ class Search:
         self.sweeps += 1
         # named by what it runs, so a repeated fit resumes it and a changed one gets a new folder
         folder = self.out / run_id([base_text(scenario), repr(grid), repr(vectors)])
-        result = run_sweep(scenario, folder, executor=self.pool, progress=self.progress)
+        result = run_sweep(scenario, folder, executor=self.pool, isolate=self.isolate, progress=self.progress)
         self.runs += len(result.rows)
         self.run_time_s += sum(r.get("wall_time_s") or 0.0 for r in result.rows)
         prefix = ERROR_PREFIXES[self.fit.errors]
@@ -327,13 +286,15 @@ def _same(a, b) -> bool:
         return a == b
 
 
-def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = False) -> dict:
+def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, executor=None, isolate: bool = False,
+            progress: bool = False) -> dict:
     """Every stage in order (each starts from the previous stages' best values), then the three
-    controllers at the final values. Returns the report (also written to ``out/fit.json``)."""
+    controllers at the final values, on ``executor`` (default: a process pool of ``workers``;
+    ``isolate`` as `run_sweep`'s). Returns the report (also written to ``out/fit.json``)."""
     start = time.perf_counter()
-    pool = process_pool(workers)
-    try:
-        search = Search(fit, Path(out), pool, progress)
+    shared = contextlib.nullcontext((executor, isolate)) if executor is not None else executor_for(workers)
+    with shared as (pool, isolated):
+        search = Search(fit, Path(out), pool, progress, isolated)
         values = {name: p.start for name, p in fit.parameters.items()}
         stages = []
         for stage in fit.stages:
@@ -342,8 +303,6 @@ def run_fit(fit: Fit, out: str | Path, *, workers: int = 1, progress: bool = Fal
             stages.append({"stage": stage.name, "controllers": list(stage.controllers),
                            "values": values, "residual": best["residual"]})
         final = search.evaluate(values, {}, CONTROLLERS)[0]
-    finally:
-        pool.shutdown(wait=True)
     report = {
         "base": fit.base.name, "errors": fit.errors, "values": values, "stages": stages,
         "cells": {f"{c}:{k}": v for (c, k), v in final["cells"].items()},

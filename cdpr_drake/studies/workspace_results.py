@@ -10,8 +10,12 @@ grid's chunks run in the sweep's process pool.
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
 
+from ..experiment.progress import ProgressBar
 from ..workspace import RequiredWrenches, WorkspaceResult, analyze, feasible, static_wrench
 
 #: Below this many pose-wrench checks (~10 s on one core) `run` does not start a pool: a
@@ -76,11 +80,11 @@ def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> Non
     """A horizontal slice (``result`` of one z) as a PNG heat map of the capacity margin:
     infeasible positions grey, the exit points as triangles, the path's ground track dashed
     and its part at this height solid."""
-    from ..results.plots import _figure, _save
+    from ..results.plots import new_figure, save_figure
     x, y, z = result.axes
     margin = result.margin[:, :, 0].T
     feasible = result.feasible[:, :, 0].T
-    fig = _figure(8.2, 5.8)
+    fig = new_figure(8.2, 5.8)
     ax = fig.add_subplot()
     half = 0.5 * result.step
     extent = (x[0] - half, x[-1] + half, y[0] - half, y[-1] + half)
@@ -103,7 +107,7 @@ def plot_slice(model, result: WorkspaceResult, path, file, *, title: str) -> Non
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=3, fontsize=8, frameon=False)
-    _save(fig, file)
+    save_figure(fig, file)
 
 
 def _margin_colors(margin: np.ndarray, top: float, *, linear: bool = False) -> np.ndarray:
@@ -169,6 +173,21 @@ def required_text(required: RequiredWrenches) -> str:
     return text
 
 
+class PositionProgress(ProgressBar):
+    """The progress of a workspace over its grid's positions, with the checks per minute."""
+
+    def __init__(self, checks_per_position: float, enabled: bool):
+        super().__init__("workspace", enabled)
+        self.per_position, self.start = checks_per_position, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        elapsed = time.perf_counter() - self.start
+        rate = done * self.per_position / elapsed * 60 if elapsed > 0 else 0.0
+        left = elapsed / done * (total - done) if done else float("nan")
+        eta = f", ~{left:.0f} s left" if done < total and math.isfinite(left) else ""
+        self.draw(done, total, f"{done}/{total} positions, {rate / 1e6:.1f} M checks/min{eta}   ")
+
+
 def run(model, out, *, path=None, slices=None, progress: bool = False, workers: int = 1,
         **options) -> dict:
     """`workspace.analyze` plus its results folder ``out``: workspace.npz, poses.csv,
@@ -193,9 +212,11 @@ def run(model, out, *, path=None, slices=None, progress: bool = False, workers: 
         options.get("required", RequiredWrenches()).count
     pool = process_pool(workers, max_tasks_per_child=1_000_000) \
         if workers > 1 and checks >= POOL_MIN_CHECKS else None
+    bar = PositionProgress(checks / positions, progress)
     try:
-        result = analyze(model, progress=progress, executor=pool, **options)
+        result = analyze(model, progress=bar, executor=pool, **options)
     finally:
+        bar.finish()
         if pool is not None:
             pool.terminate()               # idle (done) or interrupted: its workers go
     

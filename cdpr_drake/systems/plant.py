@@ -53,7 +53,7 @@ from pydrake.systems.primitives import Demultiplexer
 from .. import _kernels, dynamics, kinematics, layouts, tension
 from ..truth import cables as cable_models, homing
 from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
-from ..model import CdprModel
+from ..model import CONTROL_PERIOD, CdprModel
 from ..truth.tension_sensors import TensionSensors, measure
 
 
@@ -103,10 +103,11 @@ class CdprPlant(Diagram):
     group 0 (or continuous state) is the leaf's.
     """
 
-    def __init__(self, model: CdprModel, *, time_step: float = 5e-4, initial_pose=None,
+    def __init__(self, model: CdprModel, *, time_step: float = CONTROL_PERIOD, initial_pose=None,
                  cables: RigidCables | ElasticCables = RigidCables(),
                  drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
-                 tension_sensors: TensionSensors = TensionSensors(), encoder_homing: str = "under_load",
+                 tension_sensors: TensionSensors = TensionSensors(),
+                 encoder_homing: str = homing.ENCODER_HOMINGS[0],
                  name: str = "cdpr_plant"):
         super().__init__()
         homing.check_homing(encoder_homing)
@@ -162,7 +163,7 @@ class _Dynamics(LeafSystem):
     ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
 
     def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors,
-                 encoder_homing: str = "under_load"):
+                 encoder_homing: str):
         super().__init__()
         self.model = model
         self._homing = encoder_homing

@@ -64,9 +64,8 @@ class DrawingPointFriction:
         if not (math.isfinite(self.sliding_speed) and self.sliding_speed > 0):
             raise ValueError(f"drawing_point_friction.sliding_speed: {self.sliding_speed!r} given; a "
                              "positive speed [m/s] required")
-        w = np.asarray(self.winch_directions, dtype=float)
         return np.ascontiguousarray(np.column_stack((
-            winch_direction_rows(w[0] if w.shape == (1, 3) else w, num_cables),
+            winch_direction_rows(self.winch_directions, num_cables),
             np.full(num_cables, float(self.coefficient)))))
 
 
@@ -265,9 +264,10 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
 
 def winch_direction_rows(value, m: int) -> np.ndarray:
     """The unit directions w_i from each drawing point toward its winch, (m, 3): one direction
-    for all or one per drawing point (normalised), or a ValueError naming the field."""
+    for all (a 3-vector, or a list of one) or one per drawing point (normalised), or a
+    ValueError naming the field."""
     w = np.asarray(value, dtype=float)
-    w = np.broadcast_to(w, (m, 3)).copy() if w.shape == (3,) else w
+    w = np.broadcast_to(w.reshape(3), (m, 3)).copy() if w.shape in ((3,), (1, 3)) else w
     n = np.linalg.norm(w, axis=-1) if w.ndim == 2 else None
     if w.shape != (m, 3) or not np.all(np.isfinite(w)) or np.any(n < 1e-12):
         raise ValueError(f"drawing_point_friction.winch_directions: {np.asarray(value).tolist()} given; "

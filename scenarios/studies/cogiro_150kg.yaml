@@ -1,9 +1,13 @@
 # Held out, not fitted: the adaptive controller's estimate of the unloaded platform at the end
 # of the run (after the drop; the paper, Section V-C: 150 kg for 93 kg, "may be due to
 # non-modeled frictions induced by the drawing point eyelets"), on the calibrated CoGiRo and
-# with each candidate explanation changed. Run by `make fidelity`, which layers the fit's values
-# on the base first (the candidates then run on the robot just fitted, in a folder of their own).
+# with each candidate explanation changed. Run by `make fidelity` (cdpr-drake study
+# scenarios/studies/cogiro_150kg.yaml --out results/fidelity/mass --table docs/fidelity): the fit
+# runs first (in OUT/fit) and its values are layered on the base (the candidates then run on the
+# robot just fitted, in a folder of their own).
 base: ../cogiro_realistic.yaml
+fit: cogiro_table_i_fit.yaml
+table: final_mass_estimate
 controllers: [adaptive]
 errors: encoder_estimate
 cases:

@@ -3,8 +3,8 @@
 # (as --scenario-text) layered on `base`, run for every controller; each of the 12 cells is
 # reported as its change from the rigid run [%]. Run it and write the table and figure with
 #   make fidelity
-# (python -m cdpr_drake.studies.fidelity scenarios/studies/cogiro_fidelity.yaml --out results/fidelity
-#  --table docs/fidelity; resumes case by case, run by run).
+# (cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity --table docs/fidelity;
+#  resumes case by case, run by run).
 base: ../cogiro_pick_and_place.yaml
 controllers: [pd, feedforward, adaptive]
 # The paper measured no pose: Table I is the encoder estimate e_x = J^+ R e_q (Section V-B), so

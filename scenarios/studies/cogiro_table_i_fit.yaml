@@ -8,7 +8,8 @@
 # The base is the realistic CoGiRo; what is not fitted keeps its value there (damping, drum-side length 5 m, which only
 # scales k = EA / (chord + d) and so trades against EA, the sensors, the calibration errors,
 # the 20-bit encoders and the 1-sample delay, whose effects the ablation shows to be below 5 %).
-# Run with the ablation by `make fidelity`.
+# Run by `make fidelity` (before the 150 kg candidates), or alone: cdpr-drake study
+# scenarios/studies/cogiro_table_i_fit.yaml --out results/fidelity/fit --table docs/fidelity.
 base: ../cogiro_realistic.yaml
 errors: encoder_estimate
 parameters:
