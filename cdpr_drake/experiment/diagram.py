@@ -151,9 +151,9 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
     plant, friction, ctrl = blocks["cdpr_plant"], blocks["winch_friction"], blocks["controller"]
     td, torque = blocks["tension_distribution"], blocks["motor_torque"]
     connect = builder.Connect
-    connect(plant.GetOutputPort("motor_speeds"), friction.GetInputPort("motor_speeds"))
-    connect(friction.GetOutputPort("friction"), plant.GetInputPort("friction"))
-    connect(blocks["payload_schedule"].GetOutputPort("payload"), plant.GetInputPort("payload"))
+    connect(plant.get_motor_speeds_output_port(), friction.get_motor_speeds_input_port())
+    connect(friction.get_friction_output_port(), plant.get_friction_input_port())
+    connect(blocks["payload_schedule"].get_payload_output_port(), plant.get_payload_input_port())
     faults, fault_blocks = scenario.faults, {}
     sensed = plant
     if sensors_enabled(faults):
@@ -162,30 +162,31 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
             angle_noise_std=faults.encoder_noise_std, speed_noise_std=faults.encoder_speed_noise_std,
             seed=faults.noise_seed, delay_samples=faults.sensor_delay_samples,
             initial_angles=kinematics.motor_angles(model, kinematics.cable_lengths(model, initial_pose))))
-        connect(plant.GetOutputPort("motor_angles"), sensed.GetInputPort("motor_angles"))
-        connect(plant.GetOutputPort("motor_speeds"), sensed.GetInputPort("motor_speeds"))
-    connect(sensed.GetOutputPort("motor_angles"), ctrl.GetInputPort("motor_angles"))
-    connect(sensed.GetOutputPort("motor_speeds"), ctrl.GetInputPort("motor_speeds"))
-    connect(blocks["trajectory"].GetOutputPort("desired"), ctrl.GetInputPort("desired"))
+        connect(plant.get_motor_angles_output_port(), sensed.get_motor_angles_input_port())
+        connect(plant.get_motor_speeds_output_port(), sensed.get_motor_speeds_input_port())
+    # the controller is any System with the port contract (`systems.controller`): its ports by name
+    connect(sensed.get_motor_angles_output_port(), ctrl.GetInputPort("motor_angles"))
+    connect(sensed.get_motor_speeds_output_port(), ctrl.GetInputPort("motor_speeds"))
+    connect(blocks["trajectory"].get_desired_output_port(), ctrl.GetInputPort("desired"))
     if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
-        connect(plant.GetOutputPort("measured_tensions"), ctrl.GetInputPort("measured_tensions"))
-    connect(ctrl.GetOutputPort("wrench_command"), td.GetInputPort("wrench"))
-    connect(ctrl.GetOutputPort("pose_estimate"), td.GetInputPort("pose"))
-    connect(td.GetOutputPort("tensions"), torque.GetInputPort("tensions"))
-    connect(ctrl.GetOutputPort("joint_feedforward"), torque.GetInputPort("joint_feedforward"))
-    applied = torque.GetOutputPort("motor_torque")
+        connect(plant.get_measured_tensions_output_port(), ctrl.GetInputPort("measured_tensions"))
+    connect(ctrl.GetOutputPort("wrench_command"), td.get_wrench_input_port())
+    connect(ctrl.GetOutputPort("pose_estimate"), td.get_pose_input_port())
+    connect(td.get_tensions_output_port(), torque.get_tensions_input_port())
+    connect(ctrl.GetOutputPort("joint_feedforward"), torque.get_joint_feedforward_input_port())
+    applied = torque.get_motor_torque_output_port()
     if faults.torque_limit is not None:
         limit = np.full(m, float(faults.torque_limit))
         saturation = fault_blocks["torque_saturation"] = builder.AddNamedSystem(
             "torque_saturation", Saturation(-limit, limit))
         connect(applied, saturation.get_input_port())
         applied = saturation.get_output_port()
-    connect(applied, plant.GetInputPort("motor_torque"))
+    connect(applied, plant.get_motor_torque_input_port())
     if pulse_enabled(faults):
         pulse = faults.external_wrench
         fault_blocks["external_wrench"] = builder.AddNamedSystem("external_wrench", WrenchPulse(
             pulse.wrench, start=pulse.start, duration=pulse.duration))
-        connect(fault_blocks["external_wrench"].get_output_port(), plant.GetInputPort("external_wrench"))
+        connect(fault_blocks["external_wrench"].get_wrench_output_port(), plant.get_external_wrench_input_port())
     return fault_blocks
 
 

@@ -39,6 +39,7 @@ A law class that overrides `feedforward` without `compiled_update` gets the gene
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable
 
 import numpy as np
@@ -47,6 +48,10 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CONTROL_PERIOD, CdprModel, per_cable
+from .ports import port_getters
+
+#: The outputs of the controller port contract (module docstring), every controller's.
+CONTRACT_OUTPUTS = tuple(f for f in layouts.CONTROLLER_FIELDS if f not in layouts.CONTROLLER_INTERNAL)
 
 #: The RMS length residual [m] up to which the controllers take the least-squares forward
 #: kinematics as their pose estimate (the other settings: `kinematics.forward_kinematics`'s). A
@@ -151,6 +156,7 @@ class ControlLaw:
         return None
 
 
+@port_getters(inputs=layouts.CONTROLLER_INPUTS, outputs=CONTRACT_OUTPUTS)
 class CdprController(Diagram):
     """A joint-space controller (Fig. 3 and 4): FK, errors, f_PD, held outputs, and the
     feedforward of its `ControlLaw` ``law`` (module docstring). ``compiled=False`` runs the
@@ -214,6 +220,10 @@ class CdprController(Diagram):
                 builder.ExportOutput(split.get_output_port(i), key)
         builder.BuildInto(self)
         self.set_name(name)
+        for port_name in extra_inputs:       # the law's own ports: getters of this instance
+            setattr(self, f"get_{port_name}_input_port", functools.partial(self.GetInputPort, port_name))
+        for key in self._own:
+            setattr(self, f"get_{key}_output_port", functools.partial(self.GetOutputPort, key))
 
     def state_vector(self, context) -> np.ndarray:
         """A copy of the one discrete state group (rows: `state_rows`) in a context of this

@@ -10,8 +10,10 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
+from .ports import port_getters
 
 
+@port_getters(outputs=("wrench",))
 class WrenchPulse(LeafSystem):
     """Output port ``wrench`` (6): ``wrench`` for start <= t < start + duration, else zero.
 

@@ -8,8 +8,10 @@ from pydrake.systems.framework import LeafSystem
 from .. import _kernels
 from ..dynamics import FRICTION_MU
 from ..model import per_cable
+from .ports import port_getters
 
 
+@port_getters(inputs=("motor_speeds",), outputs=("friction",))
 class WinchFriction(LeafSystem):
     """The true winch friction of eq. 10, per winch.
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain
+from .ports import port_getters
 
 
+@port_getters(inputs=("joint_feedforward", "tensions"), outputs=("motor_torque",))
 class MotorTorque(Diagram):
     """Input ports ``joint_feedforward`` (m) tau_ff and ``tensions`` (m) t; output port
     ``motor_torque`` (m) tau_m = tau_ff + R t (eq. 11), R = diag(winch ratios)."""

@@ -6,8 +6,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
 from .. import payload
+from .ports import port_getters
 
 
+@port_getters(outputs=("payload",))
 class PayloadSchedule(Diagram):
     """The parameters of the payload carried at each time, for the plant to add to its own.
 

@@ -55,6 +55,7 @@ from ..truth import cables as cable_models, homing
 from ..truth.cables import DrawingPointFriction, ElasticCables, RigidCables
 from ..model import CONTROL_PERIOD, CdprModel
 from ..truth.tension_sensors import TensionSensors, measure
+from .ports import port_getters
 
 
 _X = layouts.PLATFORM_STATE.rows
@@ -64,6 +65,8 @@ _TWIST = layouts.PLATFORM_TWIST
 SLACK_TOLERANCE = 0.0
 #: The sample period of the continuous plant's tension sensors [s] (the 2 kHz control loop's).
 SENSOR_PERIOD = 5e-4
+#: The plant's input ports (its docstring says what each carries).
+PLANT_INPUTS = ("motor_torque", "friction", "payload", "external_wrench")
 
 
 class NonFiniteStateError(RuntimeError):
@@ -77,6 +80,7 @@ def initial_state(pose, twist=np.zeros(6)) -> np.ndarray:
     return np.concatenate((pose[0:3], quat, np.asarray(twist, dtype=float)))
 
 
+@port_getters(inputs=PLANT_INPUTS, outputs=layouts.ELASTIC_FIELDS)
 class CdprPlant(Diagram):
     """The CDPR plant (eq. 6-10 with rigid cables).
 
@@ -126,7 +130,7 @@ class CdprPlant(Diagram):
         self._leaf = leaf = builder.AddNamedSystem("dynamics", leaf_type(
             model, self.time_step, initial_pose, cables=cables, friction=drawing_point_friction,
             sensors=tension_sensors, encoder_homing=encoder_homing))
-        for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
+        for port_name in PLANT_INPUTS:
             builder.ExportInput(leaf.GetInputPort(port_name), port_name)
         self.layout = layout = leaf.layout
         if self.time_step > 0:

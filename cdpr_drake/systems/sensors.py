@@ -35,8 +35,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, Value
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import _kernels
+from .ports import port_getters
 
 
+@port_getters(inputs=("motor_angles", "motor_speeds"), outputs=("motor_angles", "motor_speeds"))
 class Encoders(Diagram):
     """The encoder model between the plant and the controller.
 

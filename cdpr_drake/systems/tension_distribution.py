@@ -27,6 +27,7 @@ from pydrake.systems.primitives import AffineSystem, Demultiplexer
 from .. import _kernels, tension
 from ..tension import qp as tension_qp
 from ..model import CONTROL_PERIOD, CdprModel
+from .ports import port_getters
 
 
 class _Distribute(LeafSystem):
@@ -54,6 +55,7 @@ class _Distribute(LeafSystem):
         out[m] = 1.0 if feasible else 0.0
 
 
+@port_getters(inputs=("wrench", "pose"), outputs=("tensions", "feasible", "failures"))
 class TensionDistribution(Diagram):
     """Eq. 9 as a block: t = distribute(W(pose), wrench, t_min, t_max, method).
 

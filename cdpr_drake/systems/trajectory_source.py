@@ -15,8 +15,10 @@ from pydrake.systems.framework import LeafSystem
 from .. import _kernels, layouts
 from ..model import CdprModel
 from ..trajectory import Trajectory
+from .ports import port_getters
 
 
+@port_getters(outputs=("desired",))
 class TrajectorySource(LeafSystem):
     """Desired platform motion and the matching motor motion, as functions of time.
 
