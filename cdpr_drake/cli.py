@@ -1,4 +1,4 @@
-"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace, study.
+"""The ``cdpr-drake`` command line: simulate, compare, diagram, sweep, workspace, plan, study.
 
 Examples:
     cdpr-drake compare scenarios/cogiro_pick_and_place.yaml --out results/paper
@@ -7,6 +7,7 @@ Examples:
     cdpr-drake diagram scenarios/cogiro_pick_and_place.yaml --controller adaptive --out adaptive.svg
     cdpr-drake sweep scenarios/cogiro_payload_sweep.yaml --out results/payload_sweep --workers 2
     cdpr-drake workspace scenarios/cogiro_pick_and_place.yaml --out results/workspace
+    cdpr-drake plan scenarios/cogiro_pick_and_place.yaml --out results/plan --margin 100
     cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity --workers 2
 """
 
@@ -162,7 +163,7 @@ def _adaptive(scenario, name: str) -> bool:
     return isinstance(scenario.controllers.get(name), DualSpaceAdaptiveConfig)
 
 
-def _load(args) -> "object":
+def _load(args, validate: bool = True) -> "object":
     """The scenario of ``args``; an empty file is refused (it would run every default)."""
     try:
         text = Path(args.scenario).read_text()
@@ -173,7 +174,7 @@ def _load(args) -> "object":
         raise ScenarioError(f"{args.scenario}: the file sets no field (it is empty or only "
                             "comments); write `{}` in it to run the built-in defaults, the "
                             "paper's 60 s pick-and-place")
-    return load_scenario(args.scenario, overrides=args.scenario_text or ())
+    return load_scenario(args.scenario, overrides=args.scenario_text or (), validate=validate)
 
 
 class CliError(Exception):
@@ -289,7 +290,7 @@ def cmd_compare(args) -> int:
     if _paper_note(scenario):
         title += "\n" + _paper_note(scenario)
     text = (title + "\n" + report.table_i(results, paper=paper)
-            + "\n\nThe paper's own estimate e_x = J^+ R e_q (all the real robot could measure)\n"
+            + "\n\nThe paper's own estimate e_x = -J^+ R e_q (all the real robot could measure)\n"
             + report.table_i(results, estimated=True, paper=paper) + "\n")
     extra = "\n".join(
         f"{n:<12} TD failures {r.get('td_failures')}, slack samples {r.get('slack_events')}, "
@@ -456,6 +457,21 @@ def cmd_workspace(args) -> int:
     return EXIT_INTERRUPTED if summary["partial"] else 0
 
 
+def cmd_plan(args) -> int:
+    """The scenario's path retimed to the robot's limits (`studies.plan`)."""
+    from .planning import PlanError
+    from .studies import plan
+    options = {k: getattr(args, k) for k in ("margin", "grid", "rest") if getattr(args, k) is not None}
+    try:
+        result = plan.plan(plan.validated(_load(args, validate=False)), **options)
+    except (PlanError, ModuleNotFoundError) as e:
+        raise CliError(f"plan: {e}") from None
+    files = plan.write(result, args.out)
+    print(plan.summary(result), end="")
+    print(f"wrote {', '.join(files)} to {args.out}")
+    return 0 if result.verification.infeasible == 0 else EXIT_FAILED
+
+
 DESCRIPTION = """\
 Simulate and compare controllers of cable-driven parallel robots (CDPR) with Drake.
 
@@ -524,6 +540,34 @@ by their keys (scenarios/studies/ holds both kinds):
     each stage one or more sweeps in DIR; tables fit.md, fit.json and held_out.md.
 Running the same command again resumes: finished runs are kept, only what is missing runs.
 Example: cdpr-drake study scenarios/studies/cogiro_fidelity.yaml --out results/fidelity --workers 2"""
+
+
+WORKSPACE_HELP = ("the wrench-feasible workspace on a grid: volume, margin slices (PNG), a 3-D point "
+                  "cloud (HTML), every pose (CSV)")
+PLAN_HELP = ("retime the scenario's path to the robot's limits (shortest minimum-jerk moves, the "
+             "time-optimal bound)")
+WORKSPACE_DESCRIPTION = ("Where the scenario's robot holds its platform with the payload's "
+    "mass range (default 0 to payload.mass, at payload.com) with every "
+    "cable in [t_min, t_max]; per position the capacity margin [N] and "
+    "the largest payload [kg]. Writes workspace.npz, poses.csv, "
+    "summary.json, slice_z*.png and workspace.html to DIR; Ctrl-C "
+    "keeps what is done.")
+PLAN_DESCRIPTION = ("Keeps the scenario's path and retimes each move: the shortest "
+    "minimum-jerk duration with every cable in [t_min + margin, "
+    "t_max - margin] and the motors within their limits, the "
+    "time-optimal bound (TOPP-RA), the binding constraint, checked "
+    "on a 10x finer grid. Writes scenario.yaml (the planned "
+    "scenario), plan.json, summary.txt, tensions.png and "
+    "phase_plane.png to DIR; needs the plan extra (toppra).")
+
+
+def results_command(sub, common, name: str, **texts):
+    """The parser of a command that reads a SCENARIO (``common``) and writes a results folder
+    --out DIR; ``texts``: add_parser's help and description."""
+    p = sub.add_parser(name, **texts)
+    common(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    return p
 
 
 def _workers(text: str) -> int:
@@ -614,16 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an ablation's cases to run (their ids, e.g. sensor_delay_1_sample); no table")
     p.set_defaults(func=cmd_study)
 
-    p = sub.add_parser("workspace", help="the wrench-feasible workspace on a grid: volume, margin "
-                                         "slices (PNG), a 3-D point cloud (HTML), every pose (CSV)",
-                       description="Where the scenario's robot holds its platform with the payload's "
-                                   "mass range (default 0 to payload.mass, at payload.com) with every "
-                                   "cable in [t_min, t_max]; per position the capacity margin [N] and "
-                                   "the largest payload [kg]. Writes workspace.npz, poses.csv, "
-                                   "summary.json, slice_z*.png and workspace.html to DIR; Ctrl-C "
-                                   "keeps what is done.")
-    common(p)
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder (created)")
+    p = results_command(sub, common, "workspace", help=WORKSPACE_HELP, description=WORKSPACE_DESCRIPTION)
     p.add_argument("--step", type=float, default=0.25, help="grid step [m] (default 0.25)")
     p.add_argument("--mass-min", type=float, metavar="KG", help="lightest payload (default 0)")
     p.add_argument("--mass-max", type=float, metavar="KG",
@@ -639,6 +674,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="local worker processes, 1 or more (default: one per CPU)")
     p.set_defaults(func=cmd_workspace)
+
+    p = results_command(sub, common, "plan", help=PLAN_HELP, description=PLAN_DESCRIPTION)
+    p.add_argument("--margin", type=float, metavar="N", help="tension margin off both bounds "
+                                                             "[N] (default 100)")
+    p.add_argument("--grid", type=int, metavar="K", help="grid intervals a move (default 200)")
+    p.add_argument("--rest", type=float, metavar="S",
+                   help="every rest's duration [s] (default: the scenario's rests kept)")
+    p.set_defaults(func=cmd_plan)
     return parser
 
 
