@@ -49,6 +49,12 @@ def run(capsys, *argv):
     return code, captured.out, captured.err
 
 
+def cpu_seconds(pid: int) -> float:
+    """The user + system CPU time [s] a process has used so far (Linux /proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def metrics_of(folder) -> dict:
     return json.loads((Path(folder) / "metrics.json").read_text())
 
@@ -86,7 +92,7 @@ def test_results_folder_contents(compared):
     _, out = compared
     folder = out / "adaptive"
     expected = {"metrics.json", "logs.npz", "tracking_errors.png", "motor_torques.png", "cable_tensions.png",
-                "parameter_estimates.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
+                "parameter_estimates.png", "pose_estimate.png", "diagram.dot", "scenario.yaml"} | ({"diagram.svg"} if HAVE_DOT else set())
     assert expected <= {p.name for p in folder.iterdir()}
     assert "parameter_estimates.png" not in {p.name for p in (out / "pd").iterdir()}
     assert "signals.csv" not in {p.name for p in folder.iterdir()}  # only with --csv
@@ -133,7 +139,11 @@ def test_full_logs_and_csv_keep_every_sample(capsys, tmp_path):
     header = lines[0].split(",")
     assert header[:7] == ["t", "x", "y", "z", "phi", "theta", "psi"] and "t8" in header
     assert len(lines) == 302
-    np.testing.assert_allclose(np.loadtxt(lines[1:], delimiter=",")[:, 1:7], full["pose"], rtol=1e-8, atol=1e-12)
+    body = np.loadtxt(lines[1:], delimiter=",")
+    np.testing.assert_allclose(body[:, 1:7], full["pose"], rtol=1e-8, atol=1e-12)
+    hat = header.index("x_hat")
+    assert header[hat:hat + 6] == ["x_hat", "y_hat", "z_hat", "phi_hat", "theta_hat", "psi_hat"]
+    np.testing.assert_allclose(body[:, hat:hat + 6], full["pose_estimate"], rtol=1e-8, atol=1e-12)
     assert metrics_of(tmp_path / "full") == {**metrics_of(tmp_path / "sparse"), **{
         k: metrics_of(tmp_path / "full")[k] for k in TIMING_KEYS}}  # metrics use every sample either way
 
@@ -323,7 +333,11 @@ def test_ctrl_c_stops_a_long_run_promptly_and_keeps_its_results(tmp_path):
     try:
         started = process.stderr.readline().decode()  # "NAME: simulating 100000 s ...", then it runs
         assert "simulating 100000 s" in started
-        time.sleep(2.0)
+        # 2 s of its CPU time (the diagram built, the kernels loaded, simulating): on a loaded
+        # machine 2 s of wall time can end before it simulates, and Ctrl-C then keeps nothing
+        begun = cpu_seconds(process.pid)
+        while process.poll() is None and cpu_seconds(process.pid) - begun < 2.0:
+            time.sleep(0.05)
         process.send_signal(signal.SIGINT)
         stdout, _ = process.communicate(timeout=60)
     finally:  # never leave a 28-hour run behind

@@ -38,6 +38,7 @@ from ..config import load_scenario
 from ..config.scenario import SweepConfig
 from ..config.sweep import run_id
 from ..experiment.sweep_results import read_runs_csv
+from ..results.metrics import COMPLETED
 from ..experiment.sweep_runner import executor_for, run_sweep
 from ..results.plots import new_figure, save_figure
 from ..results.report import COLUMN_TITLES, PAPER_TABLE_I, write_atomic
@@ -169,7 +170,7 @@ def case_column(study: Study, out: str | Path, column: str, controller: str) -> 
                 if r["controller"] == controller]
         if not rows:
             raise StudyError(f"{Path(out) / case.folder}: no {controller} run (run the study first)")
-        out_rows.append((case, rows[0].get(column) if rows[0]["status"] == "complete" else None))
+        out_rows.append((case, rows[0].get(column) if rows[0]["status"] in COMPLETED else None))
     return out_rows
 
 
