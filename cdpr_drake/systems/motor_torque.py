@@ -11,8 +11,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain
+from .ports import port_getters
 
 
+@port_getters(inputs=("joint_feedforward", "tensions"), outputs=("motor_torque",))
 class MotorTorque(Diagram):
     """Input ports ``joint_feedforward`` (m) tau_ff, ``tensions`` (m) t and one (m) for each name
     of ``added`` (torques added as they are); output port ``motor_torque`` (m)

@@ -57,8 +57,9 @@ from pydrake.systems.primitives import Demultiplexer
 from .. import _kernels, dynamics, kinematics, layouts, tension
 from ..truth import cables as cable_models, catenary, homing
 from ..truth.cables import DrawingPointFriction, ElasticCables, ElasticCatenaryCables, RigidCables
-from ..model import CdprModel
+from ..model import CONTROL_PERIOD, CdprModel
 from ..truth.tension_sensors import TensionSensors, measure
+from .ports import port_getters
 
 
 _X = layouts.PLATFORM_STATE.rows
@@ -68,6 +69,8 @@ _TWIST = layouts.PLATFORM_TWIST
 SLACK_TOLERANCE = 0.0
 #: The sample period of the continuous plant's tension sensors [s] (the 2 kHz control loop's).
 SENSOR_PERIOD = 5e-4
+#: The plant's input ports (its docstring says what each carries).
+PLANT_INPUTS = ("motor_torque", "friction", "payload", "external_wrench")
 
 
 class NonFiniteStateError(RuntimeError):
@@ -81,6 +84,7 @@ def initial_state(pose, twist=np.zeros(6)) -> np.ndarray:
     return np.concatenate((pose[0:3], quat, np.asarray(twist, dtype=float)))
 
 
+@port_getters(inputs=PLANT_INPUTS, outputs=layouts.CATENARY_FIELDS)
 class CdprPlant(Diagram):
     """The CDPR plant (eq. 6-10 with rigid cables).
 
@@ -107,10 +111,11 @@ class CdprPlant(Diagram):
     group 0 (or continuous state) is the leaf's.
     """
 
-    def __init__(self, model: CdprModel, *, time_step: float = 5e-4, initial_pose=None,
+    def __init__(self, model: CdprModel, *, time_step: float = CONTROL_PERIOD, initial_pose=None,
                  cables: RigidCables | ElasticCables | ElasticCatenaryCables = RigidCables(),
                  drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
-                 tension_sensors: TensionSensors = TensionSensors(), encoder_homing: str = "under_load",
+                 tension_sensors: TensionSensors = TensionSensors(),
+                 encoder_homing: str = homing.ENCODER_HOMINGS[0],
                  name: str = "cdpr_plant"):
         super().__init__()
         homing.check_homing(encoder_homing)
@@ -125,7 +130,7 @@ class CdprPlant(Diagram):
         self._leaf = leaf = builder.AddNamedSystem("dynamics", leaf_type(
             model, self.time_step, initial_pose, cables=cables, friction=drawing_point_friction,
             sensors=tension_sensors, encoder_homing=encoder_homing))
-        for port_name in ("motor_torque", "friction", "payload", "external_wrench"):
+        for port_name in PLANT_INPUTS:
             builder.ExportInput(leaf.GetInputPort(port_name), port_name)
         self.layout = layout = leaf.layout
         if self.time_step > 0:
@@ -162,7 +167,7 @@ class _Dynamics(LeafSystem):
     ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
 
     def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors,
-                 encoder_homing: str = "under_load"):
+                 encoder_homing: str):
         super().__init__()
         self.model = model
         self._homing = encoder_homing
