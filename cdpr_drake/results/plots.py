@@ -210,7 +210,7 @@ def pose_estimate(name: str, logs: dict, path: Path | None, events=()) -> None:
     _set_data(frame, t, (np.column_stack((true_e[:, 0], est_e[:, 0])), magnitudes,
                          np.column_stack((true_e[:, 1], est_e[:, 1])), angles,
                          np.column_stack((true_e[:, 2], est_e[:, 2])), np.zeros((len(t), 0))))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
@@ -572,7 +572,7 @@ def compare_ring_down(curves: dict, path: Path | None) -> None:
     names = list(dict.fromkeys(event for run in curves.values() for event in run["ring_down"]))
     if not names:
         return
-    fig = _figure(5.0 * len(names) + 2.4, 4.0, right=2.6)
+    fig = new_figure(5.0 * len(names) + 2.4, 4.0, right=2.6)
     axes = fig.subplots(1, len(names), sharey=True, squeeze=False)[0]
     for ax, event in zip(axes, names):
         for k, (name, run) in enumerate(curves.items()):
@@ -588,7 +588,7 @@ def compare_ring_down(curves: dict, path: Path | None) -> None:
         ax.legend(fontsize=8, **({"loc": "upper left", "bbox_to_anchor": (1.01, 1.0)} if ax is axes[-1] else {}))
     axes[0].set_ylabel("0.5-3 Hz tension / its first peak")
     fig.suptitle("Ring-down of the cable tensions (the largest over the cables)")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:
