@@ -403,12 +403,10 @@ def test_workers_below_one_is_a_usage_error(capsys, tmp_path, command, workers):
     assert "internal error" not in stderr
 
 
-def test_every_shipped_scenario_and_study_is_listed_in_the_readme():
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Scenarios"):]
-    section = section[:section.index("\n## ", 1)]
+def test_every_shipped_scenario_and_study_is_listed_in_the_scenarios_page():
+    text = (ROOT / "docs" / "reference" / "scenarios.md").read_text()
     for path in sorted((ROOT / "scenarios").rglob("*.yaml")):
-        assert f"`{path.relative_to(ROOT / 'scenarios')}`" in section, path.name
+        assert f"`{path.relative_to(ROOT / 'scenarios')}`" in text, path.name
 
 
 def test_meshcat_writes_a_replay_coloured_over_the_run_tensions(capsys, tmp_path):
@@ -492,17 +490,13 @@ def test_controller_module_mistakes_are_one_line(capsys, tmp_path, spec, needle)
     assert code == 2 and needle in stderr and stderr.count("\n") == 1
 
 
-def test_the_readme_controller_runs_as_written(capsys, tmp_path):
-    """The minimal controller of the README ("Your own controller, from the command line"),
-    copied out as a user would, runs with --controller-module and holds the platform better than
-    the joint PD alone (its gravity compensation removes the PD's static sag)."""
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("### Your own controller, from the command line"):]
-    code_block = section[section.index("```python\n") + len("```python\n"):]
-    (tmp_path / "gravity_pd.py").write_text(code_block[:code_block.index("```")])
+def test_the_tutorial_controller_holds_better_than_the_joint_pd(capsys, tmp_path):
+    """The custom-controller tutorial's law (examples/gravity_pd.py:GravityPD), run with
+    --controller-module, holds the platform better than the joint PD alone (its gravity
+    compensation removes the PD's static sag)."""
     argv = ("simulate", STATIC_HOLD, "--scenario-text", "{duration: 0.2}")
-    code, _, _ = run(capsys, *argv, "--controller-module", f"{tmp_path / 'gravity_pd.py'}:GravityPD",
-                     "--out", tmp_path / "mine")
+    code, _, _ = run(capsys, *argv, "--controller-module",
+                     f"{ROOT / 'examples' / 'gravity_pd.py'}:GravityPD", "--out", tmp_path / "mine")
     assert code == 0
     code, _, _ = run(capsys, *argv, "--controller", "pd", "--out", tmp_path / "pd")
     mine, pd = metrics_of(tmp_path / "mine"), metrics_of(tmp_path / "pd")
@@ -510,12 +504,11 @@ def test_the_readme_controller_runs_as_written(capsys, tmp_path):
     assert mine["max_pte_mm"] < 0.5 * pd["max_pte_mm"]
 
 
-def test_the_readme_sweep_section_runs_as_written(capsys, tmp_path):
-    """The `sweep` block of the README ("Sweeps and Monte Carlo"), copied into a scenario file
+def test_the_sweeps_tutorial_block_runs_as_written(capsys, tmp_path):
+    """The `sweep` block of the sweeps tutorial (docs/tutorials/sweeps.md), copied into a scenario file
     on the paper scenario, is accepted by `cdpr-drake sweep` (its axes do not overlap); an
     override shrinks each axis to one value and the random draws to one sample: one run."""
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Sweeps and Monte Carlo"):]
+    section = (ROOT / "docs" / "tutorials" / "sweeps.md").read_text()
     block = section[section.index("```yaml\n") + len("```yaml\n"):]
     (tmp_path / "swept.yaml").write_text(f"{Path(PAPER).read_text()}\n{block[:block.index('```')]}")
     shrink = ('{duration: 0.05, sweep: {grid: {payload.mass: [0.0], "payload.com[0]": [0.0], '
