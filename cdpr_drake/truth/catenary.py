@@ -559,7 +559,8 @@ def length_for_tension_into(a, b, tension, d, w, EA, y, span, row):
     """The unstretched length L off the drum whose catenary from A = ``a`` to B = ``b`` has the
     tension ``tension`` at B: Newton on L with dT_B/dL of (C6), from the straight cable's
     (l + d) / (1 + t / EA), each L's catenary solved from ``y`` (`solve_cable`: (0, 0) is a
-    cold start). Returns L (``y`` and ``row``, `end_forces_into`'s, at it), -1 if it failed."""
+    cold start), until T_B is ``tension`` to 1e-10. Returns L (``y`` and ``row``,
+    `end_forces_into`'s, at it), -1 if it failed."""
     dx, dy, Z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
     X = math.sqrt(dx * dx + dy * dy)
     L = (math.sqrt(X * X + Z * Z) + d) / (1.0 + tension / EA)
@@ -568,13 +569,10 @@ def length_for_tension_into(a, b, tension, d, w, EA, y, span, row):
         if not (L > 0.0 and solve_cable(X, Z, L, d, w, EA, y, span, counts)):
             return -1.0
         end_forces_into(a, b, L, d, w, EA, y, span, row)
-        change = (row[CE_TENSION_B] - tension) / row[CE_TENSION_B_LENGTH]
-        L -= change
-        if abs(change) <= 1e-14 * L:
-            if solve_cable(X, Z, L, d, w, EA, y, span, counts):
-                end_forces_into(a, b, L, d, w, EA, y, span, row)
-                return L
-            return -1.0
+        # 1e-10 of the tension: above what the span's own tolerance leaves (~1e-11)
+        if abs(row[CE_TENSION_B] - tension) <= 1e-10 * tension:
+            return L
+        L -= (row[CE_TENSION_B] - tension) / row[CE_TENSION_B_LENGTH]
     return -1.0
 
 
