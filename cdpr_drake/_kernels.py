@@ -48,7 +48,7 @@ from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
 #: kernels freeze at compile time. An edit of any of them recompiles them all (`_cache`).
 COMPILED_SOURCES = ("layouts", "_kernels", "_composite_kernels", "tension/_polygon", "truth/cables",
-                    "truth/catenary", "workspace", "planning/path_constraints")
+                    "truth/catenary", "workspace", "planning/path_constraints", "active_damping")
 _cache.invalidate_stale(Path(__file__).parent, COMPILED_SOURCES)
 
 _jit = numba.njit(cache=True, error_model="numpy")

@@ -118,6 +118,21 @@ controllers:
   composite+elastic: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
     elasticity: *belief
+  # The adaptive and composite controllers with active damping of the ringing from the tension
+  # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults, with
+  # the joint damping K_d they were designed with).
+  adaptive+damping: !DualSpaceAdaptiveConfig
+    <<: *table_ii
+    kd: 7.0
+    damping: &damping
+      drawing_point_friction: # believed (identified on the robot): the plant's; the sensors are at the drum
+        coefficient: 0.08
+        winch_directions: [[0.0, 0.0, -1.0]]
+        sliding_speed: 0.001
+  composite+damping: !DualSpaceCompositeAdaptiveConfig
+    <<: *composite
+    kd: 7.0
+    damping: *damping
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

@@ -25,7 +25,7 @@ LAYERS = {
                 "the compiled per-sample math, its cache guard, the rows of every stacked vector"),
     "model": (("model",), "the robot's data (`CdprModel`)"),
     "math": (("kinematics", "dynamics", "trajectory", "payload", "projection", "prediction_error",
-              "vibration", "workspace", "stretch", "tension", "tension.*", "truth", "truth.*",
+              "vibration", "active_damping", "workspace", "stretch", "tension", "tension.*", "truth", "truth.*",
               "planning", "planning.*"),
              "the paper's equations, the tension distribution, the plant's truth models and "
              "the path planner's constraints (no Drake systems)"),

@@ -3,15 +3,16 @@ sections), its loading from YAML (`config.loading`) and its validation, once, at
 (`config.validation`). No Drake systems: the experiment layer (`cdpr_drake.experiment`) turns a
 loaded scenario into a diagram."""
 
-from .loading import default_scenario_path, dump_scenario, load_scenario
-from .scenario import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+from .loading import default_scenario_path, dump_scenario, load_scenario, load_typed
+from .scenario import (ControllerConfig, DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                        DualSpaceFeedforwardConfig, DrawingPointFrictionEstimateConfig, FrictionConfig,
                        JointPDConfig, NominalConfig, PayloadConfig, PlantConfig, RobotConfig, Scenario, ScenarioError,
                        WaypointConfig)
 from .validation import build_model, first_infeasible_point, implausible_values, validate_scenario
 
-__all__ = ["ControllerConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
+__all__ = ["ControllerConfig", "DampingConfig", "DualSpaceAdaptiveConfig", "DualSpaceCompositeAdaptiveConfig",
            "DualSpaceFeedforwardConfig", "DrawingPointFrictionEstimateConfig", "FrictionConfig", "JointPDConfig",
            "NominalConfig", "PayloadConfig", "PlantConfig", "RobotConfig", "Scenario", "ScenarioError",
            "WaypointConfig", "build_model", "default_scenario_path", "dump_scenario",
-           "first_infeasible_point", "implausible_values", "load_scenario", "validate_scenario"]
+           "first_infeasible_point", "implausible_values", "load_scenario", "load_typed",
+           "validate_scenario"]

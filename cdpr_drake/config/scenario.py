@@ -18,6 +18,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ..truth.cables import DrawingPointFriction, ElasticCables, ElasticCatenaryCables, RigidCables
 from ..truth.calibration import GeometryError
+from ..truth.homing import ENCODER_HOMINGS
 from ..truth.tension_sensors import TensionSensors
 from ..dynamics import FRICTION_MU
 from ..stretch import CableStretchBelief
@@ -71,7 +72,7 @@ class PlantConfig:
     """The simulated truth."""
 
     # Plant step [s]; 0 = continuous model integrated by `simulator` (see CdprPlant's docstring).
-    time_step: float = 5e-4
+    time_step: float = CONTROL_PERIOD
     # True winch friction.
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
     # The cables: !RigidCables {} (the paper's model), !ElasticCables {axial_stiffness, damping,
@@ -87,8 +88,8 @@ class PlantConfig:
     # Where the encoders' zero is (`homing`): under_load (homed at the initial pose under its
     # static load: the readings start at its rigid angles) or unstretched (zeroed at the
     # unstretched lengths: an elastic cable's static stretch reads as an offset). Rigid cables:
-    # the same.
-    encoder_homing: str = "under_load"
+    # the same. The default is the first of `homing.ENCODER_HOMINGS` (under_load).
+    encoder_homing: str = ENCODER_HOMINGS[0]
 
 
 @dataclasses.dataclass
@@ -133,6 +134,34 @@ class NominalConfig:
     mu: float = FRICTION_MU
 
 
+@dataclasses.dataclass
+class DampingConfig:
+    """Active damping of the cable-motor mode from the tension sensors (`active_damping`, eq.
+    D2): a shift of each motor's reference from its cable's measured tension, by a block of its
+    own (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
+    scenarios/cogiro_realistic.yaml with the controller's kd raised to 7 N m s/rad
+    (docs/studies/damping.md)."""
+
+    # a_t [-]: the motor's reference pays out (as a torque of r a_t per newton through the PD)
+    # when its cable's tension rises above its recent level.
+    tension_gain: float = 6.0
+    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds).
+    high_pass: float = 0.2
+    # b [s]: the gain of the tension's rate (a torque of r b per N/s).
+    rate_gain: float = 0.1
+    # f_f [Hz]: the corner of the second-order low-pass on the tension (bounds the sensor noise
+    # passed to the torque).
+    bandwidth: float = 13.0
+    # k_v [N m s/rad]: joint damping about the desired motor speed, as a torque beside the PD's.
+    # Leave 0 and raise the controller's kd instead (7 with these gains): a torque beside the
+    # PD makes the PD fight it through tensions outside [t_min, t_max] (docs/studies/damping.md).
+    speed_gain: float = 0.0
+    # The believed capstan friction at the drawing points (coefficient, winch directions,
+    # sliding speed; `truth.cables.DrawingPointFriction`); coefficient 0: none. With the tension
+    # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.
+    drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+
+
 #: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]
 #: and K_d [N m s / rad] per motor.
 PAPER_KP = 30.0
@@ -157,6 +186,8 @@ class DualSpaceFeedforwardConfig:
     kd: float = PAPER_KD
     # The nominal model of the feedforward terms.
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
+    # Active damping from the tension sensors (a DampingConfig); None (default): none.
+    damping: Optional[DampingConfig] = None
 
 
 @dataclasses.dataclass
@@ -204,6 +235,8 @@ class DualSpaceAdaptiveConfig:
     # What the controller believes about its cables' stretch (`stretch.CableStretchBelief`: EA,
     # drum-side length, homing): stretch-aware forward kinematics and references; None: rigid.
     elasticity: Optional[CableStretchBelief] = None
+    # Active damping from the tension sensors (a DampingConfig); None (default): none.
+    damping: Optional[DampingConfig] = None
 
 
 @dataclasses.dataclass
@@ -225,8 +258,9 @@ class DrawingPointFrictionEstimateConfig:
     initial: float = 0.0
     # The believed unit directions from each drawing point toward its winch (one or one per cable).
     winch_directions: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
-    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding.
-    sliding_speed: float = 1.0e-3
+    # v0 [m/s] of the smooth sign sigma = tanh(r q_dot / v0) of the sliding; default the plant's
+    # (`cables.DrawingPointFriction.sliding_speed`, 1 mm/s).
+    sliding_speed: float = DrawingPointFriction.sliding_speed
     # The joint feedforward also pays the capstan loss (tau_ff += R (t_drum - t) at mu_hat and the
     # desired speeds); false: mu is only estimated.
     compensate: bool = True

@@ -28,8 +28,8 @@ DPI = 110
 EVENT_COLOR = "0.85"
 
 
-def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
-            bottom: float = 0.55, top: float = 0.55, wspace: float = 0.25, hspace: float = 0.25):
+def new_figure(width: float, height: float, *, left: float = 0.8, right: float = 0.2,
+                bottom: float = 0.55, top: float = 0.55, wspace: float = 0.25, hspace: float = 0.25):
     """A Figure of ``width`` x ``height`` inches with fixed margins [in] (room for the labels
     and, on the right, for a legend outside the axes): a constrained layout measures every
     tick label first and cost 40 % of the drawing time."""
@@ -40,7 +40,7 @@ def _figure(width: float, height: float, *, left: float = 0.8, right: float = 0.
     return fig
 
 
-def _save(fig, path: Path | None, *, tight: bool = False) -> None:
+def save_figure(fig, path: Path | None, *, tight: bool = False) -> None:
     """The figure as a PNG at ``path``, written atomically (rendered only, with ``path`` None:
     a `Painter`'s warm-up); ``tight`` crops to what is drawn (labels longer than the fixed
     margins included)."""
@@ -131,7 +131,7 @@ def _set_data(frame, t, columns_of_axes, extra=None) -> None:
 def _time_frame(width: float, height: float, rows: int, columns: int, t_range, events, **margins):
     """A frame of ``rows`` x ``columns`` time axes over ``t_range`` sharing x, events shaded
     (named on the top row), time labelled on the bottom row; ``frame.lines`` per axes, empty."""
-    fig = _figure(width, height, **margins)
+    fig = new_figure(width, height, **margins)
     grid = fig.subplots(rows, columns, sharex=True, squeeze=False)
     axes = list(grid.ravel())
     _finish_time_axes(axes, t_range)
@@ -172,7 +172,7 @@ def tracking_errors(name: str, logs: dict, path: Path | None, events=()) -> None
 
     frame = _frame(("tracking_errors", name, tuple(events), t[0], t[-1]), path, build)
     _set_data(frame, t, (1e3 * e[:, 0:3], 1e3 * e[:, 3:6], 1e3 * de[:, 0:3], 1e3 * de[:, 3:6]))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def pose_estimate(name: str, logs: dict, path: Path | None, events=()) -> None:
@@ -210,7 +210,7 @@ def pose_estimate(name: str, logs: dict, path: Path | None, events=()) -> None:
     _set_data(frame, t, (np.column_stack((true_e[:, 0], est_e[:, 0])), magnitudes,
                          np.column_stack((true_e[:, 1], est_e[:, 1])), angles,
                          np.column_stack((true_e[:, 2], est_e[:, 2])), np.zeros((len(t), 0))))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
@@ -228,7 +228,7 @@ def motor_torques(name: str, logs: dict, path: Path | None, events=()) -> None:
 
     frame = _frame(("motor_torques", name, tuple(events), t[0], t[-1], tau.shape[1]), path, build)
     _set_data(frame, t, (tau,))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, path: Path | None,
@@ -263,7 +263,7 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
     span = [min(low, finite.min()), max(high, finite.max())] if finite.size else [low, high]
     pad = 0.05 * (span[1] - span[0])
     frame.axes[0].set_ylim(span[0] - pad, span[1] + pad)
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
@@ -311,7 +311,7 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
     frame = _frame(("parameter_estimates", tuple(events), t[0], t[-1], m, dry, viscous), path, build)
     _set_data(frame, t, (np.column_stack((theta[:, 2 * m], truth["mass"])), np.column_stack((com, truth["com"])),
                          theta[:, 0:m], theta[:, m:2 * m]), extra=((), (), (dry,), (viscous,)))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -504,21 +504,29 @@ def compare_curves(logs: dict, num_cables: int) -> dict:
     """What the comparison figures need of one run, from every logged sample (compiled
     kinematics: computed in the run's process): "pose_errors" (times, PTE [mm], OTE [rad],
     `metrics.pose_errors`), "mass" (times, the mass estimate, row 2m of the parameter
-    estimates; None without them), "payload_mass" (times, the carried payload's mass)."""
-    from .metrics import pose_errors
+    estimates; None without them), "payload_mass" (times, the carried payload's mass),
+    "ring_down" ({event: (time since its start, the largest band-passed tension over the cables
+    relative to its first peak, the ring-down time)}, `metrics.ring_down_times`)."""
+    from .metrics import moving_desired, pose_errors, ring_down_times
     mass = None
     if "parameter_estimates" in logs:
         times, theta = logs["parameter_estimates"]
         mass = (times, theta[:, 2 * num_cables])
+    t, tensions = logs["tensions"]
+    payload_t, payload = logs["payload"]
+    events = ring_down_times(t, tensions, np.interp(t, payload_t, payload[:, 0]), moving_desired(logs, t))
+    # per event: time since its start, the largest |band-passed tension| / first peak over the cables
+    ring = {name: (r.times - r.start, np.max(np.abs(r.banded) / r.peaks, axis=1), r.time)
+            for name, r in events.items()}
     return {"pose_errors": (logs["pose"][0], *pose_errors(logs)), "mass": mass,
-            "payload_mass": (logs["payload"][0], logs["payload"][1][:, 0])}
+            "payload_mass": (payload_t, payload[:, 0]), "ring_down": ring}
 
 
 def sample_curves(duration: float, estimates: bool) -> dict:
     """`compare_curves` of three samples over [0, ``duration``] (a `Painter`'s warm-up)."""
     t = np.linspace(0.0, duration, 3)
     return {"pose_errors": (t, t, 1e-3 * t), "mass": (t, t) if estimates else None,
-            "payload_mass": (t, t)}
+            "payload_mass": (t, t), "ring_down": {"pick": (t, 1.0 + t, 1.0)}}
 
 
 def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platform_mass: float) -> None:
@@ -526,6 +534,7 @@ def compare_figures(curves: dict, out: Path | None, events, nominal: dict, platf
     `compare_curves`}) into ``out`` (rendered only with None); the true mass is the
     platform's plus the first run's payload."""
     compare_errors(curves, out / "compare_errors.png" if out is not None else None, events)
+    compare_ring_down(curves, out / "compare_ring_down.png" if out is not None else None)
     t, payload = next(iter(curves.values()))["payload_mass"]
     compare_mass_estimates(curves, nominal, (t, platform_mass + payload),
                            out / "compare_mass_estimates.png" if out is not None else None, events)
@@ -551,7 +560,35 @@ def compare_errors(curves: dict, path: Path | None, events=()) -> None:
         for line, run, v in zip(frame.lines[k], curves.values(), values):
             line.set_data(run["pose_errors"][0], v)
         _autoscale_y(frame.axes[k], *values)
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
+
+
+def compare_ring_down(curves: dict, path: Path | None) -> None:
+    """The ringing after each payload event (`metrics.ring_down_times`): per controller, the
+    largest 0.5-3 Hz band-passed cable tension relative to its first peak against the time since
+    the event's start, one panel per event, log scale, the 10 % level dashed; the legend gives
+    each ring-down time."""
+    from .metrics import RING_DOWN_LEVEL
+    names = list(dict.fromkeys(event for run in curves.values() for event in run["ring_down"]))
+    if not names:
+        return
+    fig = new_figure(5.0 * len(names) + 2.4, 4.0, right=2.6)
+    axes = fig.subplots(1, len(names), sharey=True, squeeze=False)[0]
+    for ax, event in zip(axes, names):
+        for k, (name, run) in enumerate(curves.items()):
+            if event in run["ring_down"]:
+                t, level, ring = run["ring_down"][event]
+                label = f"{_title(name)}: {'not within the rest' if ring is None else f'{ring:.2f} s'}"
+                ax.semilogy(t, np.maximum(level, 1e-3), lw=1.0, color=f"C{k}", label=label)
+        ax.axhline(RING_DOWN_LEVEL, color="k", ls="--", lw=0.8)
+        ax.set_ylim(1e-2, 2.0)
+        ax.set_xlabel(f"time since the {event} [s]")
+        ax.set_title(f"after the {event}")
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=8, **({"loc": "upper left", "bbox_to_anchor": (1.01, 1.0)} if ax is axes[-1] else {}))
+    axes[0].set_ylabel("0.5-3 Hz tension / its first peak")
+    fig.suptitle("Ring-down of the cable tensions (the largest over the cables)")
+    save_figure(fig, path)
 
 
 def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None, events=()) -> None:
@@ -581,7 +618,7 @@ def compare_mass_estimates(curves: dict, nominal: dict, truth, path: Path | None
         mass = curves[name]["mass"]
         line.set_data(*(mass if mass is not None else ([t[0], t[-1]], [nominal[name]] * 2)))
     _autoscale_y(frame.axes[0], *(line.get_ydata() for line in frame.lines[0]))
-    _save(frame.fig, path)
+    save_figure(frame.fig, path)
 
 
 if __name__ == "__main__":

@@ -321,7 +321,7 @@ def _figures(result: Plan, out: Path) -> None:
     """tensions.png and phase_plane.png (module docstring)."""
     from matplotlib.figure import Figure
 
-    from ..results.plots import _save
+    from ..results.plots import save_figure
     model = build_model(result.scenario)
     v = result.verification
     n = len(result.moves)
@@ -346,7 +346,7 @@ def _figures(result: Plan, out: Path) -> None:
                  f"samples, box [t_min + {result.margin:g}, t_max - {result.margin:g}] N)",
                  fontsize=10)
     fig.tight_layout()
-    _save(fig, out / "tensions.png")
+    save_figure(fig, out / "tensions.png")
 
     fig = Figure(figsize=(3.2 * n, 3.6))
     axes = fig.subplots(1, n, squeeze=False)[0]
@@ -370,4 +370,4 @@ def _figures(result: Plan, out: Path) -> None:
     fig.suptitle(f"Phase plane per move (margin {result.margin:g} N): the limit curve, the "
                  "time-optimal profile, the planned minimum-jerk profile", fontsize=10)
     fig.tight_layout()
-    _save(fig, out / "phase_plane.png")
+    save_figure(fig, out / "phase_plane.png")
