@@ -3,8 +3,6 @@
 
 Checked by running them in a pytest subprocess whose PATH is every program of this one's but
 those (`tools/hide_programs.py`): each must skip with that reason, none may fail or error.
-`.ci/run` runs the whole suite so once more, which also catches a test that runs a program
-without the marker.
 """
 
 import importlib.util
