@@ -235,6 +235,8 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         applied = logs["motor_torque_applied"][1]
         out["max_abs_applied_torque_nm"] = float(np.abs(applied).max())
         out["saturated_samples"] = int(np.count_nonzero(np.any(applied != commanded, axis=1)))
+    if "payload" not in logs:        # logs without the payload schedule: no events to ring after
+        return out
     payload_t, payload = logs["payload"]
     for name, ring in ring_down_times(tt, tensions, np.interp(tt, payload_t, payload[:, 0]),
                                       moving_desired(logs, tt)).items():
