@@ -24,7 +24,8 @@ IDEAL = """{plant: {geometry_error: {exit_points_std: 0.0, attachment_points_std
  drawing_point_friction: {coefficient: 0.0}},
  faults: {encoder_counts_per_turn: 0, sensor_delay_samples: 0},
  controllers: {composite: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
-  composite+elastic: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}}}}"""
+  composite+elastic: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
+  composite+damping: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}}}}"""
 #: A static hold at home, the pallet lifted over 2-2.3 s and held to the end.
 HOLD = """{duration: 22.0, payload: {pick_time: 2.0, drop_time: 100.0, transition: 0.3},
  trajectory: [{time: 0.0, pose: [0, 0, 1, 0, 0, 0]}, {time: 22.0, pose: [0, 0, 1, 0, 0, 0]}]}"""
