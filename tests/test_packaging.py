@@ -46,7 +46,8 @@ def test_the_constraints_pin_every_dependency_within_its_bounds():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     wanted = project["dependencies"] + [d for extra in project["optional-dependencies"].values() for d in extra]
     for requirement in wanted:
-        name, low = re.fullmatch(r"([A-Za-z0-9_.\-]+)>=([0-9.]+)", requirement.split("#")[0].strip()).groups()
+        name, low = re.fullmatch(r"([A-Za-z0-9_.\-]+)(?:\[[a-z,]+\])?>=([0-9.]+)",   # extras: name[x]>=v
+                                 requirement.split("#")[0].strip()).groups()
         key = name.lower().replace("_", "-")
         assert key in pins, f"{name} is not pinned in constraints.txt"
         assert pins[key] >= tuple(int(p) for p in low.split(".")), (name, pins[key], low)
