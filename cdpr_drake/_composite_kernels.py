@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, low_pass,
-                       mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
+from ._kernels import (STRETCH_ON, STRETCH_PAYLOAD, _jit, _part, adaptive_finish_into, adaptive_sample_into,
+                       low_pass, mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
                       CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
                       Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR, Z_FEEDFORWARD_BEFORE,
@@ -224,9 +224,10 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                                 _part(measured, inputs, MEASURED_QDOT, m).copy(), tensions.copy(), loss, g, dg)
             for i in range(m):
                 tensions[i] -= loss[i]
+    payload_x = np.zeros(10)
     jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                       f_ff, tau_ff, phi, believed, stretch, srows, tensions,
-                                                      believed_theta)
+                                                      believed_theta, payload_x)
     if not ok:
         return 1
     for j in range(2 * m + 10, n):
@@ -235,10 +236,15 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     twist = np.empty(6)
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
+    predicting = theta
+    if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S12: the tensions predicted with the known payload
+        predicting = theta.copy()
+        for j in range(10):
+            predicting[2 * m + j] += payload_x[j]
     phi_c = np.empty(n)
     prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
                          _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
-                         wrench_held, feedforward_held, theta, settings[1], settings[2],
+                         wrench_held, feedforward_held, predicting, settings[1], settings[2],
                          composite[1], composite[2], settings[4], capstan, winch_directions, crows,
                          phi_c)
     for j in range(n):

@@ -38,7 +38,7 @@ from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL
                       COL_L0, COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES,
                       CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH,
                       DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
-                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
+                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_KNOWN_PAYLOAD, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
                       MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
                       PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
@@ -1395,7 +1395,7 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 @_jit
 def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi,
-                         believed, stretch, srows, tensions, theta_x):
+                         believed, stretch, srows, tensions, theta_x, payload_x):
     """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
     `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`
     (or, with ``stretch`` on, `_stretch_measure` of the platform-side ``tensions``), -J^+ R, and
@@ -1403,7 +1403,10 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
     e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are then not written).
 
     ``believed`` (m, 2), ``stretch``, ``srows``: the stretch model's constants (`layouts.STRETCH_CABLES`),
-    settings (`STRETCH_SETTINGS`; all 0: off) and the offsets of `layouts.STRETCH_FIELDS` in ``s``."""
+    settings (`STRETCH_SETTINGS`; all 0: off) and the offsets of `layouts.STRETCH_FIELDS` in ``s``.
+    With the payload schedule known (``stretch[STRETCH_PAYLOAD]``), ``payload_x`` (10) receives
+    the carried payload's theta_p,x (eq. S9 of `stretch`) and the feedforward is f_ff = Y_x
+    (theta_x + theta_p,x) (eq. S10); otherwise ``payload_x`` is left as it is."""
     m = cables.shape[0]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
@@ -1415,9 +1418,14 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
         qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m).copy()
     else:
         jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, believed,
-                                                        stretch, srows, tensions, theta_x, measured, s)
+                                                        stretch, srows, tensions, theta_x, measured, s,
+                                                        payload_x)
         if not ok:
             return jac, e_q, edot_q, to_x, False
+        if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S10: the estimates plus the known payload
+            theta = theta.copy()
+            for j in range(10):
+                theta[2 * m + j] += payload_x[j]
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
@@ -1468,7 +1476,7 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
                 else np.zeros(m))
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, believed, stretch, srows, tensions,
-                                                   believed_theta)
+                                                   believed_theta, np.zeros(10))
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
                                       rows, s) != 0:
         return 1
@@ -1479,11 +1487,12 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
 # --- stretch-aware kinematics (`stretch`: eq. S1-S8) ------------------------------------------------
 
 #: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
-#: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7, and
-#: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8.
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow")
-STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW = \
-    range(len(STRETCH_SETTINGS))
+#: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
+#: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
+#: (eq. S9-S11; the input ``known_payload`` read).
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload")
+(STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
+ STRETCH_PAYLOAD) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1568,13 +1577,15 @@ def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, ac
 
 @_jit
 def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srows, tensions, theta_x,
-                     measured, s):
+                     measured, s, payload_x):
     """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
     stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
     the chords of eq. S5 (platform-side ``tensions``); with the reference side on, e_q and
     e_q_dot against the references of eq. S6-S8 (`stretch_references_into`, the estimates of
-    ``s`` and the gravity ``settings[2]``). Returns (J, e_q, e_q_dot, q_dot_d', ok); ok False
-    if J^T J is singular."""
+    ``s`` and the gravity ``settings[2]``). With the payload schedule known, ``payload_x`` <-
+    theta_p,x of the input ``known_payload`` at the estimate's rotation (eq. S9) and the model
+    tensions are those of theta_x + theta_p,x (eq. S11). Returns (J, e_q, e_q_dot, q_dot_d', ok);
+    ok False if J^T J is singular."""
     m = cables.shape[0]
     q = _part(measured, inputs, MEASURED_Q, m)
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
@@ -1598,11 +1609,17 @@ def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srow
                                 fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
                                 _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac):
         s[rows[CTRL_FK_FAILURES]] += 1.0
+    model = theta_x
+    if stretch[STRETCH_PAYLOAD] != 0.0:
+        to_base_frame_into(_part(measured, inputs, MEASURED_KNOWN_PAYLOAD, 10), Q, payload_x)
+        model = theta_x.copy()
+        for j in range(10):
+            model[j] += payload_x[j]
     q_ref = q_d.copy()
     qdot_ref = qdot_d.copy()
     ok = True
     if stretch[STRETCH_REFERENCE] != 0.0:
-        ok = stretch_references_into(cables, believed, stretch, jac, theta_x,
+        ok = stretch_references_into(cables, believed, stretch, jac, model,
                                      _part(measured, inputs, MEASURED_TWIST_D, 6),
                                      _part(measured, inputs, MEASURED_ACCEL_D, 6), settings[2],
                                      _part(measured, inputs, MEASURED_DISTRIBUTED, m), tensions, q_d,

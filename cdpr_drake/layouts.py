@@ -324,6 +324,10 @@ COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE = (STRETCH_CABLES.rows[name].start
 #: tension distribution's last output (the internal tensions of eq. S8 of `stretch`).
 STRETCH_INPUT_FIELDS = COMPOSITE_INPUT_FIELDS + ("distributed_tensions",)
 MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
+#: With the payload schedule known (``elasticity.payload_schedule``) it also reads the payload's
+#: parameters theta_p (10, platform frame, eq. 23) carried at each sample (eq. S9 of `stretch`).
+PAYLOAD_INPUT_FIELDS = STRETCH_INPUT_FIELDS + ("known_payload",)
+MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
 #: filters H_T of the platform-side tensions and of the model tensions, and the filter H of the
 #: reference stretch (eq. S3, S7-S8 of `stretch`).

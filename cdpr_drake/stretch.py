@@ -1,7 +1,9 @@
 """Stretch-aware kinematics: what a controller believes about its cables' stretch (``elasticity``
 of the adaptive entries, off by default), derived in docs/theory/stretch.md: the stretch (S1-S3),
-the chords the encoders and the measured tensions imply (S4-S5, the measurement side) and the
-motor references that wind in the stretch of the desired tensions (S6-S8, the reference side).
+the chords the encoders and the measured tensions imply (S4-S5, the measurement side), the
+motor references that wind in the stretch of the desired tensions (S6-S8, the reference side),
+and, when the controller is told the payload schedule, the payload's known parameters in its
+feedforward and in its reference side's model (S9-S12).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -12,20 +14,21 @@ import numpy as np
 
 from . import _kernels
 from .layouts import STRETCH_CABLES
-from .model import per_cable
+from .model import per_cable, per_cable_field
 from .truth.cables import ElasticCables
 from .truth.homing import check_homing
 
 
 @dataclasses.dataclass
 class CableStretchBelief:
-    """The belief of a controller (module docstring); a list: one value, or one per cable.
-    The defaults are the default elastic plant's (`truth.cables.ElasticCables`)."""
+    """The belief of a controller (module docstring). The defaults are the default elastic
+    plant's (`truth.cables.ElasticCables`)."""
 
-    # EA [N] believed (a tensile test of the rope).
-    axial_stiffness: list[float] = dataclasses.field(default_factory=lambda: ElasticCables().axial_stiffness)
-    # d [m] believed: from the drum to the drawing point (it stretches with the chord).
-    drum_side_length: list[float] = dataclasses.field(default_factory=lambda: ElasticCables().drum_side_length)
+    # EA [N] believed (a tensile test of the rope). One value, or one per cable.
+    axial_stiffness: list[float] = per_cable_field(*ElasticCables().axial_stiffness)
+    # d [m] believed: from the drum to the drawing point (it stretches with the chord). One
+    # value, or one per cable.
+    drum_side_length: list[float] = per_cable_field(*ElasticCables().drum_side_length)
     # `truth.homing.ENCODER_HOMINGS`: under_load (homing tensions read at the first sample) or unstretched.
     encoder_homing: str = "under_load"
     # The reference side (S6-S8) on; false: the measurement side (S5) only.
@@ -34,6 +37,11 @@ class CableStretchBelief:
     rate_bandwidth: float = 20.0
     # T_t [s] of the slow filter of the measured tensions (S8; above G M / D, docs/theory/stretch.md).
     tension_time_constant: float = 3.0
+    # The controller is told the payload schedule (the scenario's payload: its mass, COM,
+    # inertia, pick and drop times and transfer, as the plant carries it) and adds the payload
+    # carried to its feedforward and its reference side's model (S9-S12). ASSUMED known: a
+    # robot that picks knows when and, from the task, what; false: it learns it from the errors.
+    payload_schedule: bool = False
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
         """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
@@ -42,12 +50,14 @@ class CableStretchBelief:
             drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables))
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
-        """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T] of the compiled
-        updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
-        step-invariant H(z) of eq. S7; or a ValueError naming the field."""
+        """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
+        schedule known (1/0)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta =
+        exp(-a T), rate = (1 - beta) / T, the step-invariant H(z) of eq. S7; or a ValueError
+        naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
-        if not isinstance(self.reference, bool):
-            raise ValueError(f"{field}.reference: {self.reference!r} given; true or false required")
+        for name in ("reference", "payload_schedule"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{field}.{name}: {getattr(self, name)!r} given; true or false required")
         a = self.rate_bandwidth
         if not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0):
             raise ValueError(f"{field}.rate_bandwidth: {a!r} given; a positive bandwidth [rad/s] required")
@@ -56,11 +66,12 @@ class CableStretchBelief:
             raise ValueError(f"{field}.tension_time_constant: {T!r} given; a positive time [s] required")
         beta = math.exp(-a * period)
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
-                         beta, (1.0 - beta) / period, math.exp(-period / T)], dtype=np.float64)
+                         beta, (1.0 - beta) / period, math.exp(-period / T),
+                         1.0 if self.payload_schedule else 0.0], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").
-STRETCH_OFF = np.zeros(6)
+STRETCH_OFF = np.zeros(len(_kernels.STRETCH_SETTINGS))
 
 
 def stretch(axial_stiffness, unstretched_lengths, tensions) -> np.ndarray:

@@ -71,8 +71,10 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     encoders and the measured tensions imply (eq. S5), and its motor references wind in the
     stretch the desired tensions cause (eq. S6-S8). Extra input ports ``measured_tensions``
     (the sensors, read as the platform-side tensions) and ``distributed_tensions`` (the tension
-    distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS`. Its
-    one path is the compiled update.
+    distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS`. With
+    ``elasticity.payload_schedule`` the law also reads the input ``known_payload`` (10, the
+    payload's parameters carried at each sample, platform frame) and adds them to its feedforward
+    and its reference side's model (eq. S9-S11). Its one path is the compiled update.
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
@@ -112,7 +114,17 @@ class DualSpaceAdaptiveLaw(ControlLaw):
 
     def extra_inputs(self) -> dict:
         m = self.model.num_cables
-        return {} if self.elasticity is None else {"measured_tensions": m, "distributed_tensions": m}
+        if self.elasticity is None:
+            return {}
+        known = {"known_payload": 10} if self.elasticity.payload_schedule else {}
+        return {"measured_tensions": m, "distributed_tensions": m, **known}
+
+    def input_fields(self, rigid: tuple) -> tuple:
+        """The stacked input's parts the compiled update reads: ``rigid`` without ``elasticity``,
+        else `layouts.STRETCH_INPUT_FIELDS`, with the known payload `layouts.PAYLOAD_INPUT_FIELDS`."""
+        if self.elasticity is None:
+            return rigid
+        return layouts.PAYLOAD_INPUT_FIELDS if self.elasticity.payload_schedule else layouts.STRETCH_INPUT_FIELDS
 
     def model_theta(self) -> np.ndarray:
         """The platform parameters of the reference side's model tensions (eq. S8 of `stretch`):
@@ -158,8 +170,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
                                                  self.settings, constants.generic)
         believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
         theta_x = self.model_theta()
-        inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
-                                          else layouts.STRETCH_INPUT_FIELDS)
+        inputs = constants.inputs.offsets(self.input_fields(layouts.MEASURED_FIELDS))
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):

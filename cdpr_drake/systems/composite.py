@@ -136,8 +136,7 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         compiled call (`_composite_kernels.composite_update_into`)."""
         cables, fk, bounds, settings, composite = (constants.cables, constants.fk, self.bounds,
                                                    self.settings, self._composite)
-        inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
-                                          else layouts.STRETCH_INPUT_FIELDS)
+        inputs = constants.inputs.offsets(self.input_fields(layouts.COMPOSITE_INPUT_FIELDS))
         believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
         theta_x = self.model_theta()
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
