@@ -113,8 +113,11 @@ controllers:
   adaptive+elastic: !DualSpaceAdaptiveConfig
     <<: *table_ii
     elasticity: &belief
-      axial_stiffness: [2.5e5]
-      drum_side_length: [5.0]
+      axial_stiffness: 2.5e5
+      drum_side_length: 5.0
+      # ASSUMED: the controller is told the payload schedule (the pallet's mass, COM, inertia,
+      # pick and drop times and transfer, the `payload` section) and feeds it forward.
+      payload_schedule: true
   composite+elastic: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
     elasticity: *belief
