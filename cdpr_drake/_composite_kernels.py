@@ -65,7 +65,7 @@ def capstan_wrench_into(W, winch_directions, inv_r, v0, sign, mu, qdot, tensions
 @_jit
 def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, tensions, twist,
                          qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
-                         capstan, winch_directions, crows, phi):
+                         capstan, winch_directions, crows, phi, known, payload_x):
     """One sample of the prediction errors of composite adaptation, in place on the prediction
     state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon ((P9) of docs/theory/prediction_error.md).
 
@@ -81,6 +81,11 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     ``W_platform`` = W(x_{k-1}), ``W_drive`` = W(x_{k-2}) (6 x m); ``wrench_held``,
     ``feedforward_held``: the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next
     sample. ``theta`` = [theta_q (2m); theta_x (10)]. Writes eps = [eps_q; eps_x] (12) into z.
+
+    With the payload schedule ``known`` (``payload_x``: its theta_p,x, eq. S9 of `stretch`) the
+    platform's equation carries theta_x + theta_p,x, theta_p,x changing as fast as the transfer:
+    its share is filtered with the tensions it explains, not after them (eq. S12):
+        eps_x = H[W t - Y_x(x_dot, 0) theta_p,x] - Y_f theta_x - Y_acc(H[x_ddot]) theta_p,x.
 
     With the drawing-point friction estimated (``capstan`` = [s, v0, compensate], s != 0; theta has the
     estimate mu as its entry 2m + 10; ``crows``: the first rows of `layouts.CAPSTAN_FIELDS` in
@@ -116,8 +121,12 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
         wt = 0.0
         for i in range(m):
             wt += W_platform[k, i] * tensions[i]
-        z[fw + k] = low_pass(z[fw + k], wt, beta, started)
         predicted = 0.0
+        if known:
+            for j in range(10):
+                wt -= Y[k, j] * payload_x[j]
+                predicted += Ya[k, j] * payload_x[j]
+        z[fw + k] = low_pass(z[fw + k], wt, beta, started)
         for j in range(10):
             z[fy + 10 * k + j] = low_pass(z[fy + 10 * k + j], Y[k, j], beta, started)
             Ya[k, j] += z[fy + 10 * k + j]
@@ -236,17 +245,12 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     twist = np.empty(6)
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
-    predicting = theta
-    if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S12: the tensions predicted with the known payload
-        predicting = theta.copy()
-        for j in range(10):
-            predicting[2 * m + j] += payload_x[j]
     phi_c = np.empty(n)
     prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
                          _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
-                         wrench_held, feedforward_held, predicting, settings[1], settings[2],
+                         wrench_held, feedforward_held, theta, settings[1], settings[2],
                          composite[1], composite[2], settings[4], capstan, winch_directions, crows,
-                         phi_c)
+                         phi_c, stretch[STRETCH_PAYLOAD] != 0.0, payload_x)
     for j in range(n):
         phi[j] += composite[0] * phi_c[j]
     if capstan[0] != CAPSTAN_OFF and capstan[2] != 0.0:   # the motors pay the loss

@@ -16,7 +16,9 @@ from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenari
 from cdpr_drake.model import GRAVITY, cogiro
 from cdpr_drake.experiment import make_diagram, simulate
 from cdpr_drake.payload import pallet
+from cdpr_drake.dynamics import inverse_dynamics, to_base_frame
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
+from cdpr_drake.systems.composite import CompositeGains, DualSpaceCompositeAdaptive
 from cdpr_drake.systems.feedforward import NominalDynamics
 from cdpr_drake.truth.cables import cable_tension, equilibrium_lengths
 from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
@@ -120,42 +122,78 @@ def test_the_belief_is_off_by_default():
     assert ctrl.HasInputPort("distributed_tensions") and ctrl.HasOutputPort("homing_stretch")
 
 
-def _one_update(model, pose, accel, known_payload):
-    """The wrench command of a stretch-aware adaptive controller (reference side off, payload
-    schedule known) after its first sample, at rest at ``pose`` on rigid chords (no tension
-    read: no stretch), the desired acceleration ``accel`` and the payload ``known_payload``."""
-    belief = stretch.CableStretchBelief(axial_stiffness=[2.5e5], drum_side_length=[5.0], reference=False,
-                                        payload_schedule=True)
+def _one_update(model, pose, accel, known_payload, *, tensions=None, samples=1, composite=False):
+    """A stretch-aware adaptive (or ``composite``) controller (reference side off, payload
+    schedule known) after ``samples`` samples at rest at ``pose`` (no tension read by default:
+    no stretch; else ``tensions``, believed on cables too stiff to stretch), the desired
+    acceleration ``accel`` and the payload ``known_payload``: (the system, its context, the
+    rotation of its pose estimate)."""
+    belief = stretch.CableStretchBelief(axial_stiffness=[2.5e5 if tensions is None else 1e30],
+                                        drum_side_length=[5.0], reference=False, payload_schedule=True)
     nominal = NominalDynamics.of(model, viscous=0.03, dry=1.2)
-    system = DualSpaceAdaptive(model, nominal, adaptation=adaptation(), gains=PAPER_GAINS,
-                               initial_pose=pose, elasticity=belief)
+    if composite:
+        system = DualSpaceCompositeAdaptive(model, nominal, adaptation=adaptation(),
+                                            composite=CompositeGains(kappa=2e-3, bandwidth=30.0),
+                                            gains=PAPER_GAINS, initial_pose=pose, elasticity=belief)
+    else:
+        system = DualSpaceAdaptive(model, nominal, adaptation=adaptation(), gains=PAPER_GAINS,
+                                   initial_pose=pose, elasticity=belief)
     context = system.CreateDefaultContext()
     q = kinematics.motor_angles(model, kinematics.cable_lengths(model, pose))
     fix_inputs(system, context, dict(motor_angles=q, pose_desired=pose, accel_desired=accel, q_desired=q))
     m = model.num_cables
-    for name, value in (("measured_tensions", np.zeros(m)), ("distributed_tensions", np.zeros(m)),
-                        ("known_payload", known_payload)):
+    for name, value in (("measured_tensions", np.zeros(m) if tensions is None else tensions),
+                        ("distributed_tensions", np.zeros(m)), ("known_payload", known_payload)):
         system.GetInputPort(name).FixValue(context, value)
-    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
-    return np.array(system.GetOutputPort("wrench_command").Eval(context)), kinematics.rotation(
-        np.array(system.GetOutputPort("pose_estimate").Eval(context))[3:6])
+    for _ in range(samples):
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    return system, context, kinematics.rotation(np.array(system.GetOutputPort("pose_estimate").Eval(context))[3:6])
+
+
+def _payload_wrench(load, Q, accel):
+    """The Newton-Euler wrench about P that holds ``load`` at rest (x_dot = 0) at the rotation
+    ``Q`` and the acceleration ``accel`` = [a; alpha]: F = m (a + alpha x c + g e_z), M = I_P
+    alpha + m c x (a + g e_z), c = Q c_b, I_P = Q I_G Q^T + m (|c|^2 I - c c^T)."""
+    c = Q @ load.com
+    inertia = Q @ load.inertia_at_com @ Q.T + load.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    linear = accel[0:3] + np.array([0.0, 0.0, GRAVITY])
+    return np.concatenate((load.mass * (linear + np.cross(accel[3:6], c)),
+                           inertia @ accel[3:6] + load.mass * np.cross(c, linear)))
 
 
 def test_the_known_payload_is_fed_forward_as_its_newton_euler_wrench():
     """Eq. S9-S10: with the schedule known, the feedforward adds Y_x(x_dot, x_ddot_r, x_dot_r)
     theta_p,x, which at rest (x_dot = 0, e_q = 0) is the payload's Newton-Euler wrench about P
-    at the desired acceleration, written here from its mass, COM and inertia (not the regressor):
-    F = m (a + alpha x c + g e_z), M = I_P alpha + m c x (a + g e_z), c = Q c_b, I_P = Q I_G Q^T +
-    m (|c|^2 I - c c^T); the wrench command with and without the payload differs by it to 1e-9."""
+    at the desired acceleration (`_payload_wrench`, from its mass, COM and inertia, not the
+    regressor): the wrench command with and without the payload differs by it to 1e-9."""
     model = cogiro()
     pose = np.array([0.5, -0.3, 1.5, 0.05, -0.02, 0.1])
     accel = np.array([0.3, -0.2, 0.5, 0.2, -0.1, 0.15])
     load = pallet(mass=110.0, com=(0.1, -0.05, -0.3))
-    bare, _ = _one_update(model, pose, accel, np.zeros(10))
-    carried, Q = _one_update(model, pose, accel, load.body_parameters())
-    c = Q @ load.com
-    inertia = Q @ load.inertia_at_com @ Q.T + load.mass * (c @ c * np.eye(3) - np.outer(c, c))
-    linear = accel[0:3] + np.array([0.0, 0.0, GRAVITY])
-    expected = np.concatenate((load.mass * (linear + np.cross(accel[3:6], c)),
-                               inertia @ accel[3:6] + load.mass * np.cross(c, linear)))
-    np.testing.assert_allclose(carried - bare, expected, rtol=0, atol=1e-9)
+    wrench = []
+    for known in (np.zeros(10), load.body_parameters()):
+        system, context, Q = _one_update(model, pose, accel, known)
+        wrench.append(np.array(system.GetOutputPort("wrench_command").Eval(context)))
+    np.testing.assert_allclose(wrench[1] - wrench[0], _payload_wrench(load, Q, accel), rtol=0, atol=1e-9)
+
+
+def test_the_composite_predicts_the_tensions_of_the_known_payload():
+    """Eq. S12 at rest: the sensors read the tensions W^+ (f_platform + f_payload) of the
+    platform as the controller believes it (`dynamics.inverse_dynamics` of its initial
+    estimates) and of the pallet (`_payload_wrench`, by hand): with the payload known the
+    platform's prediction error eps_x vanishes, and stays 0 (the estimates have nothing to
+    learn); unknown, it is the pallet's wrench at the first sample, which the estimates learn."""
+    model = cogiro()
+    pose = np.array([0.5, -0.3, 1.5, 0.05, -0.02, 0.1])
+    load = pallet(mass=110.0, com=(0.1, -0.05, -0.3))
+    Q = kinematics.rotation(pose[3:6])
+    nominal = NominalDynamics.of(model, viscous=0.03, dry=1.2)
+    platform = inverse_dynamics(to_base_frame(nominal.theta_body, Q), np.zeros(6), np.zeros(6))
+    W = kinematics.wrench_matrix(model, pose)
+    tensions = np.linalg.pinv(W) @ (platform + _payload_wrench(load, Q, np.zeros(6)))
+    for known, expected, samples in ((load.body_parameters(), np.zeros(6), 3),
+                                     (np.zeros(10), _payload_wrench(load, Q, np.zeros(6)), 1)):
+        system, context, _ = _one_update(model, pose, np.zeros(6), known, tensions=tensions, samples=samples,
+                                         composite=True)
+        eps_x = np.array(system.GetOutputPort("prediction_error").Eval(context))[6:12]
+        np.testing.assert_allclose(eps_x, expected, rtol=0, atol=1e-6)
