@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, low_pass,
+from ._kernels import (STRETCH_ON, _jit, _part, add_winch_inertia_into, adaptive_finish_into, adaptive_sample_into, low_pass,
                        mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
                       CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
@@ -182,8 +182,8 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 @_jit
 def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan,
-                          winch_directions, crows, believed, stretch, srows, believed_theta, measured,
-                          state):
+                          winch_directions, crows, believed, stretch, srows, believed_theta,
+                          motor_inertia, measured, state):
     """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
     `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
     (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
@@ -199,6 +199,9 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     ``believed``, ``stretch``, ``srows``: the stretch model (`_kernels.adaptive_sample_into`; on,
     ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS`), fed the platform-side tensions:
     the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum.
+    With a believed ``motor_inertia`` tau_ff also gets I_m q_ddot_d (`_kernels.add_winch_inertia_into`;
+    the prediction's winch part subtracts the plant's I_m times the measured acceleration from
+    the held tau_ff, so it stays the motor torque's whole).
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -254,6 +257,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                             _part(measured, inputs, MEASURED_TENSIONS, m).copy(), loss, g, dg)
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]
+    add_winch_inertia_into(cables, motor_inertia, inputs, measured, tau_ff)
     if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:
         return 1
     state[:] = s

@@ -38,7 +38,7 @@ from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL
                       COL_L0, COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES,
                       CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH,
                       DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
-                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
+                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_POSE_D, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
                       MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
                       PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
@@ -1141,6 +1141,40 @@ def joint_references_into(b, a, l0, r, pose, twist, accel, rows, out):
         qdot_d[i] = -acc / r[i]
 
 
+@_jit
+def winch_inertia_torque_into(b, a, r, motor_inertia, pose, twist, accel, tau):
+    """Adds the winch inertia's torque I_m q_ddot to ``tau`` (eq. 10 with I_m kept; (F1)-(F2) of
+    `systems.feedforward`): q_ddot = -(J(x) x_ddot + J_dot(x, x_dot) x_dot) / r, eq. 3 and 5
+    differentiated with l = l0 - r q, at the given pose, twist and acceleration (the desired
+    ones: q_ddot_d, as q_d and q_dot_d are the references' own, `joint_references_into`)."""
+    m = b.shape[0]
+    Q = np.empty((3, 3))
+    rotation_into(pose[3:6], Q)
+    qb, lengths, unit, jac = cable_geometry(b, a, pose[0:3], Q)
+    jdot = np.empty(m)
+    jacobian_dot_twist_into(qb, unit, lengths, twist, jdot)
+    for i in range(m):
+        acc = jdot[i]
+        for k in range(6):
+            acc += jac[i, k] * accel[k]
+        tau[i] -= motor_inertia[i] * acc / r[i]
+
+
+@_jit
+def add_winch_inertia_into(cables, motor_inertia, inputs, measured, tau):
+    """`winch_inertia_torque_into` at the desired pose, twist and acceleration of the stacked
+    controller input ``measured`` (offsets ``inputs`` starting with `layouts.MEASURED_FIELDS`'),
+    when some believed ``motor_inertia`` is not 0 (all 0: the paper's law, ``tau`` untouched)."""
+    m = cables.shape[0]
+    for i in range(m):
+        if motor_inertia[i] != 0.0:
+            winch_inertia_torque_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], cables[:, COL_R],
+                                      motor_inertia, _part(measured, inputs, MEASURED_POSE_D, 6),
+                                      _part(measured, inputs, MEASURED_TWIST_D, 6),
+                                      _part(measured, inputs, MEASURED_ACCEL_D, 6), tau)
+            return
+
+
 # --- tension distribution (`_polygon.partition_into`) ---------------------------------------------
 
 @_jit
@@ -1369,11 +1403,12 @@ def joint_pd_update_into(cables, fk, inputs, rows, measured, s):
 
 @_jit
 def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, mu, gravity,
-                            measured, s):
+                            motor_inertia, measured, s):
     """One sample of `DualSpaceFeedforward` (Fig. 3, eq. 11-13), in place on its stacked
     discrete state: f = f_PD + M x_ddot_d + C(x, x_dot) x_dot_d - f_g at the FK pose,
-    x_dot = -J^+ R q_dot; tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d). False if J^T J is
-    singular (layouts at `_controller_measure`)."""
+    x_dot = -J^+ R q_dot; tau_ff = F_v q_dot_d + F_s tanh(mu q_dot_d) (+ I_m q_ddot_d with a
+    believed ``motor_inertia``, `add_winch_inertia_into`). False if J^T J is singular (layouts
+    at `_controller_measure`)."""
     m = cables.shape[0]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
@@ -1388,7 +1423,9 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
     mat_vec_into(to_x, qdot, twist)
     f_ff = np.empty(6)
     inverse_dynamics_into(theta, twist, accel_d, twist_d, gravity, f_ff)
-    friction_torque_into(qdot_d, viscous, dry, mu, _part(s, rows, CTRL_FEEDFORWARD, m))
+    tau_ff = _part(s, rows, CTRL_FEEDFORWARD, m)
+    friction_torque_into(qdot_d, viscous, dry, mu, tau_ff)
+    add_winch_inertia_into(cables, motor_inertia, inputs, measured, tau_ff)
     _add_pd_wrench(cables, jac, e_q, edot_q, f_ff, rows, s)
     return ok
 
@@ -1447,11 +1484,12 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 @_jit
 def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch, srows,
-                         believed_theta, measured, state):
+                         believed_theta, motor_inertia, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
     ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
-    (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff).
+    (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff); with a believed
+    ``motor_inertia`` tau_ff also gets I_m q_ddot_d (`add_winch_inertia_into`).
 
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
     unit-consistent s_x (1) or as printed (0), dt); ``believed``, ``stretch``, ``srows``: the
@@ -1469,6 +1507,8 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, believed, stretch, srows, tensions,
                                                    believed_theta)
+    if ok:
+        add_winch_inertia_into(cables, motor_inertia, inputs, measured, tau_ff)
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
                                       rows, s) != 0:
         return 1

@@ -156,6 +156,7 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     bounds = np.vstack((np.ones(nt), theta - 10.0, theta + 10.0, np.full(nt, 0.01)))
     settings = np.array([10.0, 1000.0, model.gravity, 1.0, 5e-4])
     theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    motor_inertia = np.full(m, 0.03)   # the winch-inertia term reads x_d, x_dot_d, x_ddot_d too
     results = []
     desired = layouts.desired_layout(m)
     for order in (1, -1):
@@ -174,10 +175,11 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
             _kernels.joint_pd_update_into(*args, measured, s)
         elif kind == "feedforward":
             assert _kernels.feedforward_update_into(*args, theta_body, np.full(m, 0.03), np.full(m, 1.2),
-                                                    1000.0, model.gravity, measured, s)
+                                                    1000.0, model.gravity, motor_inertia, measured, s)
         else:
             assert _kernels.adaptive_update_into(*args, bounds, settings, believed, stretch_settings, srows,
-                                                 np.ascontiguousarray(theta[2 * m:]), measured, s) == 0
+                                                 np.ascontiguousarray(theta[2 * m:]), motor_inertia,
+                                                 measured, s) == 0
         results.append((state, s))
     (first, a), (second, b) = results
     assert first.rows["wrench_command"] != second.rows["wrench_command"]

@@ -211,6 +211,14 @@ def test_plan_command_writes_a_runnable_faster_scenario(planned):
     assert new.payload.drop_time - new_t[6] == pytest.approx(40.0 - 31.0)
     assert report["verification"]["infeasible"] == 0
     assert report["verification"]["smallest_margin"] >= 100.0 - 1e-6
+    # the plan's torques include I_m q_ddot: its dual-space controllers feed it forward, the
+    # rest of each entry as shipped
+    for name, entry in new.controllers.items():
+        if hasattr(entry, "nominal"):
+            assert entry.nominal.motor_inertia == [0.03], name
+            assert shipped.controllers[name].nominal.motor_inertia == [0.0]
+            assert entry.nominal.viscous == shipped.controllers[name].nominal.viscous
+    assert sum(hasattr(entry, "nominal") for entry in new.controllers.values()) == 3
     assert {p.name for p in out.iterdir()} >= {"scenario.yaml", "plan.json", "summary.txt",
                                                 "tensions.png", "phase_plane.png"}
 

@@ -132,6 +132,10 @@ class NominalConfig:
     viscous: list[float] = per_cable_field(0.03)
     dry: list[float] = per_cable_field(1.2)
     mu: float = FRICTION_MU
+    # The believed motor-side winch inertia I_m [kg m^2], fed forward as I_m q_ddot_d (eq. 10 with
+    # I_m kept; `systems.feedforward`): one value, or one per cable. 0: neglected, as the paper
+    # does (Section III). `cdpr-drake plan` writes the robot's (its plan assumes the motors pay it).
+    motor_inertia: list[float] = per_cable_field(0.0)
 
 
 @dataclasses.dataclass

@@ -254,6 +254,7 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
             try:
                 per_winch(nominal.viscous, m, f"controllers.{name}.nominal.viscous")
                 per_winch(nominal.dry, m, f"controllers.{name}.nominal.dry")
+                per_winch(nominal.motor_inertia, m, f"controllers.{name}.nominal.motor_inertia")
                 dynamics.check_friction_mu(nominal.mu)
             except ValueError as e:
                 where = "" if isinstance(e, ScenarioError) else f"controllers.{name}.nominal."

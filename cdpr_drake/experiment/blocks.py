@@ -36,7 +36,8 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
         return JointPD(model, gains=gains, period=period, initial_pose=initial_pose)
     m = model.num_cables
     nominal = NominalDynamics.of(model, **friction_coefficients(config.nominal, m, "nominal"),
-                                 mass=config.nominal.mass)
+                                 mass=config.nominal.mass,
+                                 motor_inertia=per_winch(config.nominal.motor_inertia, m, "nominal.motor_inertia"))
     if isinstance(config, DualSpaceFeedforwardConfig):
         return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
     if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class

@@ -11,7 +11,9 @@ the nominal friction bounding the motor torques) and the limits of `planning`:
 * the time-optimal bound (`planning.time_optimal`, TOPP-RA by toppra) and its check by the
   convex program with the tensions as variables (`planning.time_optimal_convex`, Drake);
 * the re-evaluation of the planned moves on a grid 10x finer, from the trajectory itself
-  (`planning.verify`).
+  (`planning.verify`);
+* the dual-space controllers of the planned scenario feed the winch inertia forward
+  (`winch_inertia_fed_forward`), as the plan assumes.
 
 `plan` computes everything and raises `planning.PlanError` (a ValueError) before anything is
 written; `write` then writes DIR: ``scenario.yaml`` (the planned scenario, which `simulate`,
@@ -132,6 +134,19 @@ def moves_of(scenario, model) -> list[Move]:
     return moves
 
 
+def winch_inertia_fed_forward(scenario, model) -> dict:
+    """The scenario's controller entries, each dual-space one believing the robot's winch
+    inertia (``nominal.motor_inertia``: tau_ff += I_m q_ddot_d, `systems.feedforward` (F2)).
+    The plan's torques include I_m q_ddot (`planning` (P3)): at the planned accelerations a
+    controller that neglects it leaves that torque to its PD, which takes it out of the cables
+    (docs/studies/planning.md)."""
+    im = model.motor_inertia
+    believed = [float(im[0])] if np.all(im == im[0]) else im.tolist()
+    return {name: dataclasses.replace(entry, nominal=dataclasses.replace(entry.nominal, motor_inertia=believed))
+            if getattr(entry, "nominal", None) is not None else entry
+            for name, entry in scenario.controllers.items()}
+
+
 def _retimed_times(scenario, durations: dict, rest: float | None):
     """New waypoint times: each move its planned duration, each rest kept (or ``rest``)."""
     w = scenario.trajectory
@@ -220,7 +235,8 @@ def plan(scenario, *, margin: float = DEFAULT_MARGIN, grid: int = DEFAULT_GRID,
     waypoints = [dataclasses.replace(w, time=round(t, 6)) for w, t in zip(scenario.trajectory, times)]
     tail = scenario.duration - scenario.trajectory[-1].time
     planned_scenario = dataclasses.replace(scenario, trajectory=waypoints, payload=payload,
-                                           duration=round(waypoints[-1].time + tail, 6))
+                                           duration=round(waypoints[-1].time + tail, 6),
+                                           controllers=winch_inertia_fed_forward(scenario, model))
     validate_scenario(planned_scenario, source="the planned scenario")
     trajectory = Trajectory([Waypoint(w.time, w.pose) for w in waypoints])
     checks = [(p.move.index, waypoints[p.move.index].time, waypoints[p.move.index + 1].time,
@@ -264,7 +280,8 @@ def summary(result: Plan) -> str:
              f"{result.grid} grid intervals a move; the cycle {result.shipped.duration:g} s -> "
              f"{result.scenario.duration:g} s ("
              + ("the rests kept" if result.rest is None else f"every rest {result.rest:g} s")
-             + ").", "",
+             + ").", "The planned scenario's dual-space controllers feed the winch inertia forward "
+             "(nominal.motor_inertia, the robot's), as the plan assumes.", "",
              f"{'move':<6}{'carried':>9}{'shipped':>10}{'min-jerk':>10}{'planned':>10}"
              f"{'optimal':>10}{'check':>10}   binding (minimum jerk: where)"]
     for p in result.moves:

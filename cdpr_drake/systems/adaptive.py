@@ -11,7 +11,7 @@ from ..stretch import STRETCH_OFF, CableStretchBelief
 from ..dynamics import S_X_FORMS
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
-from .feedforward import NominalDynamics
+from .feedforward import NominalDynamics, add_winch_inertia
 
 
 
@@ -89,6 +89,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         else:
             self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
         self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
+        self.motor_inertia = nominal.believed_motor_inertia(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
         self._theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
@@ -131,7 +132,8 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
-        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`).
+        Y_x^T s_x]; with a believed winch inertia tau_ff += I_m q_ddot_d, `feedforward` (F2)), then
+    the projected step of eq. 19, 31 (`projection.projected_step`).
         Refused with ``elasticity``: the stretch-aware sample is the compiled update's."""
         if self.elasticity is not None:
             raise ValueError("elasticity: the stretch-aware law has no generic update (compiled=False); "
@@ -146,6 +148,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
             float(self.adaptation.lambda0), float(self.nominal.mu), float(self.nominal.gravity),
             self.adaptation.s_x_form == "unit_consistent", f_ff, tau_ff, phi)
+        add_winch_inertia(self.model, self.motor_inertia, sample, tau_ff)
         theta[:] = projection.projected_step(
             theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
         return f_ff, tau_ff
@@ -157,14 +160,14 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
                                                  self.settings, constants.generic)
         believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x = self.model_theta()
+        theta_x, motor_inertia = self.model_theta(), self.motor_inertia
         inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):
             if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch,
-                                             srows, theta_x, measured, state) != 0:
+                                             srows, theta_x, motor_inertia, measured, state) != 0:
                 if self.elasticity is not None:
                     refuse_sample(measured[constants.inputs.rows["measured_tensions"]], "stretch-aware update")
                 generic(measured, state)

@@ -139,7 +139,7 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
         believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x = self.model_theta()
+        theta_x, motor_inertia = self.model_theta(), self.motor_inertia
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
@@ -150,8 +150,8 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
                                                         composite, capstan, winch_directions, crows,
-                                                        believed, stretch, srows, theta_x, measured,
-                                                        state) != 0:
+                                                        believed, stretch, srows, theta_x, motor_inertia,
+                                                        measured, state) != 0:
                 refuse_sample(measured[tension_rows], "composite update")
         return update
 
