@@ -450,11 +450,16 @@ def cmd_sweep(args) -> int:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
         return 2
     print(format_summary(result.summary))
-    bad = [r for r in result.rows if r["status"] not in COMPLETED]
+    statuses = [r["status"] for r in result.rows]
+    bad = sum(s not in COMPLETED for s in statuses)
+    counted = statuses.count("complete_with_failures")
     print(f"\n{len(result.rows)} runs ({result.ran} run now, {result.skipped} finished earlier), "
-          f"{len(bad)} not complete{' (reasons in runs.csv)' if bad else ''}; "
+          f"{bad} not complete{' (reasons in runs.csv)' if bad else ''}; "
           f"{result.wall_time_s / 60:.1f} min; results in {args.out}")
-    return 0 if not bad else 1
+    if counted:
+        print(f"cdpr-drake: warning: {counted} of {len(statuses)} runs completed with failures (their "
+              f"counts in runs.csv; exit code {EXIT_WITH_FAILURES})", file=sys.stderr)
+    return _exit_code(statuses)
 
 
 def _where(args) -> str:

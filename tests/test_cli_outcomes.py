@@ -181,3 +181,15 @@ def test_cold_means_no_cached_index_of_any_compiled_module(tmp_path):
 def test_fields_once_checked_only_when_the_blocks_were_built_are_refused_at_load(capsys, tmp_path, text, needle):
     code, _, stderr = run(capsys, "diagram", PAPER, "--scenario-text", text, "--out", tmp_path / "d.dot")
     assert code == cli.EXIT_USAGE and "scenario refused" in stderr and needle in stderr, stderr
+
+
+def test_a_sweep_with_a_run_that_counted_failures_exits_3(capsys, tmp_path):
+    """The sweep's exit code is its worst run's: the overloaded run completes with failures."""
+    text = OVERLOADED[:-1] + ", sweep: {grid: {payload.mass: [0.0, 3000.0], controller: [pd]}}}"
+    code, stdout, stderr = run(capsys, "sweep", STATIC_HOLD, "--scenario-text", text, "--workers", "1",
+                               "--out", tmp_path)
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert code == cli.EXIT_WITH_FAILURES, stderr
+    assert sum("complete_with_failures" in r for r in rows[1:]) == 1 and len(rows) == 3
+    assert "0 not complete" in stdout
+    assert "cdpr-drake: warning: 1 of 2 runs completed with failures" in stderr
