@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
-from ._kernels import (STRETCH_ON, STRETCH_PAYLOAD, _jit, _part, add_winch_inertia_into, adaptive_finish_into,
-                       adaptive_sample_into, low_pass, mat_vec_into, platform_regressor_into, wrap_angle,
-                       wrench_matrix_into)
+from ._kernels import (STRETCH_ON, STRETCH_PAYLOAD, STRETCH_REFERENCE, _jit, _part, add_winch_inertia_into,
+                       adaptive_finish_into, adaptive_sample_into, low_pass, mat_vec_into,
+                       platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
                       CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
                       Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR, Z_FEEDFORWARD_BEFORE,
@@ -208,7 +208,9 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     with mu_hat, at the pose estimate x_k, the desired speeds q_dot_d and the latest readings).
     ``believed``, ``stretch``, ``srows``: the stretch model (`_kernels.adaptive_sample_into`; on,
     ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS`), fed the platform-side tensions:
-    the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum.
+    the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum;
+    with its reference side on, the prediction's twist is the platform's, -J^+ R (q_dot - D_dot / r)
+    (eq. S13 of `stretch`: the motors' speeds less the stretch rate they wind in).
     With a believed ``motor_inertia`` tau_ff also gets I_m q_ddot_d (`_kernels.add_winch_inertia_into`;
     the prediction's winch part subtracts the plant's I_m times the measured acceleration from
     the held tau_ff, so it stays the motor torque's whole).
@@ -247,7 +249,15 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
         phi[j] = 0.0
     qdot = _part(measured, inputs, MEASURED_QDOT, m).copy()
     twist = np.empty(6)
-    mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
+    if stretch[STRETCH_ON] != 0.0 and stretch[STRETCH_REFERENCE] != 0.0:
+        # eq. S13: the platform's twist, the motors' less the stretch they wind in
+        winding = np.empty(m)
+        desired_speeds = _part(measured, inputs, MEASURED_QDOT_D, m)
+        for i in range(m):
+            winding[i] = desired_speeds[i] - edot_q[i]
+        mat_vec_into(to_x, winding, twist)
+    else:
+        mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
     prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
