@@ -3,8 +3,9 @@
 Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
 regressors and adaptation included), the tension distribution block, the plant's discrete
 step and its continuous derivative (the ``time_step: 0`` model at the same state and inputs),
-the trajectory source and the winch friction; the stretch-aware controllers' updates on the
-realistic scenario beside its adaptive controller's (and their ratios); the elastic-cable plants' steps (default
+the trajectory source and the winch friction; the stretch-aware and the damped controllers'
+updates on the realistic scenario beside its adaptive controller's (and their ratios; the
+damping is closed inside the controller's update, `systems.tension_damping`); the elastic-cable plants' steps (default
 ElasticCables and ElasticCatenaryCables, capstan mu = 0.25) with the same inputs, the straight
 one's ratio to the rigid step and the catenary's to the straight one.
 Inputs: those of the CoGiRo pick-and-place diagram's default context at t = 25 s (references of the transfer, pallet carried; the platform
@@ -141,7 +142,7 @@ def main() -> None:
     # adaptive controller pinned the same way
     realistic = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml")
     stretch_rows = {}
-    for name in ("adaptive", "adaptive+elastic", "composite+elastic"):
+    for name in ("adaptive", "adaptive+elastic", "composite+elastic", "adaptive+damping", "composite+damping"):
         handles = make_diagram(realistic, controller=name, log=False)
         root = handles.diagram.CreateDefaultContext()
         root.SetTime(25.0)
@@ -157,47 +158,15 @@ def main() -> None:
             ctrl.EvalUniquePeriodicDiscreteUpdate(pinned)
         stretch_rows[name] = _time(realistic_update, args.samples)
         rows.append((f"controller update, realistic: {name}", stretch_rows[name]))
-    damped = damping_rows(args.samples)
-    rows += damped
     print(describe())
     print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
     print(f"catenary / elastic plant step (medians): {sag_ratio:.2f}")
-    for name in ("adaptive+elastic", "composite+elastic"):
+    for name in ("adaptive+elastic", "composite+elastic", "adaptive+damping", "composite+damping"):
         print(f"{name} / adaptive update, realistic (medians): "
               f"{np.median(stretch_rows[name]) / np.median(stretch_rows['adaptive']):.2f}")
-    adaptive, damping = (np.median(us) for _, us in damped)
-    print(f"damped adaptive update (controller + tension damping) / adaptive update (medians): "
-          f"{(adaptive + damping) / adaptive:.2f}")
-
-
-def _pinned_update(system, root, time: float):
-    """The discrete update of ``system`` on a context of its own with its inputs pinned at their
-    values in the running diagram's ``root`` context at ``time``."""
-    ctx = system.GetMyContextFromRoot(root)
-    pinned = system.CreateDefaultContext()
-    pinned.SetTime(time)
-    for i in range(system.num_input_ports()):
-        system.get_input_port(i).FixValue(pinned, system.get_input_port(i).Eval(ctx).copy())
-
-    def update():
-        pinned.SetTime(pinned.get_time())  # invalidate caches, as a new sample does
-        system.EvalUniquePeriodicDiscreteUpdate(pinned)
-    return update
-
-
-def damping_rows(samples: int) -> list:
-    """The adaptive controller's update and the tension-damping block's (drum sensors, the
-    believed capstan divided out) in scenarios/cogiro_realistic.yaml's adaptive+damping at 25 s."""
-    scenario = load_scenario(default_scenario_path().parent / "cogiro_realistic.yaml")
-    diagram = make_diagram(scenario, controller="adaptive+damping", log=False).diagram
-    root = diagram.CreateDefaultContext()
-    root.SetTime(25.0)
-    return [(f"realistic adaptive+damping: {name}", _time(_pinned_update(diagram.GetSubsystemByName(name), root, 25.0),
-                                                          samples))
-            for name in ("controller", "tension_damping")]
 
 
 if __name__ == "__main__":

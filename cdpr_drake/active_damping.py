@@ -84,17 +84,23 @@ class TensionFeedback:
 
 
 @_jit
-def tension_damping_into(filt, cables, settings, inputs, rows, u, s):
-    """One sample of eq. D3-D4 for every cable, in place on the block's stacked state ``s``
+def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
+    """One sample of eq. D3-D4 for every cable, in place on a controller's stacked state ``s``
     (parts at ``rows`` = [delta tau (m), delta q (m), f (m n_f, one cable's n_f after the
-    other)]) from its stacked input ``u`` (parts at ``inputs``: measured tensions,
-    motor speeds, desired motor speeds, desired pose). ``filt`` = `TensionFeedback.packed`;
-    ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the believed capstan); ``settings`` = [k_v,
-    v0, sensors at the drum (1) or the platform (0)]."""
+    other)]) from its stacked input ``u`` (parts at ``inputs``: measured tensions, motor speeds,
+    desired motor speeds, desired pose, desired motor angles), after writing into ``shifted``
+    the input the controller's law then reads: ``u`` with the held delta q added to its desired
+    motor angles (the reference shift of eq. D2, one period late as eq. D3 holds it).
+    ``filt`` = `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the
+    believed capstan); ``settings`` = [k_v, v0, sensors at the drum (1) or the platform (0)]."""
     m = cables.shape[0]
     nf = filt.shape[0] - 1
-    t0, v0, d0, p0 = inputs[0], inputs[1], inputs[2], inputs[3]
+    t0, v0, d0, p0, qd0 = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4]
     w0, q0, f0 = rows[0], rows[1], rows[2]
+    for k in range(u.shape[0]):
+        shifted[k] = u[k]
+    for i in range(m):
+        shifted[qd0 + i] += s[q0 + i]
     r = cables[:, COL_R]
     y = np.empty(m)
     for i in range(m):

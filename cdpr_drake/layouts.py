@@ -199,8 +199,8 @@ CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), 
  CE_PLATFORM_FORCE, CE_WINCH_TENSION, CE_ACTIVE_B, CE_ACTIVE_A) = (CATENARY_END.rows[name].start
                                                                    for name in CATENARY_END.names)
 CATENARY_END_SIZE = CATENARY_END.size
-#: The tension-damping block's (`systems.tension_damping`): the head, the PD's K_p and the
-#: believed capstan.
+#: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and the believed
+#: capstan.
 DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
 COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
@@ -239,27 +239,19 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
     return Layout((("motor_angles", m), ("motor_speeds", m)) + desired.parts)
 
 
-#: The tension-damping block's stacked input (`systems.tension_damping`), the parts of it its
-#: kernel reads, and the parts of its one state group it writes: the held torque, the held
-#: shift of the desired motor angles (rows of a ``desired`` vector, added to the trajectory's),
+#: A damped controller's (`systems.tension_damping`): the parts of its stacked input the
+#: damping kernel reads, and the parts of its state group it writes: the held torque, the held
+#: shift of the desired motor angles (added to the trajectory's before the law reads them),
 #: each cable's filter state.
-DAMPING_INPUTS = ("measured_tensions", "motor_speeds", "desired")
-DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired")
-DAMPING_FIELDS = ("damping_torque", "q_desired", "filter")
+DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
+DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
 
 
-def damping_inputs_layout(num_cables: int) -> Layout:
-    """The tension-damping block's stacked input [measured tensions; q_dot; desired] (the
-    desired vector's parts by their names, `desired_layout`)."""
+def damping_parts(num_cables: int, filter_order: int) -> tuple:
+    """The parts `DAMPING_FIELDS` a damped controller adds to its state group: held torque (m),
+    reference shift (m), filter (m x filter_order)."""
     m = int(num_cables)
-    return Layout((("measured_tensions", m), ("motor_speeds", m)) + desired_layout(m).parts)
-
-
-def damping_layout(num_cables: int, filter_order: int) -> Layout:
-    """The tension-damping block's state group [held torque (m); desired shift (the parts of
-    `desired_layout`); filter (m x filter_order)]."""
-    m = int(num_cables)
-    return Layout((("damping_torque", m),) + desired_layout(m).parts + (("filter", m * int(filter_order)),))
+    return (("damping_torque", m), ("reference_shift", m), ("damping_filter", m * int(filter_order)))
 
 
 #: Parts of every controller's state group the fused updates read and write: the held outputs,

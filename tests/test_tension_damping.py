@@ -35,13 +35,23 @@ def model():
 
 
 def kernel_constants(model, friction=DrawingPointFriction(), law=LAW):
+    """The kernel's constants and a damped controller's input and state layouts (the damping's
+    parts only in the state)."""
     m = model.num_cables
     cables = layouts.DAMPING_CABLES.columns(
         m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths, r=model.winch_ratios,
         inv_r=1.0 / model.winch_ratios, kp=np.full(m, KP), capstan=friction.columns(m))
-    inputs = layouts.damping_inputs_layout(m)
-    state = layouts.damping_layout(m, law.packed(STEP).shape[0] - 1)
+    inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
+    state = layouts.Layout(layouts.damping_parts(m, law.packed(STEP).shape[0] - 1))
     return cables, inputs, state
+
+
+def damping_step(filt, cables, settings, inputs, state, u, s):
+    """One call of the kernel; returns the shifted input it wrote."""
+    shifted = np.empty(inputs.size)
+    tension_damping_into(filt, cables, settings, inputs.offsets(layouts.DAMPING_READS),
+                         state.offsets(layouts.DAMPING_FIELDS), u, s, shifted)
+    return shifted
 
 
 def test_sampled_filter_is_drakes_zero_order_hold():
@@ -57,28 +67,33 @@ def test_sampled_filter_is_drakes_zero_order_hold():
 
 
 def test_kernel_is_the_sampled_law(model):
-    """`tension_damping_into` against eq. D3 in numpy over 200 samples of random inputs."""
+    """`tension_damping_into` against eq. D3 in numpy over 200 samples of random inputs: the
+    held shift and torque, the filter states, and the input handed on, the desired motor
+    angles shifted by the shift held from the sample before and every other row as read."""
     m = model.num_cables
     cables, inputs, state = kernel_constants(model)
     rng = np.random.default_rng(3)
     af, bf, cf, df = LAW.discrete(STEP)
     scale = model.winch_ratios / KP
-    s = state.stack(filter=LAW.rest_state(STEP, np.full(m, 400.0)).ravel())
+    s = state.stack(damping_filter=LAW.rest_state(STEP, np.full(m, 400.0)).ravel())
     f = LAW.rest_state(STEP, np.full(m, 400.0))
-    reads = inputs.offsets(layouts.DAMPING_READS)
-    rows = state.offsets(layouts.DAMPING_FIELDS)
-    settings = np.array([LAW.speed_gain, 1e-3, 0.0])
+    settings = np.array([0.7, 1e-3, 0.0])     # a speed gain k_v, to see its torque
+    held = np.zeros(m)
     for _ in range(200):
         u = inputs.stack(measured_tensions=400.0 + 50.0 * rng.standard_normal(m),
-                         motor_speeds=rng.standard_normal(m), qdot_desired=rng.standard_normal(m))
+                         motor_speeds=rng.standard_normal(m), qdot_desired=rng.standard_normal(m),
+                         q_desired=rng.standard_normal(m), motor_angles=rng.standard_normal(m))
         t, qdot, qdot_d = (u[inputs.rows[k]] for k in ("measured_tensions", "motor_speeds", "qdot_desired"))
         shift = scale * (f @ cf[0] + df[0, 0] * t)
         f = f @ af.T + np.outer(t, bf[:, 0])
-        tension_damping_into(LAW.packed(STEP), cables, settings, reads, rows, u, s)
-        np.testing.assert_allclose(s[state.rows["damping_torque"]], LAW.speed_gain * (qdot_d - qdot), rtol=1e-12)
-        np.testing.assert_allclose(s[state.rows["q_desired"]], shift, rtol=1e-10, atol=1e-12)
-        np.testing.assert_array_equal(s[state.rows["qdot_desired"]], 0.0)
-        np.testing.assert_allclose(s[state.rows["filter"]], f.ravel(), rtol=1e-10, atol=1e-9)
+        shifted = damping_step(LAW.packed(STEP), cables, settings, inputs, state, u, s)
+        expected = u.copy()
+        expected[inputs.rows["q_desired"]] += held
+        np.testing.assert_array_equal(shifted, expected)
+        np.testing.assert_allclose(s[state.rows["damping_torque"]], 0.7 * (qdot_d - qdot), rtol=1e-12)
+        np.testing.assert_allclose(s[state.rows["reference_shift"]], shift, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(s[state.rows["damping_filter"]], f.ravel(), rtol=1e-10, atol=1e-9)
+        held = s[state.rows["reference_shift"]].copy()
 
 
 def test_drum_readings_lose_the_plants_capstan_ratio(model):
@@ -92,13 +107,11 @@ def test_drum_readings_lose_the_plants_capstan_ratio(model):
     cables, inputs, state = kernel_constants(model, friction, fast)
     u = inputs.stack(measured_tensions=rig["drum_tensions"], motor_speeds=rig["motor_speeds"],
                      pose_desired=HOME)
-    filt = fast.packed(STEP)
     s = np.zeros(state.size)
-    tension_damping_into(filt, cables, np.array([0.0, 1e-3, 1.0]), inputs.offsets(layouts.DAMPING_READS),
-                         state.offsets(layouts.DAMPING_FIELDS), u, s)
+    damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 1.0]), inputs, state, u, s)
     # from rest, each cable's filter state after one sample is B_f y: y = the platform-side tension
     bf = fast.discrete(STEP)[1][:, 0]
-    seen = s[state.rows["filter"]].reshape(model.num_cables, -1) / bf
+    seen = s[state.rows["damping_filter"]].reshape(model.num_cables, -1) / bf
     np.testing.assert_allclose(seen, np.outer(rig["tensions"], np.ones(bf.size)), rtol=1e-12)
 
 
@@ -146,22 +159,21 @@ def test_damped_ring_down_matches_the_sampled_linearisation(model):
     rig.refresh()          # the small rotation z[3:6] is left out: a few 1e-5 rad at most
     register, held_pd = start[rows["e"]].copy(), start[rows["p"]].copy()
     cables, inputs, state = kernel_constants(model)
-    s = state.stack(damping_torque=start[rows["w"]], q_desired=start[rows["h"]],
-                    filter=start[rows["f"]] + LAW.rest_state(STEP, rig.t0).ravel())
-    reads, srows = inputs.offsets(layouts.DAMPING_READS), state.offsets(layouts.DAMPING_FIELDS)
+    s = state.stack(damping_torque=start[rows["w"]], reference_shift=start[rows["h"]],
+                    damping_filter=start[rows["f"]] + LAW.rest_state(STEP, rig.t0).ravel())
     settings = np.array([LAW.speed_gain, 1e-3, 0.0])
     filt = LAW.packed(STEP)
     tau0, rest_filter = rig.tau.copy(), LAW.rest_state(STEP, rig.t0).ravel()
     eta = []
     for _ in range(int(1.5 / STEP)):
-        held_shift = s[state.rows["q_desired"]].copy()
-        eta.append(left @ modal_state(rig, model, q0, register, held_pd, s[state.rows["filter"]] - rest_filter,
+        held_shift = s[state.rows["reference_shift"]].copy()
+        eta.append(left @ modal_state(rig, model, q0, register, held_pd, s[state.rows["damping_filter"]] - rest_filter,
                                       held_shift, s[state.rows["damping_torque"]], parts))
         rig.tau = tau0 + held_pd + s[state.rows["damping_torque"]]
         q_read, qdot_read = register[:m], register[m:]
         new_pd = -KP * (q_read - held_shift) - KD_DAMPED * qdot_read
         u = inputs.stack(measured_tensions=rig["measured_tensions"], motor_speeds=qdot_read, pose_desired=HOME)
-        tension_damping_into(filt, cables, settings, reads, srows, u, s)
+        damping_step(filt, cables, settings, inputs, state, u, s)
         register = np.r_[rig["motor_angles"] - q0, rig["motor_speeds"]]
         held_pd = new_pd
         rig.step()
@@ -194,25 +206,68 @@ def test_bad_damping_is_refused_at_load_naming_the_field(text, field):
         assert "linearised loop is stable" in str(error.value)
 
 
-def test_the_block_is_wired_only_when_asked(model):
-    """Off by default: the diagram is the one without damping (no block, MotorTorque's Adder of
-    two, the trajectory straight into the controller); on, the block shifts the controller's
-    references and adds its torque, which is logged, ~0 at the static start."""
+def test_the_damping_is_wired_only_when_asked(model):
+    """Off by default: the diagram is the one without damping (MotorTorque's Adder of two, no
+    tension input to the adaptive controller); on, the controller reads the sensors, shifts its
+    own references and adds its torque, both logged, the shift ~0 at the static start."""
     from cdpr_drake.experiment.diagram import make_diagram
     from pydrake.systems.analysis import Simulator
     scenario = load_scenario(REALISTIC, overrides=["{duration: 0.02}"])
     plain = make_diagram(scenario, controller="adaptive", log=False).diagram
-    assert not plain.HasSubsystemNamed("tension_damping")
     assert plain.GetSubsystemByName("motor_torque").num_input_ports() == 2
-    assert not plain.HasSubsystemNamed("shifted_desired")
+    assert not plain.GetSubsystemByName("controller").HasInputPort("measured_tensions")
     handles = make_diagram(scenario, controller="adaptive+damping")
     damped = handles.diagram
     assert damped.GetSubsystemByName("motor_torque").num_input_ports() == 3
+    assert {"damping_torque", "reference_shift"} <= set(handles.signals)
     simulator = Simulator(damped)
     simulator.AdvanceTo(0.02)
-    block = damped.GetSubsystemByName("tension_damping")
-    shift = block.GetOutputPort("desired_shift").Eval(block.GetMyContextFromRoot(simulator.get_context()))
-    rows = layouts.desired_layout(8).rows
+    ctrl = damped.GetSubsystemByName("controller")
+    shift = ctrl.GetOutputPort("reference_shift").Eval(ctrl.GetMyContextFromRoot(simulator.get_context()))
     # at rest only the sensors' noise (2 N) moves the reference: r |G| / K_p <= 0.006 rad per N
-    assert 0 < np.abs(shift[rows["q_desired"]]).max() < 0.05
-    assert not np.any(np.delete(shift, np.r_[rows["q_desired"]]))
+    assert 0 < np.abs(shift).max() < 0.05
+
+
+def test_the_damped_controller_shifts_the_laws_references(model):
+    """A damped controller's law reads the trajectory's desired motor angles plus the held shift:
+    with the same inputs and the damped controller's state copied into an undamped one whose
+    desired motor angles carry that shift, the two updates give the same outputs to rounding."""
+    from cdpr_drake.systems.controller import CdprController, JointPD, JointPDLaw, PdGains
+    from cdpr_drake.systems.tension_damping import TensionDamping
+    m = model.num_cables
+    t0 = np.full(m, 900.0)
+    gains = PdGains(kp=KP, kd=KD_DAMPED)
+    damped = CdprController(model, JointPDLaw(m), gains=gains, damping=TensionDamping(LAW, t0))
+    plain = JointPD(model, gains=gains)
+    rng = np.random.default_rng(5)
+    desired = layouts.desired_layout(m)
+    q0 = kinematics.motor_angles(model, kinematics.cable_lengths(model, model.reference_pose))
+    d = desired.stack(pose_desired=model.reference_pose, q_desired=q0 + 1e-3 * rng.standard_normal(m))
+    q = q0 + 1e-3 * rng.standard_normal(m)
+    shift = 1e-3 * rng.standard_normal(m)
+    out = {}
+    for name, ctrl in (("damped", damped), ("plain", plain)):
+        ctx = ctrl.CreateDefaultContext()
+        ctrl.GetInputPort("motor_angles").FixValue(ctx, q)
+        ctrl.GetInputPort("motor_speeds").FixValue(ctx, np.zeros(m))
+        if name == "damped":
+            ctrl.GetInputPort("desired").FixValue(ctx, d)
+            ctrl.GetInputPort("measured_tensions").FixValue(ctx, t0 + 50.0)
+            leaf_ctx = ctrl.GetSubsystemContext(ctrl.GetSubsystemByName("control_law"), ctx)
+            state = leaf_ctx.get_discrete_state(0).get_value().copy()
+            state[ctrl.state_rows["reference_shift"]] = shift
+            leaf_ctx.SetDiscreteState(0, state)
+        else:
+            shifted = d.copy()
+            shifted[desired.rows["q_desired"]] += shift
+            ctrl.GetInputPort("desired").FixValue(ctx, shifted)
+        new = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+        out[name] = new
+    rows = damped.state_rows
+    for key in ("wrench_command", "joint_feedforward", "pose_estimate"):
+        np.testing.assert_array_equal(out["damped"][rows[key]], out["plain"][plain.state_rows[key]])
+    # and the damping term moved on: the new shift is eq. D3's from the rest state under t0
+    af, bf, cf, df = LAW.discrete(STEP)
+    f = LAW.rest_state(STEP, t0)
+    expected = model.winch_ratios / KP * (f @ cf[0] + df[0, 0] * (t0 + 50.0))
+    np.testing.assert_allclose(out["damped"][rows["reference_shift"]], expected, rtol=1e-10)

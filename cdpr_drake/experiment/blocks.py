@@ -13,12 +13,13 @@ from ..truth.cables import winch_direction_rows
 from ..truth.calibration import true_model
 from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
                       DualSpaceFeedforwardConfig, JointPDConfig, Scenario, ScenarioError)
-from ..config.validation import adaptation_vectors, per_winch
+from ..config.validation import adaptation_vectors, damping_feedback, per_winch
 from ..model import CdprModel
 from ..systems.adaptive import AdaptationGains, DualSpaceAdaptive
 from ..systems.composite import CapstanEstimate, CompositeGains, DualSpaceCompositeAdaptive
 from ..systems.controller import JointPD, PdGains
 from ..systems.feedforward import DualSpaceFeedforward, NominalDynamics
+from ..systems.tension_damping import TensionDamping
 from ..trajectory import Trajectory, Waypoint
 
 
@@ -29,8 +30,10 @@ def friction_coefficients(config, m: int, field: str) -> dict:
             "dry": per_winch(config.dry, m, f"{field}.dry"), "mu": config.mu}
 
 
-def make_controller(config, model: CdprModel, *, period: float, initial_pose) -> System:
-    """The controller system for a scenario controller entry (`config.scenario.ControllerConfig`)."""
+def make_controller(config, model: CdprModel, *, period: float, initial_pose,
+                    damping: TensionDamping | None = None) -> System:
+    """The controller system for a scenario controller entry (`config.scenario.ControllerConfig`),
+    closing ``damping`` (`tension_damping`) when given."""
     gains = pd_gains(config)
     if isinstance(config, JointPDConfig):
         return JointPD(model, gains=gains, period=period, initial_pose=initial_pose)
@@ -38,15 +41,28 @@ def make_controller(config, model: CdprModel, *, period: float, initial_pose) ->
     nominal = NominalDynamics.of(model, **friction_coefficients(config.nominal, m, "nominal"),
                                  mass=config.nominal.mass)
     if isinstance(config, DualSpaceFeedforwardConfig):
-        return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose)
+        return DualSpaceFeedforward(model, nominal, gains=gains, period=period, initial_pose=initial_pose,
+                                    damping=damping)
     if isinstance(config, DualSpaceCompositeAdaptiveConfig):   # before its base class
         return DualSpaceCompositeAdaptive(
             model, nominal, adaptation=adaptation_law(config, m), composite=composite_gains(config, m),
-            gains=gains, period=period, initial_pose=initial_pose, elasticity=config.elasticity)
+            gains=gains, period=period, initial_pose=initial_pose, elasticity=config.elasticity,
+            damping=damping)
     if isinstance(config, DualSpaceAdaptiveConfig):
         return DualSpaceAdaptive(model, nominal, adaptation=adaptation_law(config, m), gains=gains,
-                                 period=period, initial_pose=initial_pose, elasticity=config.elasticity)
+                                 period=period, initial_pose=initial_pose, elasticity=config.elasticity,
+                                 damping=damping)
     raise ScenarioError(f"controller: {type(config).__name__} is not a known controller type")
+
+
+def tension_damping(scenario: Scenario, config, initial_tensions) -> TensionDamping | None:
+    """The active damping of a controller entry (its ``damping`` section, None when it has none)
+    with the scenario's sensor placement and what the sensors read at t = 0."""
+    damping = getattr(config, "damping", None)
+    if damping is None:
+        return None
+    return TensionDamping(damping_feedback(damping), initial_tensions, sensors_at=scenario.plant.tension_sensors.at,
+                          drawing_point_friction=damping.drawing_point_friction)
 
 
 def pd_gains(config: ControllerConfig) -> PdGains:

@@ -6,9 +6,9 @@
     one logger (`SignalLog`): true pose/twist, references, encoders, tensions, torques, estimates
     faults (config.faults.FaultConfig, only when enabled): Encoders between the plant and the
     controller, a Saturation before the plant's motor_torque, a WrenchPulse on external_wrench
-    tension damping (a controller entry's ``damping``, only when set): TensionDamping from the
-    plant's measured_tensions, the encoders' speeds and the desired vector, its reference shift
-    added to the controller's desired input (an Adder ``shifted_desired``), its torque to MotorTorque
+    tension damping (a controller entry's ``damping``, only when set): closed inside the
+    controller (`systems.tension_damping`) from the plant's measured_tensions, its torque
+    ``damping_torque`` to MotorTorque
 
 Every system and port is named; the controller is chosen by name from the scenario or replaced
 by any System (LeafSystem or Diagram) with the controller port contract (see `systems.controller`).
@@ -20,12 +20,11 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
-from pydrake.systems.primitives import Adder, Saturation, VectorLogSink
+from pydrake.systems.primitives import Saturation, VectorLogSink
 
 from .. import kinematics, layouts
 from ..config import Scenario, ScenarioError, build_model
 from ..config.faults import pulse_enabled, sensors_enabled
-from ..config.validation import damping_feedback
 from ..model import CdprModel
 from ..systems.disturbance import WrenchPulse
 from ..systems.friction import WinchFriction
@@ -33,11 +32,10 @@ from ..systems.motor_torque import MotorTorque
 from ..systems.payload_schedule import PayloadSchedule
 from ..systems.plant import CdprPlant
 from ..systems.sensors import Encoders
-from ..systems.tension_damping import TensionDamping
 from ..systems.tension_distribution import TensionDistribution
 from ..systems.trajectory_source import TrajectorySource
 from .blocks import (friction_coefficients, make_controller, plant_parameters, scenario_payload,
-                     scenario_trajectory)
+                     scenario_trajectory, tension_damping)
 from .signal_log import SignalLog
 
 #: Logged signals: name -> (system name, output port name[, part of the port]); a part is a
@@ -139,22 +137,19 @@ def _add_blocks(builder, scenario: Scenario, model: CdprModel, trajectory, initi
         name = controller or scenario.controller
         if name not in scenario.controllers:
             raise ScenarioError(f"controller: {name!r}; one of {sorted(scenario.controllers)} allowed")
-        ctrl = add("controller", make_controller(
-            scenario.controllers[name], model, period=scenario.control_period, initial_pose=initial_pose))
+        config = scenario.controllers[name]
+        damping = None
+        if getattr(config, "damping", None) is not None:   # the filters start under the t = 0 readings
+            plant = blocks["cdpr_plant"]
+            damping = tension_damping(scenario, config, plant.GetOutputPort("measured_tensions").Eval(
+                plant.CreateDefaultContext()))
+        ctrl = add("controller", make_controller(config, model, period=scenario.control_period,
+                                                 initial_pose=initial_pose, damping=damping))
     blocks["controller"] = ctrl
     blocks["tension_distribution"] = add("tension_distribution", TensionDistribution(
         model, method=scenario.tension_method, period=scenario.control_period))
-    damping = None if isinstance(controller, System) else getattr(scenario.controllers[name], "damping", None)
     blocks["motor_torque"] = add("motor_torque", MotorTorque(
-        model.winch_ratios, added=("damping_torque",) if damping is not None else ()))
-    if damping is not None:
-        plant = blocks["cdpr_plant"]
-        blocks["tension_damping"] = add("tension_damping", TensionDamping(
-            model, damping_feedback(damping), kp=scenario.controllers[name].kp, period=scenario.control_period,
-            sensors_at=scenario.plant.tension_sensors.at,
-            drawing_point_friction=damping.drawing_point_friction,
-            initial_tensions=plant.GetOutputPort("measured_tensions").Eval(plant.CreateDefaultContext())))
-        blocks["shifted_desired"] = add("shifted_desired", Adder(2, layouts.desired_layout(m).size))
+        model.winch_ratios, added=("damping_torque",) if ctrl.HasOutputPort("damping_torque") else ()))
     return blocks, name
 
 
@@ -182,13 +177,7 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
     # the controller is any System with the port contract (`systems.controller`): its ports by name
     connect(sensed.get_motor_angles_output_port(), ctrl.GetInputPort("motor_angles"))
     connect(sensed.get_motor_speeds_output_port(), ctrl.GetInputPort("motor_speeds"))
-    desired = blocks["trajectory"].get_desired_output_port()
-    if "tension_damping" in blocks:     # the trajectory's references shifted by the damping's yield
-        shifted = blocks["shifted_desired"]
-        connect(desired, shifted.get_input_port(0))
-        connect(blocks["tension_damping"].GetOutputPort("desired_shift"), shifted.get_input_port(1))
-        desired = shifted.get_output_port()
-    connect(desired, ctrl.GetInputPort("desired"))
+    connect(blocks["trajectory"].get_desired_output_port(), ctrl.GetInputPort("desired"))
     if ctrl.HasInputPort("measured_tensions"):  # the cable force sensors (plant.tension_sensors)
         connect(plant.get_measured_tensions_output_port(), ctrl.GetInputPort("measured_tensions"))
     if ctrl.HasInputPort("distributed_tensions"):  # a stretch-aware controller (`stretch`, eq. S8)
@@ -197,12 +186,8 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
     connect(ctrl.GetOutputPort("pose_estimate"), td.get_pose_input_port())
     connect(td.get_tensions_output_port(), torque.get_tensions_input_port())
     connect(ctrl.GetOutputPort("joint_feedforward"), torque.get_joint_feedforward_input_port())
-    if "tension_damping" in blocks:
-        damping = blocks["tension_damping"]
-        connect(plant.GetOutputPort("measured_tensions"), damping.GetInputPort("measured_tensions"))
-        connect(sensed.get_motor_speeds_output_port(), damping.GetInputPort("motor_speeds"))
-        connect(blocks["trajectory"].get_desired_output_port(), damping.GetInputPort("desired"))
-        connect(damping.GetOutputPort("damping_torque"), torque.GetInputPort("damping_torque"))
+    if ctrl.HasOutputPort("damping_torque"):     # the controller's active damping (`tension_damping`)
+        connect(ctrl.GetOutputPort("damping_torque"), torque.GetInputPort("damping_torque"))
     applied = torque.get_motor_torque_output_port()
     if faults.torque_limit is not None:
         limit = np.full(m, float(faults.torque_limit))
@@ -227,8 +212,9 @@ def _add_log(builder, scenario: Scenario, model: CdprModel, blocks: dict):
     signals.update({k: v for k, v in FAULT_SIGNALS.items() if v[0] in blocks})
     if plant.HasOutputPort("cable_stretch"):       # elastic cables
         signals["cable_stretch"] = ("cdpr_plant", "cable_stretch")
-    if "tension_damping" in blocks:
-        signals["damping_torque"] = ("tension_damping", "damping_torque")
+    for port_name in ("damping_torque", "reference_shift"):    # the active damping
+        if ctrl.HasOutputPort(port_name):
+            signals[port_name] = ("controller", port_name)
     for port_name in ("solver_iterations", "solver_max_iterations", "solver_failures"):   # catenaries
         if plant.HasOutputPort(port_name):
             signals[port_name] = ("cdpr_plant", port_name)

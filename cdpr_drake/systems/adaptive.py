@@ -184,11 +184,11 @@ def refuse_sample(tensions, what: str) -> None:
 
 class DualSpaceAdaptive(CdprController):
     """The dual-space adaptive controller (`DualSpaceAdaptiveLaw`). Extra output port
-    ``parameter_estimates`` (2m + 10)."""
+    ``parameter_estimates`` (2m + 10); ``damping``: the active damping of `CdprController`."""
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller", elasticity: CableStretchBelief | None = None):
+                 name: str = "controller", elasticity: CableStretchBelief | None = None, damping=None):
         super().__init__(model, DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period,
                                                      initial_pose=initial_pose, elasticity=elasticity),
-                         gains=gains, period=period, initial_pose=initial_pose, name=name)
+                         gains=gains, period=period, initial_pose=initial_pose, name=name, damping=damping)

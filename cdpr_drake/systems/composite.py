@@ -166,12 +166,14 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
 
 class DualSpaceCompositeAdaptive(CdprController):
     """The dual-space adaptive controller with composite adaptation
-    (`DualSpaceCompositeAdaptiveLaw`); input ``measured_tensions`` beside the contract's."""
+    (`DualSpaceCompositeAdaptiveLaw`); input ``measured_tensions`` beside the contract's;
+    ``damping``: the active damping of `CdprController`."""
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  composite: CompositeGains, gains: PdGains, period: float = CONTROL_PERIOD,
-                 initial_pose=None, name: str = "controller", elasticity: CableStretchBelief | None = None):
+                 initial_pose=None, name: str = "controller", elasticity: CableStretchBelief | None = None,
+                 damping=None):
         super().__init__(model, DualSpaceCompositeAdaptiveLaw(
             model, nominal, adaptation, composite=composite, period=period, initial_pose=initial_pose,
             elasticity=elasticity),
-            gains=gains, period=period, initial_pose=initial_pose, name=name)
+            gains=gains, period=period, initial_pose=initial_pose, name=name, damping=damping)

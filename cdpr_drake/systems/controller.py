@@ -49,6 +49,7 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer
 from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CONTROL_PERIOD, CdprModel, per_cable
 from .ports import port_getters
+from .tension_damping import TensionDamping
 
 #: The outputs of the controller port contract (module docstring), every controller's.
 CONTRACT_OUTPUTS = tuple(f for f in layouts.CONTROLLER_FIELDS if f not in layouts.CONTROLLER_INTERNAL)
@@ -160,11 +161,16 @@ class ControlLaw:
 class CdprController(Diagram):
     """A joint-space controller (Fig. 3 and 4): FK, errors, f_PD, held outputs, and the
     feedforward of its `ControlLaw` ``law`` (module docstring). ``compiled=False`` runs the
-    generic update even when the law has a compiled one."""
+    generic update even when the law has a compiled one. ``damping`` (a
+    `systems.tension_damping.TensionDamping`; None: none) closes the active damping of eq.
+    D2-D4 in the same update, before the law's, on the law's input with its desired motor
+    angles shifted: extra input ``measured_tensions`` (shared with a law that reads it), extra
+    outputs ``damping_torque`` (added to the motor torques) and the other parts of
+    `layouts.damping_parts`."""
 
     def __init__(self, model: CdprModel, law: ControlLaw, *, gains: PdGains,
                  period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller",
-                 compiled: bool = True):
+                 compiled: bool = True, damping: TensionDamping | None = None):
         super().__init__()
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period: {period!r} given; a positive period in seconds required")
@@ -184,6 +190,14 @@ class CdprController(Diagram):
         self._fk = np.array([kinematics.FK_STEP_TOLERANCE, FK_RESIDUAL_TOLERANCE,
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
         extra_inputs = law.extra_inputs()
+        if damping is not None:
+            if not isinstance(damping, TensionDamping):
+                raise ValueError(f"damping: {type(damping).__name__} given; a TensionDamping or None required")
+            damping.checked(m)
+            if extra_inputs.get("measured_tensions", m) != m:
+                raise ValueError(f"extra_inputs: measured_tensions of size {extra_inputs['measured_tensions']}; "
+                                 f"{m} with damping")
+            extra_inputs = {**extra_inputs, "measured_tensions": m}
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
         # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
         theta0 = dynamics.to_base_frame(dynamics.body_parameters(
@@ -194,22 +208,31 @@ class CdprController(Diagram):
                    "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
                    "fk_failures": np.zeros(1), "pose_before": pose0}
         own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
+        self._own = tuple(own)      # the law's, handed to its feedforward
+        if damping is not None:
+            term = damping.initial_state(m, self.period)
+            clash = sorted(set(own) & set(term))
+            if clash:
+                raise ValueError(f"initial_state: {clash} given; names other than the damping's {sorted(term)} required")
+            own.update(term)
         clash = sorted(set(own) & set(initial))
         if clash:
             raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
         initial.update(own)
         self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in own.items()))
         self.state_rows = layout.rows
-        self._own = tuple(own)
         update = law.compiled_update(UpdateConstants(self._cables, self._fk, inputs, layout, self.period,
                                                      self._update)) if compiled else None
         self.compiled = update is not None
+        update = update or self._update
+        if damping is not None:
+            update = damping.wrap(update, model, self.kp, self.period, inputs, layout)
 
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("inputs", Multiplexer(
             [m, m, layouts.desired_layout(m).size] + list(extra_inputs.values())))
         self._leaf = leaf = builder.AddNamedSystem("control_law", _ControlLaw(
-            inputs.size, layout.stack(**initial), self.period, update or self._update))
+            inputs.size, layout.stack(**initial), self.period, update))
         split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
         builder.Connect(mux.get_output_port(), leaf.get_input_port())
         builder.Connect(leaf.get_output_port(), split.get_input_port())
@@ -222,7 +245,7 @@ class CdprController(Diagram):
         self.set_name(name)
         for port_name in extra_inputs:       # the law's own ports: getters of this instance
             setattr(self, f"get_{port_name}_input_port", functools.partial(self.GetInputPort, port_name))
-        for key in self._own:
+        for key in own:
             setattr(self, f"get_{key}_output_port", functools.partial(self.GetOutputPort, key))
 
     def state_vector(self, context) -> np.ndarray:

@@ -74,9 +74,11 @@ class DualSpaceFeedforwardLaw(ControlLaw):
 
 
 class DualSpaceFeedforward(CdprController):
-    """The dual-space feedforward controller (`DualSpaceFeedforwardLaw`)."""
+    """The dual-space feedforward controller (`DualSpaceFeedforwardLaw`); ``damping``: the
+    active damping of `CdprController`."""
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, gains: PdGains,
-                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller"):
+                 period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller",
+                 damping=None):
         super().__init__(model, DualSpaceFeedforwardLaw(model, nominal), gains=gains, period=period,
-                         initial_pose=initial_pose, name=name)
+                         initial_pose=initial_pose, name=name, damping=damping)

@@ -1,84 +1,87 @@
 """TensionDamping: active damping of the cable-motor mode from the tension sensors (`active_damping`).
 
-A shift of the controller's desired motor angles (added to the trajectory's
-``desired`` vector) and a torque added to each motor's (`systems.motor_torque`), computed every
-control period from what the robot measures: the force sensors' tensions (the plant's
+A term a controller closes in its own update (`systems.controller.CdprController`'s
+``damping``): a shift of the controller's desired motor angles and a torque added to each
+motor's (the controller's output ``damping_torque``, into `systems.motor_torque`), computed
+every control period from what the robot measures: the force sensors' tensions (the plant's
 ``measured_tensions``, with their noise, bias and quantisation; drum-side readings divided by
 the believed capstan ratio), the encoders' speeds and the trajectory's desired motor speeds and
-pose (eq. D2-D4 of `active_damping`). Its outputs are its state, one period late, like the
-controllers': `vibration.sampled_loop` counts that hold.
+pose (eq. D2-D4 of `active_damping`). Its shift and torque are held one period, like the
+controller's outputs: `vibration.sampled_loop` counts that hold.
 
-Inside, like the controllers (their leaf): a C++ Multiplexer stacks the three inputs into one leaf whose one
-discrete state group (`layouts.damping_layout`: the held torque, then the filter states) is
-updated by ONE compiled call a sample (`active_damping.tension_damping_into`), and a C++
-Demultiplexer exports the torque and the shift.
+Composed into the controller's one leaf, not a block of its own: the controller's input gains
+``measured_tensions`` (shared with a law that reads it), its state group gains the parts
+`layouts.damping_parts`, and its update is ONE compiled call of the damping kernel
+(`active_damping.tension_damping_into`: the shifted input, then the filters) before the law's
+own update on the shifted input. A second Drake leaf, its Multiplexer, Demultiplexer and the
+Adder that shifted the references would cost more than the arithmetic
+(benchmarks/step_costs.py).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Callable
+
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .. import layouts
 from ..active_damping import TensionFeedback, tension_damping_into
-from ..model import CdprModel, per_cable
+from ..model import CdprModel
 from ..truth.cables import DrawingPointFriction
 from ..truth.tension_sensors import SENSOR_LOCATIONS
-from .controller import _ControlLaw   # the controllers' leaf: one input, one state group, one update
 
 
-class TensionDamping(Diagram):
-    """Input ports ``measured_tensions`` (m), ``motor_speeds`` (m, the encoders'), ``desired``
-    (the trajectory's, `layouts.desired_layout`); output ports ``damping_torque`` (m) delta tau
-    and ``desired_shift`` (a ``desired`` vector: delta q in its q_d rows, zero elsewhere) of eq. D3 with the gains ``law`` and the controller's PD gain ``kp``
-    (one or one per motor), updated every ``period`` s, the filters starting at rest under
-    ``initial_tensions`` (what the sensors read at t = 0). ``sensors_at`` "drum": the readings are
-    divided by the capstan ratio of the believed ``drawing_point_friction`` (eq. D4)."""
+@dataclasses.dataclass(frozen=True)
+class TensionDamping:
+    """The gains ``law`` of eq. D2 and what the term believes: where the sensors are
+    (``sensors_at`` "drum": the readings are divided by the capstan ratio of the believed
+    ``drawing_point_friction``, eq. D4) and what they read at t = 0 (``initial_tensions``, m:
+    the filters start at rest under them). The controller adds its model, K_p and period
+    (`CdprController`)."""
 
-    def __init__(self, model: CdprModel, law: TensionFeedback, *, kp, period: float, initial_tensions,
-                 sensors_at: str = "platform",
-                 drawing_point_friction: DrawingPointFriction = DrawingPointFriction(),
-                 name: str = "tension_damping"):
-        super().__init__()
+    law: TensionFeedback
+    initial_tensions: np.ndarray
+    sensors_at: str = "platform"
+    drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+
+    def checked(self, num_cables: int) -> "TensionDamping":
+        """Itself, or ValueError naming the field that is wrong."""
+        if self.sensors_at not in SENSOR_LOCATIONS:
+            raise ValueError(f"sensors_at: {self.sensors_at!r} given; one of {', '.join(SENSOR_LOCATIONS)}")
+        t = np.asarray(self.initial_tensions, dtype=float)
+        if t.shape != (num_cables,) or not np.all(np.isfinite(t)):
+            raise ValueError(f"initial_tensions: {t.tolist()} given; {num_cables} finite tensions [N] required")
+        if not isinstance(self.law, TensionFeedback):
+            raise ValueError(f"law: {type(self.law).__name__} given; a TensionFeedback required")
+        return self
+
+    def initial_state(self, num_cables: int, period: float) -> dict:
+        """The parts `layouts.damping_parts` at rest: no torque, no shift, each cable's filter at
+        rest under its initial tension."""
+        m = num_cables
+        return {"damping_torque": np.zeros(m), "reference_shift": np.zeros(m),
+                "damping_filter": self.law.rest_state(period, self.initial_tensions).ravel()}
+
+    def wrap(self, update: Callable, model: CdprModel, kp: np.ndarray, period: float,
+             inputs: layouts.Layout, state: layouts.Layout) -> Callable:
+        """update(measured, state) of a controller whose law's update is ``update``: the damping
+        kernel (eq. D3-D4; the input shifted by the held delta q) then ``update`` on the shifted
+        input. ``inputs``, ``state``: the controller's stacked input and state group layouts."""
         m = model.num_cables
-        if not (np.isfinite(period) and period > 0):
-            raise ValueError(f"period: {period!r} given; a positive period in seconds required")
-        if sensors_at not in SENSOR_LOCATIONS:
-            raise ValueError(f"sensors_at: {sensors_at!r} given; one of {', '.join(SENSOR_LOCATIONS)}")
-        initial_tensions = np.asarray(initial_tensions, dtype=float)
-        if initial_tensions.shape != (m,) or not np.all(np.isfinite(initial_tensions)):
-            raise ValueError(f"initial_tensions: {initial_tensions.tolist()} given; {m} finite tensions [N] required")
-        self.law = law
-        self.period = float(period)
-        filt = law.packed(self.period)
-        capstan = drawing_point_friction.columns(m)
+        filt = self.law.packed(period)
+        capstan = self.drawing_point_friction.columns(m)
         cables = layouts.DAMPING_CABLES.columns(
             m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths,
-            r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=per_cable("kp", kp, m, positive=True),
-            capstan=capstan)
-        at_drum = sensors_at == "drum" and bool(np.any(capstan[:, 3] > 0))
-        settings = np.array([law.speed_gain, drawing_point_friction.sliding_speed, 1.0 if at_drum else 0.0])
-        inputs = layouts.damping_inputs_layout(m)
-        self.layout = state = layouts.damping_layout(m, filt.shape[0] - 1)
+            r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=kp, capstan=capstan)
+        at_drum = self.sensors_at == "drum" and bool(np.any(capstan[:, 3] > 0))
+        settings = np.array([self.law.speed_gain, self.drawing_point_friction.sliding_speed,
+                             1.0 if at_drum else 0.0])
         reads = inputs.offsets(layouts.DAMPING_READS)
         rows = state.offsets(layouts.DAMPING_FIELDS)
+        shifted = np.empty(inputs.size)
 
-        def update(u, s):
-            tension_damping_into(filt, cables, settings, reads, rows, u, s)
-
-        builder = DiagramBuilder()
-        mux = builder.AddNamedSystem("inputs", Multiplexer([m, m, layouts.desired_layout(m).size]))
-        leaf = builder.AddNamedSystem("damping_law", _ControlLaw(
-            inputs.size, state.stack(filter=law.rest_state(self.period, initial_tensions).ravel()),
-            self.period, update))
-        desired = layouts.desired_layout(m).size
-        split = builder.AddNamedSystem("outputs", Demultiplexer([m, desired, state.size - m - desired]))
-        builder.Connect(mux.get_output_port(), leaf.get_input_port())
-        builder.Connect(leaf.get_output_port(), split.get_input_port())
-        for i, port_name in enumerate(layouts.DAMPING_INPUTS):
-            builder.ExportInput(mux.get_input_port(i), port_name)
-        builder.ExportOutput(split.get_output_port(0), "damping_torque")
-        builder.ExportOutput(split.get_output_port(1), "desired_shift")
-        builder.BuildInto(self)
-        self.set_name(name)
+        def damped(measured, s):
+            tension_damping_into(filt, cables, settings, reads, rows, measured, s, shifted)
+            update(shifted, s)
+        return damped
