@@ -142,7 +142,8 @@ def main() -> None:
     # adaptive controller pinned the same way
     realistic = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml")
     stretch_rows = {}
-    for name in ("adaptive", "adaptive+elastic", "composite+elastic", "adaptive+damping", "composite+damping"):
+    for name in ("adaptive", "adaptive+elastic", "composite+elastic", "composite", "adaptive+damping",
+                 "composite+damping"):
         handles = make_diagram(realistic, controller=name, log=False)
         root = handles.diagram.CreateDefaultContext()
         root.SetTime(25.0)
@@ -164,9 +165,11 @@ def main() -> None:
         print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
     print(f"catenary / elastic plant step (medians): {sag_ratio:.2f}")
-    for name in ("adaptive+elastic", "composite+elastic", "adaptive+damping", "composite+damping"):
+    for name in ("adaptive+elastic", "composite+elastic", "composite", "adaptive+damping", "composite+damping"):
         print(f"{name} / adaptive update, realistic (medians): "
               f"{np.median(stretch_rows[name]) / np.median(stretch_rows['adaptive']):.2f}")
+    print(f"composite+damping / composite update, realistic (medians): "
+          f"{np.median(stretch_rows['composite+damping']) / np.median(stretch_rows['composite']):.2f}")
 
 
 if __name__ == "__main__":

@@ -137,8 +137,8 @@ class NominalConfig:
 @dataclasses.dataclass
 class DampingConfig:
     """Active damping of the cable-motor mode from the tension sensors (`active_damping`, eq.
-    D2): a shift of each motor's reference from its cable's measured tension, by a block of its
-    own (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
+    D2): a shift of each motor's reference from its cable's measured tension, closed inside the
+    controller's update (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
     scenarios/cogiro_realistic.yaml with the controller's kd raised to 7 N m s/rad
     (docs/studies/damping.md)."""
 
