@@ -197,3 +197,12 @@ def test_the_composite_predicts_the_tensions_of_the_known_payload():
                                          composite=True)
         eps_x = np.array(system.GetOutputPort("prediction_error").Eval(context))[6:12]
         np.testing.assert_allclose(eps_x, expected, rtol=0, atol=1e-6)
+
+
+def test_a_belief_may_give_one_number_for_every_cable():
+    """The belief's per-cable fields are `model.per_cable_field`s, as the plant's: a plain number
+    in the scenario is that value for every cable (the shipped file writes them so)."""
+    scenario = load_scenario(REALISTIC, overrides=["{controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig "
+                                                   "{elasticity: {axial_stiffness: 3.0e5, drum_side_length: 4.0}}}}"])
+    columns = scenario.controllers["adaptive+elastic"].elasticity.columns(8)
+    np.testing.assert_array_equal(columns, np.tile([3.0e5, 4.0], (8, 1)))
