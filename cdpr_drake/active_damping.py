@@ -24,7 +24,7 @@ import numpy as np
 
 from . import _kernels, vibration
 from ._kernels import _jit
-from .layouts import COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KD, COL_DAMPING_KP, COL_INV_R, COL_R
+from .layouts import COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KP, COL_R
 
 #: The damping ratio of eq. D2's low-pass (second-order Butterworth).
 LOW_PASS_DAMPING = 1.0 / math.sqrt(2.0)
@@ -84,32 +84,23 @@ class TensionFeedback:
 
 
 @_jit
-def shift_reference_into(inputs, rows, u, s, shifted):
-    """``shifted`` = the controller's stacked input ``u`` with the held delta q (eq. D3, the part
-    at ``rows[1]`` of its state ``s``) added to its desired motor angles (at ``inputs[4]``): the
-    reference of eq. D2 the controller's law reads."""
-    q0, qd0 = rows[1], inputs[4]
-    for k in range(u.shape[0]):
-        shifted[k] = u[k]
-    for i in range(rows[2] - rows[1]):
-        shifted[qd0 + i] += s[q0 + i]
-
-
-@_jit
-def tension_damping_into(filt, cables, settings, inputs, rows, u, s):
-    """One sample of eq. D3-D5 for every cable, in place on a controller's stacked state ``s``
+def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
+    """One sample of eq. D3-D4 for every cable, in place on a controller's stacked state ``s``
     (parts at ``rows`` = [delta tau (m), delta q (m), f (m n_f, one cable's n_f after the
-    other), the pose estimate, the wrench command]), after the law's update, from the input it
-    read ``u`` (`shift_reference_into`'s; parts at ``inputs``: measured tensions, motor speeds,
-    desired motor speeds, desired pose, desired motor angles, motor angles). ``filt`` =
-    `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, K_d, the
-    believed capstan); ``settings`` = [k_v, v0, sensors at the drum (1) or the platform (0),
-    the law's input: the tensions (0) or the residual of eq. D5 (1)]. Returns False when J^T J
-    at the pose estimate is singular (the residual then not formed: the tensions read)."""
+    other)]) from its stacked input ``u`` (parts at ``inputs``: measured tensions, motor speeds,
+    desired motor speeds, desired pose, desired motor angles), after writing into ``shifted``
+    the input the controller's law then reads: ``u`` with the held delta q added to its desired
+    motor angles (the reference shift of eq. D2, one period late as eq. D3 holds it).
+    ``filt`` = `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the
+    believed capstan); ``settings`` = [k_v, v0, sensors at the drum (1) or the platform (0)]."""
     m = cables.shape[0]
     nf = filt.shape[0] - 1
-    t0, v0, d0, p0, qd0, qa0 = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4], inputs[5]
-    w0, q0, f0, pe0, wc0 = rows[0], rows[1], rows[2], rows[3], rows[4]
+    t0, v0, d0, p0, qd0 = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4]
+    w0, q0, f0 = rows[0], rows[1], rows[2]
+    for k in range(u.shape[0]):
+        shifted[k] = u[k]
+    for i in range(m):
+        shifted[qd0 + i] += s[q0 + i]
     r = cables[:, COL_R]
     y = np.empty(m)
     for i in range(m):
@@ -125,43 +116,6 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s):
                               ratio, slope)
         for i in range(m):
             y[i] /= ratio[i]
-    ok = True
-    if settings[3] > 0.0:
-        # eq. D5: f_ff = f - f_PD (the law's wrench less its PD's, eq. 12), rho = W y - f_ff,
-        # y = W^+ rho = -J (J^T J)^-1 rho
-        Q = np.empty((3, 3))
-        _kernels.rotation_into(s[pe0 + 3:pe0 + 6], Q)
-        _, _, _, jac = _kernels.cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3],
-                                               s[pe0:pe0 + 3], Q)
-        e_q, edot_q = np.empty(m), np.empty(m)
-        for i in range(m):
-            e_q[i] = u[qd0 + i] - u[qa0 + i]
-            edot_q[i] = u[d0 + i] - u[v0 + i]
-        f_pd = np.empty(6)
-        _kernels.pd_wrench_into(jac, cables[:, COL_INV_R], cables[:, COL_DAMPING_KP], cables[:, COL_DAMPING_KD],
-                                e_q, edot_q, f_pd)
-        rho = np.empty((6, 1))
-        for k in range(6):
-            acc = -(s[wc0 + k] - f_pd[k])
-            for i in range(m):
-                acc -= jac[i, k] * y[i]
-            rho[k, 0] = acc
-        jtj = np.empty((6, 6))
-        for k in range(6):
-            for c in range(6):
-                acc = 0.0
-                for i in range(m):
-                    acc += jac[i, k] * jac[i, c]
-                jtj[k, c] = acc
-        piv = np.empty(6, dtype=np.int64)
-        ok = _kernels.lu_factor(jtj, piv)
-        if ok:
-            _kernels.lu_substitute(jtj, piv, rho)
-            for i in range(m):
-                acc = 0.0
-                for k in range(6):
-                    acc -= jac[i, k] * rho[k, 0]
-                y[i] = acc
     old = np.empty(nf)
     for i in range(m):
         base = f0 + i * nf
@@ -177,4 +131,3 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s):
             s[base + j] = acc
         s[q0 + i] = r[i] / cables[i, COL_DAMPING_KP] * out
         s[w0 + i] = settings[0] * (u[d0 + i] - u[v0 + i])
-    return ok

@@ -199,11 +199,10 @@ CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), 
  CE_PLATFORM_FORCE, CE_WINCH_TENSION, CE_ACTIVE_B, CE_ACTIVE_A) = (CATENARY_END.rows[name].start
                                                                    for name in CATENARY_END.names)
 CATENARY_END_SIZE = CATENARY_END.size
-#: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and K_d and the
-#: believed capstan.
-DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("kd", 1), ("capstan", 4)))
-COL_DAMPING_KP, COL_DAMPING_KD, COL_DAMPING_CAPSTAN = (DAMPING_CABLES.rows[name].start
-                                                       for name in ("kp", "kd", "capstan"))
+#: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and the believed
+#: capstan.
+DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
+COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
 
 # --- the trajectory's ``desired`` vector ----------------------------------------------------------
@@ -241,13 +240,11 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
 
 
 #: A damped controller's (`systems.tension_damping`): the parts of its stacked input the
-#: damping kernels read, and the parts of its state group they read and write: the held
-#: torque, the held shift of the desired motor angles (added to the trajectory's before the
-#: law reads them), each cable's filter state (written), the law's pose estimate and wrench
-#: command (read).
-DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired",
-                 "motor_angles")
-DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter", "pose_estimate", "wrench_command")
+#: damping kernel reads, and the parts of its state group it writes: the held torque, the held
+#: shift of the desired motor angles (added to the trajectory's before the law reads them),
+#: each cable's filter state.
+DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
+DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
 
 
 def damping_parts(num_cables: int, filter_order: int) -> tuple:

@@ -181,14 +181,12 @@ def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int) -> Lay
 
 
 def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratios, encoder_delay: int,
-                 feedback=None, seen=None) -> tuple:
+                 feedback=None) -> tuple:
     """(A_d, B_d, C_d, D_d) of eq. V5: ``open_loop`` (`linearise` with kp = kd = 0) sampled at
     ``period`` (eq. V4), its joint PD ``kp``, ``kd`` closed through ``encoder_delay`` samples
     of encoder delay and the controller's one-period hold, and the damping law ``feedback``
     (an `active_damping.TensionFeedback`, eq. D3: its reference shift read by the PD, its torque
-    added, both through the block's hold; None: none), reading ``seen`` t (m x m; None: the
-    identity; the residual of eq. D5 reads the projection W^+ W, `residual_projection`). The
-    input is a torque added to the
+    added, both through the block's hold; None: none). The input is a torque added to the
     motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k; the state X:
     `sampled_parts` (docs/theory/vibration.md)."""
     m = open_loop.cables.shape[0]
@@ -223,7 +221,7 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
     ad[rows["p"], :] = -np.hstack((np.diag(kp), np.diag(kd))) @ read
     ad[rows["p"], rows["h"]] += np.diag(kp)
     tensions = np.zeros((m, parts.size))
-    tensions[:, rows["x"]] = c[rows_y["tensions"]] if seen is None else np.asarray(seen) @ c[rows_y["tensions"]]
+    tensions[:, rows["x"]] = c[rows_y["tensions"]]
     eye = np.eye(m)
     ad[rows["f"], :] += np.kron(eye, bf) @ tensions
     ad[rows["f"], rows["f"]] += np.kron(eye, af)
@@ -236,11 +234,3 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
     cd = np.zeros((c.shape[0], parts.size))
     cd[:, rows["x"]] = c
     return ad, bd, cd, np.zeros((c.shape[0], m))
-
-
-def residual_projection(model, pose) -> np.ndarray:
-    """W^+ W = J (J^T J)^-1 J^T at ``pose`` (m x m): what the residual of eq. D5 (`active_damping`)
-    keeps of a tension change about a static pose, where the feedforward wrench stays put (its
-    part in the null space of W, an internal tension, moves no platform)."""
-    jac = kinematics.cable_geometry(model, np.asarray(pose, dtype=float)).jacobian
-    return jac @ np.linalg.solve(jac.T @ jac, jac.T)

@@ -7,8 +7,7 @@ Drake LinearSystems (`cdpr_drake.systems.elastic_linearisation`). Prints the slo
 - the continuous loop held by the joint PD (the modes `vibration.closed_loop_modes` gives);
 - the sampled loop as the diagram closes it (the PD through the encoder delay and the holds);
 - that loop with the tension damping of the file's adaptive+damping entry (its K_d and
-  `config.scenario.DampingConfig`'s gains), reading the tensions, and reading the residual of
-  eq. D5 (the tensions the feedforward does not explain: W^+ W t about the pose);
+  `config.scenario.DampingConfig`'s gains);
 - that loop with a state feedback designed by `DiscreteTimeLinearQuadraticRegulator` on the
   sampled LinearSystem (Q on the platform's velocity, R on the added torque): what full state
   knowledge would allow, the reference an output feedback (an observer on the tensions and
@@ -73,9 +72,6 @@ def main() -> None:
         print(f"  sampled, joint PD:        {slowest(vibration.sampled_modes(sampled.A(), period))}")
         damped = sampled_system(open_loop, **dict(loop, kd=damped_entry.kd), feedback=law)
         print(f"  + tension damping, K_d {damped_entry.kd:g}: {slowest(vibration.sampled_modes(damped.A(), period))}")
-        residual = sampled_system(open_loop, **dict(loop, kd=damped_entry.kd), feedback=law,
-                                  seen=vibration.residual_projection(model, pose))
-        print(f"  + residual damping (D5):  {slowest(vibration.sampled_modes(residual.A(), period))}")
         # LQR on the sampled loop: penalise the platform's velocity (rows of x's z_dot part)
         n = 6 + m
         weight = np.zeros(sampled.num_states())

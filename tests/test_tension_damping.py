@@ -15,7 +15,7 @@ from pydrake.systems.analysis import DiscreteTimeApproximation
 from pydrake.systems.primitives import LinearSystem
 
 from cdpr_drake import kinematics, layouts, vibration
-from cdpr_drake.active_damping import TensionFeedback, shift_reference_into, tension_damping_into
+from cdpr_drake.active_damping import TensionFeedback, tension_damping_into
 from cdpr_drake.config import load_scenario
 from cdpr_drake.config.scenario import DampingConfig, ScenarioError
 from cdpr_drake.config.validation import damping_feedback
@@ -40,19 +40,17 @@ def kernel_constants(model, friction=DrawingPointFriction(), law=LAW):
     m = model.num_cables
     cables = layouts.DAMPING_CABLES.columns(
         m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths, r=model.winch_ratios,
-        inv_r=1.0 / model.winch_ratios, kp=np.full(m, KP), kd=np.full(m, KD_DAMPED), capstan=friction.columns(m))
+        inv_r=1.0 / model.winch_ratios, kp=np.full(m, KP), capstan=friction.columns(m))
     inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
-    state = layouts.controller_layout(m, layouts.damping_parts(m, law.packed(STEP).shape[0] - 1))
+    state = layouts.Layout(layouts.damping_parts(m, law.packed(STEP).shape[0] - 1))
     return cables, inputs, state
 
 
 def damping_step(filt, cables, settings, inputs, state, u, s):
-    """One sample of the damping around a law that writes nothing: the shifted input, then the
-    kernel on it; returns the shifted input."""
+    """One call of the kernel; returns the shifted input it wrote."""
     shifted = np.empty(inputs.size)
-    reads, rows = inputs.offsets(layouts.DAMPING_READS), state.offsets(layouts.DAMPING_FIELDS)
-    shift_reference_into(reads, rows, u, s, shifted)
-    assert tension_damping_into(filt, cables, settings, reads, rows, shifted, s)
+    tension_damping_into(filt, cables, settings, inputs.offsets(layouts.DAMPING_READS),
+                         state.offsets(layouts.DAMPING_FIELDS), u, s, shifted)
     return shifted
 
 
@@ -79,7 +77,7 @@ def test_kernel_is_the_sampled_law(model):
     scale = model.winch_ratios / KP
     s = state.stack(damping_filter=LAW.rest_state(STEP, np.full(m, 400.0)).ravel())
     f = LAW.rest_state(STEP, np.full(m, 400.0))
-    settings = np.array([0.7, 1e-3, 0.0, 0.0])     # a speed gain k_v, to see its torque
+    settings = np.array([0.7, 1e-3, 0.0])     # a speed gain k_v, to see its torque
     held = np.zeros(m)
     for _ in range(200):
         u = inputs.stack(measured_tensions=400.0 + 50.0 * rng.standard_normal(m),
@@ -110,7 +108,7 @@ def test_drum_readings_lose_the_plants_capstan_ratio(model):
     u = inputs.stack(measured_tensions=rig["drum_tensions"], motor_speeds=rig["motor_speeds"],
                      pose_desired=HOME)
     s = np.zeros(state.size)
-    damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 1.0, 0.0]), inputs, state, u, s)
+    damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 1.0]), inputs, state, u, s)
     # from rest, each cable's filter state after one sample is B_f y: y = the platform-side tension
     bf = fast.discrete(STEP)[1][:, 0]
     seen = s[state.rows["damping_filter"]].reshape(model.num_cables, -1) / bf
@@ -163,7 +161,7 @@ def test_damped_ring_down_matches_the_sampled_linearisation(model):
     cables, inputs, state = kernel_constants(model)
     s = state.stack(damping_torque=start[rows["w"]], reference_shift=start[rows["h"]],
                     damping_filter=start[rows["f"]] + LAW.rest_state(STEP, rig.t0).ravel())
-    settings = np.array([LAW.speed_gain, 1e-3, 0.0, 0.0])
+    settings = np.array([LAW.speed_gain, 1e-3, 0.0])
     filt = LAW.packed(STEP)
     tau0, rest_filter = rig.tau.copy(), LAW.rest_state(STEP, rig.t0).ravel()
     eta = []
@@ -273,31 +271,3 @@ def test_the_damped_controller_shifts_the_laws_references(model):
     f = LAW.rest_state(STEP, t0)
     expected = model.winch_ratios / KP * (f @ cf[0] + df[0, 0] * (t0 + 50.0))
     np.testing.assert_allclose(out["damped"][rows["reference_shift"]], expected, rtol=1e-10)
-
-
-def test_residual_is_the_tension_the_feedforward_does_not_explain(model):
-    """eq. D5 against numpy: from rest, one sample of a filter reading its input through B_f
-    leaves B_f y with y = pinv(W) (W t - f_ff), f_ff = f - f_PD (the held wrench less the PD's
-    of eq. 12 on the errors the law read), W = -J^T at the pose estimate; and tensions the
-    feedforward explains (pinv(W) f_ff plus any internal tension) leave y = 0."""
-    m = model.num_cables
-    fast = TensionFeedback(0.0, 1.0, 0.0, 1.0 / STEP, 0.0)
-    cables, inputs, state = kernel_constants(model, law=fast)
-    rng = np.random.default_rng(11)
-    pose = model.reference_pose + np.r_[0.1 * rng.standard_normal(3), 0.02 * rng.standard_normal(3)]
-    wrench = np.r_[50.0 * rng.standard_normal(3), 900.0, 10.0 * rng.standard_normal(2)]
-    q, q_d, qdot, qdot_d = (1e-2 * rng.standard_normal(m) for _ in range(4))
-    W = -kinematics.cable_geometry(model, pose).jacobian.T
-    f_ff = wrench - W @ ((KP * (q_d - q) + KD_DAMPED * (qdot_d - qdot)) / model.winch_ratios)
-    null = np.linalg.svd(W)[2][6:].T               # internal tensions: W null = 0
-    bf = fast.discrete(STEP)[1][:, 0]
-    for t, expected in ((500.0 + 50.0 * rng.standard_normal(m), None),
-                        (np.linalg.pinv(W) @ f_ff + null @ [300.0, -200.0], np.zeros(m))):
-        if expected is None:
-            expected = np.linalg.pinv(W) @ (W @ t - f_ff)
-        u = inputs.stack(measured_tensions=t, motor_angles=q, q_desired=q_d, motor_speeds=qdot,
-                         qdot_desired=qdot_d, pose_desired=pose)
-        s = state.stack(pose_estimate=pose, wrench_command=wrench)
-        damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 0.0, 1.0]), inputs, state, u, s)
-        seen = s[state.rows["damping_filter"]].reshape(m, -1) / bf
-        np.testing.assert_allclose(seen, np.outer(expected, np.ones(bf.size)), atol=1e-9 * np.abs(t).max())

@@ -164,11 +164,6 @@ class DampingConfig:
     # sliding speed; `truth.cables.DrawingPointFriction`); coefficient 0: none. With the tension
     # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
-    # What the law yields to: false, each cable's measured tension; true, the tensions the
-    # controller's own feedforward wrench does not explain, W^+ (W t - f_ff) (eq. D5): the
-    # platform's ringing, without the tension changes of the planned motion and of the payload
-    # once estimated (docs/studies/damping.md).
-    residual: bool = False
 
 
 #: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]

@@ -338,10 +338,8 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -
     delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
     for where, pose, parameters in cases:
         open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
-        seen = vibration.residual_projection(model, pose) if d.residual else None
         a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
-                                       winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law,
-                                       seen=seen)
+                                       winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law)
         z = np.linalg.eigvals(a)
         worst = z[np.argmax(np.abs(z))]
         if not np.abs(worst) < 1.0:

@@ -63,7 +63,7 @@ def tension_damping(scenario: Scenario, config, initial_tensions) -> TensionDamp
     if damping is None:
         return None
     return TensionDamping(damping_feedback(damping), initial_tensions, sensors_at=scenario.plant.tension_sensors.at,
-                          drawing_point_friction=damping.drawing_point_friction, residual=bool(damping.residual))
+                          drawing_point_friction=damping.drawing_point_friction)
 
 
 def pd_gains(config: ControllerConfig) -> PdGains:

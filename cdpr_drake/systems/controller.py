@@ -226,7 +226,7 @@ class CdprController(Diagram):
         self.compiled = update is not None
         update = update or self._update
         if damping is not None:
-            update = damping.wrap(update, model, self.kp, self.kd, self.period, inputs, layout)
+            update = damping.wrap(update, model, self.kp, self.period, inputs, layout)
 
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("inputs", Multiplexer(

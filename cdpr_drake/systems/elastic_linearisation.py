@@ -14,9 +14,9 @@ def continuous_system(linearisation: vibration.Linearisation) -> LinearSystem:
 
 
 def sampled_system(open_loop: vibration.Linearisation, *, period: float, kp, kd, winch_ratios,
-                   encoder_delay: int, feedback=None, seen=None) -> LinearSystem:
+                   encoder_delay: int, feedback=None) -> LinearSystem:
     """eq. V5 (`vibration.sampled_loop`: ``open_loop`` with kp = kd = 0, the PD and ``feedback``
-    reading ``seen`` t closed in discrete time) as a LinearSystem with ``time_period`` = ``period``."""
+    closed in discrete time) as a LinearSystem with ``time_period`` = ``period``."""
     a, b, c, d = vibration.sampled_loop(open_loop, period=period, kp=kp, kd=kd, winch_ratios=winch_ratios,
-                                        encoder_delay=encoder_delay, feedback=feedback, seen=seen)
+                                        encoder_delay=encoder_delay, feedback=feedback)
     return LinearSystem(a, b, c, d, time_period=period)

@@ -11,10 +11,9 @@ controller's outputs: `vibration.sampled_loop` counts that hold.
 
 Composed into the controller's one leaf, not a block of its own: the controller's input gains
 ``measured_tensions`` (shared with a law that reads it), its state group gains the parts
-`layouts.damping_parts`, and its update is the law's own update on the input with its
-desired motor angles shifted (`active_damping.shift_reference_into`), then ONE compiled call
-of the damping kernel (`active_damping.tension_damping_into`: the filters, from the sensors
-and, for the residual of eq. D5, from the wrench command the law has just written). A second Drake leaf, its Multiplexer, Demultiplexer and the
+`layouts.damping_parts`, and its update is ONE compiled call of the damping kernel
+(`active_damping.tension_damping_into`: the shifted input, then the filters) before the law's
+own update on the shifted input. A second Drake leaf, its Multiplexer, Demultiplexer and the
 Adder that shifted the references would cost more than the arithmetic
 (benchmarks/step_costs.py).
 """
@@ -27,7 +26,7 @@ from typing import Callable
 import numpy as np
 
 from .. import layouts
-from ..active_damping import TensionFeedback, shift_reference_into, tension_damping_into
+from ..active_damping import TensionFeedback, tension_damping_into
 from ..model import CdprModel
 from ..truth.cables import DrawingPointFriction
 from ..truth.tension_sensors import SENSOR_LOCATIONS
@@ -38,16 +37,13 @@ class TensionDamping:
     """The gains ``law`` of eq. D2 and what the term believes: where the sensors are
     (``sensors_at`` "drum": the readings are divided by the capstan ratio of the believed
     ``drawing_point_friction``, eq. D4) and what they read at t = 0 (``initial_tensions``, m:
-    the filters start at rest under them). ``residual``: the law reads the residual of eq. D5
-    (the tensions the law's own feedforward wrench does not explain, W^+ (W t - f_ff)) instead
-    of the tensions; its filters then start at rest under zero. The controller adds its model,
-    K_p, K_d and period (`CdprController`)."""
+    the filters start at rest under them). The controller adds its model, K_p and period
+    (`CdprController`)."""
 
     law: TensionFeedback
     initial_tensions: np.ndarray
     sensors_at: str = "platform"
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
-    residual: bool = False
 
     def checked(self, num_cables: int) -> "TensionDamping":
         """Itself, or ValueError naming the field that is wrong."""
@@ -64,31 +60,28 @@ class TensionDamping:
         """The parts `layouts.damping_parts` at rest: no torque, no shift, each cable's filter at
         rest under its initial tension."""
         m = num_cables
-        at_rest = np.zeros(m) if self.residual else self.initial_tensions
         return {"damping_torque": np.zeros(m), "reference_shift": np.zeros(m),
-                "damping_filter": self.law.rest_state(period, at_rest).ravel()}
+                "damping_filter": self.law.rest_state(period, self.initial_tensions).ravel()}
 
-    def wrap(self, update: Callable, model: CdprModel, kp: np.ndarray, kd: np.ndarray, period: float,
+    def wrap(self, update: Callable, model: CdprModel, kp: np.ndarray, period: float,
              inputs: layouts.Layout, state: layouts.Layout) -> Callable:
-        """update(measured, state) of a controller whose law's update is ``update``: the input
-        shifted by the held delta q (`shift_reference_into`), ``update`` on it, then the
-        damping kernel (eq. D3-D5) on what the law read and wrote. ``inputs``, ``state``: the
-        controller's stacked input and state group layouts."""
+        """update(measured, state) of a controller whose law's update is ``update``: the damping
+        kernel (eq. D3-D4; the input shifted by the held delta q) then ``update`` on the shifted
+        input. ``inputs``, ``state``: the controller's stacked input and state group layouts."""
         m = model.num_cables
         filt = self.law.packed(period)
         capstan = self.drawing_point_friction.columns(m)
         cables = layouts.DAMPING_CABLES.columns(
             m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths,
-            r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=kp, kd=kd, capstan=capstan)
+            r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=kp, capstan=capstan)
         at_drum = self.sensors_at == "drum" and bool(np.any(capstan[:, 3] > 0))
         settings = np.array([self.law.speed_gain, self.drawing_point_friction.sliding_speed,
-                             1.0 if at_drum else 0.0, 1.0 if self.residual else 0.0])
+                             1.0 if at_drum else 0.0])
         reads = inputs.offsets(layouts.DAMPING_READS)
         rows = state.offsets(layouts.DAMPING_FIELDS)
         shifted = np.empty(inputs.size)
 
         def damped(measured, s):
-            shift_reference_into(reads, rows, measured, s, shifted)
+            tension_damping_into(filt, cables, settings, reads, rows, measured, s, shifted)
             update(shifted, s)
-            tension_damping_into(filt, cables, settings, reads, rows, shifted, s)
         return damped
