@@ -132,7 +132,10 @@ controllers:
   composite+damping: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
     kd: 7.0
-    damping: *damping
+    damping:
+      <<: *damping
+      high_pass: 0.4          # Hz: its estimate's spread after the pick 1.8 kg (4.1 at 0.3), its ring-down within 1.4 s
+                              # (docs/studies/damping.md)
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

@@ -149,8 +149,10 @@ class DampingConfig:
     # a_t [-]: the motor's reference pays out (as a torque of r a_t per newton through the PD)
     # when its cable's tension rises above its recent level.
     tension_gain: float = 6.0
-    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds).
-    high_pass: float = 0.2
+    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds;
+    # the higher, the less of the planned motion's tension changes it yields to, and the less
+    # it damps: docs/studies/damping.md).
+    high_pass: float = 0.3
     # b [s]: the gain of the tension's rate (a torque of r b per N/s).
     rate_gain: float = 0.1
     # f_f [Hz]: the corner of the second-order low-pass on the tension (bounds the sensor noise
