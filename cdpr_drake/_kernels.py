@@ -42,7 +42,7 @@ from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL
                       MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
                       PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
-                      S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA, PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -64,6 +64,14 @@ def as_f64(a) -> np.ndarray:
         if flags.c_contiguous and flags.writeable:
             return a
     return np.array(a, dtype=np.float64, order="C")
+
+
+def computed(kernel, shape, *args) -> np.ndarray:
+    """The output of ``kernel(*args, out)`` (a ``*_into`` kernel), a new float64 array of
+    ``shape``: the numpy API's functions around the kernels."""
+    out = np.empty(shape)
+    kernel(*args, out)
+    return out
 
 
 # --- small linear algebra ------------------------------------------------------------------------
@@ -636,24 +644,11 @@ def inverse_dynamics_into(theta, twist, twist_dot, reference_twist, gravity, out
 @_jit
 def h_map_into(v, L):
     """L(v), 3 x 6, with H v = L(v) h for h ordered as in eq. 23 (eq. 24-25)."""
-    L[0, 0] = v[0]
-    L[0, 1] = 0.0
-    L[0, 2] = 0.0
-    L[0, 3] = -v[1]
-    L[0, 4] = -v[2]
-    L[0, 5] = 0.0
-    L[1, 0] = 0.0
-    L[1, 1] = v[1]
-    L[1, 2] = 0.0
-    L[1, 3] = -v[0]
-    L[1, 4] = 0.0
-    L[1, 5] = -v[2]
-    L[2, 0] = 0.0
-    L[2, 1] = 0.0
-    L[2, 2] = v[2]
-    L[2, 3] = 0.0
-    L[2, 4] = -v[0]
-    L[2, 5] = -v[1]
+    L[:, :] = 0.0
+    L[0, 0], L[1, 1], L[2, 2] = v[0], v[1], v[2]
+    L[0, 3], L[0, 4] = -v[1], -v[2]
+    L[1, 3], L[1, 5] = -v[0], -v[2]
+    L[2, 4], L[2, 5] = -v[0], -v[1]
 
 
 @_jit
@@ -858,15 +853,22 @@ def _part(v, rows, field, size):
 
 
 @_jit
-def plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
-                             gravity, JR, jdx, ratio, ratio_slope, A, rhs):
+def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, external, A, rhs):
     """A x_ddot = rhs of `systems.plant` (eq. 6-10 with rigid cables, module docstring there):
     A = M + JR^T (I_m / e) JR, rhs = -JR^T ((tau - tau_f + I_m R^-1 J_dot x_dot) / e) - C x_dot
     + f_g + f_ext, JR = R^-1 J, at the state x = [p, quaternion, p_dot, omega], with e the
-    capstan ratios t_drum / t of the drawing points (eq. 10 with t_drum = e t; ``capstan`` (m, 4)
-    = [w (3), mu] per cable, `capstan_into`; e = 1 exactly where mu = 0). Also writes JR,
-    J_dot x_dot, e and d e / d q_dot."""
-    m = b.shape[0]
+    capstan ratios t_drum / t of the drawing points (eq. 10 with t_drum = e t; the capstan
+    columns [w (3), mu] of ``cables`` (`layouts.RIGID_CABLES`), `capstan_into`; e = 1 exactly
+    where mu = 0); ``settings`` per `layouts.PLANT_SETTINGS`. Returns (JR, J_dot x_dot, e,
+    d e / d q_dot)."""
+    m = cables.shape[0]
+    b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
+    inv_r, im = cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
+    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4]
+    JR = np.empty((m, 6))
+    jdx = np.empty(m)
+    ratio = np.empty(m)
+    ratio_slope = np.empty(m)
     Q = np.empty((3, 3))
     quaternion_to_rotation_into(x[3:7], Q)
     qb = np.empty((m, 3))
@@ -881,7 +883,7 @@ def plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, t
     c = np.empty(6)
     coriolis_wrench_into(theta, twist, twist, c)
     fg = np.empty(6)
-    gravity_wrench_into(theta, gravity, fg)
+    gravity_wrench_into(theta, settings[PS_GRAVITY], fg)
     drive = np.empty(m)
     qdot = np.empty(m)
     weight = np.empty(m)
@@ -892,7 +894,8 @@ def plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, t
         for k in range(6):
             acc += JR[i, k] * twist[k]
         qdot[i] = -acc
-    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, v0, unit, qdot, ratio, ratio_slope)
+    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, settings[PS_SLIDING_SPEED], unit, qdot, ratio,
+                 ratio_slope)
     for i in range(m):
         drive[i] = (tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]) / ratio[i]
         weight[i] = im[i] / ratio[i]
@@ -902,6 +905,7 @@ def plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, t
             acc += JR[i, p] * drive[i]
         rhs[p] = -acc - c[p] + fg[p] + external[p]
     add_weighted_gram_into(JR, weight, 1.0, A)     # the motor inertia seen by the platform
+    return JR, jdx, ratio, ratio_slope
 
 
 @_jit
@@ -917,20 +921,14 @@ def plant_tensions_into(inv_r, im, ratio, tau, tau_free, JR, jdx, acceleration, 
 
 
 @_jit
-def plant_acceleration_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
-                            gravity, xdd, tensions):
+def plant_acceleration_into(cables, settings, theta_body, x, tau, tau_f, external, xdd, tensions):
     """The continuous plant: x_ddot = A^-1 rhs and the platform-side tensions it implies (the
-    capstan ratio explicit). False if A is singular."""
-    m = b.shape[0]
-    JR = np.empty((m, 6))
-    jdx = np.empty(m)
-    ratio = np.empty(m)
-    ratio_slope = np.empty(m)
+    capstan ratio explicit; the arguments of `plant_linear_system_into`). False if A is singular."""
     A = np.empty((6, 6))
-    plant_linear_system_into(b, a, inv_r, im, capstan, v0, theta_body, x, tau, tau_f, external,
-                             gravity, JR, jdx, ratio, ratio_slope, A, xdd)
+    JR, jdx, ratio, _ = plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, external, A, xdd)
     ok = lu_solve_vector(A, xdd)
-    plant_tensions_into(inv_r, im, ratio, tau, tau_f, JR, jdx, xdd, tensions)
+    plant_tensions_into(cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA], ratio, tau, tau_f, JR, jdx, xdd,
+                        tensions)
     return ok
 
 
@@ -969,13 +967,13 @@ def plant_step_into(cables, settings, sensor, sample, rows, payload, tau, fricti
     included). Returns False (and leaves s unchanged) if the new state is not finite or the
     step's matrix is singular.
 
-    ``cables`` (m, 14) = [b (3), a (3), l0, r, 1/r, I_m, w (3), mu] (w, mu: `capstan_into`);
-    ``settings`` = [g, h, slack tolerance, theta_platform (10), v0]."""
+    ``cables`` (m, 14) per `layouts.RIGID_CABLES` (w, mu: `capstan_into`); ``settings`` per
+    `layouts.PLANT_SETTINGS`."""
     m = cables.shape[0]
     b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
     l0, r, inv_r, im = cables[:, COL_L0], cables[:, COL_R], cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
-    gravity, h, slack_tolerance = settings[0], settings[1], settings[2]
-    theta_platform = settings[3:13]
+    h, slack_tolerance = settings[PS_TIME_STEP], settings[PS_SLACK_TOLERANCE]
+    theta_platform = settings[PS_THETA:PS_THETA + 10]
     x = _part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     tensions = _part(s, rows, PLANT_TENSIONS, m)
     q = _part(s, rows, PLANT_MOTOR_ANGLES, m)
@@ -987,14 +985,10 @@ def plant_step_into(cables, settings, sensor, sample, rows, payload, tau, fricti
     theta_body = np.empty(10)
     for k in range(10):
         theta_body[k] = theta_platform[k] + payload[k]
-    JR = np.empty((m, 6))
-    jdx = np.empty(m)
-    ratio = np.empty(m)
-    ratio_slope = np.empty(m)
     A = np.empty((6, 6))
     dv = np.empty(6)
-    plant_linear_system_into(b, a, inv_r, im, cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4], settings[13], theta_body, x, tau,
-                             tau_f, external, gravity, JR, jdx, ratio, ratio_slope, A, dv)
+    JR, jdx, ratio, ratio_slope = plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, external,
+                                                           A, dv)
     for p in range(6):
         dv[p] *= h
     slope = friction[m:].copy()    # d (tau_f + r e t) / d q_dot, t held at the last step's

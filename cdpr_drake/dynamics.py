@@ -2,8 +2,7 @@
 
 The platform parameters theta_x of eq. 23 in the base frame (the regressor Y_x of eq. 21-29 then
 depends on velocities and accelerations only) and the factorisation of C that makes M_dot - 2C
-skew-symmetric: docs/theory/dynamics.md, (D1)-(D2). Each equation is one kernel of
-`cdpr_drake._kernels`; the functions here convert their arguments and call it.
+skew-symmetric: docs/theory/dynamics.md, (D1)-(D2). Each equation is one kernel of `_kernels`.
 """
 
 from __future__ import annotations
@@ -29,30 +28,22 @@ _f64 = _k.as_f64  # C-contiguous float64 arguments for the kernels
 
 def skew(v) -> np.ndarray:
     """[v]x, the cross-product matrix: skew(v) @ w = v x w."""
-    S = np.empty((3, 3))
-    _k.skew_into(_f64(v), S)
-    return S
+    return _k.computed(_k.skew_into, (3, 3), _f64(v))
 
 
 def cross3(a, b) -> np.ndarray:
-    """a x b of 3-vectors, written out (``np.cross`` is slow on 3-vectors: benchmarks/README.md)."""
-    out = np.empty(3)
-    _k.cross_into(_f64(a), _f64(b), out)
-    return out
+    """a x b of 3-vectors (``np.cross`` is slow on 3-vectors: benchmarks/README.md)."""
+    return _k.computed(_k.cross_into, 3, _f64(a), _f64(b))
 
 
 def inertia_from_h(h) -> np.ndarray:
     """H of eq. 22 from h = [h_xx h_yy h_zz h_xy h_xz h_yz] (products of inertia off-diagonal)."""
-    H = np.empty((3, 3))
-    _k.inertia_from_h_into(_f64(h), H)
-    return H
+    return _k.computed(_k.inertia_from_h_into, (3, 3), _f64(h))
 
 
 def h_from_inertia(H) -> np.ndarray:
     """Inverse of `inertia_from_h`."""
-    h = np.empty(6)
-    _k.h_from_inertia_into(_f64(H), h)
-    return h
+    return _k.computed(_k.h_from_inertia_into, 6, _f64(H))
 
 
 def body_parameters(mass: float, com, inertia_at_com) -> np.ndarray:
@@ -68,9 +59,7 @@ def body_parameters(mass: float, com, inertia_at_com) -> np.ndarray:
 
 def to_base_frame(theta_body, Q) -> np.ndarray:
     """theta_x of eq. 23 in the base frame: m d = Q (m c), H = Q I_P Q^T."""
-    out = np.empty(10)
-    _k.to_base_frame_into(_f64(theta_body), _f64(Q), out)
-    return out
+    return _k.computed(_k.to_base_frame_into, 10, _f64(theta_body), _f64(Q))
 
 
 def platform_parameters(mass: float, com, inertia_at_com, Q=np.eye(3)) -> np.ndarray:
@@ -80,9 +69,7 @@ def platform_parameters(mass: float, com, inertia_at_com, Q=np.eye(3)) -> np.nda
 
 def mass_matrix(theta) -> np.ndarray:
     """M(x) of eq. 7: [[m I, -[m d]x], [[m d]x, H]]."""
-    M = np.empty((6, 6))
-    _k.mass_matrix_into(_f64(theta), M)
-    return M
+    return _k.computed(_k.mass_matrix_into, (6, 6), _f64(theta))
 
 
 def coriolis_wrench(theta, twist, reference_twist=None) -> np.ndarray:
@@ -90,32 +77,24 @@ def coriolis_wrench(theta, twist, reference_twist=None) -> np.ndarray:
     twist = _f64(twist)
     # x_r = x_dot: eq. 8 as printed, [w x (w x m d); w x H w], which the factorisation gives exactly
     reference = twist if reference_twist is None else _f64(reference_twist)
-    out = np.empty(6)
-    _k.coriolis_wrench_into(_f64(theta), twist, reference, out)
-    return out
+    return _k.computed(_k.coriolis_wrench_into, 6, _f64(theta), twist, reference)
 
 
 def gravity_wrench(theta, gravity: float = GRAVITY) -> np.ndarray:
     """f_g = m g [0 0 -1 -v u 0]^T of Section II-B (gravity wrench at P)."""
-    out = np.empty(6)
-    _k.gravity_wrench_into(_f64(theta), float(gravity), out)
-    return out
+    return _k.computed(_k.gravity_wrench_into, 6, _f64(theta), float(gravity))
 
 
 def inverse_dynamics(theta, twist, twist_dot, reference_twist=None, gravity: float = GRAVITY):
     """Left-hand side of eq. 6 (and eq. 30): M x_ddot + C(x, x_dot) x_r - f_g."""
     twist = _f64(twist)
     reference = twist if reference_twist is None else _f64(reference_twist)
-    out = np.empty(6)
-    _k.inverse_dynamics_into(_f64(theta), twist, _f64(twist_dot), reference, float(gravity), out)
-    return out
+    return _k.computed(_k.inverse_dynamics_into, 6, _f64(theta), twist, _f64(twist_dot), reference, float(gravity))
 
 
 def _h_map(a) -> np.ndarray:
     """L(a), 3 x 6, with H a = L(a) h for h ordered as in eq. 23 (eq. 24-25 use L(omega_dot))."""
-    L = np.empty((3, 6))
-    _k.h_map_into(_f64(a), L)
-    return L
+    return _k.computed(_k.h_map_into, (3, 6), _f64(a))
 
 
 def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = GRAVITY) -> np.ndarray:
@@ -128,9 +107,7 @@ def platform_regressor(twist, twist_dot, reference_twist=None, gravity: float = 
     """
     twist = _f64(twist)
     reference = twist if reference_twist is None else _f64(reference_twist)
-    Y = np.empty((6, 10))
-    _k.platform_regressor_into(twist, _f64(twist_dot), reference, float(gravity), Y)
-    return Y
+    return _k.computed(_k.platform_regressor_into, (6, 10), twist, _f64(twist_dot), reference, float(gravity))
 
 
 # --- Winch dynamics, eq. 10 and 15-17 -------------------------------------------------------
@@ -174,9 +151,7 @@ def friction_slope(qdot, viscous, dry, mu: float = FRICTION_MU) -> np.ndarray:
 def friction_regressor(qdot, mu: float = FRICTION_MU) -> np.ndarray:
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
     qdot = _f64(qdot)
-    Y = np.empty((qdot.shape[0], 2 * qdot.shape[0]))
-    _k.friction_regressor_into(qdot, float(mu), Y)
-    return Y
+    return _k.computed(_k.friction_regressor_into, (qdot.shape[0], 2 * qdot.shape[0]), qdot, float(mu))
 
 
 def friction_parameters(viscous, dry) -> np.ndarray:

@@ -23,31 +23,23 @@ _f64 = _k.as_f64  # C-contiguous float64 arguments for the kernels
 
 def rotation(o) -> np.ndarray:
     """Q(phi, theta, psi) = Rx(phi) Ry(theta) Rz(psi), the paper's XYZ rotation matrix (Section II-A)."""
-    Q = np.empty((3, 3))
-    _k.rotation_into(_f64(o), Q)
-    return Q
+    return _k.computed(_k.rotation_into, (3, 3), _f64(o))
 
 
 def rotations(angles) -> np.ndarray:
     """Q of `rotation` for each row of (k, 3) Euler angles: (k, 3, 3), the same arithmetic."""
     angles = _f64(angles)
-    Q = np.empty((angles.shape[0], 3, 3))
-    _k.rotation_rows_into(angles, Q)
-    return Q
+    return _k.computed(_k.rotation_rows_into, (angles.shape[0], 3, 3), angles)
 
 
 def euler_rate_matrix(o) -> np.ndarray:
     """S(o) of eq. 4: omega = S(o) o_dot."""
-    S = np.empty((3, 3))
-    _k.euler_rate_matrix_into(_f64(o), S)
-    return S
+    return _k.computed(_k.euler_rate_matrix_into, (3, 3), _f64(o))
 
 
 def euler_rate_matrix_derivative(o, o_dot) -> np.ndarray:
     """dS/dt, for omega_dot = S_dot o_dot + S o_ddot (Section II-A, after eq. 4)."""
-    S = np.empty((3, 3))
-    _k.euler_rate_matrix_derivative_into(_f64(o), _f64(o_dot), S)
-    return S
+    return _k.computed(_k.euler_rate_matrix_derivative_into, (3, 3), _f64(o), _f64(o_dot))
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -104,9 +96,7 @@ def jacobian(model: CdprModel, pose) -> np.ndarray:
 
 def wrench_matrix(model: CdprModel, pose) -> np.ndarray:
     """The 6 x m wrench matrix W = -J^T (Section II-B): the cable wrench at P is f = W t."""
-    W = np.empty((6, model.num_cables))
-    _k.wrench_matrix_into(_f64(model.attachment_points), _f64(model.exit_points), _f64(pose), W)
-    return W
+    return _k.computed(_k.wrench_matrix_into, (6, model.num_cables), _f64(model.attachment_points), _f64(model.exit_points), _f64(pose))
 
 
 def jacobian_dot_twist(geometry: CableGeometry, twist) -> np.ndarray:
@@ -195,16 +185,12 @@ def forward_kinematics(model: CdprModel, lengths, initial_pose, *,
 
 def euler_from_rotation(Q) -> np.ndarray:
     """XYZ Euler angles [phi, theta, psi] of Q = Rx Ry Rz (inverse of `rotation`, |theta| < pi/2)."""
-    out = np.empty(3)
-    _k.euler_from_rotation_into(_f64(Q), out)
-    return out
+    return _k.computed(_k.euler_from_rotation_into, 3, _f64(Q))
 
 
 def quaternion_to_rotation(quat) -> np.ndarray:
     """Rotation matrix of the unit quaternion [w, x, y, z] (normalised here)."""
-    Q = np.empty((3, 3))
-    _k.quaternion_to_rotation_into(_f64(quat), Q)
-    return Q
+    return _k.computed(_k.quaternion_to_rotation_into, (3, 3), _f64(quat))
 
 
 def rotation_to_quaternion(Q) -> np.ndarray:
@@ -228,13 +214,9 @@ def rotation_to_quaternion(Q) -> np.ndarray:
 
 def quaternion_rate(quat, omega) -> np.ndarray:
     """d quat / dt = 1/2 [0, omega] (x) quat, omega in the base frame (singularity-free attitude)."""
-    out = np.empty(4)
-    _k.quaternion_rate_into(_f64(quat), _f64(omega), out)
-    return out
+    return _k.computed(_k.quaternion_rate_into, 4, _f64(quat), _f64(omega))
 
 
 def quaternion_step(quat, rotation_vector) -> np.ndarray:
     """exp([0, phi]/2) (x) quat: rotate the attitude by the base-frame rotation vector phi."""
-    out = np.empty(4)
-    _k.quaternion_step_into(_f64(quat), _f64(rotation_vector), out)
-    return out
+    return _k.computed(_k.quaternion_step_into, 4, _f64(quat), _f64(rotation_vector))

@@ -152,6 +152,16 @@ def catenary_plant_layout(num_cables: int) -> Layout:
                                             ("solver_max_iterations", 1), ("solver_failures", 1))
 
 
+# --- the plants' scalar settings ---------------------------------------------------------------
+
+#: The plant kernels' scalar settings (packed by `Layout.stack`, indexed with ``PS_*``): g, the
+#: step h (0: continuous), the capstan's v0, the rigid plant's slack tolerance, theta_platform.
+PLANT_SETTINGS = Layout((("gravity", 1), ("time_step", 1), ("sliding_speed", 1), ("slack_tolerance", 1),
+                         ("theta_platform", 10)))
+PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = (
+    PLANT_SETTINGS.rows[name].start for name in PLANT_SETTINGS.names)
+
+
 # --- the per-cable constants of the compiled plants and controllers -----------------------------
 
 #: The columns of the per-cable constants (one row a cable) that each compiled block takes as
@@ -175,6 +185,14 @@ COL_EA, COL_DAMPING, COL_DRUM_SIDE, COL_ELASTIC_CAPSTAN = (
 #: The catenary plant's constants add each cable's weight per unstretched length w = rho g [N/m].
 CATENARY_CABLES = ELASTIC_CABLES.extended(("weight", 1))
 COL_WEIGHT = CATENARY_CABLES.rows["weight"].start
+
+#: The rows (of m) of the elastic plants' per-cable forces (`truth.cables.elastic_cables_into`):
+#: t, t_drum, the stretch, k = dt/dl, c = dt/ds_dot, dt/dq, the capstan ratio and its slope.
+CABLE_FORCES = Layout((("tension", 1), ("drum_tension", 1), ("stretch", 1), ("stiffness", 1), ("damping", 1),
+                       ("winding_slope", 1), ("capstan_ratio", 1), ("capstan_slope", 1)))
+(CF_TENSION, CF_DRUM_TENSION, CF_STRETCH, CF_STIFFNESS, CF_DAMPING, CF_WINDING_SLOPE, CF_RATIO,
+ CF_RATIO_SLOPE) = (CABLE_FORCES.rows[name].start for name in CABLE_FORCES.names)
+CABLE_FORCES_SIZE = CABLE_FORCES.size
 
 #: `truth.catenary.span_into`'s output: Irvine's projections (X, Z) of a span, their derivatives
 #: in (H, V, L_s) (dX/dV = dZ/dH), T_A, T_B and the integral of T over the unstretched arc.
@@ -281,6 +299,26 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
     m = int(num_cables)
     return Layout((("wrench_command", 6), ("joint_feedforward", m), ("pose_estimate", 6),
                    ("fk_failures", 1), ("pose_before", 6)) + tuple(extra))
+
+
+# --- the adaptive controllers' estimates theta -----------------------------------------------------
+
+#: The platform's part theta_x of the estimates, its body parameters (eq. 23, the order of
+#: `dynamics.body_parameters`): the mass m, the first moment m d (3) and h of the inertia I_P (6).
+BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
+
+
+def theta_layout(num_cables: int, capstan: bool = False) -> Layout:
+    """The adaptive controllers' estimates theta (eq. 17, 23): the winches' dry and viscous
+    friction (eq. 15), theta_x and, with ``capstan`` (`systems.composite.CapstanEstimate`), mu."""
+    m = int(num_cables)
+    return Layout((("dry_friction", m), ("viscous_friction", m)) + BODY_PARAMETERS
+                  + ((("capstan_friction", 1),) if capstan else ()))
+
+
+def body_rows(theta: Layout) -> slice:
+    """The rows of theta_x (10) in the estimates' layout ``theta`` (`theta_layout`)."""
+    return slice(theta.rows[BODY_PARAMETERS[0][0]].start, theta.rows[BODY_PARAMETERS[-1][0]].stop)
 
 
 # --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------

@@ -60,8 +60,9 @@ class Rig:
         L = cables.equilibrium_lengths(chords, self.t0, axial_stiffness, DRUM_SIDE)
         self.s[self.rows["state"]] = initial_state(pose)
         self.s[self.rows["motor_angles"]] = (self.constants[:, layouts.COL_L0] - L) / model.winch_ratios
-        self.settings = np.r_[model.gravity, step, V0, dynamics.body_parameters(
-            model.platform_mass, model.platform_com, model.platform_inertia)]
+        self.settings = layouts.PLANT_SETTINGS.stack(
+            gravity=model.gravity, time_step=step, sliding_speed=V0, theta_platform=dynamics.body_parameters(
+                model.platform_mass, model.platform_com, model.platform_inertia))
         self.tau = model.winch_ratios * self.t0
         self.friction = np.zeros(2 * m)
         self.refresh()
@@ -493,3 +494,14 @@ def test_cable_mass_is_lumped_at_the_ends(model):
     lumps, inertia = cables.lumped_cable_mass(model, OFF_CENTRE, elastic)
     np.testing.assert_allclose(inertia, (half + rho * DRUM_SIDE) * model.winch_ratios ** 2, rtol=1e-12)
     assert lumps[0] == pytest.approx(half.sum(), rel=1e-12)
+
+
+def test_each_cable_model_guards_its_plant_step_and_only_the_rigid_plant_has_a_continuous_model(model):
+    cables.RigidCables().check_time_step(0.0)
+    with pytest.raises(ValueError, match=r"time_step: -1.0 given; 0 \(continuous\) or a positive step"):
+        CdprPlant(model, time_step=-1.0)
+    with pytest.raises(ValueError, match="time_step: 0.0 given with cables: !ElasticCables; a positive step"):
+        CdprPlant(model, time_step=0.0, cables=cables.ElasticCables())
+    plant = CdprPlant(model, cables=cables.ElasticCables())
+    with pytest.raises(ValueError, match="the rigid continuous model's; the plant with cables: !ElasticCables"):
+        plant.platform_acceleration(plant.CreateDefaultContext())

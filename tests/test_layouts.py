@@ -81,7 +81,8 @@ def test_plant_step_reads_and_writes_the_named_parts_in_any_order(model):
         1.0 / model.winch_ratios, model.motor_inertia, np.tile([0.0, 0.0, -1.0], (m, 1)),
         np.full(m, 0.2))), dtype=np.float64)
     theta = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
-    settings = np.r_[model.gravity, 5e-4, 0.0, theta, 1e-3]
+    settings = layouts.PLANT_SETTINGS.stack(gravity=model.gravity, time_step=5e-4, sliding_speed=1e-3,
+                                            theta_platform=theta)
     sensor = np.r_[1.0, 2.0, 0.5, 7.0, np.arange(m)]    # at the drum, noise, quantum, seed, bias
     x = initial_state(POSE, rng.normal(scale=0.05, size=6))
     tau = 40.0 + rng.normal(size=m)
@@ -223,7 +224,14 @@ def test_the_blocks_pack_the_model_into_the_named_columns(model):
     np.testing.assert_array_equal(packed[:, layouts.COL_A:layouts.COL_A + 3], model.exit_points)
     np.testing.assert_array_equal(packed[:, layouts.COL_L0], model.reference_lengths)
     np.testing.assert_array_equal(packed[:, layouts.COL_KD], 0.5)
-    rigid = CdprPlant(model, drawing_point_friction=DrawingPointFriction(coefficient=0.1))._leaf._cables
+    rigid_leaf = CdprPlant(model, drawing_point_friction=DrawingPointFriction(coefficient=0.1, sliding_speed=2e-3))._leaf
+    rigid = rigid_leaf._cables
+    settings = rigid_leaf._settings
+    assert settings.size == layouts.PLANT_SETTINGS.size
+    assert (settings[layouts.PS_GRAVITY], settings[layouts.PS_TIME_STEP], settings[layouts.PS_SLIDING_SPEED]) == (
+        model.gravity, 5e-4, 2e-3)
+    np.testing.assert_array_equal(settings[layouts.PS_THETA:layouts.PS_THETA + 10], dynamics.body_parameters(
+        model.platform_mass, model.platform_com, model.platform_inertia))
     np.testing.assert_array_equal(rigid[:, layouts.COL_B:layouts.COL_B + 3], model.attachment_points)
     np.testing.assert_array_equal(rigid[:, layouts.COL_MOTOR_INERTIA], model.motor_inertia)
     np.testing.assert_array_equal(rigid[:, layouts.COL_RIGID_CAPSTAN + 3], 0.1)

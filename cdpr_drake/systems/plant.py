@@ -158,18 +158,23 @@ class CdprPlant(Diagram):
         return self._leaf.state(self._leaf_context(context)).copy()
 
     def platform_acceleration(self, context) -> np.ndarray:
-        """x_ddot = [p_ddot; omega_dot] of the continuous model at the context's state and inputs."""
+        """x_ddot = [p_ddot; omega_dot] of the rigid continuous model at the context's state and
+        inputs (a ValueError on an elastic plant, which has no such model)."""
         return self._leaf.acceleration(self._leaf_context(context))[1]
 
 
-class _Dynamics(LeafSystem):
-    """The plant's equations: the ports of `CdprPlant`; with ``time_step > 0`` ONE output
-    ``stacked``, its whole state group (`layouts.plant_layout`), instead of the named outputs."""
+class _Equations(LeafSystem):
+    """The plant's equations, what its two step strategies (`_Dynamics`: rigid cables,
+    `_ElasticDynamics`: elastic ones) share: the input ports, the per-cable constants
+    (``_cables``) and scalar settings (``_settings``, `layouts.PLANT_SETTINGS`) of their kernels
+    and, with ``time_step > 0``, ONE output ``stacked``, the whole state group written by one
+    compiled step a sample. Each strategy gives its layout, kernel, constants and static start."""
 
     def __init__(self, model: CdprModel, time_step: float, initial_pose, *, cables, friction, sensors,
                  encoder_homing: str):
         super().__init__()
         self.model = model
+        self._cable_model = cables
         self._homing = encoder_homing
         self.time_step = time_step
         m = model.num_cables
@@ -187,34 +192,120 @@ class _Dynamics(LeafSystem):
         self._r = f64(model.winch_ratios)
         self._inv_r = 1.0 / self._r
         self._im = f64(model.motor_inertia)
-        self._gravity = float(model.gravity)
         self._zeros_6 = np.zeros(6)
         self._zeros_10 = np.zeros(10)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         x0 = initial_state(pose0)
-        self._extra_inertia = 0.0
-        self._theta_platform = dynamics.body_parameters(
-            model.platform_mass, model.platform_com, model.platform_inertia)
-        if isinstance(cables, ElasticCables):   # the cables' mass, lumped at their ends
-            lumps, self._extra_inertia = cable_models.lumped_cable_mass(model, pose0, cables)
-            if self._lumps_on_platform:
-                self._theta_platform = self._theta_platform + lumps
+        self._theta_platform, self._extra_inertia = self._platform_parameters(pose0, cables)
+        self._settings = layouts.PLANT_SETTINGS.stack(
+            gravity=float(model.gravity), time_step=self.time_step, sliding_speed=self._v0,
+            slack_tolerance=SLACK_TOLERANCE, theta_platform=self._theta_platform)
 
         self._tau_port = self.DeclareVectorInputPort("motor_torque", m)
         self._friction_port = self.DeclareVectorInputPort("friction", 2 * m)
         self._payload_port = self.DeclareVectorInputPort("payload", 10)
         self._external_port = self.DeclareVectorInputPort("external_wrench", 6)
-
         if self.time_step > 0:
             self._offsets = layout.offsets(self._fields)
-            stacked = self._initial_stacked(x0, self.rest_tensions(x0), cables)
-            self._state_index = self.DeclareDiscreteState(stacked)
+            t_rest = self.rest_tensions(x0)
+            self._cables = self._constants(cables, x0, t_rest)
+            self._state_index = self.DeclareDiscreteState(self._initial_stacked(x0, t_rest))
             self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
             self.DeclareStateOutputPort("stacked", self._state_index)
-            return
+        else:
+            self._cables = self._constants(cables, x0, None)
+            self._declare_continuous(x0)
+
+    def _platform_parameters(self, pose0, cables):
+        """(the platform's body parameters theta_platform (eq. 23), inertia added to each motor)."""
+        return dynamics.body_parameters(self.model.platform_mass, self.model.platform_com,
+                                        self.model.platform_inertia), 0.0
+
+    def rest_tensions(self, x) -> np.ndarray:
+        """The tensions of the platform hanging at rest at the state x (W t = -f_g), the tension
+        distribution's answer (a least-squares one can be negative on a fully constrained robot,
+        a slack cable that never was)."""
+        geo = kinematics.cable_geometry(self.model, x, Q=kinematics.quaternion_to_rotation(x[3:7]))
+        theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
+        return tension.distribute(
+            -geo.jacobian.T, -dynamics.gravity_wrench(theta, self.model.gravity), self.model.tension_min,
+            self.model.tension_max, "polygon" if self.model.num_cables == 8 else "qp").tensions
+
+    def _measure(self, platform, drum, sample: int) -> np.ndarray:
+        return measure(self._sensors, platform, drum, sample)
+
+    def state(self, context) -> np.ndarray:
+        """x of a context of this leaf (a view for the discrete plant)."""
+        if self.time_step > 0:
+            return context.get_discrete_state(self._state_index).get_value()[self._rows["state"]]
+        return context.get_continuous_state_vector().CopyToVector()
+
+    def acceleration(self, context):
+        """The continuous model's (x, x_ddot, tensions): the rigid strategy's only."""
+        raise ValueError(f"{self.GetSystemPathname()}: platform_acceleration is the rigid continuous model's; "
+                         f"the plant with cables: !{type(self._cable_model).__name__} has none")
+
+    def _inputs(self, context):
+        """(tau, [tau_f; slope], payload, external): unconnected optional ports read as zero."""
+        tau = self._tau_port.Eval(context)
+        friction = self._friction_port.Eval(context)
+        payload = (self._payload_port.Eval(context) if self._payload_port.HasValue(context)
+                   else self._zeros_10)
+        external = (self._external_port.Eval(context) if self._external_port.HasValue(context)
+                    else self._zeros_6)
+        return tau, friction, payload, external
+
+    def _step(self, context, discrete_state):
+        """One step of the strategy's kernel; ``discrete_state`` holds the current state on
+        entry, the kernel overwrites it in place."""
+        tau, friction, payload, external = self._inputs(context)
+        if not self._kernel(self._cables, self._settings, self._sensor, self._next_sample(context),
+                            self._offsets, payload, tau, friction, external,
+                            discrete_state.get_mutable_value(self._state_index)):
+            raise NonFiniteStateError(
+                f"{self.GetSystemPathname()}: non-finite state at t = {context.get_time():.6f} s "
+                f"(state {self.state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
+
+    def _next_sample(self, context) -> int:
+        """The plant sample k of the state the step writes (time k h, one step after now)."""
+        return int(round(context.get_time() / self.time_step)) + 1
+
+
+class _Dynamics(_Equations):
+    """Rigid cables (eq. 6-10): the discrete step `_kernels.plant_step_into` (implicit in
+    velocity for friction, slope-linearised, trapezoidal in position) or, with ``time_step = 0``,
+    the continuous model with the ports of `CdprPlant` as outputs of their own."""
+
+    _fields = layouts.PLANT_FIELDS
+    _kernel = staticmethod(_kernels.plant_step_into)
+
+    @staticmethod
+    def _layout(m):
+        return layouts.plant_layout(m)
+
+    def _constants(self, cables, x0, t_rest) -> np.ndarray:
+        """The per-cable constants of the rigid kernels (`layouts.RIGID_CABLES`)."""
+        return layouts.RIGID_CABLES.columns(
+            self.model.num_cables, b=self._b, a=self._a, l0=self._l0, r=self._r, inv_r=self._inv_r,
+            motor_inertia=self._im, capstan=self._capstan)
+
+    def _initial_stacked(self, x0, t_rest) -> np.ndarray:
+        """The state group before the first step: the platform at rest at x0 with ``t_rest``."""
+        stacked = np.zeros(self.layout.size)
+        rows = self._rows
+        stacked[rows["tensions"]] = t_rest
+        stacked[rows["drum_tensions"]] = t_rest     # at rest the capstan ratio is 1
+        stacked[rows["measured_tensions"]] = self._measure(t_rest, t_rest, 0)
+        stacked[rows["slack_cables"]] = float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))
+        self._write_state(stacked, x0)
+        return stacked
+
+    def _declare_continuous(self, x0):
+        """The continuous state x and the ports of `CdprPlant`: the parts of the layout that are
+        functions of the state, one compiled call per state (the tensions and their slack count
+        depend on the inputs too: ports of their own)."""
+        layout, m = self.layout, self.model.num_cables
         self.DeclareContinuousState(BasicVector(x0))
-        # the parts of `layout` that are functions of the state, one compiled call per state
-        # (the tensions and their slack count depend on the inputs too: ports of their own)
         self._outputs_cache = self.DeclareCacheEntry(
             "state outputs", ValueProducer(
                 allocate=lambda: Value[object](np.zeros(layout.size)), calc=self._calc_outputs),
@@ -233,50 +324,6 @@ class _Dynamics(LeafSystem):
                                      prerequisites_of_calc=tension_ticket)
         self.DeclareVectorOutputPort("measured_tensions", m, self._calc_measured_continuous,
                                      prerequisites_of_calc={self.all_sources_ticket(), self.time_ticket()})
-
-    _fields = layouts.PLANT_FIELDS
-    #: Elastic cables: half of each chord's mass on the platform (`cables.lumped_cable_mass`).
-    _lumps_on_platform = True
-
-    @staticmethod
-    def _layout(m):
-        return layouts.plant_layout(m)
-
-    def rest_tensions(self, x) -> np.ndarray:
-        """The tensions of the platform hanging at rest at the state x (W t = -f_g), the tension
-        distribution's answer (a least-squares one can be negative on a fully constrained robot,
-        a slack cable that never was)."""
-        geo = kinematics.cable_geometry(self.model, x, Q=kinematics.quaternion_to_rotation(x[3:7]))
-        theta = dynamics.to_base_frame(self._theta_platform, geo.Q)
-        return tension.distribute(
-            -geo.jacobian.T, -dynamics.gravity_wrench(theta, self.model.gravity), self.model.tension_min,
-            self.model.tension_max, "polygon" if self.model.num_cables == 8 else "qp").tensions
-
-    def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
-        """The state group before the first step: the platform at rest at x0 with ``t_rest``."""
-        # the constants of `_kernels.plant_step_into`, packed: one argument each
-        self._cables = layouts.RIGID_CABLES.columns(
-            self.model.num_cables, b=self._b, a=self._a, l0=self._l0, r=self._r, inv_r=self._inv_r,
-            motor_inertia=self._im, capstan=self._capstan)
-        self._settings = np.r_[self._gravity, self.time_step, SLACK_TOLERANCE, self._theta_platform, self._v0]
-        stacked = np.zeros(self.layout.size)
-        rows = self._rows
-        stacked[rows["tensions"]] = t_rest
-        stacked[rows["drum_tensions"]] = t_rest     # at rest the capstan ratio is 1
-        stacked[rows["measured_tensions"]] = self._measure(t_rest, t_rest, 0)
-        stacked[rows["slack_cables"]] = float(np.count_nonzero(~(t_rest >= SLACK_TOLERANCE)))
-        self._write_state(stacked, x0)
-        return stacked
-
-    def _measure(self, platform, drum, sample: int) -> np.ndarray:
-        return measure(self._sensors, platform, drum, sample)
-
-    # --- state access -------------------------------------------------------------------
-    def state(self, context) -> np.ndarray:
-        """x of a context of this leaf (a view for the discrete plant)."""
-        if self.time_step > 0:
-            return context.get_discrete_state(self._state_index).get_value()[self._rows["state"]]
-        return context.get_continuous_state_vector().CopyToVector()
 
     def _outputs_of(self, x):
         """(q, q_dot, pose) of the state x (eq. 1-3; pose with the Euler angles of Q)."""
@@ -304,17 +351,6 @@ class _Dynamics(LeafSystem):
         else:
             context.SetContinuousState(x)
 
-    # --- dynamics -----------------------------------------------------------------------
-    def _inputs(self, context):
-        """(tau, [tau_f; slope], payload, external): unconnected optional ports read as zero."""
-        tau = self._tau_port.Eval(context)
-        friction = self._friction_port.Eval(context)
-        payload = (self._payload_port.Eval(context) if self._payload_port.HasValue(context)
-                   else self._zeros_10)
-        external = (self._external_port.Eval(context) if self._external_port.HasValue(context)
-                    else self._zeros_6)
-        return tau, friction, payload, external
-
     def acceleration(self, context):
         """(x, x_ddot, tensions) of the continuous model at the context's state and inputs."""
         x = _kernels.as_f64(self.state(context))
@@ -323,8 +359,8 @@ class _Dynamics(LeafSystem):
         tau_f = friction[:self.model.num_cables].copy()
         xdd = np.empty(6)
         tensions = np.empty(self.model.num_cables)
-        _kernels.plant_acceleration_into(self._b, self._a, self._inv_r, self._im, self._capstan, self._v0,
-                                         theta_body, x, tau, tau_f, external, self._gravity, xdd, tensions)
+        _kernels.plant_acceleration_into(self._cables, self._settings, theta_body, x, tau, tau_f, external,
+                                         xdd, tensions)
         return x, xdd, tensions
 
     def DoCalcTimeDerivatives(self, context, derivatives):  # noqa: N802 (Drake's name)
@@ -339,24 +375,6 @@ class _Dynamics(LeafSystem):
         d[_X["quaternion"]] = kinematics.quaternion_rate(x[_X["quaternion"]], x[_X["omega"]])
         d[_TWIST] = xdd
         derivatives.get_mutable_vector().SetFromVector(d)
-
-    def _step(self, context, discrete_state):
-        """One step: implicit in velocity for friction (slope-linearised), trapezoidal in position.
-
-        ``discrete_state`` holds the current state on entry; the kernel overwrites it in place."""
-        tau, friction, payload, external = self._inputs(context)
-        if not self._kernel(self._cables, self._settings, self._sensor, self._next_sample(context),
-                            self._offsets, payload, tau, friction, external,
-                            discrete_state.get_mutable_value(self._state_index)):
-            raise NonFiniteStateError(
-                f"{self.GetSystemPathname()}: non-finite state at t = {context.get_time():.6f} s "
-                f"(state {self.state(context).tolist()}, motor torque {np.asarray(tau).tolist()})")
-
-    _kernel = staticmethod(_kernels.plant_step_into)
-
-    def _next_sample(self, context) -> int:
-        """The plant sample k of the state the step writes (time k h, one step after now)."""
-        return int(round(context.get_time() / self.time_step)) + 1
 
     # --- outputs of the continuous plant -----------------------------------------------------
     def _calc_outputs(self, context, cache):
@@ -394,48 +412,59 @@ class _Dynamics(LeafSystem):
                                         int(round(context.get_time() / SENSOR_PERIOD))))
 
 
-class _ElasticDynamics(_Dynamics):
+class _ElasticDynamics(_Equations):
     """The plant's equations with elastic cables (`cables`): one state group
     (`layouts.elastic_plant_layout`) holding x, q, q_dot and the outputs, one compiled call a
     step (`cables.elastic_step_into`)."""
 
     _fields = layouts.ELASTIC_FIELDS
     _kernel = staticmethod(cable_models.elastic_step_into)
+    #: Half of each chord's mass on the platform (`cables.lumped_cable_mass`).
+    _lumps_on_platform = True
 
     @staticmethod
     def _layout(m):
         return layouts.elastic_plant_layout(m)
 
-    def _initial_stacked(self, x0, t_rest, cables) -> np.ndarray:
-        """The static start (`cables.equilibrium_lengths`): at rest at x0, each cable stretched by
-        its rest tension, q chosen to match; the encoders homed there (`homing`: L0 of
-        L = L0 - r q)."""
-        self._cables = self._constants(cables)
-        self._settings = np.r_[self._gravity, self.time_step, self._v0, self._theta_platform]
-        chords, L = self._static_lengths(x0, t_rest)
-        self._cables[:, layouts.COL_L0] = homing.drum_lengths_at_zero(
-            self._homing, self._l0, self._cables[:, layouts.COL_DRUM_SIDE], chords, L)
+    def _platform_parameters(self, pose0, cables):
+        """The platform's body parameters and the motors' added inertia, with the cables' mass
+        lumped at their ends (`cables.lumped_cable_mass`)."""
+        theta, _ = super()._platform_parameters(pose0, cables)
+        lumps, extra_inertia = cable_models.lumped_cable_mass(self.model, pose0, cables)
+        return (theta + lumps if self._lumps_on_platform else theta), extra_inertia
+
+    def _constants(self, cables, x0, t_rest) -> np.ndarray:
+        """The per-cable constants of the step kernel (`layouts.ELASTIC_CABLES`), the encoders
+        homed at the static start (`cables.equilibrium_lengths`: at rest at x0, each cable
+        stretched by its rest tension ``t_rest``; `homing`: L0 of L = L0 - r q)."""
+        constants = self._cable_columns(cables)
+        chords, L = self._static_lengths(constants, x0, t_rest)
+        constants[:, layouts.COL_L0] = homing.drum_lengths_at_zero(
+            self._homing, self._l0, constants[:, layouts.COL_DRUM_SIDE], chords, L)
+        return constants
+
+    def _cable_columns(self, cables) -> np.ndarray:
+        return cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
+
+    def _initial_stacked(self, x0, t_rest) -> np.ndarray:
+        """The static start: at rest at x0 with ``t_rest``, q chosen to match."""
         stacked = np.zeros(self.layout.size)
         self._place(stacked, x0, t_rest)
         return stacked
 
-    def _constants(self, cables) -> np.ndarray:
-        """The per-cable constants of the step kernel (`layouts.ELASTIC_CABLES`)."""
-        return cable_models.cable_constants(self.model, cables, self._friction, self._extra_inertia)
-
-    def _static_lengths(self, x, t_rest):
+    def _static_lengths(self, constants, x, t_rest):
         """(chords l(x), unstretched lengths L off the drums) of the platform at rest at the
-        state x carrying ``t_rest``."""
+        state x carrying ``t_rest`` (the cables' ``constants``)."""
         chords = kinematics.cable_lengths(self.model, np.r_[x[0:3], kinematics.euler_from_rotation(
             kinematics.quaternion_to_rotation(x[3:7]))])
         return chords, cable_models.equilibrium_lengths(
-            chords, t_rest, self._cables[:, layouts.COL_EA], self._cables[:, layouts.COL_DRUM_SIDE])
+            chords, t_rest, constants[:, layouts.COL_EA], constants[:, layouts.COL_DRUM_SIDE])
 
     def _place(self, stacked, x, t_rest):
         """Writes x (at rest: its twist is kept), the static-start q (q_dot = 0) for the
         tensions ``t_rest``, and the outputs at that state, into the stacked state group."""
         rows = self._rows
-        L = self._static_lengths(x, t_rest)[1]
+        L = self._static_lengths(self._cables, x, t_rest)[1]
         stacked[rows["state"]] = x
         stacked[rows["motor_angles"]] = (self._cables[:, layouts.COL_L0] - L) * self._inv_r
         stacked[rows["motor_speeds"]] = 0.0
@@ -482,13 +511,13 @@ class _CatenaryDynamics(_ElasticDynamics):
     def _pose_of(x):
         return np.r_[x[0:3], kinematics.euler_from_rotation(kinematics.quaternion_to_rotation(x[3:7]))]
 
-    def _constants(self, cables) -> np.ndarray:
+    def _cable_columns(self, cables) -> np.ndarray:
         return catenary.catenary_constants(self.model, cables, self._friction, self._extra_inertia)
 
-    def _static_lengths(self, x, t_rest):
+    def _static_lengths(self, constants, x, t_rest):
         """(chords l(x), the L off the drums whose catenaries carry ``t_rest`` at B)."""
         geo = kinematics.cable_geometry(self.model, self._pose_of(x))
-        c = self._cables
+        c = constants
         L = [catenary.length_for_tension(self.model.exit_points[i], x[0:3] + geo.qb[i], t_rest[i],
                                          c[i, layouts.COL_DRUM_SIDE], c[i, layouts.COL_EA],
                                          c[i, layouts.COL_WEIGHT])[0] for i in range(self.model.num_cables)]

@@ -16,16 +16,24 @@ import numpy as np
 
 from .. import _kernels
 from .._kernels import _jit
-from ..layouts import (COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN,
+from ..layouts import (CABLE_FORCES_SIZE, CF_DAMPING, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STIFFNESS,
+                       CF_STRETCH, CF_TENSION, CF_WINDING_SLOPE, COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN,
                        COL_L0, COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH,
                        PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                        PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
-                       PLANT_TWIST, PLATFORM_STATE_SIZE)
+                       PLANT_TWIST, PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLIDING_SPEED, PS_THETA,
+                       PS_TIME_STEP)
 from ..model import per_cable, per_cable_field
 
 @dataclasses.dataclass
 class RigidCables:
     """Inextensible cables: the paper's model (eq. 1-10), the default plant."""
+
+    @staticmethod
+    def check_time_step(time_step: float) -> None:
+        """The rigid plant's step [s]: 0 (continuous) or positive, else a ValueError."""
+        if not (math.isfinite(time_step) and time_step >= 0):
+            raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive step [s] required")
 
 
 @dataclasses.dataclass
@@ -44,6 +52,12 @@ class ElasticCables:
     # rho [kg/m]: the cable's mass per length, lumped at its ends (`lumped_cable_mass`); 0: none.
     # One value, or one per cable.
     linear_mass: list[float] = per_cable_field(0.0)
+
+    def check_time_step(self, time_step: float) -> None:
+        """The elastic plant's step [s]: positive (it is discrete), else a ValueError."""
+        if not (math.isfinite(time_step) and time_step > 0):
+            raise ValueError(f"time_step: {time_step!r} given with cables: !{type(self).__name__}; a positive "
+                             "step required (the elastic plant is discrete; 0 is the rigid continuous model)")
 
     def per_cable(self, num_cables: int) -> dict:
         """{field: its (m,) values} of the four fields (EA > 0, the others >= 0), or a ValueError
@@ -91,17 +105,12 @@ class DrawingPointFriction:
 
 
 def check_plant_step(time_step: float, cables) -> None:
-    """The plant's step [s] for ``cables``: 0 (continuous) or positive, positive for elastic
-    cables (their plant is discrete), ``cables`` one of the two models; else a ValueError naming
-    the field."""
+    """``cables`` one of the cable models and the plant's step [s] one its model allows (its
+    ``check_time_step``); else a ValueError naming the field."""
     if not isinstance(cables, (RigidCables, ElasticCables)):
         raise ValueError(f"cables: {cables!r} given; RigidCables(), ElasticCables(...) or "
                          "ElasticCatenaryCables(...) required")
-    if not (math.isfinite(time_step) and time_step >= 0):
-        raise ValueError(f"time_step: {time_step!r} given; 0 (continuous) or a positive step [s] required")
-    if isinstance(cables, ElasticCables) and not time_step > 0:
-        raise ValueError(f"time_step: {time_step!r} given with cables: !{type(cables).__name__}; a positive "
-                         "step required (the elastic plant is discrete; 0 is the rigid continuous model)")
+    cables.check_time_step(time_step)
 
 
 # --- compiled kernels ------------------------------------------------------------------------------
@@ -120,13 +129,16 @@ def cable_tension(EA, beta, L, s, s_dot):
 
 
 @_jit
-def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k, c,
-                        dt_dq, ratio, ratio_slope):
+def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, forces):
     """Every cable's stretch, tensions (platform side t, drum side t_drum), and the derivatives
     the implicit step needs: k = dt/dl, c = dt/ds_dot, dt_dq = dt/dq = r (k + t / L) (k and c
-    depend on L = L0 - r q), the capstan ratio and its slope d ratio / d q_dot. False if an
-    unstretched length L <= 0 (a cable wound in beyond its end)."""
+    depend on L = L0 - r q), the capstan ratio and its slope d ratio / d q_dot, the rows of
+    ``forces`` (`layouts.CABLE_FORCES` x m). False if an unstretched length L <= 0 (a cable
+    wound in beyond its end)."""
     m = cables.shape[0]
+    t, t_drum, stretch = forces[CF_TENSION], forces[CF_DRUM_TENSION], forces[CF_STRETCH]
+    k, c, dt_dq = forces[CF_STIFFNESS], forces[CF_DAMPING], forces[CF_WINDING_SLOPE]
+    ratio, ratio_slope = forces[CF_RATIO], forces[CF_RATIO_SLOPE]
     ok = True
     for i in range(m):
         r = cables[i, COL_R]
@@ -170,27 +182,25 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
     (`_kernels.tension_sensors_into` with ``sensor``), the stretch, pose, twist and slack count
     are written at the new state (`elastic_outputs_into`).
 
-    ``cables`` (m, 17) per `layouts.ELASTIC_CABLES`; ``settings`` = [g, h, v0, theta_platform (10)];
+    ``cables`` (m, 17) per `layouts.ELASTIC_CABLES`; ``settings`` per `layouts.PLANT_SETTINGS`;
     ``friction`` = [tau_f; d tau_f / d q_dot] (2m) of the winches at the step's start. Returns
     False (``s`` unchanged) if the new state is not finite, a cable is wound in beyond its
     length or the step's matrix is singular."""
     m = cables.shape[0]
     r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
-    h, v0 = settings[1], settings[2]
-    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
-    q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
-    qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
+    h, v0 = settings[PS_TIME_STEP], settings[PS_SLIDING_SPEED]
+    x, q, qdot = winch_state(s, rows, m)
     twist = x[7:13]
     # the forces at the start of the step
     Q, lengths, unit, jac = _geometry(cables, x)
-    t, t_drum, stretch, k = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    ok = elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, t, t_drum, stretch, k,
-                             c, dt_dq, e, de)
+    forces = np.empty((CABLE_FORCES_SIZE, m))
+    ok = elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, forces)
+    t, t_drum, k, c = forces[CF_TENSION], forces[CF_DRUM_TENSION], forces[CF_STIFFNESS], forces[CF_DAMPING]
+    dt_dq, e, de = forces[CF_WINDING_SLOPE], forces[CF_RATIO], forces[CF_RATIO_SLOPE]
     S, rhs = platform_system(settings, payload, Q, twist, external)
     # per cable: the winch row, eliminated into the 6 x 6 system (Schur complement)
     weight = np.empty(m)
-    f_of = np.empty(m)
+    f_of = np.empty(m)                            # e_i f: the winch row's coupling, per J_i
     a_of = np.empty(m)
     bq = np.empty(m)
     hh4 = 0.25 * h * h
@@ -205,21 +215,14 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
         ai = im[i] + h * (friction[m + i] + r[i] * t[i] * de[i]) + e[i] * r[i] * g
         bqi = h * (tau[i] - friction[i] - r[i] * t_drum[i]) - 0.5 * h * h * r[i] * e[i] * z
         weight[i] = w - e[i] * g * f / ai
-        f_of[i], a_of[i], bq[i] = f, ai, bqi
+        f_of[i], a_of[i], bq[i] = e[i] * f, ai, bqi
         coef = h * t[i] + 0.5 * h * h * z + g * bqi / ai   # rhs_x -= J_i^T coef
         for p in range(6):
             rhs[p] -= jac[i, p] * coef
     _kernels.add_weighted_gram_into(jac, weight, 1.0, S)
-    if not _kernels.lu_solve_vector(S, rhs):
-        ok = False
-    dq = np.empty(m)
-    for i in range(m):
-        jdx = 0.0
-        for j in range(6):
-            jdx += jac[i, j] * rhs[j]
-        dq[i] = (bq[i] - e[i] * f_of[i] * jdx) / a_of[i]
+    dq, solved = winch_changes(S, rhs, jac, f_of, bq, a_of)
     new = s.copy()
-    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok):
+    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok and solved):
         return False
     if not elastic_outputs_into(cables, v0, sensor, sample, rows, new):
         return False
@@ -228,14 +231,38 @@ def elastic_step_into(cables, settings, sensor, sample, rows, payload, tau, fric
 
 
 @_jit
+def winch_changes(S, rhs, coupling, scale, bq, a):
+    """The linearly implicit step's velocity changes: dv from S dv = rhs (the platform's rows,
+    the winches' eliminated; solved in place in ``rhs``), then each winch's dq_i = (bq_i - scale_i
+    coupling_i . dv) / a_i. Returns (dq, whether S was regular)."""
+    ok = _kernels.lu_solve_vector(S, rhs)
+    m = bq.shape[0]
+    dq = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for p in range(6):
+            acc += coupling[i, p] * rhs[p]
+        dq[i] = (bq[i] - scale[i] * acc) / a[i]
+    return dq, ok
+
+
+@_jit
+def winch_state(s, rows, m):
+    """(x, q, q_dot) of the elastic plants' stacked state ``s`` (parts at ``rows``), views: the
+    platform's state and the winches', which the elastic plants integrate."""
+    return (_kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE), _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
+            _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m))
+
+
+@_jit
 def platform_system(settings, payload, Q, twist, external):
     """(M, h (f_g - C x_dot + f_ext)) of the platform (eq. 6-8) with the payload's parameters
-    added (``settings`` = [g, h, v0, theta_platform (10)], as `elastic_step_into`'s): the
+    added (``settings`` per `layouts.PLANT_SETTINGS`, as `elastic_step_into`'s): the
     mass-matrix block and the platform rows' right side of a linearly implicit step."""
-    gravity, h = settings[0], settings[1]
+    gravity, h = settings[PS_GRAVITY], settings[PS_TIME_STEP]
     theta_body = np.empty(10)
     for j in range(10):
-        theta_body[j] = settings[3 + j] + payload[j]
+        theta_body[j] = settings[PS_THETA + j] + payload[j]
     theta = np.empty(10)
     _kernels.to_base_frame_into(theta_body, Q, theta)
     S = np.empty((6, 6))
@@ -295,13 +322,10 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
     m = cables.shape[0]
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     Q, lengths, unit, jac = _geometry(cables, x)
-    k, c, dt_dq, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    t = _kernels._part(s, rows, PLANT_TENSIONS, m)
-    drum = _kernels._part(s, rows, PLANT_DRUM_TENSIONS, m)
-    ok = elastic_cables_into(cables, v0, lengths, unit, jac, x[7:13],
-                             _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
-                             _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), t, drum,
-                             _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), k, c, dt_dq, e, de)
+    forces = np.empty((CABLE_FORCES_SIZE, m))
+    ok = elastic_cables_into(cables, v0, lengths, unit, jac, x[7:13], _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
+                             _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), forces)
+    t, drum = forces_into(forces, rows, s)
     _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
     pose_outputs_into(x, Q, rows, s)
     count = 0
@@ -310,6 +334,19 @@ def elastic_outputs_into(cables, v0, sensor, sample, rows, s):
             count += 1
     _kernels._part(s, rows, PLANT_SLACK, 1)[0] = count
     return ok
+
+
+@_jit
+def forces_into(forces, rows, s):
+    """The tensions t, t_drum and the stretch of ``forces`` (`layouts.CABLE_FORCES` x m) into
+    the stacked state ``s`` (parts at ``rows``); returns the views (t, t_drum) there."""
+    m = forces.shape[1]
+    t = _kernels._part(s, rows, PLANT_TENSIONS, m)
+    drum = _kernels._part(s, rows, PLANT_DRUM_TENSIONS, m)
+    t[:] = forces[CF_TENSION]
+    drum[:] = forces[CF_DRUM_TENSION]
+    _kernels._part(s, rows, PLANT_CABLE_STRETCH, m)[:] = forces[CF_STRETCH]
+    return t, drum
 
 
 @_jit

@@ -106,17 +106,18 @@ import typing
 import numpy as np
 
 from .. import _kernels
-from .cables import advance_into, platform_system, pose_outputs_into
+from .cables import advance_into, forces_into, platform_system, pose_outputs_into, winch_changes, winch_state
 from .._kernels import _jit
-from ..layouts import (CATENARY_END_SIZE, CE_ACTIVE_A, CE_ACTIVE_B, CE_FORCE,
+from ..layouts import (CABLE_FORCES_SIZE, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STRETCH, CF_TENSION,
+                       CATENARY_END_SIZE, CE_ACTIVE_A, CE_ACTIVE_B, CE_FORCE,
                        CE_LENGTH_STIFFNESS, CE_PLATFORM_FORCE, CE_SPAN, CE_STIFFNESS, CE_ARC, CE_TANGENT_A,
                        CE_TANGENT_B, CE_TENSION_A, CE_TENSION_A_LENGTH, CE_TENSION_A_POSITION, CE_TENSION_B,
                        CE_TENSION_B_LENGTH, CE_TENSION_B_POSITION, CE_WINCH_TENSION, COL_A, COL_B, COL_DAMPING,
                        COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN, COL_L0, COL_MOTOR_INERTIA, COL_R, COL_WEIGHT,
-                       PLANT_CABLE_STRETCH, PLANT_CATENARY, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
+                       PLANT_CATENARY, PLANT_MEASURED_TENSIONS,
                        PLANT_MOTOR_ANGLES, PLANT_MOTOR_SPEEDS, PLANT_SLACK, PLANT_SOLVER_FAILURES,
-                       PLANT_SOLVER_ITERATIONS, PLANT_SOLVER_MAX_ITERATIONS, PLANT_STATE, PLANT_TENSIONS,
-                       PLATFORM_STATE_SIZE, SPAN_SIZE, SPAN_DX_DH, SPAN_DX_DL, SPAN_DX_DV, SPAN_DZ_DL,
+                       PLANT_SOLVER_ITERATIONS, PLANT_SOLVER_MAX_ITERATIONS, PLANT_STATE,
+                       PLATFORM_STATE_SIZE, PS_SLIDING_SPEED, PS_TIME_STEP, SPAN_SIZE, SPAN_DX_DH, SPAN_DX_DL, SPAN_DX_DV, SPAN_DZ_DL,
                        SPAN_DZ_DV, SPAN_T_A, SPAN_T_B, SPAN_TENSION_INTEGRAL, SPAN_X, SPAN_Z)
 
 #: Newton iterations (each with its line search) before a solve is called failed.
@@ -322,15 +323,17 @@ def solve_cable(X, Z, L, d, w, EA, y, span, counts):
 
 
 @_jit
-def catenary_cables_into(cables, v0, x, q, qdot, y, end, t, t_drum, stretch, ratio, ratio_slope, counts):
+def catenary_cables_into(cables, v0, x, q, qdot, y, end, forces, counts):
     """Every cable at the platform state x and the winch angles q (rates x's twist, q_dot): its
     solution ``y`` (m x 2, solved from its values in place, `solve_cable`), the rows of ``end``
     (m x `layouts.CATENARY_END`: `end_forces_into`, then the damped platform force and winch
     tension and whether each end is taut), t = |force on the platform|, t_drum = capstan ratio x
     winch tension (the wrap angle of the tangent at A), the stretch arc + d - L, the capstan
-    ratio and its slope. False if a cable's L <= 0 (a solve that fails is counted in ``counts``
-    and keeps the last solution)."""
+    ratio and its slope: those rows of ``forces`` (`layouts.CABLE_FORCES` x m). False if a
+    cable's L <= 0 (a solve that fails is counted in ``counts`` and keeps the last solution)."""
     m = cables.shape[0]
+    t, t_drum, stretch = forces[CF_TENSION], forces[CF_DRUM_TENSION], forces[CF_STRETCH]
+    ratio, ratio_slope = forces[CF_RATIO], forces[CF_RATIO_SLOPE]
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
     span = np.empty(SPAN_SIZE)
@@ -392,17 +395,16 @@ def catenary_step_into(cables, settings, sensor, sample, rows, payload, tau, fri
     step's matrix is singular; a catenary that fails to solve is counted, not refused."""
     m = cables.shape[0]
     r, im = cables[:, COL_R], cables[:, COL_MOTOR_INERTIA]
-    h, v0 = settings[1], settings[2]
-    x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
-    q = _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m)
-    qdot = _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m)
+    h, v0 = settings[PS_TIME_STEP], settings[PS_SLIDING_SPEED]
+    x, q, qdot = winch_state(s, rows, m)
     twist = x[7:13]
     # the forces at the start of the step (the catenaries were solved at this state)
     y = _kernels._part(s, rows, PLANT_CATENARY, 2 * m).copy().reshape((m, 2))
     counts = np.zeros(3)
     end = np.empty((m, CATENARY_END_SIZE))
-    t, t_drum, stretch, e, de = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    ok = catenary_cables_into(cables, v0, x, q, qdot, y, end, t, t_drum, stretch, e, de, counts)
+    forces = np.empty((CABLE_FORCES_SIZE, m))
+    ok = catenary_cables_into(cables, v0, x, q, qdot, y, end, forces, counts)
+    t_drum, e, de = forces[CF_DRUM_TENSION], forces[CF_RATIO], forces[CF_RATIO_SLOPE]
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
     S, rhs = platform_system(settings, payload, Q, twist, external)
@@ -481,16 +483,9 @@ def catenary_step_into(cables, settings, sensor, sample, rows, payload, tau, fri
             rhs[p] -= col[i, p] * bq[i] / a_of[i]
             for k in range(6):
                 S[p, k] -= col[i, p] * row_q[i, k] / a_of[i]
-    if not _kernels.lu_solve_vector(S, rhs):
-        ok = False
-    dq = np.empty(m)
-    for i in range(m):
-        acc = 0.0
-        for p in range(6):
-            acc += row_q[i, p] * rhs[p]
-        dq[i] = (bq[i] - acc) / a_of[i]
+    dq, solved = winch_changes(S, rhs, row_q, np.ones(m), bq, a_of)
     new = s.copy()
-    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok):
+    if not (advance_into(x, q, qdot, rhs, dq, h, rows, new) and ok and solved):
         return False
     _kernels._part(new, rows, PLANT_CATENARY, 2 * m)[:] = y.reshape(2 * m)
     if not catenary_outputs_into(cables, v0, sensor, sample, rows, new, counts):
@@ -509,13 +504,11 @@ def catenary_outputs_into(cables, v0, sensor, sample, rows, s, counts):
     x = _kernels._part(s, rows, PLANT_STATE, PLATFORM_STATE_SIZE)
     y = _kernels._part(s, rows, PLANT_CATENARY, 2 * m).reshape((m, 2))
     end = np.empty((m, CATENARY_END_SIZE))
-    e, de = np.empty(m), np.empty(m)
-    t = _kernels._part(s, rows, PLANT_TENSIONS, m)
-    drum = _kernels._part(s, rows, PLANT_DRUM_TENSIONS, m)
+    forces = np.empty((CABLE_FORCES_SIZE, m))
     if not catenary_cables_into(cables, v0, x, _kernels._part(s, rows, PLANT_MOTOR_ANGLES, m),
-                                _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), y, end, t, drum,
-                                _kernels._part(s, rows, PLANT_CABLE_STRETCH, m), e, de, counts):
+                                _kernels._part(s, rows, PLANT_MOTOR_SPEEDS, m), y, end, forces, counts):
         return False
+    t, drum = forces_into(forces, rows, s)
     _kernels.tension_sensors_into(sensor, sample, t, drum, _kernels._part(s, rows, PLANT_MEASURED_TENSIONS, m))
     Q = np.empty((3, 3))
     _kernels.quaternion_to_rotation_into(x[3:7], Q)
