@@ -97,7 +97,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
     m, figures = model.num_cables, plots.RunFigures.of(scenario, model, name)
     painter = plots.Painter(workers=_figure_helpers(scenario, 2),
                             warm_up=plots.run_jobs(figures, plots.sample_logs(
-                                m, 2 * m + 10 if _adaptive(scenario, name) else None, scenario.duration), None))
+                                m, _estimates(scenario, name, m), scenario.duration), None))
 
     def draw(logs):  # the figures go to their helpers before the metrics are computed
         if _have_logs(logs):
@@ -168,8 +168,20 @@ def _have_logs(logs: dict) -> bool:
     return bool(logs) and len(logs["pose"][0]) > 0
 
 
+def _estimates(scenario, name: str, m: int) -> int | None:
+    """How many parameters the scenario's controller ``name`` estimates (`layouts.theta_layout`),
+    None for one that estimates none."""
+    from .config import DualSpaceCompositeAdaptiveConfig
+    from .layouts import theta_layout
+    if not _adaptive(scenario, name):
+        return None
+    config = scenario.controllers[name]
+    capstan = isinstance(config, DualSpaceCompositeAdaptiveConfig) and config.drawing_point_friction is not None
+    return theta_layout(m, capstan=capstan).size
+
+
 def _adaptive(scenario, name: str) -> bool:
-    """Whether the scenario's controller ``name`` estimates parameters (2m + 10 of them, Fig.
+    """Whether the scenario's controller ``name`` estimates parameters (`layouts.theta_layout`, Fig.
     10); False for a user's module (not known before it runs)."""
     from .config import DualSpaceAdaptiveConfig
     return isinstance(scenario.controllers.get(name), DualSpaceAdaptiveConfig)

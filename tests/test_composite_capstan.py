@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cdpr_drake import _composite_kernels, _kernels
+from cdpr_drake import _composite_kernels, _kernels, layouts
 from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.composite import CapstanEstimate, CompositeGains
@@ -247,3 +247,17 @@ def test_on_the_realistic_file_the_estimate_beats_the_adaptive_law():
     assert runs["composite"].metrics["est_rms_pte_mm"] < 0.6 * runs["adaptive"].metrics["est_rms_pte_mm"]
     mu = scenario.plant.drawing_point_friction.coefficient
     assert abs(runs["composite"].logs["parameter_estimates"][1][-1, 26] - mu) < 0.1 * mu
+
+
+def test_the_estimates_have_a_layout_with_the_capstan_last_and_bounds_for_each(model, nominal):
+    law = with_capstan(model, nominal, estimate("drum", initial=0.17)).law
+    theta = law.adaptive.theta
+    assert theta == layouts.theta_layout(8, capstan=True) and theta.size == 2 * 8 + 11
+    assert theta.names[-1] == "capstan_friction" and layouts.theta_layout(8).size == 2 * 8 + 10
+    theta0 = law.initial_state()["parameter_estimates"]
+    assert theta0.shape == (theta.size,) and theta0[theta.rows["capstan_friction"]][0] == 0.17
+    assert theta0[theta.rows["mass"]][0] == nominal.theta_body[0]       # the mass: the same in any frame
+    np.testing.assert_array_equal(theta0[theta.rows["dry_friction"]], nominal.dry)
+    np.testing.assert_array_equal(law.adaptive.model_theta(), theta0[layouts.body_rows(theta)])
+    assert law.adaptive.bounds.shape == (4, theta.size)
+    assert law.adaptive.bounds[:, theta.rows["capstan_friction"].start].tolist() == [0.0, 0.0, 0.5, 0.01]

@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 
 from .. import _kernels as _k
-from .. import kinematics
+from .. import kinematics, layouts
 from ..model import CdprModel
 
 #: Keys of a metrics dict, in report order.
@@ -243,7 +243,7 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         out[f"ring_down_{name.replace(' ', '_')}_s"] = ring.time
     if "parameter_estimates" in logs:
         te, theta = logs["parameter_estimates"]
-        mass_col = 2 * model.num_cables
+        mass_col = layouts.theta_layout(model.num_cables).rows["mass"].start
         out["final_mass_estimate_kg"] = float(theta[-1, mass_col])
         picks = [start for name, start in payload_events(payload_t, payload[:, 0]) if name == "pick"]
         if picks:

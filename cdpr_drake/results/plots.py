@@ -503,15 +503,16 @@ def _painter_main() -> None:
 def compare_curves(logs: dict, num_cables: int) -> dict:
     """What the comparison figures need of one run, from every logged sample (compiled
     kinematics: computed in the run's process): "pose_errors" (times, PTE [mm], OTE [rad],
-    `metrics.pose_errors`), "mass" (times, the mass estimate, row 2m of the parameter
-    estimates; None without them), "payload_mass" (times, the carried payload's mass),
+    `metrics.pose_errors`), "mass" (times, the mass estimate, the part ``mass`` of the
+    parameter estimates, `layouts.theta_layout`; None without them), "payload_mass" (times, the carried payload's mass),
     "ring_down" ({event: (time since its start, the largest band-passed tension over the cables
     relative to its first peak, the ring-down time)}, `metrics.ring_down_times`)."""
     from .metrics import moving_desired, pose_errors, ring_down_times
     mass = None
     if "parameter_estimates" in logs:
         times, theta = logs["parameter_estimates"]
-        mass = (times, theta[:, 2 * num_cables])
+        from ..layouts import theta_layout
+        mass = (times, theta[:, theta_layout(num_cables).rows["mass"].start])
     t, tensions = logs["tensions"]
     payload_t, payload = logs["payload"]
     events = ring_down_times(t, tensions, np.interp(t, payload_t, payload[:, 0]), moving_desired(logs, t))

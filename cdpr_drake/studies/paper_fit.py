@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import layouts
 from ..config import build_model, load_scenario
 from ..config.scenario import SweepConfig
 from ..config.sweep import base_text, override_texts, run_id
@@ -369,7 +370,7 @@ def held_out(scenario, *, settle_mm: float = 1.0, after: float = 5.0) -> dict:
         raise StudyError(f"held-out run: {run.status} ({run.reason})")
     model = build_model(scenario)
     t, theta = run.logs["parameter_estimates"]
-    m_col = 2 * model.num_cables
+    theta_rows = layouts.theta_layout(model.num_cables).rows
     p = scenario.payload
     windows = {"unloaded, before the pick": (p.pick_time - 4.0, p.pick_time),
                "loaded, before the drop": (p.drop_time - 4.0, p.drop_time),
@@ -381,7 +382,7 @@ def held_out(scenario, *, settle_mm: float = 1.0, after: float = 5.0) -> dict:
              "unloaded, last 5 s": (model.platform_mass, model.platform_com)}
     estimates = {}
     for name, (start, end) in windows.items():
-        mean = _window_mean(t, theta[:, m_col:m_col + 4], start, end)
+        mean = _window_mean(t, theta[:, theta_rows["mass"].start:theta_rows["first_moment"].stop], start, end)
         estimates[name] = {"mass_kg": float(mean[0]), "com_m": (mean[1:4] / mean[0]).tolist(),
                            "true_mass_kg": float(truth[name][0]),
                            "true_com_m": np.asarray(truth[name][1], dtype=float).tolist()}

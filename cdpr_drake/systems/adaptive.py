@@ -39,7 +39,7 @@ class AdaptationGains:
             raise ValueError(f"s_x_form: {self.s_x_form!r} given; one of {S_X_FORMS} allowed")
         if not (np.isfinite(self.lambda0) and self.lambda0 > 0):
             raise ValueError(f"lambda0: {self.lambda0!r} given; a positive gain required")
-        n = 2 * m + 10
+        n = layouts.theta_layout(m).size
         out = []
         for name in ("gamma", "lower", "upper", "delta"):
             value = np.array(getattr(self, name), dtype=float)
@@ -64,7 +64,11 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     theta_x (eq. 30). Updates theta_dot = Gamma phi through Khalil's smooth projection
     (eq. 19, 31) with phi_q = +Y_q^T s_q, phi_x = +Y_x^T s_x: with e = desired - actual, this
     sign reduces the error (the printed minus fits the opposite error convention).
-    Extra output port ``parameter_estimates`` (2m + 10).
+    Extra output port ``parameter_estimates`` (`layouts.theta_layout`, 2m + 10).
+
+    With ``capstan`` (a `composite.CapstanEstimate`) theta carries the drawing-point friction
+    mu as its last estimate, which this law's tracking term does not move (its regressor is 0):
+    the composite law's prediction term adapts it.
 
     With ``elasticity`` (a `stretch.CableStretchBelief`; None: rigid cables, the paper's law) the
     law is stretch-aware (`stretch`, eq. S1-S8): its forward kinematics fits the chords the
@@ -77,7 +81,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
                  period: float = CONTROL_PERIOD, initial_pose=None,
-                 elasticity: CableStretchBelief | None = None):
+                 elasticity: CableStretchBelief | None = None, capstan=None):
         self.model = model
         self.nominal = nominal
         self.adaptation = adaptation
@@ -88,10 +92,17 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             self.believed, self.stretch = np.zeros((m, layouts.STRETCH_CABLES.size)), STRETCH_OFF.copy()
         else:
             self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
-        self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
+        self.theta = layouts.theta_layout(m, capstan=capstan is not None)
+        bounds = adaptation.checked(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
-        self._theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
+        theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
+        if capstan is not None:
+            bounds = [np.append(v, e) for v, e in zip(bounds, (capstan.gamma, capstan.lower, capstan.upper,
+                                                                capstan.delta))]
+            theta0 = np.append(theta0, capstan.initial)
+        self._gamma, self._lower, self._upper, self._delta = bounds
+        self._theta0 = theta0
         outside = (self._theta0 < self._lower) | (self._theta0 > self._upper)
         if np.any(outside):
             raise ValueError(f"adaptation bounds: initial estimates {self._theta0[outside].tolist()} "
@@ -118,8 +129,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         """The platform parameters of the reference side's model tensions (eq. S8 of `stretch`):
         the initial estimates theta_x(0), not the adapted ones, whose changes the references
         would feed back into the adaptation (docs/studies/true_pose.md)."""
-        m = self.model.num_cables
-        return np.ascontiguousarray(self._theta0[2 * m:2 * m + 10])
+        return np.ascontiguousarray(self._theta0[layouts.body_rows(self.theta)])
 
     def stretch_rows(self, state: layouts.Layout) -> np.ndarray:
         """The offsets of `layouts.STRETCH_FIELDS` in the controller's state ``state`` (zeros
@@ -140,7 +150,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         f64 = _kernels.as_f64
         theta = state["parameter_estimates"]
         to_x = sample.jacobian_pinv_r(self.model.winch_ratios)                      # -J^+ R
-        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.empty(theta.shape[0])
+        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.zeros(theta.shape[0])   # mu's direction: 0
         _kernels.adaptive_law_into(
             to_x, f64(self.model.winch_ratios), f64(sample.e_q), f64(sample.edot_q), f64(sample.qdot),
             f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
@@ -184,7 +194,7 @@ def refuse_sample(tensions, what: str) -> None:
 
 class DualSpaceAdaptive(CdprController):
     """The dual-space adaptive controller (`DualSpaceAdaptiveLaw`). Extra output port
-    ``parameter_estimates`` (2m + 10)."""
+    ``parameter_estimates`` (`layouts.theta_layout`)."""
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,

@@ -10,7 +10,7 @@ from .. import _composite_kernels, layouts, prediction_error
 from ..model import CdprModel
 from ..stretch import CableStretchBelief
 from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw, refuse_sample
-from .controller import CONTROL_PERIOD, CdprController, PdGains
+from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
 from .feedforward import NominalDynamics
 
 
@@ -84,8 +84,9 @@ class CompositeGains:
         return self
 
 
-class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
-    """`DualSpaceAdaptive` (same 26 parameters, PD, tension distribution and smooth projection)
+class DualSpaceCompositeAdaptiveLaw(ControlLaw):
+    """`DualSpaceAdaptive` (its law ``adaptive``: the same 26 parameters, PD, tension
+    distribution and smooth projection; with ``composite.capstan`` its estimates carry mu too)
     whose estimates also follow the prediction error of the filtered dynamics from the
     measured cable tensions (Slotine and Li 1989; `prediction_error`):
 
@@ -101,45 +102,46 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
                  composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None,
                  elasticity: CableStretchBelief | None = None):
-        super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose,
-                         elasticity=elasticity)
         m = model.num_cables
         self.composite = composite.validated()
+        capstan = self.composite.capstan
+        if capstan is not None:
+            capstan.validated(m)
+        self.adaptive = DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period, initial_pose=initial_pose,
+                                             elasticity=elasticity, capstan=capstan)
+        self.model, self.adaptation, self.elasticity = model, adaptation, elasticity
+        self.period = self.adaptive.period
         self._prediction_parts = layouts.prediction_parts(m)
         beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
         self._composite = np.concatenate(([self.composite.kappa, beta, rate],
                                           model.motor_inertia)).astype(np.float64)
-        capstan = self.composite.capstan
         if capstan is None:
             self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0, 0.0])
             self._winch_directions = np.zeros((m, 3))
-        else:   # mu: the estimate 2m + 10, with its gain, bounds and boundary layer
-            capstan.validated(m)
+        else:   # mu: the last estimate (`layouts.theta_layout`), adapted by the prediction term
             self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed,
                                       1.0 if capstan.compensate else 0.0])
             self._winch_directions = np.ascontiguousarray(capstan.winch_directions, dtype=np.float64)
-            self._theta0 = np.append(self._theta0, capstan.initial)
-            self.bounds = np.ascontiguousarray(np.column_stack((self.bounds, [
-                capstan.gamma, capstan.lower, capstan.upper, capstan.delta])), dtype=np.float64)
             self._prediction_parts += layouts.CAPSTAN_PARTS
 
     def extra_inputs(self) -> dict:
-        return {"measured_tensions": self.model.num_cables, **super().extra_inputs()}
+        return {"measured_tensions": self.model.num_cables, **self.adaptive.extra_inputs()}
 
     def initial_state(self) -> dict:
-        state = super().initial_state()
+        state = self.adaptive.initial_state()
         state.update({name: np.zeros(size) for name, size in self._prediction_parts})
         return state
 
     def compiled_update(self, constants):
         """The adaptive law, the prediction errors, the projected step and the PD wrench in one
         compiled call (`_composite_kernels.composite_update_into`)."""
-        cables, fk, bounds, settings, composite = (constants.cables, constants.fk, self.bounds,
-                                                   self.settings, self._composite)
+        adaptive = self.adaptive
+        cables, fk, bounds, settings, composite = (constants.cables, constants.fk, adaptive.bounds,
+                                                   adaptive.settings, self._composite)
         inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
-        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x = self.model_theta()
+        believed, stretch, srows = adaptive.believed, adaptive.stretch, adaptive.stretch_rows(constants.state)
+        theta_x = adaptive.model_theta()
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
