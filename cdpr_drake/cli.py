@@ -118,7 +118,21 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         bar.finish()
     simulated = time.perf_counter()
     print(f"{name}: writing results to {out} ...", file=sys.stderr, flush=True)
+    metrics, written = _write_results(scenario, name, out, run, painter, module=module, meshcat=meshcat,
+                                      full_logs=full_logs, csv=csv, curves=curves)
+    metrics["total_wall_time_s"] = time.perf_counter() - start
+    report.write_json(out / "metrics.json", metrics)
+    print(f"{name}: wrote metrics.json, {', '.join(written)} in "
+          f"{time.perf_counter() - simulated:.1f} s", file=sys.stderr, flush=True)
+    return metrics
+
+
+def _write_results(scenario, name: str, out: Path, run, painter, *, module, meshcat: bool, full_logs: bool,
+                   csv: bool, curves) -> tuple[dict, list]:
+    """Writes the results folder of `run_one`'s finished ``run`` (all but the last metrics.json);
+    returns (its metrics, what was written)."""
     from .experiment.graphs import top_level_dot
+    m = run.handles.model.num_cables
     graph = GraphRender(top_level_dot(run.handles.diagram), out / "diagram.svg")  # in parallel
     if module is None:
         resolved = dump_scenario(dataclasses.replace(scenario, controller=name))
@@ -151,11 +165,7 @@ def run_one(scenario, name: str, out: Path, *, progress: bool, meshcat: bool = F
         written.append("diagram.svg")
     except GraphvizMissing:
         written.append("diagram.dot (diagram.svg needs Graphviz's `dot`: apt-get install graphviz)")
-    metrics["total_wall_time_s"] = time.perf_counter() - start
-    report.write_json(out / "metrics.json", metrics)
-    print(f"{name}: wrote metrics.json, {', '.join(written)} in "
-          f"{time.perf_counter() - simulated:.1f} s", file=sys.stderr, flush=True)
-    return metrics
+    return metrics, written
 
 
 def kernels_cold() -> bool:
@@ -694,52 +704,68 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdpr-drake", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in (_simulate_parser, _compare_parser, _diagram_parser, _sweep_parser, _study_parser,
+                _workspace_parser, _plan_parser):
+        add(sub)
+    return parser
 
-    def common(p):
-        p.add_argument("scenario", metavar="SCENARIO",
-                       help="scenario YAML file, e.g. scenarios/cogiro_pick_and_place.yaml")
-        p.add_argument("--scenario-text", action="append", metavar="YAML",
-                       help="YAML overriding fields of the file, e.g. '{duration: 5.0}' or "
-                            "'{payload: {mass: 50.0}}' (repeatable; applied in order)")
 
-    p = sub.add_parser("simulate", help="run one controller and write its results folder",
-                       description="Run one controller of SCENARIO and write its results folder "
-                                   "(metrics.json, logs.npz, plots, diagram, scenario.yaml); "
-                                   "prints the Table I metrics.")
-    common(p)
+def _scenario_arguments(p) -> None:
+    """The arguments every scenario command takes: SCENARIO and --scenario-text."""
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario YAML file, e.g. scenarios/cogiro_pick_and_place.yaml")
+    p.add_argument("--scenario-text", action="append", metavar="YAML",
+                   help="YAML overriding fields of the file, e.g. '{duration: 5.0}' or "
+                        "'{payload: {mass: 50.0}}' (repeatable; applied in order)")
+
+
+def _scenario_command(sub, name: str, func, **texts) -> argparse.ArgumentParser:
+    """The subcommand ``name`` of a scenario (`_scenario_arguments`), run by ``func``."""
+    p = sub.add_parser(name, **texts)
+    _scenario_arguments(p)
+    p.set_defaults(func=func)
+    return p
+
+
+def _simulate_parser(sub) -> None:
+    p = _scenario_command(sub, "simulate", cmd_simulate, help="run one controller and write its results folder",
+                          description="Run one controller of SCENARIO and write its results folder "
+                                      "(metrics.json, logs.npz, plots, diagram, scenario.yaml); "
+                                      "prints the Table I metrics.")
     p.add_argument("--controller", metavar="NAME",
                    help="which of the scenario's controllers (the paper's: pd, feedforward, adaptive; "
                         "beyond it: composite); default: the scenario's `controller` field")
     controller_module_option(p)
     output_options(p, "results folder (created)", "DIR/replay.html")
-    p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("compare", help="run every controller and print the Table I analogue",
-                       description="Run each controller of SCENARIO in turn (one results folder each "
-                                   "under DIR) and write compare.json and table_i.txt.")
-    common(p)
+
+def _compare_parser(sub) -> None:
+    p = _scenario_command(sub, "compare", cmd_compare, help="run every controller and print the Table I analogue",
+                          description="Run each controller of SCENARIO in turn (one results folder each "
+                                      "under DIR) and write compare.json and table_i.txt.")
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="a subset of the scenario's controllers (default: all)")
     controller_module_option(p, " (compared after the scenario's)")
     output_options(p, "results folder (one subfolder per controller)", "DIR/NAME/replay.html")
-    p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("diagram", help="export the block diagram as a graph (DOT; SVG/PNG with Graphviz)",
-                       description="Write the Drake diagram of SCENARIO (systems and their connections) "
-                                   "as Graphviz DOT; .svg, .png and .pdf are rendered with Graphviz's "
-                                   "`dot` program when it is installed (the .dot is always written).")
-    common(p)
+
+def _diagram_parser(sub) -> None:
+    p = _scenario_command(
+        sub, "diagram", cmd_diagram, help="export the block diagram as a graph (DOT; SVG/PNG with Graphviz)",
+        description="Write the Drake diagram of SCENARIO (systems and their connections) as Graphviz DOT; "
+                    ".svg, .png and .pdf are rendered with Graphviz's `dot` program when it is installed "
+                    "(the .dot is always written).")
     p.add_argument("--controller", metavar="NAME", help="controller in the diagram (default: the scenario's)")
     controller_module_option(p)
     p.add_argument("--block", metavar="NAME", help="the inside of this block (e.g. cdpr_plant, controller) "
                                                    "instead of the blocks of the whole diagram")
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .dot, .svg, .png or .pdf")
-    p.set_defaults(func=cmd_diagram)
 
-    p = sub.add_parser("sweep", help="run the scenario's sweep (grid / Monte Carlo); write runs.csv, "
-                                     "summary.csv/json, summary.png; re-run to resume",
-                       description=SWEEP_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    common(p)
+
+def _sweep_parser(sub) -> None:
+    p = _scenario_command(sub, "sweep", cmd_sweep, help="run the scenario's sweep (grid / Monte Carlo); write "
+                                                        "runs.csv, summary.csv/json, summary.png; re-run to resume",
+                          description=SWEEP_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, metavar="DIR", help="results folder (an existing one is resumed)")
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="local worker processes, 1 or more (default: one per CPU)")
@@ -748,8 +774,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-run the runs recorded as failed (complete ones are always kept)")
     controller_module_option(p, " simulated by every run (its file imported by each worker)")
-    p.set_defaults(func=cmd_sweep)
 
+
+def _study_parser(sub) -> None:
     p = sub.add_parser("study", help="run a study file (an ablation of Table I's cells, a fit to Table I) "
                                      "and write its tables; re-run to resume",
                        description=STUDY_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -766,7 +793,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an ablation's cases to run (their ids, e.g. sensor_delay_1_sample); no table")
     p.set_defaults(func=cmd_study)
 
-    p = results_command(sub, common, "workspace", help=WORKSPACE_HELP, description=WORKSPACE_DESCRIPTION)
+
+def _workspace_parser(sub) -> None:
+    p = results_command(sub, _scenario_arguments, "workspace", help=WORKSPACE_HELP, description=WORKSPACE_DESCRIPTION)
     p.add_argument("--step", type=float, default=0.25, help="grid step [m] (default 0.25)")
     p.add_argument("--mass-min", type=float, metavar="KG", help="lightest payload (default 0)")
     p.add_argument("--mass-max", type=float, metavar="KG",
@@ -788,14 +817,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "few ms a position: use a coarse --step, e.g. 1.0)")
     p.set_defaults(func=cmd_workspace)
 
-    p = results_command(sub, common, "plan", help=PLAN_HELP, description=PLAN_DESCRIPTION)
+
+def _plan_parser(sub) -> None:
+    p = results_command(sub, _scenario_arguments, "plan", help=PLAN_HELP, description=PLAN_DESCRIPTION)
     p.add_argument("--margin", type=float, metavar="N", help="tension margin off both bounds "
                                                              "[N] (default 100)")
     p.add_argument("--grid", type=int, metavar="K", help="grid intervals a move (default 200)")
     p.add_argument("--rest", type=float, metavar="S",
                    help="every rest's duration [s] (default: the scenario's rests kept)")
     p.set_defaults(func=cmd_plan)
-    return parser
 
 
 def main(argv=None) -> int:

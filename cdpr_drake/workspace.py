@@ -473,6 +473,34 @@ def _chunk_task(b, a, poses, platform, load_com, gravity, masses, corners, bound
     return margin, payload, status
 
 
+def _chunk_constants(model, required: RequiredWrenches, bounds) -> tuple:
+    """The arguments of `_chunk_task` after the poses: the platform's mass and COM, the
+    payload's COM, g, the payload masses, the dynamic box's corners and the tension bounds."""
+    masses = np.unique(np.array([float(x) for x in required.masses]))
+    return (np.r_[model.platform_mass, model.platform_com], np.asarray(required.payload_com, dtype=float),
+            model.gravity, masses, required.corners(), bounds)
+
+
+def run_chunks(task, tasks, keep, executor: cf.Executor | None) -> bool:
+    """Runs ``task(*args)`` for each (key, args) of ``tasks``, here (``executor`` None) or on
+    ``executor``, handing each result to ``keep(key, result)`` as it comes; returns whether
+    Ctrl-C stopped it (the tasks not started are then cancelled)."""
+    futures = {}
+    try:
+        if executor is None:
+            for key, args in tasks:
+                keep(key, task(*args))
+        else:
+            futures = {executor.submit(task, *args): key for key, args in tasks}
+            for future in cf.as_completed(futures):
+                keep(futures[future], future.result())
+    except KeyboardInterrupt:
+        for future in futures:
+            future.cancel()
+        return True
+    return False
+
+
 def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0),),
             required: RequiredWrenches = RequiredWrenches(), t_min=None, t_max=None,
             executor: cf.Executor | None = None, chunk: int = 2000,
@@ -483,8 +511,8 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
         model: an 8-cable `CdprModel` (its platform, exit and attachment points, limits).
         step: grid step [m]. box: (low, high) corners [m]; default `frame_box`.
         orientations: (O, 3) Euler angles [rad]; a position counts when every one is feasible.
-        required: the payload range and COM and the dynamic box (`RequiredWrenches`).
-        t_min, t_max: bounds [N]; default the model's.
+        required: the payload range, COM and dynamic box (`RequiredWrenches`); bounds t_min,
+            t_max [N], default the model's.
         executor: where the chunks run (e.g. the sweep's process pool, one process a core;
             left open); None: here. chunk: positions per compiled call (and per task).
         progress: called with (positions done, positions in all) as chunks finish.
@@ -493,23 +521,16 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
     """
     _polygon_model(model)
     bounds, eps = _bounds(model, t_min, t_max)
-    low, high = frame_box(model) if box is None else (np.asarray(box[0], dtype=float),
-                                                       np.asarray(box[1], dtype=float))
+    low, high = frame_box(model) if box is None else (np.asarray(b, dtype=float) for b in box)
     axes = grid_axes(low, high, step)
     O = _finite("orientations", orientations, "(O, 3) or (3,)", 3)
     shape = tuple(len(x) for x in axes)
     positions = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     total = len(positions)
-    margin = np.full((total, len(O)), np.nan)
-    payload = np.full((total, len(O)), np.nan)
-    done = np.zeros(total, dtype=bool)
-    counts = np.zeros(3, dtype=np.int64)
+    margin, payload = np.full((total, len(O)), np.nan), np.full((total, len(O)), np.nan)
+    done, counts = np.zeros(total, dtype=bool), np.zeros(3, dtype=np.int64)
     args = (model.attachment_points, model.exit_points)
-    platform = np.r_[model.platform_mass, model.platform_com]
-    masses = np.unique(np.array([float(x) for x in required.masses]))
-    fixed = (platform, np.asarray(required.payload_com, dtype=float), model.gravity, masses,
-             required.corners(), bounds)
-    starts = range(0, total, chunk)
+    fixed = _chunk_constants(model, required, bounds)
 
     def poses_of(start):
         p = positions[start:start + chunk]
@@ -527,20 +548,8 @@ def analyze(model, *, step: float = 0.25, box=None, orientations=((0.0, 0.0, 0.0
             progress(int(done.sum()), total)
 
     t0 = time.perf_counter()
-    interrupted = False
-    futures = {}
-    try:
-        if executor is None:
-            for start in starts:
-                keep(start, _chunk_task(*args, poses_of(start), *fixed))
-        else:
-            futures = {executor.submit(_chunk_task, *args, poses_of(s), *fixed): s for s in starts}
-            for future in cf.as_completed(futures):
-                keep(futures[future], future.result())
-    except KeyboardInterrupt:
-        interrupted = True
-        for future in futures:
-            future.cancel()
+    tasks = ((start, (*args, poses_of(start), *fixed)) for start in range(0, total, chunk))
+    interrupted = run_chunks(_chunk_task, tasks, keep, executor)
     by_orientation = margin.reshape(*shape, len(O))
     with np.errstate(invalid="ignore"):
         return WorkspaceResult(

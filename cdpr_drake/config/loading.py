@@ -100,44 +100,9 @@ def _check_raw(value, schema, path: str, label: str, current=None, *, per_cable:
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     fields = _schema_fields(schema)
     if fields is not None:
-        if not isinstance(value, dict):
-            refuse(f"a mapping of {schema.__name__} fields required ({', '.join(fields)})")
-        per_cable_fields = _per_cable_fields(schema)
-        for key, item in list(value.items()):
-            where = f"{path}.{key}" if path else str(key)
-            if key not in fields:
-                close = difflib.get_close_matches(str(key), list(fields), n=1)
-                hint = f"did you mean {close[0]!r}? " if close else ""
-                raise ScenarioError(f"{label}: unknown field {where!r}; {hint}allowed in "
-                                    f"{path or 'the top level'}: {', '.join(fields)}")
-            checked = _check_raw(item, fields[key], where, label, getattr(current, key, None),
-                                 per_cable=key in per_cable_fields)
-            if checked is not item:
-                value[key] = checked
+        _check_fields(value, schema, fields, path, label, current, refuse)
     elif origin is Union:
-        options = [a for a in args if a is not type(None)]
-        if value is None and len(options) < len(args):
-            return
-        if len(options) == 1:
-            return _check_raw(value, options[0], path, label, current, per_cable=per_cable)
-        if all(_schema_fields(a) is None for a in options):  # untagged, e.g. Union[float, str]
-            for option in options:
-                try:
-                    return _check_raw(value, option, path, label, current)
-                except ScenarioError:
-                    pass
-            refuse(f"one of {', '.join(getattr(a, '__name__', str(a)) for a in options)} required")
-        names = {a.__name__: a for a in options}
-        tag = getattr(value, "tag", "")
-        if tag in RENAMED_TAGS and RENAMED_TAGS[tag] in names:
-            refuse(f"the tag !{tag} is now !{RENAMED_TAGS[tag]}: write !{RENAMED_TAGS[tag]} {{...}}")
-        if tag and tag not in names:
-            refuse(f"the tag !{tag} is not a known type; one of {', '.join('!' + n for n in names)}")
-        if not tag and current is not None and type(current) is not options[0]:
-            refuse(f"an entry overriding a {type(current).__name__} needs its tag: "
-                   f"!{type(current).__name__} {{...}} (untagged, it would become a {options[0].__name__})")
-        return _check_raw(value, names[tag] if tag else options[0], path, label,
-                          current if type(current) is (names[tag] if tag else options[0]) else None)
+        return _check_union(value, args, path, label, current, per_cable, refuse)
     elif origin is list:
         if per_cable and not isinstance(value, list):
             _check_raw(value, args[0], path, label)
@@ -169,6 +134,53 @@ def _check_raw(value, schema, path: str, label: str, current=None, *, per_cable:
     elif schema is bool and not isinstance(value, bool):
         refuse("true or false required")
     return value
+
+
+def _check_fields(value, schema, fields: dict, path: str, label: str, current, refuse) -> None:
+    """`_check_raw` of a mapping of the dataclass ``schema``'s ``fields``: every key one of them,
+    each value checked (and replaced in ``value`` when the check returns another)."""
+    if not isinstance(value, dict):
+        refuse(f"a mapping of {schema.__name__} fields required ({', '.join(fields)})")
+    per_cable_fields = _per_cable_fields(schema)
+    for key, item in list(value.items()):
+        where = f"{path}.{key}" if path else str(key)
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise ScenarioError(f"{label}: unknown field {where!r}; {hint}allowed in "
+                                f"{path or 'the top level'}: {', '.join(fields)}")
+        checked = _check_raw(item, fields[key], where, label, getattr(current, key, None),
+                             per_cable=key in per_cable_fields)
+        if checked is not item:
+            value[key] = checked
+
+
+def _check_union(value, args, path: str, label: str, current, per_cable: bool, refuse):
+    """`_check_raw` of a Union ``args``: None for an Optional, the one option, the first option
+    an untagged value fits, or the tagged dataclass (a renamed or unknown tag refused)."""
+    options = [a for a in args if a is not type(None)]
+    if value is None and len(options) < len(args):
+        return
+    if len(options) == 1:
+        return _check_raw(value, options[0], path, label, current, per_cable=per_cable)
+    if all(_schema_fields(a) is None for a in options):  # untagged, e.g. Union[float, str]
+        for option in options:
+            try:
+                return _check_raw(value, option, path, label, current)
+            except ScenarioError:
+                pass
+        refuse(f"one of {', '.join(getattr(a, '__name__', str(a)) for a in options)} required")
+    names = {a.__name__: a for a in options}
+    tag = getattr(value, "tag", "")
+    if tag in RENAMED_TAGS and RENAMED_TAGS[tag] in names:
+        refuse(f"the tag !{tag} is now !{RENAMED_TAGS[tag]}: write !{RENAMED_TAGS[tag]} {{...}}")
+    if tag and tag not in names:
+        refuse(f"the tag !{tag} is not a known type; one of {', '.join('!' + n for n in names)}")
+    if not tag and current is not None and type(current) is not options[0]:
+        refuse(f"an entry overriding a {type(current).__name__} needs its tag: "
+               f"!{type(current).__name__} {{...}} (untagged, it would become a {options[0].__name__})")
+    return _check_raw(value, names[tag] if tag else options[0], path, label,
+                      current if type(current) is (names[tag] if tag else options[0]) else None)
 
 
 def _yaml_text(data) -> str:

@@ -305,74 +305,19 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     the signal or argument). Returns ``Path(path)``. A 60 s run at 30 frames/s: about 0.8 s
     and 6 MB (2.2 MB of it Meshcat's viewer code).
     """
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.geometry import Box, Cylinder, MeshcatAnimation, Rgba, Sphere
-    from pydrake.math import RigidTransform, RotationMatrix
-
     path = Path(path)
     size = np.asarray(pallet_size, dtype=float)
     if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
         raise ReplayError(f"pallet_size: {pallet_size!r} given; 3 positive lengths [m] required")
     frames = sample_frames(model, logs, frame_rate=frame_rate, tension_range=tension_range)
     frame_rate = float(frame_rate)
-    t, Q, p = frames.times, frames.rotation, frames.position
-    mid, cable_q, length = frames.cable_centre, frames.cable_quaternion, frames.cable_length
-    colors, carried, pallet_com = frames.colors, frames.carried, frames.pallet_com
-    a, m, n_frames = model.exit_points, model.num_cables, t.size
+    t, a = frames.times, model.exit_points
 
     meshcat = headless_meshcat()
     try:
-        # The static scene: posts, top beams and exit points.
-        grey = Rgba(0.55, 0.55, 0.6, 1.0)
-        for i, ai in enumerate(a):
-            if ai[2] > 0:
-                meshcat.SetObject(f"{ROOT}/frame/post_{i}", Box(0.12, 0.12, ai[2]), grey)
-                meshcat.SetTransform(f"{ROOT}/frame/post_{i}",
-                                     RigidTransform([ai[0], ai[1], 0.5 * ai[2]]))
-            meshcat.SetObject(f"{ROOT}/exit_points/{i}", Sphere(0.12), Rgba(0.1, 0.1, 0.1, 1.0))
-            meshcat.SetTransform(f"{ROOT}/exit_points/{i}", RigidTransform(ai))
-        loop = _frame_loop(a)
-        for k in range(len(loop)):
-            a0, a1 = a[loop[k]], a[loop[(k + 1) % len(loop)]]
-            d = a1 - a0
-            span = float(np.linalg.norm(d))
-            if span < 1e-6:
-                continue
-            meshcat.SetObject(f"{ROOT}/frame/beam_{k}", Cylinder(0.05, span), grey)
-            meshcat.SetTransform(f"{ROOT}/frame/beam_{k}", RigidTransform(
-                Quaternion(_z_to(d)), 0.5 * (a0 + a1)))
-        # The moving parts.
-        body, centre = _platform_box(model)
-        meshcat.SetObject(f"{ROOT}/platform/body", Box(*body), Rgba(0.85, 0.6, 0.2, 0.9))
-        meshcat.SetTransform(f"{ROOT}/platform/body", RigidTransform(centre))
-        if pallet_com is not None:
-            meshcat.SetObject(f"{ROOT}/platform/pallet", Box(*size),
-                              Rgba(0.55, 0.4, 0.25, 1.0))
-            meshcat.SetTransform(f"{ROOT}/platform/pallet", RigidTransform(pallet_com))
-            meshcat.SetProperty(f"{ROOT}/platform/pallet", "visible", bool(carried[0]))
-        meshcat.SetTransform(f"{ROOT}/platform", RigidTransform(RotationMatrix(Q[0]), p[0]))
-        for i in range(m):  # frame 0 also without the animation
-            meshcat.SetObject(f"{ROOT}/cables/{i}", Cylinder(CABLE_RADIUS, 1.0),
-                              Rgba(*colors[0, i], 1.0))
-            meshcat.SetTransform(f"{ROOT}/cables/{i}",
-                                 RigidTransform(Quaternion(cable_q[0, i]), mid[0, i]))
-            meshcat.SetProperty(f"{ROOT}/cables/{i}", "scale", [1.0, 1.0, float(length[0, i])])
-
-        animation = MeshcatAnimation(frame_rate)
-        for k in range(n_frames):
-            animation.SetTransform(k, f"{ROOT}/platform",
-                                   RigidTransform(RotationMatrix(Q[k]), p[k]))
-            for i in range(m):
-                node = f"{ROOT}/cables/{i}"
-                animation.SetTransform(k, node, RigidTransform(Quaternion(cable_q[k, i]),
-                                                               mid[k, i]))
-                animation.SetProperty(k, node, "scale", [1.0, 1.0, float(length[k, i])])
-                animation.SetProperty(k, node + "/<object>", "material.color",
-                                      colors[k, i].tolist())
-        if pallet_com is not None:  # a boolean track is stepwise: keyframe the changes only
-            for k in np.flatnonzero(np.diff(carried.astype(int), prepend=-1)):
-                animation.SetProperty(int(k), f"{ROOT}/platform/pallet", "visible",
-                                      bool(carried[k]))
+        _static_scene(meshcat, a)
+        _moving_parts(meshcat, model, frames, size)
+        animation = _animation(frames, frame_rate, model.num_cables)
         animation.set_autoplay(True)
         meshcat.SetAnimation(animation)
         view_frame(meshcat, a)
@@ -385,6 +330,80 @@ def record_replay(model: CdprModel, logs: dict, path, *, frame_rate: float = 30.
     html = html.replace(marker, legend + marker, 1) if marker in html else html + legend
     report.write_atomic(path, html)  # temp file + os.replace; mode 0666 & ~umask
     return path
+
+
+def _static_scene(meshcat, a) -> None:
+    """The replay's static scene: posts, top beams and the exit points ``a``."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.geometry import Box, Cylinder, Rgba, Sphere
+    from pydrake.math import RigidTransform
+    grey = Rgba(0.55, 0.55, 0.6, 1.0)
+    for i, ai in enumerate(a):
+        if ai[2] > 0:
+            meshcat.SetObject(f"{ROOT}/frame/post_{i}", Box(0.12, 0.12, ai[2]), grey)
+            meshcat.SetTransform(f"{ROOT}/frame/post_{i}",
+                                 RigidTransform([ai[0], ai[1], 0.5 * ai[2]]))
+        meshcat.SetObject(f"{ROOT}/exit_points/{i}", Sphere(0.12), Rgba(0.1, 0.1, 0.1, 1.0))
+        meshcat.SetTransform(f"{ROOT}/exit_points/{i}", RigidTransform(ai))
+    loop = _frame_loop(a)
+    for k in range(len(loop)):
+        a0, a1 = a[loop[k]], a[loop[(k + 1) % len(loop)]]
+        d = a1 - a0
+        span = float(np.linalg.norm(d))
+        if span < 1e-6:
+            continue
+        meshcat.SetObject(f"{ROOT}/frame/beam_{k}", Cylinder(0.05, span), grey)
+        meshcat.SetTransform(f"{ROOT}/frame/beam_{k}", RigidTransform(
+            Quaternion(_z_to(d)), 0.5 * (a0 + a1)))
+
+
+def _moving_parts(meshcat, model: CdprModel, frames, size) -> None:
+    """The platform, the pallet (box ``size``) and the cables at the first frame."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.geometry import Box, Cylinder, Rgba
+    from pydrake.math import RigidTransform, RotationMatrix
+    Q, p, mid, cable_q = frames.rotation, frames.position, frames.cable_centre, frames.cable_quaternion
+    length, colors, carried, pallet_com = frames.cable_length, frames.colors, frames.carried, frames.pallet_com
+    body, centre = _platform_box(model)
+    meshcat.SetObject(f"{ROOT}/platform/body", Box(*body), Rgba(0.85, 0.6, 0.2, 0.9))
+    meshcat.SetTransform(f"{ROOT}/platform/body", RigidTransform(centre))
+    if pallet_com is not None:
+        meshcat.SetObject(f"{ROOT}/platform/pallet", Box(*size),
+                          Rgba(0.55, 0.4, 0.25, 1.0))
+        meshcat.SetTransform(f"{ROOT}/platform/pallet", RigidTransform(pallet_com))
+        meshcat.SetProperty(f"{ROOT}/platform/pallet", "visible", bool(carried[0]))
+    meshcat.SetTransform(f"{ROOT}/platform", RigidTransform(RotationMatrix(Q[0]), p[0]))
+    for i in range(model.num_cables):  # frame 0 also without the animation
+        meshcat.SetObject(f"{ROOT}/cables/{i}", Cylinder(CABLE_RADIUS, 1.0),
+                          Rgba(*colors[0, i], 1.0))
+        meshcat.SetTransform(f"{ROOT}/cables/{i}",
+                             RigidTransform(Quaternion(cable_q[0, i]), mid[0, i]))
+        meshcat.SetProperty(f"{ROOT}/cables/{i}", "scale", [1.0, 1.0, float(length[0, i])])
+
+
+def _animation(frames, frame_rate: float, m: int):
+    """The MeshcatAnimation of the platform, the cables and the pallet's visibility."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.geometry import MeshcatAnimation
+    from pydrake.math import RigidTransform, RotationMatrix
+    Q, p, mid, cable_q = frames.rotation, frames.position, frames.cable_centre, frames.cable_quaternion
+    length, colors, carried, pallet_com = frames.cable_length, frames.colors, frames.carried, frames.pallet_com
+    animation = MeshcatAnimation(frame_rate)
+    for k in range(frames.times.size):
+        animation.SetTransform(k, f"{ROOT}/platform",
+                               RigidTransform(RotationMatrix(Q[k]), p[k]))
+        for i in range(m):
+            node = f"{ROOT}/cables/{i}"
+            animation.SetTransform(k, node, RigidTransform(Quaternion(cable_q[k, i]),
+                                                           mid[k, i]))
+            animation.SetProperty(k, node, "scale", [1.0, 1.0, float(length[k, i])])
+            animation.SetProperty(k, node + "/<object>", "material.color",
+                                  colors[k, i].tolist())
+    if pallet_com is not None:  # a boolean track is stepwise: keyframe the changes only
+        for k in np.flatnonzero(np.diff(carried.astype(int), prepend=-1)):
+            animation.SetProperty(int(k), f"{ROOT}/platform/pallet", "visible",
+                                  bool(carried[k]))
+    return animation
 
 
 def main(argv=None) -> int:

@@ -336,6 +336,31 @@ def _check_resume(out: Path, base: str, header: str) -> None:
                          "folder, or delete it to start over")
 
 
+def _results_folder(scenario, out: Path, paths, controller_module: ControllerModule | None) -> tuple:
+    """Checks that ``out`` may hold (or resume) this sweep and writes its scenario.yaml; returns
+    (the base scenario's text, the controller module's absolute spec or None)."""
+    if controller_module is not None and "controller" in paths:
+        raise SweepError(f"--controller-module {controller_module.spec}: every run simulates that "
+                         "class, so the sweep cannot vary `controller`; drop the axis "
+                         "(--scenario-text '{sweep: {grid: {controller: []}}}')")
+    base = base_text(scenario)
+    module = controller_module.absolute_spec if controller_module is not None else None
+    header = _MODULE_HEADER.format(module) if module else ""
+    _check_resume(out, base, header)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "scenario.yaml", header + dump_scenario(scenario))
+    return base, module
+
+
+def _result_of(future) -> dict:
+    """A finished run's result, or a crashed one's (its worker died or the executor broke: it
+    re-runs on resume)."""
+    try:
+        return future.result()
+    except Exception as e:
+        return {"status": "crashed", "reason": f"{type(e).__name__}: {e}".strip()}
+
+
 def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
               workers: int | None = None, max_tasks_per_child: int = 4, isolate: bool = False,
               retry_failed: bool = False, progress: bool | None = None,
@@ -354,16 +379,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
     out = Path(out)
     specs = expand(scenario)
     paths = swept_paths(scenario.sweep)
-    if controller_module is not None and "controller" in paths:
-        raise SweepError(f"--controller-module {controller_module.spec}: every run simulates that "
-                         "class, so the sweep cannot vary `controller`; drop the axis "
-                         "(--scenario-text '{sweep: {grid: {controller: []}}}')")
-    base = base_text(scenario)
-    module = controller_module.absolute_spec if controller_module is not None else None
-    header = _MODULE_HEADER.format(module) if module else ""
-    _check_resume(out, base, header)
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "scenario.yaml", header + dump_scenario(scenario))
+    base, module = _results_folder(scenario, out, paths, controller_module)
 
     def row_of(spec: RunSpec, result: dict) -> dict:
         controller = (controller_module.name if controller_module is not None
@@ -372,14 +388,12 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
                 **{p: spec.inputs[p] for p in paths}, "controller": controller,
                 "overrides": spec.overrides}
 
-    previous = read_runs_csv(out / "runs.csv")
-    keep = FINISHED if not retry_failed else COMPLETED
+    previous, keep = read_runs_csv(out / "runs.csv"), FINISHED if not retry_failed else COMPLETED
     rows = {s.run_id: row_of(s, previous[s.run_id]) for s in specs
             if s.run_id in previous and previous[s.run_id]["status"] in keep}
     todo = [s for s in specs if s.run_id not in rows]
     bar = RunProgress(len(specs), len(rows), sys.stderr.isatty() if progress is None else progress)
-    start = time.perf_counter()
-    task = run_task_isolated if isolate else run_task
+    start, task = time.perf_counter(), run_task_isolated if isolate else run_task
     own = executor is None and bool(todo)
     if own:
         executor = process_pool(workers, max_tasks_per_child=max_tasks_per_child)
@@ -389,11 +403,7 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
         futures = {executor.submit(task, base, s.overrides, module): s for s in todo}
         for future in cf.as_completed(futures):
             spec = futures[future]
-            try:
-                result = future.result()
-            except Exception as e:  # its worker died (or the executor broke): re-run on resume
-                result = {"status": "crashed", "reason": f"{type(e).__name__}: {e}".strip()}
-            rows[spec.run_id] = row_of(spec, result)
+            rows[spec.run_id] = row_of(spec, _result_of(future))
             write_runs_csv(out / "runs.csv", list(rows.values()), paths)
             bar(rows[spec.run_id])
             if on_row is not None:
@@ -408,13 +418,20 @@ def run_sweep(scenario, out: str | Path, *, executor: cf.Executor | None = None,
         raise
     if own:
         executor.shutdown(wait=True)
+    ordered, summary = _write_tables(out, rows, paths)
+    return SweepResult(out, ordered, len(todo), len(specs) - len(todo), summary,
+                       time.perf_counter() - start)
+
+
+def _write_tables(out: Path, rows: dict, paths) -> tuple[list, dict]:
+    """runs.csv (in the runs' order), summary.csv/json and summary.png of a finished sweep;
+    returns (the rows in order, the summary)."""
     ordered = sorted(rows.values(), key=lambda r: r["index"])
     write_runs_csv(out / "runs.csv", ordered, paths)
     summary = summarize(ordered)
     write_summary(out, summary)
     plot_summary(ordered, paths, out / "summary.png")
-    return SweepResult(out, ordered, len(todo), len(specs) - len(todo), summary,
-                       time.perf_counter() - start)
+    return ordered, summary
 
 
 __all__ = ["SweepResult", "run_task", "run_task_isolated", "process_pool", "dask_executor", "executor_for", "run_sweep",

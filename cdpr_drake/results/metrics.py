@@ -194,13 +194,30 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
     t, pose = logs["pose"]
     if not (np.all(np.isfinite(pose)) and len(t)):
         raise ValueError("logs.pose: empty or non-finite; the run blew up before any valid sample")
+    out = _tracking_errors(model, logs)
+    out.update(_failure_counts(logs))
+    out.update(_tension_metrics(model, logs))
+    if "payload" in logs:        # logs without the payload schedule: no events to ring after
+        out.update(_event_metrics(model, logs))
+    return out
+
+
+def _tracking_errors(model: CdprModel, logs: dict) -> dict:
+    """The max and RMS pose errors, true and as the encoders estimate them (Table I)."""
     pte_mm, ote = pose_errors(logs)
-    est_pos, est_ori = estimated_errors(model, pose, logs["q_desired"][1], logs["q"][1])
+    est_pos, est_ori = estimated_errors(model, logs["pose"][1], logs["q_desired"][1], logs["q"][1])
     out = {}
     out["max_pte_mm"], out["rms_pte_mm"] = max_rms(pte_mm)
     out["max_ote_rad"], out["rms_ote_rad"] = max_rms(ote)
     out["est_max_pte_mm"], out["est_rms_pte_mm"] = max_rms(1e3 * est_pos)
     out["est_max_ote_rad"], out["est_rms_ote_rad"] = max_rms(est_ori)
+    return out
+
+
+def _failure_counts(logs: dict) -> dict:
+    """The tension distribution's failures, the slack samples and the forward kinematics'
+    failures, with the first time of each."""
+    out = {}
     tf, failures = logs["td_failures"]
     out["td_failures"] = int(failures[-1, 0])
     out["first_td_failure_s"] = _first_time(tf, failures[:, 0] > 0)
@@ -208,6 +225,12 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
     out["slack_events"] = int(np.count_nonzero(slack[:, 0] > 0))
     out["first_slack_s"] = _first_time(ts, slack[:, 0] > 0)
     out["fk_failures"] = int(logs["fk_failures"][1][-1, 0])
+    return out
+
+
+def _tension_metrics(model: CdprModel, logs: dict) -> dict:
+    """The tensions' range and overloads, the plant's own counts and the torques."""
+    out = {}
     tt, tensions = logs["tensions"]
     # the rigid-cable plant applies any tension; above t_max the real cable or winch would not
     # hold it: samples with at least one cable over its limit on the platform side or, past a
@@ -235,8 +258,14 @@ def compute_metrics(model: CdprModel, logs: dict) -> dict:
         applied = logs["motor_torque_applied"][1]
         out["max_abs_applied_torque_nm"] = float(np.abs(applied).max())
         out["saturated_samples"] = int(np.count_nonzero(np.any(applied != commanded, axis=1)))
-    if "payload" not in logs:        # logs without the payload schedule: no events to ring after
-        return out
+    return out
+
+
+def _event_metrics(model: CdprModel, logs: dict) -> dict:
+    """The ring-down after each payload event and the mass estimate's final value and spread
+    after the pick."""
+    out = {}
+    tt, tensions = logs["tensions"]
     payload_t, payload = logs["payload"]
     for name, ring in ring_down_times(tt, tensions, np.interp(tt, payload_t, payload[:, 0]),
                                       moving_desired(logs, tt)).items():

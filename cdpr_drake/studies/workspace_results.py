@@ -219,22 +219,9 @@ def run(model, out, *, path=None, slices=None, progress: bool = False, workers: 
         bar.finish()
         if pool is not None:
             pool.terminate()               # idle (done) or interrupted: its workers go
-    
     write_tables(result, out)
     title = required_text(result.required)
-    summary = {
-        "volume_m3": result.volume, "positions": int(result.done.size),
-        "positions_done": int(result.done.sum()), "feasible_positions": int(result.feasible.sum()),
-        "orientations": result.orientations.tolist(), "step_m": result.step,
-        "box_m": [[float(a[0]), float(a[-1])] for a in result.axes],
-        "masses_kg": list(result.required.masses),
-        "payload_com_m": list(result.required.payload_com),
-        "dynamic_half_widths": list(result.required.dynamic),
-        "wrenches_per_pose": result.required.count, "tolerance_n": result.tolerance,
-        "checks": result.checks, "wall_time_s": result.wall_time_s,
-        "checks_per_minute": result.checks / result.wall_time_s * 60 if result.wall_time_s else 0,
-        "unusable_poses": result.unusable, "lp_failures": result.lp_failures,
-        "partial": result.interrupted, "slices": []}
+    summary = _summary(result)
     if path is not None and len(path) and not result.interrupted:
         poses = np.column_stack((path, np.zeros((len(path), 3))))
         inside = np.ones(len(path), dtype=bool)
@@ -256,3 +243,20 @@ def run(model, out, *, path=None, slices=None, progress: bool = False, workers: 
         write_point_cloud(model, result, path, out / "workspace.html", title=title)
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _summary(result) -> dict:
+    """summary.json's fields of a `workspace.WorkspaceResult` (its slices added after)."""
+    return {
+        "volume_m3": result.volume, "positions": int(result.done.size),
+        "positions_done": int(result.done.sum()), "feasible_positions": int(result.feasible.sum()),
+        "orientations": result.orientations.tolist(), "step_m": result.step,
+        "box_m": [[float(a[0]), float(a[-1])] for a in result.axes],
+        "masses_kg": list(result.required.masses),
+        "payload_com_m": list(result.required.payload_com),
+        "dynamic_half_widths": list(result.required.dynamic),
+        "wrenches_per_pose": result.required.count, "tolerance_n": result.tolerance,
+        "checks": result.checks, "wall_time_s": result.wall_time_s,
+        "checks_per_minute": result.checks / result.wall_time_s * 60 if result.wall_time_s else 0,
+        "unusable_poses": result.unusable, "lp_failures": result.lp_failures,
+        "partial": result.interrupted, "slices": []}

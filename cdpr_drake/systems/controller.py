@@ -185,19 +185,7 @@ class CdprController(Diagram):
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
         extra_inputs = law.extra_inputs()
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
-        # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
-        theta0 = dynamics.to_base_frame(dynamics.body_parameters(
-            model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
-        # the one state group (`layouts.controller_layout`): the outputs, the sample before's
-        # estimate (the FK warm start), then the law's own state
-        initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
-                   "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
-                   "fk_failures": np.zeros(1), "pose_before": pose0}
-        own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
-        clash = sorted(set(own) & set(initial))
-        if clash:
-            raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
-        initial.update(own)
+        initial, own = self._initial_state(law, pose0)
         self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in own.items()))
         self.state_rows = layout.rows
         self._own = tuple(own)
@@ -224,6 +212,23 @@ class CdprController(Diagram):
             setattr(self, f"get_{port_name}_input_port", functools.partial(self.GetInputPort, port_name))
         for key in self._own:
             setattr(self, f"get_{key}_output_port", functools.partial(self.GetOutputPort, key))
+
+    def _initial_state(self, law: ControlLaw, pose0) -> tuple[dict, dict]:
+        """(the one state group's initial values by name, the law's own of them): the outputs,
+        the sample before's estimate (the FK warm start), then the law's own state
+        (`layouts.controller_layout`)."""
+        model = self.model
+        # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
+        theta0 = dynamics.to_base_frame(dynamics.body_parameters(
+            model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
+        initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
+                   "joint_feedforward": np.zeros(model.num_cables), "pose_estimate": pose0,
+                   "fk_failures": np.zeros(1), "pose_before": pose0}
+        own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
+        clash = sorted(set(own) & set(initial))
+        if clash:
+            raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
+        return {**initial, **own}, own
 
     def state_vector(self, context) -> np.ndarray:
         """A copy of the one discrete state group (rows: `state_rows`) in a context of this

@@ -231,14 +231,7 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
     else:
         polygon = verts[:k].copy() if status == _polygon.OK else None
     if polygon is None:
-        # the compiled LP for polygon, the numpy enumeration for brute_force (the
-        # reference) and whenever the compiled one gives no certificate
-        ok = False
-        if method == "polygon" and status != _polygon.UNSOLVED:
-            ok, lx, ly, s = _polygon.min_max_violation(work, bounds)
-        if not ok:
-            fallback = fallback or method == "polygon"
-            lx, ly, s = _min_max_violation(work)
+        lx, ly, s, fallback = _least_violation(method, status, work, bounds, fallback)
         t = np.empty(m)
         if s > eps:
             worst = _polygon.tensions_into(work, bounds, lx, ly, t)
@@ -247,6 +240,19 @@ def _lambda_methods(method, W, f, tmin, tmax, eps, free_cables, basis):
     t = np.empty(m)
     _polygon.finish_into(work, bounds, polygon, len(polygon), t)
     return TensionResult(t, True, method, "ok", 0.0, polygon, its, fallback)
+
+
+def _least_violation(method, status, work, bounds, fallback):
+    """(lambda_x, lambda_y, s, fallback): the lambda of the least worst violation s, by the
+    compiled LP for polygon, the numpy enumeration for brute_force (the reference) and whenever
+    the compiled one gives no certificate (then a fallback)."""
+    ok = False
+    if method == "polygon" and status != _polygon.UNSOLVED:
+        ok, lx, ly, s = _polygon.min_max_violation(work, bounds)
+    if not ok:
+        fallback = fallback or method == "polygon"
+        lx, ly, s = _min_max_violation(work)
+    return lx, ly, s, fallback
 
 
 def _empty(t, method, worst, tmin, tmax, its, fallback) -> TensionResult:
