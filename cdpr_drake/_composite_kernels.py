@@ -20,16 +20,17 @@ import numpy as np
 
 from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, low_pass,
                        mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
-from .layouts import (COL_A, COL_B, COL_INV_R, COL_R, CTRL_ESTIMATES, CTRL_FEEDFORWARD, CTRL_POSE,
-                      CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_TENSIONS,
-                      Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR, Z_FEEDFORWARD_BEFORE,
-                      Z_FILTERED_FRICTION_REGRESSOR, Z_FILTERED_MOTOR_WRENCH, Z_FILTERED_REGRESSOR,
-                      Z_FILTERED_TWIST, Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED, Z_TWIST_BEFORE,
-                      Z_WRENCH_BEFORE)
+from .layouts import (AS_GRAVITY, AS_MU, AS_PERIOD, COL_A, COL_B, COL_INV_R, COL_R, CP_COMPENSATE, CP_SIGN,
+                      CP_SLIDING_SPEED, CS_BETA, CS_KAPPA, CS_MOTOR_INERTIA, CS_RATE, CTRL_ESTIMATES,
+                      CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
+                      MEASURED_QDOT_D, MEASURED_TENSIONS, Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR,
+                      Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR, Z_FILTERED_MOTOR_WRENCH,
+                      Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST, Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED,
+                      Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
 
-#: ``capstan[0]`` of the kernels below: where the tension sensors sit, as the sign s of the
-#: capstan term (docs/theory/prediction_error.md, (P10)-(P12)); 0: the drawing-point friction is
-#: not estimated.
+#: The sign s of the capstan settings (`layouts.CAPSTAN_SETTINGS`) of the kernels below: where
+#: the tension sensors sit (docs/theory/prediction_error.md, (P10)-(P12)); 0: the drawing-point
+#: friction is not estimated.
 CAPSTAN_OFF, CAPSTAN_DRUM, CAPSTAN_PLATFORM = 0.0, -1.0, 1.0
 
 
@@ -63,9 +64,7 @@ def capstan_wrench_into(W, winch_directions, inv_r, v0, sign, mu, qdot, tensions
 
 
 @_jit
-def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, tensions, twist,
-                         qdot, wrench_held, feedforward_held, theta, mu, gravity, beta, rate, dt,
-                         capstan, winch_directions, crows, phi):
+def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, settings, composite, capstan, phi):
     """One sample of the prediction errors of composite adaptation, in place on the prediction
     state ``z``; ``phi`` (2m + 10) receives Y_f^T epsilon ((P9) of docs/theory/prediction_error.md).
 
@@ -78,18 +77,27 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
     used for the torques of that step, so P tau_m = f_{k-2} + P tau_ff,k-2 (W t_TD = f):
         u = f_{k-2} + P (tau_ff,k-2 - I_m (q_dot_k - q_dot_{k-1}) / T) - W(x_{k-2}) t_k
           = P Y_q(q_dot_k) theta_q,   eps_q = H[u] - H[P Y_q] theta_q.
-    ``W_platform`` = W(x_{k-1}), ``W_drive`` = W(x_{k-2}) (6 x m); ``wrench_held``,
-    ``feedforward_held``: the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next
-    sample. ``theta`` = [theta_q (2m); theta_x (10)]. Writes eps = [eps_q; eps_x] (12) into z.
+    ``wrench_matrices`` = (W(x_{k-1}), W(x_{k-2})) (6 x m each); ``sample`` = (t_k, x_dot_k, q_dot_k);
+    ``held`` = the controller's held outputs (f_{k-1}, tau_ff,k-1), kept for the next sample.
+    ``theta`` = [theta_q (2m); theta_x (10)]; ``inv_r`` = 1/r; ``settings``
+    (`layouts.ADAPTIVE_SETTINGS`) mu, g and T, ``composite`` (`layouts.composite_settings`) beta,
+    the rate and I_m. Writes eps = [eps_q; eps_x] (12) into z.
 
-    With the drawing-point friction estimated (``capstan`` = [s, v0, compensate], s != 0; theta has the
-    estimate mu as its entry 2m + 10; ``crows``: the first rows of `layouts.CAPSTAN_FIELDS` in
-    z), the equation the sensors leave inexact gets the capstan term (`capstan_wrench_into`,
-    at the W of that equation, with q_dot_k): s = -1 (drum) eps_x -= H[g], s = +1 (platform)
-    eps_q -= H[g], and phi[2m + 10] = H[dg / dmu]^T eps of those rows. ``winch_directions``
-    (m x 3): the unit w_i toward each winch.
+    With the drawing-point friction estimated (``capstan`` = (`layouts.CAPSTAN_SETTINGS`, the
+    unit w_i toward each winch (m x 3), the first rows of `layouts.CAPSTAN_FIELDS` in z), its
+    sign s != 0; theta has the estimate mu as its entry 2m + 10), the equation the sensors
+    leave inexact gets the capstan term (`capstan_wrench_into`, at the W of that equation,
+    with q_dot_k): s = -1 (drum) eps_x -= H[g], s = +1 (platform) eps_q -= H[g], and
+    phi[2m + 10] = H[dg / dmu]^T eps of those rows.
     """
+    W_platform, W_drive = wrench_matrices
+    tensions, twist, qdot = sample
+    wrench_held, feedforward_held = held
+    capstan_settings, winch_directions, crows = capstan
     m = tensions.shape[0]
+    motor_inertia = composite[CS_MOTOR_INERTIA:CS_MOTOR_INERTIA + m]
+    mu, gravity, dt = settings[AS_MU], settings[AS_GRAVITY], settings[AS_PERIOD]
+    beta, rate = composite[CS_BETA], composite[CS_RATE]
     started = z[zrows[Z_STARTED]] != 0.0
     tb, qb, wb, fb = zrows[Z_TWIST_BEFORE], zrows[Z_QDOT_BEFORE], zrows[Z_WRENCH_BEFORE], zrows[Z_FEEDFORWARD_BEFORE]
     ft, fy, fw = zrows[Z_FILTERED_TWIST], zrows[Z_FILTERED_REGRESSOR], zrows[Z_FILTERED_WRENCH]
@@ -144,13 +152,13 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
             predicted += z[dry] * theta[i] + z[viscous] * theta[m + i]
         eps[k] = z[fu + k] - predicted
     # the capstan column, in the rows of the equation the sensors leave inexact
-    side = capstan[0]
+    side = capstan_settings[CP_SIGN]
     if side != CAPSTAN_OFF:
         W_capstan = W_platform if side == CAPSTAN_DRUM else W_drive
         first = 6 if side == CAPSTAN_DRUM else 0
         loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
-        capstan_wrench_into(W_capstan, winch_directions, inv_r, capstan[1], side, theta[n + 10],
-                            qdot, tensions, loss, g, dg)
+        capstan_wrench_into(W_capstan, winch_directions, inv_r, capstan_settings[CP_SLIDING_SPEED], side,
+                            theta[n + 10], qdot, tensions, loss, g, dg)
         cw, cr = crows[Z_CAPSTAN_WRENCH], crows[Z_CAPSTAN_REGRESSOR]
         acc = 0.0
         for k in range(6):
@@ -181,9 +189,8 @@ def prediction_step_into(z, zrows, W_platform, W_drive, inv_r, motor_inertia, te
 
 
 @_jit
-def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan,
-                          winch_directions, crows, believed, stretch, srows, believed_theta, measured,
-                          state):
+def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, composite, capstan, belief,
+                          measured, state):
     """One sample of `DualSpaceCompositeAdaptive`, in place on its stacked discrete state:
     `_kernels.adaptive_sample_into` (the adaptive law, phi = Y^T s), `prediction_step_into`
     (Y_f^T eps), then `_kernels.adaptive_finish_into` along phi + kappa Y_f^T eps (the
@@ -191,18 +198,20 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
 
     ``inputs``: offsets of `layouts.COMPOSITE_INPUT_FIELDS` in ``measured``; ``rows``, ``zrows``:
     of `layouts.ADAPTIVE_FIELDS` and `layouts.PREDICTION_FIELDS` in the state; ``bounds``,
-    ``settings`` as `_kernels.adaptive_update_into`; ``composite`` = (kappa, beta, c, I_m (m));
-    ``capstan``, ``winch_directions``, ``crows`` as `prediction_step_into` (the estimate mu, when
+    ``settings`` as `_kernels.adaptive_update_into`; ``composite`` per `layouts.composite_settings`;
+    ``capstan`` as `prediction_step_into`'s (the estimate mu, when
     there is one, is the last of the 2m + 11 estimates: its tracking direction is 0); with
-    ``capstan[2]`` != 0 the motors also pay the loss, tau_ff += R loss (`capstan_wrench_into`
+    its ``compensate`` on the motors also pay the loss, tau_ff += R loss (`capstan_wrench_into`
     with mu_hat, at the pose estimate x_k, the desired speeds q_dot_d and the latest readings).
-    ``believed``, ``stretch``, ``srows``: the stretch model (`_kernels.adaptive_sample_into`; on,
+    ``belief``: the stretch model (`_kernels.adaptive_sample_into`; on,
     ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS`), fed the platform-side tensions:
     the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum.
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
     n = bounds.shape[1]
+    stretch = belief[1]
+    capstan_settings, winch_directions, _ = capstan
     s = state.copy()   # written back only on success
     # the held poses x_{k-1}, x_{k-2} and outputs, before the sample advances them
     W_platform = np.empty((6, m))
@@ -217,16 +226,16 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     tensions = np.zeros(m)
     if stretch[STRETCH_ON] != 0.0:
         tensions = _part(measured, inputs, MEASURED_TENSIONS, m).copy()
-        if capstan[0] == CAPSTAN_DRUM:   # t = t_meas - loss, loss = t_meas (1 - e^(-mu x))
+        if capstan_settings[CP_SIGN] == CAPSTAN_DRUM:   # t = t_meas - loss, loss = t_meas (1 - e^(-mu x))
             loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
-            capstan_wrench_into(W_platform, winch_directions, cables[:, COL_INV_R], capstan[1], capstan[0],
+            capstan_wrench_into(W_platform, winch_directions, cables[:, COL_INV_R],
+                                capstan_settings[CP_SLIDING_SPEED], capstan_settings[CP_SIGN],
                                 _part(s, rows, CTRL_ESTIMATES, n)[n - 1],
                                 _part(measured, inputs, MEASURED_QDOT, m).copy(), tensions.copy(), loss, g, dg)
             for i in range(m):
                 tensions[i] -= loss[i]
     jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                      f_ff, tau_ff, phi, believed, stretch, srows, tensions,
-                                                      believed_theta)
+                                                      f_ff, tau_ff, phi, belief, tensions)
     if not ok:
         return 1
     for j in range(2 * m + 10, n):
@@ -236,21 +245,21 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     mat_vec_into(to_x, qdot, twist)   # x_dot = -J^+ R q_dot, as the adaptive law computes it
     theta = _part(s, rows, CTRL_ESTIMATES, n)
     phi_c = np.empty(n)
-    prediction_step_into(s, zrows, W_platform, W_drive, cables[:, COL_INV_R], composite[3:3 + m],
-                         _part(measured, inputs, MEASURED_TENSIONS, m).copy(), twist, qdot,
-                         wrench_held, feedforward_held, theta, settings[1], settings[2],
-                         composite[1], composite[2], settings[4], capstan, winch_directions, crows,
+    prediction_step_into(s, zrows, (W_platform, W_drive), (_part(measured, inputs, MEASURED_TENSIONS, m).copy(),
+                                                           twist, qdot),
+                         (wrench_held, feedforward_held), theta, cables[:, COL_INV_R], settings, composite, capstan,
                          phi_c)
     for j in range(n):
-        phi[j] += composite[0] * phi_c[j]
-    if capstan[0] != CAPSTAN_OFF and capstan[2] != 0.0:   # the motors pay the loss
+        phi[j] += composite[CS_KAPPA] * phi_c[j]
+    # the motors pay the loss
+    if capstan_settings[CP_SIGN] != CAPSTAN_OFF and capstan_settings[CP_COMPENSATE] != 0.0:
         W_now = np.empty((6, m))
         for i in range(m):
             for k in range(6):
                 W_now[k, i] = -jac[i, k]
         loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
-        capstan_wrench_into(W_now, winch_directions, cables[:, COL_INV_R], capstan[1], capstan[0],
-                            theta[n - 1], _part(measured, inputs, MEASURED_QDOT_D, m).copy(),
+        capstan_wrench_into(W_now, winch_directions, cables[:, COL_INV_R], capstan_settings[CP_SLIDING_SPEED],
+                            capstan_settings[CP_SIGN], theta[n - 1], _part(measured, inputs, MEASURED_QDOT_D, m).copy(),
                             _part(measured, inputs, MEASURED_TENSIONS, m).copy(), loss, g, dg)
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]

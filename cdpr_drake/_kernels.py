@@ -34,15 +34,16 @@ import numba
 import numpy as np
 
 from . import _cache
-from .layouts import (COL_A, COL_B, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP,
-                      COL_L0, COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES,
-                      CTRL_FEEDFORWARD, CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH,
-                      DESIRED_ACCEL, DESIRED_POSE, DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST,
-                      MEASURED_ACCEL_D, MEASURED_DISTRIBUTED, MEASURED_Q, MEASURED_Q_D, MEASURED_QDOT,
-                      MEASURED_QDOT_D, MEASURED_TENSIONS, MEASURED_TWIST_D, PLANT_MOTOR_ANGLES,
-                      PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS,
-                      PLANT_TWIST, PLATFORM_STATE_SIZE, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS,
-                      PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA, PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, COL_A, COL_B,
+                      COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
+                      COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
+                      CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
+                      DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
+                      MEASURED_Q, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_Q_D, MEASURED_TENSIONS,
+                      MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
+                      PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
+                      PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
+                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1168,36 +1169,35 @@ def partition_solve_into(W, f, cols, a, b, xt, gram):
 # --- controllers (systems.controller, feedforward, adaptive) ---------------------------------------
 
 @_jit
-def measure_into(b, a, l0, r, q, step_tolerance, residual_tolerance, max_iterations, pose, before,
-                 Q, qb, lengths, unit, jac):
+def measure_into(cables, q, fk, pose, before):
     """The controllers' pose estimate (`CdprController.measure`): `measure_lengths_into` of the
-    encoder lengths l0 - r q (eq. 1-2). Returns whether FK converged."""
+    encoder lengths l0 - r q (eq. 1-2) of the constants ``cables`` (`layouts.CONTROLLER_CABLES`)."""
     lfk = np.empty(q.shape[0])
-    lengths_from_motor_angles_into(l0, r, q, lfk)
-    return measure_lengths_into(b, a, lfk, step_tolerance, residual_tolerance, max_iterations, pose,
-                                before, Q, qb, lengths, unit, jac)
+    lengths_from_motor_angles_into(cables[:, COL_L0], cables[:, COL_R], q, lfk)
+    return measure_lengths_into(cables, lfk, fk, pose, before)
 
 
 @_jit
-def measure_lengths_into(b, a, chords, step_tolerance, residual_tolerance, max_iterations, pose,
-                         before, Q, qb, lengths, unit, jac):
+def measure_lengths_into(cables, chords, fk, pose, before):
     """Forward kinematics of the cable lengths ``chords`` (eq. 2) warm-started at 2 pose - before
-    (the extrapolation of the last two estimates); ``before`` <- the last estimate, ``pose`` <-
-    the new one (kept when FK does not converge), and the cable geometry at it. Returns whether
-    FK converged."""
+    (the extrapolation of the last two estimates), ``fk`` = (step tolerance, residual tolerance,
+    max iterations); ``before`` <- the last estimate, ``pose`` <- the new one (kept when FK does
+    not converge). Returns (converged, the cable geometry (Q, qb, l, u, J) at the estimate)."""
+    b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
+    m = b.shape[0]
+    Q, qb, lengths, unit, jac = np.empty((3, 3)), np.empty((m, 3)), np.empty(m), np.empty((m, 3)), np.empty((m, 6))
     guess = np.empty(6)
     for k in range(6):
         guess[k] = 2.0 * pose[k] - before[k]
     new = np.empty(6)
-    converged, _, _ = forward_kinematics_into(b, a, chords, guess, step_tolerance, residual_tolerance,
-                                              max_iterations, new)
+    converged, _, _ = forward_kinematics_into(b, a, chords, guess, fk[0], fk[1], int(fk[2]), new)
     for k in range(6):
         before[k] = pose[k]
         if converged:
             pose[k] = new[k]
     rotation_into(pose[3:6], Q)
     cable_geometry_into(b, a, pose[0:3], Q, qb, lengths, unit, jac)
-    return converged
+    return converged, Q, qb, lengths, unit, jac
 
 
 @_jit
@@ -1242,15 +1242,18 @@ def pd_wrench_into(jac, inv_r, kp, kd, e_q, edot_q, out):
 
 
 @_jit
-def adaptive_law_into(to_x, r, e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta, lambda0, mu,
-                      gravity, unit_consistent, f_ff, tau_ff, phi):
+def adaptive_law_into(to_x, r, e_q, edot_q, qdot, references, theta, settings, f_ff, tau_ff, phi):
     """The dual-space adaptive feedforward and adaptation direction (Fig. 4, eq. 14-30; see
     `systems.adaptive.DualSpaceAdaptive`): lambda = lambda0 / (1 + |e_q|), s_q = e_q_dot +
     lambda e_q, q_dot_r = q_dot_d + lambda e_q (eq. 18), x_dot_r = x_dot_d + lambda e_x,
     x_ddot_r = x_ddot_d + lambda e_x_dot (eq. 30) with e_x = -J^+ R e_q (``to_x`` = -J^+ R);
     tau_ff = Y_q(q_dot_r) theta_q, f_ff = Y_x(x_dot, x_ddot_r, x_dot_r) theta_x, and
-    phi = [Y_q^T s_q; Y_x^T s_x], s_x = -J^+ R s_q (unit-consistent) or -J^+ s_q (as printed)."""
+    phi = [Y_q^T s_q; Y_x^T s_x], s_x = -J^+ R s_q (unit-consistent) or -J^+ s_q (as printed).
+    ``references`` = (q_dot_d, x_dot_d, x_ddot_d); ``settings`` per `layouts.ADAPTIVE_SETTINGS`."""
     m = e_q.shape[0]
+    qdot_d, twist_d, accel_d = references
+    lambda0, mu, gravity = settings[AS_LAMBDA0], settings[AS_MU], settings[AS_GRAVITY]
+    unit_consistent = settings[AS_UNIT_CONSISTENT] != 0.0
     ee = 0.0
     for i in range(m):
         ee += e_q[i] * e_q[i]
@@ -1322,16 +1325,10 @@ def _controller_measure(cables, fk, inputs, rows, measured, s):
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     q_d = _part(measured, inputs, MEASURED_Q_D, m)
     qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
-    Q = np.empty((3, 3))
-    jac = np.empty((m, 6))
     e_q = np.empty(m)
     edot_q = np.empty(m)
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    converged = measure_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], cables[:, COL_L0], cables[:, COL_R], q, fk[0],
-                             fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
-                             _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac)
+    converged, Q, _, _, _, jac = measure_into(cables, q, fk, _part(s, rows, CTRL_POSE, 6),
+                                              _part(s, rows, CTRL_POSE_BEFORE, 6))
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
     for i in range(m):
@@ -1388,17 +1385,18 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 
 @_jit
-def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi,
-                         believed, stretch, srows, tensions, theta_x):
+def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi, belief, tensions):
     """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
     `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`
     (or, with ``stretch`` on, `_stretch_measure` of the platform-side ``tensions``), -J^+ R, and
     `adaptive_law_into` with the estimates of ``s`` (f_ff, tau_ff, phi = Y^T s). Returns (J, e_q,
     e_q_dot, -J^+ R, ok); ok is False when J^T J is singular (the outputs are then not written).
 
-    ``believed`` (m, 2), ``stretch``, ``srows``: the stretch model's constants (`layouts.STRETCH_CABLES`),
-    settings (`STRETCH_SETTINGS`; all 0: off) and the offsets of `layouts.STRETCH_FIELDS` in ``s``."""
+    ``belief`` = (believed (m, 2), stretch, srows, theta_x): the stretch model's constants
+    (`layouts.STRETCH_CABLES`), settings (`STRETCH_SETTINGS`; all 0: off), the offsets of
+    `layouts.STRETCH_FIELDS` in ``s`` and the model tensions' parameters (`_stretch_measure`)."""
     m = cables.shape[0]
+    stretch = belief[1]
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
@@ -1408,14 +1406,14 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
         _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
         qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m).copy()
     else:
-        jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, believed,
-                                                        stretch, srows, tensions, theta_x, measured, s)
+        jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions,
+                                                        measured, s)
         if not ok:
             return jac, e_q, edot_q, to_x, False
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
-    adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, qdot_d, twist_d, accel_d, theta,
-                      settings[0], settings[1], settings[2], settings[3] != 0.0, f_ff, tau_ff, phi)
+    adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, (qdot_d, twist_d, accel_d), theta, settings,
+                      f_ff, tau_ff, phi)
     return jac, e_q, edot_q, to_x, True
 
 
@@ -1431,7 +1429,7 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
         if not (math.isfinite(theta[j]) and math.isfinite(phi[j])):
             return 1
     current = theta.copy()
-    projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[4], theta)
+    projected_step_into(current, phi, bounds[0], bounds[1], bounds[2], bounds[3], settings[AS_PERIOD], theta)
     held_tau_ff = _part(s, rows, CTRL_FEEDFORWARD, m)
     for i in range(m):
         held_tau_ff[i] = tau_ff[i]
@@ -1440,16 +1438,14 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 
 @_jit
-def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch, srows,
-                         believed_theta, measured, state):
+def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
     ``parameter_estimates`` are theta): `adaptive_sample_into`, then `adaptive_finish_into`
     (theta <- `projected_step_into`, eq. 19, 31, and f = f_PD + f_ff).
 
-    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` = (lambda0, mu, g,
-    unit-consistent s_x (1) or as printed (0), dt); ``believed``, ``stretch``, ``srows``: the
-    stretch model (`adaptive_sample_into`; on, ``inputs`` are offsets of
+    ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` per
+    `layouts.ADAPTIVE_SETTINGS`; ``belief``: the stretch model (`adaptive_sample_into`; on, ``inputs`` are offsets of
     `layouts.STRETCH_INPUT_FIELDS` and the sensors' readings are taken as the platform-side
     tensions). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
     is singular: the caller then takes the validated path on the same state, which raises."""
@@ -1458,11 +1454,10 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, s
     f_ff = np.empty(6)
     tau_ff = np.empty(m)
     phi = np.empty(bounds.shape[1])
-    tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if stretch[STRETCH_ON] != 0.0
+    tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if belief[1][STRETCH_ON] != 0.0
                 else np.zeros(m))
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                   f_ff, tau_ff, phi, believed, stretch, srows, tensions,
-                                                   believed_theta)
+                                                   f_ff, tau_ff, phi, belief, tensions)
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
                                       rows, s) != 0:
         return 1
@@ -1512,9 +1507,8 @@ def low_pass(filtered, value, beta, started):
 
 
 @_jit
-def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, accel_d, gravity,
-                            distributed, tensions, q_d, qdot_d, homing, filtered_tensions,
-                            filtered_model, filtered, started, q_ref, qdot_ref):
+def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, measured, inputs, s, q_ref,
+                            qdot_ref):
     """Eq. S6-S8 of `stretch`: the references q_d' = q_d + D / r and q_dot_d' = q_dot_d +
     a (D - H[D]) / r (``filtered`` = H[D], advanced here; rate 0 at the first sample) with
     D = s_d - s_h, s_d = S2 at the chord l_d = l0 - r q_d under the tensions
@@ -1523,9 +1517,18 @@ def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, ac
 
     ``tensions`` t (platform side) and t_m the model tensions of the desired wrench f_d =
     Y_x(x_dot_d, x_ddot_d, x_dot_d) theta_x (``theta_x``: the initial estimates), W^+ = -J (J^T
-    J)^-1, W = -J^T at the pose estimate (``jac``), t_TD = ``distributed``; H_T (beta_T) filters
-    ``filtered_tensions`` and ``filtered_model``, advanced here. False if J^T J is singular."""
-    m = q_d.shape[0]
+    J)^-1, W = -J^T at the pose estimate (``jac``), t_TD the input ``distributed_tensions``; H_T
+    (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
+    ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
+    its parts at ``inputs``). False if J^T J is singular."""
+    believed, stretch, srows = belief[0], belief[1], belief[2]
+    m = cables.shape[0]
+    twist_d, accel_d = _part(measured, inputs, MEASURED_TWIST_D, 6), _part(measured, inputs, MEASURED_ACCEL_D, 6)
+    q_d, qdot_d = _part(measured, inputs, MEASURED_Q_D, m), _part(measured, inputs, MEASURED_QDOT_D, m)
+    distributed = _part(measured, inputs, MEASURED_DISTRIBUTED, m)
+    started = s[srows[S_STARTED]] != 0.0
+    homing, filtered = _part(s, srows, S_HOMING, m), _part(s, srows, S_FILTERED, m)
+    filtered_tensions, filtered_model = _part(s, srows, S_TENSIONS, m), _part(s, srows, S_MODEL_TENSIONS, m)
     Y = np.empty((6, 10))
     platform_regressor_into(twist_d, accel_d, twist_d, gravity, Y)
     y = np.empty(6)
@@ -1561,14 +1564,14 @@ def stretch_references_into(cables, believed, stretch, jac, theta_x, twist_d, ac
 
 
 @_jit
-def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srows, tensions, theta_x,
-                     measured, s):
+def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measured, s):
     """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
     stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
     the chords of eq. S5 (platform-side ``tensions``); with the reference side on, e_q and
     e_q_dot against the references of eq. S6-S8 (`stretch_references_into`, the estimates of
-    ``s`` and the gravity ``settings[2]``). Returns (J, e_q, e_q_dot, q_dot_d', ok); ok False
+    ``s`` and the gravity of ``settings``). Returns (J, e_q, e_q_dot, q_dot_d', ok); ok False
     if J^T J is singular."""
+    believed, stretch, srows, theta_x = belief
     m = cables.shape[0]
     q = _part(measured, inputs, MEASURED_Q, m)
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
@@ -1583,26 +1586,16 @@ def _stretch_measure(cables, fk, inputs, rows, settings, believed, stretch, srow
             homing[i] = stretch_of_stretched(EA[i], l0[i] - r[i] * q[i] + d[i], tensions[i])
     chords = np.empty(m)
     stretched_chords_into(l0, r, EA, d, homing, q, tensions, chords)
-    Q = np.empty((3, 3))
-    jac = np.empty((m, 6))
-    qb = np.empty((m, 3))
-    lengths = np.empty(m)
-    unit = np.empty((m, 3))
-    if not measure_lengths_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], chords, fk[0],
-                                fk[1], int(fk[2]), _part(s, rows, CTRL_POSE, 6),
-                                _part(s, rows, CTRL_POSE_BEFORE, 6), Q, qb, lengths, unit, jac):
+    converged, _, _, _, _, jac = measure_lengths_into(cables, chords, fk, _part(s, rows, CTRL_POSE, 6),
+                                                      _part(s, rows, CTRL_POSE_BEFORE, 6))
+    if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
     q_ref = q_d.copy()
     qdot_ref = qdot_d.copy()
     ok = True
     if stretch[STRETCH_REFERENCE] != 0.0:
-        ok = stretch_references_into(cables, believed, stretch, jac, theta_x,
-                                     _part(measured, inputs, MEASURED_TWIST_D, 6),
-                                     _part(measured, inputs, MEASURED_ACCEL_D, 6), settings[2],
-                                     _part(measured, inputs, MEASURED_DISTRIBUTED, m), tensions, q_d,
-                                     qdot_d, homing, _part(s, srows, S_TENSIONS, m),
-                                     _part(s, srows, S_MODEL_TENSIONS, m), _part(s, srows, S_FILTERED, m),
-                                     started, q_ref, qdot_ref)
+        ok = stretch_references_into(cables, belief, jac, theta_x, settings[AS_GRAVITY], tensions, measured,
+                                     inputs, s, q_ref, qdot_ref)
     s[srows[S_STARTED]] = 1.0
     e_q = np.empty(m)
     edot_q = np.empty(m)

@@ -96,7 +96,8 @@ def jacobian(model: CdprModel, pose) -> np.ndarray:
 
 def wrench_matrix(model: CdprModel, pose) -> np.ndarray:
     """The 6 x m wrench matrix W = -J^T (Section II-B): the cable wrench at P is f = W t."""
-    return _k.computed(_k.wrench_matrix_into, (6, model.num_cables), _f64(model.attachment_points), _f64(model.exit_points), _f64(pose))
+    return _k.computed(_k.wrench_matrix_into, (6, model.num_cables), _f64(model.attachment_points),
+                       _f64(model.exit_points), _f64(pose))
 
 
 def jacobian_dot_twist(geometry: CableGeometry, twist) -> np.ndarray:

@@ -321,6 +321,14 @@ def body_rows(theta: Layout) -> slice:
     return slice(theta.rows[BODY_PARAMETERS[0][0]].start, theta.rows[BODY_PARAMETERS[-1][0]].stop)
 
 
+#: The adaptive law's scalar settings (`systems.adaptive`; indexed with ``AS_*``): lambda0 of
+#: eq. 18, mu of the dry friction tanh(mu q_dot), g, s_x unit-consistent (1) or as printed (0), T.
+ADAPTIVE_SETTINGS = Layout((("lambda0", 1), ("friction_mu", 1), ("gravity", 1), ("unit_consistent", 1),
+                            ("period", 1)))
+AS_LAMBDA0, AS_MU, AS_GRAVITY, AS_UNIT_CONSISTENT, AS_PERIOD = (ADAPTIVE_SETTINGS.rows[name].start
+                                                                for name in ADAPTIVE_SETTINGS.names)
+
+
 # --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------
 
 #: The prediction state of composite adaptation, in order: a started flag; the last sample's
@@ -336,6 +344,20 @@ PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrenc
 #: The composite controller's stacked input adds the cable-tension sensors' readings.
 COMPOSITE_INPUT_FIELDS = MEASURED_FIELDS + ("measured_tensions",)
 MEASURED_TENSIONS = COMPOSITE_INPUT_FIELDS.index("measured_tensions")
+
+
+def composite_settings(num_cables: int) -> Layout:
+    """The composite law's settings (indexed with ``CS_*``): kappa, the filter's beta = exp(-a T)
+    and rate (1 - beta) / T (`prediction_error.filter_coefficients`), the motor inertias I_m."""
+    return Layout((("kappa", 1), ("beta", 1), ("rate", 1), ("motor_inertia", int(num_cables))))
+
+
+CS_KAPPA, CS_BETA, CS_RATE, CS_MOTOR_INERTIA = (composite_settings(1).rows[name].start
+                                                for name in composite_settings(1).names)
+#: The capstan estimate's settings (`systems.composite.CapstanEstimate`; ``CP_*``): the sign s
+#: of its term (`_composite_kernels.CAPSTAN_OFF`: none), the sliding speed v0, compensate (1).
+CAPSTAN_SETTINGS = Layout((("sign", 1), ("sliding_speed", 1), ("compensate", 1)))
+CP_SIGN, CP_SLIDING_SPEED, CP_COMPENSATE = (CAPSTAN_SETTINGS.rows[name].start for name in CAPSTAN_SETTINGS.names)
 
 
 def prediction_parts(num_cables: int) -> tuple:

@@ -161,11 +161,11 @@ def _largest_load(work, d, bounds, ja, jb, basis):
 
 
 @_jit
-def margins_into(b, a, poses, platform, load_com, gravity, masses, dynamic, orders, bounds,
-                 margin, payload, status):
+def margins_into(b, a, poses, platform, load_com, masses, dynamic, orders, bounds, margin, payload,
+                 status):
     """The module docstring's margin and largest payload of each pose i (m = 8 cables).
 
-    ``platform`` = (m_P, c_P x, y, z); ``load_com`` c_L (3,); ``masses`` the payload range's
+    ``platform`` = (m_P, c_P x, y, z, g); ``load_com`` c_L (3,); ``masses`` the payload range's
     ends (2,) (or one mass); ``dynamic`` the box corners d_k (K, 6) (one zero row for none). Per pose: W,
     the partition t = t_p + N lambda for the first usable free pair of ``orders`` (ONE
     6 x 6 LU, its right-hand sides the free cables' columns, f(x, 0), f(x, 1) - f(x, 0)
@@ -174,6 +174,7 @@ def margins_into(b, a, poses, platform, load_com, gravity, masses, dynamic, orde
     for every mass) and status[i] (POSE_*)."""
     m = b.shape[0]
     K = dynamic.shape[0]
+    gravity = platform[4]
     W = np.empty((6, m))
     Q = np.empty((3, 3))
     A = np.empty((6, 6))
@@ -463,22 +464,22 @@ class WorkspaceResult:
         return int(self.done.sum()) * len(self.orientations) * self.required.count
 
 
-def _chunk_task(b, a, poses, platform, load_com, gravity, masses, corners, bounds):
+def _chunk_task(b, a, poses, platform, load_com, masses, corners, bounds):
     """One chunk of `margins_into` (a top-level function: it runs in pool workers too)."""
     margin = np.empty(len(poses))
     payload = np.empty(len(poses))
     status = np.empty(len(poses), dtype=np.int64)
-    margins_into(b, a, poses, platform, load_com, gravity, masses, corners, cable_orders(8),
-                 bounds, margin, payload, status)
+    margins_into(b, a, poses, platform, load_com, masses, corners, cable_orders(8), bounds, margin, payload,
+                 status)
     return margin, payload, status
 
 
 def _chunk_constants(model, required: RequiredWrenches, bounds) -> tuple:
-    """The arguments of `_chunk_task` after the poses: the platform's mass and COM, the
-    payload's COM, g, the payload masses, the dynamic box's corners and the tension bounds."""
+    """The arguments of `_chunk_task` after the poses: the platform's mass, COM and g, the
+    payload's COM, the payload masses, the dynamic box's corners and the tension bounds."""
     masses = np.unique(np.array([float(x) for x in required.masses]))
-    return (np.r_[model.platform_mass, model.platform_com], np.asarray(required.payload_com, dtype=float),
-            model.gravity, masses, required.corners(), bounds)
+    return (np.r_[model.platform_mass, model.platform_com, model.gravity],
+            np.asarray(required.payload_com, dtype=float), masses, required.corners(), bounds)
 
 
 def run_chunks(task, tasks, keep, executor: cf.Executor | None) -> bool:

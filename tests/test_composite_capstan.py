@@ -261,3 +261,33 @@ def test_the_estimates_have_a_layout_with_the_capstan_last_and_bounds_for_each(m
     np.testing.assert_array_equal(law.adaptive.model_theta(), theta0[layouts.body_rows(theta)])
     assert law.adaptive.bounds.shape == (4, theta.size)
     assert law.adaptive.bounds[:, theta.rows["capstan_friction"].start].tolist() == [0.0, 0.0, 0.5, 0.01]
+
+
+@pytest.mark.parametrize("sensors_at", [None, "drum", "platform"])
+def test_the_generic_update_equals_the_compiled_one(model, nominal, sensors_at):
+    """``compiled=False`` takes the generic path (the law's `feedforward`, with the tensions read
+    and the held outputs of its `Sample`): over changing inputs the same outputs and state as
+    the compiled update, bit for bit, with and without the capstan's estimate."""
+    from cdpr_drake.systems.controller import CdprController
+    from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
+    rng = np.random.default_rng(5)
+    capstan = None if sensors_at is None else estimate(sensors_at, gamma=0.05)
+    fused = with_capstan(model, nominal, capstan, adaptation=adaptation())
+    generic = CdprController(model, fused.law, gains=PAPER_GAINS, compiled=False)
+    assert fused.compiled and not generic.compiled
+    inputs = moving_inputs(model, rng)
+    tensions = rng.uniform(200.0, 900.0, 8)
+    systems = (fused, generic)
+    contexts = [pinned(system, **inputs) for system in systems]
+    for k in range(5):
+        if k:  # new readings and references every sample
+            for name in ("motor_speeds", "q_desired", "qdot_desired"):
+                inputs[name] = inputs[name] + rng.uniform(-0.01, 0.01, 8)
+            tensions = tensions + rng.uniform(-5.0, 5.0, 8)
+        for system, context in zip(systems, contexts):
+            fix_inputs(system, context, inputs)
+            fix_tensions(system, context, tensions)
+        out_f, out_g = (step(system, context) for system, context in zip(systems, contexts))
+        for name in out_f:
+            np.testing.assert_array_equal(out_f[name], out_g[name], err_msg=f"{name} after update {k + 1}")
+    assert not np.array_equal(out_f["prediction_error"], 0.0)

@@ -141,7 +141,7 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     stretching = kind == "stretch"
     if stretching:   # tensions that a rope of EA = 1e30 N does not stretch: the FK is still of q
         values.update(measured_tensions=rng.uniform(200.0, 400.0, m), distributed_tensions=rng.uniform(200.0, 400.0, m))
-    nt = 2 * m + 10
+    nt = layouts.theta_layout(m).size
     theta = np.r_[np.full(m, 1.2), np.full(m, 0.03), dynamics.to_base_frame(
         dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia),
         kinematics.rotation(POSE[3:6]))]
@@ -155,7 +155,8 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     stretch_settings = stretch.CableStretchBelief(axial_stiffness=[1e30]).settings(5e-4) if stretching \
         else stretch.STRETCH_OFF
     bounds = np.vstack((np.ones(nt), theta - 10.0, theta + 10.0, np.full(nt, 0.01)))
-    settings = np.array([10.0, 1000.0, model.gravity, 1.0, 5e-4])
+    settings = layouts.ADAPTIVE_SETTINGS.stack(lambda0=10.0, friction_mu=1000.0, gravity=model.gravity,
+                                               unit_consistent=1.0, period=5e-4)
     theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
     results = []
     desired = layouts.desired_layout(m)
@@ -177,8 +178,8 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
             assert _kernels.feedforward_update_into(*args, theta_body, np.full(m, 0.03), np.full(m, 1.2),
                                                     1000.0, model.gravity, measured, s)
         else:
-            assert _kernels.adaptive_update_into(*args, bounds, settings, believed, stretch_settings, srows,
-                                                 np.ascontiguousarray(theta[2 * m:]), measured, s) == 0
+            belief = (believed, stretch_settings, srows, np.ascontiguousarray(theta[2 * m:]))
+            assert _kernels.adaptive_update_into(*args, bounds, settings, belief, measured, s) == 0
         results.append((state, s))
     (first, a), (second, b) = results
     assert first.rows["wrench_command"] != second.rows["wrench_command"]

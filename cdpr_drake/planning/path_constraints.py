@@ -128,8 +128,10 @@ def _det(M, k):
 
 
 @_jit
-def path_coefficients_into(start, delta, b, a, theta_body, gravity, s, W, A, B, G, lp, lpp):
-    """(P1)-(P3) at each s[i]: W[i] (6, m), A[i], B[i], G[i] (6,), l'[i], l''[i] (m,)."""
+def path_coefficients_into(start, delta, b, a, theta_body, gravity, s, coefficients):
+    """(P1)-(P3) at each s[i] into ``coefficients`` = (W, A, B, G, l', l''): W[i] (6, m), A[i],
+    B[i], G[i] (6,), l'[i], l''[i] (m,)."""
+    W, A, B, G, lp, lpp = coefficients
     m = b.shape[0]
     pose = np.empty(6)
     a1 = np.empty(6)
@@ -174,11 +176,16 @@ def path_coefficients_into(start, delta, b, a, theta_body, gravity, s, W, A, B, 
 
 
 @_jit
-def path_rows_into(W, A, B, G, lp, lpp, lo, hi, cap, kin, subsets, others, ra, rb, rc, kinds):
-    """(P4)-(P6) rows a s_ddot + b s_dot^2 <= c at each grid point i: ra, rb, rc (N, K) and the
-    kinds (N, K, q) of the q = m - 5 cables each facet row names (`PathRows`). Row order: per
-    subset, sign (+, -) and choice bits (bit e set: cable others[e] at its torque limit), then
-    h_j >= lo_j (m rows) and g_j <= hi_j (m rows). A degenerate facet gives 0 <= 1."""
+def path_rows_into(coefficients, limits, subsets, others, rows):
+    """(P4)-(P6) rows a s_ddot + b s_dot^2 <= c at each grid point i of the ``coefficients`` of
+    `path_coefficients_into`, the ``limits`` (lo, hi, torque cap, inertia ratio) per cable, into
+    ``rows`` = (ra, rb, rc (N, K), the kinds (N, K, q) of the q = m - 5 cables each facet row names
+    (`PathRows`)). Row order: per subset, sign (+, -) and choice bits (bit e set: cable others[e]
+    at its torque limit), then h_j >= lo_j (m rows) and g_j <= hi_j (m rows). A degenerate facet
+    gives 0 <= 1."""
+    W, A, B, G, lp, lpp = coefficients
+    lo, hi, cap, kin = limits
+    ra, rb, rc, kinds = rows
     N = W.shape[0]
     m = W.shape[2]
     C = subsets.shape[0]
@@ -356,15 +363,15 @@ class SegmentPath:
         W = np.empty((N, 6, m))
         A, B, G = np.empty((N, 6)), np.empty((N, 6)), np.empty((N, 6))
         lp, lpp = np.empty((N, m)), np.empty((N, m))
+        coefficients = (W, A, B, G, lp, lpp)
         path_coefficients_into(self.start, self.delta, self.model.attachment_points,
-                               self.model.exit_points, self.theta_body, float(self.model.gravity),
-                               s, W, A, B, G, lp, lpp)
+                               self.model.exit_points, self.theta_body, float(self.model.gravity), s, coefficients)
         a, b, c = np.empty((N, K)), np.empty((N, K)), np.empty((N, K))
         kinds = np.empty((N, K, q), dtype=np.int8)
         lim = self.limits
         f64 = _kernels.as_f64
-        path_rows_into(W, A, B, G, lp, lpp, f64(lim.lo), f64(lim.hi), f64(lim.torque_cap),
-                       f64(lim.inertia_ratio), self._subsets, self._others, a, b, c, kinds)
+        path_rows_into(coefficients, (f64(lim.lo), f64(lim.hi), f64(lim.torque_cap), f64(lim.inertia_ratio)),
+                       self._subsets, self._others, (a, b, c, kinds))
         with np.errstate(divide="ignore"):
             x_each = (lim.speed[None, :] / np.abs(lp)) ** 2
         x_each[~np.isfinite(x_each)] = np.inf

@@ -107,13 +107,12 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         if np.any(outside):
             raise ValueError(f"adaptation bounds: initial estimates {self._theta0[outside].tolist()} "
                              f"(indices {np.flatnonzero(outside).tolist()}) lie outside [a, b]")
-        # the compiled update's constants: [gamma, lower, upper, delta] per estimate and
-        # (lambda0, mu, g, unit-consistent s_x (1) or as printed (0), dt)
+        # the compiled update's constants: [gamma, lower, upper, delta] per estimate, the settings
         self.bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper, self._delta)),
                                            dtype=np.float64)
-        self.settings = np.array([adaptation.lambda0, nominal.mu, nominal.gravity,
-                                  1.0 if adaptation.s_x_form == "unit_consistent" else 0.0, self.period],
-                                 dtype=np.float64)
+        self.settings = layouts.ADAPTIVE_SETTINGS.stack(
+            lambda0=adaptation.lambda0, friction_mu=nominal.mu, gravity=nominal.gravity,
+            unit_consistent=1.0 if adaptation.s_x_form == "unit_consistent" else 0.0, period=self.period)
 
     def initial_state(self) -> dict:
         state = {"parameter_estimates": self._theta0}
@@ -138,27 +137,37 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             return np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64)
         return state.offsets(layouts.STRETCH_FIELDS)
 
+    def belief(self, state: layouts.Layout) -> tuple:
+        """The stretch model as the compiled updates take it: (believed constants, settings, the
+        offsets of its parts in the controller's state ``state``, `model_theta`)."""
+        return self.believed, self.stretch, self.stretch_rows(state), self.model_theta()
+
     def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
         Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`).
         Refused with ``elasticity``: the stretch-aware sample is the compiled update's."""
+        theta = state["parameter_estimates"]
+        _, f_ff, tau_ff, phi = self.direction(sample, theta)
+        theta[:] = projection.projected_step(
+            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
+        return f_ff, tau_ff
+
+    def direction(self, sample, theta) -> tuple:
+        """(-J^+ R, f_ff, tau_ff, phi) of eq. 14-30 at the estimates ``theta``
+        (`_kernels.adaptive_law_into`; phi of the capstan's estimate 0)."""
         if self.elasticity is not None:
             raise ValueError("elasticity: the stretch-aware law has no generic update (compiled=False); "
                              "its forward kinematics and references are the compiled update's")
         m = self.model.num_cables
         f64 = _kernels.as_f64
-        theta = state["parameter_estimates"]
         to_x = sample.jacobian_pinv_r(self.model.winch_ratios)                      # -J^+ R
-        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.zeros(theta.shape[0])   # mu's direction: 0
+        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.zeros(theta.shape[0])
         _kernels.adaptive_law_into(
             to_x, f64(self.model.winch_ratios), f64(sample.e_q), f64(sample.edot_q), f64(sample.qdot),
-            f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
-            float(self.adaptation.lambda0), float(self.nominal.mu), float(self.nominal.gravity),
-            self.adaptation.s_x_form == "unit_consistent", f_ff, tau_ff, phi)
-        theta[:] = projection.projected_step(
-            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
-        return f_ff, tau_ff
+            (f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d)), f64(theta), self.settings,
+            f_ff, tau_ff, phi)
+        return to_x, f_ff, tau_ff, phi
 
     def compiled_update(self, constants):
         """`feedforward`, the projected step and the PD wrench in one compiled call
@@ -166,15 +175,14 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         raises the validated error)."""
         cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
                                                  self.settings, constants.generic)
-        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x = self.model_theta()
+        belief = self.belief(constants.state)
         inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):
-            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch,
-                                             srows, theta_x, measured, state) != 0:
+            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, measured,
+                                             state) != 0:
                 if self.elasticity is not None:
                     refuse_sample(measured[constants.inputs.rows["measured_tensions"]], "stretch-aware update")
                 generic(measured, state)

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .. import _composite_kernels, layouts, prediction_error
+from .. import _composite_kernels, _kernels, kinematics, layouts, prediction_error, projection
 from ..model import CdprModel
 from ..stretch import CableStretchBelief
 from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw, refuse_sample
@@ -113,14 +113,15 @@ class DualSpaceCompositeAdaptiveLaw(ControlLaw):
         self.period = self.adaptive.period
         self._prediction_parts = layouts.prediction_parts(m)
         beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
-        self._composite = np.concatenate(([self.composite.kappa, beta, rate],
-                                          model.motor_inertia)).astype(np.float64)
+        self._composite = layouts.composite_settings(m).stack(kappa=self.composite.kappa, beta=beta, rate=rate,
+                                                              motor_inertia=model.motor_inertia)
         if capstan is None:
-            self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0, 0.0])
+            self._capstan = layouts.CAPSTAN_SETTINGS.stack(sign=_composite_kernels.CAPSTAN_OFF, sliding_speed=1.0)
             self._winch_directions = np.zeros((m, 3))
         else:   # mu: the last estimate (`layouts.theta_layout`), adapted by the prediction term
-            self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed,
-                                      1.0 if capstan.compensate else 0.0])
+            self._capstan = layouts.CAPSTAN_SETTINGS.stack(sign=CAPSTAN_SIGNS[capstan.sensors_at],
+                                                           sliding_speed=capstan.sliding_speed,
+                                                           compensate=1.0 if capstan.compensate else 0.0)
             self._winch_directions = np.ascontiguousarray(capstan.winch_directions, dtype=np.float64)
             self._prediction_parts += layouts.CAPSTAN_PARTS
 
@@ -140,30 +141,57 @@ class DualSpaceCompositeAdaptiveLaw(ControlLaw):
                                                    adaptive.settings, self._composite)
         inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
-        believed, stretch, srows = adaptive.believed, adaptive.stretch, adaptive.stretch_rows(constants.state)
-        theta_x = adaptive.model_theta()
+        belief = adaptive.belief(constants.state)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
-        capstan, winch_directions = self._capstan, self._winch_directions
         crows = (constants.state.offsets(layouts.CAPSTAN_FIELDS) if self.composite.capstan is not None
                  else np.zeros(len(layouts.CAPSTAN_FIELDS), dtype=np.int64))
+        capstan = (self._capstan, self._winch_directions, crows)
 
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
-                                                        composite, capstan, winch_directions, crows,
-                                                        believed, stretch, srows, theta_x, measured,
-                                                        state) != 0:
+                                                        composite, capstan, belief, measured, state) != 0:
                 refuse_sample(measured[tension_rows], "composite update")
         return update
 
     def feedforward(self, sample, state):
-        """Refused: the prediction error reads the outputs the controller held one and two
-        samples before (the torques behind the measured tensions, `prediction_error`), which
-        the generic update does not hand a law; the compiled update is this law's one path."""
-        raise ValueError("DualSpaceCompositeAdaptiveLaw: no generic update (compiled=False); "
-                         "its prediction error needs the controller's held outputs, which only the "
-                         "compiled update reads")
+        """The generic update (``compiled=False``) of `_composite_kernels.composite_update_into`:
+        the adaptive law's direction phi = Y^T s (`DualSpaceAdaptiveLaw.direction`), the prediction
+        errors (`_composite_kernels.prediction_step_into` on this law's state, at the held pose
+        estimates and outputs of `Sample.held` and the tensions read, `Sample.inputs`), the
+        motors' capstan loss with ``compensate`` and the projected step along phi + kappa Y_f^T
+        eps. Refused with ``elasticity`` (as the adaptive law's)."""
+        adaptive, model, m = self.adaptive, self.model, self.model.num_cables
+        theta = state["parameter_estimates"]
+        to_x, f_ff, tau_ff, phi = adaptive.direction(sample, theta)
+        tensions = _kernels.as_f64(sample.inputs["measured_tensions"])
+        qdot = _kernels.as_f64(sample.qdot)
+        twist = _kernels.computed(_kernels.mat_vec_into, 6, to_x, qdot)      # x_dot = -J^+ R q_dot
+        inv_r = 1.0 / model.winch_ratios
+        z_layout = layouts.Layout(self._prediction_parts)
+        z = z_layout.stack(**{name: state[name] for name, _ in self._prediction_parts})
+        crows = (z_layout.offsets(layouts.CAPSTAN_FIELDS) if self.composite.capstan is not None
+                 else np.zeros(len(layouts.CAPSTAN_FIELDS), dtype=np.int64))
+        held = sample.held
+        wrenches = tuple(kinematics.wrench_matrix(model, held[name]) for name in ("pose_estimate", "pose_before"))
+        phi_c = np.empty(theta.shape[0])
+        _composite_kernels.prediction_step_into(
+            z, z_layout.offsets(layouts.PREDICTION_FIELDS), wrenches, (tensions, twist, qdot),
+            (held["wrench_command"], held["joint_feedforward"]), _kernels.as_f64(theta), inv_r, adaptive.settings,
+            self._composite, (self._capstan, self._winch_directions, crows), phi_c)
+        for name, rows in z_layout.rows.items():
+            state[name][:] = z[rows]
+        phi += self._composite[layouts.CS_KAPPA] * phi_c
+        if self.composite.capstan is not None and self._capstan[layouts.CP_COMPENSATE] != 0.0:
+            loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
+            _composite_kernels.capstan_wrench_into(
+                _kernels.as_f64(sample.wrench_matrix), self._winch_directions, inv_r,
+                self._capstan[layouts.CP_SLIDING_SPEED], self._capstan[layouts.CP_SIGN], theta[-1],
+                _kernels.as_f64(sample.qdot_d), tensions, loss, g, dg)
+            tau_ff += model.winch_ratios * loss
+        theta[:] = projection.projected_step(theta, phi, *adaptive.bounds, adaptive.settings[layouts.AS_PERIOD])
+        return f_ff, tau_ff
 
 
 class DualSpaceCompositeAdaptive(CdprController):

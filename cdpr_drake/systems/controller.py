@@ -87,6 +87,10 @@ class Sample:
     wrench_matrix: np.ndarray   # W = -J^T at `pose`
     e_q: np.ndarray             # q_d - q
     edot_q: np.ndarray          # q_dot_d - q_dot
+    # the law's extra inputs by name (`ControlLaw.extra_inputs`), and the controller's state
+    # before this sample by name (`layouts.CONTROLLER_FIELDS`: held outputs, pose estimates)
+    inputs: dict = dataclasses.field(default_factory=dict)
+    held: dict = dataclasses.field(default_factory=dict)
 
     def jacobian_pinv_r(self, r) -> np.ndarray:
         """-J^+ R (6 x m): maps joint errors to operational errors, e_x = -J^+ R e_q (Section V-B
@@ -184,6 +188,7 @@ class CdprController(Diagram):
         self._fk = np.array([kinematics.FK_STEP_TOLERANCE, FK_RESIDUAL_TOLERANCE,
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
         extra_inputs = law.extra_inputs()
+        self._extra_inputs = tuple(extra_inputs)
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
         initial, own = self._initial_state(law, pose0)
         self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in own.items()))
@@ -259,16 +264,13 @@ class CdprController(Diagram):
         # failure hold the last good estimate (and warm start); the caller counts it
         pose = state[self.state_rows["pose_estimate"]].copy()
         before = state[self.state_rows["pose_before"]].copy()
-        Q, qb, lengths, unit, jac = (np.empty((3, 3)), np.empty((m, 3)), np.empty(m),
-                                     np.empty((m, 3)), np.empty((m, 6)))
-        c = self._cables
-        converged = _kernels.measure_into(
-            np.ascontiguousarray(c[:, 0:3]), np.ascontiguousarray(c[:, 3:6]), c[:, 6].copy(),
-            c[:, 7].copy(), _kernels.as_f64(q), self._fk[0], self._fk[1], int(self._fk[2]), pose,
-            before, Q, qb, lengths, unit, jac)
+        converged, Q, qb, lengths, unit, jac = _kernels.measure_into(self._cables, _kernels.as_f64(q), self._fk,
+                                                                     pose, before)
         geometry = kinematics.CableGeometry(Q, qb, lengths, unit, jac)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
-                        -geometry.jacobian.T, q_d - q, qdot_d - qdot)
+                        -geometry.jacobian.T, q_d - q, qdot_d - qdot,
+                        {name: measured[rows[name]] for name in self._extra_inputs},
+                        {name: state[self.state_rows[name]].copy() for name in layouts.CONTROLLER_FIELDS})
         return sample, bool(converged)
 
     def pd_wrench(self, sample: Sample) -> np.ndarray:
