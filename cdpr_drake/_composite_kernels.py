@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, low_pass,
-                       mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
+from ._kernels import (STRETCH_ON, _jit, _part, adaptive_finish_into, adaptive_sample_into, add_winch_inertia_into,
+                       low_pass, mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
 from .layouts import (AS_GRAVITY, AS_MU, AS_PERIOD, COL_A, COL_B, COL_INV_R, COL_R, CP_COMPENSATE, CP_SIGN,
                       CP_SLIDING_SPEED, CS_BETA, CS_KAPPA, CS_MOTOR_INERTIA, CS_RATE, CTRL_ESTIMATES,
                       CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
@@ -206,6 +206,9 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
     ``belief``: the stretch model (`_kernels.adaptive_sample_into`; on,
     ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS`), fed the platform-side tensions:
     the readings, less the capstan loss at mu_hat and W(x_{k-1}) with the sensors at the drum.
+    With a believed winch inertia (``belief[4]``) tau_ff also gets I_m q_ddot_d (`_kernels.add_winch_inertia_into`;
+    the prediction's winch part subtracts the plant's I_m times the measured acceleration from
+    the held tau_ff, so it stays the motor torque's whole).
     Returns 0, or 1 (``state`` unchanged) when theta, phi or the tensions are not finite or
     J^T J is singular: the caller then raises."""
     m = cables.shape[0]
@@ -263,6 +266,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                             _part(measured, inputs, MEASURED_TENSIONS, m).copy(), loss, g, dg)
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]
+    add_winch_inertia_into(cables, belief[4], inputs, measured, tau_ff)
     if adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings, rows, s) != 0:
         return 1
     state[:] = s

@@ -263,16 +263,18 @@ def test_the_estimates_have_a_layout_with_the_capstan_last_and_bounds_for_each(m
     assert law.adaptive.bounds[:, theta.rows["capstan_friction"].start].tolist() == [0.0, 0.0, 0.5, 0.01]
 
 
-@pytest.mark.parametrize("sensors_at", [None, "drum", "platform"])
-def test_the_generic_update_equals_the_compiled_one(model, nominal, sensors_at):
+@pytest.mark.parametrize("sensors_at, inertia", [(None, False), ("drum", False), ("platform", True)])
+def test_the_generic_update_equals_the_compiled_one(model, nominal, sensors_at, inertia):
     """``compiled=False`` takes the generic path (the law's `feedforward`, with the tensions read
     and the held outputs of its `Sample`): over changing inputs the same outputs and state as
-    the compiled update, bit for bit, with and without the capstan's estimate."""
+    the compiled update, bit for bit, with and without the capstan's estimate and the believed
+    winch inertia."""
     from cdpr_drake.systems.controller import CdprController
     from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
     rng = np.random.default_rng(5)
     capstan = None if sensors_at is None else estimate(sensors_at, gamma=0.05)
-    fused = with_capstan(model, nominal, capstan, adaptation=adaptation())
+    believed = dataclasses.replace(nominal, motor_inertia=model.motor_inertia) if inertia else nominal
+    fused = with_capstan(model, believed, capstan, adaptation=adaptation())
     generic = CdprController(model, fused.law, gains=PAPER_GAINS, compiled=False)
     assert fused.compiled and not generic.compiled
     inputs = moving_inputs(model, rng)

@@ -158,6 +158,7 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
     settings = layouts.ADAPTIVE_SETTINGS.stack(lambda0=10.0, friction_mu=1000.0, gravity=model.gravity,
                                                unit_consistent=1.0, period=5e-4)
     theta_body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    motor_inertia = np.full(m, 0.03)   # the winch-inertia term reads x_d, x_dot_d, x_ddot_d too
     results = []
     desired = layouts.desired_layout(m)
     for order in (1, -1):
@@ -176,9 +177,9 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
             _kernels.joint_pd_update_into(*args, measured, s)
         elif kind == "feedforward":
             assert _kernels.feedforward_update_into(*args, theta_body, np.full(m, 0.03), np.full(m, 1.2),
-                                                    1000.0, model.gravity, measured, s)
+                                                    1000.0, model.gravity, motor_inertia, measured, s)
         else:
-            belief = (believed, stretch_settings, srows, np.ascontiguousarray(theta[2 * m:]))
+            belief = (believed, stretch_settings, srows, np.ascontiguousarray(theta[2 * m:]), motor_inertia)
             assert _kernels.adaptive_update_into(*args, bounds, settings, belief, measured, s) == 0
         results.append((state, s))
     (first, a), (second, b) = results

@@ -11,7 +11,7 @@ from ..stretch import STRETCH_OFF, CableStretchBelief
 from ..dynamics import S_X_FORMS
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
-from .feedforward import NominalDynamics
+from .feedforward import NominalDynamics, add_winch_inertia
 
 
 
@@ -94,6 +94,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
         self.theta = layouts.theta_layout(m, capstan=capstan is not None)
         bounds = adaptation.checked(m)
+        self.motor_inertia = nominal.believed_motor_inertia(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
         theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
@@ -138,17 +139,20 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         return state.offsets(layouts.STRETCH_FIELDS)
 
     def belief(self, state: layouts.Layout) -> tuple:
-        """The stretch model as the compiled updates take it: (believed constants, settings, the
-        offsets of its parts in the controller's state ``state``, `model_theta`)."""
-        return self.believed, self.stretch, self.stretch_rows(state), self.model_theta()
+        """The believed plant as the compiled updates take it: the stretch model (believed
+        constants, settings, the offsets of its parts in the controller's state ``state``,
+        `model_theta`) and the believed winch inertias."""
+        return self.believed, self.stretch, self.stretch_rows(state), self.model_theta(), self.motor_inertia
 
     def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
-        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`).
+        Y_x^T s_x]; with a believed winch inertia tau_ff += I_m q_ddot_d, `feedforward` (F2)), then
+        the projected step of eq. 19, 31 (`projection.projected_step`).
         Refused with ``elasticity``: the stretch-aware sample is the compiled update's."""
         theta = state["parameter_estimates"]
         _, f_ff, tau_ff, phi = self.direction(sample, theta)
+        add_winch_inertia(self.model, self.motor_inertia, sample, tau_ff)
         theta[:] = projection.projected_step(
             theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
         return f_ff, tau_ff

@@ -11,7 +11,7 @@ from ..model import CdprModel
 from ..stretch import CableStretchBelief
 from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw, refuse_sample
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
-from .feedforward import NominalDynamics
+from .feedforward import NominalDynamics, add_winch_inertia
 
 
 #: Where the tension sensors can sit (`tension_sensors.SENSOR_LOCATIONS`), and the sign s of
@@ -190,6 +190,7 @@ class DualSpaceCompositeAdaptiveLaw(ControlLaw):
                 self._capstan[layouts.CP_SLIDING_SPEED], self._capstan[layouts.CP_SIGN], theta[-1],
                 _kernels.as_f64(sample.qdot_d), tensions, loss, g, dg)
             tau_ff += model.winch_ratios * loss
+        add_winch_inertia(model, adaptive.motor_inertia, sample, tau_ff)
         theta[:] = projection.projected_step(theta, phi, *adaptive.bounds, adaptive.settings[layouts.AS_PERIOD])
         return f_ff, tau_ff
 
