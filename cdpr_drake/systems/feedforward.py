@@ -14,9 +14,8 @@ into the joint feedforward only: the winch inertia acts between the motor and it
 the reference with an exact model the motor torque tau_ff + R t_TD leaves R t_TD for the cable
 (eq. 10), the tensions the distribution chose within [t_min, t_max] (eq. 9, 12); the wrench
 f = f_PD + f_ff the distribution sees is unchanged. The adaptive laws add the same I_m q_ddot_d
-to their tau_ff (eq. 18), known, not estimated; q_ddot_d rather than q_ddot_r = q_ddot_d +
-lambda e_q_dot keeps their sliding variables, adaptation and PD as the paper's (the
-lambda I_m e_q_dot part would be a joint damping beside K_d).
+to their tau_ff (eq. 18), known, not estimated; q_ddot_d rather than q_ddot_r = q_ddot_d + lambda
+e_q_dot keeps their sliding variables, adaptation and PD (no joint damping beside K_d) the paper's.
 """
 
 from __future__ import annotations
