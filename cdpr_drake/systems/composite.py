@@ -6,12 +6,12 @@ import dataclasses
 
 import numpy as np
 
-from .. import _composite_kernels, layouts, prediction_error
+from .. import _composite_kernels, _kernels, kinematics, layouts, prediction_error, projection
 from ..model import CdprModel
 from ..stretch import CableStretchBelief
 from .adaptive import AdaptationGains, DualSpaceAdaptiveLaw, refuse_sample
-from .controller import CONTROL_PERIOD, CdprController, PdGains
-from .feedforward import NominalDynamics
+from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
+from .feedforward import NominalDynamics, add_winch_inertia
 
 
 #: Where the tension sensors can sit (`tension_sensors.SENSOR_LOCATIONS`), and the sign s of
@@ -84,8 +84,9 @@ class CompositeGains:
         return self
 
 
-class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
-    """`DualSpaceAdaptive` (same 26 parameters, PD, tension distribution and smooth projection)
+class DualSpaceCompositeAdaptiveLaw(ControlLaw):
+    """`DualSpaceAdaptive` (its law ``adaptive``: the same 26 parameters, PD, tension
+    distribution and smooth projection; with ``composite.capstan`` its estimates carry mu too)
     whose estimates also follow the prediction error of the filtered dynamics from the
     measured cable tensions (Slotine and Li 1989; `prediction_error`):
 
@@ -101,67 +102,97 @@ class DualSpaceCompositeAdaptiveLaw(DualSpaceAdaptiveLaw):
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
                  composite: CompositeGains, period: float = CONTROL_PERIOD, initial_pose=None,
                  elasticity: CableStretchBelief | None = None):
-        super().__init__(model, nominal, adaptation, period=period, initial_pose=initial_pose,
-                         elasticity=elasticity)
         m = model.num_cables
         self.composite = composite.validated()
+        capstan = self.composite.capstan
+        if capstan is not None:
+            capstan.validated(m)
+        self.adaptive = DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period, initial_pose=initial_pose,
+                                             elasticity=elasticity, capstan=capstan)
+        self.model, self.adaptation, self.elasticity = model, adaptation, elasticity
+        self.period = self.adaptive.period
         self._prediction_parts = layouts.prediction_parts(m)
         beta, rate = prediction_error.filter_coefficients(self.composite.bandwidth, self.period)
-        self._composite = np.concatenate(([self.composite.kappa, beta, rate],
-                                          model.motor_inertia)).astype(np.float64)
-        capstan = self.composite.capstan
+        self._composite = layouts.composite_settings(m).stack(kappa=self.composite.kappa, beta=beta, rate=rate,
+                                                              motor_inertia=model.motor_inertia)
         if capstan is None:
-            self._capstan = np.array([_composite_kernels.CAPSTAN_OFF, 1.0, 0.0])
+            self._capstan = layouts.CAPSTAN_SETTINGS.stack(sign=_composite_kernels.CAPSTAN_OFF, sliding_speed=1.0)
             self._winch_directions = np.zeros((m, 3))
-        else:   # mu: the estimate 2m + 10, with its gain, bounds and boundary layer
-            capstan.validated(m)
-            self._capstan = np.array([CAPSTAN_SIGNS[capstan.sensors_at], capstan.sliding_speed,
-                                      1.0 if capstan.compensate else 0.0])
+        else:   # mu: the last estimate (`layouts.theta_layout`), adapted by the prediction term
+            self._capstan = layouts.CAPSTAN_SETTINGS.stack(sign=CAPSTAN_SIGNS[capstan.sensors_at],
+                                                           sliding_speed=capstan.sliding_speed,
+                                                           compensate=1.0 if capstan.compensate else 0.0)
             self._winch_directions = np.ascontiguousarray(capstan.winch_directions, dtype=np.float64)
-            self._theta0 = np.append(self._theta0, capstan.initial)
-            self.bounds = np.ascontiguousarray(np.column_stack((self.bounds, [
-                capstan.gamma, capstan.lower, capstan.upper, capstan.delta])), dtype=np.float64)
             self._prediction_parts += layouts.CAPSTAN_PARTS
 
     def extra_inputs(self) -> dict:
-        return {"measured_tensions": self.model.num_cables, **super().extra_inputs()}
+        return {"measured_tensions": self.model.num_cables, **self.adaptive.extra_inputs()}
 
     def initial_state(self) -> dict:
-        state = super().initial_state()
+        state = self.adaptive.initial_state()
         state.update({name: np.zeros(size) for name, size in self._prediction_parts})
         return state
 
     def compiled_update(self, constants):
         """The adaptive law, the prediction errors, the projected step and the PD wrench in one
         compiled call (`_composite_kernels.composite_update_into`)."""
-        cables, fk, bounds, settings, composite = (constants.cables, constants.fk, self.bounds,
-                                                   self.settings, self._composite)
+        adaptive = self.adaptive
+        cables, fk, bounds, settings, composite = (constants.cables, constants.fk, adaptive.bounds,
+                                                   adaptive.settings, self._composite)
         inputs = constants.inputs.offsets(layouts.COMPOSITE_INPUT_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
-        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x, motor_inertia = self.model_theta(), self.motor_inertia
+        belief = adaptive.belief(constants.state)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
         zrows = constants.state.offsets(layouts.PREDICTION_FIELDS)
         tension_rows = constants.inputs.rows["measured_tensions"]
-        capstan, winch_directions = self._capstan, self._winch_directions
         crows = (constants.state.offsets(layouts.CAPSTAN_FIELDS) if self.composite.capstan is not None
                  else np.zeros(len(layouts.CAPSTAN_FIELDS), dtype=np.int64))
+        capstan = (self._capstan, self._winch_directions, crows)
 
         def update(measured, state):
             if _composite_kernels.composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings,
-                                                        composite, capstan, winch_directions, crows,
-                                                        believed, stretch, srows, theta_x, motor_inertia,
-                                                        measured, state) != 0:
+                                                        composite, capstan, belief, measured, state) != 0:
                 refuse_sample(measured[tension_rows], "composite update")
         return update
 
     def feedforward(self, sample, state):
-        """Refused: the prediction error reads the outputs the controller held one and two
-        samples before (the torques behind the measured tensions, `prediction_error`), which
-        the generic update does not hand a law; the compiled update is this law's one path."""
-        raise ValueError("DualSpaceCompositeAdaptiveLaw: no generic update (compiled=False); "
-                         "its prediction error needs the controller's held outputs, which only the "
-                         "compiled update reads")
+        """The generic update (``compiled=False``) of `_composite_kernels.composite_update_into`:
+        the adaptive law's direction phi = Y^T s (`DualSpaceAdaptiveLaw.direction`), the prediction
+        errors (`_composite_kernels.prediction_step_into` on this law's state, at the held pose
+        estimates and outputs of `Sample.held` and the tensions read, `Sample.inputs`), the
+        motors' capstan loss with ``compensate`` and the projected step along phi + kappa Y_f^T
+        eps. Refused with ``elasticity`` (as the adaptive law's)."""
+        adaptive, model, m = self.adaptive, self.model, self.model.num_cables
+        theta = state["parameter_estimates"]
+        to_x, f_ff, tau_ff, phi = adaptive.direction(sample, theta)
+        tensions = _kernels.as_f64(sample.inputs["measured_tensions"])
+        qdot = _kernels.as_f64(sample.qdot)
+        twist = _kernels.computed(_kernels.mat_vec_into, 6, to_x, qdot)      # x_dot = -J^+ R q_dot
+        inv_r = 1.0 / model.winch_ratios
+        z_layout = layouts.Layout(self._prediction_parts)
+        z = z_layout.stack(**{name: state[name] for name, _ in self._prediction_parts})
+        crows = (z_layout.offsets(layouts.CAPSTAN_FIELDS) if self.composite.capstan is not None
+                 else np.zeros(len(layouts.CAPSTAN_FIELDS), dtype=np.int64))
+        held = sample.held
+        wrenches = tuple(kinematics.wrench_matrix(model, held[name]) for name in ("pose_estimate", "pose_before"))
+        phi_c = np.empty(theta.shape[0])
+        _composite_kernels.prediction_step_into(
+            z, z_layout.offsets(layouts.PREDICTION_FIELDS), wrenches, (tensions, twist, qdot),
+            (held["wrench_command"], held["joint_feedforward"]), _kernels.as_f64(theta), inv_r, adaptive.settings,
+            self._composite, (self._capstan, self._winch_directions, crows), phi_c)
+        for name, rows in z_layout.rows.items():
+            state[name][:] = z[rows]
+        phi += self._composite[layouts.CS_KAPPA] * phi_c
+        if self.composite.capstan is not None and self._capstan[layouts.CP_COMPENSATE] != 0.0:
+            loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
+            _composite_kernels.capstan_wrench_into(
+                _kernels.as_f64(sample.wrench_matrix), self._winch_directions, inv_r,
+                self._capstan[layouts.CP_SLIDING_SPEED], self._capstan[layouts.CP_SIGN], theta[-1],
+                _kernels.as_f64(sample.qdot_d), tensions, loss, g, dg)
+            tau_ff += model.winch_ratios * loss
+        add_winch_inertia(model, adaptive.motor_inertia, sample, tau_ff)
+        theta[:] = projection.projected_step(theta, phi, *adaptive.bounds, adaptive.settings[layouts.AS_PERIOD])
+        return f_ff, tau_ff
 
 
 class DualSpaceCompositeAdaptive(CdprController):

@@ -9,13 +9,10 @@ the believed capstan ratio), the encoders' speeds and the trajectory's desired m
 pose (eq. D2-D4 of `active_damping`). Its shift and torque are held one period, like the
 controller's outputs: `vibration.sampled_loop` counts that hold.
 
-Composed into the controller's one leaf, not a block of its own: the controller's input gains
-``measured_tensions`` (shared with a law that reads it), its state group gains the parts
-`layouts.damping_parts`, and its update is ONE compiled call of the damping kernel
-(`active_damping.tension_damping_into`: the shifted input, then the filters) before the law's
-own update on the shifted input. A second Drake leaf, its Multiplexer, Demultiplexer and the
-Adder that shifted the references would cost more than the arithmetic
-(benchmarks/step_costs.py).
+Composed into the controller's one leaf (a leaf of its own would cost more than its arithmetic,
+benchmarks/step_costs.py): the controller's input gains ``measured_tensions`` (shared with a
+law that reads it), its state group the parts `layouts.damping_parts`, and its update is ONE
+compiled call (`active_damping.tension_damping_into`) before the law's on the shifted input.
 """
 
 from __future__ import annotations
