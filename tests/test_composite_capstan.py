@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cdpr_drake import _composite_kernels, _kernels
+from cdpr_drake import _composite_kernels, _kernels, layouts
 from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario
 from cdpr_drake.experiment.simulation import simulate
 from cdpr_drake.systems.composite import CapstanEstimate, CompositeGains
@@ -247,3 +247,49 @@ def test_on_the_realistic_file_the_estimate_beats_the_adaptive_law():
     assert runs["composite"].metrics["est_rms_pte_mm"] < 0.6 * runs["adaptive"].metrics["est_rms_pte_mm"]
     mu = scenario.plant.drawing_point_friction.coefficient
     assert abs(runs["composite"].logs["parameter_estimates"][1][-1, 26] - mu) < 0.1 * mu
+
+
+def test_the_estimates_have_a_layout_with_the_capstan_last_and_bounds_for_each(model, nominal):
+    law = with_capstan(model, nominal, estimate("drum", initial=0.17)).law
+    theta = law.adaptive.theta
+    assert theta == layouts.theta_layout(8, capstan=True) and theta.size == 2 * 8 + 11
+    assert theta.names[-1] == "capstan_friction" and layouts.theta_layout(8).size == 2 * 8 + 10
+    theta0 = law.initial_state()["parameter_estimates"]
+    assert theta0.shape == (theta.size,) and theta0[theta.rows["capstan_friction"]][0] == 0.17
+    assert theta0[theta.rows["mass"]][0] == nominal.theta_body[0]       # the mass: the same in any frame
+    np.testing.assert_array_equal(theta0[theta.rows["dry_friction"]], nominal.dry)
+    np.testing.assert_array_equal(law.adaptive.model_theta(), theta0[layouts.body_rows(theta)])
+    assert law.adaptive.bounds.shape == (4, theta.size)
+    assert law.adaptive.bounds[:, theta.rows["capstan_friction"].start].tolist() == [0.0, 0.0, 0.5, 0.01]
+
+
+@pytest.mark.parametrize("sensors_at, inertia", [(None, False), ("drum", False), ("platform", True)])
+def test_the_generic_update_equals_the_compiled_one(model, nominal, sensors_at, inertia):
+    """``compiled=False`` takes the generic path (the law's `feedforward`, with the tensions read
+    and the held outputs of its `Sample`): over changing inputs the same outputs and state as
+    the compiled update, bit for bit, with and without the capstan's estimate and the believed
+    winch inertia."""
+    from cdpr_drake.systems.controller import CdprController
+    from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
+    rng = np.random.default_rng(5)
+    capstan = None if sensors_at is None else estimate(sensors_at, gamma=0.05)
+    believed = dataclasses.replace(nominal, motor_inertia=model.motor_inertia) if inertia else nominal
+    fused = with_capstan(model, believed, capstan, adaptation=adaptation())
+    generic = CdprController(model, fused.law, gains=PAPER_GAINS, compiled=False)
+    assert fused.compiled and not generic.compiled
+    inputs = moving_inputs(model, rng)
+    tensions = rng.uniform(200.0, 900.0, 8)
+    systems = (fused, generic)
+    contexts = [pinned(system, **inputs) for system in systems]
+    for k in range(5):
+        if k:  # new readings and references every sample
+            for name in ("motor_speeds", "q_desired", "qdot_desired"):
+                inputs[name] = inputs[name] + rng.uniform(-0.01, 0.01, 8)
+            tensions = tensions + rng.uniform(-5.0, 5.0, 8)
+        for system, context in zip(systems, contexts):
+            fix_inputs(system, context, inputs)
+            fix_tensions(system, context, tensions)
+        out_f, out_g = (step(system, context) for system, context in zip(systems, contexts))
+        for name in out_f:
+            np.testing.assert_array_equal(out_f[name], out_g[name], err_msg=f"{name} after update {k + 1}")
+    assert not np.array_equal(out_f["prediction_error"], 0.0)
