@@ -1,9 +1,7 @@
 """Stretch-aware kinematics: what a controller believes about its cables' stretch (``elasticity``
 of the adaptive entries, off by default), derived in docs/theory/stretch.md: the stretch (S1-S3),
-the chords the encoders and the measured tensions imply (S4-S5, the measurement side), the
-motor references that wind in the stretch of the desired tensions (S6-S8, the reference side),
-and, when the controller is told the payload schedule, the payload's known parameters in its
-feedforward and in its reference side's model (S9-S12).
+the chords the encoders and the measured tensions imply (S4-S5), the motor references that
+wind in the stretch of the desired tensions (S6-S8) and the told payload schedule (S9-S13).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -37,10 +35,7 @@ class CableStretchBelief:
     rate_bandwidth: float = 20.0
     # T_t [s] of the slow filter of the measured tensions (S8; above G M / D, docs/theory/stretch.md).
     tension_time_constant: float = 3.0
-    # The controller is told the payload schedule (the scenario's payload: its mass, COM,
-    # inertia, pick and drop times and transfer, as the plant carries it) and adds the payload
-    # carried to its feedforward and its reference side's model (S9-S12). ASSUMED known: a
-    # robot that picks knows when and, from the task, what; false: it learns it from the errors.
+    # Told the scenario's payload schedule (as the plant carries it), fed forward (S9-S12).
     payload_schedule: bool = False
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
