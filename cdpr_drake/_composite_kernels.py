@@ -252,7 +252,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                 tensions[i] -= loss[i]
     payload_x = np.zeros(10)
     jac, e_q, edot_q, to_x, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                      f_ff, tau_ff, phi, belief, tensions, payload_x)
+                                                      f_ff, tau_ff, phi, belief, (tensions, payload_x))
     if not ok:
         return 1
     for j in range(2 * m + 10, n):

@@ -1423,8 +1423,7 @@ def feedforward_update_into(cables, fk, inputs, rows, theta_body, viscous, dry, 
 
 
 @_jit
-def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi, belief, tensions,
-                         payload_x):
+def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, tau_ff, phi, belief, loads):
     """The head of an adaptive sample, on a copy ``s`` of the stacked state (layouts at
     `_controller_measure`; ``rows`` start with `layouts.ADAPTIVE_FIELDS`): `_controller_measure`
     (or, with ``stretch`` on, `_stretch_measure` of the platform-side ``tensions``), -J^+ R, and
@@ -1434,12 +1433,14 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
     ``belief`` = (believed (m, 2), stretch, srows, theta_x, I_m): the believed plant, the stretch
     model's constants (`layouts.STRETCH_CABLES`), settings (`STRETCH_SETTINGS`; all 0: off), the
     offsets of `layouts.STRETCH_FIELDS` in ``s``, the model tensions' parameters
-    (`_stretch_measure`) and the winch inertias (`add_winch_inertia_into`; 0: none). With the
-    payload schedule known (``stretch[STRETCH_PAYLOAD]``), ``payload_x`` (10) receives the carried
+    (`_stretch_measure`) and the winch inertias (`add_winch_inertia_into`; 0: none). ``loads`` =
+    (the platform-side tensions, ``payload_x``): with the payload schedule known
+    (``stretch[STRETCH_PAYLOAD]``), ``payload_x`` (10) receives the carried
     payload's theta_p,x (eq. S9 of `stretch`) and the feedforward is f_ff = Y_x (theta_x +
     theta_p,x) (eq. S10); otherwise ``payload_x`` is left as it is."""
     m = cables.shape[0]
     stretch = belief[1]
+    tensions, payload_x = loads
     qdot = _part(measured, inputs, MEASURED_QDOT, m)
     twist_d = _part(measured, inputs, MEASURED_TWIST_D, 6)
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
@@ -1505,7 +1506,7 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if belief[1][STRETCH_ON] != 0.0
                 else np.zeros(m))
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
-                                                   f_ff, tau_ff, phi, belief, tensions, np.zeros(10))
+                                                   f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
         add_winch_inertia_into(cables, belief[4], inputs, measured, tau_ff)
     if not ok or adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, settings,
