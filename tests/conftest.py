@@ -74,9 +74,18 @@ def _missing(item) -> str | None:
     return None
 
 
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     """A test whose program is missing is skipped (as a skip mark: before any fixture runs, and
-    listed by -rs under its own name) unless `REQUIRE_PROGRAMS` is set."""
+    listed by -rs under its own name) unless `REQUIRE_PROGRAMS` is set.
+
+    And the unit of the parallel run (pytest-xdist's ``--dist loadgroup``, the project's addopts):
+    a test file, so that its module fixtures (a simulation several tests read) are built once, on
+    one worker; a test marked ``xdist_group`` (the documentation pages, each a few minutes of
+    commands) is its own unit. Before xdist's own hook, which reads the marks."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
     if os.environ.get(REQUIRE_PROGRAMS):
         return
     for item in items:

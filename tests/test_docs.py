@@ -130,7 +130,8 @@ def test_readme_is_a_front_page():
         assert f"]({target})" in text, f"the front page has no link to {target}"
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+@pytest.mark.parametrize("page", [pytest.param(p, marks=pytest.mark.xdist_group(f"page {p.name}"))
+                                  for p in PAGES], ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_page_runs(page, tmp_path):
     ran = run_page(page, workspace(tmp_path))
     assert ran, f"{page.name}: nothing to run"
@@ -201,6 +202,7 @@ def test_front_page_renders_in_chromium(built_site, tmp_path):
     assert np.unique((body * 255).astype(int), axis=0).shape[0] > 50, "the page is nearly one colour"
 
 
+@pytest.mark.xdist_group("notebook")
 def test_notebook_is_paired_and_runs(tmp_path):
     jupytext = docs_extra("jupytext")
     nbformat = docs_extra("nbformat")
