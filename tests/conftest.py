@@ -58,6 +58,12 @@ def find_program(name: str) -> str | None:
     return next((p for p in map(shutil.which, PROGRAMS[name][1]) if p), None)
 
 
+def pytest_addoption(parser):
+    parser.addoption("--reverse", action="store_true",
+                     help="run the tests in the reverse of their collected order (with "
+                     "--random-order, the other order check: tests that need what ran before them)")
+
+
 def pytest_configure(config):
     config.addinivalue_line(
         "markers", "requires_program(name): the test runs the program NAME (a key of "
@@ -82,7 +88,10 @@ def pytest_collection_modifyitems(config, items):
     And the unit of the parallel run (pytest-xdist's ``--dist loadgroup``, the project's addopts):
     a test file, so that its module fixtures (a simulation several tests read) are built once, on
     one worker; a test marked ``xdist_group`` (the documentation pages, each a few minutes of
-    commands) is its own unit. Before xdist's own hook, which reads the marks."""
+    commands) is its own unit. Before xdist's own hook, which reads the marks. With
+    ``--reverse``, the order is reversed first."""
+    if config.getoption("--reverse"):
+        items.reverse()
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
