@@ -152,6 +152,16 @@ def catenary_plant_layout(num_cables: int) -> Layout:
                                             ("solver_max_iterations", 1), ("solver_failures", 1))
 
 
+# --- the plants' scalar settings ---------------------------------------------------------------
+
+#: The plant kernels' scalar settings (packed by `Layout.stack`, indexed with ``PS_*``): g, the
+#: step h (0: continuous), the capstan's v0, the rigid plant's slack tolerance, theta_platform.
+PLANT_SETTINGS = Layout((("gravity", 1), ("time_step", 1), ("sliding_speed", 1), ("slack_tolerance", 1),
+                         ("theta_platform", 10)))
+PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = (
+    PLANT_SETTINGS.rows[name].start for name in PLANT_SETTINGS.names)
+
+
 # --- the per-cable constants of the compiled plants and controllers -----------------------------
 
 #: The columns of the per-cable constants (one row a cable) that each compiled block takes as
@@ -176,6 +186,14 @@ COL_EA, COL_DAMPING, COL_DRUM_SIDE, COL_ELASTIC_CAPSTAN = (
 CATENARY_CABLES = ELASTIC_CABLES.extended(("weight", 1))
 COL_WEIGHT = CATENARY_CABLES.rows["weight"].start
 
+#: The rows (of m) of the elastic plants' per-cable forces (`truth.cables.elastic_cables_into`):
+#: t, t_drum, the stretch, k = dt/dl, c = dt/ds_dot, dt/dq, the capstan ratio and its slope.
+CABLE_FORCES = Layout((("tension", 1), ("drum_tension", 1), ("stretch", 1), ("stiffness", 1), ("damping", 1),
+                       ("winding_slope", 1), ("capstan_ratio", 1), ("capstan_slope", 1)))
+(CF_TENSION, CF_DRUM_TENSION, CF_STRETCH, CF_STIFFNESS, CF_DAMPING, CF_WINDING_SLOPE, CF_RATIO,
+ CF_RATIO_SLOPE) = (CABLE_FORCES.rows[name].start for name in CABLE_FORCES.names)
+CABLE_FORCES_SIZE = CABLE_FORCES.size
+
 #: `truth.catenary.span_into`'s output: Irvine's projections (X, Z) of a span, their derivatives
 #: in (H, V, L_s) (dX/dV = dZ/dH), T_A, T_B and the integral of T over the unstretched arc.
 SPAN = Layout((("X", 1), ("Z", 1), ("dX_dH", 1), ("dX_dV", 1), ("dZ_dV", 1), ("dX_dL", 1), ("dZ_dL", 1),
@@ -199,8 +217,8 @@ CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), 
  CE_PLATFORM_FORCE, CE_WINCH_TENSION, CE_ACTIVE_B, CE_ACTIVE_A) = (CATENARY_END.rows[name].start
                                                                    for name in CATENARY_END.names)
 CATENARY_END_SIZE = CATENARY_END.size
-#: The tension-damping block's (`systems.tension_damping`): the head, the PD's K_p and the
-#: believed capstan.
+#: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and the believed
+#: capstan.
 DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
 COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
@@ -239,27 +257,19 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
     return Layout((("motor_angles", m), ("motor_speeds", m)) + desired.parts)
 
 
-#: The tension-damping block's stacked input (`systems.tension_damping`), the parts of it its
-#: kernel reads, and the parts of its one state group it writes: the held torque, the held
-#: shift of the desired motor angles (rows of a ``desired`` vector, added to the trajectory's),
+#: A damped controller's (`systems.tension_damping`): the parts of its stacked input the
+#: damping kernel reads, and the parts of its state group it writes: the held torque, the held
+#: shift of the desired motor angles (added to the trajectory's before the law reads them),
 #: each cable's filter state.
-DAMPING_INPUTS = ("measured_tensions", "motor_speeds", "desired")
-DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired")
-DAMPING_FIELDS = ("damping_torque", "q_desired", "filter")
+DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
+DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
 
 
-def damping_inputs_layout(num_cables: int) -> Layout:
-    """The tension-damping block's stacked input [measured tensions; q_dot; desired] (the
-    desired vector's parts by their names, `desired_layout`)."""
+def damping_parts(num_cables: int, filter_order: int) -> tuple:
+    """The parts `DAMPING_FIELDS` a damped controller adds to its state group: held torque (m),
+    reference shift (m), filter (m x filter_order)."""
     m = int(num_cables)
-    return Layout((("measured_tensions", m), ("motor_speeds", m)) + desired_layout(m).parts)
-
-
-def damping_layout(num_cables: int, filter_order: int) -> Layout:
-    """The tension-damping block's state group [held torque (m); desired shift (the parts of
-    `desired_layout`); filter (m x filter_order)]."""
-    m = int(num_cables)
-    return Layout((("damping_torque", m),) + desired_layout(m).parts + (("filter", m * int(filter_order)),))
+    return (("damping_torque", m), ("reference_shift", m), ("damping_filter", m * int(filter_order)))
 
 
 #: Parts of every controller's state group the fused updates read and write: the held outputs,
@@ -283,6 +293,34 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
                    ("fk_failures", 1), ("pose_before", 6)) + tuple(extra))
 
 
+# --- the adaptive controllers' estimates theta -----------------------------------------------------
+
+#: The platform's part theta_x of the estimates, its body parameters (eq. 23, the order of
+#: `dynamics.body_parameters`): the mass m, the first moment m d (3) and h of the inertia I_P (6).
+BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
+
+
+def theta_layout(num_cables: int, capstan: bool = False) -> Layout:
+    """The adaptive controllers' estimates theta (eq. 17, 23): the winches' dry and viscous
+    friction (eq. 15), theta_x and, with ``capstan`` (`systems.composite.CapstanEstimate`), mu."""
+    m = int(num_cables)
+    return Layout((("dry_friction", m), ("viscous_friction", m)) + BODY_PARAMETERS
+                  + ((("capstan_friction", 1),) if capstan else ()))
+
+
+def body_rows(theta: Layout) -> slice:
+    """The rows of theta_x (10) in the estimates' layout ``theta`` (`theta_layout`)."""
+    return slice(theta.rows[BODY_PARAMETERS[0][0]].start, theta.rows[BODY_PARAMETERS[-1][0]].stop)
+
+
+#: The adaptive law's scalar settings (`systems.adaptive`; indexed with ``AS_*``): lambda0 of
+#: eq. 18, mu of the dry friction tanh(mu q_dot), g, s_x unit-consistent (1) or as printed (0), T.
+ADAPTIVE_SETTINGS = Layout((("lambda0", 1), ("friction_mu", 1), ("gravity", 1), ("unit_consistent", 1),
+                            ("period", 1)))
+AS_LAMBDA0, AS_MU, AS_GRAVITY, AS_UNIT_CONSISTENT, AS_PERIOD = (ADAPTIVE_SETTINGS.rows[name].start
+                                                                for name in ADAPTIVE_SETTINGS.names)
+
+
 # --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------
 
 #: The prediction state of composite adaptation, in order: a started flag; the last sample's
@@ -298,6 +336,20 @@ PREDICTION_FIELDS = ("prediction_started", "twist_before", "qdot_before", "wrenc
 #: The composite controller's stacked input adds the cable-tension sensors' readings.
 COMPOSITE_INPUT_FIELDS = MEASURED_FIELDS + ("measured_tensions",)
 MEASURED_TENSIONS = COMPOSITE_INPUT_FIELDS.index("measured_tensions")
+
+
+def composite_settings(num_cables: int) -> Layout:
+    """The composite law's settings (indexed with ``CS_*``): kappa, the filter's beta = exp(-a T)
+    and rate (1 - beta) / T (`prediction_error.filter_coefficients`), the motor inertias I_m."""
+    return Layout((("kappa", 1), ("beta", 1), ("rate", 1), ("motor_inertia", int(num_cables))))
+
+
+CS_KAPPA, CS_BETA, CS_RATE, CS_MOTOR_INERTIA = (composite_settings(1).rows[name].start
+                                                for name in composite_settings(1).names)
+#: The capstan estimate's settings (`systems.composite.CapstanEstimate`; ``CP_*``): the sign s
+#: of its term (`_composite_kernels.CAPSTAN_OFF`: none), the sliding speed v0, compensate (1).
+CAPSTAN_SETTINGS = Layout((("sign", 1), ("sliding_speed", 1), ("compensate", 1)))
+CP_SIGN, CP_SLIDING_SPEED, CP_COMPENSATE = (CAPSTAN_SETTINGS.rows[name].start for name in CAPSTAN_SETTINGS.names)
 
 
 def prediction_parts(num_cables: int) -> tuple:

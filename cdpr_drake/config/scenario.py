@@ -132,21 +132,27 @@ class NominalConfig:
     viscous: list[float] = per_cable_field(0.03)
     dry: list[float] = per_cable_field(1.2)
     mu: float = FRICTION_MU
+    # The believed motor-side winch inertia I_m [kg m^2], fed forward as I_m q_ddot_d (eq. 10 with
+    # I_m kept; `systems.feedforward`): one value, or one per cable. 0: neglected, as the paper
+    # does (Section III). `cdpr-drake plan` writes the robot's (its plan assumes the motors pay it).
+    motor_inertia: list[float] = per_cable_field(0.0)
 
 
 @dataclasses.dataclass
 class DampingConfig:
     """Active damping of the cable-motor mode from the tension sensors (`active_damping`, eq.
-    D2): a shift of each motor's reference from its cable's measured tension, by a block of its
-    own (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
+    D2): a shift of each motor's reference from its cable's measured tension, closed inside the
+    controller's update (`systems.tension_damping`). The defaults were designed on the linearised CoGiRo of
     scenarios/cogiro_realistic.yaml with the controller's kd raised to 7 N m s/rad
     (docs/studies/damping.md)."""
 
     # a_t [-]: the motor's reference pays out (as a torque of r a_t per newton through the PD)
     # when its cable's tension rises above its recent level.
     tension_gain: float = 6.0
-    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds).
-    high_pass: float = 0.2
+    # f_l [Hz]: the corner of that yield's high-pass (below it the PD's static stiffness holds;
+    # the higher, the less of the planned motion's tension changes it yields to, and the less
+    # it damps: docs/studies/damping.md).
+    high_pass: float = 0.3
     # b [s]: the gain of the tension's rate (a torque of r b per N/s).
     rate_gain: float = 0.1
     # f_f [Hz]: the corner of the second-order low-pass on the tension (bounds the sensor noise

@@ -11,7 +11,7 @@ from ..stretch import STRETCH_OFF, CableStretchBelief
 from ..dynamics import S_X_FORMS
 from ..model import CdprModel
 from .controller import CONTROL_PERIOD, CdprController, ControlLaw, PdGains
-from .feedforward import NominalDynamics
+from .feedforward import NominalDynamics, add_winch_inertia
 
 
 
@@ -39,7 +39,7 @@ class AdaptationGains:
             raise ValueError(f"s_x_form: {self.s_x_form!r} given; one of {S_X_FORMS} allowed")
         if not (np.isfinite(self.lambda0) and self.lambda0 > 0):
             raise ValueError(f"lambda0: {self.lambda0!r} given; a positive gain required")
-        n = 2 * m + 10
+        n = layouts.theta_layout(m).size
         out = []
         for name in ("gamma", "lower", "upper", "delta"):
             value = np.array(getattr(self, name), dtype=float)
@@ -64,7 +64,11 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     theta_x (eq. 30). Updates theta_dot = Gamma phi through Khalil's smooth projection
     (eq. 19, 31) with phi_q = +Y_q^T s_q, phi_x = +Y_x^T s_x: with e = desired - actual, this
     sign reduces the error (the printed minus fits the opposite error convention).
-    Extra output port ``parameter_estimates`` (2m + 10).
+    Extra output port ``parameter_estimates`` (`layouts.theta_layout`, 2m + 10).
+
+    With ``capstan`` (a `composite.CapstanEstimate`) theta carries the drawing-point friction
+    mu as its last estimate, which this law's tracking term does not move (its regressor is 0):
+    the composite law's prediction term adapts it.
 
     With ``elasticity`` (a `stretch.CableStretchBelief`; None: rigid cables, the paper's law) the
     law is stretch-aware (`stretch`, eq. S1-S8): its forward kinematics fits the chords the
@@ -77,7 +81,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
                  period: float = CONTROL_PERIOD, initial_pose=None,
-                 elasticity: CableStretchBelief | None = None):
+                 elasticity: CableStretchBelief | None = None, capstan=None):
         self.model = model
         self.nominal = nominal
         self.adaptation = adaptation
@@ -88,21 +92,28 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             self.believed, self.stretch = np.zeros((m, layouts.STRETCH_CABLES.size)), STRETCH_OFF.copy()
         else:
             self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
-        self._gamma, self._lower, self._upper, self._delta = adaptation.checked(m)
+        self.theta = layouts.theta_layout(m, capstan=capstan is not None)
+        bounds = adaptation.checked(m)
+        self.motor_inertia = nominal.believed_motor_inertia(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
-        self._theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
+        theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
+        if capstan is not None:
+            bounds = [np.append(v, e) for v, e in zip(bounds, (capstan.gamma, capstan.lower, capstan.upper,
+                                                                capstan.delta))]
+            theta0 = np.append(theta0, capstan.initial)
+        self._gamma, self._lower, self._upper, self._delta = bounds
+        self._theta0 = theta0
         outside = (self._theta0 < self._lower) | (self._theta0 > self._upper)
         if np.any(outside):
             raise ValueError(f"adaptation bounds: initial estimates {self._theta0[outside].tolist()} "
                              f"(indices {np.flatnonzero(outside).tolist()}) lie outside [a, b]")
-        # the compiled update's constants: [gamma, lower, upper, delta] per estimate and
-        # (lambda0, mu, g, unit-consistent s_x (1) or as printed (0), dt)
+        # the compiled update's constants: [gamma, lower, upper, delta] per estimate, the settings
         self.bounds = np.ascontiguousarray(np.vstack((self._gamma, self._lower, self._upper, self._delta)),
                                            dtype=np.float64)
-        self.settings = np.array([adaptation.lambda0, nominal.mu, nominal.gravity,
-                                  1.0 if adaptation.s_x_form == "unit_consistent" else 0.0, self.period],
-                                 dtype=np.float64)
+        self.settings = layouts.ADAPTIVE_SETTINGS.stack(
+            lambda0=adaptation.lambda0, friction_mu=nominal.mu, gravity=nominal.gravity,
+            unit_consistent=1.0 if adaptation.s_x_form == "unit_consistent" else 0.0, period=self.period)
 
     def initial_state(self) -> dict:
         state = {"parameter_estimates": self._theta0}
@@ -118,8 +129,7 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         """The platform parameters of the reference side's model tensions (eq. S8 of `stretch`):
         the initial estimates theta_x(0), not the adapted ones, whose changes the references
         would feed back into the adaptation (docs/studies/true_pose.md)."""
-        m = self.model.num_cables
-        return np.ascontiguousarray(self._theta0[2 * m:2 * m + 10])
+        return np.ascontiguousarray(self._theta0[layouts.body_rows(self.theta)])
 
     def stretch_rows(self, state: layouts.Layout) -> np.ndarray:
         """The offsets of `layouts.STRETCH_FIELDS` in the controller's state ``state`` (zeros
@@ -128,27 +138,40 @@ class DualSpaceAdaptiveLaw(ControlLaw):
             return np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64)
         return state.offsets(layouts.STRETCH_FIELDS)
 
+    def belief(self, state: layouts.Layout) -> tuple:
+        """The believed plant as the compiled updates take it: the stretch model (believed
+        constants, settings, the offsets of its parts in the controller's state ``state``,
+        `model_theta`) and the believed winch inertias."""
+        return self.believed, self.stretch, self.stretch_rows(state), self.model_theta(), self.motor_inertia
+
     def feedforward(self, sample, state):
         """eq. 14-30 (`_kernels.adaptive_law_into`: lambda, s_q, q_dot_r, e_x = -J^+ R e_q, x_dot_r,
         x_ddot_r, s_x, Y_q, Y_x, tau_ff = Y_q theta_q, f_ff = Y_x theta_x, phi = [Y_q^T s_q;
-        Y_x^T s_x]), then the projected step of eq. 19, 31 (`projection.projected_step`).
+        Y_x^T s_x]; with a believed winch inertia tau_ff += I_m q_ddot_d, `feedforward` (F2)), then
+        the projected step of eq. 19, 31 (`projection.projected_step`).
         Refused with ``elasticity``: the stretch-aware sample is the compiled update's."""
+        theta = state["parameter_estimates"]
+        _, f_ff, tau_ff, phi = self.direction(sample, theta)
+        add_winch_inertia(self.model, self.motor_inertia, sample, tau_ff)
+        theta[:] = projection.projected_step(
+            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
+        return f_ff, tau_ff
+
+    def direction(self, sample, theta) -> tuple:
+        """(-J^+ R, f_ff, tau_ff, phi) of eq. 14-30 at the estimates ``theta``
+        (`_kernels.adaptive_law_into`; phi of the capstan's estimate 0)."""
         if self.elasticity is not None:
             raise ValueError("elasticity: the stretch-aware law has no generic update (compiled=False); "
                              "its forward kinematics and references are the compiled update's")
         m = self.model.num_cables
         f64 = _kernels.as_f64
-        theta = state["parameter_estimates"]
         to_x = sample.jacobian_pinv_r(self.model.winch_ratios)                      # -J^+ R
-        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.empty(theta.shape[0])
+        f_ff, tau_ff, phi = np.empty(6), np.empty(m), np.zeros(theta.shape[0])
         _kernels.adaptive_law_into(
             to_x, f64(self.model.winch_ratios), f64(sample.e_q), f64(sample.edot_q), f64(sample.qdot),
-            f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d), f64(theta),
-            float(self.adaptation.lambda0), float(self.nominal.mu), float(self.nominal.gravity),
-            self.adaptation.s_x_form == "unit_consistent", f_ff, tau_ff, phi)
-        theta[:] = projection.projected_step(
-            theta, phi, self._gamma, self._lower, self._upper, self._delta, self.period)
-        return f_ff, tau_ff
+            (f64(sample.qdot_d), f64(sample.twist_d), f64(sample.accel_d)), f64(theta), self.settings,
+            f_ff, tau_ff, phi)
+        return to_x, f_ff, tau_ff, phi
 
     def compiled_update(self, constants):
         """`feedforward`, the projected step and the PD wrench in one compiled call
@@ -156,15 +179,14 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         raises the validated error)."""
         cables, fk, bounds, settings, generic = (constants.cables, constants.fk, self.bounds,
                                                  self.settings, constants.generic)
-        believed, stretch, srows = self.believed, self.stretch, self.stretch_rows(constants.state)
-        theta_x = self.model_theta()
+        belief = self.belief(constants.state)
         inputs = constants.inputs.offsets(layouts.MEASURED_FIELDS if self.elasticity is None
                                           else layouts.STRETCH_INPUT_FIELDS)
         rows = constants.state.offsets(layouts.ADAPTIVE_FIELDS)
 
         def update(measured, state):
-            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, believed, stretch,
-                                             srows, theta_x, measured, state) != 0:
+            if _kernels.adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, measured,
+                                             state) != 0:
                 if self.elasticity is not None:
                     refuse_sample(measured[constants.inputs.rows["measured_tensions"]], "stretch-aware update")
                 generic(measured, state)
@@ -184,11 +206,11 @@ def refuse_sample(tensions, what: str) -> None:
 
 class DualSpaceAdaptive(CdprController):
     """The dual-space adaptive controller (`DualSpaceAdaptiveLaw`). Extra output port
-    ``parameter_estimates`` (2m + 10)."""
+    ``parameter_estimates`` (`layouts.theta_layout`); ``damping``: the active damping of `CdprController`."""
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, *, adaptation: AdaptationGains,
                  gains: PdGains, period: float = CONTROL_PERIOD, initial_pose=None,
-                 name: str = "controller", elasticity: CableStretchBelief | None = None):
+                 name: str = "controller", elasticity: CableStretchBelief | None = None, damping=None):
         super().__init__(model, DualSpaceAdaptiveLaw(model, nominal, adaptation, period=period,
                                                      initial_pose=initial_pose, elasticity=elasticity),
-                         gains=gains, period=period, initial_pose=initial_pose, name=name)
+                         gains=gains, period=period, initial_pose=initial_pose, name=name, damping=damping)

@@ -49,6 +49,7 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer
 from .. import _kernels, dynamics, kinematics, layouts
 from ..model import CONTROL_PERIOD, CdprModel, per_cable
 from .ports import port_getters
+from .tension_damping import TensionDamping
 
 #: The outputs of the controller port contract (module docstring), every controller's.
 CONTRACT_OUTPUTS = tuple(f for f in layouts.CONTROLLER_FIELDS if f not in layouts.CONTROLLER_INTERNAL)
@@ -87,6 +88,10 @@ class Sample:
     wrench_matrix: np.ndarray   # W = -J^T at `pose`
     e_q: np.ndarray             # q_d - q
     edot_q: np.ndarray          # q_dot_d - q_dot
+    # the law's extra inputs by name (`ControlLaw.extra_inputs`), and the controller's state
+    # before this sample by name (`layouts.CONTROLLER_FIELDS`: held outputs, pose estimates)
+    inputs: dict = dataclasses.field(default_factory=dict)
+    held: dict = dataclasses.field(default_factory=dict)
 
     def jacobian_pinv_r(self, r) -> np.ndarray:
         """-J^+ R (6 x m): maps joint errors to operational errors, e_x = -J^+ R e_q (Section V-B
@@ -160,11 +165,16 @@ class ControlLaw:
 class CdprController(Diagram):
     """A joint-space controller (Fig. 3 and 4): FK, errors, f_PD, held outputs, and the
     feedforward of its `ControlLaw` ``law`` (module docstring). ``compiled=False`` runs the
-    generic update even when the law has a compiled one."""
+    generic update even when the law has a compiled one. ``damping`` (a
+    `systems.tension_damping.TensionDamping`; None: none) closes the active damping of eq.
+    D2-D4 in the same update, before the law's, on the law's input with its desired motor
+    angles shifted: extra input ``measured_tensions`` (shared with a law that reads it), extra
+    outputs ``damping_torque`` (added to the motor torques) and the other parts of
+    `layouts.damping_parts`."""
 
     def __init__(self, model: CdprModel, law: ControlLaw, *, gains: PdGains,
                  period: float = CONTROL_PERIOD, initial_pose=None, name: str = "controller",
-                 compiled: bool = True):
+                 compiled: bool = True, damping: TensionDamping | None = None):
         super().__init__()
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"period: {period!r} given; a positive period in seconds required")
@@ -183,33 +193,24 @@ class CdprController(Diagram):
             r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=self.kp, kd=self.kd)
         self._fk = np.array([kinematics.FK_STEP_TOLERANCE, FK_RESIDUAL_TOLERANCE,
                              kinematics.FK_MAX_ITERATIONS], dtype=np.float64)
-        extra_inputs = law.extra_inputs()
+        extra_inputs = self._extra_inputs_of(law, damping)
+        self._extra_inputs = tuple(extra_inputs)
         self.inputs_layout = inputs = layouts.measured_layout(m).extended(*extra_inputs.items())
-        # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
-        theta0 = dynamics.to_base_frame(dynamics.body_parameters(
-            model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
-        # the one state group (`layouts.controller_layout`): the outputs, the sample before's
-        # estimate (the FK warm start), then the law's own state
-        initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
-                   "joint_feedforward": np.zeros(m), "pose_estimate": pose0,
-                   "fk_failures": np.zeros(1), "pose_before": pose0}
-        own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
-        clash = sorted(set(own) & set(initial))
-        if clash:
-            raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
-        initial.update(own)
+        initial, own, self._own = self._initial_state(law, pose0, damping)
         self.layout = layout = layouts.controller_layout(m, ((key, value.size) for key, value in own.items()))
         self.state_rows = layout.rows
-        self._own = tuple(own)
         update = law.compiled_update(UpdateConstants(self._cables, self._fk, inputs, layout, self.period,
                                                      self._update)) if compiled else None
         self.compiled = update is not None
+        update = update or self._update
+        if damping is not None:
+            update = damping.wrap(update, model, self.kp, self.period, inputs, layout)
 
         builder = DiagramBuilder()
         mux = builder.AddNamedSystem("inputs", Multiplexer(
             [m, m, layouts.desired_layout(m).size] + list(extra_inputs.values())))
         self._leaf = leaf = builder.AddNamedSystem("control_law", _ControlLaw(
-            inputs.size, layout.stack(**initial), self.period, update or self._update))
+            inputs.size, layout.stack(**initial), self.period, update))
         split = builder.AddNamedSystem("outputs", Demultiplexer(layout.sizes))
         builder.Connect(mux.get_output_port(), leaf.get_input_port())
         builder.Connect(leaf.get_output_port(), split.get_input_port())
@@ -222,8 +223,49 @@ class CdprController(Diagram):
         self.set_name(name)
         for port_name in extra_inputs:       # the law's own ports: getters of this instance
             setattr(self, f"get_{port_name}_input_port", functools.partial(self.GetInputPort, port_name))
-        for key in self._own:
+        for key in own:
             setattr(self, f"get_{key}_output_port", functools.partial(self.GetOutputPort, key))
+
+    def _extra_inputs_of(self, law: ControlLaw, damping) -> dict:
+        """The input ports after the contract's, name -> size: the law's (`ControlLaw.extra_inputs`)
+        and, with ``damping``, ``measured_tensions`` (shared with a law that reads it)."""
+        m = self.model.num_cables
+        extra_inputs = law.extra_inputs()
+        if damping is None:
+            return extra_inputs
+        if not isinstance(damping, TensionDamping):
+            raise ValueError(f"damping: {type(damping).__name__} given; a TensionDamping or None required")
+        damping.checked(m)
+        if extra_inputs.get("measured_tensions", m) != m:
+            raise ValueError(f"extra_inputs: measured_tensions of size {extra_inputs['measured_tensions']}; "
+                             f"{m} with damping")
+        return {**extra_inputs, "measured_tensions": m}
+
+    def _initial_state(self, law: ControlLaw, pose0, damping) -> tuple[dict, dict, tuple]:
+        """(the one state group's initial values by name, its parts after the contract's by name,
+        the law's own of them (handed to its feedforward)): the outputs, the sample before's
+        estimate (the FK warm start), then the law's own state and the damping's
+        (`layouts.controller_layout`)."""
+        model = self.model
+        # Before the first sample the robot is taken to be holding its (CAD) platform at rest.
+        theta0 = dynamics.to_base_frame(dynamics.body_parameters(
+            model.platform_mass, model.platform_com, model.platform_inertia), kinematics.rotation(pose0[3:6]))
+        initial = {"wrench_command": -dynamics.gravity_wrench(theta0, model.gravity),
+                   "joint_feedforward": np.zeros(model.num_cables), "pose_estimate": pose0,
+                   "fk_failures": np.zeros(1), "pose_before": pose0}
+        own = {key: np.array(value, dtype=float).reshape(-1) for key, value in law.initial_state().items()}
+        law_parts = tuple(own)
+        if damping is not None:
+            term = damping.initial_state(model.num_cables, self.period)
+            clash = sorted(set(own) & set(term))
+            if clash:
+                raise ValueError(f"initial_state: {clash} given; names other than the damping's "
+                                 f"{sorted(term)} required")
+            own.update(term)
+        clash = sorted(set(own) & set(initial))
+        if clash:
+            raise ValueError(f"initial_state: {clash} given; names other than {sorted(initial)} required")
+        return {**initial, **own}, own, law_parts
 
     def state_vector(self, context) -> np.ndarray:
         """A copy of the one discrete state group (rows: `state_rows`) in a context of this
@@ -254,16 +296,13 @@ class CdprController(Diagram):
         # failure hold the last good estimate (and warm start); the caller counts it
         pose = state[self.state_rows["pose_estimate"]].copy()
         before = state[self.state_rows["pose_before"]].copy()
-        Q, qb, lengths, unit, jac = (np.empty((3, 3)), np.empty((m, 3)), np.empty(m),
-                                     np.empty((m, 3)), np.empty((m, 6)))
-        c = self._cables
-        converged = _kernels.measure_into(
-            np.ascontiguousarray(c[:, 0:3]), np.ascontiguousarray(c[:, 3:6]), c[:, 6].copy(),
-            c[:, 7].copy(), _kernels.as_f64(q), self._fk[0], self._fk[1], int(self._fk[2]), pose,
-            before, Q, qb, lengths, unit, jac)
+        converged, Q, qb, lengths, unit, jac = _kernels.measure_into(self._cables, _kernels.as_f64(q), self._fk,
+                                                                     pose, before)
         geometry = kinematics.CableGeometry(Q, qb, lengths, unit, jac)
         sample = Sample(q, qdot, pose_d, twist_d, accel_d, q_d, qdot_d, pose, geometry,
-                        -geometry.jacobian.T, q_d - q, qdot_d - qdot)
+                        -geometry.jacobian.T, q_d - q, qdot_d - qdot,
+                        {name: measured[rows[name]] for name in self._extra_inputs},
+                        {name: state[self.state_rows[name]].copy() for name in layouts.CONTROLLER_FIELDS})
         return sample, bool(converged)
 
     def pd_wrench(self, sample: Sample) -> np.ndarray:
