@@ -231,6 +231,7 @@ def test_bad_capstan_estimate_raises(field, value, model, nominal):
         with_capstan(model, nominal, dataclasses.replace(estimate("drum"), **{field: value}))
 
 
+@pytest.mark.xdist_group("composite on the realistic file")   # minutes of simulation: a parallel unit of its own
 def test_on_the_realistic_file_the_estimate_beats_the_adaptive_law():
     """The shipped cogiro_realistic.yaml (sensors at the drum, mu = 0.08), its first 25 s (start,
     first motions, the lift): the composite entry, which estimates mu, tracks with < 0.6 times

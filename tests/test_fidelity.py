@@ -82,26 +82,30 @@ def test_changes_of_every_cell_are_percent_of_the_reference():
     assert lines[3].split("|")[3].strip() == f"{100 * (PAPER_TABLE_I['pd']['max_pte_mm'] - 2) / 2:+.0f}"
 
 
-def test_shipped_table_matches_a_rerun_of_two_of_its_rows(study):
+#: The study's controllers, the paper's three: one test (and one parallel unit) each.
+STUDY_CONTROLLERS = ("pd", "feedforward", "adaptive")
+
+
+@pytest.mark.parametrize("controller", [pytest.param(c, marks=pytest.mark.xdist_group(f"fidelity rerun {c}"))
+                                        for c in STUDY_CONTROLLERS])
+def test_shipped_table_matches_a_rerun_of_two_of_its_rows(study, controller):
     """Two whole rows of the shipped ablation table (docs/fidelity/ablation.csv, the README's),
-    re-run at the full 60 s: the reference row (the rigid paper scenario) and the drawing-point
-    friction at mu 0.16, each for the three controllers (6 runs of the rigid plant, ~40 s).
-    Every one of the 2 x 12 shipped cells equals the re-run's to 1e-9, and each shipped change
-    is 100 (case - rigid) / rigid of the re-run values. The elastic rows cost ~2x a run each
-    and are checked by the same code path, not re-run here."""
+    re-run at the full 60 s for one controller: the reference row (the rigid paper scenario) and
+    the drawing-point friction at mu 0.16 (2 runs of the rigid plant). Every one of the 2 x 4
+    shipped cells of the controller equals the re-run's to 1e-9, and each shipped change is
+    100 (case - rigid) / rigid of the re-run values. The elastic rows cost ~2x a run each and
+    are checked by the same code path, not re-run here."""
+    assert tuple(study.controllers) == STUDY_CONTROLLERS
     errors, shipped = fidelity.read_table_csv(SHIPPED)
     by_id = {c.case_id: c for c in study.cases}
     rows = ("rigid_paper_scenario", "drawing_point_friction_mu_0_16")
     values = {}
     for case_id in rows:
-        scenario = fidelity.case_scenario(study, by_id[case_id])
-        runs = []
-        for controller in study.controllers:
-            run = simulate(scenario, controller=controller)
-            assert run.status == "complete"
-            runs.append({"controller": controller, "status": run.status, **run.metrics})
-        values[case_id] = fidelity.cell_values(runs, fidelity.ERROR_PREFIXES[errors])
-    assert len(values[rows[1]]) == 12
+        run = simulate(fidelity.case_scenario(study, by_id[case_id]), controller=controller)
+        assert run.status == "complete"
+        values[case_id] = fidelity.cell_values([{"controller": controller, "status": run.status, **run.metrics}],
+                                               fidelity.ERROR_PREFIXES[errors])
+    assert len(values[rows[1]]) == 4
     change = fidelity.changes(values[rows[1]], values[rows[0]])
     for cell, value in values[rows[1]].items():
         rigid = values[rows[0]][cell]

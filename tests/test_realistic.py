@@ -8,6 +8,7 @@ within the suite's budget; the 60 s figures are in the README.
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from cdpr_drake import kinematics
 from cdpr_drake.config import build_model, default_scenario_path, load_scenario
@@ -48,6 +49,7 @@ def test_stiff_cables_give_the_rigid_plants_table_i():
     assert worst[1e10] < worst[1e9]
 
 
+@pytest.mark.xdist_group("realistic step halving")   # minutes of simulation: a parallel unit of its own
 def test_halving_the_step_of_the_realistic_plant_changes_table_i_by_less_than_one_percent():
     """The realistic scenario's whole 60 s run (its Table I), adaptive controller: the plant at
     0.25 ms instead of 0.5 ms (the controller stays at 2 kHz). Every Table I metric, true and
