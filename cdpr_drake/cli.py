@@ -470,7 +470,7 @@ def cmd_sweep(args) -> int:
                                controller_module=module)
     except SweepError as e:
         print(f"cdpr-drake: sweep refused: {e}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     print(format_summary(result.summary))
     statuses = [r["status"] for r in result.rows]
     bad = sum(s not in COMPLETED for s in statuses)
