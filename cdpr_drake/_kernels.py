@@ -39,12 +39,13 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
                       DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
-                      MEASURED_KNOWN_PAYLOAD, MEASURED_POSE_D,
+                      MEASURED_KNOWN_PAYLOAD, MEASURED_KNOWN_PAYLOAD_RATES, MEASURED_POSE_D,
                       MEASURED_Q, MEASURED_QDOT, MEASURED_QDOT_D, MEASURED_Q_D, MEASURED_TENSIONS,
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      PS_TIME_STEP, S_FILTERED, S_FILTERED_TENSIONS, S_HOMING, S_MODEL_TENSIONS, S_STARTED,
+                      S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1437,7 +1438,8 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
     (the platform-side tensions, ``payload_x``): with the payload schedule known
     (``stretch[STRETCH_PAYLOAD]``), ``payload_x`` (10) receives the carried
     payload's theta_p,x (eq. S9 of `stretch`) and the feedforward is f_ff = Y_x (theta_x +
-    theta_p,x) (eq. S10); otherwise ``payload_x`` is left as it is."""
+    theta_p,x) (eq. S10); otherwise ``payload_x`` is left as it is. With the transfer's rates
+    told (``stretch[STRETCH_TRANSFER]``) tau_ff also gets I_m D_ddot / r (eq. S15)."""
     m = cables.shape[0]
     stretch = belief[1]
     tensions, payload_x = loads
@@ -1446,12 +1448,13 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
     accel_d = _part(measured, inputs, MEASURED_ACCEL_D, 6)
     theta = _part(s, rows, CTRL_ESTIMATES, phi.shape[0])
     to_x = np.empty((6, m))
+    qddot_s = np.zeros(m)
     if stretch[STRETCH_ON] == 0.0:
         _, jac, e_q, edot_q = _controller_measure(cables, fk, inputs, rows, measured, s)
         qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m).copy()
     else:
-        jac, e_q, edot_q, qdot_d, ok = _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions,
-                                                        measured, s, payload_x)
+        jac, e_q, edot_q, qdot_d, qddot_s, ok = _stretch_measure(cables, fk, inputs, rows, settings, belief,
+                                                                 tensions, measured, s, payload_x)
         if not ok:
             return jac, e_q, edot_q, to_x, False
         if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S10: the estimates plus the known payload
@@ -1462,6 +1465,9 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
         return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, (qdot_d, twist_d, accel_d), theta, settings,
                       f_ff, tau_ff, phi)
+    if stretch[STRETCH_TRANSFER] != 0.0:   # eq. S15: the winches accelerate the stretch they wind in
+        for i in range(m):
+            tau_ff[i] += belief[4][i] * qddot_s[i]
     return jac, e_q, edot_q, to_x, True
 
 
@@ -1521,10 +1527,11 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
 #: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
-#: (eq. S9-S11; the input ``known_payload`` read).
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload")
+#: (eq. S9-S11; the input ``known_payload`` read), and the reference stretch's rate and
+#: acceleration from the told transfer (eq. S14-S15; the input ``known_payload_rates`` read).
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "transfer")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
- STRETCH_PAYLOAD) = range(len(STRETCH_SETTINGS))
+ STRETCH_PAYLOAD, STRETCH_TRANSFER) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1559,8 +1566,17 @@ def low_pass(filtered, value, beta, started):
 
 
 @_jit
-def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, measured, inputs, s, q_ref,
-                            qdot_ref):
+def stretch_slopes(EA, stretched, tension):
+    """The partial derivatives of eq. S2's s = (l + d) t / (EA + t) (eq. S14-S15 of `stretch`):
+    (ds/dt, ds/d(l + d), d2s/dt2) = ((l + d) EA / (EA + t)^2, t / (EA + t), -2 (l + d) EA /
+    (EA + t)^3), ``stretched`` = l + d."""
+    total = EA + tension
+    by_tension = stretched * EA / (total * total)
+    return by_tension, tension / total, -2.0 * by_tension / total
+
+
+@_jit
+def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, measured, inputs, s, refs, transfer):
     """Eq. S6-S8 of `stretch`: the references q_d' = q_d + D / r and q_dot_d' = q_dot_d +
     a (D - H[D]) / r (``filtered`` = H[D], advanced here; rate 0 at the first sample) with
     D = s_d - s_h, s_d = S2 at the chord l_d = l0 - r q_d under the tensions
@@ -1572,43 +1588,72 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     J)^-1, W = -J^T at the pose estimate (``jac``), t_TD the input ``distributed_tensions``; H_T
     (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
     ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
-    its parts at ``inputs``). False if J^T J is singular."""
+    its parts at ``inputs``). ``refs`` = (q_d', q_dot_d', q_ddot_s) written here.
+
+    With the transfer's rates told (``belief[1][STRETCH_TRANSFER]``; ``transfer`` = theta_p,x
+    and its first and second time derivatives, base frame) the rate is eq. S14 instead, the
+    told payload's tensions v = W^+ Y_x theta_p,x differentiated exactly and the rest w = t_d - v
+    by the dirty derivative (H[w]: the part ``filtered_reference_tensions``):
+        t_d_dot = a (w - H[w]) + W^+ Y_x theta_p,x_dot,
+        D_dot = (ds/dt) t_d_dot - (ds/d(l + d)) r q_dot_d,
+    and q_ddot_s = D_ddot / r = ((ds/dt) W^+ Y_x theta_p,x_ddot + (d2s/dt2) t_d_dot^2) / r
+    (eq. S15; 0 without the rates; `stretch_slopes`). False if J^T J is singular."""
     believed, stretch, srows = belief[0], belief[1], belief[2]
+    q_ref, qdot_ref, qddot_ref = refs
     m = cables.shape[0]
     twist_d, accel_d = _part(measured, inputs, MEASURED_TWIST_D, 6), _part(measured, inputs, MEASURED_ACCEL_D, 6)
     q_d, qdot_d = _part(measured, inputs, MEASURED_Q_D, m), _part(measured, inputs, MEASURED_QDOT_D, m)
     distributed = _part(measured, inputs, MEASURED_DISTRIBUTED, m)
     started = s[srows[S_STARTED]] != 0.0
+    told = stretch[STRETCH_TRANSFER] != 0.0
     homing, filtered = _part(s, srows, S_HOMING, m), _part(s, srows, S_FILTERED, m)
     filtered_tensions, filtered_model = _part(s, srows, S_TENSIONS, m), _part(s, srows, S_MODEL_TENSIONS, m)
     Y = np.empty((6, 10))
     platform_regressor_into(twist_d, accel_d, twist_d, gravity, Y)
-    y = np.empty(6)
+    # columns: f_d - W t_TD, then (told) Y_x theta_p,x and its two time derivatives
+    y = np.zeros((6, 4 if told else 1))
     for k in range(6):
         acc = 0.0
         for j in range(10):
             acc += Y[k, j] * theta_x[j]
         for i in range(m):
             acc += jac[i, k] * distributed[i]       # f_d - W t_TD
-        y[k] = acc
+        y[k, 0] = acc
+        if told:
+            for c in range(3):
+                for j in range(10):
+                    y[k, 1 + c] += Y[k, j] * transfer[c][j]
     N = np.empty((6, 6))
     gram_into(jac, N)
-    if not lu_solve_vector(N, y):
+    if not lu_solve(N, y):
         return False
     beta, rate, slow = stretch[STRETCH_BETA], stretch[STRETCH_RATE], stretch[STRETCH_BETA_SLOW]
     for i in range(m):
         acc = 0.0
         for k in range(6):
-            acc += jac[i, k] * y[k]
+            acc += jac[i, k] * y[k, 0]
         t_m = distributed[i] - acc
         filtered_tensions[i] = low_pass(filtered_tensions[i], tensions[i], slow, started)
         filtered_model[i] = low_pass(filtered_model[i], t_m, slow, started)
         t_d = filtered_tensions[i] + t_m - filtered_model[i]
         r = cables[i, COL_R]
-        D = stretch_of_stretched(believed[i, COL_BELIEVED_EA],
-                                 cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE],
-                                 t_d) - homing[i]
-        D_dot = rate * (D - filtered[i]) if started else 0.0
+        stretched = cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE]
+        D = stretch_of_stretched(believed[i, COL_BELIEVED_EA], stretched, t_d) - homing[i]
+        qddot_ref[i] = 0.0
+        if told:    # eq. S14-S15
+            v = np.zeros(3)     # W^+ Y_x of theta_p,x, of its rate and of its acceleration
+            for c in range(3):
+                for k in range(6):
+                    v[c] -= jac[i, k] * y[k, 1 + c]
+            rest = _part(s, srows, S_FILTERED_TENSIONS, m)
+            w_dot = rate * (t_d - v[0] - rest[i]) if started else 0.0
+            rest[i] = low_pass(rest[i], t_d - v[0], beta, started)
+            by_tension, by_length, curvature = stretch_slopes(believed[i, COL_BELIEVED_EA], stretched, t_d)
+            t_dot = w_dot + v[1]
+            D_dot = by_tension * t_dot - by_length * r * qdot_d[i]
+            qddot_ref[i] = (by_tension * v[2] + curvature * t_dot * t_dot) / r
+        else:
+            D_dot = rate * (D - filtered[i]) if started else 0.0
         filtered[i] = low_pass(filtered[i], D, beta, started)
         q_ref[i] = q_d[i] + D / r
         qdot_ref[i] = qdot_d[i] + D_dot / r
@@ -1623,8 +1668,10 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     e_q_dot against the references of eq. S6-S8 (`stretch_references_into`, the estimates of
     ``s`` and the gravity of ``settings``). With the payload schedule known, ``payload_x`` <-
     theta_p,x of the input ``known_payload`` at the estimate's rotation (eq. S9) and the model
-    tensions are those of theta_x + theta_p,x (eq. S11). Returns (J, e_q, e_q_dot, q_dot_d', ok);
-    ok False if J^T J is singular."""
+    tensions are those of theta_x + theta_p,x (eq. S11); with the transfer's rates told too, the
+    rates of theta_p,x from the input ``known_payload_rates`` (eq. S14-S15). Returns (J, e_q,
+    e_q_dot, q_dot_d', q_ddot_s, ok), q_ddot_s the motor acceleration of the reference stretch
+    (eq. S15; 0 without the rates); ok False if J^T J is singular."""
     believed, stretch, srows, theta_x = belief[0], belief[1], belief[2], belief[3]
     m = cables.shape[0]
     q = _part(measured, inputs, MEASURED_Q, m)
@@ -1645,21 +1692,26 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
     model = theta_x
+    transfer = (payload_x, np.zeros(10), np.zeros(10))
     if stretch[STRETCH_PAYLOAD] != 0.0:
         to_base_frame_into(_part(measured, inputs, MEASURED_KNOWN_PAYLOAD, 10), Q, payload_x)
         model = theta_x.copy()
         for j in range(10):
             model[j] += payload_x[j]
-    q_ref = q_d.copy()
-    qdot_ref = qdot_d.copy()
+        if stretch[STRETCH_TRANSFER] != 0.0:   # theta_p,x is linear in theta_p: its rates rotate alike
+            rates = _part(measured, inputs, MEASURED_KNOWN_PAYLOAD_RATES, 20)
+            to_base_frame_into(rates[0:10], Q, transfer[1])
+            to_base_frame_into(rates[10:20], Q, transfer[2])
+    refs = (q_d.copy(), qdot_d.copy(), np.zeros(m))
     ok = True
     if stretch[STRETCH_REFERENCE] != 0.0:
         ok = stretch_references_into(cables, belief, jac, model, settings[AS_GRAVITY], tensions, measured,
-                                     inputs, s, q_ref, qdot_ref)
+                                     inputs, s, refs, transfer)
     s[srows[S_STARTED]] = 1.0
+    q_ref, qdot_ref, qddot_ref = refs
     e_q = np.empty(m)
     edot_q = np.empty(m)
     for i in range(m):
         e_q[i] = q_ref[i] - q[i]
         edot_q[i] = qdot_ref[i] - qdot[i]
-    return jac, e_q, edot_q, qdot_ref, ok
+    return jac, e_q, edot_q, qdot_ref, qddot_ref, ok

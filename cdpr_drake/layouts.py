@@ -380,16 +380,21 @@ MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
 #: parameters theta_p (10, platform frame, eq. 23) carried at each sample (eq. S9 of `stretch`).
 PAYLOAD_INPUT_FIELDS = STRETCH_INPUT_FIELDS + ("known_payload",)
 MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
+#: With the transfer's rates told too (``elasticity.transfer_rates``) it also reads theta_p's
+#: first and second time derivatives [theta_p_dot; theta_p_ddot] (20; eq. S14-S15 of `stretch`).
+TRANSFER_INPUT_FIELDS = PAYLOAD_INPUT_FIELDS + ("known_payload_rates",)
+MEASURED_KNOWN_PAYLOAD_RATES = TRANSFER_INPUT_FIELDS.index("known_payload_rates")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
-#: filters H_T of the platform-side tensions and of the model tensions, and the filter H of the
-#: reference stretch (eq. S3, S7-S8 of `stretch`).
+#: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
+#: reference stretch (eq. S3, S7-S8 of `stretch`) and, with the transfer's rates told, the filter
+#: H of the reference tensions less the told payload's (eq. S14).
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
-                  "filtered_reference_stretch")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED = (STRETCH_FIELDS.index(name)
-                                                                 for name in STRETCH_FIELDS)
+                  "filtered_reference_stretch", "filtered_reference_tensions")
+S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS = (
+    STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
 
 
 def stretch_parts(num_cables: int) -> tuple:
     """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m)))
+    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m)))

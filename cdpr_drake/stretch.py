@@ -1,7 +1,8 @@
 """Stretch-aware kinematics: what a controller believes about its cables' stretch (``elasticity``
 of the adaptive entries, off by default), derived in docs/theory/stretch.md: the stretch (S1-S3),
 the chords the encoders and the measured tensions imply (S4-S5), the motor references that
-wind in the stretch of the desired tensions (S6-S8) and the told payload schedule (S9-S13).
+wind in the stretch of the desired tensions (S6-S8), the told payload schedule (S9-S13) and its
+transfer's rates (S14-S15).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
@@ -37,6 +38,10 @@ class CableStretchBelief:
     tension_time_constant: float = 3.0
     # Told the scenario's payload schedule (as the plant carries it), fed forward (S9-S12).
     payload_schedule: bool = False
+    # Told the transfer's rates too (needs payload_schedule): the reference stretch's rate from
+    # them (S14) and its acceleration fed to the winches, I_m D_ddot / r with the believed
+    # nominal.motor_inertia (S15).
+    transfer_rates: bool = False
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
         """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
@@ -46,13 +51,17 @@ class CableStretchBelief:
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
-        schedule known (1/0)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta =
-        exp(-a T), rate = (1 - beta) / T, the step-invariant H(z) of eq. S7; or a ValueError
-        naming the field."""
+        schedule known (1/0), transfer rates (1/0)] of the compiled updates
+        (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
+        step-invariant H(z) of eq. S7; or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
-        for name in ("reference", "payload_schedule"):
+        for name in ("reference", "payload_schedule", "transfer_rates"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{field}.{name}: {getattr(self, name)!r} given; true or false required")
+        if self.transfer_rates and not (self.payload_schedule and self.reference):
+            raise ValueError(f"{field}.transfer_rates: true given with payload_schedule {self.payload_schedule} "
+                             f"and reference {self.reference}; it needs both true (the rates are the told "
+                             "transfer's, for the reference side)")
         a = self.rate_bandwidth
         if not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0):
             raise ValueError(f"{field}.rate_bandwidth: {a!r} given; a positive bandwidth [rad/s] required")
@@ -62,7 +71,8 @@ class CableStretchBelief:
         beta = math.exp(-a * period)
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0], dtype=np.float64)
+                         1.0 if self.payload_schedule else 0.0, 1.0 if self.transfer_rates else 0.0],
+                        dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").

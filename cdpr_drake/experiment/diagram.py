@@ -184,6 +184,8 @@ def _connect(builder, scenario: Scenario, model: CdprModel, blocks: dict, initia
         connect(td.get_tensions_output_port(), ctrl.GetInputPort("distributed_tensions"))
     if ctrl.HasInputPort("known_payload"):  # told the payload schedule (`stretch`, eq. S9)
         connect(blocks["payload_schedule"].get_payload_output_port(), ctrl.GetInputPort("known_payload"))
+    if ctrl.HasInputPort("known_payload_rates"):  # and its transfer's rates (`stretch`, eq. S14-S15)
+        connect(blocks["payload_schedule"].get_payload_rates_output_port(), ctrl.GetInputPort("known_payload_rates"))
     connect(ctrl.GetOutputPort("wrench_command"), td.get_wrench_input_port())
     connect(ctrl.GetOutputPort("pose_estimate"), td.get_pose_input_port())
     connect(td.get_tensions_output_port(), torque.get_tensions_input_port())

@@ -78,7 +78,10 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS`. With
     ``elasticity.payload_schedule`` the law also reads the input ``known_payload`` (10, the
     payload's parameters carried at each sample, platform frame) and adds them to its feedforward
-    and its reference side's model (eq. S9-S11). Its one path is the compiled update.
+    and its reference side's model (eq. S9-S11); with ``elasticity.transfer_rates`` also
+    ``known_payload_rates`` (20, the payload's first and second time derivatives), for the
+    reference stretch's rate and the winches' acceleration feedforward (eq. S14-S15). Its one
+    path is the compiled update.
     """
 
     def __init__(self, model: CdprModel, nominal: NominalDynamics, adaptation: AdaptationGains, *,
@@ -128,13 +131,18 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         if self.elasticity is None:
             return {}
         known = {"known_payload": 10} if self.elasticity.payload_schedule else {}
+        if self.elasticity.transfer_rates:
+            known["known_payload_rates"] = 20
         return {"measured_tensions": m, "distributed_tensions": m, **known}
 
     def input_fields(self, rigid: tuple) -> tuple:
         """The stacked input's parts the compiled update reads: ``rigid`` without ``elasticity``,
-        else `layouts.STRETCH_INPUT_FIELDS`, with the known payload `layouts.PAYLOAD_INPUT_FIELDS`."""
+        else `layouts.STRETCH_INPUT_FIELDS`, with the known payload `layouts.PAYLOAD_INPUT_FIELDS`,
+        with its rates `layouts.TRANSFER_INPUT_FIELDS`."""
         if self.elasticity is None:
             return rigid
+        if self.elasticity.transfer_rates:
+            return layouts.TRANSFER_INPUT_FIELDS
         return layouts.PAYLOAD_INPUT_FIELDS if self.elasticity.payload_schedule else layouts.STRETCH_INPUT_FIELDS
 
     def model_theta(self) -> np.ndarray:
