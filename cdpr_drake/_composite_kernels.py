@@ -19,14 +19,15 @@ import math
 import numpy as np
 
 from ._kernels import (STRETCH_ON, STRETCH_PAYLOAD, STRETCH_REFERENCE, _jit, _part, adaptive_finish_into,
-                       adaptive_sample_into, add_winch_inertia_into, low_pass, mat_vec_into, platform_regressor_into, wrap_angle, wrench_matrix_into)
+                       adaptive_sample_into, add_winch_inertia_into, friction_row, low_pass, mat_vec_into,
+                       platform_regressor_into, theta_row, wrap_angle, wrench_matrix_into)
 from .layouts import (AS_GRAVITY, AS_MU, AS_PERIOD, COL_A, COL_B, COL_INV_R, COL_R, CP_COMPENSATE, CP_SIGN,
                       CP_SLIDING_SPEED, CS_BETA, CS_KAPPA, CS_MOTOR_INERTIA, CS_RATE, CTRL_ESTIMATES,
                       CTRL_FEEDFORWARD, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, MEASURED_QDOT,
                       MEASURED_QDOT_D, MEASURED_TENSIONS, Z_CAPSTAN_REGRESSOR, Z_CAPSTAN_WRENCH, Z_ERROR,
                       Z_FEEDFORWARD_BEFORE, Z_FILTERED_FRICTION_REGRESSOR, Z_FILTERED_MOTOR_WRENCH,
                       Z_FILTERED_REGRESSOR, Z_FILTERED_TWIST, Z_FILTERED_WRENCH, Z_QDOT_BEFORE, Z_STARTED,
-                      Z_TWIST_BEFORE, Z_WRENCH_BEFORE)
+                      Z_TWIST_BEFORE, Z_WRENCH_BEFORE, TH_BODY, TH_CAPSTAN, TH_DRY, TH_VISCOUS)
 
 #: The sign s of the capstan settings (`layouts.CAPSTAN_SETTINGS`) of the kernels below: where
 #: the tension sensors sit (docs/theory/prediction_error.md, (P10)-(P12)); 0: the drawing-point
@@ -127,6 +128,7 @@ def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, 
     Ya = np.empty((6, 10))
     platform_regressor_into(np.zeros(6), accel, np.zeros(6), 0.0, Ya)
     eps = z[ze:ze + 12]
+    body = theta_row(TH_BODY, m)
     for k in range(6):
         wt = 0.0
         for i in range(m):
@@ -140,14 +142,15 @@ def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, 
         for j in range(10):
             z[fy + 10 * k + j] = low_pass(z[fy + 10 * k + j], Y[k, j], beta, started)
             Ya[k, j] += z[fy + 10 * k + j]
-            predicted += Ya[k, j] * theta[2 * m + j]
+            predicted += Ya[k, j] * theta[body + j]
         eps[6 + k] = z[fw + k] - predicted
     # winch part
     drive = np.empty(m)
     for i in range(m):
         qdd = (qdot[i] - z[qb + i]) / dt
         drive[i] = inv_r[i] * (z[fb + i] - motor_inertia[i] * qdd)
-    n = 2 * m
+    n = 2 * m   # Y_q's columns
+    dry_rows, viscous_rows = theta_row(TH_DRY, m), theta_row(TH_VISCOUS, m)
     for k in range(6):
         u = z[wb + k]
         for i in range(m):
@@ -160,7 +163,7 @@ def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, 
             viscous = dry + m
             z[dry] = low_pass(z[dry], p * math.tanh(mu * qdot[i]), beta, started)
             z[viscous] = low_pass(z[viscous], p * qdot[i], beta, started)
-            predicted += z[dry] * theta[i] + z[viscous] * theta[m + i]
+            predicted += z[dry] * theta[dry_rows + i] + z[viscous] * theta[viscous_rows + i]
         eps[k] = z[fu + k] - predicted
     # the capstan column, in the rows of the equation the sensors leave inexact
     side = capstan_settings[CP_SIGN]
@@ -169,7 +172,7 @@ def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, 
         first = 6 if side == CAPSTAN_DRUM else 0
         loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
         capstan_wrench_into(W_capstan, winch_directions, inv_r, capstan_settings[CP_SLIDING_SPEED], side,
-                            theta[n + 10], qdot, tensions, loss, g, dg)
+                            theta[theta_row(TH_CAPSTAN, m)], qdot, tensions, loss, g, dg)
         cw, cr = crows[Z_CAPSTAN_WRENCH], crows[Z_CAPSTAN_REGRESSOR]
         acc = 0.0
         for k in range(6):
@@ -177,18 +180,18 @@ def prediction_step_into(z, zrows, wrench_matrices, sample, held, theta, inv_r, 
             z[cr + k] = low_pass(z[cr + k], dg[k], beta, started)
             eps[first + k] -= z[cw + k]
             acc += z[cr + k] * eps[first + k]
-        phi[n + 10] = acc
+        phi[theta_row(TH_CAPSTAN, m)] = acc
     # phi = Y_f^T eps, block diagonal: [H[P Y_q]^T eps_q; Y_f,x^T eps_x]
     for j in range(n):
         acc = 0.0
         for k in range(6):
             acc += z[fp + n * k + j] * eps[k]
-        phi[j] = acc
+        phi[friction_row(j, m)] = acc
     for j in range(10):
         acc = 0.0
         for k in range(6):
             acc += Ya[k, j] * eps[6 + k]
-        phi[n + j] = acc
+        phi[body + j] = acc
     # this sample's values, the next sample's "before"
     for k in range(6):
         z[tb + k] = twist[k]
@@ -246,7 +249,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
             loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
             capstan_wrench_into(W_platform, winch_directions, cables[:, COL_INV_R],
                                 capstan_settings[CP_SLIDING_SPEED], capstan_settings[CP_SIGN],
-                                _part(s, rows, CTRL_ESTIMATES, n)[n - 1],
+                                _part(s, rows, CTRL_ESTIMATES, n)[theta_row(TH_CAPSTAN, m)],
                                 _part(measured, inputs, MEASURED_QDOT, m).copy(), tensions.copy(), loss, g, dg)
             for i in range(m):
                 tensions[i] -= loss[i]
@@ -255,8 +258,8 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                                                       f_ff, tau_ff, phi, belief, (tensions, payload_x))
     if not ok:
         return 1
-    for j in range(2 * m + 10, n):
-        phi[j] = 0.0
+    if n > theta_row(TH_CAPSTAN, m):   # mu's tracking direction: 0
+        phi[theta_row(TH_CAPSTAN, m)] = 0.0
     qdot = _part(measured, inputs, MEASURED_QDOT, m).copy()
     twist = np.empty(6)
     if stretch[STRETCH_ON] != 0.0 and stretch[STRETCH_REFERENCE] != 0.0:
@@ -284,7 +287,7 @@ def composite_update_into(cables, fk, inputs, rows, zrows, bounds, settings, com
                 W_now[k, i] = -jac[i, k]
         loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
         capstan_wrench_into(W_now, winch_directions, cables[:, COL_INV_R], capstan_settings[CP_SLIDING_SPEED],
-                            capstan_settings[CP_SIGN], theta[n - 1], _part(measured, inputs, MEASURED_QDOT_D, m).copy(),
+                            capstan_settings[CP_SIGN], theta[theta_row(TH_CAPSTAN, m)], _part(measured, inputs, MEASURED_QDOT_D, m).copy(),
                             _part(measured, inputs, MEASURED_TENSIONS, m).copy(), loss, g, dg)
         for i in range(m):
             tau_ff[i] += cables[i, COL_R] * loss[i]

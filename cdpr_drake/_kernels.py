@@ -44,7 +44,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS, TH_BODY,
+                      TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -724,6 +725,20 @@ def friction_into(qdot, viscous, dry, mu, out):
 
 
 @_jit
+def theta_row(part, m):
+    """The first row in theta of the part ``part`` (`layouts.TH_DRY` ..., (rows per cable, fixed
+    rows)) with m cables: `layouts.theta_layout`'s offsets."""
+    return part[0] * m + part[1]
+
+
+@_jit
+def friction_row(j, m):
+    """The row in theta of the estimate that column j of Y_q (eq. 16: the dry friction's m
+    columns, then the viscous friction's) multiplies."""
+    return theta_row(TH_DRY, m) + j if j < m else theta_row(TH_VISCOUS, m) + j - m
+
+
+@_jit
 def friction_regressor_into(qdot, mu, Y):
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
     m = qdot.shape[0]
@@ -1322,26 +1337,27 @@ def adaptive_law_into(to_x, r, e_q, edot_q, qdot, references, theta, settings, f
     friction_regressor_into(qdot_r, mu, Yq)
     Yx = np.empty((6, 10))
     platform_regressor_into(twist, accel_r, twist_r, gravity, Yx)
+    body = theta_row(TH_BODY, m)
     for i in range(m):
         acc = 0.0
         for j in range(2 * m):
-            acc += Yq[i, j] * theta[j]
+            acc += Yq[i, j] * theta[friction_row(j, m)]
         tau_ff[i] = acc
     for k in range(6):
         acc = 0.0
         for j in range(10):
-            acc += Yx[k, j] * theta[2 * m + j]
+            acc += Yx[k, j] * theta[body + j]
         f_ff[k] = acc
     for j in range(2 * m):
         acc = 0.0
         for i in range(m):
             acc += Yq[i, j] * s_q[i]
-        phi[j] = acc
+        phi[friction_row(j, m)] = acc
     for j in range(10):
         acc = 0.0
         for k in range(6):
             acc += Yx[k, j] * s_x[k]
-        phi[2 * m + j] = acc
+        phi[body + j] = acc
 
 
 @_jit
@@ -1456,8 +1472,9 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
             return jac, e_q, edot_q, to_x, False
         if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S10: the estimates plus the known payload
             theta = theta.copy()
+            body = theta_row(TH_BODY, m)
             for j in range(10):
-                theta[2 * m + j] += payload_x[j]
+                theta[body + j] += payload_x[j]
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, (qdot_d, twist_d, accel_d), theta, settings,

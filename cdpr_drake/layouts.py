@@ -300,12 +300,32 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
 BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
 
 
+#: The parts of theta in order, each (name, rows per cable, fixed rows): a part has a m + b rows
+#: with m cables. The optional capstan estimate comes last, so that the other parts' rows do not
+#: depend on whether it is there.
+THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0)) + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
+               + (("capstan_friction", 0, 1),))
+
+
 def theta_layout(num_cables: int, capstan: bool = False) -> Layout:
     """The adaptive controllers' estimates theta (eq. 17, 23): the winches' dry and viscous
     friction (eq. 15), theta_x and, with ``capstan`` (`systems.composite.CapstanEstimate`), mu."""
     m = int(num_cables)
-    return Layout((("dry_friction", m), ("viscous_friction", m)) + BODY_PARAMETERS
-                  + ((("capstan_friction", 1),) if capstan else ()))
+    return Layout((name, per_cable * m + fixed) for name, per_cable, fixed in THETA_PARTS
+                  if capstan or name != "capstan_friction")
+
+
+def _theta_start(name: str) -> tuple:
+    """The first row of theta's part ``name`` as (rows per cable, fixed rows): the sums over the
+    parts before it in `THETA_PARTS`."""
+    before = THETA_PARTS[:[part[0] for part in THETA_PARTS].index(name)]
+    return sum(part[1] for part in before), sum(part[2] for part in before)
+
+
+#: The first rows of theta's parts for the compiled kernels (`_kernels.theta_row` gives a m + b):
+#: the dry and viscous friction, theta_x (its 10 rows in `BODY_PARAMETERS`' order) and mu.
+TH_DRY, TH_VISCOUS, TH_BODY, TH_CAPSTAN = (_theta_start(name) for name in (
+    "dry_friction", "viscous_friction", BODY_PARAMETERS[0][0], "capstan_friction"))
 
 
 def body_rows(theta: Layout) -> slice:

@@ -243,3 +243,22 @@ def test_the_blocks_pack_the_model_into_the_named_columns(model):
     np.testing.assert_array_equal(elastic[:, layouts.COL_DAMPING], 0.01)
     np.testing.assert_array_equal(elastic[:, layouts.COL_DRUM_SIDE], 2.0)
     np.testing.assert_array_equal(elastic[:, layouts.COL_R], model.winch_ratios)
+
+
+@pytest.mark.parametrize("m", [1, 3, 4, 8, 12])
+@pytest.mark.parametrize("capstan", [False, True])
+def test_the_kernels_theta_rows_are_the_theta_layouts(m, capstan):
+    theta = layouts.theta_layout(m, capstan=capstan)
+    assert theta.size == 2 * m + 10 + capstan
+    for part, name in ((layouts.TH_DRY, "dry_friction"), (layouts.TH_VISCOUS, "viscous_friction"),
+                       (layouts.TH_BODY, "mass")):
+        assert _kernels.theta_row(part, m) == theta.rows[name].start
+    assert layouts.body_rows(theta) == slice(_kernels.theta_row(layouts.TH_BODY, m),
+                                             _kernels.theta_row(layouts.TH_BODY, m) + 10)
+    rows = [_kernels.friction_row(j, m) for j in range(2 * m)]   # Y_q's columns: dry, then viscous
+    assert rows == list(range(*theta.rows["dry_friction"].indices(theta.size))) + list(
+        range(*theta.rows["viscous_friction"].indices(theta.size)))
+    if capstan:
+        assert _kernels.theta_row(layouts.TH_CAPSTAN, m) == theta.rows["capstan_friction"].start == theta.size - 1
+    else:   # the optional estimate is last: without it the other parts keep their rows
+        assert _kernels.theta_row(layouts.TH_CAPSTAN, m) == theta.size
