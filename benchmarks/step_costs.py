@@ -3,8 +3,9 @@
 Measures, in one run: each controller's discrete update (forward kinematics, Jacobian,
 regressors and adaptation included), the tension distribution block, the plant's discrete
 step and its continuous derivative (the ``time_step: 0`` model at the same state and inputs),
-the trajectory source and the winch friction; the stretch-aware and the damped controllers'
-updates on the realistic scenario beside its adaptive controller's (and their ratios; the
+the trajectory source and the winch friction; every controller update of the realistic
+scenario, timed interleaved (rounds that visit each in turn, so a change of the machine's load
+falls on all alike), with each one's ratio to the adaptive (and the composite) update there (the
 damping is closed inside the controller's update, `systems.tension_damping`); the elastic-cable plants' steps (default
 ElasticCables and ElasticCatenaryCables, capstan mu = 0.25) with the same inputs, the straight
 one's ratio to the rigid step and the catenary's to the straight one.
@@ -12,7 +13,7 @@ Inputs: those of the CoGiRo pick-and-place diagram's default context at t = 25 s
 at its initial state). "FixValue + Eval" rows include fixing a new input value (which forces
 the recompute), costlier than the port reads of a running diagram.
 
-    python benchmarks/step_costs.py [--samples 3000]
+    python benchmarks/step_costs.py [--samples 3000] [--rounds 10]
 """
 
 from __future__ import annotations
@@ -41,9 +42,43 @@ def _time(fn, samples: int) -> np.ndarray:
     return out
 
 
+def _time_interleaved(fns: dict, samples: int, rounds: int) -> dict:
+    """``samples`` timings of each of ``fns`` (us), taken in ``rounds`` rounds that visit every
+    function in turn, starting one further each round: a load change falls on all alike."""
+    for fn in fns.values():
+        fn()
+    names = list(fns)
+    out = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            out[name].append(_time(fns[name], max(1, samples // rounds)))
+    return {name: np.concatenate(out[name]) for name in names}
+
+
+def _pinned_update(scenario, name: str):
+    """The discrete update of controller ``name`` on a context pinned at the diagram's inputs at
+    t = 25 s; each call invalidates the caches as a new sample does."""
+    handles = make_diagram(scenario, controller=name, log=False)
+    root = handles.diagram.CreateDefaultContext()
+    root.SetTime(25.0)
+    ctrl = handles.diagram.GetSubsystemByName("controller")
+    ctx = ctrl.GetMyContextFromRoot(root)
+    pinned = ctrl.CreateDefaultContext()
+    pinned.SetTime(25.0)
+    for i in range(ctrl.num_input_ports()):
+        ctrl.get_input_port(i).FixValue(pinned, ctrl.get_input_port(i).Eval(ctx).copy())
+
+    def update():
+        pinned.SetTime(pinned.get_time())
+        ctrl.EvalUniquePeriodicDiscreteUpdate(pinned)
+    return update
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--samples", type=int, default=3000)
+    parser.add_argument("--rounds", type=int, default=10,
+                        help="interleaving rounds of the realistic file's controller updates")
     args = parser.parse_args()
     scenario = load_scenario(default_scenario_path())
     rows = []
@@ -138,39 +173,24 @@ def main() -> None:
                 sctx.SetTime(t[0])
                 source.GetOutputPort("desired").Eval(sctx)
             rows.append(("trajectory source (one time)", _time(source_eval, args.samples)))
-    # the stretch-aware controllers on the realistic file (elastic plant, sensors), beside its
-    # adaptive controller pinned the same way
+    # every controller of the realistic file (elastic plant, sensors), pinned the same way and
+    # timed interleaved, so that a change of the machine's load falls on all of them alike
     realistic = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml")
-    stretch_rows = {}
-    for name in ("adaptive", "adaptive+elastic", "composite+elastic", "composite", "adaptive+damping",
-                 "composite+damping"):
-        handles = make_diagram(realistic, controller=name, log=False)
-        root = handles.diagram.CreateDefaultContext()
-        root.SetTime(25.0)
-        ctrl = handles.diagram.GetSubsystemByName("controller")
-        ctx = ctrl.GetMyContextFromRoot(root)
-        pinned = ctrl.CreateDefaultContext()
-        pinned.SetTime(25.0)
-        for i in range(ctrl.num_input_ports()):
-            ctrl.get_input_port(i).FixValue(pinned, ctrl.get_input_port(i).Eval(ctx).copy())
-
-        def realistic_update(pinned=pinned, ctrl=ctrl):
-            pinned.SetTime(pinned.get_time())
-            ctrl.EvalUniquePeriodicDiscreteUpdate(pinned)
-        stretch_rows[name] = _time(realistic_update, args.samples)
-        rows.append((f"controller update, realistic: {name}", stretch_rows[name]))
+    updates = {name: _pinned_update(realistic, name) for name in realistic.controllers}
+    stretch_rows = _time_interleaved(updates, args.samples, args.rounds)
+    rows += [(f"controller update, realistic: {name}", us) for name, us in stretch_rows.items()]
     print(describe())
-    print(f"{'block':<44}{'median us':>12}{'p99 us':>10}")
+    print(f"{'block':<52}{'median us':>12}{'p99 us':>10}")
     for label, us in rows:
-        print(f"{label:<44}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
+        print(f"{label:<52}{np.median(us):>12.1f}{np.percentile(us, 99):>10.1f}")
     print(f"elastic / rigid plant step (medians): {ratio:.2f}")
     print(f"catenary / elastic plant step (medians): {sag_ratio:.2f}")
-    for name in ("adaptive+elastic", "composite+elastic", "composite", "adaptive+damping", "composite+damping"):
-        print(f"{name} / adaptive update, realistic (medians): "
-              f"{np.median(stretch_rows[name]) / np.median(stretch_rows['adaptive']):.2f}")
-    print(f"composite+damping / composite update, realistic (medians): "
-          f"{np.median(stretch_rows['composite+damping']) / np.median(stretch_rows['composite']):.2f}")
-
+    for name, us in stretch_rows.items():
+        base = "composite" if name.startswith("composite+") else "adaptive"
+        if name != base and base in stretch_rows:
+            ratios = [f"{np.median(us) / np.median(stretch_rows[ref]):.2f} of {ref}"
+                      for ref in dict.fromkeys(("adaptive", base))]
+            print(f"{name} update, realistic (medians, interleaved): {', '.join(ratios)}")
 
 if __name__ == "__main__":
     main()
