@@ -112,14 +112,24 @@ controllers:
   # known (a tensile test of the rope, the winch positions).
   adaptive+elastic: !DualSpaceAdaptiveConfig
     <<: *table_ii
+    nominal: &winding
+      viscous: [0.03]
+      dry: [1.2]
+      mu: 1000.0
+      # the winches' inertia believed (the robot's data sheet, 0.03 kg m^2): fed forward with the
+      # trajectory's and the reference stretch's accelerations (stretch.py, S15)
+      motor_inertia: [0.03]
     elasticity: &belief
       axial_stiffness: 2.5e5
       drum_side_length: 5.0
       # ASSUMED: the controller is told the payload schedule (the pallet's mass, COM, inertia,
       # pick and drop times and transfer, the `payload` section) and feeds it forward.
       payload_schedule: true
+      # and its transfer's rates: the reference stretch's rate and acceleration from them (S14-S15)
+      transfer_rates: true
   composite+elastic: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
+    nominal: *winding
     elasticity: *belief
   # The adaptive and composite controllers with active damping of the ringing from the tension
   # sensors (docs/studies/damping.md; the gains: config.scenario.DampingConfig's defaults, with
