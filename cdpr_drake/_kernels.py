@@ -35,8 +35,8 @@ import numpy as np
 
 from . import _cache
 from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, COL_A, COL_B,
-                      COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
-                      COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
+                      COL_BELIEVED_CAPSTAN, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP,
+                      COL_L0,                      COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
                       DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
                       MEASURED_KNOWN_PAYLOAD, MEASURED_KNOWN_PAYLOAD_RATES, MEASURED_POSE_D,
@@ -1508,6 +1508,24 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 
 @_jit
+def platform_side_tensions_into(cables, belief, pose, qdot, tensions):
+    """Eq. S16 of `stretch`: the drum-side readings ``tensions`` divided, in place, by the
+    believed capstan ratio exp(mu beta sigma) of each drawing point (`capstan_into`, the plant's
+    law, with the believed [w, mu] of ``belief[0]`` and v0 of ``belief[1]``), the wrap angles at
+    ``pose`` (the held estimate) and sigma = tanh(r q_dot / v0) at the measured speeds."""
+    m = cables.shape[0]
+    believed = belief[0]
+    Q = np.empty((3, 3))
+    rotation_into(pose[3:6], Q)
+    _, _, unit, _ = cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], pose[0:3], Q)
+    ratio, slope = np.empty(m), np.empty(m)
+    capstan_into(believed[:, COL_BELIEVED_CAPSTAN:COL_BELIEVED_CAPSTAN + 3], believed[:, COL_BELIEVED_CAPSTAN + 3],
+                 cables[:, COL_R], belief[1][STRETCH_CAPSTAN_SPEED], unit, qdot, ratio, slope)
+    for i in range(m):
+        tensions[i] /= ratio[i]
+
+
+@_jit
 def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
@@ -1518,7 +1536,8 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     ``bounds`` (4, 2m + 10) = [gamma, lower, upper, delta]; ``settings`` per
     `layouts.ADAPTIVE_SETTINGS`; ``belief``: the believed plant (`adaptive_sample_into`; the
     stretch model on, ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS` and the sensors'
-    readings are taken as the platform-side tensions). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
+    readings are taken as the platform-side tensions, or, with a believed capstan, divided by its
+    ratio first: `platform_side_tensions_into`). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
     is singular: the caller then takes the validated path on the same state, which raises."""
     m = cables.shape[0]
     s = state.copy()   # written back only on success
@@ -1527,6 +1546,9 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     phi = np.empty(bounds.shape[1])
     tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if belief[1][STRETCH_ON] != 0.0
                 else np.zeros(m))
+    if belief[1][STRETCH_CAPSTAN_SPEED] != 0.0:
+        platform_side_tensions_into(cables, belief, _part(s, rows, CTRL_POSE, 6),
+                                    _part(measured, inputs, MEASURED_QDOT, m), tensions)
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
@@ -1545,9 +1567,11 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
 #: (eq. S9-S11; the input ``known_payload`` read), and the reference stretch's rate and
 #: acceleration from the told transfer (eq. S14-S15; the input ``known_payload_rates`` read).
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "transfer")
+#: The sliding speed v0 of a believed capstan (eq. S16; 0: the readings are the platform's).
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "transfer",
+                    "capstan_speed")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
- STRETCH_PAYLOAD, STRETCH_TRANSFER) = range(len(STRETCH_SETTINGS))
+ STRETCH_PAYLOAD, STRETCH_TRANSFER, STRETCH_CAPSTAN_SPEED) = range(len(STRETCH_SETTINGS))
 
 
 @_jit

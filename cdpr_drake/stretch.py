@@ -8,13 +8,14 @@ transfer's rates (S14-S15).
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
 import dataclasses
 import math
+from typing import Optional
 
 import numpy as np
 
 from . import _kernels
 from .layouts import STRETCH_CABLES
 from .model import per_cable, per_cable_field
-from .truth.cables import ElasticCables
+from .truth.cables import DrawingPointFriction, ElasticCables
 from .truth.homing import check_homing
 
 
@@ -42,16 +43,27 @@ class CableStretchBelief:
     # them (S14) and its acceleration fed to the winches, I_m D_ddot / r with the believed
     # nominal.motor_inertia (S15).
     transfer_rates: bool = False
+    # The drawing points' capstan believed (identified on the robot) with the sensors at the
+    # drum: the readings divided by exp(mu beta sigma) before the stretch reads them (S16, the
+    # adaptive entries; the composite estimates mu). None: the readings taken as the platform's.
+    drawing_point_friction: Optional[DrawingPointFriction] = None
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
-        """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
+        """[EA, d, capstan w (3), mu] per cable (m, 6) (`layouts.STRETCH_CABLES`; mu 0 without
+        ``drawing_point_friction``), or a ValueError naming the field."""
+        friction = self.drawing_point_friction
+        try:
+            capstan = (DrawingPointFriction() if friction is None else friction).columns(num_cables)
+        except ValueError as e:
+            raise ValueError(f"{field}.{e}") from None
         return STRETCH_CABLES.columns(
             num_cables, EA=per_cable(f"{field}.axial_stiffness", self.axial_stiffness, num_cables, positive=True),
-            drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables))
+            drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables),
+            capstan=capstan)
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
-        schedule known (1/0), transfer rates (1/0)] of the compiled updates
+        schedule known (1/0), transfer rates (1/0), the believed capstan's v0 (0: none)] of the compiled updates
         (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
         step-invariant H(z) of eq. S7; or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
@@ -71,7 +83,8 @@ class CableStretchBelief:
         beta = math.exp(-a * period)
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0, 1.0 if self.transfer_rates else 0.0],
+                         1.0 if self.payload_schedule else 0.0, 1.0 if self.transfer_rates else 0.0,
+                         0.0 if self.drawing_point_friction is None else self.drawing_point_friction.sliding_speed],
                         dtype=np.float64)
 
 

@@ -119,14 +119,21 @@ controllers:
       # the winches' inertia believed (the robot's data sheet, 0.03 kg m^2): fed forward with the
       # trajectory's and the reference stretch's accelerations (stretch.py, S15)
       motor_inertia: [0.03]
-    elasticity: &belief
-      axial_stiffness: 2.5e5
-      drum_side_length: 5.0
-      # ASSUMED: the controller is told the payload schedule (the pallet's mass, COM, inertia,
-      # pick and drop times and transfer, the `payload` section) and feeds it forward.
-      payload_schedule: true
-      # and its transfer's rates: the reference stretch's rate and acceleration from them (S14-S15)
-      transfer_rates: true
+    elasticity:
+      <<: &belief
+        axial_stiffness: 2.5e5
+        drum_side_length: 5.0
+        # ASSUMED: the controller is told the payload schedule (the pallet's mass, COM, inertia,
+        # pick and drop times and transfer, the `payload` section) and feeds it forward.
+        payload_schedule: true
+        # and its transfer's rates: the reference stretch's rate and acceleration from them (S14-S15)
+        transfer_rates: true
+      # believed (identified on the robot, as the damping entries'): the plant's; the readings
+      # are drum-side, divided by the capstan ratio before the stretch reads them (S16)
+      drawing_point_friction:
+        coefficient: 0.08
+        winch_directions: [[0.0, 0.0, -1.0]]
+        sliding_speed: 0.001
   composite+elastic: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
     nominal: *winding

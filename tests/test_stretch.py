@@ -11,16 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import kinematics, stretch
+from cdpr_drake import _kernels, kinematics, layouts, stretch
 from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario
 from cdpr_drake.model import GRAVITY, cogiro
 from cdpr_drake.experiment import make_diagram, simulate
-from cdpr_drake.payload import pallet
+from cdpr_drake.payload import PayloadSchedule, pallet
 from cdpr_drake.dynamics import inverse_dynamics, to_base_frame
 from cdpr_drake.systems.adaptive import DualSpaceAdaptive
 from cdpr_drake.systems.composite import CompositeGains, DualSpaceCompositeAdaptive
 from cdpr_drake.systems.feedforward import NominalDynamics
-from cdpr_drake.truth.cables import cable_tension, equilibrium_lengths
+from cdpr_drake.truth.cables import DrawingPointFriction, cable_tension, equilibrium_lengths
 from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
 
 REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
@@ -102,11 +102,26 @@ def test_on_rigid_cables_the_stretch_vanishes_as_ea_goes_to_infinity():
     ("{drum_side_length: [.nan]}", "elasticity.drum_side_length"),
     ("{encoder_homing: sideways}", "elasticity.encoder_homing"),
     ("{rate_bandwidth: 0.0}", "elasticity.rate_bandwidth"),
-    ("{tension_time_constant: -1.0}", "elasticity.tension_time_constant")])
+    ("{tension_time_constant: -1.0}", "elasticity.tension_time_constant"),
+    ("{transfer_rates: true, payload_schedule: false}", "elasticity.transfer_rates"),
+    ("{drawing_point_friction: {coefficient: -0.1}}", "elasticity.drawing_point_friction.coefficient")])
 def test_a_bad_belief_is_refused_naming_the_field(belief, field):
     with pytest.raises(ScenarioError, match=f"controllers.adaptive\\+elastic.{field}"):
         load_scenario(REALISTIC, overrides=[f"{{controllers: {{adaptive+elastic: !DualSpaceAdaptiveConfig "
                                             f"{{elasticity: {belief}}}}}}}"])
+
+
+@pytest.mark.parametrize("override", [
+    "{controllers: {composite+elastic: !DualSpaceCompositeAdaptiveConfig {elasticity: {drawing_point_friction: {}}}}}",
+    "{plant: {tension_sensors: {at: platform}}, controllers: {composite+elastic: !DualSpaceCompositeAdaptiveConfig "
+    "{drawing_point_friction: {sensors_at: platform}}, composite+damping: !DualSpaceCompositeAdaptiveConfig "
+    "{drawing_point_friction: {sensors_at: platform}}, composite: !DualSpaceCompositeAdaptiveConfig "
+    "{drawing_point_friction: {sensors_at: platform}}}}"])
+def test_a_believed_capstan_is_refused_where_it_has_no_drum_readings_to_correct(override):
+    """Eq. S16 corrects drum-side readings for the adaptive law: refused for a composite entry
+    (it estimates mu) and with the sensors at the platform, naming the field."""
+    with pytest.raises(ScenarioError, match=r"controllers.\w+\+elastic.elasticity.drawing_point_friction"):
+        load_scenario(REALISTIC, overrides=[override])
 
 
 def test_the_belief_is_off_by_default():
@@ -205,4 +220,111 @@ def test_a_belief_may_give_one_number_for_every_cable():
     scenario = load_scenario(REALISTIC, overrides=["{controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig "
                                                    "{elasticity: {axial_stiffness: 3.0e5, drum_side_length: 4.0}}}}"])
     columns = scenario.controllers["adaptive+elastic"].elasticity.columns(8)
-    np.testing.assert_array_equal(columns, np.tile([3.0e5, 4.0], (8, 1)))
+    np.testing.assert_array_equal(columns[:, [layouts.COL_BELIEVED_EA, layouts.COL_BELIEVED_DRUM_SIDE]],
+                                  np.tile([3.0e5, 4.0], (8, 1)))
+
+
+def test_the_stretch_slopes_are_s2s_derivatives():
+    """Eq. S14-S15's slopes of S2 (`_kernels.stretch_slopes`) against central finite differences
+    of S2 itself, over the ropes, lengths and tensions of the realistic file and beyond."""
+    rng = np.random.default_rng(5)
+    for EA, length, t in zip(rng.uniform(1e5, 1e6, 50), rng.uniform(5.0, 25.0, 50), rng.uniform(50.0, 3000.0, 50)):
+        by_tension, by_length, curvature = _kernels.stretch_slopes(EA, length, t)
+        s2 = _kernels.stretch_of_stretched
+        h = 1e-2
+        assert by_tension == pytest.approx((s2(EA, length, t + h) - s2(EA, length, t - h)) / (2 * h), rel=1e-8)
+        assert by_length == pytest.approx((s2(EA, length + h, t) - s2(EA, length - h, t)) / (2 * h), rel=1e-8)
+        h = 1.0
+        fd = (s2(EA, length, t + h) - 2 * s2(EA, length, t) + s2(EA, length, t - h)) / h ** 2
+        assert curvature == pytest.approx(fd, rel=1e-5)
+
+
+def _reference_stretch(model, pose, schedule, time, state, filtered):
+    """One call of the stretch references (`_kernels.stretch_references_into`, eq. S6-S8 and
+    S14-S15) at rest at ``pose``, told the payload of ``schedule`` at ``time`` and its rates, on
+    a copy of the stretch state ``state`` (its filter of the rest of the tensions set to
+    ``filtered``): (D, D_dot, D_ddot, the filter's new value) per cable, D = r (q_d' - q_d)."""
+    m = model.num_cables
+    r = model.winch_ratios
+    cables = layouts.CONTROLLER_CABLES.columns(m, b=model.attachment_points, a=model.exit_points,
+                                               l0=model.reference_lengths, r=r, inv_r=1.0 / r, kp=np.full(m, 30.0),
+                                               kd=np.ones(m))
+    belief = stretch.CableStretchBelief(axial_stiffness=[2.5e5], drum_side_length=[5.0], payload_schedule=True,
+                                        transfer_rates=True, tension_time_constant=1e9)
+    parts = layouts.Layout(layouts.stretch_parts(m))
+    srows = parts.offsets(layouts.STRETCH_FIELDS)
+    s = state.copy()
+    s[parts.rows["filtered_reference_tensions"]] = filtered
+    Q = kinematics.rotation(pose[3:6])
+    payload_x = to_base_frame(schedule.parameters(time), Q)
+    rates = schedule.parameters_trajectory()
+    transfer = (payload_x, to_base_frame(rates.EvalDerivative(time, 1)[:, 0], Q),
+                to_base_frame(rates.EvalDerivative(time, 2)[:, 0], Q))
+    nominal = NominalDynamics.of(model, viscous=0.03, dry=1.2)
+    theta_x = to_base_frame(nominal.theta_body, Q) + payload_x
+    q_d = kinematics.motor_angles(model, kinematics.cable_lengths(model, pose))
+    inputs = layouts.measured_layout(m).extended(("measured_tensions", m), ("distributed_tensions", m),
+                                                 ("known_payload", 10), ("known_payload_rates", 20))
+    measured = inputs.stack(motor_angles=q_d, pose_desired=pose, q_desired=q_d,
+                            distributed_tensions=np.linspace(300.0, 500.0, m))
+    jac = kinematics.cable_geometry(model, pose).jacobian
+    refs = (np.empty(m), np.empty(m), np.empty(m))
+    assert _kernels.stretch_references_into(
+        cables, (belief.columns(m), belief.settings(5e-4), srows), np.ascontiguousarray(jac), theta_x, GRAVITY,
+        np.linspace(250.0, 450.0, m), measured, inputs.offsets(layouts.TRANSFER_INPUT_FIELDS), s, refs, transfer)
+    return r * (refs[0] - q_d), r * refs[1], r * refs[2], s[parts.rows["filtered_reference_tensions"]]
+
+
+def test_the_told_transfer_gives_the_reference_stretchs_rate_and_acceleration():
+    """Eq. S14-S15 against central finite differences in time of the reference stretch D itself
+    (eq. S6-S8) along the told lift of the pallet (0.3 s, minimum jerk), at rest with its
+    slow filters held (T_t = 1e9 s) and the filter of the rest of the tensions at its level (so
+    the dirty derivative of the rest reads 0): D_dot and D_ddot to 1e-5 of their peak."""
+    model = cogiro()
+    pose = np.array([-1.5, -1.5, 1.5, 0.0, 0.0, 0.0])
+    schedule = PayloadSchedule(pallet(), pick_time=0.0, drop_time=10.0, transition=0.3)
+    m = model.num_cables
+    state = layouts.Layout(layouts.stretch_parts(m)).stack(
+        stretch_started=[1.0], filtered_tensions=np.full(m, 300.0), filtered_model_tensions=np.full(m, 320.0))
+    h, worst = 1e-4, np.zeros(2)
+    peaks = np.zeros(2)
+    for time in np.linspace(0.02, 0.28, 9):
+        # the rest's filter at the rest w: one step of H from 0 is (1 - beta) w
+        filtered = _reference_stretch(model, pose, schedule, time, state, np.zeros(m))[3] / (1.0 - np.exp(-20.0 * 5e-4))
+        _, rate, accel, _ = _reference_stretch(model, pose, schedule, time, state, filtered)
+        before, now, after = (_reference_stretch(model, pose, schedule, time + dt, state, filtered)[0]
+                              for dt in (-h, 0.0, h))
+        worst = np.maximum(worst, [np.abs(rate - (after - before) / (2 * h)).max(),
+                                   np.abs(accel - (after - 2 * now + before) / h ** 2).max()])
+        peaks = np.maximum(peaks, [np.abs(rate).max(), np.abs(accel).max()])
+    assert peaks[0] > 0.05 and peaks[1] > 1.0      # m/s, m/s^2: the lift winds in centimetres
+    assert np.all(worst <= 1e-5 * peaks), (worst, peaks)
+
+
+def test_the_believed_capstan_gives_the_platform_side_tensions():
+    """Eq. S16 (`_kernels.platform_side_tensions_into`) against the capstan law written by hand:
+    each drum-side reading divided by exp(mu beta sigma), the wrap angle beta = pi - acos(w . u)
+    between the direction w toward the winch and the chord's u from the exit point A toward the
+    attachment point (p + Q b), sigma = sign(q_dot) where the cables slide (|r q_dot| >> v0); at
+    rest (sigma 0) and with mu = 0 the readings unchanged."""
+    model = cogiro()
+    m = model.num_cables
+    pose = np.array([0.5, -0.3, 1.5, 0.05, -0.02, 0.1])
+    friction = DrawingPointFriction(coefficient=0.08, winch_directions=[[0.0, 0.0, -1.0]], sliding_speed=1e-3)
+    r = model.winch_ratios
+    cables = layouts.CONTROLLER_CABLES.columns(m, b=model.attachment_points, a=model.exit_points,
+                                               l0=model.reference_lengths, r=r, inv_r=1.0 / r, kp=np.ones(m),
+                                               kd=np.ones(m))
+    readings = np.linspace(300.0, 900.0, m)
+    chords = pose[0:3] + model.attachment_points @ kinematics.rotation(pose[3:6]).T - model.exit_points
+    u = chords / np.linalg.norm(chords, axis=1)[:, None]
+    beta = np.pi - np.arccos(u @ np.array([0.0, 0.0, -1.0]))
+    qdot = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)       # 22 mm/s of cable: tanh(22.5) = 1
+    for mu, speeds, expected in ((0.08, qdot, readings / np.exp(0.08 * beta * qdot)),
+                                 (0.08, np.zeros(m), readings), (0.0, qdot, readings)):
+        friction.coefficient = mu
+        belief = stretch.CableStretchBelief(drawing_point_friction=friction)
+        tensions = readings.copy()
+        _kernels.platform_side_tensions_into(cables, (belief.columns(m), belief.settings(5e-4)), pose, speeds,
+                                             tensions)
+        np.testing.assert_allclose(tensions, expected, rtol=1e-12, atol=0)

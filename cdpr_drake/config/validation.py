@@ -267,6 +267,15 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                     c.elasticity.settings(scenario.control_period, f"controllers.{name}.elasticity")
                 except ValueError as e:
                     raise ScenarioError(f"{source}: {e}") from None
+                if c.elasticity.drawing_point_friction is not None:   # eq. S16: drum-side readings
+                    field = f"controllers.{name}.elasticity.drawing_point_friction"
+                    if isinstance(c, DualSpaceCompositeAdaptiveConfig):
+                        refuse(field, "given", "none for a composite entry (it estimates mu: its "
+                               "drawing_point_friction section)")
+                    if scenario.plant.tension_sensors.at != "drum":
+                        refuse(field, "given", "none with the sensors at the platform "
+                               f"(plant.tension_sensors.at = {scenario.plant.tension_sensors.at!r}: the "
+                               "readings are the platform-side tensions)")
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):
             try:
                 prediction_error.check_composite(c.kappa, c.bandwidth)
