@@ -44,8 +44,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_FILTERED_TENSIONS, S_HOMING, S_MODEL_TENSIONS, S_STARTED,
-                      S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
+                      PS_TIME_STEP, S_FILTERED, S_FILTERED_TENSIONS, S_HOMING, S_MODEL_TENSIONS,
+                      S_REFERENCE_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1512,7 +1512,9 @@ def platform_side_tensions_into(cables, belief, pose, qdot, tensions):
     """Eq. S16 of `stretch`: the drum-side readings ``tensions`` divided, in place, by the
     believed capstan ratio exp(mu beta sigma) of each drawing point (`capstan_into`, the plant's
     law, with the believed [w, mu] of ``belief[0]`` and v0 of ``belief[1]``), the wrap angles at
-    ``pose`` (the held estimate) and sigma = tanh(r q_dot / v0) at the measured speeds."""
+    ``pose`` (the held estimate) and sigma = tanh(r q_dot / v0) at the speeds ``qdot`` (the last
+    sample's references q_dot_d': the measured speeds are a sample late, and at rest the winches
+    dither at the sample rate, a sliding direction that flips every sample)."""
     m = cables.shape[0]
     believed = belief[0]
     Q = np.empty((3, 3))
@@ -1537,7 +1539,7 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     `layouts.ADAPTIVE_SETTINGS`; ``belief``: the believed plant (`adaptive_sample_into`; the
     stretch model on, ``inputs`` are offsets of `layouts.STRETCH_INPUT_FIELDS` and the sensors'
     readings are taken as the platform-side tensions, or, with a believed capstan, divided by its
-    ratio first: `platform_side_tensions_into`). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
+    ratio first: `platform_side_tensions_into`, at the last sample's reference speeds). Returns 0, or 1 (``state`` unchanged) when theta or phi is not finite or J^T J
     is singular: the caller then takes the validated path on the same state, which raises."""
     m = cables.shape[0]
     s = state.copy()   # written back only on success
@@ -1548,7 +1550,7 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
                 else np.zeros(m))
     if belief[1][STRETCH_CAPSTAN_SPEED] != 0.0:
         platform_side_tensions_into(cables, belief, _part(s, rows, CTRL_POSE, 6),
-                                    _part(measured, inputs, MEASURED_QDOT, m), tensions)
+                                    _part(s, belief[2], S_REFERENCE_SPEEDS, m), tensions)
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
@@ -1749,6 +1751,7 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
                                      inputs, s, refs, transfer)
     s[srows[S_STARTED]] = 1.0
     q_ref, qdot_ref, qddot_ref = refs
+    _part(s, srows, S_REFERENCE_SPEEDS, m)[:] = qdot_ref
     e_q = np.empty(m)
     edot_q = np.empty(m)
     for i in range(m):
