@@ -45,7 +45,7 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
                       PS_TIME_STEP, S_FILTERED, S_FILTERED_TENSIONS, S_HOMING, S_MODEL_TENSIONS,
-                      S_REFERENCE_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
+                      S_SLIDING_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1513,8 +1513,8 @@ def platform_side_tensions_into(cables, belief, pose, qdot, tensions):
     believed capstan ratio exp(mu beta sigma) of each drawing point (`capstan_into`, the plant's
     law, with the believed [w, mu] of ``belief[0]`` and v0 of ``belief[1]``), the wrap angles at
     ``pose`` (the held estimate) and sigma = tanh(r q_dot / v0) at the speeds ``qdot`` (the last
-    sample's references q_dot_d': the measured speeds are a sample late, and at rest the winches
-    dither at the sample rate, a sliding direction that flips every sample)."""
+    sample's sliding speeds of `stretch_references_into`: the measured speeds are a sample late,
+    and at rest the winches dither at the sample rate, a sliding direction that flips every sample)."""
     m = cables.shape[0]
     believed = belief[0]
     Q = np.empty((3, 3))
@@ -1550,7 +1550,7 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
                 else np.zeros(m))
     if belief[1][STRETCH_CAPSTAN_SPEED] != 0.0:
         platform_side_tensions_into(cables, belief, _part(s, rows, CTRL_POSE, 6),
-                                    _part(s, belief[2], S_REFERENCE_SPEEDS, m), tensions)
+                                    _part(s, belief[2], S_SLIDING_SPEEDS, m), tensions)
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
@@ -1630,7 +1630,9 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     J)^-1, W = -J^T at the pose estimate (``jac``), t_TD the input ``distributed_tensions``; H_T
     (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
     ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
-    its parts at ``inputs``). ``refs`` = (q_d', q_dot_d', q_ddot_s) written here.
+    its parts at ``inputs``). ``refs`` = (q_d', q_dot_d', q_ddot_s) written here, and the part
+    ``sliding_speeds`` of ``s``: q_dot_d plus the told payload's stretch rate (eq. S16; q_dot_d
+    without the rates), the speeds without the rest's noisy dirty derivative.
 
     With the transfer's rates told (``belief[1][STRETCH_TRANSFER]``; ``transfer`` = theta_p,x
     and its first and second time derivatives, base frame) the rate is eq. S14 instead, the
@@ -1650,6 +1652,7 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     told = stretch[STRETCH_TRANSFER] != 0.0
     homing, filtered = _part(s, srows, S_HOMING, m), _part(s, srows, S_FILTERED, m)
     filtered_tensions, filtered_model = _part(s, srows, S_TENSIONS, m), _part(s, srows, S_MODEL_TENSIONS, m)
+    sliding = _part(s, srows, S_SLIDING_SPEEDS, m)
     Y = np.empty((6, 10))
     platform_regressor_into(twist_d, accel_d, twist_d, gravity, Y)
     # columns: f_d - W t_TD, then (told) Y_x theta_p,x and its two time derivatives
@@ -1682,6 +1685,7 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
         stretched = cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE]
         D = stretch_of_stretched(believed[i, COL_BELIEVED_EA], stretched, t_d) - homing[i]
         qddot_ref[i] = 0.0
+        sliding[i] = qdot_d[i]
         if told:    # eq. S14-S15
             v = np.zeros(3)     # W^+ Y_x of theta_p,x, of its rate and of its acceleration
             for c in range(3):
@@ -1694,6 +1698,7 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
             t_dot = w_dot + v[1]
             D_dot = by_tension * t_dot - by_length * r * qdot_d[i]
             qddot_ref[i] = (by_tension * v[2] + curvature * t_dot * t_dot) / r
+            sliding[i] += (by_tension * v[1] - by_length * r * qdot_d[i]) / r
         else:
             D_dot = rate * (D - filtered[i]) if started else 0.0
         filtered[i] = low_pass(filtered[i], D, beta, started)
@@ -1751,7 +1756,6 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
                                      inputs, s, refs, transfer)
     s[srows[S_STARTED]] = 1.0
     q_ref, qdot_ref, qddot_ref = refs
-    _part(s, srows, S_REFERENCE_SPEEDS, m)[:] = qdot_ref
     e_q = np.empty(m)
     edot_q = np.empty(m)
     for i in range(m):

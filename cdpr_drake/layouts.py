@@ -408,11 +408,11 @@ MEASURED_KNOWN_PAYLOAD_RATES = TRANSFER_INPUT_FIELDS.index("known_payload_rates"
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
 #: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
 #: reference stretch (eq. S3, S7-S8 of `stretch`), with the transfer's rates told the filter H of
-#: the reference tensions less the told payload's (eq. S14), and the last sample's reference
-#: speeds q_dot_d' (the believed capstan's sliding direction, eq. S16).
+#: the reference tensions less the told payload's (eq. S14), and the last sample's sliding speeds
+#: of the believed capstan (eq. S16).
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
-                  "filtered_reference_stretch", "filtered_reference_tensions", "reference_speeds")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS, S_REFERENCE_SPEEDS = (
+                  "filtered_reference_stretch", "filtered_reference_tensions", "sliding_speeds")
+S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS, S_SLIDING_SPEEDS = (
     STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
 
 
