@@ -25,12 +25,14 @@ from controller_inputs import PAPER_GAINS, adaptation, fix_inputs
 
 REALISTIC = Path(__file__).resolve().parent.parent / "scenarios" / "cogiro_realistic.yaml"
 #: The realistic file made ideal but for the elastic cables: the truth's geometry is the
-#: nominal one, the sensors read the platform-side tension exactly, no drawing-point friction.
+#: nominal one, the sensors read the platform-side tension exactly (no capstan to believe), no
+#: drawing-point friction.
 IDEAL = """{plant: {geometry_error: {exit_points_std: 0.0, attachment_points_std: 0.0},
  tension_sensors: {at: platform, noise_std: 0.0, resolution: 0.0},
  drawing_point_friction: {coefficient: 0.0}},
  faults: {encoder_counts_per_turn: 0, sensor_delay_samples: 0},
- controllers: {composite: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
+ controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig {elasticity: {drawing_point_friction: null}},
+  composite: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
   composite+elastic: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
   composite+damping: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}}}}"""
 #: A static hold at home, the pallet lifted over 2-2.3 s and held to the end.
