@@ -44,7 +44,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      PS_TIME_STEP, S_COMPLIANCE, S_COMPLIANCE_INFORMATION, S_FILTERED, S_HOMING, S_HOMING_LENGTHS,
+                      S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1521,10 +1522,13 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
 #: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
-#: (eq. S9-S11; the input ``known_payload`` read).
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload")
+#: (eq. S9-S11; the input ``known_payload`` read), and the online compliance estimate on, its
+#: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34).
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "compliance",
+                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
- STRETCH_PAYLOAD) = range(len(STRETCH_SETTINGS))
+ STRETCH_PAYLOAD, STRETCH_COMPLIANCE, STRETCH_COMPLIANCE_FORGET, STRETCH_COMPLIANCE_PRIOR,
+ STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1616,6 +1620,58 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
 
 
 @_jit
+def chord_compliance_sensitivity(EA, kappa, homing_length, homing_tension, encoder, d, tension, under_load):
+    """Eq. S31: d l / d kappa of the chord of eq. S5 with the compliance kappa / EA (EA / kappa in
+    S1-S3): t L / EA - (1 + kappa t / EA) d s_h / d kappa, L = l0 - r q + d - s_h, with
+    d s_h / d kappa = (l_h + d) t_h EA / (EA + kappa t_h)^2 when homed under load (else 0)."""
+    ds_h = 0.0
+    s_h = 0.0
+    if under_load:
+        s_h = stretch_of_stretched(EA / kappa, homing_length, homing_tension)
+        ds_h = homing_length * homing_tension * EA / ((EA + kappa * homing_tension) ** 2)
+    return tension * (encoder + d - s_h) / EA - (1.0 + kappa * tension / EA) * ds_h
+
+
+@_jit
+def compliance_step(jac, residual, homing_residual, sensitivity, stretch, period, estimate, information):
+    """Eq. S32-S34: one step of the recursive least-squares compliance factor from the forward
+    kinematics' residual ``residual`` e = l(x_hat) - l (in the left null space of ``jac``, J at the
+    estimate), less the homing residual carried there, e~ = e - P_N e_0, against psi = P_N d l / d
+    kappa (``sensitivity`` = d l / d kappa, eq. S31), P_N = I - J (J^T J)^-1 J^T:
+
+        I <- lambda I + T |psi|^2,   kappa <- clip(kappa + T psi . e~ / I, kappa_min, kappa_max).
+
+    Returns (kappa, I), or (``estimate``, ``information``) when J^T J is singular."""
+    m = jac.shape[0]
+    N = np.empty((6, 6))
+    gram_into(jac, N)
+    rhs = np.empty((6, 2))
+    for k in range(6):
+        a = 0.0
+        b = 0.0
+        for i in range(m):
+            a += jac[i, k] * sensitivity[i]
+            b += jac[i, k] * homing_residual[i]
+        rhs[k, 0] = a
+        rhs[k, 1] = b
+    if not lu_solve(N, rhs):
+        return estimate, information
+    psi2 = 0.0
+    psi_e = 0.0
+    for i in range(m):
+        psi = sensitivity[i]
+        e0 = homing_residual[i]
+        for k in range(6):
+            psi -= jac[i, k] * rhs[k, 0]
+            e0 -= jac[i, k] * rhs[k, 1]
+        psi2 += psi * psi
+        psi_e += psi * (residual[i] - e0)
+    information = stretch[STRETCH_COMPLIANCE_FORGET] * information + period * psi2
+    kappa = estimate + period * psi_e / information
+    return min(max(kappa, stretch[STRETCH_COMPLIANCE_LOWER]), stretch[STRETCH_COMPLIANCE_UPPER]), information
+
+
+@_jit
 def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measured, s, payload_x):
     """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
     stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
@@ -1623,8 +1679,10 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     e_q_dot against the references of eq. S6-S8 (`stretch_references_into`, the estimates of
     ``s`` and the gravity of ``settings``). With the payload schedule known, ``payload_x`` <-
     theta_p,x of the input ``known_payload`` at the estimate's rotation (eq. S9) and the model
-    tensions are those of theta_x + theta_p,x (eq. S11). Returns (J, e_q, e_q_dot, q_dot_d', ok);
-    ok False if J^T J is singular."""
+    tensions are those of theta_x + theta_p,x (eq. S11). With the compliance estimated, EA is
+    EA / kappa throughout (eq. S30, the homing stretch too) and the converged estimate's residual
+    advances kappa (`compliance_step`, eq. S31-S34). Returns (J, e_q, e_q_dot, q_dot_d', ok); ok
+    False if J^T J is singular."""
     believed, stretch, srows, theta_x = belief[0], belief[1], belief[2], belief[3]
     m = cables.shape[0]
     q = _part(measured, inputs, MEASURED_Q, m)
@@ -1633,17 +1691,50 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
     l0, r = cables[:, COL_L0], cables[:, COL_R]
     EA, d = believed[:, COL_BELIEVED_EA], believed[:, COL_BELIEVED_DRUM_SIDE]
+    EA_believed = EA
     started = s[srows[S_STARTED]] != 0.0
     homing = _part(s, srows, S_HOMING, m)
-    if not started and stretch[STRETCH_UNDER_LOAD] != 0.0:
+    under_load = stretch[STRETCH_UNDER_LOAD] != 0.0
+    estimated = stretch[STRETCH_COMPLIANCE] != 0.0
+    if not started and under_load:
         for i in range(m):
             homing[i] = stretch_of_stretched(EA[i], l0[i] - r[i] * q[i] + d[i], tensions[i])
+    homing_lengths, homing_tensions = _part(s, srows, S_HOMING_LENGTHS, m), _part(s, srows, S_HOMING_TENSIONS, m)
+    if not started and estimated:
+        s[srows[S_COMPLIANCE]] = 1.0
+        s[srows[S_COMPLIANCE_INFORMATION]] = stretch[STRETCH_COMPLIANCE_PRIOR]
+        for i in range(m):
+            homing_lengths[i] = l0[i] - r[i] * q[i] + d[i]
+            homing_tensions[i] = tensions[i]
+    kappa = s[srows[S_COMPLIANCE]] if estimated else 1.0
+    if estimated:   # eq. S30: EA / kappa in S1-S8
+        believed = believed.copy()
+        for i in range(m):
+            believed[i, COL_BELIEVED_EA] = EA[i] / kappa
+            if under_load:
+                homing[i] = stretch_of_stretched(believed[i, COL_BELIEVED_EA], homing_lengths[i], homing_tensions[i])
+        belief = (believed, stretch, srows, theta_x, belief[4])
+        EA = believed[:, COL_BELIEVED_EA]
     chords = np.empty(m)
     stretched_chords_into(l0, r, EA, d, homing, q, tensions, chords)
-    converged, Q, _, _, _, jac = measure_lengths_into(cables, chords, fk, _part(s, rows, CTRL_POSE, 6),
-                                                      _part(s, rows, CTRL_POSE_BEFORE, 6))
+    converged, Q, _, lengths, _, jac = measure_lengths_into(cables, chords, fk, _part(s, rows, CTRL_POSE, 6),
+                                                            _part(s, rows, CTRL_POSE_BEFORE, 6))
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
+    elif estimated:   # eq. S31-S34 on the converged estimate's residual e = l(x_hat) - l
+        residual, sensitivity = np.empty(m), np.empty(m)
+        homing_residual = _part(s, srows, S_HOMING_RESIDUAL, m)
+        for i in range(m):
+            residual[i] = lengths[i] - chords[i]
+            if not started:
+                homing_residual[i] = residual[i]
+            sensitivity[i] = chord_compliance_sensitivity(EA_believed[i], kappa, homing_lengths[i],
+                                                          homing_tensions[i], l0[i] - r[i] * q[i], d[i],
+                                                          tensions[i], under_load)
+        kappa, information = compliance_step(jac, residual, homing_residual, sensitivity, stretch,
+                                             settings[AS_PERIOD], kappa, s[srows[S_COMPLIANCE_INFORMATION]])
+        s[srows[S_COMPLIANCE]] = kappa
+        s[srows[S_COMPLIANCE_INFORMATION]] = information
     model = theta_x
     if stretch[STRETCH_PAYLOAD] != 0.0:
         to_base_frame_into(_part(measured, inputs, MEASURED_KNOWN_PAYLOAD, 10), Q, payload_x)

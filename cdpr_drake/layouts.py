@@ -382,14 +382,29 @@ PAYLOAD_INPUT_FIELDS = STRETCH_INPUT_FIELDS + ("known_payload",)
 MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
 #: filters H_T of the platform-side tensions and of the model tensions, and the filter H of the
-#: reference stretch (eq. S3, S7-S8 of `stretch`).
+#: reference stretch (eq. S3, S7-S8 of `stretch`); with the online compliance estimate
+#: (``elasticity.compliance_estimate``) also the homing sample's l + d and tensions, its
+#: forward-kinematics residual e_0, the compliance factor kappa and its information I (eq.
+#: S30-S34), `COMPLIANCE_FIELDS`.
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
                   "filtered_reference_stretch")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED = (STRETCH_FIELDS.index(name)
-                                                                 for name in STRETCH_FIELDS)
+COMPLIANCE_FIELDS = ("homing_lengths", "homing_tensions", "homing_residual", "compliance_estimate",
+                     "compliance_information")
+(S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_HOMING_LENGTHS, S_HOMING_TENSIONS,
+ S_HOMING_RESIDUAL, S_COMPLIANCE, S_COMPLIANCE_INFORMATION) = range(len(STRETCH_FIELDS + COMPLIANCE_FIELDS))
 
 
-def stretch_parts(num_cables: int) -> tuple:
-    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
+def stretch_parts(num_cables: int, compliance: bool = False) -> tuple:
+    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS` (and, with
+    ``compliance``, `COMPLIANCE_FIELDS`)."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m)))
+    parts = tuple(zip(STRETCH_FIELDS, (1, m, m, m, m)))
+    return parts + (tuple(zip(COMPLIANCE_FIELDS, (m, m, m, 1, 1))) if compliance else ())
+
+
+def stretch_offsets(state: Layout) -> np.ndarray:
+    """The first rows of `STRETCH_FIELDS` and `COMPLIANCE_FIELDS` in ``state`` (the stretch
+    kernels' ``srows``, indexed by S_STARTED ...), 0 for a part ``state`` does not have (the
+    kernels do not read it)."""
+    return np.array([state.rows[name].start if name in state.rows else 0
+                     for name in STRETCH_FIELDS + COMPLIANCE_FIELDS], dtype=np.int64)

@@ -1,12 +1,14 @@
 """Stretch-aware kinematics: what a controller believes about its cables' stretch (``elasticity``
 of the adaptive entries, off by default), derived in docs/theory/stretch.md: the stretch (S1-S3),
 the chords the encoders and the measured tensions imply (S4-S5), the motor references that
-wind in the stretch of the desired tensions (S6-S8) and the told payload schedule (S9-S13).
+wind in the stretch of the desired tensions (S6-S8), the told payload schedule (S9-S13) and the
+online estimate of the compliance from the forward kinematics' residual (S30-S34).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
 import dataclasses
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -15,6 +17,40 @@ from .layouts import STRETCH_CABLES
 from .model import per_cable, per_cable_field
 from .truth.cables import ElasticCables
 from .truth.homing import check_homing
+
+
+def _positive(value, field: str, what: str) -> float:
+    """``value`` if it is a finite positive number, else a ValueError naming ``field``."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{field}: {value!r} given; a positive {what} required")
+    return float(value)
+
+
+@dataclasses.dataclass
+class ComplianceEstimate:
+    """The online estimate of the compliance factor kappa = EA_believed / EA from the forward
+    kinematics' residual against the measured tensions (eq. S30-S34 of docs/theory/stretch.md):
+    a recursive least-squares fit of the residual's sensitivity to kappa, with forgetting, its
+    estimate used on both sides (EA_believed / kappa in eq. S3-S8)."""
+
+    # T_kappa [s]: the forgetting's memory, lambda = exp(-T / T_kappa) a sample (eq. S33).
+    memory: float = 20.0
+    # I_0 [m^2 s]: the prior information on kappa = 1 (eq. S33), that of 1 s of a 1 mm sensitivity
+    # |psi|: weak against the realistic CoGiRo's (docs/studies/true_pose.md, "EA believed wrong").
+    prior_information: float = 1.0e-6
+    # [kappa_min, kappa_max]: the estimate is held inside (eq. S34).
+    bounds: list[float] = dataclasses.field(default_factory=lambda: [0.5, 2.0])
+
+    def settings(self, period: float, field: str) -> tuple:
+        """(lambda, I_0, kappa_min, kappa_max), or a ValueError naming the field."""
+        T = _positive(self.memory, f"{field}.memory", "time [s]")
+        I0 = _positive(self.prior_information, f"{field}.prior_information", "information [m^2 s]")
+        b = self.bounds
+        if not (isinstance(b, (list, tuple)) and len(b) == 2
+                and all(isinstance(v, (int, float)) and math.isfinite(v) for v in b) and 0 < b[0] <= 1.0 <= b[1]):
+            raise ValueError(f"{field}.bounds: {b!r} given; [kappa_min, kappa_max] with 0 < kappa_min <= 1 <= "
+                             "kappa_max required")
+        return math.exp(-period / T), I0, float(b[0]), float(b[1])
 
 
 @dataclasses.dataclass
@@ -37,6 +73,8 @@ class CableStretchBelief:
     tension_time_constant: float = 3.0
     # Told the scenario's payload schedule (as the plant carries it), fed forward (S9-S12).
     payload_schedule: bool = False
+    # The online compliance estimate (a ComplianceEstimate, eq. S30-S34); None: EA as believed.
+    compliance_estimate: Optional[ComplianceEstimate] = None
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
         """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
@@ -46,23 +84,26 @@ class CableStretchBelief:
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
-        schedule known (1/0)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta =
-        exp(-a T), rate = (1 - beta) / T, the step-invariant H(z) of eq. S7; or a ValueError
-        naming the field."""
+        schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max]
+        of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta)
+        / T, the step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it);
+        or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
         for name in ("reference", "payload_schedule"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{field}.{name}: {getattr(self, name)!r} given; true or false required")
-        a = self.rate_bandwidth
-        if not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0):
-            raise ValueError(f"{field}.rate_bandwidth: {a!r} given; a positive bandwidth [rad/s] required")
-        T = self.tension_time_constant
-        if not (isinstance(T, (int, float)) and math.isfinite(T) and T > 0):
-            raise ValueError(f"{field}.tension_time_constant: {T!r} given; a positive time [s] required")
+        a = _positive(self.rate_bandwidth, f"{field}.rate_bandwidth", "bandwidth [rad/s]")
+        T = _positive(self.tension_time_constant, f"{field}.tension_time_constant", "time [s]")
         beta = math.exp(-a * period)
+        estimate = self.compliance_estimate
+        if estimate is not None and not isinstance(estimate, ComplianceEstimate):
+            raise ValueError(f"{field}.compliance_estimate: {estimate!r} given; a mapping of memory, "
+                             "prior_information, bounds (or null) required")
+        compliance = (0.0, 0.0, 0.0, 0.0, 0.0) if estimate is None else (
+            1.0, *estimate.settings(period, f"{field}.compliance_estimate"))
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0], dtype=np.float64)
+                         1.0 if self.payload_schedule else 0.0, *compliance], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").

@@ -171,8 +171,7 @@ def test_controller_updates_read_the_named_parts_in_any_order(model, kind):
         measured, s = inputs.stack(**values), state.stack(**state_values)
         args = (cables, fk, inputs.offsets(layouts.STRETCH_INPUT_FIELDS if stretching else layouts.MEASURED_FIELDS),
                 state.offsets(fields))
-        srows = (state.offsets(layouts.STRETCH_FIELDS) if stretching
-                 else np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64))
+        srows = layouts.stretch_offsets(state)
         if kind == "joint_pd":
             _kernels.joint_pd_update_into(*args, measured, s)
         elif kind == "feedforward":

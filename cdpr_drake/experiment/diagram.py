@@ -220,7 +220,8 @@ def _add_log(builder, scenario: Scenario, model: CdprModel, blocks: dict):
     for port_name in ("solver_iterations", "solver_max_iterations", "solver_failures"):   # catenaries
         if plant.HasOutputPort(port_name):
             signals[port_name] = ("cdpr_plant", port_name)
-    for port_name in ("parameter_estimates", "prediction_error"):  # adaptive controllers
+    # adaptive controllers; the stretch-aware ones' online compliance estimate (`stretch.ComplianceEstimate`)
+    for port_name in ("parameter_estimates", "prediction_error", "compliance_estimate"):
         if ctrl.HasOutputPort(port_name):
             signals[port_name] = ("controller", port_name)
     # each port once into the log; a signal is rows of the stacked log

@@ -75,7 +75,8 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     encoders and the measured tensions imply (eq. S5), and its motor references wind in the
     stretch the desired tensions cause (eq. S6-S8). Extra input ports ``measured_tensions``
     (the sensors, read as the platform-side tensions) and ``distributed_tensions`` (the tension
-    distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS`. With
+    distribution's output); extra output ports, the parts of `layouts.STRETCH_FIELDS` (and of
+    `layouts.COMPLIANCE_FIELDS` with ``elasticity.compliance_estimate``). With
     ``elasticity.payload_schedule`` the law also reads the input ``known_payload`` (10, the
     payload's parameters carried at each sample, platform frame) and adds them to its feedforward
     and its reference side's model (eq. S9-S11). Its one path is the compiled update.
@@ -120,7 +121,8 @@ class DualSpaceAdaptiveLaw(ControlLaw):
     def initial_state(self) -> dict:
         state = {"parameter_estimates": self._theta0}
         if self.elasticity is not None:
-            state.update({name: np.zeros(size) for name, size in layouts.stretch_parts(self.model.num_cables)})
+            state.update({name: np.zeros(size) for name, size in layouts.stretch_parts(
+                self.model.num_cables, self.elasticity.compliance_estimate is not None)})
         return state
 
     def extra_inputs(self) -> dict:
@@ -144,11 +146,10 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         return np.ascontiguousarray(self._theta0[layouts.body_rows(self.theta)])
 
     def stretch_rows(self, state: layouts.Layout) -> np.ndarray:
-        """The offsets of `layouts.STRETCH_FIELDS` in the controller's state ``state`` (zeros
-        without ``elasticity``: the kernels do not read them)."""
-        if self.elasticity is None:
-            return np.zeros(len(layouts.STRETCH_FIELDS), dtype=np.int64)
-        return state.offsets(layouts.STRETCH_FIELDS)
+        """The offsets of `layouts.STRETCH_FIELDS` and `layouts.COMPLIANCE_FIELDS` in the
+        controller's state ``state`` (zeros for the parts it does not have, without ``elasticity``
+        or its compliance estimate: the kernels do not read them)."""
+        return layouts.stretch_offsets(state)
 
     def belief(self, state: layouts.Layout) -> tuple:
         """The believed plant as the compiled updates take it: the stretch model (believed
