@@ -34,7 +34,8 @@ import numba
 import numpy as np
 
 from . import _cache
-from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, COL_A, COL_B,
+from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, CAPSTAN_COLUMNS_SIZE,
+                      CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B,
                       COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
                       COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
@@ -881,7 +882,7 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
     m = cables.shape[0]
     b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
     inv_r, im = cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
-    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4]
+    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + CAPSTAN_COLUMNS_SIZE]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
     ratio = np.empty(m)
@@ -911,8 +912,8 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
         for k in range(6):
             acc += JR[i, k] * twist[k]
         qdot[i] = -acc
-    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, settings[PS_SLIDING_SPEED], unit, qdot, ratio,
-                 ratio_slope)
+    capstan_into(capstan[:, CAPSTAN_W:CAPSTAN_W + 3], capstan[:, CAPSTAN_MU], 1.0 / inv_r, settings[PS_SLIDING_SPEED],
+                 unit, qdot, ratio, ratio_slope)
     for i in range(m):
         drive[i] = (tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]) / ratio[i]
         weight[i] = im[i] / ratio[i]

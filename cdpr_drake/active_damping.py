@@ -24,7 +24,9 @@ import numpy as np
 
 from . import _kernels, vibration
 from ._kernels import _jit
-from .layouts import COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KP, COL_R
+from .layouts import (CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KP, COL_R, D_FILTER,
+                      D_SHIFT, D_TORQUE, DR_POSE_D, DR_Q_D, DR_QDOT, DR_QDOT_D, DR_TENSIONS, DS_AT_DRUM,
+                      DS_SLIDING_SPEED, DS_SPEED_GAIN)
 
 #: The damping ratio of eq. D2's low-pass (second-order Butterworth).
 LOW_PASS_DAMPING = 1.0 / math.sqrt(2.0)
@@ -92,11 +94,12 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
     the input the controller's law then reads: ``u`` with the held delta q added to its desired
     motor angles (the reference shift of eq. D2, one period late as eq. D3 holds it).
     ``filt`` = `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the
-    believed capstan); ``settings`` = [k_v, v0, sensors at the drum (1) or the platform (0)]."""
+    believed capstan); ``settings`` per `layouts.DAMPING_SETTINGS`."""
     m = cables.shape[0]
     nf = filt.shape[0] - 1
-    t0, v0, d0, p0, qd0 = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4]
-    w0, q0, f0 = rows[0], rows[1], rows[2]
+    t0, v0, d0 = inputs[DR_TENSIONS], inputs[DR_QDOT], inputs[DR_QDOT_D]
+    p0, qd0 = inputs[DR_POSE_D], inputs[DR_Q_D]
+    w0, q0, f0 = rows[D_TORQUE], rows[D_SHIFT], rows[D_FILTER]
     for k in range(u.shape[0]):
         shifted[k] = u[k]
     for i in range(m):
@@ -105,14 +108,15 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
     y = np.empty(m)
     for i in range(m):
         y[i] = u[t0 + i]
-    if settings[2] > 0.0:
+    if settings[DS_AT_DRUM] > 0.0:
         Q = np.empty((3, 3))
         _kernels.rotation_into(u[p0 + 3:p0 + 6], Q)
         _, _, unit, _ = _kernels.cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3],
                                                 u[p0:p0 + 3], Q)
         ratio, slope = np.empty(m), np.empty(m)
-        _kernels.capstan_into(cables[:, COL_DAMPING_CAPSTAN:COL_DAMPING_CAPSTAN + 3],
-                              cables[:, COL_DAMPING_CAPSTAN + 3], r, settings[1], unit, u[v0:v0 + m],
+        winch = COL_DAMPING_CAPSTAN + CAPSTAN_W
+        _kernels.capstan_into(cables[:, winch:winch + 3], cables[:, COL_DAMPING_CAPSTAN + CAPSTAN_MU], r,
+                              settings[DS_SLIDING_SPEED], unit, u[v0:v0 + m],
                               ratio, slope)
         for i in range(m):
             y[i] /= ratio[i]
@@ -130,4 +134,4 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
                 acc += filt[j, col] * old[col]
             s[base + j] = acc
         s[q0 + i] = r[i] / cables[i, COL_DAMPING_KP] * out
-        s[w0 + i] = settings[0] * (u[d0 + i] - u[v0 + i])
+        s[w0 + i] = settings[DS_SPEED_GAIN] * (u[d0 + i] - u[v0 + i])

@@ -172,10 +172,15 @@ PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = (
 #: the winch direction w (3) and mu); the elastic plant's axial stiffness EA, damping ratio and
 #: drum-side length too (`cables`). The kernels index the columns with the ``COL_*`` constants.
 CABLE_HEAD = (("b", 3), ("a", 3), ("l0", 1), ("r", 1), ("inv_r", 1))
+#: A drawing point's capstan columns (`truth.cables.DrawingPointFriction.columns`): the unit w
+#: toward the winch and the friction coefficient mu; ``CAPSTAN_W``, ``CAPSTAN_MU`` within them.
+CAPSTAN_COLUMNS = Layout((("winch_direction", 3), ("coefficient", 1)))
+CAPSTAN_W, CAPSTAN_MU = (CAPSTAN_COLUMNS.rows[name].start for name in CAPSTAN_COLUMNS.names)
+CAPSTAN_COLUMNS_SIZE = CAPSTAN_COLUMNS.size
 CONTROLLER_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("kd", 1)))
-RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", 4)))
+RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 ELASTIC_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("EA", 1), ("damping", 1),
-                                      ("drum_side_length", 1), ("capstan", 4)))
+                                      ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_B, COL_A, COL_L0, COL_R, COL_INV_R = (ELASTIC_CABLES.rows[name].start for name, _ in CABLE_HEAD)
 COL_KP, COL_KD = CONTROLLER_CABLES.rows["kp"].start, CONTROLLER_CABLES.rows["kd"].start
 COL_MOTOR_INERTIA = ELASTIC_CABLES.rows["motor_inertia"].start      # the same in RIGID_CABLES
@@ -219,7 +224,7 @@ CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), 
 CATENARY_END_SIZE = CATENARY_END.size
 #: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and the believed
 #: capstan.
-DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
+DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
 
@@ -262,7 +267,13 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
 #: shift of the desired motor angles (added to the trajectory's before the law reads them),
 #: each cable's filter state.
 DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
+DR_TENSIONS, DR_QDOT, DR_QDOT_D, DR_POSE_D, DR_Q_D = (DAMPING_READS.index(name) for name in DAMPING_READS)
 DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
+D_TORQUE, D_SHIFT, D_FILTER = (DAMPING_FIELDS.index(name) for name in DAMPING_FIELDS)
+#: The damping kernel's scalar settings (``DS_*``): the speed gain k_v of eq. D2, the believed
+#: capstan's sliding speed v0, the sensors at the drum (1: eq. D4 divides by the ratio) or not (0).
+DAMPING_SETTINGS = Layout((("speed_gain", 1), ("sliding_speed", 1), ("at_drum", 1)))
+DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM = (DAMPING_SETTINGS.rows[name].start for name in DAMPING_SETTINGS.names)
 
 
 def damping_parts(num_cables: int, filter_order: int) -> tuple:
@@ -303,7 +314,8 @@ BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
 #: The parts of theta in order, each (name, rows per cable, fixed rows): a part has a m + b rows
 #: with m cables. The optional capstan estimate comes last, so that the other parts' rows do not
 #: depend on whether it is there.
-THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0)) + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
+THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0))
+               + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
                + (("capstan_friction", 0, 1),))
 
 

@@ -402,7 +402,9 @@ class _Dynamics(_Equations):
         geo = kinematics.cable_geometry(self.model, x, Q=kinematics.quaternion_to_rotation(x[3:7]))
         ratio, slope = np.empty(m), np.empty(m)
         qdot = -(geo.jacobian @ x[_TWIST]) * self._inv_r
-        _kernels.capstan_into(_kernels.as_f64(self._capstan[:, 0:3]), _kernels.as_f64(self._capstan[:, 3]),
+        winch = layouts.CAPSTAN_W
+        _kernels.capstan_into(_kernels.as_f64(self._capstan[:, winch:winch + 3]),
+                              _kernels.as_f64(self._capstan[:, layouts.CAPSTAN_MU]),
                               self._r, self._v0, _kernels.as_f64(geo.unit), qdot, ratio, slope)
         return ratio * tensions
 

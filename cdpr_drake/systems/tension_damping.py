@@ -71,9 +71,10 @@ class TensionDamping:
         cables = layouts.DAMPING_CABLES.columns(
             m, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths,
             r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=kp, capstan=capstan)
-        at_drum = self.sensors_at == "drum" and bool(np.any(capstan[:, 3] > 0))
-        settings = np.array([self.law.speed_gain, self.drawing_point_friction.sliding_speed,
-                             1.0 if at_drum else 0.0])
+        at_drum = self.sensors_at == "drum" and bool(np.any(capstan[:, layouts.CAPSTAN_MU] > 0))
+        settings = layouts.DAMPING_SETTINGS.stack(speed_gain=self.law.speed_gain,
+                                                  sliding_speed=self.drawing_point_friction.sliding_speed,
+                                                  at_drum=1.0 if at_drum else 0.0)
         reads = inputs.offsets(layouts.DAMPING_READS)
         rows = state.offsets(layouts.DAMPING_FIELDS)
         shifted = np.empty(inputs.size)

@@ -16,7 +16,8 @@ import numpy as np
 
 from .. import _kernels
 from .._kernels import _jit
-from ..layouts import (CABLE_FORCES_SIZE, CF_DAMPING, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STIFFNESS,
+from ..layouts import (CABLE_FORCES_SIZE, CAPSTAN_MU, CAPSTAN_W,
+                       CF_DAMPING, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STIFFNESS,
                        CF_STRETCH, CF_TENSION, CF_WINDING_SLOPE, COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN,
                        COL_L0, COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH,
                        PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
@@ -155,9 +156,9 @@ def elastic_cables_into(cables, v0, lengths, unit, jac, twist, q, qdot, forces):
         k[i] = ki
         c[i] = ci
         dt_dq[i] = r * (ki + ti / L)
-    _kernels.capstan_into(cables[:, COL_ELASTIC_CAPSTAN:COL_ELASTIC_CAPSTAN + 3],
-                          cables[:, COL_ELASTIC_CAPSTAN + 3], cables[:, COL_R], v0, unit, qdot, ratio,
-                          ratio_slope)
+    winch = COL_ELASTIC_CAPSTAN + CAPSTAN_W
+    _kernels.capstan_into(cables[:, winch:winch + 3], cables[:, COL_ELASTIC_CAPSTAN + CAPSTAN_MU], cables[:, COL_R], v0,
+                          unit, qdot, ratio, ratio_slope)
     for i in range(m):
         t_drum[i] = ratio[i] * t[i]
     return ok

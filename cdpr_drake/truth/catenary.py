@@ -108,7 +108,8 @@ import numpy as np
 from .. import _kernels
 from .cables import advance_into, forces_into, platform_system, pose_outputs_into, winch_changes, winch_state
 from .._kernels import _jit
-from ..layouts import (CABLE_FORCES_SIZE, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STRETCH, CF_TENSION,
+from ..layouts import (CABLE_FORCES_SIZE, CAPSTAN_MU, CAPSTAN_W,
+                       CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STRETCH, CF_TENSION,
                        CATENARY_END_SIZE, CE_ACTIVE_A, CE_ACTIVE_B, CE_FORCE,
                        CE_LENGTH_STIFFNESS, CE_PLATFORM_FORCE, CE_SPAN, CE_STIFFNESS, CE_ARC, CE_TANGENT_A,
                        CE_TANGENT_B, CE_TENSION_A, CE_TENSION_A_LENGTH, CE_TENSION_A_POSITION, CE_TENSION_B,
@@ -377,9 +378,9 @@ def catenary_cables_into(cables, v0, x, q, qdot, y, end, forces, counts):
         row[CE_WINCH_TENSION] = ta
         t[i] = tb
         stretch[i] = row[CE_ARC] + d - L
-    _kernels.capstan_into(cables[:, COL_ELASTIC_CAPSTAN:COL_ELASTIC_CAPSTAN + 3],
-                          cables[:, COL_ELASTIC_CAPSTAN + 3], cables[:, COL_R], v0, unit, qdot, ratio,
-                          ratio_slope)
+    winch = COL_ELASTIC_CAPSTAN + CAPSTAN_W
+    _kernels.capstan_into(cables[:, winch:winch + 3], cables[:, COL_ELASTIC_CAPSTAN + CAPSTAN_MU], cables[:, COL_R], v0,
+                          unit, qdot, ratio, ratio_slope)
     for i in range(m):
         t_drum[i] = ratio[i] * end[i, CE_WINCH_TENSION]
     return True
