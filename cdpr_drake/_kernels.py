@@ -34,7 +34,8 @@ import numba
 import numpy as np
 
 from . import _cache
-from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, COL_A, COL_B,
+from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, CAPSTAN_COLUMNS_SIZE,
+                      CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B,
                       COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
                       COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
@@ -45,7 +46,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
                       PS_TIME_STEP, S_COMPLIANCE, S_COMPLIANCE_INFORMATION, S_FILTERED, S_HOMING, S_HOMING_LENGTHS,
-                      S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS, TH_BODY,
+                      TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -725,6 +727,20 @@ def friction_into(qdot, viscous, dry, mu, out):
 
 
 @_jit
+def theta_row(part, m):
+    """The first row in theta of the part ``part`` (`layouts.TH_DRY` ..., (rows per cable, fixed
+    rows)) with m cables: `layouts.theta_layout`'s offsets."""
+    return part[0] * m + part[1]
+
+
+@_jit
+def friction_row(j, m):
+    """The row in theta of the estimate that column j of Y_q (eq. 16: the dry friction's m
+    columns, then the viscous friction's) multiplies."""
+    return theta_row(TH_DRY, m) + j if j < m else theta_row(TH_VISCOUS, m) + j - m
+
+
+@_jit
 def friction_regressor_into(qdot, mu, Y):
     """Y_q of eq. 16, m x 2m: [diag tanh(mu q_dot), diag q_dot], so Y_q theta_q = eq. 15."""
     m = qdot.shape[0]
@@ -867,7 +883,7 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
     m = cables.shape[0]
     b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
     inv_r, im = cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
-    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4]
+    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + CAPSTAN_COLUMNS_SIZE]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
     ratio = np.empty(m)
@@ -897,8 +913,8 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
         for k in range(6):
             acc += JR[i, k] * twist[k]
         qdot[i] = -acc
-    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, settings[PS_SLIDING_SPEED], unit, qdot, ratio,
-                 ratio_slope)
+    capstan_into(capstan[:, CAPSTAN_W:CAPSTAN_W + 3], capstan[:, CAPSTAN_MU], 1.0 / inv_r, settings[PS_SLIDING_SPEED],
+                 unit, qdot, ratio, ratio_slope)
     for i in range(m):
         drive[i] = (tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]) / ratio[i]
         weight[i] = im[i] / ratio[i]
@@ -1323,26 +1339,27 @@ def adaptive_law_into(to_x, r, e_q, edot_q, qdot, references, theta, settings, f
     friction_regressor_into(qdot_r, mu, Yq)
     Yx = np.empty((6, 10))
     platform_regressor_into(twist, accel_r, twist_r, gravity, Yx)
+    body = theta_row(TH_BODY, m)
     for i in range(m):
         acc = 0.0
         for j in range(2 * m):
-            acc += Yq[i, j] * theta[j]
+            acc += Yq[i, j] * theta[friction_row(j, m)]
         tau_ff[i] = acc
     for k in range(6):
         acc = 0.0
         for j in range(10):
-            acc += Yx[k, j] * theta[2 * m + j]
+            acc += Yx[k, j] * theta[body + j]
         f_ff[k] = acc
     for j in range(2 * m):
         acc = 0.0
         for i in range(m):
             acc += Yq[i, j] * s_q[i]
-        phi[j] = acc
+        phi[friction_row(j, m)] = acc
     for j in range(10):
         acc = 0.0
         for k in range(6):
             acc += Yx[k, j] * s_x[k]
-        phi[2 * m + j] = acc
+        phi[body + j] = acc
 
 
 @_jit
@@ -1457,8 +1474,9 @@ def adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s, f_ff, 
             return jac, e_q, edot_q, to_x, False
         if stretch[STRETCH_PAYLOAD] != 0.0:   # eq. S10: the estimates plus the known payload
             theta = theta.copy()
+            body = theta_row(TH_BODY, m)
             for j in range(10):
-                theta[2 * m + j] += payload_x[j]
+                theta[body + j] += payload_x[j]
     if not pinv_r_into(jac, cables[:, COL_R], to_x):
         return jac, e_q, edot_q, to_x, False
     adaptive_law_into(to_x, cables[:, COL_R], e_q, edot_q, qdot, (qdot_d, twist_d, accel_d), theta, settings,
