@@ -34,9 +34,10 @@ import numba
 import numpy as np
 
 from . import _cache
-from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, COL_A, COL_B,
-                      COL_BELIEVED_CAPSTAN, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP,
-                      COL_L0,                      COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
+from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, CAPSTAN_COLUMNS_SIZE,
+                      CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B, COL_BELIEVED_CAPSTAN,
+                      COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
+                      COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
                       DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
                       MEASURED_KNOWN_PAYLOAD, MEASURED_KNOWN_PAYLOAD_RATES, MEASURED_POSE_D,
@@ -44,7 +45,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_FILTERED_TENSIONS, S_HOMING, S_MODEL_TENSIONS,
+                      PS_TIME_STEP, S_COMPLIANCE, S_COMPLIANCE_INFORMATION, S_FILTERED, S_FILTERED_TENSIONS,
+                      S_HOMING, S_HOMING_LENGTHS, S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_MODEL_TENSIONS,
                       S_SLIDING_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
@@ -881,7 +883,7 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
     m = cables.shape[0]
     b, a = cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3]
     inv_r, im = cables[:, COL_INV_R], cables[:, COL_MOTOR_INERTIA]
-    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + 4]
+    capstan = cables[:, COL_RIGID_CAPSTAN:COL_RIGID_CAPSTAN + CAPSTAN_COLUMNS_SIZE]
     JR = np.empty((m, 6))
     jdx = np.empty(m)
     ratio = np.empty(m)
@@ -911,8 +913,8 @@ def plant_linear_system_into(cables, settings, theta_body, x, tau, tau_f, extern
         for k in range(6):
             acc += JR[i, k] * twist[k]
         qdot[i] = -acc
-    capstan_into(capstan[:, 0:3], capstan[:, 3], 1.0 / inv_r, settings[PS_SLIDING_SPEED], unit, qdot, ratio,
-                 ratio_slope)
+    capstan_into(capstan[:, CAPSTAN_W:CAPSTAN_W + 3], capstan[:, CAPSTAN_MU], 1.0 / inv_r, settings[PS_SLIDING_SPEED],
+                 unit, qdot, ratio, ratio_slope)
     for i in range(m):
         drive[i] = (tau[i] - tau_f[i] + im[i] * inv_r[i] * jdx[i]) / ratio[i]
         weight[i] = im[i] / ratio[i]
@@ -1521,7 +1523,8 @@ def platform_side_tensions_into(cables, belief, pose, qdot, tensions):
     rotation_into(pose[3:6], Q)
     _, _, unit, _ = cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], pose[0:3], Q)
     ratio, slope = np.empty(m), np.empty(m)
-    capstan_into(believed[:, COL_BELIEVED_CAPSTAN:COL_BELIEVED_CAPSTAN + 3], believed[:, COL_BELIEVED_CAPSTAN + 3],
+    capstan_into(believed[:, COL_BELIEVED_CAPSTAN + CAPSTAN_W:COL_BELIEVED_CAPSTAN + CAPSTAN_W + 3],
+                 believed[:, COL_BELIEVED_CAPSTAN + CAPSTAN_MU],
                  cables[:, COL_R], belief[1][STRETCH_CAPSTAN_SPEED], unit, qdot, ratio, slope)
     for i in range(m):
         tensions[i] /= ratio[i]
@@ -1567,13 +1570,18 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: The entries of a ``stretch`` settings vector (`stretch.CableStretchBelief.settings`): on,
 #: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
-#: (eq. S9-S11; the input ``known_payload`` read), and the reference stretch's rate and
-#: acceleration from the told transfer (eq. S14-S15; the input ``known_payload_rates`` read).
-#: The sliding speed v0 of a believed capstan (eq. S16; 0: the readings are the platform's).
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "transfer",
+#: (eq. S9-S11; the input ``known_payload`` read), the online compliance estimate on, its
+#: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34),
+#: the reference stretch's rate and acceleration from the told transfer (eq. S14-S15; the input
+#: ``known_payload_rates`` read) and the sliding speed v0 of a believed capstan (eq. S16; 0: the
+#: readings are the platform's).
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "compliance",
+                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper", "transfer",
                     "capstan_speed")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
- STRETCH_PAYLOAD, STRETCH_TRANSFER, STRETCH_CAPSTAN_SPEED) = range(len(STRETCH_SETTINGS))
+ STRETCH_PAYLOAD, STRETCH_COMPLIANCE, STRETCH_COMPLIANCE_FORGET, STRETCH_COMPLIANCE_PRIOR,
+ STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_TRANSFER,
+ STRETCH_CAPSTAN_SPEED) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1708,6 +1716,58 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
 
 
 @_jit
+def chord_compliance_sensitivity(EA, kappa, homing_length, homing_tension, encoder, d, tension, under_load):
+    """Eq. S31: d l / d kappa of the chord of eq. S5 with the compliance kappa / EA (EA / kappa in
+    S1-S3): t L / EA - (1 + kappa t / EA) d s_h / d kappa, L = l0 - r q + d - s_h, with
+    d s_h / d kappa = (l_h + d) t_h EA / (EA + kappa t_h)^2 when homed under load (else 0)."""
+    ds_h = 0.0
+    s_h = 0.0
+    if under_load:
+        s_h = stretch_of_stretched(EA / kappa, homing_length, homing_tension)
+        ds_h = homing_length * homing_tension * EA / ((EA + kappa * homing_tension) ** 2)
+    return tension * (encoder + d - s_h) / EA - (1.0 + kappa * tension / EA) * ds_h
+
+
+@_jit
+def compliance_step(jac, residual, homing_residual, sensitivity, stretch, period, estimate, information):
+    """Eq. S32-S34: one step of the recursive least-squares compliance factor from the forward
+    kinematics' residual ``residual`` e = l(x_hat) - l (in the left null space of ``jac``, J at the
+    estimate), less the homing residual carried there, e~ = e - P_N e_0, against psi = P_N d l / d
+    kappa (``sensitivity`` = d l / d kappa, eq. S31), P_N = I - J (J^T J)^-1 J^T:
+
+        I <- lambda I + T |psi|^2,   kappa <- clip(kappa + T psi . e~ / I, kappa_min, kappa_max).
+
+    Returns (kappa, I), or (``estimate``, ``information``) when J^T J is singular."""
+    m = jac.shape[0]
+    N = np.empty((6, 6))
+    gram_into(jac, N)
+    rhs = np.empty((6, 2))
+    for k in range(6):
+        a = 0.0
+        b = 0.0
+        for i in range(m):
+            a += jac[i, k] * sensitivity[i]
+            b += jac[i, k] * homing_residual[i]
+        rhs[k, 0] = a
+        rhs[k, 1] = b
+    if not lu_solve(N, rhs):
+        return estimate, information
+    psi2 = 0.0
+    psi_e = 0.0
+    for i in range(m):
+        psi = sensitivity[i]
+        e0 = homing_residual[i]
+        for k in range(6):
+            psi -= jac[i, k] * rhs[k, 0]
+            e0 -= jac[i, k] * rhs[k, 1]
+        psi2 += psi * psi
+        psi_e += psi * (residual[i] - e0)
+    information = stretch[STRETCH_COMPLIANCE_FORGET] * information + period * psi2
+    kappa = estimate + period * psi_e / information
+    return min(max(kappa, stretch[STRETCH_COMPLIANCE_LOWER]), stretch[STRETCH_COMPLIANCE_UPPER]), information
+
+
+@_jit
 def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measured, s, payload_x):
     """`_controller_measure` with the stretch model (`stretch`): at the first sample the homing
     stretch s_h (eq. S3, with ``stretch`` homed under load; else 0); the forward kinematics of
@@ -1716,7 +1776,9 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     ``s`` and the gravity of ``settings``). With the payload schedule known, ``payload_x`` <-
     theta_p,x of the input ``known_payload`` at the estimate's rotation (eq. S9) and the model
     tensions are those of theta_x + theta_p,x (eq. S11); with the transfer's rates told too, the
-    rates of theta_p,x from the input ``known_payload_rates`` (eq. S14-S15). Returns (J, e_q,
+    rates of theta_p,x from the input ``known_payload_rates`` (eq. S14-S15). With the compliance
+    estimated, EA is EA / kappa throughout (eq. S30, the homing stretch too) and the converged
+    estimate's residual advances kappa (`compliance_step`, eq. S31-S34). Returns (J, e_q,
     e_q_dot, q_dot_d', q_ddot_s, ok), q_ddot_s the motor acceleration of the reference stretch
     (eq. S15; 0 without the rates); ok False if J^T J is singular."""
     believed, stretch, srows, theta_x = belief[0], belief[1], belief[2], belief[3]
@@ -1727,17 +1789,50 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
     qdot_d = _part(measured, inputs, MEASURED_QDOT_D, m)
     l0, r = cables[:, COL_L0], cables[:, COL_R]
     EA, d = believed[:, COL_BELIEVED_EA], believed[:, COL_BELIEVED_DRUM_SIDE]
+    EA_believed = EA
     started = s[srows[S_STARTED]] != 0.0
     homing = _part(s, srows, S_HOMING, m)
-    if not started and stretch[STRETCH_UNDER_LOAD] != 0.0:
+    under_load = stretch[STRETCH_UNDER_LOAD] != 0.0
+    estimated = stretch[STRETCH_COMPLIANCE] != 0.0
+    if not started and under_load:
         for i in range(m):
             homing[i] = stretch_of_stretched(EA[i], l0[i] - r[i] * q[i] + d[i], tensions[i])
+    homing_lengths, homing_tensions = _part(s, srows, S_HOMING_LENGTHS, m), _part(s, srows, S_HOMING_TENSIONS, m)
+    if not started and estimated:
+        s[srows[S_COMPLIANCE]] = 1.0
+        s[srows[S_COMPLIANCE_INFORMATION]] = stretch[STRETCH_COMPLIANCE_PRIOR]
+        for i in range(m):
+            homing_lengths[i] = l0[i] - r[i] * q[i] + d[i]
+            homing_tensions[i] = tensions[i]
+    kappa = s[srows[S_COMPLIANCE]] if estimated else 1.0
+    if estimated:   # eq. S30: EA / kappa in S1-S8
+        believed = believed.copy()
+        for i in range(m):
+            believed[i, COL_BELIEVED_EA] = EA[i] / kappa
+            if under_load:
+                homing[i] = stretch_of_stretched(believed[i, COL_BELIEVED_EA], homing_lengths[i], homing_tensions[i])
+        belief = (believed, stretch, srows, theta_x, belief[4])
+        EA = believed[:, COL_BELIEVED_EA]
     chords = np.empty(m)
     stretched_chords_into(l0, r, EA, d, homing, q, tensions, chords)
-    converged, Q, _, _, _, jac = measure_lengths_into(cables, chords, fk, _part(s, rows, CTRL_POSE, 6),
-                                                      _part(s, rows, CTRL_POSE_BEFORE, 6))
+    converged, Q, _, lengths, _, jac = measure_lengths_into(cables, chords, fk, _part(s, rows, CTRL_POSE, 6),
+                                                            _part(s, rows, CTRL_POSE_BEFORE, 6))
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
+    elif estimated:   # eq. S31-S34 on the converged estimate's residual e = l(x_hat) - l
+        residual, sensitivity = np.empty(m), np.empty(m)
+        homing_residual = _part(s, srows, S_HOMING_RESIDUAL, m)
+        for i in range(m):
+            residual[i] = lengths[i] - chords[i]
+            if not started:
+                homing_residual[i] = residual[i]
+            sensitivity[i] = chord_compliance_sensitivity(EA_believed[i], kappa, homing_lengths[i],
+                                                          homing_tensions[i], l0[i] - r[i] * q[i], d[i],
+                                                          tensions[i], under_load)
+        kappa, information = compliance_step(jac, residual, homing_residual, sensitivity, stretch,
+                                             settings[AS_PERIOD], kappa, s[srows[S_COMPLIANCE_INFORMATION]])
+        s[srows[S_COMPLIANCE]] = kappa
+        s[srows[S_COMPLIANCE_INFORMATION]] = information
     model = theta_x
     transfer = (payload_x, np.zeros(10), np.zeros(10))
     if stretch[STRETCH_PAYLOAD] != 0.0:

@@ -172,10 +172,15 @@ PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = (
 #: the winch direction w (3) and mu); the elastic plant's axial stiffness EA, damping ratio and
 #: drum-side length too (`cables`). The kernels index the columns with the ``COL_*`` constants.
 CABLE_HEAD = (("b", 3), ("a", 3), ("l0", 1), ("r", 1), ("inv_r", 1))
+#: A drawing point's capstan columns (`truth.cables.DrawingPointFriction.columns`): the unit w
+#: toward the winch and the friction coefficient mu; ``CAPSTAN_W``, ``CAPSTAN_MU`` within them.
+CAPSTAN_COLUMNS = Layout((("winch_direction", 3), ("coefficient", 1)))
+CAPSTAN_W, CAPSTAN_MU = (CAPSTAN_COLUMNS.rows[name].start for name in CAPSTAN_COLUMNS.names)
+CAPSTAN_COLUMNS_SIZE = CAPSTAN_COLUMNS.size
 CONTROLLER_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("kd", 1)))
-RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", 4)))
+RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 ELASTIC_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("EA", 1), ("damping", 1),
-                                      ("drum_side_length", 1), ("capstan", 4)))
+                                      ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_B, COL_A, COL_L0, COL_R, COL_INV_R = (ELASTIC_CABLES.rows[name].start for name, _ in CABLE_HEAD)
 COL_KP, COL_KD = CONTROLLER_CABLES.rows["kp"].start, CONTROLLER_CABLES.rows["kd"].start
 COL_MOTOR_INERTIA = ELASTIC_CABLES.rows["motor_inertia"].start      # the same in RIGID_CABLES
@@ -219,7 +224,7 @@ CATENARY_END = Layout((("force", 3), ("stiffness", 9), ("length_stiffness", 3), 
 CATENARY_END_SIZE = CATENARY_END.size
 #: The tension damping's (`systems.tension_damping`): the head, the PD's K_p and the believed
 #: capstan.
-DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", 4)))
+DAMPING_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_DAMPING_KP, COL_DAMPING_CAPSTAN = DAMPING_CABLES.rows["kp"].start, DAMPING_CABLES.rows["capstan"].start
 
 
@@ -262,7 +267,13 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
 #: shift of the desired motor angles (added to the trajectory's before the law reads them),
 #: each cable's filter state.
 DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
+DR_TENSIONS, DR_QDOT, DR_QDOT_D, DR_POSE_D, DR_Q_D = (DAMPING_READS.index(name) for name in DAMPING_READS)
 DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
+D_TORQUE, D_SHIFT, D_FILTER = (DAMPING_FIELDS.index(name) for name in DAMPING_FIELDS)
+#: The damping kernel's scalar settings (``DS_*``): the speed gain k_v of eq. D2, the believed
+#: capstan's sliding speed v0, the sensors at the drum (1: eq. D4 divides by the ratio) or not (0).
+DAMPING_SETTINGS = Layout((("speed_gain", 1), ("sliding_speed", 1), ("at_drum", 1)))
+DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM = (DAMPING_SETTINGS.rows[name].start for name in DAMPING_SETTINGS.names)
 
 
 def damping_parts(num_cables: int, filter_order: int) -> tuple:
@@ -303,7 +314,8 @@ BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
 #: The parts of theta in order, each (name, rows per cable, fixed rows): a part has a m + b rows
 #: with m cables. The optional capstan estimate comes last, so that the other parts' rows do not
 #: depend on whether it is there.
-THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0)) + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
+THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0))
+               + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
                + (("capstan_friction", 0, 1),))
 
 
@@ -390,7 +402,7 @@ CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)
 #: The believed per-cable constants of the stretch model (`stretch`): the rope's axial stiffness
 #: EA, the drum-side length d and the drawing point's capstan [w (3), mu] (`truth.cables.DrawingPointFriction`;
 #: mu 0: none), one row a cable.
-STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1), ("capstan", 4)))
+STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_CAPSTAN = (STRETCH_CABLES.rows[name].start
                                                                  for name in ("EA", "drum_side_length", "capstan"))
 #: The stretch-aware controller's stacked input adds the tension sensors' readings and the
@@ -409,14 +421,30 @@ MEASURED_KNOWN_PAYLOAD_RATES = TRANSFER_INPUT_FIELDS.index("known_payload_rates"
 #: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
 #: reference stretch (eq. S3, S7-S8 of `stretch`), with the transfer's rates told the filter H of
 #: the reference tensions less the told payload's (eq. S14), and the last sample's sliding speeds
-#: of the believed capstan (eq. S16).
+#: of the believed capstan (eq. S16); with the online compliance estimate
+#: (``elasticity.compliance_estimate``) also the homing sample's l + d and tensions, its
+#: forward-kinematics residual e_0, the compliance factor kappa and its information I (eq.
+#: S30-S34), `COMPLIANCE_FIELDS`.
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
                   "filtered_reference_stretch", "filtered_reference_tensions", "sliding_speeds")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS, S_SLIDING_SPEEDS = (
-    STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
+COMPLIANCE_FIELDS = ("homing_lengths", "homing_tensions", "homing_residual", "compliance_estimate",
+                     "compliance_information")
+(S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS, S_SLIDING_SPEEDS,
+ S_HOMING_LENGTHS, S_HOMING_TENSIONS, S_HOMING_RESIDUAL, S_COMPLIANCE,
+ S_COMPLIANCE_INFORMATION) = range(len(STRETCH_FIELDS + COMPLIANCE_FIELDS))
 
 
-def stretch_parts(num_cables: int) -> tuple:
-    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
+def stretch_parts(num_cables: int, compliance: bool = False) -> tuple:
+    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS` (and, with
+    ``compliance``, `COMPLIANCE_FIELDS`)."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))
+    parts = tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))
+    return parts + (tuple(zip(COMPLIANCE_FIELDS, (m, m, m, 1, 1))) if compliance else ())
+
+
+def stretch_offsets(state: Layout) -> np.ndarray:
+    """The first rows of `STRETCH_FIELDS` and `COMPLIANCE_FIELDS` in ``state`` (the stretch
+    kernels' ``srows``, indexed by S_STARTED ...), 0 for a part ``state`` does not have (the
+    kernels do not read it)."""
+    return np.array([state.rows[name].start if name in state.rows else 0
+                     for name in STRETCH_FIELDS + COMPLIANCE_FIELDS], dtype=np.int64)

@@ -254,7 +254,7 @@ def _reference_stretch(model, pose, schedule, time, state, filtered):
     belief = stretch.CableStretchBelief(axial_stiffness=[2.5e5], drum_side_length=[5.0], payload_schedule=True,
                                         transfer_rates=True, tension_time_constant=1e9)
     parts = layouts.Layout(layouts.stretch_parts(m))
-    srows = parts.offsets(layouts.STRETCH_FIELDS)
+    srows = layouts.stretch_offsets(parts)
     s = state.copy()
     s[parts.rows["filtered_reference_tensions"]] = filtered
     Q = kinematics.rotation(pose[3:6])
