@@ -56,6 +56,11 @@ class Layout:
             raise ValueError(f"reordered: {list(names)} given; a permutation of {list(sizes)} required")
         return Layout((name, sizes[name]) for name in names)
 
+    def starts(self, *names) -> tuple:
+        """The first row of each part named, in that order (ints): the index constants of a
+        layout the kernels read (bound by name, so that they follow a change of its order)."""
+        return tuple(self.rows[name].start for name in names)
+
     def offsets(self, fields) -> np.ndarray:
         """The first row of each part named in ``fields``, in that order (int64): the array a
         kernel reading those parts takes."""
@@ -158,8 +163,8 @@ def catenary_plant_layout(num_cables: int) -> Layout:
 #: step h (0: continuous), the capstan's v0, the rigid plant's slack tolerance, theta_platform.
 PLANT_SETTINGS = Layout((("gravity", 1), ("time_step", 1), ("sliding_speed", 1), ("slack_tolerance", 1),
                          ("theta_platform", 10)))
-PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = (
-    PLANT_SETTINGS.rows[name].start for name in PLANT_SETTINGS.names)
+PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = PLANT_SETTINGS.starts(
+    "gravity", "time_step", "sliding_speed", "slack_tolerance", "theta_platform")
 
 
 # --- the per-cable constants of the compiled plants and controllers -----------------------------
@@ -175,7 +180,7 @@ CABLE_HEAD = (("b", 3), ("a", 3), ("l0", 1), ("r", 1), ("inv_r", 1))
 #: A drawing point's capstan columns (`truth.cables.DrawingPointFriction.columns`): the unit w
 #: toward the winch and the friction coefficient mu; ``CAPSTAN_W``, ``CAPSTAN_MU`` within them.
 CAPSTAN_COLUMNS = Layout((("winch_direction", 3), ("coefficient", 1)))
-CAPSTAN_W, CAPSTAN_MU = (CAPSTAN_COLUMNS.rows[name].start for name in CAPSTAN_COLUMNS.names)
+CAPSTAN_W, CAPSTAN_MU = CAPSTAN_COLUMNS.starts("winch_direction", "coefficient")
 CAPSTAN_COLUMNS_SIZE = CAPSTAN_COLUMNS.size
 CONTROLLER_CABLES = Layout(CABLE_HEAD + (("kp", 1), ("kd", 1)))
 RIGID_CABLES = Layout(CABLE_HEAD + (("motor_inertia", 1), ("capstan", CAPSTAN_COLUMNS.size)))
@@ -196,7 +201,8 @@ COL_WEIGHT = CATENARY_CABLES.rows["weight"].start
 CABLE_FORCES = Layout((("tension", 1), ("drum_tension", 1), ("stretch", 1), ("stiffness", 1), ("damping", 1),
                        ("winding_slope", 1), ("capstan_ratio", 1), ("capstan_slope", 1)))
 (CF_TENSION, CF_DRUM_TENSION, CF_STRETCH, CF_STIFFNESS, CF_DAMPING, CF_WINDING_SLOPE, CF_RATIO,
- CF_RATIO_SLOPE) = (CABLE_FORCES.rows[name].start for name in CABLE_FORCES.names)
+ CF_RATIO_SLOPE) = CABLE_FORCES.starts("tension", "drum_tension", "stretch", "stiffness", "damping", "winding_slope",
+                                       "capstan_ratio", "capstan_slope")
 CABLE_FORCES_SIZE = CABLE_FORCES.size
 
 #: `truth.catenary.span_into`'s output: Irvine's projections (X, Z) of a span, their derivatives
@@ -273,7 +279,7 @@ D_TORQUE, D_SHIFT, D_FILTER = (DAMPING_FIELDS.index(name) for name in DAMPING_FI
 #: The damping kernel's scalar settings (``DS_*``): the speed gain k_v of eq. D2, the believed
 #: capstan's sliding speed v0, the sensors at the drum (1: eq. D4 divides by the ratio) or not (0).
 DAMPING_SETTINGS = Layout((("speed_gain", 1), ("sliding_speed", 1), ("at_drum", 1)))
-DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM = (DAMPING_SETTINGS.rows[name].start for name in DAMPING_SETTINGS.names)
+DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM = DAMPING_SETTINGS.starts("speed_gain", "sliding_speed", "at_drum")
 
 
 def damping_parts(num_cables: int, filter_order: int) -> tuple:
@@ -345,12 +351,21 @@ def body_rows(theta: Layout) -> slice:
     return slice(theta.rows[BODY_PARAMETERS[0][0]].start, theta.rows[BODY_PARAMETERS[-1][0]].stop)
 
 
+def theta_vector(theta: Layout, dry, viscous, body, **others) -> np.ndarray:
+    """A vector of the estimates' layout ``theta`` (`theta_layout`) from its parts: one value
+    per cable of the dry and of the viscous friction, theta_x (10, eq. 23) and ``others`` by name
+    (``capstan_friction``)."""
+    out = theta.stack(dry_friction=dry, viscous_friction=viscous, **others)
+    out[body_rows(theta)] = body
+    return out
+
+
 #: The adaptive law's scalar settings (`systems.adaptive`; indexed with ``AS_*``): lambda0 of
 #: eq. 18, mu of the dry friction tanh(mu q_dot), g, s_x unit-consistent (1) or as printed (0), T.
 ADAPTIVE_SETTINGS = Layout((("lambda0", 1), ("friction_mu", 1), ("gravity", 1), ("unit_consistent", 1),
                             ("period", 1)))
-AS_LAMBDA0, AS_MU, AS_GRAVITY, AS_UNIT_CONSISTENT, AS_PERIOD = (ADAPTIVE_SETTINGS.rows[name].start
-                                                                for name in ADAPTIVE_SETTINGS.names)
+AS_LAMBDA0, AS_MU, AS_GRAVITY, AS_UNIT_CONSISTENT, AS_PERIOD = ADAPTIVE_SETTINGS.starts(
+    "lambda0", "friction_mu", "gravity", "unit_consistent", "period")
 
 
 # --- composite adaptation (`systems.composite`, `prediction_error`) ---------------------------------
@@ -376,12 +391,12 @@ def composite_settings(num_cables: int) -> Layout:
     return Layout((("kappa", 1), ("beta", 1), ("rate", 1), ("motor_inertia", int(num_cables))))
 
 
-CS_KAPPA, CS_BETA, CS_RATE, CS_MOTOR_INERTIA = (composite_settings(1).rows[name].start
-                                                for name in composite_settings(1).names)
+#: (I_m, of m rows, last: the scalars' rows are the same for every m.)
+CS_KAPPA, CS_BETA, CS_RATE, CS_MOTOR_INERTIA = composite_settings(1).starts("kappa", "beta", "rate", "motor_inertia")
 #: The capstan estimate's settings (`systems.composite.CapstanEstimate`; ``CP_*``): the sign s
 #: of its term (`_composite_kernels.CAPSTAN_OFF`: none), the sliding speed v0, compensate (1).
 CAPSTAN_SETTINGS = Layout((("sign", 1), ("sliding_speed", 1), ("compensate", 1)))
-CP_SIGN, CP_SLIDING_SPEED, CP_COMPENSATE = (CAPSTAN_SETTINGS.rows[name].start for name in CAPSTAN_SETTINGS.names)
+CP_SIGN, CP_SLIDING_SPEED, CP_COMPENSATE = CAPSTAN_SETTINGS.starts("sign", "sliding_speed", "compensate")
 
 
 def prediction_parts(num_cables: int) -> tuple:

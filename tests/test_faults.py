@@ -50,7 +50,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from cdpr_drake import cli
+from cdpr_drake import cli, layouts
 from cdpr_drake.results import report
 from cdpr_drake.config import faults
 from cdpr_drake.experiment.diagram import LOGGED_SIGNALS, make_diagram
@@ -94,7 +94,8 @@ def pte_mm(run):
 
 def adaptive_bounds(config: DualSpaceAdaptiveConfig, m: int = 8):
     """[a - delta, b + delta] of the 2m + 10 estimates of an adaptive controller entry."""
-    _, lower, upper, delta = adaptation_vectors(config, m)
+    theta = layouts.theta_layout(m)
+    _, lower, upper, delta = (layouts.theta_vector(theta, *groups) for groups in adaptation_vectors(config, m))
     return lower - delta, upper + delta
 
 

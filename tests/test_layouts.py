@@ -262,3 +262,35 @@ def test_the_kernels_theta_rows_are_the_theta_layouts(m, capstan):
         assert _kernels.theta_row(layouts.TH_CAPSTAN, m) == theta.rows["capstan_friction"].start == theta.size - 1
     else:   # the optional estimate is last: without it the other parts keep their rows
         assert _kernels.theta_row(layouts.TH_CAPSTAN, m) == theta.size
+
+
+def test_short_runs_give_the_same_logs_with_the_kernels_layouts_in_another_order(tmp_path):
+    """The kernels read the settings layouts and theta through index constants frozen at their
+    compile time: `permuted_layouts` runs the rigid and the elastic plant with the adaptive and
+    composite laws (the capstan estimate, active damping, stretch-aware) twice as Python, once
+    with every such layout stored in another order; each log must be the same."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=str(root))
+    runs = {order: subprocess.Popen([sys.executable, str(root / "tests" / "permuted_layouts.py"), order,
+                                     str(tmp_path / f"{order}.npz")], cwd=root, env=env, stderr=subprocess.PIPE)
+            for order in ("named", "permuted")}
+    for order, process in runs.items():
+        _, err = process.communicate(timeout=600)
+        assert process.returncode == 0, f"{order}: {err.decode()[-3000:]}"
+    named, permuted = (np.load(tmp_path / f"{order}.npz") for order in ("named", "permuted"))
+    assert sorted(named.files) == sorted(permuted.files)
+    orders = [name for name in named.files if name.startswith("order:")]
+    assert len(orders) == 8
+    for name in orders:   # every layout was stored in another order, with the same parts
+        assert list(named[name]) != list(permuted[name]) and sorted(named[name]) == sorted(permuted[name]), name
+    logs = [name for name in named.files if not name.startswith("order:")]
+    assert {name.split(":")[1] for name in logs} == {"adaptive", "composite", "composite+damping",
+                                                      "composite+elastic"}
+    for name in logs:
+        np.testing.assert_allclose(permuted[name], named[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    estimates = named["scenarios/cogiro_realistic.yaml:composite+damping:parameter_estimates"]
+    assert estimates.shape[1] == 27 and not np.array_equal(estimates[0], estimates[-1])   # mu, and they moved

@@ -465,10 +465,10 @@ def implausible_values(scenario: Scenario, model: CdprModel) -> list[str]:
 
 
 def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = "adaptation"):
-    """(gamma, lower, upper, delta) of the adaptive controller ``config`` as 2m + 10 vectors in
-    the order of its estimates theta = [theta_q (2m); theta_x (10)] (Table II's groups
-    broadcast: f_s1..f_sm, f_v1..f_vm, then theta_x); ScenarioError naming ``field`` and the
-    entry otherwise."""
+    """(gamma, lower, upper, delta) of the adaptive controller ``config``, each by the groups of
+    its estimates (Table II's broadcast): (the dry friction's m values, the viscous friction's m,
+    theta_x's 10), for `layouts.theta_vector`; ScenarioError naming ``field`` and the entry
+    otherwise."""
     def refuse(name, value, allowed):
         raise ScenarioError(f"{field}.{name} = {value!r}; {allowed}")
 
@@ -485,16 +485,17 @@ def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = 
     if not config.lambda0 > 0:
         refuse("lambda0", config.lambda0, "a positive gain required")
     ones = np.ones(m)
-    gamma = np.concatenate((config.gamma_dry * ones, config.gamma_viscous * ones, config.gamma_x))
-    lower = np.concatenate((config.dry_bounds[0] * ones, config.viscous_bounds[0] * ones, config.lower_x))
-    upper = np.concatenate((config.dry_bounds[1] * ones, config.viscous_bounds[1] * ones, config.upper_x))
-    delta = np.concatenate((config.delta_q * np.ones(2 * m), config.delta_x * np.ones(10)))
+    groups = ((config.gamma_dry * ones, config.gamma_viscous * ones, np.asarray(config.gamma_x, dtype=float)),
+              (config.dry_bounds[0] * ones, config.viscous_bounds[0] * ones, np.asarray(config.lower_x, dtype=float)),
+              (config.dry_bounds[1] * ones, config.viscous_bounds[1] * ones, np.asarray(config.upper_x, dtype=float)),
+              (config.delta_q * ones, config.delta_q * ones, config.delta_x * np.ones(10)))
+    gamma, lower, upper = (np.concatenate(group) for group in groups[:3])
     if np.any(gamma < 0):
         refuse("gamma_dry/gamma_viscous/gamma_x", gamma.tolist(), "gains >= 0 required")
     if np.any(lower > upper):
         refuse("dry_bounds/viscous_bounds/lower_x/upper_x", (lower.tolist(), upper.tolist()),
                "lower <= upper required for every estimate")
-    return gamma, lower, upper, delta
+    return groups
 
 
 def _refuse_text(source: str, text: str):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import System
 
-from .. import payload as payload_module
+from .. import layouts, payload as payload_module
 from ..truth.cables import winch_direction_rows
 from ..truth.calibration import true_model
 from ..config import (ControllerConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
@@ -73,8 +73,9 @@ def pd_gains(config: ControllerConfig) -> PdGains:
 
 def adaptation_law(config: DualSpaceAdaptiveConfig, m: int) -> AdaptationGains:
     """The adaptation law of an adaptive controller entry: Table II's groups broadcast to the
-    2m + 10 estimates (`config.validation.adaptation_vectors`)."""
-    gamma, lower, upper, delta = adaptation_vectors(config, m)
+    2m + 10 estimates (`config.validation.adaptation_vectors`) of `layouts.theta_layout`."""
+    theta = layouts.theta_layout(m)
+    gamma, lower, upper, delta = (layouts.theta_vector(theta, *groups) for groups in adaptation_vectors(config, m))
     return AdaptationGains(gamma, lower, upper, delta, lambda0=float(config.lambda0), s_x_form=config.s_x_form)
 
 

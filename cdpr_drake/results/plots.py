@@ -22,6 +22,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..layouts import theta_layout
 from .report import COLUMN_TITLES, write_atomic
 
 DPI = 110
@@ -268,11 +269,11 @@ def cable_tensions(name: str, logs: dict, t_min: np.ndarray, t_max: np.ndarray, 
 
 def com_in_platform_frame(pose: np.ndarray, theta: np.ndarray, m: int) -> np.ndarray:
     """delta = Q^T (m d) / m of each sample: the COM estimate from P in the platform frame, from
-    the base-frame first moment m d (rows 2m+1..2m+3 of theta, eq. 23) and the mass (row 2m)."""
+    the base-frame first moment m d and the mass of theta (eq. 23, `layouts.theta_layout`)."""
     from ..kinematics import rotations
-    first_moment = theta[:, 2 * m + 1:2 * m + 4]
-    com = np.einsum("nji,nj->ni", rotations(pose[:, 3:6]), first_moment)
-    return com / np.maximum(theta[:, 2 * m], 1e-9)[:, None]
+    rows = theta_layout(m).rows
+    com = np.einsum("nji,nj->ni", rotations(pose[:, 3:6]), theta[:, rows["first_moment"]])
+    return com / np.maximum(theta[:, rows["mass"].start], 1e-9)[:, None]
 
 
 def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dict, path: Path | None,
@@ -309,8 +310,10 @@ def parameter_estimates(logs: dict, com: np.ndarray, num_cables: int, truth: dic
         return frame
 
     frame = _frame(("parameter_estimates", tuple(events), t[0], t[-1], m, dry, viscous), path, build)
-    _set_data(frame, t, (np.column_stack((theta[:, 2 * m], truth["mass"])), np.column_stack((com, truth["com"])),
-                         theta[:, 0:m], theta[:, m:2 * m]), extra=((), (), (dry,), (viscous,)))
+    rows = theta_layout(m).rows
+    _set_data(frame, t, (np.column_stack((theta[:, rows["mass"].start], truth["mass"])),
+                         np.column_stack((com, truth["com"])), theta[:, rows["dry_friction"]],
+                         theta[:, rows["viscous_friction"]]), extra=((), (), (dry,), (viscous,)))
     save_figure(frame.fig, path)
 
 
@@ -511,7 +514,6 @@ def compare_curves(logs: dict, num_cables: int) -> dict:
     mass = None
     if "parameter_estimates" in logs:
         times, theta = logs["parameter_estimates"]
-        from ..layouts import theta_layout
         mass = (times, theta[:, theta_layout(num_cables).rows["mass"].start])
     t, tensions = logs["tensions"]
     payload_t, payload = logs["payload"]

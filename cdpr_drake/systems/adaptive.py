@@ -95,15 +95,16 @@ class DualSpaceAdaptiveLaw(ControlLaw):
         else:
             self.believed, self.stretch = elasticity.columns(m), elasticity.settings(self.period)
         self.theta = layouts.theta_layout(m, capstan=capstan is not None)
-        bounds = adaptation.checked(m)
+        bounds = [self.theta.stack(**layouts.theta_layout(m).split(v)) for v in adaptation.checked(m)]
         self.motor_inertia = nominal.believed_motor_inertia(m)
         pose0 = model.reference_pose if initial_pose is None else initial_pose
         theta_x0 = dynamics.to_base_frame(nominal.theta_body, kinematics.rotation(np.asarray(pose0)[3:6]))
-        theta0 = np.concatenate((nominal.dry, nominal.viscous, theta_x0))
+        theta0 = layouts.theta_vector(self.theta, nominal.dry, nominal.viscous, theta_x0)
         if capstan is not None:
-            bounds = [np.append(v, e) for v, e in zip(bounds, (capstan.gamma, capstan.lower, capstan.upper,
-                                                                capstan.delta))]
-            theta0 = np.append(theta0, capstan.initial)
+            mu = self.theta.rows["capstan_friction"]
+            for v, e in zip(bounds + [theta0], (capstan.gamma, capstan.lower, capstan.upper, capstan.delta,
+                                                capstan.initial)):
+                v[mu] = e
         self._gamma, self._lower, self._upper, self._delta = bounds
         self._theta0 = theta0
         outside = (self._theta0 < self._lower) | (self._theta0 > self._upper)

@@ -186,7 +186,8 @@ class DualSpaceCompositeAdaptiveLaw(ControlLaw):
             loss, g, dg = np.empty(m), np.empty(6), np.empty(6)
             _composite_kernels.capstan_wrench_into(
                 _kernels.as_f64(sample.wrench_matrix), self._winch_directions, inv_r,
-                self._capstan[layouts.CP_SLIDING_SPEED], self._capstan[layouts.CP_SIGN], theta[-1],
+                self._capstan[layouts.CP_SLIDING_SPEED], self._capstan[layouts.CP_SIGN],
+                theta[adaptive.theta.rows["capstan_friction"].start],
                 _kernels.as_f64(sample.qdot_d), tensions, loss, g, dg)
             tau_ff += model.winch_ratios * loss
         add_winch_inertia(model, adaptive.motor_inertia, sample, tau_ff)

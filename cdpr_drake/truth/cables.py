@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import _kernels
 from .._kernels import _jit
-from ..layouts import (CABLE_FORCES_SIZE, CAPSTAN_MU, CAPSTAN_W,
+from ..layouts import (CABLE_FORCES_SIZE, CAPSTAN_COLUMNS, CAPSTAN_MU, CAPSTAN_W,
                        CF_DAMPING, CF_DRUM_TENSION, CF_RATIO, CF_RATIO_SLOPE, CF_STIFFNESS,
                        CF_STRETCH, CF_TENSION, CF_WINDING_SLOPE, COL_A, COL_B, COL_DAMPING, COL_DRUM_SIDE, COL_EA, COL_ELASTIC_CAPSTAN,
                        COL_L0, COL_MOTOR_INERTIA, COL_R, ELASTIC_CABLES, PLANT_CABLE_STRETCH,
@@ -93,16 +93,16 @@ class DrawingPointFriction:
     sliding_speed: float = 1.0e-3
 
     def columns(self, num_cables: int) -> np.ndarray:
-        """[w (3), mu] per cable (m, 4), or a ValueError naming the field."""
+        """[w (3), mu] per cable (m, `layouts.CAPSTAN_COLUMNS`), or a ValueError naming the field."""
         if not (math.isfinite(self.coefficient) and self.coefficient >= 0):
             raise ValueError(f"drawing_point_friction.coefficient: {self.coefficient!r} given; a finite "
                              "value >= 0 required (0: no friction)")
         if not (math.isfinite(self.sliding_speed) and self.sliding_speed > 0):
             raise ValueError(f"drawing_point_friction.sliding_speed: {self.sliding_speed!r} given; a "
                              "positive speed [m/s] required")
-        return np.ascontiguousarray(np.column_stack((
-            winch_direction_rows(self.winch_directions, num_cables),
-            np.full(num_cables, float(self.coefficient)))))
+        directions = winch_direction_rows(self.winch_directions, num_cables)
+        return CAPSTAN_COLUMNS.columns(num_cables, winch_direction=directions,
+                                       coefficient=np.full(num_cables, float(self.coefficient)))
 
 
 def check_plant_step(time_step: float, cables) -> None:
