@@ -57,8 +57,7 @@ class Layout:
         return Layout((name, sizes[name]) for name in names)
 
     def starts(self, *names) -> tuple:
-        """The first row of each part named, in that order (ints): the index constants of a
-        layout the kernels read (bound by name, so that they follow a change of its order)."""
+        """The first row of each part named, in that order: index constants bound by name."""
         return tuple(self.rows[name].start for name in names)
 
     def offsets(self, fields) -> np.ndarray:
@@ -334,8 +333,7 @@ def theta_layout(num_cables: int, capstan: bool = False) -> Layout:
 
 
 def _theta_start(name: str) -> tuple:
-    """The first row of theta's part ``name`` as (rows per cable, fixed rows): the sums over the
-    parts before it in `THETA_PARTS`."""
+    """The first row of theta's part ``name`` as (rows per cable, fixed rows), `THETA_PARTS`'."""
     before = THETA_PARTS[:[part[0] for part in THETA_PARTS].index(name)]
     return sum(part[1] for part in before), sum(part[2] for part in before)
 
@@ -352,9 +350,8 @@ def body_rows(theta: Layout) -> slice:
 
 
 def theta_vector(theta: Layout, dry, viscous, body, **others) -> np.ndarray:
-    """A vector of the estimates' layout ``theta`` (`theta_layout`) from its parts: one value
-    per cable of the dry and of the viscous friction, theta_x (10, eq. 23) and ``others`` by name
-    (``capstan_friction``)."""
+    """A vector of the estimates' layout ``theta`` (`theta_layout`) from its parts: the dry and
+    viscous friction (m each), theta_x (10, eq. 23) and ``others`` by name (``capstan_friction``)."""
     out = theta.stack(dry_friction=dry, viscous_friction=viscous, **others)
     out[body_rows(theta)] = body
     return out
