@@ -176,8 +176,7 @@ PS_GRAVITY, PS_TIME_STEP, PS_SLIDING_SPEED, PS_SLACK_TOLERANCE, PS_THETA = PLANT
 #: the winch direction w (3) and mu); the elastic plant's axial stiffness EA, damping ratio and
 #: drum-side length too (`cables`). The kernels index the columns with the ``COL_*`` constants.
 CABLE_HEAD = (("b", 3), ("a", 3), ("l0", 1), ("r", 1), ("inv_r", 1))
-#: A drawing point's capstan columns (`truth.cables.DrawingPointFriction.columns`): the unit w
-#: toward the winch and the friction coefficient mu; ``CAPSTAN_W``, ``CAPSTAN_MU`` within them.
+#: A drawing point's capstan columns (`truth.cables.DrawingPointFriction.columns`): w toward the winch, mu.
 CAPSTAN_COLUMNS = Layout((("winch_direction", 3), ("coefficient", 1)))
 CAPSTAN_W, CAPSTAN_MU = CAPSTAN_COLUMNS.starts("winch_direction", "coefficient")
 CAPSTAN_COLUMNS_SIZE = CAPSTAN_COLUMNS.size
@@ -316,9 +315,8 @@ def controller_layout(num_cables: int, extra=()) -> Layout:
 BODY_PARAMETERS = (("mass", 1), ("first_moment", 3), ("inertia", 6))
 
 
-#: The parts of theta in order, each (name, rows per cable, fixed rows): a part has a m + b rows
-#: with m cables. The optional capstan estimate comes last, so that the other parts' rows do not
-#: depend on whether it is there.
+#: theta's parts in order, (name, rows per cable a, fixed rows b): a m + b rows with m cables;
+#: the optional capstan estimate last, so that the others' rows do not depend on it.
 THETA_PARTS = ((("dry_friction", 1, 0), ("viscous_friction", 1, 0))
                + tuple((name, 0, size) for name, size in BODY_PARAMETERS)
                + (("capstan_friction", 0, 1),))
@@ -338,8 +336,7 @@ def _theta_start(name: str) -> tuple:
     return sum(part[1] for part in before), sum(part[2] for part in before)
 
 
-#: The first rows of theta's parts for the compiled kernels (`_kernels.theta_row` gives a m + b):
-#: the dry and viscous friction, theta_x (its 10 rows in `BODY_PARAMETERS`' order) and mu.
+#: The first rows (a, b) of theta's parts for the kernels (`_kernels.theta_row`); theta_x's 10 in order.
 TH_DRY, TH_VISCOUS, TH_BODY, TH_CAPSTAN = (_theta_start(name) for name in (
     "dry_friction", "viscous_friction", BODY_PARAMETERS[0][0], "capstan_friction"))
 
