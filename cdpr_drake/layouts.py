@@ -408,9 +408,8 @@ CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)
 
 # --- stretch-aware kinematics (`stretch`, the adaptive controllers' ``elasticity``) -----------------
 
-#: The believed per-cable constants of the stretch model (`stretch`): the rope's axial stiffness
-#: EA, the drum-side length d and the drawing point's capstan [w (3), mu] (`truth.cables.DrawingPointFriction`;
-#: mu 0: none), one row a cable.
+#: The believed per-cable constants of the stretch model (`stretch`): EA, the drum-side length
+#: d and the capstan's `CAPSTAN_COLUMNS` (mu 0: none), one row a cable.
 STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_CAPSTAN = (STRETCH_CABLES.rows[name].start
                                                                  for name in ("EA", "drum_side_length", "capstan"))
@@ -422,15 +421,13 @@ MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
 #: parameters theta_p (10, platform frame, eq. 23) carried at each sample (eq. S9 of `stretch`).
 PAYLOAD_INPUT_FIELDS = STRETCH_INPUT_FIELDS + ("known_payload",)
 MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
-#: With the transfer's rates told too (``elasticity.transfer_rates``) it also reads theta_p's
-#: first and second time derivatives [theta_p_dot; theta_p_ddot] (20; eq. S14-S15 of `stretch`).
+#: With ``elasticity.transfer_rates``, also [theta_p_dot; theta_p_ddot] (20; eq. S14-S15).
 TRANSFER_INPUT_FIELDS = PAYLOAD_INPUT_FIELDS + ("known_payload_rates",)
 MEASURED_KNOWN_PAYLOAD_RATES = TRANSFER_INPUT_FIELDS.index("known_payload_rates")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
-#: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
-#: reference stretch (eq. S3, S7-S8 of `stretch`), with the transfer's rates told the filter H of
-#: the reference tensions less the told payload's (eq. S14), and the last sample's sliding speeds
-#: of the believed capstan (eq. S16); with the online compliance estimate
+#: filters H_T of the platform-side tensions and of the model tensions, the filters H of the
+#: reference stretch and of the tensions less the told payload's, the capstan's sliding speeds
+#: (eq. S3, S7-S8, S14, S16 of `stretch`); with the online compliance estimate
 #: (``elasticity.compliance_estimate``) also the homing sample's l + d and tensions, its
 #: forward-kinematics residual e_0, the compliance factor kappa and its information I (eq.
 #: S30-S34), `COMPLIANCE_FIELDS`.
