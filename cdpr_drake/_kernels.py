@@ -44,7 +44,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_MODEL_TENSIONS, S_STARTED, S_TENSIONS)
+                      PS_TIME_STEP, S_EXPECTED, S_FILTERED, S_HOMING, S_INTERNAL, S_MODEL_TENSIONS, S_STARTED,
+                      S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1522,9 +1523,9 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
 #: (eq. S9-S11; the input ``known_payload`` read).
-STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload")
+STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "beta_internal")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
- STRETCH_PAYLOAD) = range(len(STRETCH_SETTINGS))
+ STRETCH_PAYLOAD, STRETCH_BETA_INTERNAL) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1559,6 +1560,42 @@ def low_pass(filtered, value, beta, started):
 
 
 @_jit
+def low_passed_internal_into(jac, distributed, internal, beta, started, y):
+    """Eq. D8 (docs/studies/damping.md): ``internal`` <- H_i[P_N t_TD] (`low_pass` at ``beta``;
+    P_N = I - W^+ W, the distribution's internal tensions, W = -J^T at ``jac``) and ``y``, on
+    entry (J^T J)^-1 (f_d + J^T t_TD) as `stretch_references_into` solves it, <- (J^T J)^-1 (f_d
+    + J^T internal): t_m = internal - J y is then P_N H_i[P_N t_TD] + W^+ f_d. False if J^T J is
+    singular."""
+    m = jac.shape[0]
+    g, p = np.empty(6), np.empty(6)
+    for k in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += jac[i, k] * distributed[i]
+        g[k] = acc
+    N = np.empty((6, 6))
+    gram_into(jac, N)
+    if not lu_solve_vector(N, g):
+        return False
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += jac[i, k] * g[k]
+        internal[i] = low_pass(internal[i], distributed[i] - acc, beta, started)
+    for k in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += jac[i, k] * internal[i]
+        p[k] = acc
+    gram_into(jac, N)
+    if not lu_solve_vector(N, p):
+        return False
+    for k in range(6):
+        y[k] += p[k] - g[k]
+    return True
+
+
+@_jit
 def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, measured, inputs, s, q_ref,
                             qdot_ref):
     """Eq. S6-S8 of `stretch`: the references q_d' = q_d + D / r and q_dot_d' = q_dot_d +
@@ -1572,7 +1609,9 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     J)^-1, W = -J^T at the pose estimate (``jac``), t_TD the input ``distributed_tensions``; H_T
     (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
     ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
-    its parts at ``inputs``). False if J^T J is singular."""
+    its parts at ``inputs``). With ``beta_internal`` set, the internal part of t_TD reaches t_m
+    low-passed (`low_passed_internal_into`, eq. D8 of docs/studies/damping.md). Each t_d is left
+    in the part ``expected_tensions`` of ``s``. False if J^T J is singular."""
     believed, stretch, srows = belief[0], belief[1], belief[2]
     m = cables.shape[0]
     twist_d, accel_d = _part(measured, inputs, MEASURED_TWIST_D, 6), _part(measured, inputs, MEASURED_ACCEL_D, 6)
@@ -1595,15 +1634,22 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     gram_into(jac, N)
     if not lu_solve_vector(N, y):
         return False
+    internal = distributed
+    if stretch[STRETCH_BETA_INTERNAL] != 0.0:   # eq. D8: the distribution's internal part low-passed
+        internal = _part(s, srows, S_INTERNAL, m)
+        if not low_passed_internal_into(jac, distributed, internal, stretch[STRETCH_BETA_INTERNAL], started, y):
+            return False
+    expected = _part(s, srows, S_EXPECTED, m)
     beta, rate, slow = stretch[STRETCH_BETA], stretch[STRETCH_RATE], stretch[STRETCH_BETA_SLOW]
     for i in range(m):
         acc = 0.0
         for k in range(6):
             acc += jac[i, k] * y[k]
-        t_m = distributed[i] - acc
+        t_m = internal[i] - acc
         filtered_tensions[i] = low_pass(filtered_tensions[i], tensions[i], slow, started)
         filtered_model[i] = low_pass(filtered_model[i], t_m, slow, started)
         t_d = filtered_tensions[i] + t_m - filtered_model[i]
+        expected[i] = t_d
         r = cables[i, COL_R]
         D = stretch_of_stretched(believed[i, COL_BELIEVED_EA],
                                  cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE],

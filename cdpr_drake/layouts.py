@@ -381,15 +381,17 @@ MEASURED_DISTRIBUTED = STRETCH_INPUT_FIELDS.index("distributed_tensions")
 PAYLOAD_INPUT_FIELDS = STRETCH_INPUT_FIELDS + ("known_payload",)
 MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
-#: filters H_T of the platform-side tensions and of the model tensions, and the filter H of the
-#: reference stretch (eq. S3, S7-S8 of `stretch`).
+#: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
+#: reference stretch (eq. S3, S7-S8 of `stretch`), the low-passed internal tensions of the
+#: distribution (eq. D8 of docs/studies/damping.md; read only with that low-pass on) and the
+#: expected tensions t_d of the last sample (eq. S8, what `active_damping`'s eq. D9 yields against).
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
-                  "filtered_reference_stretch")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED = (STRETCH_FIELDS.index(name)
-                                                                 for name in STRETCH_FIELDS)
+                  "filtered_reference_stretch", "filtered_internal_tensions", "expected_tensions")
+S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_EXPECTED = (
+    STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
 
 
 def stretch_parts(num_cables: int) -> tuple:
     """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m)))
+    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))

@@ -7,6 +7,7 @@ wind in the stretch of the desired tensions (S6-S8) and the told payload schedul
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
 import dataclasses
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -37,6 +38,10 @@ class CableStretchBelief:
     tension_time_constant: float = 3.0
     # Told the scenario's payload schedule (as the plant carries it), fed forward (S9-S12).
     payload_schedule: bool = False
+    # w_i [rad/s] of a low-pass on the distribution's internal tensions in the model tensions
+    # (eq. D8 of docs/studies/damping.md: without it a raised K_d closes an unstable loop through
+    # them at the control rate). None: none (eq. S8 as it is).
+    internal_tension_bandwidth: Optional[float] = None
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
         """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
@@ -46,7 +51,7 @@ class CableStretchBelief:
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
-        schedule known (1/0)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta =
+        schedule known (1/0), beta_i = exp(-w_i T) (0: no low-pass, eq. D8)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta =
         exp(-a T), rate = (1 - beta) / T, the step-invariant H(z) of eq. S7; or a ValueError
         naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
@@ -59,10 +64,15 @@ class CableStretchBelief:
         T = self.tension_time_constant
         if not (isinstance(T, (int, float)) and math.isfinite(T) and T > 0):
             raise ValueError(f"{field}.tension_time_constant: {T!r} given; a positive time [s] required")
+        w = self.internal_tension_bandwidth
+        if w is not None and not (isinstance(w, (int, float)) and math.isfinite(w) and w > 0):
+            raise ValueError(f"{field}.internal_tension_bandwidth: {w!r} given; a positive bandwidth [rad/s] "
+                             "or none required")
         beta = math.exp(-a * period)
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0], dtype=np.float64)
+                         1.0 if self.payload_schedule else 0.0,
+                         0.0 if w is None else math.exp(-w * period)], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").

@@ -141,6 +141,46 @@ def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffnes
                            drum_side_length=drum_side_length, kp=kp, kd=kd).state_space()[0])
 
 
+def _stretch_reference_rows(ad, rows, tensions, distribution: Distribution, reference: StretchReference, r,
+                            period: float) -> tuple:
+    """Eq. D8: writes into ``ad`` the rows of the stretch reference's states (``rows``:
+    `sampled_parts`) and returns the rows (over X_k) of the reference stretch's rate D_dot and of
+    D itself (m each): t_TD = R^-1 p (the distribution of the held wrench), v = H_i[P_N t_TD],
+    t_m = P_N v, t_d = H_T[t] + t_m - H_T[t_m], D = sigma t_d, D_dot = a' (D - H[D]) with the
+    step-invariant filters of `_kernels.low_pass` (eq. S7-S8)."""
+    m = r.shape[0]
+    size = ad.shape[0]
+    eye = np.eye(m)
+    internal = distribution.internal()
+    t_td = np.zeros((m, size))
+    t_td[:, rows["p"]] = np.diag(1.0 / r)
+    if reference.internal_bandwidth is None:
+        t_m = internal @ t_td
+    else:
+        bi = np.exp(-reference.internal_bandwidth * period)
+        v = (1.0 - bi) * (internal @ t_td)
+        v[:, rows["v"]] += bi * eye
+        ad[rows["v"], :] = v
+        t_m = internal @ v
+    slow = np.exp(-period / reference.tension_time_constant)
+    ht = (1.0 - slow) * tensions
+    ht[:, rows["ht"]] += slow * eye
+    hm = (1.0 - slow) * t_m
+    hm[:, rows["hm"]] += slow * eye
+    ad[rows["ht"], :] = ht
+    ad[rows["hm"], :] = hm
+    t_d = ht + t_m - hm
+    ad[rows["td"], :] = t_d
+    D = reference.slope[:, None] * t_d
+    beta = np.exp(-reference.rate_bandwidth * period)
+    g = (1.0 - beta) * D
+    g[:, rows["g"]] += beta * eye
+    ad[rows["g"], :] = g
+    rate = D.copy()
+    rate[:, rows["g"]] -= eye
+    return (1.0 - beta) / period * rate, D
+
+
 def expm(a) -> np.ndarray:
     """e^A by scaling and squaring: A / 2^s with a norm <= 1/2, its Taylor series to 1e-17, then
     squared s times."""
@@ -170,25 +210,91 @@ def zero_order_hold(a, b, period: float) -> tuple[np.ndarray, np.ndarray]:
     return e[:nx, :nx], e[:nx, nx:]
 
 
-def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int) -> Layout:
+@dataclasses.dataclass(frozen=True)
+class Distribution:
+    """The tension distribution (eq. 9) linearised about a rest: ``jacobian`` T_f = dt_TD / df
+    (m x 6, W T_f = I) and the wrench matrix ``wrench_matrix`` W (6 x m) it was taken at."""
+
+    jacobian: np.ndarray
+    wrench_matrix: np.ndarray
+
+    def internal(self) -> np.ndarray:
+        """P_N = I - W^+ W (m x m): the internal tensions' projector (null space of W)."""
+        W = self.wrench_matrix
+        return np.eye(W.shape[1]) - np.linalg.pinv(W) @ W
+
+
+@dataclasses.dataclass(frozen=True)
+class StretchReference:
+    """The stretch-aware reference of eq. S6-S8 (`stretch`) linearised about a rest (eq. D8 of
+    docs/studies/damping.md): ``slope`` sigma = ds_d / dt_d of eq. S2 per cable (m), the dirty
+    derivative's ``rate_bandwidth`` a [rad/s] (S7), the slow filter's ``tension_time_constant``
+    T_t [s] (S8), the internal tensions' low-pass ``internal_bandwidth`` w_i [rad/s] (None: none)
+    and whether the damping yields to the unexplained tension t - t_d (``unexplained``, eq. D9)."""
+
+    slope: np.ndarray
+    rate_bandwidth: float
+    tension_time_constant: float
+    internal_bandwidth: float | None = None
+    unexplained: bool = False
+
+
+def distribution_at_rest(model: CdprModel, pose, body_parameters, step: float = 1e-2) -> Distribution:
+    """`Distribution` of the model's method (polygon for m = 8, else qp) at the rest wrench of
+    ``body_parameters`` (platform frame) at ``pose``: T_f by central differences of ``step`` N
+    (N m) on each wrench component (the distribution has no closed-form derivative)."""
+    pose = np.asarray(pose, dtype=float)
+    theta = dynamics.to_base_frame(np.asarray(body_parameters, dtype=float), kinematics.rotation(pose[3:6]))
+    W = kinematics.wrench_matrix(model, pose)
+    f0 = -dynamics.gravity_wrench(theta, model.gravity)
+    method = "polygon" if model.num_cables == 8 else "qp"
+    T = np.empty((model.num_cables, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = step
+        T[:, j] = (tension.distribute(W, f0 + e, model.tension_min, model.tension_max, method).tensions
+                   - tension.distribute(W, f0 - e, model.tension_min, model.tension_max, method).tensions) / (2 * step)
+    return Distribution(T, W)
+
+
+def stretch_slope(model: CdprModel, pose, tensions, *, axial_stiffness, drum_side_length) -> np.ndarray:
+    """sigma = ds / dt of eq. S2, s = (l + d) t / (EA + t): (l + d) EA / (EA + t)^2 per cable at the
+    chords l of ``pose`` and ``tensions`` (the believed EA and d, one value or one per cable)."""
+    m = model.num_cables
+    ea = per_cable("axial_stiffness", axial_stiffness, m, positive=True)
+    d = per_cable("drum_side_length", drum_side_length, m)
+    t = np.asarray(tensions, dtype=float)
+    return (kinematics.cable_lengths(model, pose) + d) * ea / (ea + t) ** 2
+
+
+def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int, reference: bool = False) -> Layout:
     """The parts of the sampled loop's state X (eq. V5): ``x`` [z; z_dot] (2(6 + m)), ``e`` the
     encoder register (2m a sample of delay, oldest first), ``p`` the controller's held torque
     (m), ``f`` the damping filters (m x n_f, one cable after the other), ``h`` the damping
-    block's held reference shift delta q (m), ``w`` its held torque (m)."""
+    block's held reference shift delta q (m), ``w`` its held torque (m); with the stretch
+    ``reference`` (eq. D8, m each, else empty): ``v`` the low-passed internal tensions, ``ht``
+    and ``hm`` the slow filters H_T of the tensions and of the model tensions, ``g`` the filter
+    H of the reference stretch, ``td`` the expected tensions of the sample before."""
     m = int(num_cables)
+    n = m if reference else 0
     return Layout((("x", 2 * (6 + m)), ("e", 2 * m * int(encoder_delay)), ("p", m),
-                   ("f", m * int(filter_order)), ("h", m), ("w", m)))
+                   ("f", m * int(filter_order)), ("h", m), ("w", m),
+                   ("v", n), ("ht", n), ("hm", n), ("g", n), ("td", n)))
 
 
 def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratios, encoder_delay: int,
-                 feedback=None) -> tuple:
+                 feedback=None, distribution: Distribution | None = None,
+                 reference: StretchReference | None = None) -> tuple:
     """(A_d, B_d, C_d, D_d) of eq. V5: ``open_loop`` (`linearise` with kp = kd = 0) sampled at
     ``period`` (eq. V4), its joint PD ``kp``, ``kd`` closed through ``encoder_delay`` samples
     of encoder delay and the controller's one-period hold, and the damping law ``feedback``
     (an `active_damping.TensionFeedback`, eq. D3: its reference shift read by the PD, its torque
-    added, both through the block's hold; None: none). The input is a torque added to the
-    motors' (m), the outputs y of eq. V3 (`output_layout`) read from x_k; the state X:
-    `sampled_parts` (docs/theory/vibration.md)."""
+    added, both through the block's hold; None: none). With ``distribution`` the PD's torque
+    goes through the wrench and the tension distribution, R T_f W R^-1 (K_p e_q + K_d e_q_dot)
+    (eq. 12; None: each motor's own PD torque); with ``reference`` (needs ``distribution``) the
+    PD reads the stretch-aware references of eq. S6-S8 (eq. D8 of docs/studies/damping.md). The
+    input is a torque added to the motors' (m), the outputs y of eq. V3 (`output_layout`) read
+    from x_k; the state X: `sampled_parts` (docs/theory/vibration.md)."""
     m = open_loop.cables.shape[0]
     a, b, c, _ = open_loop.state_space()
     phi, gamma = zero_order_hold(a, b, period)
@@ -200,7 +306,10 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
         af, bf, cf, df, speed_gain = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)), 0.0
     else:
         (af, bf, cf, df), speed_gain = feedback.discrete(period), feedback.speed_gain
-    parts = sampled_parts(m, delay, af.shape[0])
+    if reference is not None and distribution is None:
+        raise ValueError("reference: the stretch-aware reference reads the distribution's tensions; "
+                         "a distribution required")
+    parts = sampled_parts(m, delay, af.shape[0], reference is not None)
     rows = parts.rows
     ad = np.zeros((parts.size, parts.size))
     ad[rows["x"], rows["x"]] = phi
@@ -218,11 +327,23 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
     else:
         read[:, rows["x"]] = measured
     # the PD on the errors to the shifted references: -K_p (dq - delta q) - K_d dq_dot
-    ad[rows["p"], :] = -np.hstack((np.diag(kp), np.diag(kd))) @ read
-    ad[rows["p"], rows["h"]] += np.diag(kp)
+    pd = -np.hstack((np.diag(kp), np.diag(kd))) @ read
+    pd[:, rows["h"]] += np.diag(kp)
     tensions = np.zeros((m, parts.size))
     tensions[:, rows["x"]] = c[rows_y["tensions"]]
     eye = np.eye(m)
+    read_tensions = tensions
+    if reference is not None:
+        stretch_rate, expected = _stretch_reference_rows(ad, rows, tensions, distribution, reference, r,
+                                                         period)
+        pd += (kp / r)[:, None] * expected + (kd / r)[:, None] * stretch_rate
+        if reference.unexplained:          # eq. D9: the yield reads t - t_d of the sample before
+            read_tensions = tensions.copy()
+            read_tensions[:, rows["td"]] -= eye
+    if distribution is not None:           # through the wrench and the distribution (eq. 12)
+        pd = (r[:, None] * distribution.jacobian @ distribution.wrench_matrix / r[None, :]) @ pd
+    ad[rows["p"], :] = pd
+    tensions = read_tensions
     ad[rows["f"], :] += np.kron(eye, bf) @ tensions
     ad[rows["f"], rows["f"]] += np.kron(eye, af)
     scale = (r / kp)[:, None] if feedback is not None else np.zeros((m, 1))

@@ -139,6 +139,23 @@ controllers:
       <<: *damping
       high_pass: 0.4          # Hz: its estimate's spread after the pick 1.8 kg (4.1 at 0.3), its ring-down within 1.4 s
                               # (docs/studies/damping.md)
+  # Both: stretch-aware and damped (docs/studies/damping.md, eq. D8-D9): the damping's yield
+  # answers only the tension the expected tensions t_d (the told pallet's included) leave
+  # unexplained, and the distribution's internal tensions reach the references low-passed.
+  adaptive+elastic+damping: !DualSpaceAdaptiveConfig
+    <<: *table_ii
+    kd: 7.0
+    elasticity: &damped_belief
+      <<: *belief
+      internal_tension_bandwidth: 20.0   # rad/s (eq. D8)
+    damping: &damped_yield
+      <<: *damping
+      yield_to: unexplained
+  composite+elastic+damping: !DualSpaceCompositeAdaptiveConfig
+    <<: *composite
+    kd: 7.0
+    elasticity: *damped_belief
+    damping: *damped_yield
 controller: adaptive          # the one `cdpr-drake simulate` runs; `compare` runs them all
 control_period: 0.0005        # s (2 kHz)
 tension_method: polygon

@@ -49,8 +49,8 @@ def kernel_constants(model, friction=DrawingPointFriction(), law=LAW):
 def damping_step(filt, cables, settings, inputs, state, u, s):
     """One call of the kernel; returns the shifted input it wrote."""
     shifted = np.empty(inputs.size)
-    tension_damping_into(filt, cables, settings, inputs.offsets(layouts.DAMPING_READS),
-                         state.offsets(layouts.DAMPING_FIELDS), u, s, shifted)
+    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), np.zeros(2, dtype=np.int64))   # no expected tensions
+    tension_damping_into(filt, cables, settings, inputs.offsets(layouts.DAMPING_READS), rows, u, s, shifted)
     return shifted
 
 
@@ -77,7 +77,7 @@ def test_kernel_is_the_sampled_law(model):
     scale = model.winch_ratios / KP
     s = state.stack(damping_filter=LAW.rest_state(STEP, np.full(m, 400.0)).ravel())
     f = LAW.rest_state(STEP, np.full(m, 400.0))
-    settings = np.array([0.7, 1e-3, 0.0])     # a speed gain k_v, to see its torque
+    settings = np.array([0.7, 1e-3, 0.0, 0.0])     # a speed gain k_v, to see its torque
     held = np.zeros(m)
     for _ in range(200):
         u = inputs.stack(measured_tensions=400.0 + 50.0 * rng.standard_normal(m),
@@ -108,7 +108,7 @@ def test_drum_readings_lose_the_plants_capstan_ratio(model):
     u = inputs.stack(measured_tensions=rig["drum_tensions"], motor_speeds=rig["motor_speeds"],
                      pose_desired=HOME)
     s = np.zeros(state.size)
-    damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 1.0]), inputs, state, u, s)
+    damping_step(fast.packed(STEP), cables, np.array([0.0, 1e-3, 1.0, 0.0]), inputs, state, u, s)
     # from rest, each cable's filter state after one sample is B_f y: y = the platform-side tension
     bf = fast.discrete(STEP)[1][:, 0]
     seen = s[state.rows["damping_filter"]].reshape(model.num_cables, -1) / bf
@@ -161,7 +161,7 @@ def test_damped_ring_down_matches_the_sampled_linearisation(model):
     cables, inputs, state = kernel_constants(model)
     s = state.stack(damping_torque=start[rows["w"]], reference_shift=start[rows["h"]],
                     damping_filter=start[rows["f"]] + LAW.rest_state(STEP, rig.t0).ravel())
-    settings = np.array([LAW.speed_gain, 1e-3, 0.0])
+    settings = np.array([LAW.speed_gain, 1e-3, 0.0, 0.0])
     filt = LAW.packed(STEP)
     tau0, rest_filter = rig.tau.copy(), LAW.rest_state(STEP, rig.t0).ravel()
     eta = []

@@ -166,7 +166,14 @@ class DampingConfig:
     # sliding speed; `truth.cables.DrawingPointFriction`); coefficient 0: none. With the tension
     # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+    # What the yield answers (`DAMPING_YIELDS`): tension, each cable's tension (eq. D2); unexplained,
+    # its tension less the one the stretch-aware reference expects (t_d of eq. S8, the told
+    # payload's included: eq. D9 of docs/studies/damping.md; needs the entry's elasticity).
+    yield_to: str = "tension"
 
+
+#: The values of `DampingConfig.yield_to`.
+DAMPING_YIELDS = ("tension", "unexplained")
 
 #: The joint PD gains of Section V-C, the defaults of every controller entry: K_p [N m / rad]
 #: and K_d [N m s / rad] per motor.

@@ -18,8 +18,8 @@ from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
 from .faults import sensors_enabled, validate_faults
 from ..dynamics import S_X_FORMS
-from .scenario import (DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig, Scenario,
-                       ScenarioError)
+from .scenario import (DAMPING_YIELDS, DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+                       Scenario, ScenarioError)
 
 
 #: Scenario names of the CdprModel fields that differ (for messages).
@@ -153,9 +153,10 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     _check_run(scenario, model, source, refuse)
     _check_payload(scenario.payload, refuse)
     _check_controllers(scenario, model.num_cables, source, refuse)
+    loops = {}     # entries with the same gains and belief share their linearised loops
     for name, c in scenario.controllers.items():
         if getattr(c, "damping", None) is not None:
-            _check_damping(scenario, model, name, c, refuse)
+            _check_damping(scenario, model, name, c, refuse, loops)
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     _check_workspace(scenario, model, source)
     _check_truth(scenario, model, source)
@@ -300,12 +301,14 @@ def damping_feedback(damping: DampingConfig) -> TensionFeedback:
                            speed_gain=float(damping.speed_gain))
 
 
-def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
+def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, loops: dict) -> None:
     """A controller entry's tension damping (`DampingConfig`): finite gains, corners between 0
     and the Nyquist frequency, a believed capstan friction, and, on elastic cables, a stable
     linearised loop (`vibration.sampled_loop`, with the PD, the encoder delay and the
     holds of the diagram) with the platform at rest at the trajectory's first pose and, with a
-    payload, loaded at the pose of the pick."""
+    payload, loaded at the pose of the pick; for a stretch-aware entry (its reference side on)
+    the loop through the tension distribution and the stretch reference (eq. D8), at the pose
+    of every waypoint instead of the first."""
     field = f"controllers.{name}.damping"
     d = c.damping
     for key in ("tension_gain", "high_pass", "rate_gain", "bandwidth", "speed_gain"):
@@ -323,6 +326,12 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -
         d.drawing_point_friction.columns(model.num_cables)
     except ValueError as e:
         refuse(f"{field}.{str(e).split(':', 1)[0]}", "", str(e).split(": ", 1)[1])
+    if d.yield_to not in DAMPING_YIELDS:
+        refuse(f"{field}.yield_to", d.yield_to, f"one of {', '.join(DAMPING_YIELDS)}")
+    belief = getattr(c, "elasticity", None)
+    if d.yield_to == "unexplained" and (belief is None or belief.reference is not True):
+        refuse(f"{field}.yield_to", d.yield_to, "an entry whose elasticity has its reference side on "
+               "(the expected tensions t_d of eq. S8 the yield reads against)")
     cables = scenario.plant.cables
     if not isinstance(cables, ElasticCables):   # no compliance to linearise (docs/studies/damping.md)
         return
@@ -336,17 +345,51 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -
                       trajectory.evaluate(float(p.pick_time))[0],
                       body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()))
     delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
+    if belief is not None and belief.reference:   # the stretch reference's loop (eq. D8) at every waypoint
+        cases = [(f"at the waypoint of t = {w.time:g} s", np.asarray(w.pose, dtype=float), body)
+                 for w in _distinct_poses(scenario.trajectory)] + cases[1:]
+    stretching = belief is not None and belief.reference
     for where, pose, parameters in cases:
-        open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
-        a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
-                                       winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law)
-        z = np.linalg.eigvals(a)
-        worst = z[np.argmax(np.abs(z))]
+        key = (where, repr(d), repr(belief) if stretching else None, repr(c.kp), repr(c.kd))
+        if key not in loops:
+            open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
+            stretch = _stretch_path(model, pose, parameters, belief, d.yield_to == "unexplained") if stretching else {}
+            a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
+                                           winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law,
+                                           **stretch)
+            z = np.linalg.eigvals(a)
+            loops[key] = z[np.argmax(np.abs(z))]
+        worst = loops[key]
         if not np.abs(worst) < 1.0:
             frequency = abs(np.angle(worst)) / (2 * math.pi * scenario.control_period)
+            hint = ("; with the stretch-aware reference, an elasticity.internal_tension_bandwidth (eq. D8)"
+                    if stretching else "")
             refuse(field, dataclasses.asdict(d), f"gains whose linearised loop is stable; {where} it is not "
                    f"(an eigenvalue of modulus {abs(worst):.4f} at {frequency:.2f} Hz: "
-                   "docs/studies/damping.md says how the gains were chosen)")
+                   f"docs/studies/damping.md says how the gains were chosen{hint})")
+
+
+def _distinct_poses(waypoints) -> list:
+    """The waypoints whose pose differs from the one before (the rests of the trajectory)."""
+    out = []
+    for w in waypoints:
+        if not out or not np.array_equal(out[-1].pose, w.pose):
+            out.append(w)
+    return out
+
+
+def _stretch_path(model: CdprModel, pose, parameters, belief, unexplained: bool) -> dict:
+    """The ``distribution`` and ``reference`` of `vibration.sampled_loop` for a stretch-aware
+    entry's ``belief`` (`stretch.CableStretchBelief`) at rest at ``pose`` carrying ``parameters``."""
+    distribution = vibration.distribution_at_rest(model, pose, parameters)
+    theta = dynamics.to_base_frame(np.asarray(parameters, dtype=float), kinematics.rotation(np.asarray(pose)[3:6]))
+    rest = tension.distribute(distribution.wrench_matrix, -dynamics.gravity_wrench(theta, model.gravity),
+                              model.tension_min, model.tension_max,
+                              "polygon" if model.num_cables == 8 else "qp").tensions
+    slope = vibration.stretch_slope(model, pose, rest, axial_stiffness=belief.axial_stiffness,
+                                    drum_side_length=belief.drum_side_length)
+    return {"distribution": distribution, "reference": vibration.StretchReference(
+        slope, belief.rate_bandwidth, belief.tension_time_constant, belief.internal_tension_bandwidth, unexplained)}
 
 
 def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:

@@ -63,7 +63,8 @@ def tension_damping(scenario: Scenario, config, initial_tensions) -> TensionDamp
     if damping is None:
         return None
     return TensionDamping(damping_feedback(damping), initial_tensions, sensors_at=scenario.plant.tension_sensors.at,
-                          drawing_point_friction=damping.drawing_point_friction)
+                          drawing_point_friction=damping.drawing_point_friction,
+                          unexplained=damping.yield_to == "unexplained")
 
 
 def pd_gains(config: ControllerConfig) -> PdGains:

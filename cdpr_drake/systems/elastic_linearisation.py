@@ -14,9 +14,12 @@ def continuous_system(linearisation: vibration.Linearisation) -> LinearSystem:
 
 
 def sampled_system(open_loop: vibration.Linearisation, *, period: float, kp, kd, winch_ratios,
-                   encoder_delay: int, feedback=None) -> LinearSystem:
+                   encoder_delay: int, feedback=None, distribution=None, reference=None) -> LinearSystem:
     """eq. V5 (`vibration.sampled_loop`: ``open_loop`` with kp = kd = 0, the PD and ``feedback``
-    closed in discrete time) as a LinearSystem with ``time_period`` = ``period``."""
+    closed in discrete time; with ``distribution`` and ``reference`` the PD through the tension
+    distribution and the stretch-aware references, eq. D8) as a LinearSystem with
+    ``time_period`` = ``period``."""
     a, b, c, d = vibration.sampled_loop(open_loop, period=period, kp=kp, kd=kd, winch_ratios=winch_ratios,
-                                        encoder_delay=encoder_delay, feedback=feedback)
+                                        encoder_delay=encoder_delay, feedback=feedback,
+                                        distribution=distribution, reference=reference)
     return LinearSystem(a, b, c, d, time_period=period)

@@ -41,6 +41,9 @@ class TensionDamping:
     initial_tensions: np.ndarray
     sensors_at: str = "platform"
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
+    # Yield to the tension less the stretch-aware law's expected tension t_d (eq. D9; the law
+    # must be stretch-aware with its reference side on), not to the tension (eq. D2).
+    unexplained: bool = False
 
     def checked(self, num_cables: int) -> "TensionDamping":
         """Itself, or ValueError naming the field that is wrong."""
@@ -51,14 +54,17 @@ class TensionDamping:
             raise ValueError(f"initial_tensions: {t.tolist()} given; {num_cables} finite tensions [N] required")
         if not isinstance(self.law, TensionFeedback):
             raise ValueError(f"law: {type(self.law).__name__} given; a TensionFeedback required")
+        if not isinstance(self.unexplained, bool):
+            raise ValueError(f"unexplained: {self.unexplained!r} given; true or false required")
         return self
 
     def initial_state(self, num_cables: int, period: float) -> dict:
         """The parts `layouts.damping_parts` at rest: no torque, no shift, each cable's filter at
-        rest under its initial tension."""
+        rest under its initial tension (under 0 when it reads the unexplained tension, eq. D9)."""
         m = num_cables
+        read = np.zeros(m) if self.unexplained else self.initial_tensions
         return {"damping_torque": np.zeros(m), "reference_shift": np.zeros(m),
-                "damping_filter": self.law.rest_state(period, self.initial_tensions).ravel()}
+                "damping_filter": self.law.rest_state(period, read).ravel()}
 
     def wrap(self, update: Callable, model: CdprModel, kp: np.ndarray, period: float,
              inputs: layouts.Layout, state: layouts.Layout) -> Callable:
@@ -73,9 +79,14 @@ class TensionDamping:
             r=model.winch_ratios, inv_r=1.0 / model.winch_ratios, kp=kp, capstan=capstan)
         at_drum = self.sensors_at == "drum" and bool(np.any(capstan[:, 3] > 0))
         settings = np.array([self.law.speed_gain, self.drawing_point_friction.sliding_speed,
-                             1.0 if at_drum else 0.0])
+                             1.0 if at_drum else 0.0, 1.0 if self.unexplained else 0.0])
         reads = inputs.offsets(layouts.DAMPING_READS)
-        rows = state.offsets(layouts.DAMPING_FIELDS)
+        expected = ("expected_tensions", "stretch_started")
+        if self.unexplained and not all(name in state.rows for name in expected):
+            raise ValueError("unexplained: true given with a law that has no expected tensions; "
+                             "a stretch-aware law (elasticity with its reference side) required")
+        rows = np.append(state.offsets(layouts.DAMPING_FIELDS),
+                         state.offsets(expected) if self.unexplained else np.zeros(2, dtype=np.int64))
         shifted = np.empty(inputs.size)
 
         def damped(measured, s):
