@@ -44,7 +44,7 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       MEASURED_TWIST_D, PLANT_DRUM_TENSIONS, PLANT_MEASURED_TENSIONS, PLANT_MOTOR_ANGLES,
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
-                      PS_TIME_STEP, S_EXPECTED, S_FILTERED, S_HOMING, S_INTERNAL, S_MODEL_TENSIONS, S_STARTED,
+                      PS_TIME_STEP, S_FILTERED, S_HOMING, S_INTERNAL, S_MODEL_LAST, S_MODEL_TENSIONS, S_STARTED,
                       S_TENSIONS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
@@ -1610,8 +1610,8 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
     ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
     its parts at ``inputs``). With ``beta_internal`` set, the internal part of t_TD reaches t_m
-    low-passed (`low_passed_internal_into`, eq. D8 of docs/studies/damping.md). Each t_d is left
-    in the part ``expected_tensions`` of ``s``. False if J^T J is singular."""
+    low-passed (`low_passed_internal_into`, eq. D8 of docs/studies/damping.md). Each t_m is left
+    in the part ``model_tensions`` of ``s`` (eq. D9 reads it). False if J^T J is singular."""
     believed, stretch, srows = belief[0], belief[1], belief[2]
     m = cables.shape[0]
     twist_d, accel_d = _part(measured, inputs, MEASURED_TWIST_D, 6), _part(measured, inputs, MEASURED_ACCEL_D, 6)
@@ -1639,7 +1639,7 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
         internal = _part(s, srows, S_INTERNAL, m)
         if not low_passed_internal_into(jac, distributed, internal, stretch[STRETCH_BETA_INTERNAL], started, y):
             return False
-    expected = _part(s, srows, S_EXPECTED, m)
+    last_model = _part(s, srows, S_MODEL_LAST, m)      # t_m, what eq. D9 yields against
     beta, rate, slow = stretch[STRETCH_BETA], stretch[STRETCH_RATE], stretch[STRETCH_BETA_SLOW]
     for i in range(m):
         acc = 0.0
@@ -1649,7 +1649,7 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
         filtered_tensions[i] = low_pass(filtered_tensions[i], tensions[i], slow, started)
         filtered_model[i] = low_pass(filtered_model[i], t_m, slow, started)
         t_d = filtered_tensions[i] + t_m - filtered_model[i]
-        expected[i] = t_d
+        last_model[i] = t_m
         r = cables[i, COL_R]
         D = stretch_of_stretched(believed[i, COL_BELIEVED_EA],
                                  cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE],

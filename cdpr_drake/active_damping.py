@@ -94,7 +94,7 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
     ``filt`` = `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the
     believed capstan); ``settings`` = [k_v, v0, sensors at the drum (1) or the platform (0),
     yield to the unexplained tension (1) or to the tension (0)]. With the unexplained tension
-    (eq. D9) the filter reads each tension less the stretch-aware law's expected tension t_d of
+    (eq. D9) the filter reads each tension less the stretch-aware law's model tension t_m of
     the sample before (at ``rows[3]`` of ``s``; 0 until the law's started flag at ``rows[4]``)."""
     m = cables.shape[0]
     nf = filt.shape[0] - 1
@@ -119,7 +119,7 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
                               ratio, slope)
         for i in range(m):
             y[i] /= ratio[i]
-    if settings[3] > 0.0:      # eq. D9: what the expected tensions leave unexplained
+    if settings[3] > 0.0:      # eq. D9: what the model tensions leave unexplained
         started = s[rows[4]] != 0.0
         for i in range(m):
             y[i] = y[i] - s[rows[3] + i] if started else 0.0

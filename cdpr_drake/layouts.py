@@ -384,10 +384,10 @@ MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 #: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
 #: reference stretch (eq. S3, S7-S8 of `stretch`), the low-passed internal tensions of the
 #: distribution (eq. D8 of docs/studies/damping.md; read only with that low-pass on) and the
-#: expected tensions t_d of the last sample (eq. S8, what `active_damping`'s eq. D9 yields against).
+#: model tensions t_m of the last sample (eq. S8, what `active_damping`'s eq. D9 yields against).
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
-                  "filtered_reference_stretch", "filtered_internal_tensions", "expected_tensions")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_EXPECTED = (
+                  "filtered_reference_stretch", "filtered_internal_tensions", "model_tensions")
+S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_MODEL_LAST = (
     STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
 
 

@@ -170,7 +170,7 @@ def _stretch_reference_rows(ad, rows, tensions, distribution: Distribution, refe
     ad[rows["ht"], :] = ht
     ad[rows["hm"], :] = hm
     t_d = ht + t_m - hm
-    ad[rows["td"], :] = t_d
+    ad[rows["tm"], :] = t_m
     D = reference.slope[:, None] * t_d
     beta = np.exp(-reference.rate_bandwidth * period)
     g = (1.0 - beta) * D
@@ -267,6 +267,22 @@ def stretch_slope(model: CdprModel, pose, tensions, *, axial_stiffness, drum_sid
     return (kinematics.cable_lengths(model, pose) + d) * ea / (ea + t) ** 2
 
 
+def stretch_loop_at_rest(model: CdprModel, pose, body_parameters, belief, unexplained: bool = False) -> dict:
+    """The ``distribution`` and ``reference`` arguments of `sampled_loop` for a controller that
+    believes ``belief`` (a `stretch.CableStretchBelief`: EA, d, a, T_t, w_i), at rest at
+    ``pose`` carrying ``body_parameters`` (platform frame) under the distribution's tensions;
+    ``unexplained``: its damping yields to t - t_d (eq. D9)."""
+    distribution = distribution_at_rest(model, pose, body_parameters)
+    theta = dynamics.to_base_frame(np.asarray(body_parameters, dtype=float), kinematics.rotation(np.asarray(pose)[3:6]))
+    rest = tension.distribute(distribution.wrench_matrix, -dynamics.gravity_wrench(theta, model.gravity),
+                              model.tension_min, model.tension_max,
+                              "polygon" if model.num_cables == 8 else "qp").tensions
+    slope = stretch_slope(model, pose, rest, axial_stiffness=belief.axial_stiffness,
+                          drum_side_length=belief.drum_side_length)
+    return {"distribution": distribution, "reference": StretchReference(
+        slope, belief.rate_bandwidth, belief.tension_time_constant, belief.internal_tension_bandwidth, unexplained)}
+
+
 def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int, reference: bool = False) -> Layout:
     """The parts of the sampled loop's state X (eq. V5): ``x`` [z; z_dot] (2(6 + m)), ``e`` the
     encoder register (2m a sample of delay, oldest first), ``p`` the controller's held torque
@@ -274,12 +290,12 @@ def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int, refere
     block's held reference shift delta q (m), ``w`` its held torque (m); with the stretch
     ``reference`` (eq. D8, m each, else empty): ``v`` the low-passed internal tensions, ``ht``
     and ``hm`` the slow filters H_T of the tensions and of the model tensions, ``g`` the filter
-    H of the reference stretch, ``td`` the expected tensions of the sample before."""
+    H of the reference stretch, ``tm`` the model tensions of the sample before."""
     m = int(num_cables)
     n = m if reference else 0
     return Layout((("x", 2 * (6 + m)), ("e", 2 * m * int(encoder_delay)), ("p", m),
                    ("f", m * int(filter_order)), ("h", m), ("w", m),
-                   ("v", n), ("ht", n), ("hm", n), ("g", n), ("td", n)))
+                   ("v", n), ("ht", n), ("hm", n), ("g", n), ("tm", n)))
 
 
 def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratios, encoder_delay: int,
@@ -337,9 +353,9 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
         stretch_rate, expected = _stretch_reference_rows(ad, rows, tensions, distribution, reference, r,
                                                          period)
         pd += (kp / r)[:, None] * expected + (kd / r)[:, None] * stretch_rate
-        if reference.unexplained:          # eq. D9: the yield reads t - t_d of the sample before
+        if reference.unexplained:          # eq. D9: the yield reads t - t_m of the sample before
             read_tensions = tensions.copy()
-            read_tensions[:, rows["td"]] -= eye
+            read_tensions[:, rows["tm"]] -= eye
     if distribution is not None:           # through the wrench and the distribution (eq. 12)
         pd = (r[:, None] * distribution.jacobian @ distribution.wrench_matrix / r[None, :]) @ pd
     ad[rows["p"], :] = pd

@@ -8,6 +8,9 @@ Drake LinearSystems (`cdpr_drake.systems.elastic_linearisation`). Prints the slo
 - the sampled loop as the diagram closes it (the PD through the encoder delay and the holds);
 - that loop with the tension damping of the file's adaptive+damping entry (its K_d and
   `config.scenario.DampingConfig`'s gains);
+- the loop of its adaptive+elastic+damping entry: the PD through the tension distribution, the
+  stretch-aware references (eq. S6-S8 with the internal tensions' low-pass of eq. D8) and the
+  damping's yield to the tension they leave unexplained (eq. D9);
 - that loop with a state feedback designed by `DiscreteTimeLinearQuadraticRegulator` on the
   sampled LinearSystem (Q on the platform's velocity, R on the added torque): what full state
   knowledge would allow, the reference an output feedback (an observer on the tensions and
@@ -41,6 +44,12 @@ def slowest(modes: vibration.Modes, count: int = 3, below: float = 15.0) -> str:
             + f"; least damped below {below:g} Hz: {modes.frequencies[worst]:.2f} Hz ({modes.damping_ratios[worst]:.3f})")
 
 
+def platform(modes: vibration.Modes, above: float = 0.5) -> vibration.Modes:
+    """The modes above ``above`` Hz: without the slow poles of the stretch reference's filters."""
+    keep = modes.frequencies > above
+    return vibration.Modes(modes.frequencies[keep], modes.damping_ratios[keep], modes.shapes[:, keep])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--r-weight", type=float, default=1e-6, help="R = r I on the torque [1 / (N m)^2]")
@@ -61,6 +70,8 @@ def main() -> None:
               body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()),
              ("at the drop, unloaded", trajectory.evaluate(p.drop_time)[0], body))
     law = damping_feedback(damped_entry.damping)
+    combined_entry = scenario.controllers["adaptive+elastic+damping"]
+    combined_law = damping_feedback(combined_entry.damping)
     m = model.num_cables
     for where, pose, parameters in cases:
         held = vibration.at_rest(model, pose, parameters, cables, kp=gains.kp, kd=gains.kd)
@@ -72,6 +83,10 @@ def main() -> None:
         print(f"  sampled, joint PD:        {slowest(vibration.sampled_modes(sampled.A(), period))}")
         damped = sampled_system(open_loop, **dict(loop, kd=damped_entry.kd), feedback=law)
         print(f"  + tension damping, K_d {damped_entry.kd:g}: {slowest(vibration.sampled_modes(damped.A(), period))}")
+        combined = sampled_system(open_loop, **dict(loop, kd=combined_entry.kd), feedback=combined_law,
+                                  **vibration.stretch_loop_at_rest(model, pose, parameters, combined_entry.elasticity, True))
+        print(f"  stretch-aware + damping on the unexplained tension, K_d {combined_entry.kd:g}: "
+              f"{slowest(platform(vibration.sampled_modes(combined.A(), period)))}")
         # LQR on the sampled loop: penalise the platform's velocity (rows of x's z_dot part)
         n = 6 + m
         weight = np.zeros(sampled.num_states())

@@ -140,7 +140,7 @@ controllers:
       high_pass: 0.4          # Hz: its estimate's spread after the pick 1.8 kg (4.1 at 0.3), its ring-down within 1.4 s
                               # (docs/studies/damping.md)
   # Both: stretch-aware and damped (docs/studies/damping.md, eq. D8-D9): the damping's yield
-  # answers only the tension the expected tensions t_d (the told pallet's included) leave
+  # answers only the tension the reference's model tensions (the told pallet's included) leave
   # unexplained, and the distribution's internal tensions reach the references low-passed.
   adaptive+elastic+damping: !DualSpaceAdaptiveConfig
     <<: *table_ii
@@ -151,6 +151,7 @@ controllers:
     damping: &damped_yield
       <<: *damping
       yield_to: unexplained
+      high_pass: 0.2          # Hz: the yield no longer answers the transfer's planned tensions (eq. D9)
   composite+elastic+damping: !DualSpaceCompositeAdaptiveConfig
     <<: *composite
     kd: 7.0

@@ -63,7 +63,7 @@ def reference_step(model, belief, distributed, tensions, q_d, state_values, thet
 
 @pytest.mark.parametrize("bandwidth", [None, 20.0])
 def test_the_reference_side_is_eq_s8_with_the_internal_low_pass_of_d8(model, bandwidth):
-    """The kernel's q_ref, q_dot_ref, filter states and expected tensions t_d against eq. S2,
+    """The kernel's q_ref, q_dot_ref, filter states and model tensions t_m against eq. S2,
     S6-S8 (and D8: v = H_i[P_N t_TD], t_m = P_N v + W^+ f_d) in numpy, to 1e-9."""
     m = model.num_cables
     rng = np.random.default_rng(3)
@@ -75,7 +75,7 @@ def test_the_reference_side_is_eq_s8_with_the_internal_low_pass_of_d8(model, ban
                   filtered_tensions=t0 + rng.normal(scale=10.0, size=m),
                   filtered_model_tensions=t0 + rng.normal(scale=10.0, size=m),
                   filtered_reference_stretch=rng.uniform(0.01, 0.02, m),
-                  filtered_internal_tensions=rng.normal(scale=40.0, size=m), expected_tensions=np.zeros(m))
+                  filtered_internal_tensions=rng.normal(scale=40.0, size=m), model_tensions=np.zeros(m))
     belief = stretch.CableStretchBelief(axial_stiffness=[EA], drum_side_length=[DRUM_SIDE],
                                         internal_tension_bandwidth=bandwidth)
     q_ref, qdot_ref, after = reference_step(model, belief, distributed, tensions, q_d, values, theta)
@@ -97,7 +97,7 @@ def test_the_reference_side_is_eq_s8_with_the_internal_low_pass_of_d8(model, ban
     chord = model.reference_lengths - r * q_d
     D = (chord + DRUM_SIDE) * t_d / (EA + t_d) - values["homing_stretch"]
     beta = np.exp(-belief.rate_bandwidth * STEP)
-    np.testing.assert_allclose(after["expected_tensions"], t_d, rtol=1e-9)
+    np.testing.assert_allclose(after["model_tensions"], t_m, rtol=1e-9)
     np.testing.assert_allclose(q_ref, q_d + D / r, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(qdot_ref, (1 - beta) / STEP * (D - values["filtered_reference_stretch"]) / r,
                                rtol=1e-7, atol=1e-12)
@@ -110,7 +110,7 @@ def damping_kernel(model, settings, u_tensions, s_values, state, inputs):
         inv_r=1.0 / model.winch_ratios, kp=np.full(m, KP), capstan=np.zeros((m, 4)))
     u = inputs.stack(measured_tensions=u_tensions, pose_desired=POSE)
     s = state.stack(**s_values)
-    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), state.offsets(("expected_tensions", "stretch_started")))
+    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), state.offsets(("model_tensions", "stretch_started")))
     shifted = np.empty(inputs.size)
     tension_damping_into(LAW.packed(STEP), cables, settings, inputs.offsets(layouts.DAMPING_READS), rows, u, s,
                          shifted)
@@ -119,19 +119,19 @@ def damping_kernel(model, settings, u_tensions, s_values, state, inputs):
 
 @pytest.mark.parametrize("started", [0.0, 1.0])
 def test_the_damping_yields_to_the_unexplained_tension(model, started):
-    """Eq. D9: with ``yield_to: unexplained`` the filter of eq. D3 reads t - t_d (t_d the law's
-    expected tensions of the sample before), and 0 before the law has started."""
+    """Eq. D9: with ``yield_to: unexplained`` the filter of eq. D3 reads t - t_m (t_m the law's
+    model tensions of the sample before), and 0 before the law has started."""
     m = model.num_cables
     rng = np.random.default_rng(11)
     nf = LAW.packed(STEP).shape[0] - 1
-    state = layouts.Layout(layouts.damping_parts(m, nf) + (("stretch_started", 1), ("expected_tensions", m)))
+    state = layouts.Layout(layouts.damping_parts(m, nf) + (("stretch_started", 1), ("model_tensions", m)))
     inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
-    t, t_d = rng.uniform(300.0, 900.0, m), rng.uniform(300.0, 900.0, m)
+    t, t_m = rng.uniform(300.0, 900.0, m), rng.uniform(300.0, 900.0, m)
     f = rng.normal(size=m * nf)
     after = damping_kernel(model, np.array([0.0, 1e-3, 0.0, 1.0]), t,
-                           dict(damping_filter=f, stretch_started=[started], expected_tensions=t_d), state, inputs)
+                           dict(damping_filter=f, stretch_started=[started], model_tensions=t_m), state, inputs)
     a, b, c, d = LAW.discrete(STEP)
-    y = (t - t_d) * started
+    y = (t - t_m) * started
     F = f.reshape(m, nf)
     np.testing.assert_allclose(after["damping_filter"].reshape(m, nf), F @ a.T + np.outer(y, b[:, 0]), rtol=1e-12)
     np.testing.assert_allclose(after["reference_shift"], model.winch_ratios / KP * (F @ c[0] + d[0, 0] * y),

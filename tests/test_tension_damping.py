@@ -49,7 +49,7 @@ def kernel_constants(model, friction=DrawingPointFriction(), law=LAW):
 def damping_step(filt, cables, settings, inputs, state, u, s):
     """One call of the kernel; returns the shifted input it wrote."""
     shifted = np.empty(inputs.size)
-    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), np.zeros(2, dtype=np.int64))   # no expected tensions
+    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), np.zeros(2, dtype=np.int64))   # no model tensions
     tension_damping_into(filt, cables, settings, inputs.offsets(layouts.DAMPING_READS), rows, u, s, shifted)
     return shifted
 

@@ -167,8 +167,9 @@ class DampingConfig:
     # sensors at the drum (plant.tension_sensors.at) the readings are divided by its ratio.
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
     # What the yield answers (`DAMPING_YIELDS`): tension, each cable's tension (eq. D2); unexplained,
-    # its tension less the one the stretch-aware reference expects (t_d of eq. S8, the told
-    # payload's included: eq. D9 of docs/studies/damping.md; needs the entry's elasticity).
+    # its tension less the stretch-aware reference's model tension (t_m of eq. S8: the desired
+    # wrench of the initial estimates and the told payload, the distribution's internal
+    # tensions; eq. D9 of docs/studies/damping.md; needs the entry's elasticity).
     yield_to: str = "tension"
 
 

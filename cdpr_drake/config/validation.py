@@ -331,7 +331,7 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
     belief = getattr(c, "elasticity", None)
     if d.yield_to == "unexplained" and (belief is None or belief.reference is not True):
         refuse(f"{field}.yield_to", d.yield_to, "an entry whose elasticity has its reference side on "
-               "(the expected tensions t_d of eq. S8 the yield reads against)")
+               "(the model tensions t_m of eq. S8 the yield reads against)")
     cables = scenario.plant.cables
     if not isinstance(cables, ElasticCables):   # no compliance to linearise (docs/studies/damping.md)
         return
@@ -353,7 +353,8 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
         key = (where, repr(d), repr(belief) if stretching else None, repr(c.kp), repr(c.kd))
         if key not in loops:
             open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
-            stretch = _stretch_path(model, pose, parameters, belief, d.yield_to == "unexplained") if stretching else {}
+            stretch = vibration.stretch_loop_at_rest(model, pose, parameters, belief,
+                                                     d.yield_to == "unexplained") if stretching else {}
             a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
                                            winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law,
                                            **stretch)
@@ -376,20 +377,6 @@ def _distinct_poses(waypoints) -> list:
         if not out or not np.array_equal(out[-1].pose, w.pose):
             out.append(w)
     return out
-
-
-def _stretch_path(model: CdprModel, pose, parameters, belief, unexplained: bool) -> dict:
-    """The ``distribution`` and ``reference`` of `vibration.sampled_loop` for a stretch-aware
-    entry's ``belief`` (`stretch.CableStretchBelief`) at rest at ``pose`` carrying ``parameters``."""
-    distribution = vibration.distribution_at_rest(model, pose, parameters)
-    theta = dynamics.to_base_frame(np.asarray(parameters, dtype=float), kinematics.rotation(np.asarray(pose)[3:6]))
-    rest = tension.distribute(distribution.wrench_matrix, -dynamics.gravity_wrench(theta, model.gravity),
-                              model.tension_min, model.tension_max,
-                              "polygon" if model.num_cables == 8 else "qp").tensions
-    slope = vibration.stretch_slope(model, pose, rest, axial_stiffness=belief.axial_stiffness,
-                                    drum_side_length=belief.drum_side_length)
-    return {"distribution": distribution, "reference": vibration.StretchReference(
-        slope, belief.rate_bandwidth, belief.tension_time_constant, belief.internal_tension_bandwidth, unexplained)}
 
 
 def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:

@@ -41,7 +41,7 @@ class TensionDamping:
     initial_tensions: np.ndarray
     sensors_at: str = "platform"
     drawing_point_friction: DrawingPointFriction = dataclasses.field(default_factory=DrawingPointFriction)
-    # Yield to the tension less the stretch-aware law's expected tension t_d (eq. D9; the law
+    # Yield to the tension less the stretch-aware law's model tension t_m (eq. D9; the law
     # must be stretch-aware with its reference side on), not to the tension (eq. D2).
     unexplained: bool = False
 
@@ -81,9 +81,9 @@ class TensionDamping:
         settings = np.array([self.law.speed_gain, self.drawing_point_friction.sliding_speed,
                              1.0 if at_drum else 0.0, 1.0 if self.unexplained else 0.0])
         reads = inputs.offsets(layouts.DAMPING_READS)
-        expected = ("expected_tensions", "stretch_started")
+        expected = ("model_tensions", "stretch_started")
         if self.unexplained and not all(name in state.rows for name in expected):
-            raise ValueError("unexplained: true given with a law that has no expected tensions; "
+            raise ValueError("unexplained: true given with a law that has no model tensions; "
                              "a stretch-aware law (elasticity with its reference side) required")
         rows = np.append(state.offsets(layouts.DAMPING_FIELDS),
                          state.offsets(expected) if self.unexplained else np.zeros(2, dtype=np.int64))
