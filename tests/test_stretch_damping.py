@@ -110,7 +110,7 @@ def damping_kernel(model, settings, u_tensions, s_values, state, inputs):
         inv_r=1.0 / model.winch_ratios, kp=np.full(m, KP), capstan=np.zeros((m, 4)))
     u = inputs.stack(measured_tensions=u_tensions, pose_desired=POSE)
     s = state.stack(**s_values)
-    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), state.offsets(("model_tensions", "stretch_started")))
+    rows = np.append(state.offsets(layouts.DAMPING_FIELDS), state.offsets(layouts.DAMPING_STRETCH_READS))
     shifted = np.empty(inputs.size)
     tension_damping_into(LAW.packed(STEP), cables, settings, inputs.offsets(layouts.DAMPING_READS), rows, u, s,
                          shifted)
@@ -128,7 +128,7 @@ def test_the_damping_yields_to_the_unexplained_tension(model, started):
     inputs = layouts.measured_layout(m).extended(("measured_tensions", m))
     t, t_m = rng.uniform(300.0, 900.0, m), rng.uniform(300.0, 900.0, m)
     f = rng.normal(size=m * nf)
-    after = damping_kernel(model, np.array([0.0, 1e-3, 0.0, 1.0]), t,
+    after = damping_kernel(model, layouts.DAMPING_SETTINGS.stack(sliding_speed=1e-3, unexplained=1.0), t,
                            dict(damping_filter=f, stretch_started=[started], model_tensions=t_m), state, inputs)
     a, b, c, d = LAW.discrete(STEP)
     y = (t - t_m) * started
