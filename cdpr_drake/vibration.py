@@ -283,6 +283,44 @@ def stretch_loop_at_rest(model: CdprModel, pose, body_parameters, belief, unexpl
         slope, belief.rate_bandwidth, belief.tension_time_constant, belief.internal_tension_bandwidth, unexplained)}
 
 
+def reference_recursion(distribution: Distribution, reference: StretchReference, *, period: float, kp, kd,
+                        winch_ratios) -> np.ndarray:
+    """The controller's own loop of eq. D8 with the plant left out (it does not move at the
+    control rate): the held wrench f, the filter H[D] and (with w_i) the low-passed internal
+    tensions v, X = [f; H[D]; v], from f_{k+1} = W R^-1 (K_p D_k + K_d D_dot_k) / r with D =
+    sigma P_N v (v = H_i[P_N T_f f]; P_N T_f f without w_i) and D_dot = a' (D - H[D]) (eq. S7).
+    Its spectral radius is that of `sampled_loop`'s eigenvalue at the Nyquist frequency to a few
+    per cent (tests/test_stretch_damping.py); above 1 the references diverge at the control rate."""
+    W, T = distribution.wrench_matrix, distribution.jacobian
+    m = T.shape[0]
+    r = np.asarray(winch_ratios, dtype=float)
+    kp, kd = per_cable("kp", kp, m), per_cable("kd", kd, m)
+    beta = np.exp(-reference.rate_bandwidth * period)
+    rate = (1.0 - beta) / period
+    internal = distribution.internal() @ T                 # P_N T_f: internal tensions per wrench
+    nv = 0 if reference.internal_bandwidth is None else m
+    size = 6 + m + nv
+    f, g, v = slice(0, 6), slice(6, 6 + m), slice(6 + m, size)
+    D = np.zeros((m, size))                                # D_k over X_{k-1} (t_TD of the held f)
+    if nv:
+        bi = np.exp(-reference.internal_bandwidth * period)
+        v_new = np.zeros((m, size))
+        v_new[:, f] = (1.0 - bi) * internal
+        v_new[:, v] = bi * np.eye(m)
+        D = reference.slope[:, None] * (distribution.internal() @ v_new)
+    else:
+        D[:, f] = reference.slope[:, None] * internal
+    D_dot = rate * D
+    D_dot[:, g] -= rate * np.eye(m)
+    out = np.zeros((size, size))
+    out[f] = W @ (((kp * D.T).T + (kd * D_dot.T).T) / (r * r)[:, None])
+    out[g] = (1.0 - beta) * D
+    out[g, g] += beta * np.eye(m)
+    if nv:
+        out[v] = v_new
+    return out
+
+
 def sampled_parts(num_cables: int, encoder_delay: int, filter_order: int, reference: bool = False) -> Layout:
     """The parts of the sampled loop's state X (eq. V5): ``x`` [z; z_dot] (2(6 + m)), ``e`` the
     encoder register (2m a sample of delay, oldest first), ``p`` the controller's held torque

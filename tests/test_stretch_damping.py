@@ -188,6 +188,9 @@ def test_kd_7_on_the_stretch_reference_is_unstable_at_the_control_rate_without_d
                           [(1 - beta) * S, beta * np.eye(m)]])
     radius = np.abs(np.linalg.eigvals(recursion)).max()
     assert abs(abs(worst) - radius) < 0.05 * radius, (abs(worst), radius)
+    shipped = vibration.StretchReference(slope, 20.0, 3.0, None)
+    np.testing.assert_allclose(np.abs(np.linalg.eigvals(vibration.reference_recursion(
+        distribution, shipped, period=STEP, kp=KP, kd=7.0, winch_ratios=r))).max(), radius, rtol=1e-12)
 
     def fast(a):
         z = np.linalg.eigvals(a)
@@ -198,7 +201,11 @@ def test_kd_7_on_the_stretch_reference_is_unstable_at_the_control_rate_without_d
 
 @pytest.mark.parametrize("text, field, words", [
     ("{adaptive+elastic+damping: !DualSpaceAdaptiveConfig {elasticity: {internal_tension_bandwidth: null}}}",
-     "controllers.adaptive+elastic+damping.damping = ", "internal_tension_bandwidth"),
+     "controllers.adaptive+elastic+damping.kd = 7.0", "internal_tension_bandwidth"),
+    ("{adaptive+elastic: !DualSpaceAdaptiveConfig {kd: 7.0}}",          # the divergence of the last session
+     "controllers.adaptive+elastic.kd = 7.0", "at the waypoint of t = 8 s"),
+    ("{adaptive+elastic+damping: !DualSpaceAdaptiveConfig {damping: {rate_gain: 1.0}}}",
+     "controllers.adaptive+elastic+damping.damping = ", "linearised loop is stable"),
     ("{adaptive+elastic+damping: !DualSpaceAdaptiveConfig {elasticity: {internal_tension_bandwidth: -1.0}}}",
      "controllers.adaptive+elastic+damping.elasticity.internal_tension_bandwidth", "positive"),
     ("{adaptive+damping: !DualSpaceAdaptiveConfig {damping: {yield_to: unexplained}}}",

@@ -155,6 +155,9 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     _check_controllers(scenario, model.num_cables, source, refuse)
     loops = {}     # entries with the same gains and belief share their linearised loops
     for name, c in scenario.controllers.items():
+        belief = getattr(c, "elasticity", None)
+        if belief is not None and belief.reference is True:
+            _check_stretch_reference(scenario, model, name, c, refuse)
         if getattr(c, "damping", None) is not None:
             _check_damping(scenario, model, name, c, refuse, loops)
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
@@ -307,8 +310,7 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
     linearised loop (`vibration.sampled_loop`, with the PD, the encoder delay and the
     holds of the diagram) with the platform at rest at the trajectory's first pose and, with a
     payload, loaded at the pose of the pick; for a stretch-aware entry (its reference side on)
-    the loop through the tension distribution and the stretch reference (eq. D8), at the pose
-    of every waypoint instead of the first."""
+    that loop through the tension distribution and the stretch reference (eq. D8-D9)."""
     field = f"controllers.{name}.damping"
     d = c.damping
     for key in ("tension_gain", "high_pass", "rate_gain", "bandwidth", "speed_gain"):
@@ -345,9 +347,6 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
                       trajectory.evaluate(float(p.pick_time))[0],
                       body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()))
     delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
-    if belief is not None and belief.reference:   # the stretch reference's loop (eq. D8) at every waypoint
-        cases = [(f"at the waypoint of t = {w.time:g} s", np.asarray(w.pose, dtype=float), body)
-                 for w in _distinct_poses(scenario.trajectory)] + cases[1:]
     stretching = belief is not None and belief.reference
     for where, pose, parameters in cases:
         key = (where, repr(d), repr(belief) if stretching else None, repr(c.kp), repr(c.kd))
@@ -363,11 +362,27 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
         worst = loops[key]
         if not np.abs(worst) < 1.0:
             frequency = abs(np.angle(worst)) / (2 * math.pi * scenario.control_period)
-            hint = ("; with the stretch-aware reference, an elasticity.internal_tension_bandwidth (eq. D8)"
-                    if stretching else "")
             refuse(field, dataclasses.asdict(d), f"gains whose linearised loop is stable; {where} it is not "
                    f"(an eigenvalue of modulus {abs(worst):.4f} at {frequency:.2f} Hz: "
-                   f"docs/studies/damping.md says how the gains were chosen{hint})")
+                   "docs/studies/damping.md says how the gains were chosen)")
+
+
+def _check_stretch_reference(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
+    """A stretch-aware entry's references (its elasticity's reference side on): the controller's
+    own loop through them and the distribution's internal tensions (eq. D8,
+    `vibration.reference_recursion`) stable with the platform at rest at the pose of every
+    waypoint."""
+    body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    for w in _distinct_poses(scenario.trajectory):
+        path = vibration.stretch_loop_at_rest(model, w.pose, body, c.elasticity)
+        radius = np.abs(np.linalg.eigvals(vibration.reference_recursion(
+            path["distribution"], path["reference"], period=scenario.control_period, kp=c.kp, kd=c.kd,
+            winch_ratios=model.winch_ratios))).max()
+        if not radius < 1.0:
+            refuse(f"controllers.{name}.kd", c.kd, f"a K_d whose stretch-aware references are stable; at the "
+                   f"waypoint of t = {w.time:g} s their loop through the distribution's internal tensions "
+                   f"has an eigenvalue of modulus {radius:.4f}: lower kd, or low-pass those tensions "
+                   "(elasticity.internal_tension_bandwidth, eq. D8 of docs/studies/damping.md)")
 
 
 def _distinct_poses(waypoints) -> list:
