@@ -32,7 +32,8 @@ IDEAL = """{plant: {geometry_error: {exit_points_std: 0.0, attachment_points_std
  faults: {encoder_counts_per_turn: 0, sensor_delay_samples: 0},
  controllers: {composite: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
   composite+elastic: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
-  composite+damping: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}}}}"""
+  composite+damping: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}},
+  composite+elastic+damping: !DualSpaceCompositeAdaptiveConfig {drawing_point_friction: {sensors_at: platform}}}}"""
 #: A static hold at home, the pallet lifted over 2-2.3 s and held to the end.
 HOLD = """{duration: 22.0, payload: {pick_time: 2.0, drop_time: 100.0, transition: 0.3},
  trajectory: [{time: 0.0, pose: [0, 0, 1, 0, 0, 0]}, {time: 22.0, pose: [0, 0, 1, 0, 0, 0]}]}"""
@@ -111,10 +112,12 @@ def test_a_bad_belief_is_refused_naming_the_field(belief, field):
 
 def test_the_belief_is_off_by_default():
     """An adaptive entry without ``elasticity`` builds the paper's controller: no tension
-    inputs, no stretch state; the realistic file's stretch-aware entries are its two new ones."""
+    inputs, no stretch state; the realistic file's stretch-aware entries are its four new ones
+    (two of them damped, docs/studies/damping.md)."""
     scenario = load_scenario(REALISTIC)
     believing = sorted(name for name, c in scenario.controllers.items() if getattr(c, "elasticity", None))
-    assert believing == ["adaptive+elastic", "composite+elastic"]
+    assert believing == ["adaptive+elastic", "adaptive+elastic+damping", "composite+elastic",
+                         "composite+elastic+damping"]
     handles = make_diagram(scenario, controller="adaptive", log=False)
     ctrl = handles.diagram.GetSubsystemByName("controller")
     assert not ctrl.HasInputPort("measured_tensions") and not ctrl.HasOutputPort("homing_stretch")
