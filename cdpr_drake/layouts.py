@@ -423,14 +423,30 @@ MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 #: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
 #: reference stretch (eq. S3, S7-S8 of `stretch`), the low-passed internal tensions of the
 #: distribution (eq. D8 of docs/studies/damping.md; read only with that low-pass on) and the
-#: model tensions t_m of the last sample (eq. S8, what `active_damping`'s eq. D9 yields against).
+#: model tensions t_m of the last sample (eq. S8, what `active_damping`'s eq. D9 yields against);
+#: with the online compliance estimate (``elasticity.compliance_estimate``) also the homing
+#: sample's l + d and tensions, its forward-kinematics residual e_0, the compliance factor kappa
+#: and its information I (eq. S30-S34), `COMPLIANCE_FIELDS`.
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
                   "filtered_reference_stretch", "filtered_internal_tensions", "model_tensions")
-S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_MODEL_LAST = (
-    STRETCH_FIELDS.index(name) for name in STRETCH_FIELDS)
+COMPLIANCE_FIELDS = ("homing_lengths", "homing_tensions", "homing_residual", "compliance_estimate",
+                     "compliance_information")
+(S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_MODEL_LAST, S_HOMING_LENGTHS,
+ S_HOMING_TENSIONS, S_HOMING_RESIDUAL, S_COMPLIANCE, S_COMPLIANCE_INFORMATION) = range(
+    len(STRETCH_FIELDS + COMPLIANCE_FIELDS))
 
 
-def stretch_parts(num_cables: int) -> tuple:
-    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS`."""
+def stretch_parts(num_cables: int, compliance: bool = False) -> tuple:
+    """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS` (and, with
+    ``compliance``, `COMPLIANCE_FIELDS`)."""
     m = int(num_cables)
-    return tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))
+    parts = tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))
+    return parts + (tuple(zip(COMPLIANCE_FIELDS, (m, m, m, 1, 1))) if compliance else ())
+
+
+def stretch_offsets(state: Layout) -> np.ndarray:
+    """The first rows of `STRETCH_FIELDS` and `COMPLIANCE_FIELDS` in ``state`` (the stretch
+    kernels' ``srows``, indexed by S_STARTED ...), 0 for a part ``state`` does not have (the
+    kernels do not read it)."""
+    return np.array([state.rows[name].start if name in state.rows else 0
+                     for name in STRETCH_FIELDS + COMPLIANCE_FIELDS], dtype=np.int64)
