@@ -141,6 +141,26 @@ def closed_loop_modes(model: CdprModel, pose, theta, tensions, *, axial_stiffnes
                            drum_side_length=drum_side_length, kp=kp, kd=kd).state_space()[0])
 
 
+def _pd_rows(ad, rows, read, tensions, gains, period: float, distribution, reference) -> np.ndarray:
+    """Writes the held PD torque's rows of `sampled_loop`'s ``ad``: -K_p (dq - delta q) - K_d
+    dq_dot on the encoders' ``read``, with ``reference`` plus K_p D / r + K_d D_dot / r (eq. D8),
+    with ``distribution`` through R T_f W R^-1 (eq. 12); ``gains`` = (K_p, K_d, r). Returns the
+    tension rows the damping's filter reads (t, or t - t_m of the sample before: eq. D9)."""
+    kp, kd, r = gains
+    pd = -np.hstack((np.diag(kp), np.diag(kd))) @ read
+    pd[:, rows["h"]] += np.diag(kp)
+    if reference is not None:
+        stretch_rate, stretch = _stretch_reference_rows(ad, rows, tensions, distribution, reference, r, period)
+        pd += (kp / r)[:, None] * stretch + (kd / r)[:, None] * stretch_rate
+        if reference.unexplained:
+            tensions = tensions.copy()
+            tensions[:, rows["tm"]] -= np.eye(r.shape[0])
+    if distribution is not None:
+        pd = (r[:, None] * distribution.jacobian @ distribution.wrench_matrix / r[None, :]) @ pd
+    ad[rows["p"], :] = pd
+    return tensions
+
+
 def _stretch_reference_rows(ad, rows, tensions, distribution: Distribution, reference: StretchReference, r,
                             period: float) -> tuple:
     """Eq. D8: writes into ``ad`` the rows of the stretch reference's states (``rows``:
@@ -380,24 +400,10 @@ def sampled_loop(open_loop: Linearisation, *, period: float, kp, kd, winch_ratio
         ad[rows["e"].stop - 2 * m:rows["e"].stop, rows["x"]] = measured
     else:
         read[:, rows["x"]] = measured
-    # the PD on the errors to the shifted references: -K_p (dq - delta q) - K_d dq_dot
-    pd = -np.hstack((np.diag(kp), np.diag(kd))) @ read
-    pd[:, rows["h"]] += np.diag(kp)
     tensions = np.zeros((m, parts.size))
     tensions[:, rows["x"]] = c[rows_y["tensions"]]
+    tensions = _pd_rows(ad, rows, read, tensions, (kp, kd, r), period, distribution, reference)
     eye = np.eye(m)
-    read_tensions = tensions
-    if reference is not None:
-        stretch_rate, expected = _stretch_reference_rows(ad, rows, tensions, distribution, reference, r,
-                                                         period)
-        pd += (kp / r)[:, None] * expected + (kd / r)[:, None] * stretch_rate
-        if reference.unexplained:          # eq. D9: the yield reads t - t_m of the sample before
-            read_tensions = tensions.copy()
-            read_tensions[:, rows["tm"]] -= eye
-    if distribution is not None:           # through the wrench and the distribution (eq. 12)
-        pd = (r[:, None] * distribution.jacobian @ distribution.wrench_matrix / r[None, :]) @ pd
-    ad[rows["p"], :] = pd
-    tensions = read_tensions
     ad[rows["f"], :] += np.kron(eye, bf) @ tensions
     ad[rows["f"], rows["f"]] += np.kron(eye, af)
     scale = (r / kp)[:, None] if feedback is not None else np.zeros((m, 1))

@@ -328,12 +328,8 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
         d.drawing_point_friction.columns(model.num_cables)
     except ValueError as e:
         refuse(f"{field}.{str(e).split(':', 1)[0]}", "", str(e).split(": ", 1)[1])
-    if d.yield_to not in DAMPING_YIELDS:
-        refuse(f"{field}.yield_to", d.yield_to, f"one of {', '.join(DAMPING_YIELDS)}")
     belief = getattr(c, "elasticity", None)
-    if d.yield_to == "unexplained" and (belief is None or belief.reference is not True):
-        refuse(f"{field}.yield_to", d.yield_to, "an entry whose elasticity has its reference side on "
-               "(the model tensions t_m of eq. S8 the yield reads against)")
+    _check_yield(d.yield_to, f"{field}.yield_to", belief is not None and belief.reference is True, refuse)
     cables = scenario.plant.cables
     if not isinstance(cables, ElasticCables):   # no compliance to linearise (docs/studies/damping.md)
         return
@@ -365,6 +361,15 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, l
             refuse(field, dataclasses.asdict(d), f"gains whose linearised loop is stable; {where} it is not "
                    f"(an eigenvalue of modulus {abs(worst):.4f} at {frequency:.2f} Hz: "
                    "docs/studies/damping.md says how the gains were chosen)")
+
+
+def _check_yield(yield_to, field: str, stretching: bool, refuse) -> None:
+    """`DampingConfig.yield_to`: one of `DAMPING_YIELDS`; unexplained only on a stretch-aware entry."""
+    if yield_to not in DAMPING_YIELDS:
+        refuse(field, yield_to, f"one of {', '.join(DAMPING_YIELDS)}")
+    if yield_to == "unexplained" and not stretching:
+        refuse(field, yield_to, "an entry whose elasticity has its reference side on (the model "
+               "tensions t_m of eq. S8 the yield reads against)")
 
 
 def _check_stretch_reference(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
