@@ -46,8 +46,8 @@ from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTE
                       PLANT_MOTOR_SPEEDS, PLANT_POSE, PLANT_SLACK, PLANT_STATE, PLANT_TENSIONS, PLANT_TWIST,
                       PLATFORM_STATE_SIZE, PS_GRAVITY, PS_SLACK_TOLERANCE, PS_SLIDING_SPEED, PS_THETA,
                       PS_TIME_STEP, S_COMPLIANCE, S_COMPLIANCE_INFORMATION, S_FILTERED, S_FILTERED_TENSIONS,
-                      S_HOMING, S_HOMING_LENGTHS, S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_MODEL_TENSIONS,
-                      S_SLIDING_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
+                      S_HOMING, S_HOMING_LENGTHS, S_HOMING_RESIDUAL, S_HOMING_TENSIONS, S_INTERNAL, S_MODEL_LAST,
+                      S_MODEL_TENSIONS, S_SLIDING_SPEEDS, S_STARTED, S_TENSIONS, TH_BODY, TH_DRY, TH_VISCOUS)
 
 #: Every source the package's compiled code depends on: the modules with kernels (a new one must
 #: be added here; tests/test_kernel_cache.py checks) and `layouts`, whose part indices the
@@ -1572,15 +1572,16 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
 #: (eq. S9-S11; the input ``known_payload`` read), the online compliance estimate on, its
 #: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34),
-#: the reference stretch's rate and acceleration from the told transfer (eq. S14-S15; the input
-#: ``known_payload_rates`` read) and the sliding speed v0 of a believed capstan (eq. S16; 0: the
-#: readings are the platform's).
+#: beta_i = exp(-w_i T) of the internal tensions' low-pass (eq. D8 of docs/studies/damping.md;
+#: 0: none), the reference stretch's rate and acceleration from the told transfer (eq. S14-S15;
+#: the input ``known_payload_rates`` read) and the sliding speed v0 of a believed capstan (eq.
+#: S16; 0: the readings are the platform's).
 STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "compliance",
-                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper", "transfer",
-                    "capstan_speed")
+                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper",
+                    "beta_internal", "transfer", "capstan_speed")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
  STRETCH_PAYLOAD, STRETCH_COMPLIANCE, STRETCH_COMPLIANCE_FORGET, STRETCH_COMPLIANCE_PRIOR,
- STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_TRANSFER,
+ STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_BETA_INTERNAL, STRETCH_TRANSFER,
  STRETCH_CAPSTAN_SPEED) = range(len(STRETCH_SETTINGS))
 
 
@@ -1625,6 +1626,41 @@ def stretch_slopes(EA, stretched, tension):
     return by_tension, tension / total, -2.0 * by_tension / total
 
 
+def low_passed_internal_into(jac, distributed, internal, beta, started, y):
+    """Eq. D8 (docs/studies/damping.md): ``internal`` <- H_i[P_N t_TD] (`low_pass` at ``beta``;
+    P_N = I - W^+ W, the distribution's internal tensions, W = -J^T at ``jac``) and ``y``, on
+    entry (J^T J)^-1 (f_d + J^T t_TD) as `stretch_references_into` solves it, <- (J^T J)^-1 (f_d
+    + J^T internal): t_m = internal - J y is then P_N H_i[P_N t_TD] + W^+ f_d. False if J^T J is
+    singular."""
+    m = jac.shape[0]
+    g, p = np.empty(6), np.empty(6)
+    for k in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += jac[i, k] * distributed[i]
+        g[k] = acc
+    N = np.empty((6, 6))
+    gram_into(jac, N)
+    if not lu_solve_vector(N, g):
+        return False
+    for i in range(m):
+        acc = 0.0
+        for k in range(6):
+            acc += jac[i, k] * g[k]
+        internal[i] = low_pass(internal[i], distributed[i] - acc, beta, started)
+    for k in range(6):
+        acc = 0.0
+        for i in range(m):
+            acc += jac[i, k] * internal[i]
+        p[k] = acc
+    gram_into(jac, N)
+    if not lu_solve_vector(N, p):
+        return False
+    for k in range(6):
+        y[k] += p[k] - g[k]
+    return True
+
+
 @_jit
 def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, measured, inputs, s, refs, transfer):
     """Eq. S6-S8 of `stretch`: the references q_d' = q_d + D / r and q_dot_d' = q_dot_d +
@@ -1638,9 +1674,12 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     J)^-1, W = -J^T at the pose estimate (``jac``), t_TD the input ``distributed_tensions``; H_T
     (beta_T) filters the parts ``filtered_tensions`` and ``filtered_model_tensions`` of the state
     ``s``, advanced here (``belief`` as `adaptive_sample_into`'s; ``measured`` the stacked input,
-    its parts at ``inputs``). ``refs`` = (q_d', q_dot_d', q_ddot_s) written here, and the part
-    ``sliding_speeds`` of ``s``: q_dot_d plus the told payload's stretch rate (eq. S16; q_dot_d
-    without the rates), the speeds without the rest's noisy dirty derivative.
+    its parts at ``inputs``). With ``beta_internal`` set, the internal part of t_TD reaches t_m
+    low-passed (`low_passed_internal_into`, eq. D8 of docs/studies/damping.md). Each t_m is left
+    in the part ``model_tensions`` of ``s`` (eq. D9 reads it). ``refs`` = (q_d', q_dot_d',
+    q_ddot_s) written here, and the part ``sliding_speeds`` of ``s``: q_dot_d plus the told
+    payload's stretch rate (eq. S16; q_dot_d without the rates), the speeds without the rest's
+    noisy dirty derivative.
 
     With the transfer's rates told (``belief[1][STRETCH_TRANSFER]``; ``transfer`` = theta_p,x
     and its first and second time derivatives, base frame) the rate is eq. S14 instead, the
@@ -1680,15 +1719,23 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
     gram_into(jac, N)
     if not lu_solve(N, y):
         return False
+    internal = distributed
+    if stretch[STRETCH_BETA_INTERNAL] != 0.0:   # eq. D8: the distribution's internal part low-passed
+        internal = _part(s, srows, S_INTERNAL, m)
+        if not low_passed_internal_into(jac, distributed, internal, stretch[STRETCH_BETA_INTERNAL], started,
+                                        y[:, 0]):
+            return False
+    last_model = _part(s, srows, S_MODEL_LAST, m)      # t_m, what eq. D9 yields against
     beta, rate, slow = stretch[STRETCH_BETA], stretch[STRETCH_RATE], stretch[STRETCH_BETA_SLOW]
     for i in range(m):
         acc = 0.0
         for k in range(6):
             acc += jac[i, k] * y[k, 0]
-        t_m = distributed[i] - acc
+        t_m = internal[i] - acc
         filtered_tensions[i] = low_pass(filtered_tensions[i], tensions[i], slow, started)
         filtered_model[i] = low_pass(filtered_model[i], t_m, slow, started)
         t_d = filtered_tensions[i] + t_m - filtered_model[i]
+        last_model[i] = t_m
         r = cables[i, COL_R]
         stretched = cables[i, COL_L0] - r * q_d[i] + believed[i, COL_BELIEVED_DRUM_SIDE]
         D = stretch_of_stretched(believed[i, COL_BELIEVED_EA], stretched, t_d) - homing[i]

@@ -273,11 +273,16 @@ def measured_layout(num_cables: int, desired: Layout | None = None) -> Layout:
 DAMPING_READS = ("measured_tensions", "motor_speeds", "qdot_desired", "pose_desired", "q_desired")
 DR_TENSIONS, DR_QDOT, DR_QDOT_D, DR_POSE_D, DR_Q_D = (DAMPING_READS.index(name) for name in DAMPING_READS)
 DAMPING_FIELDS = ("damping_torque", "reference_shift", "damping_filter")
-D_TORQUE, D_SHIFT, D_FILTER = (DAMPING_FIELDS.index(name) for name in DAMPING_FIELDS)
+#: The stretch-aware law's parts eq. D9 reads (after `DAMPING_FIELDS` in the kernel's rows).
+DAMPING_STRETCH_READS = ("model_tensions", "stretch_started")
+D_TORQUE, D_SHIFT, D_FILTER, D_MODEL_TENSIONS, D_STARTED = (
+    (DAMPING_FIELDS + DAMPING_STRETCH_READS).index(name) for name in DAMPING_FIELDS + DAMPING_STRETCH_READS)
 #: The damping kernel's scalar settings (``DS_*``): the speed gain k_v of eq. D2, the believed
-#: capstan's sliding speed v0, the sensors at the drum (1: eq. D4 divides by the ratio) or not (0).
-DAMPING_SETTINGS = Layout((("speed_gain", 1), ("sliding_speed", 1), ("at_drum", 1)))
-DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM = DAMPING_SETTINGS.starts("speed_gain", "sliding_speed", "at_drum")
+#: capstan's sliding speed v0, the sensors at the drum (1: eq. D4) or not (0), the yield to the
+#: unexplained tension (1: eq. D9) or to the tension (0).
+DAMPING_SETTINGS = Layout((("speed_gain", 1), ("sliding_speed", 1), ("at_drum", 1), ("unexplained", 1)))
+DS_SPEED_GAIN, DS_SLIDING_SPEED, DS_AT_DRUM, DS_UNEXPLAINED = DAMPING_SETTINGS.starts(
+    "speed_gain", "sliding_speed", "at_drum", "unexplained")
 
 
 def damping_parts(num_cables: int, filter_order: int) -> tuple:
@@ -425,18 +430,18 @@ MEASURED_KNOWN_PAYLOAD = PAYLOAD_INPUT_FIELDS.index("known_payload")
 TRANSFER_INPUT_FIELDS = PAYLOAD_INPUT_FIELDS + ("known_payload_rates",)
 MEASURED_KNOWN_PAYLOAD_RATES = TRANSFER_INPUT_FIELDS.index("known_payload_rates")
 #: Its own state: a started flag (set at the homing sample), the homing stretch s_h, the slow
-#: filters H_T of the platform-side tensions and of the model tensions, the filters H of the
-#: reference stretch and of the tensions less the told payload's, the capstan's sliding speeds
-#: (eq. S3, S7-S8, S14, S16 of `stretch`); with the online compliance estimate
-#: (``elasticity.compliance_estimate``) also the homing sample's l + d and tensions, its
-#: forward-kinematics residual e_0, the compliance factor kappa and its information I (eq.
-#: S30-S34), `COMPLIANCE_FIELDS`.
+#: filters H_T of the platform-side tensions and of the model tensions, the filter H of the
+#: reference stretch (eq. S3, S7-S8 of `stretch`), the low-passed internal tensions (eq. D8),
+#: the last model tensions t_m (read by eq. D9), the filter H of the tensions less the told
+#: payload's and the capstan's sliding speeds (eq. S14, S16); with the online compliance
+#: estimate also `COMPLIANCE_FIELDS` (eq. S30-S34).
 STRETCH_FIELDS = ("stretch_started", "homing_stretch", "filtered_tensions", "filtered_model_tensions",
-                  "filtered_reference_stretch", "filtered_reference_tensions", "sliding_speeds")
+                  "filtered_reference_stretch", "filtered_internal_tensions", "model_tensions",
+                  "filtered_reference_tensions", "sliding_speeds")
 COMPLIANCE_FIELDS = ("homing_lengths", "homing_tensions", "homing_residual", "compliance_estimate",
                      "compliance_information")
-(S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_FILTERED_TENSIONS, S_SLIDING_SPEEDS,
- S_HOMING_LENGTHS, S_HOMING_TENSIONS, S_HOMING_RESIDUAL, S_COMPLIANCE,
+(S_STARTED, S_HOMING, S_TENSIONS, S_MODEL_TENSIONS, S_FILTERED, S_INTERNAL, S_MODEL_LAST, S_FILTERED_TENSIONS,
+ S_SLIDING_SPEEDS, S_HOMING_LENGTHS, S_HOMING_TENSIONS, S_HOMING_RESIDUAL, S_COMPLIANCE,
  S_COMPLIANCE_INFORMATION) = range(len(STRETCH_FIELDS + COMPLIANCE_FIELDS))
 
 
@@ -444,7 +449,7 @@ def stretch_parts(num_cables: int, compliance: bool = False) -> tuple:
     """(name, size) of the stretch state's parts, in the order of `STRETCH_FIELDS` (and, with
     ``compliance``, `COMPLIANCE_FIELDS`)."""
     m = int(num_cables)
-    parts = tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m)))
+    parts = tuple(zip(STRETCH_FIELDS, (1, m, m, m, m, m, m, m, m)))
     return parts + (tuple(zip(COMPLIANCE_FIELDS, (m, m, m, 1, 1))) if compliance else ())
 
 

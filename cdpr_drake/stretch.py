@@ -82,6 +82,10 @@ class CableStretchBelief:
     # drum: the readings divided by exp(mu beta sigma) before the stretch reads them (S16, the
     # adaptive entries; the composite estimates mu). None: the readings taken as the platform's.
     drawing_point_friction: Optional[DrawingPointFriction] = None
+    # w_i [rad/s] of a low-pass on the distribution's internal tensions in the model tensions
+    # (eq. D8 of docs/studies/damping.md: without it a raised K_d closes an unstable loop through
+    # them at the control rate). None: none (eq. S8 as it is).
+    internal_tension_bandwidth: Optional[float] = None
     # The online compliance estimate (a ComplianceEstimate, eq. S30-S34); None: EA as believed.
     compliance_estimate: Optional[ComplianceEstimate] = None
 
@@ -101,10 +105,10 @@ class CableStretchBelief:
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
         schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max,
-        transfer rates (1/0), the believed capstan's v0 (0: none)] of the compiled updates
-        (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
-        step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it); or a
-        ValueError naming the field."""
+        beta_i = exp(-w_i T) (0: no low-pass, eq. D8), transfer rates (1/0), the believed capstan's
+        v0 (0: none)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate
+        = (1 - beta) / T, the step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros
+        without it); or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
         for name in ("reference", "payload_schedule", "transfer_rates"):
             if not isinstance(getattr(self, name), bool):
@@ -115,6 +119,9 @@ class CableStretchBelief:
                              "transfer's, for the reference side)")
         a = _positive(self.rate_bandwidth, f"{field}.rate_bandwidth", "bandwidth [rad/s]")
         T = _positive(self.tension_time_constant, f"{field}.tension_time_constant", "time [s]")
+        w = self.internal_tension_bandwidth
+        if w is not None:
+            w = _positive(w, f"{field}.internal_tension_bandwidth", "bandwidth [rad/s] (or null: none)")
         beta = math.exp(-a * period)
         estimate = self.compliance_estimate
         if estimate is not None and not isinstance(estimate, ComplianceEstimate):
@@ -124,7 +131,8 @@ class CableStretchBelief:
             1.0, *estimate.settings(period, f"{field}.compliance_estimate"))
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0, *compliance, 1.0 if self.transfer_rates else 0.0,
+                         1.0 if self.payload_schedule else 0.0, *compliance,
+                         0.0 if w is None else math.exp(-w * period), 1.0 if self.transfer_rates else 0.0,
                          0.0 if self.drawing_point_friction is None else self.drawing_point_friction.sliding_speed],
                         dtype=np.float64)
 

@@ -18,8 +18,8 @@ from ..payload import PayloadSchedule, pallet
 from ..trajectory import Trajectory, Waypoint
 from .faults import sensors_enabled, validate_faults
 from ..dynamics import S_X_FORMS
-from .scenario import (DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig, Scenario,
-                       ScenarioError)
+from .scenario import (DAMPING_YIELDS, DampingConfig, DualSpaceAdaptiveConfig, DualSpaceCompositeAdaptiveConfig,
+                       Scenario, ScenarioError)
 
 
 #: Scenario names of the CdprModel fields that differ (for messages).
@@ -153,9 +153,13 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     _check_run(scenario, model, source, refuse)
     _check_payload(scenario.payload, refuse)
     _check_controllers(scenario, model.num_cables, source, refuse)
+    loops = {}     # entries with the same gains and belief share their linearised loops
     for name, c in scenario.controllers.items():
+        belief = getattr(c, "elasticity", None)
+        if belief is not None and belief.reference is True:
+            _check_stretch_reference(scenario, model, name, c, refuse)
         if getattr(c, "damping", None) is not None:
-            _check_damping(scenario, model, name, c, refuse)
+            _check_damping(scenario, model, name, c, refuse, loops)
     validate_faults(scenario.faults, duration=scenario.duration, refuse=refuse)
     _check_workspace(scenario, model, source)
     _check_truth(scenario, model, source)
@@ -309,12 +313,13 @@ def damping_feedback(damping: DampingConfig) -> TensionFeedback:
                            speed_gain=float(damping.speed_gain))
 
 
-def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
+def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse, loops: dict) -> None:
     """A controller entry's tension damping (`DampingConfig`): finite gains, corners between 0
     and the Nyquist frequency, a believed capstan friction, and, on elastic cables, a stable
     linearised loop (`vibration.sampled_loop`, with the PD, the encoder delay and the
     holds of the diagram) with the platform at rest at the trajectory's first pose and, with a
-    payload, loaded at the pose of the pick."""
+    payload, loaded at the pose of the pick; for a stretch-aware entry (its reference side on)
+    that loop through the tension distribution and the stretch reference (eq. D8-D9)."""
     field = f"controllers.{name}.damping"
     d = c.damping
     for key in ("tension_gain", "high_pass", "rate_gain", "bandwidth", "speed_gain"):
@@ -332,6 +337,8 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -
         d.drawing_point_friction.columns(model.num_cables)
     except ValueError as e:
         refuse(f"{field}.{str(e).split(':', 1)[0]}", "", str(e).split(": ", 1)[1])
+    belief = getattr(c, "elasticity", None)
+    _check_yield(d.yield_to, f"{field}.yield_to", belief is not None and belief.reference is True, refuse)
     cables = scenario.plant.cables
     if not isinstance(cables, ElasticCables):   # no compliance to linearise (docs/studies/damping.md)
         return
@@ -345,17 +352,60 @@ def _check_damping(scenario: Scenario, model: CdprModel, name: str, c, refuse) -
                       trajectory.evaluate(float(p.pick_time))[0],
                       body + pallet(mass=p.mass, com=p.com, size=p.box).body_parameters()))
     delay = scenario.faults.sensor_delay_samples if sensors_enabled(scenario.faults) else 0
+    stretching = belief is not None and belief.reference
     for where, pose, parameters in cases:
-        open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
-        a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
-                                       winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law)
-        z = np.linalg.eigvals(a)
-        worst = z[np.argmax(np.abs(z))]
+        key = (where, repr(d), repr(belief) if stretching else None, repr(c.kp), repr(c.kd))
+        if key not in loops:
+            open_loop = vibration.at_rest(model, pose, parameters, cables, kp=0.0, kd=0.0)
+            stretch = vibration.stretch_loop_at_rest(model, pose, parameters, belief,
+                                                     d.yield_to == "unexplained") if stretching else {}
+            a, *_ = vibration.sampled_loop(open_loop, period=scenario.control_period, kp=c.kp, kd=c.kd,
+                                           winch_ratios=model.winch_ratios, encoder_delay=delay, feedback=law,
+                                           **stretch)
+            z = np.linalg.eigvals(a)
+            loops[key] = z[np.argmax(np.abs(z))]
+        worst = loops[key]
         if not np.abs(worst) < 1.0:
             frequency = abs(np.angle(worst)) / (2 * math.pi * scenario.control_period)
             refuse(field, dataclasses.asdict(d), f"gains whose linearised loop is stable; {where} it is not "
                    f"(an eigenvalue of modulus {abs(worst):.4f} at {frequency:.2f} Hz: "
                    "docs/studies/damping.md says how the gains were chosen)")
+
+
+def _check_yield(yield_to, field: str, stretching: bool, refuse) -> None:
+    """`DampingConfig.yield_to`: one of `DAMPING_YIELDS`; unexplained only on a stretch-aware entry."""
+    if yield_to not in DAMPING_YIELDS:
+        refuse(field, yield_to, f"one of {', '.join(DAMPING_YIELDS)}")
+    if yield_to == "unexplained" and not stretching:
+        refuse(field, yield_to, "an entry whose elasticity has its reference side on (the model "
+               "tensions t_m of eq. S8 the yield reads against)")
+
+
+def _check_stretch_reference(scenario: Scenario, model: CdprModel, name: str, c, refuse) -> None:
+    """A stretch-aware entry's references (its elasticity's reference side on): the controller's
+    own loop through them and the distribution's internal tensions (eq. D8,
+    `vibration.reference_recursion`) stable with the platform at rest at the pose of every
+    waypoint."""
+    body = dynamics.body_parameters(model.platform_mass, model.platform_com, model.platform_inertia)
+    for w in _distinct_poses(scenario.trajectory):
+        path = vibration.stretch_loop_at_rest(model, w.pose, body, c.elasticity)
+        radius = np.abs(np.linalg.eigvals(vibration.reference_recursion(
+            path["distribution"], path["reference"], period=scenario.control_period, kp=c.kp, kd=c.kd,
+            winch_ratios=model.winch_ratios))).max()
+        if not radius < 1.0:
+            refuse(f"controllers.{name}.kd", c.kd, f"a K_d whose stretch-aware references are stable; at the "
+                   f"waypoint of t = {w.time:g} s their loop through the distribution's internal tensions "
+                   f"has an eigenvalue of modulus {radius:.4f}: lower kd, or low-pass those tensions "
+                   "(elasticity.internal_tension_bandwidth, eq. D8 of docs/studies/damping.md)")
+
+
+def _distinct_poses(waypoints) -> list:
+    """The waypoints whose pose differs from the one before (the rests of the trajectory)."""
+    out = []
+    for w in waypoints:
+        if not out or not np.array_equal(out[-1].pose, w.pose):
+            out.append(w)
+    return out
 
 
 def _check_workspace(scenario: Scenario, model: CdprModel, source: str) -> None:
