@@ -1626,6 +1626,7 @@ def stretch_slopes(EA, stretched, tension):
     return by_tension, tension / total, -2.0 * by_tension / total
 
 
+@_jit
 def low_passed_internal_into(jac, distributed, internal, beta, started, y):
     """Eq. D8 (docs/studies/damping.md): ``internal`` <- H_i[P_N t_TD] (`low_pass` at ``beta``;
     P_N = I - W^+ W, the distribution's internal tensions, W = -J^T at ``jac``) and ``y``, on
