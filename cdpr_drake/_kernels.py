@@ -36,7 +36,7 @@ import numpy as np
 from . import _cache
 from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, CAPSTAN_COLUMNS_SIZE,
                       CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B,
-                      COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
+                      COL_BELIEVED_CAPSTAN, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
                       COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
                       DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
@@ -1524,6 +1524,9 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     phi = np.empty(bounds.shape[1])
     tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if belief[1][STRETCH_ON] != 0.0
                 else np.zeros(m))
+    if belief[1][STRETCH_CAPSTAN_SLIDING] != 0.0:
+        platform_side_tensions_into(cables, belief[0], belief[1][STRETCH_CAPSTAN_SLIDING],
+                                    _part(s, rows, CTRL_POSE, 6), _part(measured, inputs, MEASURED_QDOT, m), tensions)
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
@@ -1541,12 +1544,14 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: the reference side on, homed under load, beta = exp(-a T) and (1 - beta) / T of eq. S7,
 #: beta_T = exp(-T / T_t) of the slow filter H_T of eq. S8, and the payload schedule known
 #: (eq. S9-S11; the input ``known_payload`` read), and the online compliance estimate on, its
-#: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34).
+#: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34),
+#: and the believed capstan's sliding speed v0 (eq. S35; 0: the readings are the platform's).
 STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "compliance",
-                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper")
+                    "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper",
+                    "capstan_sliding_speed")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
  STRETCH_PAYLOAD, STRETCH_COMPLIANCE, STRETCH_COMPLIANCE_FORGET, STRETCH_COMPLIANCE_PRIOR,
- STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER) = range(len(STRETCH_SETTINGS))
+ STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_CAPSTAN_SLIDING) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1635,6 +1640,23 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
         q_ref[i] = q_d[i] + D / r
         qdot_ref[i] = qdot_d[i] + D_dot / r
     return True
+
+
+@_jit
+def platform_side_tensions_into(cables, believed, v0, pose, qdot, tensions):
+    """Eq. S35: the drum-side readings ``tensions`` <- t_drum / e^(mu beta sigma), the believed capstan
+    (``believed``'s `layouts.STRETCH_CABLES` capstan columns, sliding speed ``v0``) at the pose
+    estimate ``pose`` (the last sample's) and the motor speeds ``qdot`` (`capstan_into`, the plant's law)."""
+    m = cables.shape[0]
+    Q, qb, lengths, unit, jac = np.empty((3, 3)), np.empty((m, 3)), np.empty(m), np.empty((m, 3)), np.empty((m, 6))
+    rotation_into(pose[3:6], Q)
+    cable_geometry_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], pose[0:3], Q, qb, lengths, unit, jac)
+    ratio, slope = np.empty(m), np.empty(m)
+    capstan = believed[:, COL_BELIEVED_CAPSTAN:COL_BELIEVED_CAPSTAN + CAPSTAN_COLUMNS_SIZE]
+    capstan_into(capstan[:, CAPSTAN_W:CAPSTAN_W + 3], capstan[:, CAPSTAN_MU], cables[:, COL_R], v0, unit, qdot,
+                 ratio, slope)
+    for i in range(m):
+        tensions[i] /= ratio[i]
 
 
 @_jit

@@ -400,10 +400,11 @@ CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)
 # --- stretch-aware kinematics (`stretch`, the adaptive controllers' ``elasticity``) -----------------
 
 #: The believed per-cable constants of the stretch model (`stretch`): the rope's axial stiffness
-#: EA and the drum-side length d, one row a cable.
-STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1)))
-COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE = (STRETCH_CABLES.rows[name].start
-                                           for name in ("EA", "drum_side_length"))
+#: EA, the drum-side length d and the believed drawing point's capstan (`CAPSTAN_COLUMNS`; mu 0:
+#: the readings are the platform-side tensions), one row a cable.
+STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
+COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_CAPSTAN = (STRETCH_CABLES.rows[name].start
+                                                                 for name in ("EA", "drum_side_length", "capstan"))
 #: The stretch-aware controller's stacked input adds the tension sensors' readings and the
 #: tension distribution's last output (the internal tensions of eq. S8 of `stretch`).
 STRETCH_INPUT_FIELDS = COMPOSITE_INPUT_FIELDS + ("distributed_tensions",)

@@ -15,7 +15,7 @@ import numpy as np
 from . import _kernels
 from .layouts import STRETCH_CABLES
 from .model import per_cable, per_cable_field
-from .truth.cables import ElasticCables
+from .truth.cables import DrawingPointFriction, ElasticCables
 from .truth.homing import check_homing
 
 
@@ -75,17 +75,29 @@ class CableStretchBelief:
     payload_schedule: bool = False
     # The online compliance estimate (a ComplianceEstimate, eq. S30-S34); None: EA as believed.
     compliance_estimate: Optional[ComplianceEstimate] = None
+    # The drawing points' capstan believed (`truth.cables.DrawingPointFriction`; sensors at the
+    # drum): the readings divided by e^(mu beta sigma) before S3-S8 (eq. S35); None: the readings
+    # taken as the platform-side tensions. The adaptive entries only (the composite law divides
+    # out its own estimate).
+    drawing_point_friction: Optional[DrawingPointFriction] = None
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
-        """[EA, d] per cable (m, 2) (`layouts.STRETCH_CABLES`), or a ValueError naming the field."""
+        """[EA, d, capstan (w, mu)] per cable (`layouts.STRETCH_CABLES`), or a ValueError naming
+        the field."""
+        friction = self.drawing_point_friction or DrawingPointFriction()
+        try:
+            capstan = friction.columns(num_cables)
+        except ValueError as e:
+            raise ValueError(f"{field}.{e}") from None
         return STRETCH_CABLES.columns(
             num_cables, EA=per_cable(f"{field}.axial_stiffness", self.axial_stiffness, num_cables, positive=True),
-            drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables))
+            drum_side_length=per_cable(f"{field}.drum_side_length", self.drum_side_length, num_cables),
+            capstan=capstan)
 
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
-        schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max]
-        of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta)
+        schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max,
+        the believed capstan's v0 (0: none)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta)
         / T, the step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it);
         or a ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
@@ -101,9 +113,11 @@ class CableStretchBelief:
                              "prior_information, bounds (or null) required")
         compliance = (0.0, 0.0, 0.0, 0.0, 0.0) if estimate is None else (
             1.0, *estimate.settings(period, f"{field}.compliance_estimate"))
+        friction = self.drawing_point_friction
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
-                         1.0 if self.payload_schedule else 0.0, *compliance], dtype=np.float64)
+                         1.0 if self.payload_schedule else 0.0, *compliance,
+                         0.0 if friction is None else friction.sliding_speed], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").

@@ -1,7 +1,8 @@
 """The online compliance estimate of the stretch-aware controllers (`stretch.ComplianceEstimate`,
 eq. S30-S34 of docs/theory/stretch.md): the chord's sensitivity to kappa against finite
 differences of eq. S3-S5, the estimate on a static pose of an ideal plant against the truth, the
-closed loop on the ideal elastic plant with EA believed 30 % low, and the refusal of a bad setting.
+closed loop on the ideal elastic plant with EA believed 30 % low, the believed capstan of the
+drum-side readings (eq. S35), and the refusal of a bad setting.
 
 Independent references: finite differences of the chords; the truth's kappa = EA_believed / EA
 of a plant built here from its own tension law and homing (`truth.homing`)."""
@@ -9,10 +10,11 @@ of a plant built here from its own tension law and homing (`truth.homing`)."""
 import numpy as np
 import pytest
 
-from cdpr_drake import _kernels, kinematics, stretch
+from cdpr_drake import _kernels, kinematics, layouts, stretch
 from cdpr_drake.config import ScenarioError, load_scenario
 from cdpr_drake.experiment import simulate
 from cdpr_drake.model import cogiro
+from cdpr_drake.truth.cables import DrawingPointFriction
 from cdpr_drake.truth.homing import drum_lengths_at_zero
 from test_stretch import HOLD, IDEAL, REALISTIC
 
@@ -149,3 +151,38 @@ def test_the_estimate_is_off_by_default():
         belief = scenario.controllers[name].elasticity
         assert belief.compliance_estimate is None
         assert belief.settings(5e-4)[_kernels.STRETCH_COMPLIANCE] == 0.0
+
+
+def test_the_believed_capstan_gives_back_the_platform_side_tensions():
+    """Eq. S35 against the capstan law written here (C8 of docs/theory/cables.md): drum-side
+    readings t e^(mu beta sigma), beta = pi - acos(w . u) at the pose, sigma = tanh(r q_dot / v0),
+    divided back to t to 1e-9 N; mu = 0 leaves them as they are."""
+    model = cogiro()
+    rng = np.random.default_rng(2)
+    pose = np.array([0.5, -0.3, 1.4, 0.01, 0.02, -0.03])
+    t, qdot = rng.uniform(100.0, 1200.0, 8), rng.normal(scale=0.05, size=8)
+    w, mu, v0 = np.array([0.0, 0.0, -1.0]), 0.08, 1e-3
+    unit = kinematics.cable_geometry(model, pose).unit
+    beta = np.pi - np.arccos(unit @ w)
+    drum = t * np.exp(mu * beta * np.tanh(model.winch_ratios * qdot / v0))
+    cables = layouts.CONTROLLER_CABLES.columns(
+        8, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths, r=model.winch_ratios,
+        inv_r=1.0 / model.winch_ratios, kp=np.full(8, 30.0), kd=np.ones(8))
+    for coefficient, expected in ((mu, t), (0.0, drum)):
+        belief = stretch.CableStretchBelief(drawing_point_friction=DrawingPointFriction(
+            coefficient=coefficient, winch_directions=[w.tolist()], sliding_speed=v0))
+        readings = drum.copy()
+        _kernels.platform_side_tensions_into(cables, belief.columns(8), v0, pose, qdot, readings)
+        assert np.abs(readings - expected).max() < 1e-9
+
+
+@pytest.mark.parametrize("texts, message", [
+    (["{controllers: {composite+elastic: !DualSpaceCompositeAdaptiveConfig {elasticity: {drawing_point_friction: "
+      "{coefficient: 0.08}}}}}"], "composite\\+elastic.elasticity.drawing_point_friction = 'given'; not with a composite"),
+    ([IDEAL, "{controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig {elasticity: {drawing_point_friction: "
+      "{coefficient: 0.08}}}}}"], "only with the sensors at the drum"),
+    (["{controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig {elasticity: {drawing_point_friction: "
+      "{coefficient: -0.1}}}}}"], "adaptive\\+elastic.elasticity.drawing_point_friction.coefficient")])
+def test_a_believed_capstan_where_it_cannot_apply_is_refused(texts, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(REALISTIC, overrides=texts)

@@ -267,6 +267,14 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                     c.elasticity.settings(scenario.control_period, f"controllers.{name}.elasticity")
                 except ValueError as e:
                     raise ScenarioError(f"{source}: {e}") from None
+                if c.elasticity.drawing_point_friction is not None:   # eq. S35: drum-side readings
+                    where = f"controllers.{name}.elasticity.drawing_point_friction"
+                    if isinstance(c, DualSpaceCompositeAdaptiveConfig):
+                        refuse(where, "given", "not with a composite entry (it divides out its own estimate, "
+                               "its drawing_point_friction)")
+                    if scenario.plant.tension_sensors.at != "drum":
+                        refuse(where, "given", "only with the sensors at the drum (plant.tension_sensors.at = "
+                               f"{scenario.plant.tension_sensors.at!r})")
         if isinstance(c, DualSpaceCompositeAdaptiveConfig):
             try:
                 prediction_error.check_composite(c.kappa, c.bandwidth)
