@@ -1659,6 +1659,24 @@ def platform_side_tensions_into(cables, believed, v0, pose, qdot, tensions):
         tensions[i] /= ratio[i]
 
 
+#: With a believed capstan the compliance estimate updates only while every cable slides at more
+#: than this many v0 (eq. S35: sigma = tanh(r q_dot / v0) is then certain; near rest the
+#: eyelet's direction is not that of the motor speed).
+SLIDING_MARGIN = 5.0
+
+
+@_jit
+def sliding(cables, stretch, qdot):
+    """Eq. S35's gate: True without a believed capstan, else when min |r_i q_dot_i| >= SLIDING_MARGIN v0."""
+    v0 = stretch[STRETCH_CAPSTAN_SLIDING]
+    if v0 == 0.0:
+        return True
+    for i in range(qdot.shape[0]):
+        if abs(cables[i, COL_R] * qdot[i]) < SLIDING_MARGIN * v0:
+            return False
+    return True
+
+
 @_jit
 def chord_compliance_sensitivity(EA, kappa, homing_length, homing_tension, encoder, d, tension, under_load):
     """Eq. S31: d l / d kappa of the chord of eq. S5 with the compliance kappa / EA (EA / kappa in
@@ -1761,7 +1779,7 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
                                                             _part(s, rows, CTRL_POSE_BEFORE, 6))
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
-    elif estimated:   # eq. S31-S34 on the converged estimate's residual e = l(x_hat) - l
+    elif estimated and sliding(cables, stretch, qdot):   # eq. S31-S34 on the residual e = l(x_hat) - l
         residual, sensitivity = np.empty(m), np.empty(m)
         homing_residual = _part(s, srows, S_HOMING_RESIDUAL, m)
         for i in range(m):

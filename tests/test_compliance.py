@@ -186,3 +186,19 @@ def test_the_believed_capstan_gives_back_the_platform_side_tensions():
 def test_a_believed_capstan_where_it_cannot_apply_is_refused(texts, message):
     with pytest.raises(ScenarioError, match=message):
         load_scenario(REALISTIC, overrides=texts)
+
+
+def test_with_a_believed_capstan_the_estimate_waits_for_every_cable_to_slide():
+    """Eq. S35's gate: updates while min |r q_dot| >= 5 v0 (sigma = tanh(5) = 0.9999), not below;
+    always without a believed capstan."""
+    model = cogiro()
+    cables = layouts.CONTROLLER_CABLES.columns(
+        8, b=model.attachment_points, a=model.exit_points, l0=model.reference_lengths, r=model.winch_ratios,
+        inv_r=1.0 / model.winch_ratios, kp=np.full(8, 30.0), kd=np.ones(8))
+    believing = stretch.CableStretchBelief(drawing_point_friction=DrawingPointFriction(coefficient=0.08)).settings(5e-4)
+    v0 = believing[_kernels.STRETCH_CAPSTAN_SLIDING]
+    speeds = np.full(8, 5.01 * v0) / model.winch_ratios * np.array([1, -1] * 4)
+    assert _kernels.sliding(cables, believing, speeds)
+    speeds[3] = 4.99 * v0 / model.winch_ratios[3]
+    assert not _kernels.sliding(cables, believing, speeds)
+    assert _kernels.sliding(cables, stretch.CableStretchBelief().settings(5e-4), np.zeros(8))
