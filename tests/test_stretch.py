@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_drake import kinematics, stretch
+from cdpr_drake import kinematics, layouts, stretch
 from cdpr_drake.config import ScenarioError, default_scenario_path, load_scenario
 from cdpr_drake.model import GRAVITY, cogiro
 from cdpr_drake.experiment import make_diagram, simulate
@@ -205,4 +205,5 @@ def test_a_belief_may_give_one_number_for_every_cable():
     scenario = load_scenario(REALISTIC, overrides=["{controllers: {adaptive+elastic: !DualSpaceAdaptiveConfig "
                                                    "{elasticity: {axial_stiffness: 3.0e5, drum_side_length: 4.0}}}}"])
     columns = scenario.controllers["adaptive+elastic"].elasticity.columns(8)
-    np.testing.assert_array_equal(columns, np.tile([3.0e5, 4.0], (8, 1)))
+    np.testing.assert_array_equal(columns[:, [layouts.COL_BELIEVED_EA, layouts.COL_BELIEVED_DRUM_SIDE]],
+                                  np.tile([3.0e5, 4.0], (8, 1)))
