@@ -25,8 +25,8 @@ import numpy as np
 from . import _kernels, vibration
 from ._kernels import _jit
 from .layouts import (CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B, COL_DAMPING_CAPSTAN, COL_DAMPING_KP, COL_R, D_FILTER,
-                      D_SHIFT, D_TORQUE, DR_POSE_D, DR_Q_D, DR_QDOT, DR_QDOT_D, DR_TENSIONS, DS_AT_DRUM,
-                      DS_SLIDING_SPEED, DS_SPEED_GAIN)
+                      D_MODEL_TENSIONS, D_SHIFT, D_STARTED, D_TORQUE, DR_POSE_D, DR_Q_D, DR_QDOT, DR_QDOT_D,
+                      DR_TENSIONS, DS_AT_DRUM, DS_SLIDING_SPEED, DS_SPEED_GAIN, DS_UNEXPLAINED)
 
 #: The damping ratio of eq. D2's low-pass (second-order Butterworth).
 LOW_PASS_DAMPING = 1.0 / math.sqrt(2.0)
@@ -94,7 +94,10 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
     the input the controller's law then reads: ``u`` with the held delta q added to its desired
     motor angles (the reference shift of eq. D2, one period late as eq. D3 holds it).
     ``filt`` = `TensionFeedback.packed`; ``cables`` (m, `layouts.DAMPING_CABLES`: r, K_p, the
-    believed capstan); ``settings`` per `layouts.DAMPING_SETTINGS`."""
+    believed capstan); ``settings`` per `layouts.DAMPING_SETTINGS`. With the unexplained tension
+    (eq. D9) the filter reads each tension less the stretch-aware law's model tension t_m of
+    the sample before (at ``rows[D_MODEL_TENSIONS]`` of ``s``; 0 until the law's started flag
+    at ``rows[D_STARTED]``)."""
     m = cables.shape[0]
     nf = filt.shape[0] - 1
     t0, v0, d0 = inputs[DR_TENSIONS], inputs[DR_QDOT], inputs[DR_QDOT_D]
@@ -120,6 +123,10 @@ def tension_damping_into(filt, cables, settings, inputs, rows, u, s, shifted):
                               ratio, slope)
         for i in range(m):
             y[i] /= ratio[i]
+    if settings[DS_UNEXPLAINED] > 0.0:      # eq. D9: what the model tensions leave unexplained
+        started = s[rows[D_STARTED]] != 0.0
+        for i in range(m):
+            y[i] = y[i] - s[rows[D_MODEL_TENSIONS] + i] if started else 0.0
     old = np.empty(nf)
     for i in range(m):
         base = f0 + i * nf

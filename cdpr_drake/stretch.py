@@ -73,6 +73,10 @@ class CableStretchBelief:
     tension_time_constant: float = 3.0
     # Told the scenario's payload schedule (as the plant carries it), fed forward (S9-S12).
     payload_schedule: bool = False
+    # w_i [rad/s] of a low-pass on the distribution's internal tensions in the model tensions
+    # (eq. D8 of docs/studies/damping.md: without it a raised K_d closes an unstable loop through
+    # them at the control rate). None: none (eq. S8 as it is).
+    internal_tension_bandwidth: Optional[float] = None
     # The online compliance estimate (a ComplianceEstimate, eq. S30-S34); None: EA as believed.
     compliance_estimate: Optional[ComplianceEstimate] = None
     # The drawing points' capstan believed (`truth.cables.DrawingPointFriction`; sensors at the
@@ -97,15 +101,19 @@ class CableStretchBelief:
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
         schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max,
-        the believed capstan's v0 (0: none)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta)
-        / T, the step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it);
-        or a ValueError naming the field."""
+        beta_i = exp(-w_i T) (0: no low-pass, eq. D8), the believed capstan's v0 (0: none)] of the
+        compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
+        step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it); or a
+        ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
         for name in ("reference", "payload_schedule"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{field}.{name}: {getattr(self, name)!r} given; true or false required")
         a = _positive(self.rate_bandwidth, f"{field}.rate_bandwidth", "bandwidth [rad/s]")
         T = _positive(self.tension_time_constant, f"{field}.tension_time_constant", "time [s]")
+        w = self.internal_tension_bandwidth
+        if w is not None:
+            w = _positive(w, f"{field}.internal_tension_bandwidth", "bandwidth [rad/s] (or null: none)")
         beta = math.exp(-a * period)
         estimate = self.compliance_estimate
         if estimate is not None and not isinstance(estimate, ComplianceEstimate):
@@ -117,6 +125,7 @@ class CableStretchBelief:
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
                          1.0 if self.payload_schedule else 0.0, *compliance,
+                         0.0 if w is None else math.exp(-w * period),
                          0.0 if friction is None else friction.sliding_speed], dtype=np.float64)
 
 
