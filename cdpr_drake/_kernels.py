@@ -35,8 +35,8 @@ import numpy as np
 
 from . import _cache
 from .layouts import (AS_GRAVITY, AS_LAMBDA0, AS_MU, AS_PERIOD, AS_UNIT_CONSISTENT, CAPSTAN_COLUMNS_SIZE,
-                      CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B, COL_BELIEVED_CAPSTAN,
-                      COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
+                      CAPSTAN_MU, CAPSTAN_W, COL_A, COL_B,
+                      COL_BELIEVED_CAPSTAN, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_EA, COL_INV_R, COL_KD, COL_KP, COL_L0,
                       COL_MOTOR_INERTIA, COL_R, COL_RIGID_CAPSTAN, CTRL_ESTIMATES, CTRL_FEEDFORWARD,
                       CTRL_FK_FAILURES, CTRL_POSE, CTRL_POSE_BEFORE, CTRL_WRENCH, DESIRED_ACCEL, DESIRED_POSE,
                       DESIRED_Q, DESIRED_QDOT, DESIRED_TWIST, MEASURED_ACCEL_D, MEASURED_DISTRIBUTED,
@@ -1510,27 +1510,6 @@ def adaptive_finish_into(cables, jac, e_q, edot_q, f_ff, tau_ff, phi, bounds, se
 
 
 @_jit
-def platform_side_tensions_into(cables, belief, pose, qdot, tensions):
-    """Eq. S16 of `stretch`: the drum-side readings ``tensions`` divided, in place, by the
-    believed capstan ratio exp(mu beta sigma) of each drawing point (`capstan_into`, the plant's
-    law, with the believed [w, mu] of ``belief[0]`` and v0 of ``belief[1]``), the wrap angles at
-    ``pose`` (the held estimate) and sigma = tanh(r q_dot / v0) at the speeds ``qdot`` (the last
-    sample's sliding speeds of `stretch_references_into`: the measured speeds are a sample late,
-    and at rest the winches dither at the sample rate, a sliding direction that flips every sample)."""
-    m = cables.shape[0]
-    believed = belief[0]
-    Q = np.empty((3, 3))
-    rotation_into(pose[3:6], Q)
-    _, _, unit, _ = cable_geometry(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], pose[0:3], Q)
-    ratio, slope = np.empty(m), np.empty(m)
-    capstan_into(believed[:, COL_BELIEVED_CAPSTAN + CAPSTAN_W:COL_BELIEVED_CAPSTAN + CAPSTAN_W + 3],
-                 believed[:, COL_BELIEVED_CAPSTAN + CAPSTAN_MU],
-                 cables[:, COL_R], belief[1][STRETCH_CAPSTAN_SPEED], unit, qdot, ratio, slope)
-    for i in range(m):
-        tensions[i] /= ratio[i]
-
-
-@_jit
 def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, measured, state):
     """One sample of `DualSpaceAdaptive` (Fig. 4, eq. 14-32), in place on its stacked discrete
     state (layouts at `_controller_measure`; ``rows`` of `layouts.ADAPTIVE_FIELDS`, whose
@@ -1551,9 +1530,10 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
     phi = np.empty(bounds.shape[1])
     tensions = (_part(measured, inputs, MEASURED_TENSIONS, m).copy() if belief[1][STRETCH_ON] != 0.0
                 else np.zeros(m))
-    if belief[1][STRETCH_CAPSTAN_SPEED] != 0.0:
-        platform_side_tensions_into(cables, belief, _part(s, rows, CTRL_POSE, 6),
-                                    _part(s, belief[2], S_SLIDING_SPEEDS, m), tensions)
+    if belief[1][STRETCH_CAPSTAN_SLIDING] != 0.0:
+        platform_side_tensions_into(cables, belief[0], belief[1][STRETCH_CAPSTAN_SLIDING],
+                                    _part(s, rows, CTRL_POSE, 6), _part(s, belief[2], S_SLIDING_SPEEDS, m),
+                                    tensions)
     jac, e_q, edot_q, _, ok = adaptive_sample_into(cables, fk, inputs, rows, settings, measured, s,
                                                    f_ff, tau_ff, phi, belief, (tensions, np.zeros(10)))
     if ok:
@@ -1573,16 +1553,15 @@ def adaptive_update_into(cables, fk, inputs, rows, bounds, settings, belief, mea
 #: (eq. S9-S11; the input ``known_payload`` read), the online compliance estimate on, its
 #: forgetting lambda = exp(-T / T_kappa), prior information I_0 and bounds on kappa (eq. S33-S34),
 #: beta_i = exp(-w_i T) of the internal tensions' low-pass (eq. D8 of docs/studies/damping.md;
-#: 0: none), the reference stretch's rate and acceleration from the told transfer (eq. S14-S15;
-#: the input ``known_payload_rates`` read) and the sliding speed v0 of a believed capstan (eq.
-#: S16; 0: the readings are the platform's).
+#: 0: none), the believed capstan's sliding speed v0 (eq. S35; 0: the readings are the platform's)
+#: and the reference stretch's rate and acceleration from the told transfer (eq. S14-S15).
 STRETCH_SETTINGS = ("on", "reference", "under_load", "beta", "rate", "beta_slow", "payload", "compliance",
                     "compliance_forget", "compliance_prior", "compliance_lower", "compliance_upper",
-                    "beta_internal", "transfer", "capstan_speed")
+                    "beta_internal", "capstan_sliding_speed", "transfer")
 (STRETCH_ON, STRETCH_REFERENCE, STRETCH_UNDER_LOAD, STRETCH_BETA, STRETCH_RATE, STRETCH_BETA_SLOW,
  STRETCH_PAYLOAD, STRETCH_COMPLIANCE, STRETCH_COMPLIANCE_FORGET, STRETCH_COMPLIANCE_PRIOR,
- STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_BETA_INTERNAL, STRETCH_TRANSFER,
- STRETCH_CAPSTAN_SPEED) = range(len(STRETCH_SETTINGS))
+ STRETCH_COMPLIANCE_LOWER, STRETCH_COMPLIANCE_UPPER, STRETCH_BETA_INTERNAL,
+ STRETCH_CAPSTAN_SLIDING, STRETCH_TRANSFER) = range(len(STRETCH_SETTINGS))
 
 
 @_jit
@@ -1764,6 +1743,41 @@ def stretch_references_into(cables, belief, jac, theta_x, gravity, tensions, mea
 
 
 @_jit
+def platform_side_tensions_into(cables, believed, v0, pose, qdot, tensions):
+    """Eq. S35: the drum-side readings ``tensions`` <- t_drum / e^(mu beta sigma), the believed capstan
+    (``believed``'s `layouts.STRETCH_CABLES` capstan columns, sliding speed ``v0``) at the pose
+    estimate ``pose`` (the last sample's) and the motor speeds ``qdot`` (`capstan_into`, the plant's law)."""
+    m = cables.shape[0]
+    Q, qb, lengths, unit, jac = np.empty((3, 3)), np.empty((m, 3)), np.empty(m), np.empty((m, 3)), np.empty((m, 6))
+    rotation_into(pose[3:6], Q)
+    cable_geometry_into(cables[:, COL_B:COL_B + 3], cables[:, COL_A:COL_A + 3], pose[0:3], Q, qb, lengths, unit, jac)
+    ratio, slope = np.empty(m), np.empty(m)
+    capstan = believed[:, COL_BELIEVED_CAPSTAN:COL_BELIEVED_CAPSTAN + CAPSTAN_COLUMNS_SIZE]
+    capstan_into(capstan[:, CAPSTAN_W:CAPSTAN_W + 3], capstan[:, CAPSTAN_MU], cables[:, COL_R], v0, unit, qdot,
+                 ratio, slope)
+    for i in range(m):
+        tensions[i] /= ratio[i]
+
+
+#: With a believed capstan the compliance estimate updates only while every cable slides at more
+#: than this many v0 (eq. S35: sigma = tanh(r q_dot / v0) is then certain; near rest the
+#: eyelet's direction is not that of the motor speed).
+SLIDING_MARGIN = 5.0
+
+
+@_jit
+def sliding(cables, stretch, qdot):
+    """Eq. S35's gate: True without a believed capstan, else when min |r_i q_dot_i| >= SLIDING_MARGIN v0."""
+    v0 = stretch[STRETCH_CAPSTAN_SLIDING]
+    if v0 == 0.0:
+        return True
+    for i in range(qdot.shape[0]):
+        if abs(cables[i, COL_R] * qdot[i]) < SLIDING_MARGIN * v0:
+            return False
+    return True
+
+
+@_jit
 def chord_compliance_sensitivity(EA, kappa, homing_length, homing_tension, encoder, d, tension, under_load):
     """Eq. S31: d l / d kappa of the chord of eq. S5 with the compliance kappa / EA (EA / kappa in
     S1-S3): t L / EA - (1 + kappa t / EA) d s_h / d kappa, L = l0 - r q + d - s_h, with
@@ -1867,7 +1881,7 @@ def _stretch_measure(cables, fk, inputs, rows, settings, belief, tensions, measu
                                                             _part(s, rows, CTRL_POSE_BEFORE, 6))
     if not converged:
         s[rows[CTRL_FK_FAILURES]] += 1.0
-    elif estimated:   # eq. S31-S34 on the converged estimate's residual e = l(x_hat) - l
+    elif estimated and sliding(cables, stretch, qdot):   # eq. S31-S34 on the residual e = l(x_hat) - l
         residual, sensitivity = np.empty(m), np.empty(m)
         homing_residual = _part(s, srows, S_HOMING_RESIDUAL, m)
         for i in range(m):

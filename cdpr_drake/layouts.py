@@ -413,8 +413,9 @@ CAPSTAN_PARTS = tuple((name, 6) for name in CAPSTAN_FIELDS)
 
 # --- stretch-aware kinematics (`stretch`, the adaptive controllers' ``elasticity``) -----------------
 
-#: The believed per-cable constants of the stretch model (`stretch`): EA, the drum-side length
-#: d and the capstan's `CAPSTAN_COLUMNS` (mu 0: none), one row a cable.
+#: The believed per-cable constants of the stretch model (`stretch`): the rope's axial stiffness
+#: EA, the drum-side length d and the believed drawing point's capstan (`CAPSTAN_COLUMNS`; mu 0:
+#: the readings are the platform-side tensions), one row a cable.
 STRETCH_CABLES = Layout((("EA", 1), ("drum_side_length", 1), ("capstan", CAPSTAN_COLUMNS.size)))
 COL_BELIEVED_EA, COL_BELIEVED_DRUM_SIDE, COL_BELIEVED_CAPSTAN = (STRETCH_CABLES.rows[name].start
                                                                  for name in ("EA", "drum_side_length", "capstan"))

@@ -78,23 +78,24 @@ class CableStretchBelief:
     # them (S14) and its acceleration fed to the winches, I_m D_ddot / r with the believed
     # nominal.motor_inertia (S15).
     transfer_rates: bool = False
-    # The drawing points' capstan believed (identified on the robot) with the sensors at the
-    # drum: the readings divided by exp(mu beta sigma) before the stretch reads them (S16, the
-    # adaptive entries; the composite estimates mu). None: the readings taken as the platform's.
-    drawing_point_friction: Optional[DrawingPointFriction] = None
     # w_i [rad/s] of a low-pass on the distribution's internal tensions in the model tensions
     # (eq. D8 of docs/studies/damping.md: without it a raised K_d closes an unstable loop through
     # them at the control rate). None: none (eq. S8 as it is).
     internal_tension_bandwidth: Optional[float] = None
     # The online compliance estimate (a ComplianceEstimate, eq. S30-S34); None: EA as believed.
     compliance_estimate: Optional[ComplianceEstimate] = None
+    # The drawing points' capstan believed (`truth.cables.DrawingPointFriction`; sensors at the
+    # drum): the readings divided by e^(mu beta sigma) before S3-S8 (eq. S35); None: the readings
+    # taken as the platform-side tensions. The adaptive entries only (the composite law divides
+    # out its own estimate).
+    drawing_point_friction: Optional[DrawingPointFriction] = None
 
     def columns(self, num_cables: int, field: str = "elasticity") -> np.ndarray:
-        """[EA, d, capstan w (3), mu] per cable (m, 6) (`layouts.STRETCH_CABLES`; mu 0 without
-        ``drawing_point_friction``), or a ValueError naming the field."""
-        friction = self.drawing_point_friction
+        """[EA, d, capstan (w, mu)] per cable (`layouts.STRETCH_CABLES`), or a ValueError naming
+        the field."""
+        friction = self.drawing_point_friction or DrawingPointFriction()
         try:
-            capstan = (DrawingPointFriction() if friction is None else friction).columns(num_cables)
+            capstan = friction.columns(num_cables)
         except ValueError as e:
             raise ValueError(f"{field}.{e}") from None
         return STRETCH_CABLES.columns(
@@ -105,10 +106,11 @@ class CableStretchBelief:
     def settings(self, period: float, field: str = "elasticity") -> np.ndarray:
         """[on (1), reference side (1/0), homed under load (1/0), beta, rate, beta_T, payload
         schedule known (1/0), compliance estimated (1/0), its lambda, I_0, kappa_min, kappa_max,
-        beta_i = exp(-w_i T) (0: no low-pass, eq. D8), transfer rates (1/0), the believed capstan's
-        v0 (0: none)] of the compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate
-        = (1 - beta) / T, the step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros
-        without it); or a ValueError naming the field."""
+        beta_i = exp(-w_i T) (0: no low-pass, eq. D8), the believed capstan's v0 (0: none), transfer
+        rates (1/0)] of the
+        compiled updates (`_kernels.STRETCH_SETTINGS`): beta = exp(-a T), rate = (1 - beta) / T, the
+        step-invariant H(z) of eq. S7 (`ComplianceEstimate.settings`; zeros without it); or a
+        ValueError naming the field."""
         homing = check_homing(self.encoder_homing, f"{field}.encoder_homing")
         for name in ("reference", "payload_schedule", "transfer_rates"):
             if not isinstance(getattr(self, name), bool):
@@ -129,12 +131,13 @@ class CableStretchBelief:
                              "prior_information, bounds (or null) required")
         compliance = (0.0, 0.0, 0.0, 0.0, 0.0) if estimate is None else (
             1.0, *estimate.settings(period, f"{field}.compliance_estimate"))
+        friction = self.drawing_point_friction
         return np.array([1.0, 1.0 if self.reference else 0.0, 1.0 if homing == "under_load" else 0.0,
                          beta, (1.0 - beta) / period, math.exp(-period / T),
                          1.0 if self.payload_schedule else 0.0, *compliance,
-                         0.0 if w is None else math.exp(-w * period), 1.0 if self.transfer_rates else 0.0,
-                         0.0 if self.drawing_point_friction is None else self.drawing_point_friction.sliding_speed],
-                        dtype=np.float64)
+                         0.0 if w is None else math.exp(-w * period),
+                         0.0 if friction is None else friction.sliding_speed,
+                         1.0 if self.transfer_rates else 0.0], dtype=np.float64)
 
 
 #: The settings of a controller without the stretch model (`CableStretchBelief.settings`'s "off").

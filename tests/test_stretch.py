@@ -330,6 +330,6 @@ def test_the_believed_capstan_gives_the_platform_side_tensions():
         friction.coefficient = mu
         belief = stretch.CableStretchBelief(drawing_point_friction=friction)
         tensions = readings.copy()
-        _kernels.platform_side_tensions_into(cables, (belief.columns(m), belief.settings(5e-4)), pose, speeds,
+        _kernels.platform_side_tensions_into(cables, belief.columns(m), friction.sliding_speed, pose, speeds,
                                              tensions)
         np.testing.assert_allclose(tensions, expected, rtol=1e-12, atol=0)
