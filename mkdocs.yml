@@ -43,6 +43,7 @@ hooks:
 nav:
   - Home: index.md
   - Getting started: getting_started.md
+  - Citing: citing.md
   - Tutorials:
       - Your own controller: tutorials/custom_controller.md
       - The realistic plant (notebook): tutorials/realistic_plant.md
