@@ -29,10 +29,8 @@ def _positive(value, field: str, what: str) -> float:
 
 @dataclasses.dataclass
 class ComplianceEstimate:
-    """The online estimate of the compliance factor kappa = EA_believed / EA from the forward
-    kinematics' residual against the measured tensions (eq. S30-S34 of docs/theory/stretch.md):
-    a recursive least-squares fit of the residual's sensitivity to kappa, with forgetting, its
-    estimate used on both sides (EA_believed / kappa in eq. S3-S8)."""
+    """The online estimate of kappa = EA_believed / EA from the forward kinematics' residual
+    (eq. S30-S34 of docs/theory/stretch.md), used on both sides (EA_believed / kappa)."""
 
     # T_kappa [s]: the forgetting's memory, lambda = exp(-T / T_kappa) a sample (eq. S33).
     memory: float = 20.0

@@ -57,7 +57,8 @@ def reference_step(model, belief, distributed, tensions, q_d, state_values, thet
     q_ref, qdot_ref = np.empty(m), np.empty(m)
     assert _kernels.stretch_references_into(
         cables, (believed, belief.settings(STEP), layouts.stretch_offsets(state)), jac, theta,
-        model.gravity, tensions, measured, inputs.offsets(layouts.STRETCH_INPUT_FIELDS), s, q_ref, qdot_ref)
+        model.gravity, tensions, measured, inputs.offsets(layouts.STRETCH_INPUT_FIELDS), s,
+        (q_ref, qdot_ref, np.zeros(m)), (np.zeros(10), np.zeros(10), np.zeros(10)))
     return q_ref, qdot_ref, {name: s[state.rows[name]] for name in state.names}
 
 

@@ -152,7 +152,7 @@ def validate_scenario(scenario: Scenario, *, source: str = "<scenario>") -> Cdpr
     model = _check_robot(scenario, source, refuse)
     _check_run(scenario, model, source, refuse)
     _check_payload(scenario.payload, refuse)
-    _check_controllers(scenario, model.num_cables, source, refuse)
+    _check_controllers(scenario, model, source, refuse)
     loops = {}     # entries with the same gains and belief share their linearised loops
     for name, c in scenario.controllers.items():
         belief = getattr(c, "elasticity", None)
@@ -246,8 +246,9 @@ def _check_payload(p, refuse) -> None:
         refuse("payload.drop_time", p.drop_time, f"after pick_time + transition = {p.pick_time + p.transition}")
 
 
-def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
+def _check_controllers(scenario: Scenario, model: CdprModel, source: str, refuse) -> None:
     """Each controller entry's gains, nominal model and adaptation settings."""
+    m = model.num_cables
     for name, c in scenario.controllers.items():
         if not (c.kp >= 0 and c.kd >= 0):
             refuse(f"controllers.{name}.kp/kd", (c.kp, c.kd), "non-negative gains required")
@@ -265,6 +266,7 @@ def _check_controllers(scenario: Scenario, m: int, source: str, refuse) -> None:
                 raise ScenarioError(f"{source}: {where}{e}") from None
         if isinstance(c, DualSpaceAdaptiveConfig):
             adaptation_vectors(c, m, field=f"{source}: controllers.{name}")
+            _check_initial_estimates(c, model, f"{source}: controllers.{name}")
             if c.elasticity is not None:   # the stretch model's belief (`stretch.CableStretchBelief`)
                 try:
                     c.elasticity.columns(m, f"controllers.{name}.elasticity")
@@ -554,6 +556,20 @@ def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = 
         refuse("dry_bounds/viscous_bounds/lower_x/upper_x", (lower.tolist(), upper.tolist()),
                "lower <= upper required for every estimate")
     return groups
+
+
+def _check_initial_estimates(config: DualSpaceAdaptiveConfig, model: CdprModel, field: str) -> None:
+    """The frame-free initial estimates (eq. 17: the winches' friction, the platform's mass) inside
+    their adaptation bounds; ScenarioError naming the field otherwise."""
+    nominal = config.nominal
+    mass = model.platform_mass if nominal.mass is None else nominal.mass
+    for name, values, (low, high) in (
+            ("nominal.dry", nominal.dry, config.dry_bounds), ("nominal.viscous", nominal.viscous, config.viscous_bounds),
+            ("nominal.mass", [mass], (config.lower_x[0], config.upper_x[0]))):
+        values = np.asarray(values, dtype=float)
+        if np.any(values < low) or np.any(values > high):
+            raise ScenarioError(f"{field}.{name} = {values.tolist()}; the initial estimate must lie in its "
+                                f"adaptation bounds [{low}, {high}]")
 
 
 def _refuse_text(source: str, text: str):
