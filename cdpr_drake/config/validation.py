@@ -559,17 +559,13 @@ def adaptation_vectors(config: DualSpaceAdaptiveConfig, m: int, *, field: str = 
 
 
 def _check_initial_estimates(config: DualSpaceAdaptiveConfig, model: CdprModel, field: str) -> None:
-    """The frame-free initial estimates (eq. 17: the winches' friction, the platform's mass) inside
-    their adaptation bounds; ScenarioError naming the field otherwise."""
-    nominal = config.nominal
-    mass = model.platform_mass if nominal.mass is None else nominal.mass
-    for name, values, (low, high) in (
-            ("nominal.dry", nominal.dry, config.dry_bounds), ("nominal.viscous", nominal.viscous, config.viscous_bounds),
-            ("nominal.mass", [mass], (config.lower_x[0], config.upper_x[0]))):
-        values = np.asarray(values, dtype=float)
-        if np.any(values < low) or np.any(values > high):
-            raise ScenarioError(f"{field}.{name} = {values.tolist()}; the initial estimate must lie in its "
-                                f"adaptation bounds [{low}, {high}]")
+    """The initial mass estimate (eq. 17's theta_x, frame-free) inside its adaptation bounds;
+    ScenarioError naming the field otherwise (the law would refuse it when built)."""
+    mass = model.platform_mass if config.nominal.mass is None else config.nominal.mass
+    low, high = config.lower_x[0], config.upper_x[0]
+    if not low <= mass <= high:
+        raise ScenarioError(f"{field}.nominal.mass = {mass}; the initial estimate must lie in the mass's "
+                            f"adaptation bounds lower_x[0], upper_x[0] = [{low}, {high}]")
 
 
 def _refuse_text(source: str, text: str):
